@@ -1,0 +1,145 @@
+"""Cable and swivel-pulley kinematics (thesis Ch. 2), vectorized over cables and poses.
+
+Inputs are the anchor points ``p_WA`` (..., n, 3) and their velocities/accelerations,
+which the :class:`~cdpr_pin.platform.Platform` gets from Pinocchio; this module adds the
+pulley geometry: swivel angle sigma (Eq. 2.10), tangency angle psi (Eq. 2.18), cable
+length l (Eq. 2.23) and their first and second time derivatives (Eqs. 2.34-2.82).
+
+Notation per cable: ``i, j, k`` pulley axes x_i, y_i, z_i (world); ``varrho = a - d``;
+``u, w`` (Eqs. 2.3-2.4); ``n, t`` (Eqs. 2.5-2.6); ``rho = a - b = |rho| t``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .exceptions import SingularPoseError
+
+SINGULAR_TOL = 1e-9  # [m] distance of an anchor to the swivel axis / pulley circle
+
+
+@dataclass(frozen=True)
+class CableGeometry:
+    """Per-cable geometry at one or many poses; arrays have shape (..., n) or (..., n, 3)."""
+
+    swivel: np.ndarray  # sigma [rad], Eq. (2.10)
+    tangency: np.ndarray  # psi [rad], Eq. (2.18)
+    lengths: np.ndarray  # l [m], Eq. (2.23), wrapped arc included
+    varrho: np.ndarray  # a - d [m]
+    u: np.ndarray  # Eq. (2.4)
+    w: np.ndarray  # Eq. (2.3), normal to the pulley plane
+    n: np.ndarray  # Eq. (2.5), from the pulley centre C to the exit point B
+    t: np.ndarray  # Eq. (2.6), cable direction B -> A
+    varrho_u: np.ndarray  # u . varrho [m]
+    rho_norm: np.ndarray  # |rho| straight part [m], Eq. (2.21)
+
+    def exit_points(self, p_WD, radius) -> np.ndarray:
+        """Points B where the cables leave the pulleys, ``d + r (u + n)`` (Eq. 2.12) [m]."""
+        return p_WD + np.asarray(radius)[..., None] * (self.u + self.n)
+
+
+def geometry(p_WA, p_WD, R_WD, radius, check: bool = True) -> CableGeometry:
+    """Swivel, tangency angles, lengths and unit vectors from anchor points.
+
+    Parameters
+    ----------
+    p_WA : (..., n, 3) anchor points in world [m].
+    p_WD : (n, 3) pulley points D_i [m]; R_WD : (n, 3, 3) columns x_i, y_i, z_i.
+    radius : (n,) pulley radii [m].
+    check : raise :class:`SingularPoseError` if sigma or psi is undefined.
+
+    Notes
+    -----
+    psi is computed as ``atan2(varrho_k, varrho_u - r) + acos(r / |C A|)``, the branch of
+    Eq. (2.18) with the positive root (cable wound clockwise); both agree where Eq. (2.18) is
+    defined, and this form has no division by ``varrho_u``.
+    """
+    if not check:  # batch use: singular poses give NaN instead of an exception
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return _geometry(p_WA, p_WD, R_WD, radius, False)
+    return _geometry(p_WA, p_WD, R_WD, radius, True)
+
+
+def _geometry(p_WA, p_WD, R_WD, radius, check: bool) -> CableGeometry:
+    varrho = p_WA - p_WD
+    local = (varrho[..., None, :] @ R_WD)[..., 0, :]  # R_WD^T varrho: pulley-frame coordinates
+    vi, vj, vk = local[..., 0], local[..., 1], local[..., 2]
+    sigma = np.arctan2(vj, vi)
+    varrho_u = np.hypot(vi, vj)  # = u . varrho >= 0
+    dist_C = np.hypot(varrho_u - radius, vk)  # |A - C|, C the pulley centre
+    if check:
+        _check_regular(varrho_u, dist_C, radius)
+    c_s, s_s = vi / varrho_u, vj / varrho_u
+    psi = np.arctan2(vk, varrho_u - radius) + np.arccos(radius / dist_C)
+    c_p, s_p = np.cos(psi), np.sin(psi)
+    # u, w, n, t in pulley coordinates (Eqs. 2.3-2.6), rotated to world in one product
+    L = np.zeros((*psi.shape, 4, 3))
+    L[..., 0, 0], L[..., 0, 1] = c_s, s_s
+    L[..., 1, 0], L[..., 1, 1] = -s_s, c_s
+    L[..., 2, 0], L[..., 2, 1], L[..., 2, 2] = c_p * c_s, c_p * s_s, s_p
+    L[..., 3, 0], L[..., 3, 1], L[..., 3, 2] = s_p * c_s, s_p * s_s, -c_p
+    world = L @ np.swapaxes(R_WD, -1, -2)  # row vectors: (R v)^T = v^T R^T
+    u, w, n, t = world[..., 0, :], world[..., 1, :], world[..., 2, :], world[..., 3, :]
+    rho_norm = np.sqrt(dist_C**2 - radius**2)
+    lengths = radius * (np.pi - psi) + rho_norm
+    return CableGeometry(sigma, psi, lengths, varrho, u, w, n, t, varrho_u, rho_norm)
+
+
+def _check_regular(varrho_u, dist_C, radius) -> None:
+    if not ((varrho_u < SINGULAR_TOL) | (dist_C - radius < SINGULAR_TOL)).any():
+        return
+    on_axis = varrho_u < SINGULAR_TOL
+    inside = dist_C - radius < SINGULAR_TOL
+    if np.any(on_axis):
+        idx = np.argwhere(on_axis)
+        raise SingularPoseError(
+            f"anchor on the swivel axis (swivel angle undefined) at index {idx[0].tolist()}"
+        )
+    if np.any(inside):
+        idx = np.argwhere(inside)
+        raise SingularPoseError(
+            f"anchor inside the pulley circle (no tangent cable) at index {idx[0].tolist()}"
+        )
+
+
+def tangency_eq_2_18(varrho_u, varrho_k, radius):
+    """Tangency angle exactly as printed in Eq. (2.18), for tests (needs varrho_u > 0)."""
+    q = varrho_k / varrho_u
+    return 2.0 * np.arctan(q + np.sqrt(q**2 + 1.0 - 2.0 * radius / varrho_u))
+
+
+def kinematic_jacobians(g: CableGeometry, J_anchor) -> np.ndarray:
+    """Stacked Xi_sigma, Xi_psi, Xi_l: (..., n, 3, 6) from anchor Jacobians (..., n, 3, 6).
+
+    Row k of ``out[..., i, :, :]`` is cable i's row of Xi_sigma, Xi_psi, Xi_l for k = 0, 1, 2
+    (Eqs. 2.34, 2.41, 2.46 composed with ``a_dot = J_anchor v``; Eqs. 2.48-2.50).
+    """
+    rates = np.empty((*g.lengths.shape, 3, 3))
+    rates[..., 0, :] = g.w / g.varrho_u[..., None]
+    rates[..., 1, :] = g.n / g.rho_norm[..., None]
+    rates[..., 2, :] = g.t
+    return rates @ J_anchor
+
+
+def second_derivatives(g: CableGeometry, radius, a_dot, a_ddot):
+    """sigma_ddot, psi_ddot, l_ddot (..., n) from anchor velocity and acceleration.
+
+    Eqs. (2.61), (2.69), (2.78), with ``a_ddot`` the classical acceleration of Eq. (2.60)
+    (from Pinocchio), so ``w . a_ddot = varrho_u xi_sigma . v_dot + w . omega x (omega x a')``.
+    Returns also the first derivatives sigma_dot, psi_dot, l_dot.
+    """
+    dot = lambda x, y: np.einsum("...j,...j->...", x, y)  # noqa: E731
+    sigma_d = dot(g.w, a_dot) / g.varrho_u
+    psi_d = dot(g.n, a_dot) / g.rho_norm
+    l_d = dot(g.t, a_dot)
+    sigma_dd = (dot(g.w, a_ddot) - 2.0 * sigma_d * dot(g.u, a_dot)) / g.varrho_u
+    psi_dd = (
+        g.varrho_u * np.cos(g.tangency) * sigma_d**2
+        - radius * psi_d**2
+        - 2.0 * l_d * psi_d
+        + dot(g.n, a_ddot)
+    ) / g.rho_norm
+    l_dd = np.sin(g.tangency) * g.varrho_u * sigma_d**2 + g.rho_norm * psi_d**2 + dot(g.t, a_ddot)
+    return (sigma_d, psi_d, l_d), (sigma_dd, psi_dd, l_dd)

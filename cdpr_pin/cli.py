@@ -1,0 +1,45 @@
+"""Command-line interface ``cdpr``: one subcommand per module in :mod:`cdpr_pin.commands`.
+
+Every subcommand selects a robot the same way: ``--robot NAME`` (embedded, default
+``thesis``) or ``--urdf PATH --pulleys PATH``; ``--json`` prints machine-readable output.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from .exceptions import CdprError
+
+# Each module defines NAME, HELP, add_arguments(parser) and run(args) -> int.
+COMMANDS = ("ik",)
+
+
+def _modules():
+    return [importlib.import_module(f"cdpr_pin.commands.{name}") for name in COMMANDS]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cdpr", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for module in _modules():
+        p = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
+        module.add_arguments(p)
+        p.set_defaults(handler=module.run)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.handler(args) or 0)
+    except CdprError as exc:
+        print(f"cdpr {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # e.g. `cdpr ik | head`
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,66 @@
+"""Subcommands of the ``cdpr`` CLI and the options they share."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+
+from ..exceptions import ConfigurationError
+
+
+def add_robot_arguments(parser) -> None:
+    """``--robot NAME`` or ``--urdf PATH --pulleys PATH``, ``--orientation``, ``--json``."""
+    group = parser.add_argument_group("robot selection")
+    group.add_argument("--robot", default=None, help="embedded robot name (default: thesis)")
+    group.add_argument("--urdf", default=None, help="platform URDF (with --pulleys)")
+    group.add_argument("--pulleys", default=None, help="pulley YAML file")
+    group.add_argument(
+        "--orientation",
+        default=None,
+        help="orientation parametrization (rpy, tilt_torsion, tait_bryan, ...)",
+    )
+    parser.add_argument("--json", action="store_true", help="print JSON instead of text")
+
+
+def robot_from_args(args):
+    """The robot selected by :func:`add_robot_arguments`."""
+    from ..loader import embedded_robot, load_robot
+
+    if args.pulleys or args.urdf:
+        if args.robot:
+            raise ConfigurationError("give either --robot or --urdf/--pulleys, not both")
+        if not args.pulleys:
+            raise ConfigurationError("--urdf needs --pulleys")
+        return load_robot(args.urdf, args.pulleys, orientation=args.orientation)
+    return embedded_robot(args.robot or "thesis", orientation=args.orientation)
+
+
+def to_jsonable(value):
+    """numpy arrays and scalars to plain Python for json.dumps."""
+    if isinstance(value, dict):
+        return {k: to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
+def print_json(payload) -> None:
+    json.dump(to_jsonable(payload), sys.stdout, indent=2)
+    sys.stdout.write("\n")
+
+
+def progress(step: int, total: int, label: str = "", stream=sys.stderr) -> None:
+    """One-line progress indicator on stderr (only when it is a terminal or total > 1)."""
+    if total <= 1:
+        return
+    end = "\n" if step >= total else ""
+    stream.write(f"\r{label} {step}/{total} ({100.0 * step / total:5.1f} %)" + end)
+    stream.flush()

@@ -1,0 +1,52 @@
+"""Exception hierarchy of cdpr_pin: every error the package raises derives from CdprError."""
+
+from __future__ import annotations
+
+
+class CdprError(Exception):
+    """Root of all cdpr_pin errors."""
+
+
+class RobotDescriptionError(CdprError, ValueError):
+    """Malformed or inconsistent robot description (URDF, pulley YAML, Bologna JSON)."""
+
+
+class FrameNotFound(RobotDescriptionError):
+    """A frame named in the pulley description does not exist in the URDF model."""
+
+    def __init__(self, name: str, frames: list[str]):
+        self.name = name
+        self.frames = list(frames)
+        super().__init__(f"frame {name!r} not found in the model; available frames: {self.frames}")
+
+
+class ParametrizationError(CdprError, ValueError):
+    """Unknown orientation parametrization or bad angle input."""
+
+
+class SingularPoseError(CdprError):
+    """The pose is singular for the requested quantity (e.g. cable through the swivel axis)."""
+
+
+class SlackCableError(CdprError):
+    """A cable would need a non-positive tension (it is slack)."""
+
+    def __init__(self, message: str, tensions=None):
+        self.tensions = tensions
+        super().__init__(message)
+
+
+class ConvergenceError(CdprError):
+    """An iterative solver did not converge; `diagnostics` holds what it reached."""
+
+    def __init__(self, message: str, diagnostics=None):
+        self.diagnostics = diagnostics
+        super().__init__(message)
+
+
+class LogFormatError(CdprError, ValueError):
+    """A measurement log (CSV) is malformed: missing columns, NaN values, bad segments."""
+
+
+class ConfigurationError(CdprError, ValueError):
+    """Invalid user options (bad grid, unknown method, inconsistent sizes)."""
