@@ -8,20 +8,25 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import pkgutil
 import sys
 
 from .exceptions import CdprError
 
-# Each module defines NAME, HELP, add_arguments(parser) and run(args) -> int.
-COMMANDS = ("ik",)
-
 
 def _modules():
-    return [importlib.import_module(f"cdpr_pin.commands.{name}") for name in COMMANDS]
+    """Every module of :mod:`cdpr_pin.commands`; each defines NAME, HELP,
+    add_arguments(parser) and run(args) -> int."""
+    from . import commands
+
+    names = sorted(m.name for m in pkgutil.iter_modules(commands.__path__))
+    return [importlib.import_module(f"cdpr_pin.commands.{name}") for name in names]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="cdpr", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="cdpr", description="cdpr_pin: under-actuated cable-driven parallel robots"
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     for module in _modules():
         p = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)

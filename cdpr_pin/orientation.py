@@ -19,8 +19,6 @@ has its own H, identical to ``pinocchio.rpy.computeRpyJacobian(eps, pinocchio.WO
 from __future__ import annotations
 
 import math
-from math import cos as _cos
-from math import sin as _sin
 from abc import ABC, abstractmethod
 from functools import reduce
 from types import SimpleNamespace
@@ -55,10 +53,10 @@ def _assemble(lead, rows, shape: tuple) -> np.ndarray:
     """Nested lists of floats (lead None) or of arrays of shape lead -> array (*lead, *shape)."""
     if lead is None:
         return np.array(rows, dtype=float)
-    out = np.empty(lead + shape)
+    out = np.empty(shape + lead)  # entry-major: contiguous writes, then one transposed copy
     for idx in np.ndindex(*shape):
-        out[(Ellipsis, *idx)] = reduce(list.__getitem__, idx, rows)
-    return out
+        out[idx] = reduce(list.__getitem__, idx, rows)
+    return np.ascontiguousarray(out.reshape(math.prod(shape), -1).T).reshape(lead + shape)
 
 
 def skew(v) -> np.ndarray:
@@ -108,7 +106,8 @@ class Parametrization(ABC):
         if eps.ndim == 1:
             a, b, c = eps.tolist()
             c = c - a if self._shift else c
-            return None, (_cos(a), _cos(b), _cos(c)), (_sin(a), _sin(b), _sin(c))
+            cos, sin = math.cos, math.sin
+            return None, (cos(a), cos(b), cos(c)), (sin(a), sin(b), sin(c))
         t = np.array(np.moveaxis(eps, -1, 0), order="C")  # contiguous copy, angles first
         if self._shift:
             t[2] -= t[0]
@@ -225,8 +224,7 @@ class RPY(Parametrization):
 class TaitBryan(Parametrization):
     """Tait-Bryan R = Rx(e1) Ry(e2) Rz(e3); det H = cos(e2).
 
-    ``from_matrix``: e2 in [-pi/2, pi/2], e1, e3 in [-pi, pi]; e1 = 0 for cos(e2) < BRANCH_TOL.
-    """
+    from_matrix: e2 in [-pi/2, pi/2], e1, e3 in [-pi, pi]; e1 = 0 if cos(e2) < BRANCH_TOL."""
 
     name = "tait_bryan"
 
@@ -261,8 +259,7 @@ class TaitBryan(Parametrization):
 class EulerZYZ(Parametrization):
     """Proper Euler angles R = Rz(e1) Ry(e2) Rz(e3); det H = -sin(e2).
 
-    ``from_matrix``: e2 in [0, pi], e1, e3 in [-pi, pi]; e1 = 0 for sin(e2) < BRANCH_TOL.
-    """
+    from_matrix: e2 in [0, pi], e1, e3 in [-pi, pi]; e1 = 0 if sin(e2) < BRANCH_TOL."""
 
     name = "euler_zyz"
 
