@@ -71,18 +71,15 @@ def _geometry(p_WA, p_WD, R_WD, radius, check: bool) -> CableGeometry:
     dist_C = np.hypot(varrho_u - radius, vk)  # |A - C|, C the pulley centre
     if check:
         _check_regular(varrho_u, dist_C, radius)
-    c_s, s_s = vi / varrho_u, vj / varrho_u
+    c_s, s_s = (vi / varrho_u)[..., None], (vj / varrho_u)[..., None]
     psi = np.arctan2(vk, varrho_u - radius) + np.arccos(radius / dist_C)
-    c_p, s_p = np.cos(psi), np.sin(psi)
-    # u, w, n, t in pulley coordinates (Eqs. 2.3-2.6), rotated to world in one product
-    L = np.zeros((*psi.shape, 4, 3))
-    L[..., 0, 0], L[..., 0, 1] = c_s, s_s
-    L[..., 1, 0], L[..., 1, 1] = -s_s, c_s
-    L[..., 2, 0], L[..., 2, 1], L[..., 2, 2] = c_p * c_s, c_p * s_s, s_p
-    L[..., 3, 0], L[..., 3, 1], L[..., 3, 2] = s_p * c_s, s_p * s_s, -c_p
-    world = L @ np.swapaxes(R_WD, -1, -2)  # row vectors: (R v)^T = v^T R^T
-    u, w, n, t = world[..., 0, :], world[..., 1, :], world[..., 2, :], world[..., 3, :]
-    rho_norm = np.sqrt(dist_C**2 - radius**2)
+    c_p, s_p = np.cos(psi)[..., None], np.sin(psi)[..., None]
+    ex, ey, ez = R_WD[..., 0], R_WD[..., 1], R_WD[..., 2]
+    u = c_s * ex + s_s * ey  # Eq. (2.4)
+    w = c_s * ey - s_s * ex  # Eq. (2.3)
+    n = c_p * u + s_p * ez  # Eq. (2.5)
+    t = s_p * u - c_p * ez  # Eq. (2.6)
+    rho_norm = np.sqrt(dist_C * dist_C - radius * radius)
     lengths = radius * (np.pi - psi) + rho_norm
     return CableGeometry(sigma, psi, lengths, varrho, u, w, n, t, varrho_u, rho_norm)
 
