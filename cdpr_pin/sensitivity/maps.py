@@ -1,0 +1,204 @@
+"""Sensitivity and accuracy maps over a set of poses (thesis Sec. 4.2.2, Figs. 4.1-4.5).
+
+The poses are those of the static workspace (``cdpr_pin.statics.static_workspace``: the
+equilibrium roll and pitch of each point matter, as in the thesis) or any explicit (N, 6)
+array. Everything is vectorized over the poses: closed-form Jacobians
+(``robot.kinematics_batch``), batched 4x4 inverses and a batched ``norm_inf_2``.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import ConfigurationError
+from ..robot import as_pose
+from .bounds import accuracy
+from .kinematic_indices import INDEX_NAMES, UNITS, from_linearization
+from .linearization import check_measured, linearization_batch
+
+#: Poses per vectorized chunk (bounds the memory of the (chunk, 3, 2^3) norm products).
+CHUNK = 4096
+FIELDS = (*INDEX_NAMES, "position_error", "yaw_error", "condition")
+
+
+@dataclass(frozen=True)
+class SensitivityMap:
+    """Indices and accuracy bounds at M poses (arrays (M,), SI units, NaN where singular).
+
+    ``zeta`` are the poses (robot parametrization), ``zeta_rpy`` the same in RPY;
+    ``position_error``/``yaw_error`` are Eqs. 4.46-4.47 (4.61-4.62) for
+    ``measurement_bound`` and ``tilt_bound``.
+    """
+
+    measured: str
+    zeta: np.ndarray
+    zeta_rpy: np.ndarray
+    position: np.ndarray
+    yaw: np.ndarray
+    position_tilt: np.ndarray
+    yaw_tilt: np.ndarray
+    condition: np.ndarray
+    singular: np.ndarray
+    measurement_bound: float
+    tilt_bound: float
+    position_error: np.ndarray
+    yaw_error: np.ndarray
+    stable: np.ndarray | None = None
+    units: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.zeta)
+
+    @property
+    def points(self) -> np.ndarray:
+        """Positions p (M, 3) [m]."""
+        return self.zeta[:, :3]
+
+    def values(self, name: str) -> np.ndarray:
+        if name not in FIELDS:
+            raise ConfigurationError(f"unknown map field {name!r}; have {FIELDS}")
+        return getattr(self, name)
+
+    def ranges(self) -> dict[str, tuple[float, float]]:
+        """(min, max) of every index and bound over the regular points, SI units."""
+        ok = ~self.singular
+        if not np.any(ok):
+            return {name: (np.nan, np.nan) for name in FIELDS}
+        return {
+            name: (float(np.min(self.values(name)[ok])), float(np.max(self.values(name)[ok])))
+            for name in FIELDS
+        }
+
+    def with_bounds(self, measurement_bound, tilt_bound=0.0) -> SensitivityMap:
+        """The same map with accuracy bounds for other error bounds (Eqs. 4.46-4.47)."""
+        pos, yaw = _accuracy(self, measurement_bound, tilt_bound)
+        return _replace(self, measurement_bound, tilt_bound, pos, yaw)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        cols = {name: self.zeta[:, k] for k, name in enumerate(("x", "y", "z", "e1", "e2", "e3"))}
+        cols.update({f"rpy_{n}": self.zeta_rpy[:, k + 3] for k, n in enumerate("rpy")})
+        cols.update({name: self.values(name) for name in FIELDS})
+        cols["singular"] = self.singular.astype(int)
+        if self.stable is not None:
+            cols["stable"] = np.asarray(self.stable).astype(int)
+        return cols
+
+    def to_npz(self, path) -> Path:
+        path = Path(path)
+        np.savez(
+            path,
+            measured=self.measured,
+            measurement_bound=self.measurement_bound,
+            tilt_bound=self.tilt_bound,
+            zeta=self.zeta,
+            zeta_rpy=self.zeta_rpy,
+            **{name: self.values(name) for name in FIELDS},
+            singular=self.singular,
+        )
+        return path
+
+    def to_csv(self, path) -> Path:
+        """CSV, one row per pose, SI units (header names the units)."""
+        path = Path(path)
+        cols = self.columns()
+        units = {**UNITS[self.measured], "position_error": "m", "yaw_error": "rad"}
+        header = [f"{k} [{units[k]}]" if k in units else k for k in cols]
+        with path.open("w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(header)
+            writer.writerows(np.column_stack(list(cols.values())).tolist())
+        return path
+
+
+def _accuracy(smap, measurement_bound, tilt_bound):
+    return accuracy(smap, measurement_bound, tilt_bound)
+
+
+def _replace(smap, measurement_bound, tilt_bound, pos, yaw) -> SensitivityMap:
+    kwargs = {k: getattr(smap, k) for k in smap.__dataclass_fields__}
+    kwargs.update(
+        measurement_bound=float(measurement_bound),
+        tilt_bound=float(tilt_bound),
+        position_error=pos,
+        yaw_error=yaw,
+    )
+    return SensitivityMap(**kwargs)
+
+
+def _poses(workspace_or_poses, require_stable: bool):
+    """Poses (M, 6) and stability flags from a static workspace or an explicit array."""
+    if hasattr(workspace_or_poses, "zeta"):
+        ws = workspace_or_poses
+        zeta = np.asarray(ws.zeta, dtype=float).reshape(-1, 6)
+        keep = np.asarray(getattr(ws, "feasible", np.ones(len(zeta), bool)), bool).reshape(-1)
+        stable = getattr(ws, "stable", None)
+        if stable is not None:
+            stable = np.asarray(stable, bool).reshape(-1)
+            if require_stable:
+                keep = keep & stable
+            stable = stable[keep]
+        return as_pose(zeta[keep], "workspace.zeta"), stable
+    if require_stable:
+        raise ConfigurationError("require_stable needs a static workspace (with .stable)")
+    return as_pose(workspace_or_poses, "poses").reshape(-1, 6), None
+
+
+def sensitivity_map(
+    robot,
+    workspace_or_poses,
+    measured: str = "lengths",
+    measurement_bound=0.0,
+    tilt_bound=0.0,
+    require_stable: bool = False,
+    progress=None,
+) -> SensitivityMap:
+    """Every index and accuracy bound at every feasible pose, vectorized.
+
+    Parameters
+    ----------
+    robot : Robot
+        A 4-cable robot.
+    workspace_or_poses : static workspace or array_like (N, 6)
+        A result of ``cdpr_pin.statics.static_workspace`` (its ``.feasible`` poses are used,
+        ``.stable`` is kept) or explicit poses in the robot's parametrization.
+    measured : {"lengths", "swivel"}
+    measurement_bound, tilt_bound : float
+        Error bounds for the accuracy columns (Eqs. 4.46-4.47 / 4.61-4.62) [m or rad], [rad].
+    require_stable : bool
+        Keep only the stable equilibria of the workspace.
+    progress : callable(step, total) or None
+        Called after each chunk of :data:`CHUNK` poses.
+    """
+    check_measured(measured)
+    zeta, stable = _poses(workspace_or_poses, require_stable)
+    if len(zeta) == 0:
+        raise ConfigurationError("no pose to map (the workspace has no feasible point)")
+    parts = []
+    total = len(zeta)
+    for start in range(0, total, CHUNK):
+        parts.append(
+            from_linearization(linearization_batch(robot, zeta[start : start + CHUNK], measured))
+        )
+        if progress is not None:
+            progress(min(start + CHUNK, total), total)
+    cat = {name: np.concatenate([getattr(p, name) for p in parts]) for name in INDEX_NAMES}
+    lin = [p.linearization for p in parts]
+    smap = SensitivityMap(
+        measured=measured,
+        zeta=zeta,
+        zeta_rpy=np.concatenate([x.zeta_rpy for x in lin]),
+        condition=np.concatenate([x.condition for x in lin]),
+        singular=np.concatenate([x.singular for x in lin]),
+        measurement_bound=0.0,
+        tilt_bound=0.0,
+        position_error=np.zeros(total),
+        yaw_error=np.zeros(total),
+        stable=stable,
+        units=dict(UNITS[measured]),
+        **cat,
+    )
+    return smap.with_bounds(measurement_bound, tilt_bound)
