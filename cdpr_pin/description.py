@@ -30,6 +30,24 @@ TOP_KEYS = {
 CABLE_KEYS = {"name", "anchor_frame", "anchor", "pulley_point", "axes", "rotation", "radius"}
 ANCHOR_KEYS = {"parent_frame", "position"}
 DEFAULT_AXES_TOLERANCE = 0.01
+ERD_SCHEME = "example-robot-data://"  # `urdf:` prefix for files of example-robot-data
+
+
+def example_robot_data_dir() -> Path:
+    """The ``robots`` folder of the installed ``example-robot-data`` (URDF files only)."""
+    import sys
+
+    for entry in sys.path:
+        hit = Path(entry) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+        if hit.is_dir():
+            return hit
+    raise RobotDescriptionError("example-robot-data not found: pip install example-robot-data")
+
+
+def _resolve_urdf(urdf: str, base_dir: Path | None) -> Path:
+    if urdf.startswith(ERD_SCHEME):
+        return example_robot_data_dir() / urdf[len(ERD_SCHEME) :]
+    return Path(urdf) if base_dir is None else base_dir / urdf
 
 
 @dataclass(frozen=True)
@@ -202,7 +220,7 @@ def parse_robot_spec(data: dict, base_dir: Path | None = None) -> RobotSpec:
     pulleys = parse_pulleys(data["cables"], tolerance)
     urdf = data.get("urdf")
     if urdf is not None:
-        urdf = Path(urdf) if base_dir is None else (base_dir / urdf)
+        urdf = _resolve_urdf(str(urdf), base_dir)
     spec = dict(name=str(data.get("name", "robot")), pulleys=pulleys, urdf=urdf)
     if "orientation" in data:
         spec["orientation"] = str(data["orientation"])

@@ -14,6 +14,7 @@ from .robot import Robot
 EMBEDDED = {
     "thesis": "thesis/pulleys.yaml",  # Tables 3.1-3.2 of the thesis, r_i = 0
     "offset": "offset/pulleys.yaml",  # pulley radii > 0, anchors off the COG
+    "solo12": "solo12/pulleys.yaml",  # example-robot-data quadruped, legs locked
 }
 
 
@@ -26,17 +27,6 @@ def data_dir() -> Path:
     if source.is_dir():
         return source
     raise RobotDescriptionError("embedded robot files not found (broken installation?)")
-
-
-def example_robot_data_dir() -> Path:
-    """The ``robots`` folder of the installed ``example-robot-data`` (URDF files only)."""
-    import sys
-
-    for entry in sys.path:
-        hit = Path(entry) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
-        if hit.is_dir():
-            return hit
-    raise RobotDescriptionError("example-robot-data not found: pip install example-robot-data")
 
 
 def embedded_names() -> tuple[str, ...]:

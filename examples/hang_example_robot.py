@@ -1,8 +1,12 @@
-"""Hang a robot from example-robot-data (Solo-12) from four cables.
+"""
+Hang a Solo-12 quadruped from four cables
+=========================================
 
-The quadruped's URDF is the platform: its leg joints are locked at a folded configuration
-(``locked_joints`` in ``solo12_pulleys.yaml``), so mass, centre of gravity and inertia come
-from the URDF. Anchors are defined as points in ``base_link``. The script prints the
+The quadruped's URDF (from ``example-robot-data``) is the platform: its leg joints are
+locked at a folded configuration (``locked_joints`` in the embedded
+``urdf/solo12/pulleys.yaml``, whose ``urdf:`` key reads
+``example-robot-data://solo_description/robots/solo12.urdf``), so mass, centre of gravity
+and inertia come from the URDF. Anchors are points in ``base_link``. The script prints the
 lumped mass properties, then the cable lengths, swivel and tangency angles at the home
 pose and, if the statics module is available, the static equilibrium and its natural
 frequencies.
@@ -10,19 +14,13 @@ frequencies.
 Run: ``python examples/hang_example_robot.py``
 """
 
-from pathlib import Path
-
 import numpy as np
 
 import cdpr_pin
-from cdpr_pin.loader import example_robot_data_dir
-
-HERE = Path(__file__).resolve().parent
 
 
 def main():
-    urdf = example_robot_data_dir() / "solo_description" / "robots" / "solo12.urdf"
-    robot = cdpr_pin.load_robot(urdf, HERE / "solo12_pulleys.yaml")
+    robot = cdpr_pin.embedded_robot("solo12")
     plat = robot.platform
     print(robot)
     print(f"mass {plat.mass:.3f} kg, COG in P {np.round(plat.p_PG * 1e3, 1)} mm")

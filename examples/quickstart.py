@@ -1,4 +1,6 @@
-"""Quick start: the thesis robot, its cable variables and Jacobians at a pose.
+"""
+Quick start: cable variables and Jacobians
+==========================================
 
 Loads the embedded 4-cable robot of the thesis (Tables 3.1, 3.2), evaluates the inverse
 kinematics (lengths, Eq. 2.23; swivel angles, Eq. 2.10; tangency angles, Eq. 2.18) and the

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 import cdpr_pin
+from cdpr_pin.description import example_robot_data_dir
 from cdpr_pin.exceptions import CdprError, FrameNotFound, RobotDescriptionError
-from cdpr_pin.loader import data_dir, embedded_paths, example_robot_data_dir
+from cdpr_pin.loader import data_dir, embedded_paths
 
 THESIS_URDF, THESIS_YAML = embedded_paths("thesis")
 
@@ -161,3 +162,16 @@ def test_example_robot_data_platform_with_locked_joints(tmp_path):
     np.testing.assert_allclose(robot.p_PA[1], [0.2, -0.1, 0.05], atol=1e-12)
     ik = robot.inverse_kinematics([0, 0, -1.0, 0, 0, 0])
     assert np.all(ik.lengths > 0)
+
+
+def test_embedded_solo12_from_example_robot_data():
+    robot = cdpr_pin.embedded_robot("solo12")
+    assert robot.n_cables == 4 and robot.platform.model.nv == 6
+    urdf = example_robot_data_dir() / "solo_description" / "robots" / "solo12.urdf"
+    assert robot.platform.mass == pytest.approx(_urdf_mass(urdf), rel=1e-9)
+
+
+def _urdf_mass(path):
+    import re
+
+    return sum(float(m) for m in re.findall(r'<mass value="([0-9.eE+-]+)"', path.read_text()))

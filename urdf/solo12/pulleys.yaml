@@ -1,7 +1,8 @@
 # Solo-12 quadruped (example-robot-data) hung from 4 cables by its base, legs locked
 # folded. The platform frame P is the URDF root link `base_link`; mass, COG and inertia
 # come from the URDF (all links lumped onto the base by locking the joints).
-name: solo12_hung
+name: solo12
+urdf: example-robot-data://solo_description/robots/solo12.urdf
 orientation: rpy
 controlled: [x, y, z, yaw]
 home_pose: [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]
