@@ -135,7 +135,8 @@ class Platform:
 
     def anchor_positions(self) -> np.ndarray:
         """Anchor points ``p_WA`` (n, 3) from the last :meth:`update`."""
-        return np.array([self.data.oMf[i].translation for i in self.anchor_ids])
+        oMf = self.data.oMf
+        return np.array([oMf[i].translation for i in self.anchor_ids])
 
     def anchor_jacobians(self, R_WP: np.ndarray) -> np.ndarray:
         """Anchor-point Jacobians (n, 3, 6) w.r.t. ``v = [p_dot; omega_W]`` (Eq. 2.29).

@@ -16,13 +16,16 @@ from .description import PulleySpec
 from .exceptions import ConfigurationError
 from .platform import Platform
 
+_EYE6 = np.eye(6)
+
 
 def as_pose(zeta, name: str = "zeta") -> np.ndarray:
-    """Validate a pose (6,) (or a batch (..., 6) with ``batch``)."""
+    """Validate a pose (6,) or a batch of poses (..., 6): shape and finite values."""
     arr = np.asarray(zeta, dtype=float)
     if arr.shape[-1:] != (6,):
         raise ConfigurationError(f"{name}: expected shape (..., 6), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    total = float(arr.sum())  # NaN or inf anywhere makes the sum non-finite
+    if total - total != 0.0:
         raise ConfigurationError(f"{name}: contains NaN or inf: {arr}")
     return arr
 
@@ -123,7 +126,7 @@ class Robot:
 
     def D(self, zeta) -> np.ndarray:
         """D(eps) = blockdiag(I, H(eps)) (6, 6), ``v = D zeta_dot`` (Eq. 2.27)."""
-        D = np.eye(6)
+        D = _EYE6.copy()
         D[3:, 3:] = self.orientation.H(np.asarray(zeta)[3:])
         return D
 
