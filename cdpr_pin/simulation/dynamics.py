@@ -1,0 +1,224 @@
+"""Locked-winch dynamics: the platform as a rigid body with n holonomic cable constraints.
+
+State: Pinocchio free-flyer configuration ``q`` (7,) and body twist ``v_b`` (6,) (linear and
+angular velocity in platform axes, Pinocchio's generalized velocity). With locked winches the
+lengths are constant, ``l_i(q) = L_i``, and the equations of motion are the KKT system
+
+.. math::
+
+    M \\dot v_b + h(q, v_b) = f - J^T \\tau, \\qquad J \\dot v_b = -\\gamma,
+
+with ``M`` (``crba``) and ``h`` (``nonLinearEffects``) from Pinocchio (via
+:class:`~cdpr_pin.platform.Platform`), ``J`` (n, 6) the length Jacobian w.r.t. the body twist
+and ``gamma = J_dot v_b`` the drift. The cable force on the platform is ``-tau_i t_i``
+(NOTES.md), whose generalized force is ``-J^T tau``: the multipliers are the tensions.
+
+Body-frame Jacobian: ``l_dot = t . a_dot`` (Eq. 2.46) and ``a_dot = R (v + omega x a'_P)``
+give ``J_i = [t_P, a'_P x t_P]`` with ``t_P = R^T t``. Drift (Eq. 2.78 with Eq. 2.60):
+``l_ddot = t . a_ddot + sin(psi) varrho_u sigma_dot^2 + |rho| psi_dot^2`` where the
+classical anchor acceleration is ``a_ddot = R (v_dot + omega x a'_P_dot ...)``, i.e.
+``gamma_i = t_P . (omega x v + omega x (omega x a'_P)) + sin(psi) varrho_u sigma_dot^2 +
+|rho| psi_dot^2`` (the terms of Eq. 2.78 without ``v_dot``; the thesis writes them as
+``v^T xi'_l v``, Eq. 2.81, with the erratum on ``A_t``).
+
+The mass matrix of one rigid body in body-twist coordinates does not depend on ``q``; it is
+taken from Pinocchio once (and tested to be constant).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import lapack
+
+from ..exceptions import ConfigurationError, SingularPoseError
+from ..orientation import skew
+
+
+def quaternion_matrix(q) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) from free-flyer configurations (..., 7) (xyzw)."""
+    x, y, z, w = (q[..., k] for k in range(3, 7))
+    s = 2.0 / (x * x + y * y + z * z + w * w)
+    R = np.empty((*np.shape(x), 3, 3))
+    R[..., 0, 0] = 1 - s * (y * y + z * z)
+    R[..., 0, 1] = s * (x * y - z * w)
+    R[..., 0, 2] = s * (x * z + y * w)
+    R[..., 1, 0] = s * (x * y + z * w)
+    R[..., 1, 1] = 1 - s * (x * x + z * z)
+    R[..., 1, 2] = s * (y * z - x * w)
+    R[..., 2, 0] = s * (x * z - y * w)
+    R[..., 2, 1] = s * (y * z + x * w)
+    R[..., 2, 2] = 1 - s * (x * x + y * y)
+    return R
+
+
+@dataclass(frozen=True)
+class CableState:
+    """Cable quantities at one state: lengths (n,), body Jacobian (n, 6), drift (n,)."""
+
+    lengths: np.ndarray
+    J: np.ndarray
+    drift: np.ndarray | None
+
+
+class LockedCableDynamics:
+    """KKT dynamics of the platform with locked cable lengths ``L`` (n,) [m].
+
+    Parameters
+    ----------
+    robot : the :class:`~cdpr_pin.robot.Robot`.
+    locked_lengths : (n,) cable lengths held by the locked winches [m].
+    damping : viscous damping on the body twist, scalar or (6,) [N s/m, N m s/rad]
+        (generalized force ``-damping * v_b``); 0 conserves energy.
+    """
+
+    def __init__(self, robot, locked_lengths, damping=0.0):
+        self.robot = robot
+        self.platform = robot.platform
+        L = np.asarray(locked_lengths, dtype=float)
+        if L.shape != (robot.n_cables,) or not np.all(np.isfinite(L)) or np.any(L <= 0):
+            raise ConfigurationError(
+                f"locked_lengths: need {robot.n_cables} positive lengths, got {locked_lengths}"
+            )
+        self.locked_lengths = L
+        damping = np.broadcast_to(np.asarray(damping, dtype=float), (6,)).copy()
+        if np.any(damping < 0) or not np.all(np.isfinite(damping)):
+            raise ConfigurationError(f"damping must be finite and >= 0, got {damping}")
+        self.damping = damping
+        self._damped = bool(np.any(damping > 0))
+        q0 = robot.configuration(robot.home_pose)
+        self.M = self.platform.mass_matrix(q0)
+        self.M_inv = np.linalg.inv(self.M)
+        pul = robot.pulleys
+        n = robot.n_cables
+        self._p_PA = robot.p_PA
+        self._p_PA_col = robot.p_PA[:, :, None]
+        self._p_WD = pul.p_WD
+        self._R_WD_T = np.ascontiguousarray(np.swapaxes(pul.R_WD, 1, 2))
+        R_WD_T_flat = self._R_WD_T.reshape(3 * n, 3)
+        d_local = np.einsum("nij,nj->ni", self._R_WD_T, pul.p_WD)
+        self._R_WD_T_flat, self._d_local = R_WD_T_flat, d_local
+        S = skew(robot.p_PA)  # (n, 3, 3)
+        eye = np.broadcast_to(np.eye(3), (n, 3, 3))
+        self._E = np.concatenate([eye, S], axis=1)  # (n, 6, 3): t_P -> [t_P, a'_P x t_P]
+        self._F = np.concatenate([eye, -S], axis=2)  # (n, 3, 6): v_b -> v + omega x a'_P
+        self._radius = pul.radius
+        self._has_radius = bool(np.any(pul.radius > 0))
+
+    # -- cable constraints -------------------------------------------------------------
+    def cables(self, q, v_b=None) -> CableState:
+        """Lengths, body-twist Jacobian and (if ``v_b`` is given) drift ``J_dot v_b``.
+
+        Written for speed (a few small matrix products per call, no trigonometry):
+        ``G_i = R_WD_i^T R`` maps platform axes to pulley axes; ``t, n, w`` are handled in
+        pulley axes (Eqs. 2.3-2.6) and ``a_ddot`` minus its ``v_dot`` part is
+        ``omega x a_dot`` in platform axes. With all radii zero the pulley axes drop out.
+        """
+        R = pin.XYZQUATToSE3(q).rotation
+        if not self._has_radius:
+            return self._straight_cables(q[:3], R, v_b)
+        G = self._R_WD_T @ R  # (n, 3, 3)
+        local = (G @ self._p_PA_col)[:, :, 0] + self._local_offset(q)
+        vi, vj, vk = local[:, 0], local[:, 1], local[:, 2]
+        varrho_u = np.hypot(vi, vj)
+        c_s, s_s = vi / varrho_u, vj / varrho_u
+        r = self._radius
+        u_r = varrho_u - r
+        dist2 = u_r * u_r + vk * vk
+        rho = np.sqrt(dist2 - r * r)
+        c_p = (u_r * r - vk * rho) / dist2  # cos(psi), psi of Eq. (2.18)
+        s_p = (vk * r + u_r * rho) / dist2
+        lengths = r * (np.pi - np.arctan2(s_p, c_p)) + rho  # Eq. (2.23)
+        t_loc = np.stack([s_p * c_s, s_p * s_s, -c_p], axis=1)[:, :, None]
+        J = (self._E @ (np.swapaxes(G, 1, 2) @ t_loc))[:, :, 0]  # [t_P, a'_P x t_P]
+        if v_b is None:
+            return CableState(lengths, J, None)
+        a_dot_P = self._F @ v_b  # (n, 3) v + omega x a'_P
+        ad = (G @ a_dot_P[:, :, None])[:, :, 0]  # a_dot in pulley axes
+        wx, wy, wz = v_b[3:]
+        a_ddot_P = a_dot_P @ np.array([[0.0, wz, -wy], [-wz, 0.0, wx], [wy, -wx, 0.0]])
+        t_dot_add = (J[:, :3] * a_ddot_P).sum(axis=1)  # t . (omega x a_dot), platform axes
+        radial_d = c_s * ad[:, 0] + s_s * ad[:, 1]
+        sigma_d = (c_s * ad[:, 1] - s_s * ad[:, 0]) / varrho_u  # w . a_dot / varrho_u
+        psi_d = (c_p * radial_d + s_p * ad[:, 2]) / rho  # n . a_dot / |rho|
+        drift = t_dot_add + s_p * varrho_u * sigma_d**2 + rho * psi_d**2  # Eq. (2.78)
+        return CableState(lengths, J, drift)
+
+    def _straight_cables(self, p, R, v_b) -> CableState:
+        """All radii zero: ``t = (a - d) / l``, ``l_ddot = t . a_ddot + |a_dot x t|^2 / l``."""
+        varrho_P = self._p_PA + (p - self._p_WD) @ R  # R^T (a - d), platform axes
+        lengths = np.sqrt((varrho_P * varrho_P).sum(axis=1))
+        t_P = varrho_P / lengths[:, None]
+        J = (self._E @ t_P[:, :, None])[:, :, 0]
+        if v_b is None:
+            return CableState(lengths, J, None)
+        a_dot_P = self._F @ v_b
+        wx, wy, wz = v_b[3:]
+        a_ddot_P = a_dot_P @ np.array([[0.0, wz, -wy], [-wz, 0.0, wx], [wy, -wx, 0.0]])
+        l_dot = (t_P * a_dot_P).sum(axis=1)
+        normal2 = (a_dot_P * a_dot_P).sum(axis=1) - l_dot * l_dot
+        drift = (t_P * a_ddot_P).sum(axis=1) + normal2 / lengths
+        return CableState(lengths, J, drift)
+
+    def _local_offset(self, q):
+        """``R_WD^T (p - d)`` (n, 3): pulley-axes position of P relative to D."""
+        return (self._R_WD_T_flat @ q[:3]).reshape(-1, 3) - self._d_local
+
+    # -- KKT solve ---------------------------------------------------------------------
+    def accelerations(self, q, v_b, baumgarte=None):
+        """Body acceleration ``v_b_dot`` (6,), tensions ``tau`` (n,) [N] and the cable state.
+
+        ``baumgarte = (alpha, beta)`` [1/s] adds ``2 alpha l_dot + beta^2 (l - L)`` to the
+        constraint acceleration (None by default: the integrator projects instead).
+        """
+        cs = self.cables(q, v_b)
+        f = -self.platform.nonlinear_effects(q, v_b)
+        if self._damped:
+            f -= self.damping * v_b
+        MiJt = self.M_inv @ cs.J.T  # (6, n)
+        A = cs.J @ MiJt
+        gamma = cs.drift
+        if baumgarte is not None:
+            alpha, beta = baumgarte
+            error = cs.lengths - self.locked_lengths
+            gamma = gamma + 2.0 * alpha * (cs.J @ v_b) + beta**2 * error
+        a_free = self.M_inv @ f
+        _, tau, info = lapack.dposv(A, cs.J @ a_free + gamma)
+        if info != 0:
+            raise SingularPoseError(
+                f"cable constraint Jacobian is rank deficient (LAPACK dposv info {info})"
+            )
+        return a_free - MiJt @ tau, tau, cs
+
+    def project(self, q, v_b, tol=1e-12, max_iter=5):
+        """Mass-weighted projection of (q, v_b) onto ``l(q) = L`` and ``J v_b = 0``.
+
+        Gauss-Newton steps ``dq = -M^-1 J^T (J M^-1 J^T)^-1 (l - L)`` on SE(3)
+        (``pinocchio.integrate``); returns (q, v_b, residual [m]).
+        """
+        model = self.platform.model
+        for _ in range(max_iter):
+            cs = self.cables(q)
+            res = cs.lengths - self.locked_lengths
+            MiJt = self.M_inv @ cs.J.T
+            if np.abs(res).max() <= tol:
+                break
+            q = pin.integrate(model, q, -MiJt @ np.linalg.solve(cs.J @ MiJt, res))
+        else:
+            cs = self.cables(q)
+            MiJt = self.M_inv @ cs.J.T
+            res = cs.lengths - self.locked_lengths
+        v_b = v_b - MiJt @ np.linalg.solve(cs.J @ MiJt, cs.J @ v_b)
+        return q, v_b, float(np.abs(res).max())
+
+    # -- energy ------------------------------------------------------------------------
+    def energy(self, q, v_b) -> np.ndarray:
+        """Kinetic + gravitational energy [J] of states (..., 7), (..., 6) (vectorized)."""
+        q, v_b = np.asarray(q), np.asarray(v_b)
+        kinetic = 0.5 * np.einsum("...i,ij,...j->...", v_b, self.M, v_b)
+        R = quaternion_matrix(q)
+        p_WG = q[..., :3] + np.einsum("...ij,j->...i", R, self.platform.p_PG)
+        potential = -self.platform.mass * (p_WG @ self.platform.gravity)
+        return kinetic + potential

@@ -1,0 +1,188 @@
+"""Free-motion integration on SE(3): Runge-Kutta-Munthe-Kaas of order 4 with projection.
+
+Each step integrates the body twist in the Lie algebra about the current configuration,
+``q(t) = q_n * exp(xi(t))`` (``pinocchio.integrate``), with
+``xi_dot = dexp^-1(v_b) = v_b + [xi, v_b]/2 + [xi, [xi, v_b]]/12`` (the truncation keeps
+order 4). When the cable lengths drift from their locked values by more than ``tol_length``
+(or the length rates from zero by ``tol_rate``), the state is projected back onto the
+constraint manifold (mass-weighted, :meth:`LockedCableDynamics.project`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import ConfigurationError, SlackCableError
+from .dynamics import LockedCableDynamics, quaternion_matrix
+
+
+def _ad(x, y):
+    """Lie bracket of se(3) body twists ``[x, y]`` (linear first), as a list of floats."""
+    vx, vy, vz, wx, wy, wz = x
+    ux, uy, uz, ox, oy, oz = y
+    return [
+        wy * uz - wz * uy + vy * oz - vz * oy,
+        wz * ux - wx * uz + vz * ox - vx * oz,
+        wx * uy - wy * ux + vx * oy - vy * ox,
+        wy * oz - wz * oy,
+        wz * ox - wx * oz,
+        wx * oy - wy * ox,
+    ]
+
+
+def _dexp_inv(xi, v):
+    """``dexp^-1_{-xi}(v) = v + [xi, v]/2 + [xi, [xi, v]]/12`` (order-4 truncation)."""
+    x = xi.tolist()
+    ad1 = _ad(x, v.tolist())
+    ad2 = _ad(x, ad1)
+    return v + np.array([0.5 * a + b / 12.0 for a, b in zip(ad1, ad2)])
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Sampled free motion; every array has one row per time step (N rows).
+
+    ``zeta`` poses in the robot's parametrization, ``zeta_dot``, world ``twist``
+    ``[p_dot; omega]``, ``tensions`` [N] (the KKT multipliers), ``lengths`` [m],
+    ``energy`` [J]; ``q``/``v_body`` the Pinocchio state. ``slack`` is None, or
+    ``(time [s], cable index)`` if the motion stopped because a cable went slack.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v_body: np.ndarray
+    zeta: np.ndarray
+    zeta_dot: np.ndarray
+    twist: np.ndarray
+    tensions: np.ndarray
+    lengths: np.ndarray
+    energy: np.ndarray
+    locked_lengths: np.ndarray
+    slack: tuple[float, int] | None = None
+    projections: int = 0
+
+    @property
+    def completed(self) -> bool:
+        return self.slack is None
+
+
+def _rk4_step(dyn, q, v, a1, dt, model):
+    dxi1 = v
+    v2 = v + 0.5 * dt * a1
+    xi2 = 0.5 * dt * dxi1
+    a2 = dyn.accelerations(pin.integrate(model, q, xi2), v2)[0]
+    dxi2 = _dexp_inv(xi2, v2)
+    v3 = v + 0.5 * dt * a2
+    xi3 = 0.5 * dt * dxi2
+    a3 = dyn.accelerations(pin.integrate(model, q, xi3), v3)[0]
+    dxi3 = _dexp_inv(xi3, v3)
+    v4 = v + dt * a3
+    xi4 = dt * dxi3
+    a4 = dyn.accelerations(pin.integrate(model, q, xi4), v4)[0]
+    dxi4 = _dexp_inv(xi4, v4)
+    xi = dt / 6.0 * (dxi1 + 2.0 * dxi2 + 2.0 * dxi3 + dxi4)
+    return pin.integrate(model, q, xi), v + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+
+
+def simulate(
+    robot,
+    q0,
+    v_body0,
+    locked_lengths,
+    duration,
+    dt=1e-3,
+    damping=0.0,
+    min_tension=0.0,
+    on_slack="raise",
+    tol_length=1e-11,
+    tol_rate=1e-10,
+    progress=None,
+):
+    """Integrate the locked-winch free motion from (q0, v_body0) for ``duration`` [s].
+
+    Parameters
+    ----------
+    q0, v_body0 : Pinocchio configuration (7,) and body twist (6,); they must satisfy the
+        constraints (see :func:`~cdpr_pin.simulation.excitation.initial_state`).
+    locked_lengths : (n,) [m]; dt : step [s]; damping : see :class:`LockedCableDynamics`.
+    min_tension : a tension below this [N] means a slack cable: ``on_slack="raise"``
+        raises :class:`SlackCableError`, ``"stop"`` returns the motion so far with
+        ``trajectory.slack = (t, cable)``.
+    progress : optional callable ``progress(step, total)``.
+    """
+    if on_slack not in ("raise", "stop"):
+        raise ConfigurationError(f"on_slack must be 'raise' or 'stop', got {on_slack!r}")
+    if not (dt > 0 and duration >= 0 and np.isfinite(duration)):
+        raise ConfigurationError(f"need dt > 0 and duration >= 0, got dt={dt}, {duration}")
+    dyn = LockedCableDynamics(robot, locked_lengths, damping)
+    model = robot.platform.model
+    n_steps = round(duration / dt)
+    q = np.array(q0, dtype=float)
+    v = np.array(v_body0, dtype=float)
+    q, v, res = dyn.project(q, v, tol=tol_length)
+    if res > 1e-6:
+        raise ConfigurationError(
+            f"initial state is {res:.3g} m off the locked lengths: start on the manifold"
+        )
+    Q = np.empty((n_steps + 1, 7))
+    V = np.empty((n_steps + 1, 6))
+    tau = np.empty((n_steps + 1, robot.n_cables))
+    lengths = np.empty((n_steps + 1, robot.n_cables))
+    slack, projections, last = None, 0, n_steps
+    for k in range(n_steps + 1):
+        a1, tau_k, cs = dyn.accelerations(q, v)
+        if (
+            np.abs(cs.lengths - dyn.locked_lengths).max() > tol_length
+            or np.abs(cs.J @ v).max() > tol_rate
+        ):
+            q, v, _ = dyn.project(q, v, tol=tol_length)
+            a1, tau_k, cs = dyn.accelerations(q, v)
+            projections += 1
+        Q[k], V[k], tau[k], lengths[k] = q, v, tau_k, cs.lengths
+        if tau_k.min() < min_tension:
+            slack, last = (k * dt, int(np.argmin(tau_k))), k
+            break
+        if k == n_steps:
+            break
+        q, v = _rk4_step(dyn, q, v, a1, dt, model)
+        if progress is not None and k % 1000 == 0:
+            progress(k, n_steps)
+    if progress is not None:
+        progress(n_steps, n_steps)
+    sl = slice(0, last + 1)
+    traj = _trajectory(robot, dyn, dt, Q[sl], V[sl], tau[sl], lengths[sl], slack, projections)
+    if slack is not None and on_slack == "raise":
+        t_s, i = slack
+        raise SlackCableError(
+            f"cable {i + 1} went slack at t = {t_s:.4f} s (tension {tau[last, i]:.4g} N "
+            f"< {min_tension:g} N); excitation too strong?",
+            tensions=tau[last].copy(),
+        )
+    return traj
+
+
+def _trajectory(robot, dyn, dt, Q, V, tau, lengths, slack, projections) -> Trajectory:
+    R = quaternion_matrix(Q)
+    twist = np.concatenate(
+        [np.einsum("Nij,Nj->Ni", R, V[:, :3]), np.einsum("Nij,Nj->Ni", R, V[:, 3:])], axis=1
+    )
+    eps = robot.orientation.from_matrix(R)
+    H = robot.orientation.H(eps)
+    eps_dot = np.linalg.solve(H, twist[:, 3:, None])[..., 0]
+    return Trajectory(
+        t=dt * np.arange(len(Q)),
+        q=Q,
+        v_body=V,
+        zeta=np.concatenate([Q[:, :3], eps], axis=1),
+        zeta_dot=np.concatenate([twist[:, :3], eps_dot], axis=1),
+        twist=twist,
+        tensions=tau,
+        lengths=lengths,
+        energy=dyn.energy(Q, V),
+        locked_lengths=dyn.locked_lengths.copy(),
+        slack=slack,
+        projections=projections,
+    )
