@@ -1,0 +1,26 @@
+"""Statics of under-actuated cable robots: geometrico-static problems, stability, natural
+frequencies and the static workspace (see docs/statics.md)."""
+
+from .direct import direct_geometrico_static
+from .equilibrium import DEFAULT_TENSION_LIMITS, Equilibrium, resolve_tension_limits
+from .inverse import inverse_geometrico_static
+from .stability import is_stable, reduced_stiffness
+from .vibrations import natural_frequencies, normal_modes, reduced_mass_matrix
+from .workspace import Workspace, default_box, static_workspace, workspace_grid
+
+__all__ = [
+    "DEFAULT_TENSION_LIMITS",
+    "Equilibrium",
+    "Workspace",
+    "default_box",
+    "direct_geometrico_static",
+    "inverse_geometrico_static",
+    "is_stable",
+    "natural_frequencies",
+    "normal_modes",
+    "reduced_mass_matrix",
+    "reduced_stiffness",
+    "resolve_tension_limits",
+    "static_workspace",
+    "workspace_grid",
+]

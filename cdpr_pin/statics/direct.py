@@ -1,0 +1,116 @@
+"""Direct geometrico-static problem: cable lengths -> equilibrium pose and tensions.
+
+Unknowns ``[zeta (6), tau (n)]``; equations: the six equilibrium equations ``W = 0`` and
+the n length constraints ``l_i(zeta) = L_i`` (Eq. 2.23), the latter scaled by ``m |g|``
+per metre so that one tolerance [N] applies. Analytic Jacobian
+``[[dW/dzeta, -Xi_l^T], [m|g| J_l, 0]]`` (J_l of Eq. 2.53).
+
+Default guess: the free coordinates of the home pose, the controlled ones from the length
+constraints alone (Newton on ``l(zeta_c, zeta_f) = L``), least-squares tensions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import ConfigurationError
+from ..robot import as_pose
+from . import equilibrium, newton, wrench
+from .equilibrium import Equilibrium
+
+
+def _length_scale(robot) -> float:
+    return max(1.0, robot.platform.mass * float(np.linalg.norm(robot.platform.gravity)))
+
+
+def validate_lengths(robot, lengths) -> np.ndarray:
+    arr = np.asarray(lengths, dtype=float).reshape(-1)
+    if arr.shape != (robot.n_cables,):
+        raise ConfigurationError(f"lengths: expected {robot.n_cables} values, got {arr.shape}")
+    if not np.isfinite(arr).all() or (arr <= 0).any():
+        raise ConfigurationError(f"lengths must be finite and positive [m], got {arr}")
+    return arr
+
+
+def geometric_guess(robot, lengths, zeta0) -> np.ndarray:
+    """Pose with the free coordinates of ``zeta0`` and controlled ones fitting the lengths."""
+    c = list(robot.controlled)
+
+    def fun(rows, x, jacobian):
+        zeta = np.tile(zeta0, (len(x), 1))
+        zeta[:, c] = x
+        terms = wrench.pose_terms(robot, zeta)
+        F = terms.lengths - lengths
+        return (F, terms.J_lengths[:, :, c]) if jacobian else F
+
+    result = newton.damped_newton(fun, zeta0[c][None], 1e-12, max_iter=50)
+    zeta = zeta0.copy()
+    if np.isfinite(result.residual[0]):
+        zeta[c] = result.x[0]
+    return zeta
+
+
+def equations(robot, x, lengths, external=None, jacobian=True, scale=None):
+    """Residuals (N, 6 + n) ``[W; s (l - L)]`` and their Jacobian w.r.t. ``x = [zeta, tau]``.
+
+    ``s`` = ``scale`` [N/m] (default ``m |g|`` per metre).
+    """
+    s = _length_scale(robot) if scale is None else scale
+    terms = wrench.pose_terms(robot, x[:, :6])
+    tau = x[:, 6:]
+    F = np.concatenate([wrench.residual(terms, tau, external), s * (terms.lengths - lengths)], 1)
+    if not jacobian:
+        return F
+    n = len(lengths)
+    J = np.zeros((len(x), 6 + n, 6 + n))
+    J[:, :6, :6] = wrench.residual_jacobian(robot, terms, tau)
+    J[:, :6, 6:] = -np.swapaxes(terms.xi, -1, -2)
+    J[:, 6:, :6] = s * terms.J_lengths
+    return F, J
+
+
+def direct_geometrico_static(
+    robot,
+    lengths,
+    guess=None,
+    external_wrench=None,
+    tension_limits=None,
+    *,
+    raise_on_failure: bool = False,
+    tol: float | None = None,
+    max_iter: int = 80,
+) -> Equilibrium:
+    """Equilibrium pose and tensions of the platform hanging on cables of given lengths.
+
+    Parameters
+    ----------
+    lengths : (n,) cable lengths [m] (Eq. 2.23, wrapped arc included).
+    guess : None, a pose (6,) or an :class:`Equilibrium`.
+    external_wrench, tension_limits, raise_on_failure, tol : as in
+        :func:`~cdpr_pin.statics.inverse_geometrico_static`.
+
+    Returns
+    -------
+    :class:`Equilibrium` with ``length_residual`` = max |l(zeta) - L| [m].
+    """
+    L = validate_lengths(robot, lengths)
+    limits = equilibrium.resolve_tension_limits(robot, tension_limits)
+    ext = None if external_wrench is None else wrench.external_wrench_array(external_wrench, 1)
+    if isinstance(guess, Equilibrium):
+        x0 = np.concatenate([guess.zeta, guess.tensions])[None]
+    else:
+        zeta0 = robot.home_pose if guess is None else as_pose(guess, "guess")
+        zeta0 = geometric_guess(robot, L, np.array(zeta0, dtype=float))
+        tau0, _ = wrench.least_squares_tensions(wrench.pose_terms(robot, zeta0), ext)
+        x0 = np.concatenate([zeta0[None], tau0], axis=1)
+    k = _length_scale(robot)
+
+    def fun(rows, x, jacobian):
+        return equations(robot, x, L, ext, jacobian, k)
+
+    tol = equilibrium.default_tolerance(robot) if tol is None else float(tol)
+    result = newton.damped_newton(fun, x0, tol, max_iter)
+    zeta, tau = result.x[:, :6], result.x[:, 6:]
+    length_res = np.abs(wrench.pose_terms(robot, zeta).lengths - L).max(axis=1)
+    eq = equilibrium.build(robot, zeta, tau, result, limits, ext, length_residual=length_res)[0]
+    return equilibrium.enforce(eq, raise_on_failure)

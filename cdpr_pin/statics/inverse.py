@@ -1,0 +1,150 @@
+"""Inverse geometrico-static problem: controlled coordinates -> free ones and tensions.
+
+Given ``zeta_c`` (n,) (Sec. 2.4, Eq. 2.83) the unknowns are ``zeta_f`` (6 - n) and the
+tensions ``tau`` (n); the six equations are ``W(zeta, tau) = 0`` (see
+:mod:`cdpr_pin.statics.wrench`). Newton's Jacobian is analytic,
+``[dW/dzeta_f, -Xi_l^T]`` (6, 6). The batch form solves many points at once (the static
+workspace uses it); :func:`inverse_geometrico_static` is the one-point front end.
+
+Default guess: free coordinates 0 and the least-squares tensions at that pose. For
+parametrizations singular at zero tilt (tilt-and-torsion, Euler ZYZ) give a guess.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import ConfigurationError
+from . import equilibrium, newton, wrench
+from .equilibrium import Equilibrium
+
+
+def validate_controlled(robot, controlled) -> np.ndarray:
+    """Controlled coordinates as an (N, n) finite array [m, rad]."""
+    arr = np.asarray(controlled, dtype=float)
+    if arr.ndim == 1:
+        arr = arr[None]
+    names = [robot.coordinate_names[i] for i in robot.controlled]
+    if arr.ndim != 2 or arr.shape[1] != robot.n_cables:
+        raise ConfigurationError(f"controlled: expected {names} per point, got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        bad = int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])
+        raise ConfigurationError(f"controlled coordinates contain NaN or inf (point {bad})")
+    return arr
+
+
+def assemble_poses(robot, controlled, free) -> np.ndarray:
+    """Poses (N, 6) from controlled (N, n) and free (N, n_free) coordinates."""
+    zeta = np.empty((len(controlled), 6))
+    zeta[:, list(robot.controlled)] = controlled
+    zeta[:, list(robot.free)] = free
+    return zeta
+
+
+def equations(robot, zeta, tau, external, jacobian: bool):
+    """W (N, 6) and, if asked, its Jacobian (N, 6, 6) w.r.t. ``[zeta_f, tau]``."""
+    terms = wrench.pose_terms(robot, zeta)
+    F = wrench.residual(terms, tau, external)
+    if not jacobian:
+        return F
+    dW = wrench.residual_jacobian(robot, terms, tau)
+    J = np.concatenate([dW[:, :, list(robot.free)], -np.swapaxes(terms.xi, -1, -2)], axis=2)
+    return F, J
+
+
+def default_guess(robot, controlled, external=None) -> np.ndarray:
+    """Unknowns (N, n_free + n): free coordinates 0, least-squares tensions."""
+    free = np.zeros((len(controlled), robot.n_free))
+    terms = wrench.pose_terms(robot, assemble_poses(robot, controlled, free))
+    tau, _ = wrench.least_squares_tensions(terms, external)
+    return np.concatenate([free, tau], axis=1)
+
+
+def solve_batch(robot, controlled, guess=None, external_wrench=None, tol=None, max_iter=50):
+    """Solve N inverse problems at once.
+
+    Parameters
+    ----------
+    controlled : (N, n) controlled coordinates [m, rad].
+    guess : (N, n_free + n) unknowns ``[zeta_f, tau]`` or None (default guess).
+
+    Returns
+    -------
+    zeta (N, 6), tensions (N, n), :class:`~cdpr_pin.statics.newton.NewtonResult`.
+    """
+    controlled = validate_controlled(robot, controlled)
+    ext = wrench.external_wrench_array(external_wrench, len(controlled))
+    ext = None if external_wrench is None else ext
+    x0 = default_guess(robot, controlled, ext) if guess is None else np.asarray(guess, float)
+    if x0.shape != (len(controlled), 6) or not np.isfinite(x0).all():
+        raise ConfigurationError(f"guess: expected finite (N, 6) [zeta_f, tau], got {x0.shape}")
+    tol = equilibrium.default_tolerance(robot) if tol is None else float(tol)
+    nf = robot.n_free
+
+    def fun(rows, x, jacobian):
+        zeta = assemble_poses(robot, controlled[rows], x[:, :nf])
+        return equations(robot, zeta, x[:, nf:], None if ext is None else ext[rows], jacobian)
+
+    result = newton.damped_newton(fun, x0, tol, max_iter)
+    zeta = assemble_poses(robot, controlled, result.x[:, :nf])
+    return zeta, result.x[:, nf:], result
+
+
+def _guess_vector(robot, controlled, guess, external):
+    """One point's unknowns from a guess: Equilibrium, pose (6,) or free coordinates."""
+    if guess is None:
+        return None
+    if isinstance(guess, Equilibrium):
+        return np.concatenate([guess.zeta[list(robot.free)], guess.tensions])[None]
+    g = np.asarray(guess, dtype=float).ravel()
+    if g.shape == (6,):
+        free = g[list(robot.free)]
+    elif g.shape == (robot.n_free,):
+        free = g
+    else:
+        raise ConfigurationError(
+            f"guess: give an Equilibrium, a pose (6,) or free coordinates ({robot.n_free},)"
+        )
+    if not np.isfinite(free).all():
+        raise ConfigurationError("guess contains NaN or inf")
+    terms = wrench.pose_terms(robot, assemble_poses(robot, controlled, free[None]))
+    tau, _ = wrench.least_squares_tensions(terms, external)
+    return np.concatenate([free[None], tau], axis=1)
+
+
+def inverse_geometrico_static(
+    robot,
+    controlled,
+    guess=None,
+    external_wrench=None,
+    tension_limits=None,
+    *,
+    raise_on_failure: bool = False,
+    tol: float | None = None,
+    max_iter: int = 50,
+) -> Equilibrium:
+    """Equilibrium pose and tensions for given controlled coordinates.
+
+    Parameters
+    ----------
+    controlled : (n,) values of ``robot.controlled`` (default x, y, z, yaw) [m, rad].
+    guess : None, an :class:`Equilibrium`, a pose (6,) or free coordinates (n_free,).
+    external_wrench : (6,) ``[f; m_P]`` [N, N m], world axes, constant, about P.
+    tension_limits : (tau_min, tau_max) [N]; see :func:`resolve_tension_limits`.
+    raise_on_failure : raise :class:`ConvergenceError` (not converged) or
+        :class:`SlackCableError` (a tension below tau_min) instead of flagging.
+    tol : Newton tolerance on the residual norm [N, N m] (default 1e-10 m |g|).
+
+    Returns
+    -------
+    :class:`Equilibrium` (``.converged`` False with a message when Newton fails).
+    """
+    controlled = validate_controlled(robot, controlled)
+    if len(controlled) != 1:
+        raise ConfigurationError("inverse_geometrico_static solves one point; see static_workspace")
+    limits = equilibrium.resolve_tension_limits(robot, tension_limits)
+    ext = None if external_wrench is None else wrench.external_wrench_array(external_wrench, 1)
+    x0 = _guess_vector(robot, controlled, guess, ext)
+    zeta, tau, result = solve_batch(robot, controlled, x0, external_wrench, tol, max_iter)
+    eq = equilibrium.build(robot, zeta, tau, result, limits, ext)[0]
+    return equilibrium.enforce(eq, raise_on_failure)

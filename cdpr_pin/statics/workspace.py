@@ -1,0 +1,181 @@
+"""Static workspace: the controlled coordinates where the platform can hang in equilibrium.
+
+A grid point (controlled coordinates) is feasible when the inverse geometrico-static
+problem converges, the equilibrium is stable and every tension is in ``[tau_min, tau_max]``.
+All points are solved at once by the batched Newton of :mod:`cdpr_pin.statics.inverse`;
+points that fail from the default guess are retried from the solution of their nearest
+converged neighbour (continuation on the grid).
+
+Default box of the thesis robot (not stated in the thesis): pulleys at z = 0 spanning
+x = +-1.5 m, y = +-1 m; box x in [-1, 1], y in [-0.6, 0.6], z in [-1.5, -0.5] m, yaw 0, i.e.
+2/3 of the pulley half-span in x, 0.6 of it in y, and 1/3 to 1 pulley half-span (x) below
+the pulley plane. Above z = -0.5 m the cables become nearly horizontal and the tensions grow
+quickly; below z = -1.5 m the platform is far below the frame for a robot of this size.
+:func:`default_box` applies the same proportions to any robot's pulley layout.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import ConfigurationError
+from . import equilibrium, inverse
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """Static-workspace map over M grid points (arrays lead with M)."""
+
+    controlled: np.ndarray  # (M, n) [m, rad]
+    zeta: np.ndarray  # (M, 6) equilibrium poses
+    tensions: np.ndarray  # (M, n) [N]
+    converged: np.ndarray  # (M,) bool
+    stable: np.ndarray  # (M,) bool
+    feasible: np.ndarray  # (M,) bool
+    residual: np.ndarray  # (M,) [N, N m]
+    iterations: np.ndarray  # (M,)
+    stiffness_eigenvalues: np.ndarray  # (M, n_free)
+    tension_limits: tuple
+
+    def __len__(self) -> int:
+        return len(self.controlled)
+
+    def feasible_points(self) -> np.ndarray:
+        """Equilibrium poses (K, 6) of the feasible points."""
+        return self.zeta[self.feasible]
+
+    def subset(self, mask) -> Workspace:
+        """The workspace restricted to the points selected by ``mask`` (bool or indices)."""
+        fields = ("controlled", "zeta", "tensions", "converged", "stable", "feasible",
+                  "residual", "iterations", "stiffness_eigenvalues")  # fmt: skip
+        return Workspace(
+            **{f: getattr(self, f)[mask] for f in fields}, tension_limits=self.tension_limits
+        )
+
+
+def default_box(robot) -> np.ndarray:
+    """Box (n, 2) [low, high] of the controlled coordinates [m, rad] (see module doc)."""
+    p_WD = robot.pulleys.p_WD
+    centre = 0.5 * (p_WD.max(axis=0) + p_WD.min(axis=0))
+    half = 0.5 * (p_WD.max(axis=0) - p_WD.min(axis=0))
+    top = p_WD[:, 2].min()
+    full = np.array(
+        [
+            [centre[0] - 2 / 3 * half[0], centre[0] + 2 / 3 * half[0]],
+            [centre[1] - 0.6 * half[1], centre[1] + 0.6 * half[1]],
+            [top - half[0], top - half[0] / 3],
+            [0.0, 0.0],
+            [0.0, 0.0],
+            [0.0, 0.0],
+        ]
+    )
+    return full[list(robot.controlled)]
+
+
+def default_shape(robot, box) -> tuple[int, ...]:
+    """10,000 points for the thesis robot: (25, 20, 20, 1); 11 per open interval otherwise."""
+    if robot.controlled == (0, 1, 2, 5):
+        return tuple(1 if lo == hi else s for (lo, hi), s in zip(box, (25, 20, 20, 11)))
+    return tuple(1 if lo == hi else 11 for lo, hi in box)
+
+
+def workspace_grid(robot, box=None, shape=None) -> np.ndarray:
+    """Regular grid (M, n) of controlled coordinates in ``box`` (n, 2), 'ij' order."""
+    box = default_box(robot) if box is None else np.asarray(box, dtype=float)
+    if box.shape != (robot.n_cables, 2) or not np.isfinite(box).all():
+        raise ConfigurationError(f"box: expected finite ({robot.n_cables}, 2), got {box.shape}")
+    if (box[:, 1] < box[:, 0]).any():
+        raise ConfigurationError(f"box: low > high in {box.tolist()}")
+    shape = default_shape(robot, box) if shape is None else tuple(int(s) for s in shape)
+    if len(shape) != robot.n_cables or min(shape) < 1:
+        raise ConfigurationError(f"shape: expected {robot.n_cables} positive counts, got {shape}")
+    axes = [np.linspace(lo, hi, s) if s > 1 else np.array([0.5 * (lo + hi)])
+            for (lo, hi), s in zip(box, shape)]  # fmt: skip
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, robot.n_cables)
+
+
+def _grid_steps(grid) -> np.ndarray:
+    """Per-axis grid spacing (1 where an axis has a single value)."""
+    steps = np.ones(grid.shape[1])
+    for k in range(grid.shape[1]):
+        values = np.unique(grid[:, k])
+        if len(values) > 1:
+            steps[k] = np.min(np.diff(values))
+    return steps
+
+
+def _retry_from_neighbours(robot, grid, zeta, tau, result, kw, max_iter) -> int:
+    """One continuation wave: re-solve the failed points that lie within 1.5 grid steps of
+    a converged point, from that point's solution. Returns the number newly converged."""
+    from scipy.spatial import cKDTree
+
+    ok = result.converged
+    if ok.all() or not ok.any():
+        return 0
+    steps = _grid_steps(grid)
+    failed = np.flatnonzero(~ok)
+    dist, nearest = cKDTree(grid[ok] / steps).query(grid[failed] / steps)
+    near = dist <= 1.5
+    failed, nearest = failed[near], nearest[near]
+    if failed.size == 0:
+        return 0
+    src = np.flatnonzero(ok)[nearest]
+    guess = np.concatenate([zeta[src][:, list(robot.free)], tau[src]], axis=1)
+    z2, t2, r2 = inverse.solve_batch(robot, grid[failed], guess, max_iter=max_iter, **kw)
+    better = r2.converged
+    idx = failed[better]
+    zeta[idx], tau[idx] = z2[better], t2[better]
+    result.status[idx] = r2.status[better]
+    result.iterations[idx] += r2.iterations[better]
+    result.residual[idx] = r2.residual[better]
+    return int(better.sum())
+
+
+def static_workspace(
+    robot,
+    grid,
+    tension_limits=None,
+    progress=None,
+    chunk: int = 2500,
+    retries: int = 10,
+    external_wrench=None,
+    max_iter: int = 30,
+) -> Workspace:
+    """Solve the inverse geometrico-static problem on every grid point (M, n).
+
+    Parameters
+    ----------
+    grid : (M, n) controlled coordinates [m, rad] (see :func:`workspace_grid`).
+    tension_limits : (tau_min, tau_max) [N]; default see
+        :func:`~cdpr_pin.statics.resolve_tension_limits`.
+    progress : callable ``progress(done, total, label)`` (e.g.
+        :func:`cdpr_pin.commands.progress`), called after each chunk.
+    chunk : points per batched Newton solve (bounds memory).
+    retries : continuation waves: points that did not converge are re-solved from the
+        solution of a converged grid neighbour (within 1.5 grid steps), wave after wave.
+    max_iter : Newton iterations per point and solve.
+    """
+    grid = inverse.validate_controlled(robot, grid)
+    limits = equilibrium.resolve_tension_limits(robot, tension_limits)
+    kw = {"external_wrench": external_wrench}
+    M = len(grid)
+    zeta, tau = np.empty((M, 6)), np.empty((M, robot.n_cables))
+    status, iters, res = np.empty(M, int), np.zeros(M, int), np.empty(M)
+    for start in range(0, M, chunk):
+        sl = slice(start, min(start + chunk, M))
+        zeta[sl], tau[sl], r = inverse.solve_batch(robot, grid[sl], max_iter=max_iter, **kw)
+        status[sl], iters[sl], res[sl] = r.status, r.iterations, r.residual
+        if progress is not None:
+            progress(sl.stop, M, "static workspace")
+    result = inverse.newton.NewtonResult(None, res, status, iters)
+    for _ in range(retries):
+        if _retry_from_neighbours(robot, grid, zeta, tau, result, kw, max_iter) == 0:
+            break
+    ext = None if external_wrench is None else np.broadcast_to(external_wrench, (M, 6))
+    c = equilibrium.classify(robot, zeta, tau, limits, ext)
+    converged = result.converged
+    feasible = converged & c.stable & ~c.slack & ~c.over_limit
+    return Workspace(grid, zeta, tau, converged, c.stable & converged, feasible, c.residual,
+                     iters, c.eigenvalues, limits)  # fmt: skip

@@ -1,0 +1,143 @@
+"""Equilibrium wrench of the suspended platform and its pose derivatives (batched).
+
+With straight, massless cables that can only pull, cable i acts on the platform with the
+force ``-tau_i t_i`` at A_i (``t_i`` points from the exit point B_i to A_i, Eq. 2.6). The
+wrench about P in world axes is, with the length Jacobian row ``xi_l = [t; a' x t]``
+(Eq. 2.46) and the weight at the COG G (``p'_G = R p_PG``),
+
+.. math:: W(\\zeta, \\tau) = -\\Xi_l^T \\tau + [m g;\\ p'_G \\times m g] + w_{ext} = 0 .
+
+Its derivative with respect to a small displacement ``dx = [dp; dtheta]`` (rotation in world
+axes, ``dx = D d zeta``, Eq. 2.27) uses ``dt = G da`` with
+``G = n n^T / |rho| + sin(psi) w w^T / (u . varrho)`` (from Eqs. 2.34, 2.41) and
+``da = dp + dtheta x a'``:
+
+.. math:: \\frac{\\partial W}{\\partial x} = -\\sum_i \\tau_i \\left(B_i^T G_i B_i +
+   \\begin{bmatrix}0&0\\\\0&[t_i]_\\times[a'_i]_\\times\\end{bmatrix}\\right)
+   + \\begin{bmatrix}0&0\\\\0&[m g]_\\times[p'_G]_\\times\\end{bmatrix},
+   \\quad B_i = [I,\\ -[a'_i]_\\times].
+
+The thesis has no statics equations of its own (it cites them); these follow from the
+kinematics of Ch. 2 and are checked against finite differences in ``tests/test_statics*.py``.
+Everything here uses the closed forms of :meth:`Robot.kinematics_batch` (no Pinocchio call).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..orientation import skew
+from ..robot import as_pose
+
+
+@dataclass(frozen=True)
+class PoseTerms:
+    """Kinematic quantities of N poses that statics needs (arrays lead with N)."""
+
+    zeta: np.ndarray  # (N, 6)
+    R: np.ndarray  # (N, 3, 3) R_WP
+    lengths: np.ndarray  # (N, n) [m]
+    J_lengths: np.ndarray  # (N, n, 6) proper length Jacobian (Eq. 2.53)
+    xi: np.ndarray  # (N, n, 6) Xi_l rows w.r.t. the twist (Eq. 2.50)
+    D: np.ndarray  # (N, 6, 6) (Eq. 2.27)
+    a_rel: np.ndarray  # (N, n, 3) a'_i = a_i - p, world axes [m]
+    t: np.ndarray  # (N, n, 3)
+    G: np.ndarray  # (N, n, 3, 3) dt/da
+    weight_wrench: np.ndarray  # (N, 6) [m g; p'_G x m g]
+
+
+def pose_terms(robot, zetas, check: bool = False) -> PoseTerms:
+    """Batch kinematics for statics at poses (N, 6) (or (6,), treated as N = 1)."""
+    zetas = as_pose(zetas, "zeta").reshape(-1, 6)
+    ik, jac = robot.kinematics_batch(zetas, check=check)
+    g = ik.geometry
+    R = robot.orientation.matrix(zetas[:, 3:])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        G = _outer(g.n, g.n) / g.rho_norm[..., None, None] + (np.sin(g.tangency) / g.varrho_u)[
+            ..., None, None
+        ] * _outer(g.w, g.w)
+    return PoseTerms(
+        zetas,
+        R,
+        ik.lengths,
+        jac.lengths,
+        jac.xi_lengths,
+        jac.D,
+        ik.p_WA - zetas[:, None, :3],
+        g.t,
+        G,
+        weight_wrench(robot, R),
+    )
+
+
+def _outer(x, y):
+    return x[..., :, None] * y[..., None, :]
+
+
+def weight_wrench(robot, R_WP) -> np.ndarray:
+    """Gravity wrench about P, world axes, (N, 6) [N, N m]: ``[m g; (R p_PG) x m g]``."""
+    weight = robot.platform.mass * robot.platform.gravity
+    p_G = np.asarray(R_WP) @ robot.platform.p_PG
+    return np.concatenate([np.broadcast_to(weight, p_G.shape), np.cross(p_G, weight)], axis=-1)
+
+
+def external_wrench_array(external_wrench, count: int) -> np.ndarray:
+    """External wrench ``[f; m_P]`` (world axes, constant) broadcast to (count, 6)."""
+    if external_wrench is None:
+        return np.zeros((count, 6))
+    w = as_pose(external_wrench, "external_wrench")
+    return np.broadcast_to(w, (count, 6))
+
+
+def residual(terms: PoseTerms, tensions, external=None) -> np.ndarray:
+    """Equilibrium residual W (N, 6) [N, N m] for tensions (N, n) [N]."""
+    W = terms.weight_wrench - np.einsum("Nni,Nn->Ni", terms.xi, tensions)
+    return W if external is None else W + external
+
+
+def wrench_derivative(robot, terms: PoseTerms, tensions) -> np.ndarray:
+    """dW/dx (N, 6, 6) w.r.t. ``dx = [dp; dtheta_world]`` at fixed tensions (module doc)."""
+    N, n = terms.t.shape[:2]
+    B = np.zeros((N, n, 3, 6))
+    B[..., :3] = np.eye(3)
+    B[..., 3:] = -skew(terms.a_rel)
+    per_cable = np.swapaxes(B, -1, -2) @ terms.G @ B
+    per_cable[..., 3:, 3:] += skew(terms.t) @ skew(terms.a_rel)
+    K = -np.einsum("Nn,Nnij->Nij", tensions, per_cable)
+    weight = robot.platform.mass * robot.platform.gravity
+    p_G = terms.R @ robot.platform.p_PG
+    K[:, 3:, 3:] += skew(weight) @ skew(p_G)
+    return K
+
+
+def residual_jacobian(robot, terms: PoseTerms, tensions) -> np.ndarray:
+    """dW/dzeta (N, 6, 6) at fixed tensions; dW/dtau is ``-Xi_l^T``."""
+    return wrench_derivative(robot, terms, tensions) @ terms.D
+
+
+def lagrangian_hessian(robot, terms: PoseTerms, tensions, external=None) -> np.ndarray:
+    """Hessian (N, 6, 6) of ``U(zeta) + tau . l(zeta)`` in pose coordinates.
+
+    ``U = -m g . p_G`` is the potential energy; its gradient is ``-D^T W`` so the Hessian is
+    ``-D^T dW/dx D - [0; dH_k^T W_m]`` (column 3 + k), symmetric for a conservative load.
+    """
+    W = residual(terms, tensions, external)
+    Hess = -np.swapaxes(terms.D, -1, -2) @ wrench_derivative(robot, terms, tensions) @ terms.D
+    dH = robot.orientation.dH(terms.zeta[:, 3:])  # (N, k, 3, 3)
+    Hess[:, 3:, 3:] -= np.einsum("Nkji,Nj->Nik", dH, W[:, 3:])
+    return Hess
+
+
+def least_squares_tensions(terms: PoseTerms, external=None) -> tuple[np.ndarray, np.ndarray]:
+    """Tensions (N, n) minimising |W| at fixed poses, and the remaining |W| (N,)."""
+    target = terms.weight_wrench if external is None else terms.weight_wrench + external
+    A = terms.xi  # (N, n, 6): W = target - A^T tau
+    normal = A @ np.swapaxes(A, -1, -2)
+    rhs = np.einsum("Nni,Ni->Nn", A, target)
+    try:
+        tau = np.linalg.solve(normal, rhs[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        tau = np.einsum("Nnm,Nm->Nn", np.linalg.pinv(normal), rhs)
+    return tau, np.linalg.norm(residual(terms, tau, external), axis=-1)
