@@ -50,3 +50,19 @@ class LogFormatError(CdprError, ValueError):
 
 class ConfigurationError(CdprError, ValueError):
     """Invalid user options (bad grid, unknown method, inconsistent sizes)."""
+
+
+class NotAnEquilibriumError(CdprError, ValueError):
+    """A pose given as an equilibrium is not one (``residual`` [N, N m] above tolerance)."""
+
+    def __init__(self, message: str, residual=None):
+        self.residual = residual
+        super().__init__(message)
+
+
+class UnstableEquilibriumError(CdprError):
+    """The equilibrium is not stable (reduced stiffness not positive definite)."""
+
+    def __init__(self, message: str, eigenvalues=None):
+        self.eigenvalues = eigenvalues
+        super().__init__(message)
