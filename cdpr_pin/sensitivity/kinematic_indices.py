@@ -25,10 +25,11 @@ from ..norms import norm_inf_2
 from .linearization import Linearization, linearization, linearization_batch
 
 #: SI unit of each index, by measured variable.
+_TILT_UNITS = {"position_tilt": "m/rad", "yaw_tilt": "rad/rad"}
 UNITS = {
-    "lengths": {"position": "m/m", "yaw": "rad/m", "position_tilt": "m/rad", "yaw_tilt": "rad/rad"},
-    "swivel": {"position": "m/rad", "yaw": "rad/rad", "position_tilt": "m/rad", "yaw_tilt": "rad/rad"},
-}  # fmt: skip
+    "lengths": {"position": "m/m", "yaw": "rad/m", **_TILT_UNITS},
+    "swivel": {"position": "m/rad", "yaw": "rad/rad", **_TILT_UNITS},
+}
 INDEX_NAMES = ("position", "yaw", "position_tilt", "yaw_tilt")
 
 

@@ -1,0 +1,64 @@
+"""Colour scale of a scalar field: per-point RGB and a colour-bar legend image (PNG)."""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import ConfigurationError
+
+
+@dataclass(frozen=True)
+class ColorScale:
+    """Linear map ``[vmin, vmax] -> colormap``; NaN values get ``nan_rgb``."""
+
+    vmin: float
+    vmax: float
+    cmap: str = "viridis"
+    label: str = ""
+    nan_rgb: tuple = (0.6, 0.6, 0.6)
+
+    @classmethod
+    def of(cls, values, label: str = "", cmap: str = "viridis") -> ColorScale:
+        """Scale spanning the finite values (a constant field gets a unit-wide range)."""
+        finite = np.asarray(values, dtype=float)
+        finite = finite[np.isfinite(finite)]
+        if finite.size == 0:
+            raise ConfigurationError("no finite value to colour")
+        lo, hi = float(finite.min()), float(finite.max())
+        if hi <= lo:
+            lo, hi = lo - 0.5, hi + 0.5
+        return cls(lo, hi, cmap, label)
+
+    def normalized(self, values) -> np.ndarray:
+        return np.clip(
+            (np.asarray(values, dtype=float) - self.vmin) / (self.vmax - self.vmin), 0, 1
+        )
+
+    def rgb(self, values) -> np.ndarray:
+        """(N, 3) RGB in [0, 1]."""
+        from matplotlib import colormaps
+
+        values = np.asarray(values, dtype=float)
+        out = colormaps[self.cmap](self.normalized(values))[:, :3]
+        out[~np.isfinite(values)] = self.nan_rgb
+        return out
+
+    def legend_png(self, width_px: int = 300, height_px: int = 640) -> bytes:
+        """A vertical colour bar with ticks and the label, as PNG bytes (Agg backend)."""
+        from matplotlib.cm import ScalarMappable
+        from matplotlib.colors import Normalize
+        from matplotlib.figure import Figure
+
+        dpi = 100
+        fig = Figure(figsize=(width_px / dpi, height_px / dpi), dpi=dpi, facecolor="white")
+        ax = fig.add_axes((0.1, 0.04, 0.25, 0.92))
+        mappable = ScalarMappable(Normalize(self.vmin, self.vmax), self.cmap)
+        bar = fig.colorbar(mappable, cax=ax)
+        bar.set_label(self.label, fontsize=20)
+        bar.ax.tick_params(labelsize=18)
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", dpi=dpi)
+        return buffer.getvalue()
