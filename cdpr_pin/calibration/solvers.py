@@ -1,0 +1,140 @@
+"""Solvers of the sparse calibration least squares.
+
+* :func:`solve_trf`: SciPy's trust-region reflective ``least_squares(method="trf")`` with the
+  sparse analytic Jacobian (LSMR inner solver), as the thesis prescribes.
+* :func:`solve_schur`: Levenberg-Marquardt on the normal equations with block elimination:
+  the pose-pose block A of ``J^T J`` is block diagonal (banded with the G_k rows) and the
+  poses couple only through the few globals, so each step factors A (sparse LU) and solves
+  the small Schur complement ``S = C - B^T A^-1 B`` of the globals.
+
+Both return the same dict; :func:`global_diagnostics` gives the singular values of S
+(rank of the problem in l^0) and the covariance of the globals.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.optimize import least_squares
+
+from ..exceptions import ConvergenceError
+
+
+def _split_normal(J, n_pose, damping=0.0):
+    H = (J.T @ J).tocsc()
+    A = H[:n_pose, :n_pose]
+    B = H[:n_pose, n_pose:].toarray()
+    C = H[n_pose:, n_pose:].toarray()
+    if damping:
+        A = A + damping * sp.diags(A.diagonal() + 1e-12)
+        C = C + damping * np.diag(np.diag(C) + 1e-12)
+    return A.tocsc(), B, C
+
+
+def schur_solve(J, rhs, n_pose, damping=0.0):
+    """Solve ``(J^T J + damping diag) dx = rhs`` by elimination of the pose block."""
+    A, B, C = _split_normal(J, n_pose, damping)
+    lu = spla.splu(A)
+    AiB = lu.solve(B)
+    Aib = lu.solve(rhs[:n_pose])
+    S = C - B.T @ AiB
+    dg = np.linalg.solve(S, rhs[n_pose:] - B.T @ Aib)
+    return np.concatenate([Aib - AiB @ dg, dg]), S
+
+
+def global_diagnostics(J, n_pose, n_dof_rows, cost):
+    """Singular values of the reduced Jacobian of the globals and their covariance."""
+    A, B, C = _split_normal(J, n_pose)
+    try:
+        lu = spla.splu(A)
+        S = C - B.T @ lu.solve(B)
+    except RuntimeError:  # singular pose block: nothing is observable
+        g = C.shape[0]
+        return np.zeros(g), 0, np.full((g, g), np.inf)
+    S = 0.5 * (S + S.T)
+    eig = np.clip(np.linalg.eigvalsh(S)[::-1], 0.0, None)
+    sv = np.sqrt(eig)
+    rank = int(np.sum(sv > sv[0] * 1e-7)) if sv[0] > 0 else 0
+    dof = max(n_dof_rows - J.shape[1], 1)
+    variance = 2.0 * cost / dof
+    if rank < len(sv):
+        cov = np.full(S.shape, np.inf)
+    else:
+        cov = np.linalg.inv(S) * variance
+    return sv, rank, cov
+
+
+def solve_schur(fun, jac, x0, n_pose, max_iterations=100, xtol=1e-10, ftol=1e-10, callback=None):
+    """Levenberg-Marquardt with Schur-complement steps; returns a result dict."""
+    x = np.array(x0, dtype=float)
+    r = fun(x)
+    cost = 0.5 * r @ r
+    mu, message, converged = 1e-3, "maximum number of iterations reached", False
+    for it in range(1, max_iterations + 1):
+        J = jac(x)
+        g = J.T @ r
+        try:
+            dx, _ = schur_solve(J, -g, n_pose, mu)
+        except (RuntimeError, np.linalg.LinAlgError) as exc:
+            mu *= 10.0
+            if mu > 1e12:
+                raise ConvergenceError(f"singular normal equations: {exc}", {"x": x}) from exc
+            continue
+        x_new = x + dx
+        r_new = fun(x_new)
+        cost_new = 0.5 * r_new @ r_new
+        if np.isfinite(cost_new) and cost_new <= cost:
+            small = np.linalg.norm(dx) <= xtol * (xtol + np.linalg.norm(x))
+            flat = cost - cost_new <= ftol * max(cost, 1e-300)
+            x, r, cost = x_new, r_new, cost_new
+            mu = max(mu / 3.0, 1e-12)
+            if callback is not None:
+                callback(it, cost)
+            if small or flat:
+                message, converged = (
+                    ("step below xtol" if small else "cost change below ftol"),
+                    True,
+                )
+                break
+        else:
+            mu *= 4.0
+            if mu > 1e14:
+                message = "damping diverged (no decrease of the cost)"
+                break
+    return {
+        "x": x,
+        "cost": cost,
+        "iterations": it,
+        "converged": converged,
+        "message": message,
+        "jac": jac(x),
+        "fun": r,
+    }
+
+
+def solve_trf(fun, jac, x0, sparsity=None, max_nfev=200, tol=1e-12, jac_mode="analytic"):
+    """SciPy TRF with the sparse analytic Jacobian (or '2-point' with ``sparsity``)."""
+    kwargs = dict(
+        method="trf",
+        x_scale="jac",
+        ftol=tol,
+        xtol=tol,
+        gtol=tol,
+        max_nfev=max_nfev,
+        tr_solver="lsmr",
+    )
+    if jac_mode == "analytic":
+        res = least_squares(fun, x0, jac=jac, **kwargs)
+    else:
+        res = least_squares(fun, x0, jac="2-point", jac_sparsity=sparsity, **kwargs)
+    converged = res.status > 0
+    return {
+        "x": res.x,
+        "cost": float(res.cost),
+        "iterations": int(res.nfev),
+        "converged": bool(converged),
+        "message": str(res.message),
+        "jac": jac(res.x),
+        "fun": res.fun,
+    }
