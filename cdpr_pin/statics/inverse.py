@@ -43,10 +43,10 @@ def assemble_poses(robot, controlled, free) -> np.ndarray:
 
 def equations(robot, zeta, tau, external, jacobian: bool):
     """W (N, 6) and, if asked, its Jacobian (N, 6, 6) w.r.t. ``[zeta_f, tau]``."""
+    if not jacobian:
+        return wrench.residual_at(robot, zeta, tau, external)
     terms = wrench.pose_terms(robot, zeta)
     F = wrench.residual(terms, tau, external)
-    if not jacobian:
-        return F
     dW = wrench.residual_jacobian(robot, terms, tau)
     J = np.concatenate([dW[:, :, list(robot.free)], -np.swapaxes(terms.xi, -1, -2)], axis=2)
     return F, J

@@ -19,6 +19,7 @@ STATUS_MESSAGES = {
     NON_FINITE: "not converged: residual is not finite (singular cable geometry)",
 }
 ARMIJO = 1e-4
+STAGNATION_WINDOW = 8  # iterations
 
 
 @dataclass(frozen=True)
@@ -54,7 +55,8 @@ def damped_newton(fun, x0, tol: float, max_iter: int = 50, max_halvings: int = 1
     ``x`` (len(rows), m) and returns F (len(rows), m) [and J (len(rows), m, m)].
 
     A point converges when ``|F| <= tol``; it stops (``STALLED``) when no step length
-    ``2^-h`` (h < max_halvings) decreases ``|F|``.
+    ``2^-h`` (h < max_halvings) nor a Levenberg-Marquardt step decreases ``|F|``, or when
+    ``|F|`` decreased by less than 1 % over the last ``STAGNATION_WINDOW`` iterations.
     """
     x = np.array(x0, dtype=float, copy=True)
     count = len(x)
@@ -63,8 +65,13 @@ def damped_newton(fun, x0, tol: float, max_iter: int = 50, max_halvings: int = 1
     F, J = fun(np.arange(count), x, True)
     r = _norm(F)
     status[r == np.inf] = NON_FINITE
-    for _ in range(max_iter):
+    history = []
+    for it in range(max_iter):
         status[r <= tol] = CONVERGED
+        history.append(r.copy())
+        if it >= STAGNATION_WINDOW:  # < 1 % decrease over the window: give up on the point
+            stagnant = (status == MAX_ITER) & (r > 0.99 * history[it - STAGNATION_WINDOW])
+            status[stagnant] = STALLED
         active = np.flatnonzero(status == MAX_ITER)
         if active.size == 0:
             break

@@ -72,6 +72,19 @@ def pose_terms(robot, zetas, check: bool = False) -> PoseTerms:
     )
 
 
+def residual_at(robot, zetas, tensions, external=None) -> np.ndarray:
+    """Equilibrium residual W (N, 6) at poses (N, 6) without Jacobians (cheaper)."""
+    zetas = as_pose(zetas, "zeta").reshape(-1, 6)
+    ik = robot.inverse_kinematics_batch(zetas, check=False)
+    a_rel = ik.p_WA - zetas[:, None, :3]
+    t = ik.geometry.t
+    xi = np.concatenate([t, np.cross(a_rel, t)], axis=-1)
+    W = weight_wrench(robot, robot.orientation.matrix(zetas[:, 3:])) - np.einsum(
+        "Nni,Nn->Ni", xi, tensions
+    )
+    return W if external is None else W + external
+
+
 def _outer(x, y):
     return x[..., :, None] * y[..., None, :]
 
