@@ -195,3 +195,61 @@ def test_errors_off_equilibrium_and_with_slack_cables():
     push = inverse_geometrico_static(robot, [3.0, 0.0, -0.5, 0.0])
     with pytest.raises(SlackCableError):
         natural_frequencies(robot, push.zeta)
+
+
+PENDULUM_URDF = """<?xml version="1.0"?>
+<robot name="pendulum">
+  <link name="platform">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="2.0"/>
+      <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.04"/>
+    </inertial>
+  </link>
+</robot>
+"""
+
+
+def pendulum_yaml(h, b):
+    """Five cables: three meet at A1 = (-b, 0, h), two at A2 = (b, 0, h) (platform frame)."""
+    cables = [
+        ("c1", -b, [-1.0, 0.8, 0.0]),
+        ("c2", -b, [-1.0, -0.8, 0.0]),
+        ("c3", -b, [0.5, 0.0, 0.0]),
+        ("c4", b, [0.6, 0.8, 0.0]),
+        ("c5", b, [0.6, -0.8, 0.0]),
+    ]
+    lines = [
+        "name: pendulum",
+        "orientation: rpy",
+        "gravity: [0.0, 0.0, -9.81]",
+        "controlled: [x, y, z, pitch, yaw]",
+        "home_pose: [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]",
+        "cables:",
+    ]
+    for name, x, point in cables:
+        lines += [
+            f"  - name: {name}",
+            f"    anchor: {{parent_frame: platform, position: [{x}, 0.0, {h}]}}",
+            f"    pulley_point: {point}",
+            "    radius: 0.0",
+            "    axes: {x: [1.0, 0.0, 0.0], y: [0.0, -1.0, 0.0], z: [0.0, 0.0, -1.0]}",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def test_compound_pendulum_hand_formula(tmp_path):
+    """A1 and A2 are held fixed by the cables, so the platform swings about the line A1 A2
+    (the x' axis, h above the COG): f = sqrt(m g h / (I_xx + m h^2)) / (2 pi)."""
+    h, b = 0.15, 0.2
+    (tmp_path / "platform.urdf").write_text(PENDULUM_URDF)
+    (tmp_path / "pulleys.yaml").write_text(pendulum_yaml(h, b))
+    robot = cdpr_pin.load_robot(tmp_path / "platform.urdf", tmp_path / "pulleys.yaml")
+    assert robot.n_free == 1 and robot.free == (3,)
+    eq = inverse_geometrico_static(robot, [0.0, 0.0, -1.0, 0.0, 0.0])
+    assert eq.converged and eq.feasible, eq.message
+    assert abs(eq.zeta[3]) < 1e-12  # symmetric about the x-z plane
+    m, g, I_xx = 2.0, 9.81, 0.02
+    assert reduced_stiffness(robot, eq.zeta)[0, 0] == pytest.approx(m * g * h, rel=1e-9)
+    f = natural_frequencies(robot, eq.zeta)
+    assert f[0] == pytest.approx(np.sqrt(m * g * h / (I_xx + m * h**2)) / (2 * np.pi), rel=1e-9)
