@@ -1,0 +1,140 @@
+"""Figures of sensitivity maps (thesis Figs. 4.1-4.5): 3-D scatter and a vertical slice.
+
+Each figure has one row per plotted field: left a 3-D scatter of every mapped point, right
+the x-z slice through the grid plane nearest to y = y_centre, both on one colour scale with a
+colour bar in report units (mm/mm, deg/mm, mm/deg, deg/deg, mm, deg). Uses matplotlib's
+object API with the Agg canvas (no pyplot, no display needed).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import ConfigurationError
+from .maps import SensitivityMap
+from .units import MM, label, to_report
+
+THESIS_LENGTH_BOUNDS = (0.020, 0.015, 0.010)  # d l_max of Figs. 4.3, 4.4, 4.5 [m]
+THESIS_TILT_BOUND = np.radians(0.2)  # d zeta_f,max [rad]
+
+
+def slice_mask(points, axis: int = 1, value=None) -> np.ndarray:
+    """Points on the grid plane ``points[:, axis] = v`` with v the grid value nearest ``value``
+    (default: the middle of the range)."""
+    coords = points[:, axis]
+    levels = np.unique(np.round(coords, 9))
+    target = 0.5 * (levels.min() + levels.max()) if value is None else value
+    level = levels[np.argmin(np.abs(levels - target))]
+    return np.abs(coords - level) < 1e-8
+
+
+def _row(fig, gs_row, smap: SensitivityMap, field: str, title: str) -> None:
+    from matplotlib.colors import Normalize
+
+    ok = ~smap.singular
+    pts = smap.points[ok]
+    vals = to_report(smap.measured, field, smap.values(field)[ok])
+    norm = Normalize(float(np.min(vals)), float(np.max(vals)))
+    ax3 = fig.add_subplot(gs_row[0], projection="3d")
+    art = ax3.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c=vals, norm=norm, s=3, cmap="viridis")
+    ax3.set_xlabel("x [m]")
+    ax3.set_ylabel("y [m]")
+    ax3.set_zlabel("z [m]", labelpad=2)
+    ax3.set_box_aspect(None, zoom=0.85)
+    ax3.set_title(title, fontsize=10)
+    ax2 = fig.add_subplot(gs_row[1])
+    on = slice_mask(pts)
+    y_level = pts[on, 1][0]
+    if np.unique(pts[on, 0]).size > 1 and np.unique(pts[on, 2]).size > 1 and on.sum() >= 3:
+        ax2.tricontourf(pts[on, 0], pts[on, 2], vals[on], levels=16, norm=norm, cmap="viridis")
+    ax2.scatter(
+        pts[on, 0], pts[on, 2], c=vals[on], norm=norm, s=6, cmap="viridis", edgecolors="none"
+    )
+    ax2.set_xlabel("x [m]")
+    ax2.set_ylabel("z [m]")
+    ax2.set_aspect("equal", adjustable="box")
+    ax2.set_title(f"slice y = {y_level * MM:.0f} mm", fontsize=10)
+    fig.colorbar(art, ax=[ax3, ax2], label=label(smap.measured, field), shrink=0.9)
+
+
+def plot_fields(smap: SensitivityMap, fields, titles, path, suptitle: str = "") -> Path:
+    """One row per field (3-D scatter + slice), written as PNG to ``path``."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if not np.any(~smap.singular):
+        raise ConfigurationError("the map has no regular point to plot")
+    fig = Figure(figsize=(11.5, 4.4 * len(fields)), layout="constrained")
+    FigureCanvasAgg(fig)
+    grid = fig.add_gridspec(len(fields), 2, width_ratios=(1.15, 1.0))
+    for k, (field, title) in enumerate(zip(fields, titles)):
+        _row(fig, grid[k, :].subgridspec(1, 2), smap, field, title)
+    if suptitle:
+        fig.suptitle(suptitle)
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def sensitivity_figures(smap: SensitivityMap, out_dir, names=None) -> dict[str, Path]:
+    """Indices to the measured variables and to roll/pitch (Figs. 4.1, 4.2 for lengths).
+
+    ``names``: file names ``(measured, tilt)``; default ``sensitivity_<measured>[_roll_pitch]``.
+    """
+    out = Path(out_dir)
+    m = smap.measured
+    names = names or (f"sensitivity_{m}.png", f"sensitivity_{m}_roll_pitch.png")
+    what = "cable-length" if smap.measured == "lengths" else "swivel-angle"
+    return {
+        "measured": plot_fields(
+            smap,
+            ("position", "yaw"),
+            ("point-displacement sensitivity", "yaw sensitivity"),
+            out / names[0],
+            f"Sensitivities to errors in {what} measurements",
+        ),
+        "tilt": plot_fields(
+            smap,
+            ("position_tilt", "yaw_tilt"),
+            ("point-displacement sensitivity", "yaw sensitivity"),
+            out / names[1],
+            f"Sensitivities to errors in roll-and-pitch measurements ({smap.measured} measured)",
+        ),
+    }
+
+
+def accuracy_figure(smap: SensitivityMap, path) -> Path:
+    """Position and yaw accuracy bounds of the map (Eqs. 4.46-4.47; Figs. 4.3-4.5)."""
+    unit = "mm" if smap.measured == "lengths" else "deg"
+    bound = smap.measurement_bound * (MM if unit == "mm" else 180 / np.pi)
+    return plot_fields(
+        smap,
+        ("position_error", "yaw_error"),
+        ("point-displacement accuracy", "yaw accuracy"),
+        path,
+        f"Accuracies for d{'l' if unit == 'mm' else 'sigma'}_max = {bound:g} {unit} and "
+        f"d zeta_f,max = {np.degrees(smap.tilt_bound):g} deg",
+    )
+
+
+def thesis_figures(
+    smap: SensitivityMap,
+    out_dir,
+    length_bounds=THESIS_LENGTH_BOUNDS,
+    tilt_bound=THESIS_TILT_BOUND,
+) -> dict[str, Path]:
+    """Figures 4.1-4.5 of the thesis from a lengths map: ``{"4.1": path, ...}``."""
+    if smap.measured != "lengths":
+        raise ConfigurationError("Figures 4.1-4.5 are for measured cable lengths")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    figs = sensitivity_figures(
+        smap, out, ("fig4_1_sensitivity_lengths.png", "fig4_2_sensitivity_roll_pitch.png")
+    )
+    paths = {"4.1": figs["measured"], "4.2": figs["tilt"]}
+    for number, bound in zip(("4.3", "4.4", "4.5"), length_bounds):
+        name = f"fig{number.replace('.', '_')}_accuracy_{bound * MM:g}mm.png"
+        paths[number] = accuracy_figure(smap.with_bounds(bound, tilt_bound), out / name)
+    return paths
