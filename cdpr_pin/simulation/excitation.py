@@ -6,7 +6,9 @@ survives the constraints, so the excitation is given directly on the free coordi
 ``zeta_dot = J_l^perp^T zeta_f_dot`` and ``v = Xi_l^perp^T zeta_f_dot`` (Eqs. 2.95, 2.99,
 the free-twist basis of Eq. 2.87). An initial offset on the free coordinates is the other
 option; the pose is then brought back onto ``l(zeta) = L`` by moving the controlled
-coordinates (mass-weighted projection).
+coordinates (continuation along the nullspace, then Newton with ``J_c``). Where ``J_c`` is
+ill-conditioned (yaw poorly held by the lengths, NOTES.md) the free coordinates reach a fold
+after a small offset: :class:`ConvergenceError` says so; a velocity excitation always works.
 """
 
 from __future__ import annotations
@@ -15,9 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import ConfigurationError
+from ..exceptions import ConfigurationError, ConvergenceError
 from ..platform import Platform
-from .dynamics import LockedCableDynamics
 
 
 @dataclass(frozen=True)
@@ -54,15 +55,48 @@ def initial_state(robot, zeta_center, free_velocity=None, free_offset=None, lock
     zf_off = _free_vector(robot, free_offset, "free_offset")
     if locked_lengths is None:
         locked_lengths = robot.inverse_kinematics(zeta_center).lengths
-    dyn = LockedCableDynamics(robot, locked_lengths)
-    zeta = zeta_center.copy()
-    zeta[list(robot.free)] += zf_off
-    q = robot.configuration(zeta)
-    q, _, res = dyn.project(q, np.zeros(6))
-    if res > 1e-9:
-        raise ConfigurationError(f"cannot bring the start pose onto the locked lengths ({res} m)")
-    zeta = robot.pose_from_configuration(q)
+    locked_lengths = np.asarray(locked_lengths, dtype=float)
+    zeta = _hold_free(robot, zeta_center.copy(), locked_lengths)
+    steps = max(1, int(np.ceil(np.abs(zf_off).max() / 1e-3)))
+    for _ in range(steps):  # continuation: predictor along the free motions, then Newton
+        zeta = zeta + robot.free_controlled(zeta).nullspace @ (zf_off / steps)
+        zeta = _hold_free(robot, zeta, locked_lengths)
+    zeta[list(robot.free)] = zeta_center[list(robot.free)] + zf_off  # exact (predictor drift)
+    zeta = _hold_free(robot, zeta, locked_lengths)
     twist = robot.free_controlled(zeta).free_twist_basis @ zf_dot
     R = robot.orientation.matrix(zeta[3:])
     v_body = Platform.body_velocity(R, twist)
-    return InitialState(q, v_body, np.asarray(locked_lengths, dtype=float), zeta, twist)
+    q = robot.configuration(zeta)
+    return InitialState(q, v_body, locked_lengths, zeta, twist)
+
+
+def _hold_free(robot, zeta, lengths, tol=1e-13, max_iter=50):
+    """Damped Newton on the controlled coordinates, ``J_c d zeta_c = -(l - L)`` (Eq. 2.92).
+
+    The step is halved until the residual decreases (J_c may be ill-conditioned in yaw).
+    """
+    ctrl = list(robot.controlled)
+    ik, jac = robot.kinematics(zeta)
+    res = ik.lengths - lengths
+    for _ in range(max_iter):
+        if np.abs(res).max() <= tol:
+            return zeta
+        step = np.linalg.solve(jac.lengths[:, ctrl], res)
+        for _ in range(30):
+            trial = zeta.copy()
+            trial[ctrl] -= step
+            ik_t, jac_t = robot.kinematics(trial)
+            res_t = ik_t.lengths - lengths
+            if np.linalg.norm(res_t) < np.linalg.norm(res):
+                break
+            step = 0.5 * step
+        else:
+            break
+        zeta, jac, res = trial, jac_t, res_t
+    cond = np.linalg.cond(jac.lengths[:, ctrl])
+    raise ConvergenceError(
+        f"cannot bring the start pose onto the locked lengths (residual {np.abs(res).max():.3g}"
+        f" m, cond(J_c) = {cond:.3g}): the free coordinates cannot take this offset here "
+        "(fold of the free-motion manifold); use a smaller offset or free_velocity",
+        {"zeta": zeta, "residual": res, "condition": cond},
+    )
