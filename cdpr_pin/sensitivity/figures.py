@@ -32,6 +32,7 @@ def slice_mask(points, axis: int = 1, value=None) -> np.ndarray:
 
 def _row(fig, gs_row, smap: SensitivityMap, field: str, title: str) -> None:
     from matplotlib.colors import Normalize
+    from matplotlib.ticker import MaxNLocator
 
     ok = ~smap.singular
     pts = smap.points[ok]
@@ -43,6 +44,8 @@ def _row(fig, gs_row, smap: SensitivityMap, field: str, title: str) -> None:
     ax3.set_ylabel("y [m]")
     ax3.set_zlabel("z [m]", labelpad=2)
     ax3.set_box_aspect(None, zoom=0.85)
+    for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):
+        axis.set_major_locator(MaxNLocator(4))
     ax3.set_title(title, fontsize=10)
     ax2 = fig.add_subplot(gs_row[1])
     on = slice_mask(pts)
