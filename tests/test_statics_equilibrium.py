@@ -187,3 +187,21 @@ def test_bad_lengths_raise(robot):
     for lengths in ([1.0, 1.0, np.nan, 1.0], [1.0, 1.0, 1.0], [1.0, -1.0, 1.0, 1.0]):
         with pytest.raises(ConfigurationError):
             direct_geometrico_static(robot, lengths)
+
+
+def test_cable_wrench_derivative_agrees_with_xi_prime_eq_2_81(robot, rng):
+    """d xi_l / dx (from the statics module) gives the same quadratic form as xi'_l of
+    Eq. (2.81) (with its erratum), since l_ddot = v^T xi'_l v + xi_l . v_dot."""
+    from cdpr_pin import closed_forms
+
+    zeta = robot.home_pose + rng.uniform(-0.2, 0.2, 6)
+    terms = wrench.pose_terms(robot, zeta)
+    base = wrench.wrench_derivative(robot, terms, np.zeros((1, 4)))[0]
+    ik = robot.inverse_kinematics_batch(zeta[None])
+    xi_p = closed_forms.xi_prime(ik.geometry, terms.a_rel, robot.pulleys.radius)[2][0]
+    for i in range(robot.n_cables):
+        tau = np.zeros((1, 4))
+        tau[0, i] = -1.0
+        P_i = wrench.wrench_derivative(robot, terms, tau)[0] - base
+        for v in rng.normal(size=(3, 6)):
+            assert v @ P_i @ v == pytest.approx(v @ xi_p[i] @ v, rel=1e-9, abs=1e-12)
