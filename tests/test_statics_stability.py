@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import cdpr_pin
-from cdpr_pin.exceptions import NotAnEquilibriumError, SlackCableError
+from cdpr_pin.exceptions import NotAnEquilibriumError, SlackCableError, UnstableEquilibriumError
 from cdpr_pin.statics import (
     direct,
     inverse_geometrico_static,
@@ -253,3 +253,18 @@ def test_compound_pendulum_hand_formula(tmp_path):
     assert reduced_stiffness(robot, eq.zeta)[0, 0] == pytest.approx(m * g * h, rel=1e-9)
     f = natural_frequencies(robot, eq.zeta)
     assert f[0] == pytest.approx(np.sqrt(m * g * h / (I_xx + m * h**2)) / (2 * np.pi), rel=1e-9)
+
+
+def test_inverted_pendulum_is_unstable(tmp_path):
+    """The same robot with the COG above the axis A1 A2: taut cables, K_f = -m g |h|."""
+    h = -0.15
+    (tmp_path / "platform.urdf").write_text(PENDULUM_URDF)
+    (tmp_path / "pulleys.yaml").write_text(pendulum_yaml(h, 0.2))
+    robot = cdpr_pin.load_robot(tmp_path / "platform.urdf", tmp_path / "pulleys.yaml")
+    eq = inverse_geometrico_static(robot, [0.0, 0.0, -1.0, 0.0, 0.0])
+    assert eq.converged and not eq.slack and not eq.stable and not eq.feasible
+    assert "unstable" in eq.message
+    assert reduced_stiffness(robot, eq.zeta)[0, 0] == pytest.approx(2.0 * 9.81 * h, rel=1e-9)
+    with pytest.raises(UnstableEquilibriumError) as info:
+        natural_frequencies(robot, eq.zeta)
+    assert info.value.eigenvalues[0] < 0

@@ -39,6 +39,14 @@ def test_default_box_and_grid_of_the_thesis_robot():
     assert resolve_tension_limits(robot) == DEFAULT_TENSION_LIMITS
 
 
+def test_default_box_uses_natural_yaw_when_yaw_0_is_infeasible():
+    robot = cdpr_pin.embedded_robot("offset")
+    box = default_box(robot)
+    assert box[3, 0] == box[3, 1] and 0.02 <= box[3, 0] <= 0.045
+    assert not inverse_geometrico_static(robot, [*box[:3].mean(axis=1), 0.0]).feasible
+    assert inverse_geometrico_static(robot, box.mean(axis=1)).feasible
+
+
 def test_grid_validation(robot):
     with pytest.raises(ConfigurationError):
         workspace_grid(robot, box=[[0, 1]] * 3)

@@ -11,7 +11,8 @@ x = +-1.5 m, y = +-1 m; box x in [-1, 1], y in [-0.6, 0.6], z in [-1.5, -0.5] m,
 2/3 of the pulley half-span in x, 0.6 of it in y, and 1/3 to 1 pulley half-span (x) below
 the pulley plane. Above z = -0.5 m the cables become nearly horizontal and the tensions grow
 quickly; below z = -1.5 m the platform is far below the frame for a robot of this size.
-:func:`default_box` applies the same proportions to any robot's pulley layout.
+:func:`default_box` applies the same proportions to any robot's pulley layout; a controlled
+yaw is 0 unless the box centre is infeasible at yaw 0 (then :func:`natural_yaw`).
 """
 
 from __future__ import annotations
@@ -71,7 +72,32 @@ def default_box(robot) -> np.ndarray:
             [0.0, 0.0],
         ]
     )
-    return full[list(robot.controlled)]
+    box = full[list(robot.controlled)]
+    if 5 in robot.controlled:
+        k = robot.controlled.index(5)
+        box[k] = natural_yaw(robot, box.mean(axis=1), k)
+    return box
+
+
+def natural_yaw(robot, controlled, index, span: float = 0.5, count: int = 201) -> float:
+    """Yaw [rad] for the box: 0 if the equilibrium at ``controlled`` with yaw 0 is feasible,
+    else the yaw in [-span, span] that maximizes the smallest tension (stable points only).
+
+    Robots whose cables hardly resist yaw (anchor layout similar to the pulley layout, e.g.
+    the embedded "offset" robot) need their cables pushing at yaw 0.
+    """
+    yaws = np.concatenate([[0.0], np.linspace(-span, span, count)])
+    points = np.tile(controlled, (len(yaws), 1))
+    points[:, index] = yaws
+    zeta, tau, result = inverse.solve_batch(robot, points, max_iter=20)
+    limits = equilibrium.resolve_tension_limits(robot)
+    c = equilibrium.classify(robot, zeta, tau, limits)
+    ok = result.converged & c.stable
+    if ok[0] and not c.slack[0] and not c.over_limit[0]:
+        return 0.0
+    score = np.where(ok, tau.min(axis=1), -np.inf)
+    best = int(np.argmax(score))
+    return float(yaws[best]) if score[best] > 0 else 0.0
 
 
 def default_shape(robot, box) -> tuple[int, ...]:
