@@ -143,6 +143,8 @@ def main() -> int:
                       "feasible": int(ws.feasible.sum()), "grid_points": len(grid)}  # fmt: skip
         results[f"{name} (feasible)"] = report_ranges(smap)
         if name == "large":
+            slack_ok = statics.static_workspace(robot, grid, tension_limits=(0.0, np.inf))
+            results["large, tau > 0"] = report_ranges(sensitivity.sensitivity_map(robot, slack_ok))
             everything = sensitivity.sensitivity_map(robot, ws.zeta[ws.converged])
             results["large (all converged equilibria)"] = report_ranges(everything)
         if name == "default":

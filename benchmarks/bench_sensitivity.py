@@ -42,14 +42,15 @@ def equilibrium_poses(robot, count):
         from cdpr_pin.statics import static_workspace, workspace_grid
     except ImportError:
         return grid_poses(count), None, "grid, roll = pitch = 0 (statics not available)"
-    side = int(np.ceil((count * 1.6) ** (1 / 3)))
+    shape = (26, 22, 20, 1)  # statics default box, about 10,700 feasible points
     t0 = time.perf_counter()
-    ws = static_workspace(robot, workspace_grid(robot, shape=(side, side, side)))
+    ws = static_workspace(robot, workspace_grid(robot, shape=shape))
     seconds = time.perf_counter() - t0
     zeta = np.asarray(ws.zeta)[np.asarray(ws.feasible, bool)]
     if len(zeta) < count:
-        zeta = np.concatenate([zeta, grid_poses(count - len(zeta))])
-    return zeta[:count], seconds, f"static workspace, {side}^3 grid, feasible points"
+        raise RuntimeError(f"only {len(zeta)} feasible points on the {shape} grid")
+    source = f"static workspace, default box, {'x'.join(map(str, shape))} grid, first feasible"
+    return zeta[:count], seconds, source
 
 
 def point_loop(robot, zetas):

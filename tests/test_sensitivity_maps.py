@@ -96,3 +96,20 @@ def test_bad_measured_is_rejected(robot_rpy):
         sensitivity.sensitivity_map(robot_rpy, [robot_rpy.home_pose], measured="lengthz")
     with pytest.raises(ConfigurationError):
         sensitivity.sensitivity_map(robot_rpy, np.zeros((3, 5)))
+
+
+def test_map_over_the_static_workspace():
+    """Wired to cdpr_pin.statics: equilibrium tilt off-centre, thesis-range values at centre."""
+    import cdpr_pin
+    from cdpr_pin import statics
+
+    robot = cdpr_pin.thesis_robot()
+    grid = statics.workspace_grid(robot, shape=(5, 3, 3, 1))
+    ws = statics.static_workspace(robot, grid)
+    smap = sensitivity.sensitivity_map(robot, ws, measurement_bound=0.02)
+    assert len(smap) == ws.feasible.sum() > 0
+    off_centre = np.abs(smap.zeta[:, 0]) > 0.5
+    assert np.all(np.abs(smap.zeta_rpy[off_centre, 3:5]).max(axis=1) > np.radians(1.0))
+    centre = np.argmin(np.linalg.norm(smap.zeta[:, :3] - [0.0, 0.0, -1.0], axis=1))
+    assert 1.78 <= smap.position[centre] <= 6.19
+    assert smap.position_error[centre] == pytest.approx(0.02 * smap.position[centre])
