@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..orientation import skew
+from .. import cables
 from ..robot import as_pose
 
 
@@ -51,38 +51,58 @@ class PoseTerms:
 def pose_terms(robot, zetas, check: bool = False) -> PoseTerms:
     """Batch kinematics for statics at poses (N, 6) (or (6,), treated as N = 1)."""
     zetas = as_pose(zetas, "zeta").reshape(-1, 6)
-    ik, jac = robot.kinematics_batch(zetas, check=check)
-    g = ik.geometry
-    R = robot.orientation.matrix(zetas[:, 3:])
+    R, p_WA, g = _anchors_and_geometry(robot, zetas, check)
+    a_rel = p_WA - zetas[:, None, :3]
+    xi = np.concatenate([g.t, _cross(a_rel, g.t)], axis=-1)
+    D = np.zeros((len(zetas), 6, 6))
+    D[:, 0, 0] = D[:, 1, 1] = D[:, 2, 2] = 1.0
+    D[:, 3:, 3:] = robot.orientation.H(zetas[:, 3:])
     with np.errstate(divide="ignore", invalid="ignore"):
         G = _outer(g.n, g.n) / g.rho_norm[..., None, None] + (np.sin(g.tangency) / g.varrho_u)[
             ..., None, None
         ] * _outer(g.w, g.w)
-    return PoseTerms(
-        zetas,
-        R,
-        ik.lengths,
-        jac.lengths,
-        jac.xi_lengths,
-        jac.D,
-        ik.p_WA - zetas[:, None, :3],
-        g.t,
-        G,
-        weight_wrench(robot, R),
-    )
+    return PoseTerms(zetas, R, g.lengths, xi @ D, xi, D, a_rel, g.t, G, weight_wrench(robot, R))
+
+
+def _anchors_and_geometry(robot, zetas, check):
+    R, p_WA = robot.anchors_batch(zetas)
+    pul = robot.pulleys
+    return R, p_WA, cables.geometry(p_WA, pul.p_WD, pul.R_WD, pul.radius, check=check)
 
 
 def residual_at(robot, zetas, tensions, external=None) -> np.ndarray:
     """Equilibrium residual W (N, 6) at poses (N, 6) without Jacobians (cheaper)."""
     zetas = as_pose(zetas, "zeta").reshape(-1, 6)
-    ik = robot.inverse_kinematics_batch(zetas, check=False)
-    a_rel = ik.p_WA - zetas[:, None, :3]
-    t = ik.geometry.t
-    xi = np.concatenate([t, np.cross(a_rel, t)], axis=-1)
-    W = weight_wrench(robot, robot.orientation.matrix(zetas[:, 3:])) - np.einsum(
-        "Nni,Nn->Ni", xi, tensions
-    )
+    R, p_WA, g = _anchors_and_geometry(robot, zetas, False)
+    xi = np.concatenate([g.t, _cross(p_WA - zetas[:, None, :3], g.t)], axis=-1)
+    W = weight_wrench(robot, R) - np.einsum("Nni,Nn->Ni", xi, tensions)
     return W if external is None else W + external
+
+
+def _cross(a, b):
+    """a x b over the last axis (cheaper than numpy.cross for small arrays)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def _skew(v):
+    out = np.zeros((*v.shape, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
+def _skew_skew(a, b):
+    """[a]x [b]x = b a^T - (a . b) I (..., 3, 3)."""
+    out = _outer(b, a)
+    d = np.einsum("...i,...i->...", a, b)
+    for k in range(3):
+        out[..., k, k] -= d
+    return out
 
 
 def _outer(x, y):
@@ -93,7 +113,10 @@ def weight_wrench(robot, R_WP) -> np.ndarray:
     """Gravity wrench about P, world axes, (N, 6) [N, N m]: ``[m g; (R p_PG) x m g]``."""
     weight = robot.platform.mass * robot.platform.gravity
     p_G = np.asarray(R_WP) @ robot.platform.p_PG
-    return np.concatenate([np.broadcast_to(weight, p_G.shape), np.cross(p_G, weight)], axis=-1)
+    out = np.empty((*p_G.shape[:-1], 6))
+    out[..., :3] = weight
+    out[..., 3:] = _cross(p_G, weight)
+    return out
 
 
 def external_wrench_array(external_wrench, count: int) -> np.ndarray:
@@ -115,13 +138,13 @@ def wrench_derivative(robot, terms: PoseTerms, tensions) -> np.ndarray:
     N, n = terms.t.shape[:2]
     B = np.zeros((N, n, 3, 6))
     B[..., :3] = np.eye(3)
-    B[..., 3:] = -skew(terms.a_rel)
+    B[..., 3:] = -_skew(terms.a_rel)
     per_cable = np.swapaxes(B, -1, -2) @ terms.G @ B
-    per_cable[..., 3:, 3:] += skew(terms.t) @ skew(terms.a_rel)
+    per_cable[..., 3:, 3:] += _skew_skew(terms.t, terms.a_rel)
     K = -np.einsum("Nn,Nnij->Nij", tensions, per_cable)
     weight = robot.platform.mass * robot.platform.gravity
     p_G = terms.R @ robot.platform.p_PG
-    K[:, 3:, 3:] += skew(weight) @ skew(p_G)
+    K[:, 3:, 3:] += _skew_skew(np.broadcast_to(weight, p_G.shape), p_G)
     return K
 
 
