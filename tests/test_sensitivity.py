@@ -236,3 +236,10 @@ def test_norm_is_reexported():
     from cdpr_pin.norms import norm_inf_2
 
     assert sensitivity.norm_inf_2 is norm_inf_2
+
+
+def test_only_four_cable_robots():
+    from types import SimpleNamespace
+
+    with pytest.raises(ConfigurationError, match="4 cables"):
+        sensitivity.indices(SimpleNamespace(n_cables=3), np.zeros(6))

@@ -75,7 +75,7 @@ class SensitivityMap:
 
     def with_bounds(self, measurement_bound, tilt_bound=0.0) -> SensitivityMap:
         """The same map with accuracy bounds for other error bounds (Eqs. 4.46-4.47)."""
-        pos, yaw = _accuracy(self, measurement_bound, tilt_bound)
+        pos, yaw = accuracy(self, measurement_bound, tilt_bound)
         return _replace(self, measurement_bound, tilt_bound, pos, yaw)
 
     def columns(self) -> dict[str, np.ndarray]:
@@ -112,10 +112,6 @@ class SensitivityMap:
             writer.writerow(header)
             writer.writerows(np.column_stack(list(cols.values())).tolist())
         return path
-
-
-def _accuracy(smap, measurement_bound, tilt_bound):
-    return accuracy(smap, measurement_bound, tilt_bound)
 
 
 def _replace(smap, measurement_bound, tilt_bound, pos, yaw) -> SensitivityMap:
