@@ -36,6 +36,7 @@ def test_json_summary_and_files_match_the_api(capsys, tmp_path):
         robot, out["centre"]["zeta"], measurement_bound=0.02, tilt_bound=np.radians(0.2)
     )
     assert out["centre"]["position_error"] == pytest.approx(pos)
+    assert out["centre"]["yaw_error"] == pytest.approx(yaw)
     assert out["measurement_bound"] == 0.02
     assert (tmp_path / "sensitivity_map.csv").is_file() and (tmp_path / "scene.html").is_file()
 
