@@ -5,7 +5,7 @@ urdf: platform.urdf
 orientation: rpy
 gravity: [0.0, 0.0, -9.81]
 controlled: [x, y, z, yaw]
-home_pose: [0.0, 0.0, -1.0, 0.0, 0.0, 0.0]
+home_pose: [0.0, 0.0, -1.0, 0.0, 0.0, 0.03]  # yaw 0 is not feasible (cables nearly radial in plan)
 cables:
   - name: cable_1
     anchor_frame: A1
