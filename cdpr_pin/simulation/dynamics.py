@@ -27,7 +27,7 @@ taken from Pinocchio once (and tested to be constant).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -54,8 +54,7 @@ def quaternion_matrix(q) -> np.ndarray:
     return R
 
 
-@dataclass(frozen=True)
-class CableState:
+class CableState(NamedTuple):
     """Cable quantities at one state: lengths (n,), body Jacobian (n, 6), drift (n,)."""
 
     lengths: np.ndarray
@@ -137,7 +136,7 @@ class LockedCableDynamics:
             return CableState(lengths, J, None)
         a_dot_P = self._F @ v_b  # (n, 3) v + omega x a'_P
         ad = (G @ a_dot_P[:, :, None])[:, :, 0]  # a_dot in pulley axes
-        wx, wy, wz = v_b[3:]
+        wx, wy, wz = v_b[3:].tolist()
         a_ddot_P = a_dot_P @ np.array([[0.0, wz, -wy], [-wz, 0.0, wx], [wy, -wx, 0.0]])
         t_dot_add = (J[:, :3] * a_ddot_P).sum(axis=1)  # t . (omega x a_dot), platform axes
         radial_d = c_s * ad[:, 0] + s_s * ad[:, 1]
@@ -155,7 +154,7 @@ class LockedCableDynamics:
         if v_b is None:
             return CableState(lengths, J, None)
         a_dot_P = self._F @ v_b
-        wx, wy, wz = v_b[3:]
+        wx, wy, wz = v_b[3:].tolist()
         a_ddot_P = a_dot_P @ np.array([[0.0, wz, -wy], [-wz, 0.0, wx], [wy, -wx, 0.0]])
         l_dot = (t_P * a_dot_P).sum(axis=1)
         normal2 = (a_dot_P * a_dot_P).sum(axis=1) - l_dot * l_dot
