@@ -8,8 +8,7 @@ locked at a folded configuration (``locked_joints`` in the embedded
 ``example-robot-data://solo_description/robots/solo12.urdf``), so mass, centre of gravity
 and inertia come from the URDF. Anchors are points in ``base_link``. The script prints the
 lumped mass properties, then the cable lengths, swivel and tangency angles at the home
-pose and, if the statics module is available, the static equilibrium and its natural
-frequencies.
+pose, the static equilibrium (tensions, roll and pitch) and its natural frequencies.
 
 Run: ``python examples/hang_example_robot.py``
 """
@@ -17,6 +16,7 @@ Run: ``python examples/hang_example_robot.py``
 import numpy as np
 
 import cdpr_pin
+from cdpr_pin import statics
 
 
 def main():
@@ -31,10 +31,6 @@ def main():
             f"{name:>12}: l = {l * 1e3:8.2f} mm, swivel = {np.degrees(s):8.3f} deg, "
             f"tangency = {np.degrees(t):8.3f} deg"
         )
-    try:
-        from cdpr_pin import statics
-    except ImportError:
-        return
     eq = statics.inverse_geometrico_static(robot, robot.home_pose[list(robot.controlled)])
     print(f"equilibrium: converged={eq.converged}, stable={eq.stable}")
     print(f"  roll, pitch = {np.degrees(eq.zeta[list(robot.free)]).round(3)} deg")
