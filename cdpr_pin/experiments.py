@@ -170,7 +170,7 @@ def run_experiment(robot, config, seed=0, encoders=None, progress=None):
     if encoders is not None:
         suite = SensorSuite(**{**suite.__dict__, "encoders": encoders})
     rng = np.random.default_rng(seed)
-    rows = {"t": [], "segment": [], "zeta": [], "tensions": []}
+    rows = {"t": [], "segment": [], "zeta": [], "tensions": [], "v": [], "v_dot": []}
     centres, lengths, guess, t0 = [], [], None, 0.0
     for k, (controlled, count) in enumerate(zip(config.centres, config.samples_per_swing)):
         eq = swing_centre(robot, controlled, guess)
@@ -184,19 +184,21 @@ def run_experiment(robot, config, seed=0, encoders=None, progress=None):
         rows["segment"].append(np.full(count, k))
         rows["zeta"].append(traj.zeta[idx])
         rows["tensions"].append(traj.tensions[idx])
+        rows["v"].append(traj.v_body[idx])
+        rows["v_dot"].append(traj.v_body_dot[idx])
         centres.append(eq.zeta)
         lengths.append(traj.locked_lengths)
         t0 += duration + 1.0 / config.sampling_rate + config.pause
         if progress is not None:
             progress(k + 1, config.n_segments)
-    t, segment, zeta, tensions = (np.concatenate(rows[key]) for key in rows)
+    t, segment, zeta, tensions, v_body, v_body_dot = (np.concatenate(rows[k]) for k in rows)
     lengths = np.array(lengths)
     comments = (
         f"simulated experiment {config.name!r} on robot {robot.name!r}, seed {seed}",
         f"sensors: {suite.describe()}",
         f"{config.n_segments} swing centres, {len(t)} samples at {config.sampling_rate:g} Hz",
     )
-    log = suite.measure(robot, t, segment, zeta, lengths, rng, comments)
+    log = suite.measure(robot, t, segment, zeta, lengths, rng, comments, (v_body, v_body_dot))
     truth = GroundTruth(
         t=t,
         segment=segment,

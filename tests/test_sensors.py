@@ -110,3 +110,44 @@ def test_bad_sensor_options():
         sensors.absolute_swivel(np.zeros((2, 2)), -1.0, np.random.default_rng(0))
     with pytest.raises(ConfigurationError):
         sensors.inclinometers(np.eye(3)[None], -0.1, np.random.default_rng(0))
+
+
+def test_accelerometer_inclinometer_against_finite_differences():
+    """Specific force at the COG from twice-differentiated COG positions of a swing."""
+    from cdpr_pin import simulation
+
+    robot = cdpr_pin.thesis_robot()
+    traj = simulation.swing(robot, robot.home_pose, 1.0, free_velocity=[0.5, -0.4])
+    R = robot.orientation.matrix(traj.zeta[:, 3:])
+    p_G = traj.q[:, :3] + R @ robot.platform.p_PG
+    dt = traj.t[1] - traj.t[0]
+    a_G = (-p_G[:-4] + 16 * p_G[1:-3] - 30 * p_G[2:-2] + 16 * p_G[3:-1] - p_G[4:]) / (12 * dt**2)
+    f = np.einsum("Nji,Nj->Ni", R[2:-2], a_G - robot.platform.gravity)
+    expected = np.column_stack(
+        [np.arctan2(f[:, 1], f[:, 2]), np.arctan2(-f[:, 0], np.hypot(f[:, 1], f[:, 2]))]
+    )
+    model = sensors.specific_force_tilt(
+        R, traj.v_body, traj.v_body_dot, robot.platform.p_PG, robot.platform.gravity
+    )
+    np.testing.assert_allclose(model[2:-2], expected, atol=1e-6)
+    # at rest it reads the true roll and pitch
+    rest = sensors.specific_force_tilt(
+        R, 0 * traj.v_body, 0 * traj.v_body, [0.1, 0.2, 0.3], robot.platform.gravity
+    )
+    np.testing.assert_allclose(rest, sensors.roll_pitch(R), atol=1e-12)
+    # on a 2 deg swing the dynamic error dwarfs the thesis's 0.2 deg noise
+    assert np.degrees(np.abs(model - sensors.roll_pitch(R)).max()) > 0.5
+
+
+def test_suite_accelerometer_model_needs_motion():
+    robot = cdpr_pin.thesis_robot()
+    suite = sensors.SensorSuite(inclinometer_model="accelerometer", inclinometer_sd=0.0)
+    zeta = np.tile(robot.home_pose, (3, 1))
+    L = robot.inverse_kinematics(robot.home_pose).lengths[None]
+    args = (robot, [0.0, 0.01, 0.02], [0, 0, 0], zeta, L, np.random.default_rng(0))
+    with pytest.raises(ConfigurationError, match="motion"):
+        suite.measure(*args)
+    log = suite.measure(*args, motion=(np.zeros((3, 6)), np.zeros((3, 6))))
+    np.testing.assert_allclose(log.roll_pitch, 0.0, atol=1e-12)
+    with pytest.raises(ConfigurationError):
+        sensors.SensorSuite(inclinometer_model="magic")

@@ -10,7 +10,7 @@ constraint manifold (mass-weighted, :meth:`LockedCableDynamics.project`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -47,13 +47,15 @@ class Trajectory:
 
     ``zeta`` poses in the robot's parametrization, ``zeta_dot``, world ``twist``
     ``[p_dot; omega]``, ``tensions`` [N] (the KKT multipliers), ``lengths`` [m],
-    ``energy`` [J]; ``q``/``v_body`` the Pinocchio state. ``slack`` is None, or
+    ``energy`` [J]; ``q``/``v_body`` the Pinocchio state and ``v_body_dot`` its time
+    derivative (body acceleration, from the KKT solve). ``slack`` is None, or
     ``(time [s], cable index)`` if the motion stopped because a cable went slack.
     """
 
     t: np.ndarray
     q: np.ndarray
     v_body: np.ndarray
+    v_body_dot: np.ndarray
     zeta: np.ndarray
     zeta_dot: np.ndarray
     twist: np.ndarray
@@ -129,6 +131,7 @@ def simulate(
         )
     Q = np.empty((n_steps + 1, 7))
     V = np.empty((n_steps + 1, 6))
+    A = np.empty((n_steps + 1, 6))
     tau = np.empty((n_steps + 1, robot.n_cables))
     lengths = np.empty((n_steps + 1, robot.n_cables))
     slack, projections, last = None, 0, n_steps
@@ -141,7 +144,7 @@ def simulate(
             q, v, _ = dyn.project(q, v, tol=tol_length)
             a1, tau_k, cs = dyn.accelerations(q, v)
             projections += 1
-        Q[k], V[k], tau[k], lengths[k] = q, v, tau_k, cs.lengths
+        Q[k], V[k], A[k], tau[k], lengths[k] = q, v, a1, tau_k, cs.lengths
         if tau_k.min() < min_tension:
             slack, last = (k * dt, int(np.argmin(tau_k))), k
             break
@@ -153,7 +156,8 @@ def simulate(
     if progress is not None:
         progress(n_steps, n_steps)
     sl = slice(0, last + 1)
-    traj = _trajectory(robot, dyn, dt, Q[sl], V[sl], tau[sl], lengths[sl], slack, projections)
+    traj = _trajectory(robot, dyn, dt, Q[sl], V[sl], A[sl], tau[sl], lengths[sl], slack)
+    traj = replace(traj, projections=projections)
     if slack is not None and on_slack == "raise":
         t_s, i = slack
         raise SlackCableError(
@@ -164,7 +168,7 @@ def simulate(
     return traj
 
 
-def _trajectory(robot, dyn, dt, Q, V, tau, lengths, slack, projections) -> Trajectory:
+def _trajectory(robot, dyn, dt, Q, V, A, tau, lengths, slack) -> Trajectory:
     R = quaternion_matrix(Q)
     twist = np.concatenate(
         [np.einsum("Nij,Nj->Ni", R, V[:, :3]), np.einsum("Nij,Nj->Ni", R, V[:, 3:])], axis=1
@@ -176,6 +180,7 @@ def _trajectory(robot, dyn, dt, Q, V, tau, lengths, slack, projections) -> Traje
         t=dt * np.arange(len(Q)),
         q=Q,
         v_body=V,
+        v_body_dot=A,
         zeta=np.concatenate([Q[:, :3], eps], axis=1),
         zeta_dot=np.concatenate([twist[:, :3], eps_dot], axis=1),
         twist=twist,
@@ -184,5 +189,4 @@ def _trajectory(robot, dyn, dt, Q, V, tau, lengths, slack, projections) -> Traje
         energy=dyn.energy(Q, V),
         locked_lengths=dyn.locked_lengths.copy(),
         slack=slack,
-        projections=projections,
     )
