@@ -1,0 +1,317 @@
+"""Direct kinematics (DK) of an under-actuated CDPR with redundant measurements (thesis Ch. 4).
+
+For given cable lengths the pose of an n < 6 cable robot is undetermined; extra sensors close
+the problem (Ch. 4 intro, Secs. 4.2-4.3). Measurements (see :mod:`cdpr_pin.dk_problem`): cable
+lengths (Eq. 2.23), absolute swivel angles (Eq. 2.10), roll and pitch in the RPY sense
+(inclinometers). The cases of the thesis are the square systems "lengths + roll/pitch" and
+"swivel + roll/pitch" of a 4-cable robot (Eqs. 4.33, 4.48 with zeta_f given); any combination
+is solved as weighted least squares, ``min 1/2 sum_k ((h_k(zeta) - y_k) / sd_k)^2``.
+
+Solver: Gauss-Newton (Newton for square systems) with the analytic Jacobians; when a step does
+not reduce the cost, Levenberg-Marquardt damping ``(J^T J + lam diag(J^T J)) dx = -J^T r``
+takes over until steps succeed again. Converged when the undamped Gauss-Newton step is below
+``step_tol`` (m or rad); that last step is applied and the reported residual is
+``r + J dx`` (exact to O(|dx|^2) < 1e-20).
+
+Choosing the solution nearest to the guess: with a poor guess the equations may have another
+solution (e.g. yaw + 180 deg for lengths + roll/pitch on compact robots). Every step is clipped
+to a trust region (``max_step``: 0.1 m, 0.25 rad by default), so Newton cannot jump across
+branches, and the final pose must lie within ``max_offset`` of the guess (0.5 m and 90 deg of
+rotation by default); otherwise ``converged`` is False with a "far from the guess" status.
+Warm-started from the previous sample the solver stays on its branch.
+
+Near-singular systems: ``condition`` is the 2-norm condition number of the weighted Jacobian of
+the unknowns (columns in m and rad); ``singular`` is set above ``near_singular`` (1e6) and
+``ok`` is False. Example: swivel angles + roll/pitch cannot observe motion along a direction
+parallel to all swivel axes (the "offset" robot's axes are all vertical: z is unobservable).
+
+Thesis notes: Eq. (2.1) prints ``Rx(psi)``; RPY is ``Rz(psi) Ry(theta) Rx(phi)`` and the
+inclinometer angles are its phi, theta whatever the robot's parametrization (converted here).
+Eq. (4.2) ``d theta = J d zeta`` holds for the proper Jacobian of the parametrization in which
+zeta_f is measured (RPY), not for the tilt-and-torsion H of Eq. (2.26).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg.lapack import dgesdd as _gesdd
+from scipy.linalg.lapack import dgesv as _gesv
+
+from .dk_problem import DKProblem, LeanKinematics, rotation_angle, rpy_matrix
+from .exceptions import ConvergenceError, SingularPoseError
+from .orientation import get as get_orientation
+from .robot import as_pose
+
+__all__ = ["DKResult", "direct_kinematics", "guess_to_rpy", "rpy_to_robot", "solve_problem"]
+
+RPY_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Iteration limits and safeguards shared by the single, log and batch solvers."""
+
+    max_iterations: int = 30
+    step_tol: float = 1e-10  # [m or rad] on the undamped Gauss-Newton step
+    time_budget: float | None = None  # [s] per solve
+    max_step: tuple[float, float] = (0.1, 0.25)  # per-iteration trust region [m, rad]
+    max_offset: tuple[float, float] | None = (0.5, math.pi / 2)  # from the guess [m, rad]
+    near_singular: float = 1e6  # condition number of the weighted Jacobian
+    square_residual_tol: float = 1e-6  # square systems: max |weighted residual| of a solution
+
+
+@dataclass(frozen=True)
+class DKResult:
+    """Outcome of one direct-kinematics solve.
+
+    ``zeta`` is in the robot's parametrization, ``zeta_rpy`` in RPY (the solver's unknowns).
+    ``residual`` (m,) is ``h(zeta) - y`` stacked over the sensor blocks ``sensors`` [m, rad]
+    (``residuals`` per sensor), ``weighted_residual`` the same divided by the standard deviations
+    ``std``; ``cost = 1/2 ||weighted_residual||^2``. ``condition`` and ``singular_values`` are
+    those of ``jacobian``, the weighted Jacobian of the unknowns ``unknowns`` at the solution.
+    """
+
+    zeta: np.ndarray
+    zeta_rpy: np.ndarray
+    converged: bool
+    iterations: int
+    residual: np.ndarray
+    weighted_residual: np.ndarray
+    cost: float
+    condition: float
+    singular_values: np.ndarray
+    singular: bool
+    status: str
+    sensors: tuple[str, ...]
+    unknowns: tuple[str, ...]
+    residuals: dict = field(repr=False)
+    std: dict = field(repr=False)
+    jacobian: np.ndarray = field(repr=False)
+    offset_from_guess: tuple[float, float] = (0.0, 0.0)  # position [m], rotation [rad]
+
+    @property
+    def ok(self) -> bool:
+        """Converged near the guess and not near-singular."""
+        return self.converged and not self.singular
+
+    @property
+    def estimate_std(self) -> np.ndarray:
+        """First-order standard deviations of the unknowns [m, rad] given the sensors' ``std``:
+        ``sqrt(diag((J_w^T J_w)^-1))``; inf when the system is singular."""
+        if not self.condition < 1e12:
+            return np.full(len(self.unknowns), np.inf)
+        return np.sqrt(np.diag(np.linalg.inv(self.jacobian.T @ self.jacobian)))
+
+    @property
+    def residual_norm(self) -> float:
+        """2-norm of the weighted residual (dimensionless, in standard deviations)."""
+        return float(np.sqrt(2.0 * self.cost))
+
+
+def _clip(dx, max_step) -> np.ndarray:
+    """Scale the step into the trust region ``|dp| <= max_step[0], |d angles| <= max_step[1]``
+    (position = first 3 unknowns, angles = the others)."""
+    v = dx.tolist()
+    dp, da = math.hypot(*v[:3]), math.hypot(*v[3:])
+    scale = min(1.0, max_step[0] / dp if dp > 0 else 1.0, max_step[1] / da if da > 0 else 1.0)
+    return dx * scale if scale < 1.0 else dx
+
+
+def _linear_solve(A, b):
+    """Solution of A x = b (LAPACK gesv, no numpy wrapper overhead), None if singular."""
+    x, info = _gesv(A, b)[2:]
+    if info != 0 or not math.isfinite(sum(x.tolist())):
+        return None
+    return x
+
+
+def _evaluate(problem, x):
+    try:
+        r, rw, J = problem.residual_jacobian(x)
+    except SingularPoseError:
+        return None
+    return r, rw, J, 0.5 * float(rw @ rw)
+
+
+def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
+    """Gauss-Newton / Levenberg-Marquardt loop: (x, r, rw, J, iterations, converged, status)."""
+    start = time.perf_counter()
+    first = _evaluate(problem, x0)
+    if first is None:
+        raise SingularPoseError(f"the guess is a singular pose of the cable geometry: {x0}")
+    x, (r, rw, J, cost), lam = x0.copy(), first, 0.0
+    square = J.shape[0] == J.shape[1]
+    status = f"no convergence in {opts.max_iterations} iterations"
+    for it in range(1, opts.max_iterations + 1):
+        A, g = J.T @ J, J.T @ rw
+        dx = _linear_solve(J, -rw) if square else _linear_solve(A, -g)  # Newton / Gauss-Newton
+        if dx is not None and max(map(abs, dx.tolist())) <= opts.step_tol:
+            rw = rw + J @ dx
+            return x + dx, rw / problem.inv_std, rw, J, it, True, "converged"
+        if opts.time_budget is not None and time.perf_counter() - start > opts.time_budget:
+            return x, r, rw, J, it, False, f"time budget of {opts.time_budget:g} s exceeded"
+        if lam > 0.0 or dx is None:  # Levenberg-Marquardt
+            lam = max(lam, 1e-9)
+            diag = np.diag(A) + 1e-12 * max(float(np.max(np.diag(A))), 1e-300)
+            dx = _linear_solve(A + lam * np.diag(diag), -g)
+            if dx is None:
+                return x, r, rw, J, it, False, "linear system not solvable (singular Jacobian)"
+        x_trial = x + _clip(dx, opts.max_step)
+        trial = _evaluate(problem, x_trial)
+        if trial is not None and trial[3] <= cost * (1.0 + 1e-12) + 1e-300:
+            x, (r, rw, J, cost) = x_trial, trial
+            lam = 0.0 if lam < 1e-7 else lam / 10.0
+        else:
+            lam = lam * 10.0 if lam > 0.0 else 1e-6
+            if lam > 1e16:
+                status = "damping exhausted: no descent direction (singular or flat problem)"
+                return x, r, rw, J, it, False, status
+    return x, r, rw, J, opts.max_iterations, False, status
+
+
+def solve_problem(problem: DKProblem, x0, opts: SolverOptions = SolverOptions()) -> dict:
+    """Run the solver on a :class:`DKProblem` from unknowns ``x0``; a dict of raw results."""
+    x, r, rw, J, it, converged, status = _iterate(problem, np.asarray(x0, dtype=float), opts)
+    sv = _gesdd(J, compute_uv=0)[1]
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    if (
+        converged
+        and J.shape[0] == J.shape[1]
+        and max(map(abs, rw.tolist())) > opts.square_residual_tol
+    ):
+        converged = False
+        status = "stopped at a local minimum of the cost, not a solution (residual not zero)"
+    singular = not cond <= opts.near_singular
+    if singular:
+        status += f"; near-singular system (condition number {cond:.3g})"
+    return dict(
+        x=x,
+        r=r,
+        rw=rw,
+        J=J,
+        iterations=it,
+        converged=converged,
+        status=status,
+        sv=sv,
+        condition=cond,
+        singular=singular,
+    )
+
+
+def guess_to_rpy(robot, guess) -> np.ndarray:
+    """A pose of the robot's parametrization as an RPY pose (6,)."""
+    guess = as_pose(guess, "guess")
+    if robot.orientation.name == "rpy":
+        return guess.astype(float).copy()
+    eps = get_orientation("rpy").from_matrix(robot.orientation.matrix(guess[3:]))
+    return np.concatenate([guess[:3], eps])
+
+
+def rpy_to_robot(robot, zeta_rpy, reference) -> np.ndarray:
+    """An RPY pose in the robot's parametrization, angles shifted by 2 pi k nearest to
+    ``reference`` (6,) (same rotation, continuous along a log)."""
+    if robot.orientation.name == "rpy":
+        eps = zeta_rpy[3:].tolist()
+    else:
+        eps = robot.orientation.from_matrix(rpy_matrix(zeta_rpy[3:])).tolist()
+    ref = np.asarray(reference, dtype=float)[3:].tolist()
+    two_pi = 2.0 * math.pi
+    eps = [e - two_pi * round((e - r) / two_pi) for e, r in zip(eps, ref)]
+    return np.array(zeta_rpy[:3].tolist() + eps)
+
+
+def _offset(guess_rpy, zeta_rpy) -> tuple[float, float]:
+    dp = math.dist(zeta_rpy[:3].tolist(), guess_rpy[:3].tolist())
+    return dp, rotation_angle(rpy_matrix(guess_rpy[3:]), rpy_matrix(zeta_rpy[3:]))
+
+
+def build_result(robot, problem, raw: dict, guess, guess_rpy, opts) -> DKResult:
+    """Assemble a :class:`DKResult` from :func:`solve_problem` output (checks ``max_offset``)."""
+    zeta_rpy = problem.pose(raw["x"])
+    offset = _offset(guess_rpy, zeta_rpy)
+    converged, status = raw["converged"], raw["status"]
+    if converged and opts.max_offset is not None:
+        if offset[0] > opts.max_offset[0] or offset[1] > opts.max_offset[1]:
+            converged = False
+            status = (
+                f"solution far from the guess ({offset[0]:.3g} m, {math.degrees(offset[1]):.3g}"
+                " deg > max_offset): possibly another solution branch; give a better guess"
+            )
+    rw = raw["rw"]
+    return DKResult(
+        zeta=rpy_to_robot(robot, zeta_rpy, guess),
+        zeta_rpy=zeta_rpy,
+        converged=converged,
+        iterations=raw["iterations"],
+        residual=raw["r"],
+        weighted_residual=rw,
+        cost=0.5 * float(rw @ rw),
+        condition=raw["condition"],
+        singular_values=raw["sv"],
+        singular=raw["singular"],
+        status=status,
+        sensors=tuple(b.name for b in problem.blocks),
+        unknowns=tuple(RPY_NAMES[i] for i in problem.unknowns),
+        residuals=problem.split(raw["r"]),
+        std=dict(problem.std),
+        jacobian=raw["J"],
+        offset_from_guess=offset,
+    )
+
+
+def raise_if_failed(result: DKResult) -> None:
+    """ConvergenceError (not converged) or SingularPoseError (near-singular), with diagnostics."""
+    if not result.converged:
+        raise ConvergenceError(f"direct kinematics: {result.status}", diagnostics=result)
+    if result.singular:
+        raise SingularPoseError(f"direct kinematics: {result.status}")
+
+
+def direct_kinematics(
+    robot,
+    guess,
+    lengths=None,
+    swivel=None,
+    roll_pitch=None,
+    weights=None,
+    *,
+    roll_pitch_mode: str = "fixed",
+    raise_on_failure: bool = False,
+    kinematics: LeanKinematics | None = None,
+    **options,
+) -> DKResult:
+    """Pose from cable lengths, swivel angles and/or roll-pitch, nearest to ``guess``.
+
+    Parameters
+    ----------
+    robot : :class:`~cdpr_pin.robot.Robot`.
+    guess : (6,) pose in the robot's parametrization [m, rad] (e.g. the previous sample).
+    lengths : (n,) cable lengths [m] (Eq. 2.23); swivel : (n,) absolute swivel angles [rad]
+        (Eq. 2.10, residuals wrapped to (-pi, pi]); roll_pitch : (2,) RPY roll, pitch [rad].
+    weights : dict of sensor standard deviations ``{"lengths": m, "swivel": rad,
+        "roll_pitch": rad}`` (scalar or per measurement; default ``dk_problem.DEFAULT_STD``);
+        residuals are divided by them.
+    roll_pitch_mode : "fixed" imposes the measured roll/pitch (unknowns x, y, z, yaw; the
+        thesis's Eqs. 4.33, 4.48) or "weighted" treats them as soft measurements (6 unknowns).
+    raise_on_failure : raise :class:`ConvergenceError` / :class:`SingularPoseError` instead of
+        returning a result with ``converged``/``singular`` flags.
+    kinematics : a reusable :class:`LeanKinematics` of ``robot`` (saves ~10 us per call).
+    **options : fields of :class:`SolverOptions` (max_iterations, step_tol, time_budget,
+        max_step, max_offset, near_singular).
+
+    Returns
+    -------
+    DKResult
+    """
+    opts = SolverOptions(**options)
+    problem = DKProblem(robot, lengths, swivel, roll_pitch, weights, roll_pitch_mode, kinematics)
+    guess_rpy = guess_to_rpy(robot, guess)
+    raw = solve_problem(problem, problem.unknowns_of(guess_rpy), opts)
+    result = build_result(robot, problem, raw, np.asarray(guess, dtype=float), guess_rpy, opts)
+    if raise_on_failure:
+        raise_if_failed(result)
+    return result

@@ -1,0 +1,316 @@
+"""Direct-kinematics measurement model: weighted residuals and Jacobians (thesis Ch. 4).
+
+The measured quantities are the cable lengths ``l`` (Eq. 2.23), the absolute swivel angles
+``sigma`` (Eq. 2.10) and the platform roll and pitch ``zeta_f = [phi, theta]`` measured by
+inclinometers. Inclinometers see the gravity direction in the platform frame, which depends on
+roll and pitch *in the roll-pitch-yaw sense* only, so the problem is always posed in RPY
+coordinates ``zeta = [x, y, z, phi, theta, psi]`` (``R = Rz(psi) Ry(theta) Rx(phi)``) whatever
+the robot's own parametrization; :mod:`cdpr_pin.dk` converts the guess and the result.
+
+Residuals, one block per sensor (each divided by the sensor's standard deviation):
+
+    r_l = l(zeta) - l_meas                        (n,)   [m]    Eq. (2.23)
+    r_sigma = wrap(sigma(zeta) - sigma_meas)      (n,)   [rad]  Eq. (2.10), wrap to (-pi, pi]
+    r_f = wrap(zeta_f - zeta_f,meas)              (2,)   [rad]  only with ``roll_pitch="weighted"``
+
+With ``roll_pitch="fixed"`` (the thesis's formulation, Sec. 4.2-4.3) the measured roll and
+pitch are imposed and the unknowns are ``zeta_c = [x, y, z, psi]``; the Jacobian of the unknowns
+is then the column block ``J_c`` of Eqs. (4.33), (4.48). With ``"weighted"`` all six coordinates
+are unknown and roll/pitch are soft measurements (general weighted least squares).
+
+The single-pose evaluation (:class:`LeanKinematics`) uses the closed forms of
+:mod:`cdpr_pin.cables` / :mod:`cdpr_pin.closed_forms` on the constant anchors ``robot.p_PA``
+(no Pinocchio call, about 20 us): the rows ``xi_l = [t, a' x t]``, ``xi_sigma = [w, a' x w] /
+(u . varrho)`` (Eqs. 2.34, 2.46) composed with ``D = blockdiag(I, H_rpy)`` (Eq. 2.27).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .cables import SINGULAR_TOL
+from .exceptions import ConfigurationError, SingularPoseError
+
+SENSORS = ("lengths", "swivel", "roll_pitch")
+#: Default standard deviations, from the thesis's noise models (Sec. 3, NOTES.md): uniform
+#: length error of amplitude 4 mm and swivel error of 0.5 deg (sd = amplitude / sqrt(3)),
+#: Gaussian inclinometer error of sd 0.2 deg. Units: m, rad, rad.
+DEFAULT_STD = {
+    "lengths": 4e-3 / math.sqrt(3.0),
+    "swivel": math.radians(0.5) / math.sqrt(3.0),
+    "roll_pitch": math.radians(0.2),
+}
+_DEFAULT_ARRAYS: dict = {}
+ROLL_PITCH_MODES = ("fixed", "weighted")
+ALL = (0, 1, 2, 3, 4, 5)
+CONTROLLED_RPY = [0, 1, 2, 5]  # x, y, z, yaw
+_TILT_ROWS = [(0.0, 0.0, 0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0, 1.0, 0.0)]
+
+
+def wrap_angle(angle):
+    """Angle(s) wrapped to (-pi, pi] [rad]."""
+    return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)
+
+
+_PI, _TWO_PI = math.pi, 2.0 * math.pi
+atan2, hypot, acos, sqrt, sin, cos = (
+    math.atan2,
+    math.hypot,
+    math.acos,
+    math.sqrt,
+    math.sin,
+    math.cos,
+)
+
+
+def rpy_matrix(eps) -> np.ndarray:
+    """``R = Rz(psi) Ry(theta) Rx(phi)`` (3, 3) of one RPY triple (Eq. 2.1, corrected)."""
+    phi, theta, psi = (float(e) for e in eps)
+    cf, sf, ct, st, cp, sp = cos(phi), sin(phi), cos(theta), sin(theta), cos(psi), sin(psi)
+    return np.array(
+        [
+            [cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
+            [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
+            [-st, ct * sf, ct * cf],
+        ]
+    )
+
+
+def rotation_angle(R_a, R_b) -> float:
+    """Geodesic angle between two rotations [rad], accurate near 0 (atan2 form)."""
+    M = R_a.T @ R_b
+    s = 0.5 * math.sqrt(
+        (M[2, 1] - M[1, 2]) ** 2 + (M[0, 2] - M[2, 0]) ** 2 + (M[1, 0] - M[0, 1]) ** 2
+    )
+    return math.atan2(s, 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0))
+
+
+class LeanKinematics:
+    """Lengths, swivel angles and their proper Jacobians (w.r.t. RPY pose rates) at one pose.
+
+    A scalar loop over the cables (n <= 5): for 4 cables it is about 3x faster than the same
+    closed forms written with small numpy arrays, and equal to ``robot.kinematics`` of the
+    robot in RPY to rounding (tested). Per cable, with ``a' = R a'_P`` and the RPY columns
+    ``h_k`` of H (Eq. 2.27), ``d a / d eps_k = h_k x a'``; the Jacobian rows are
+    ``J_l = t^T [I, h_k x a']`` and ``J_sigma = w^T [I, h_k x a'] / (u . varrho)``.
+    """
+
+    def __init__(self, robot):
+        pul = robot.pulleys
+        self.n = robot.n_cables
+        self.cables = [
+            (*robot.p_PA[i], *pul.p_WD[i], *pul.R_WD[i].T.ravel(), float(pul.radius[i]))
+            for i in range(self.n)
+        ]
+        self.cables = [tuple(float(v) for v in c) for c in self.cables]
+
+    def rows(self, zeta_rpy, lengths: bool = True, swivel: bool = True):
+        """Lists ``(l, sigma, J_l rows, J_sigma rows)`` (Python floats) at ``zeta_rpy`` (6,).
+
+        Raises :class:`SingularPoseError` when an anchor is on a swivel axis or inside a pulley.
+        """
+        x, y, z, phi, theta, psi = zeta_rpy
+        cf, sf, ct, st, cp, sp = cos(phi), sin(phi), cos(theta), sin(theta), cos(psi), sin(psi)
+        r00, r01, r02 = cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf  # Eq. (2.1)
+        r10, r11, r12 = sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf
+        r20, r21, r22 = -st, ct * sf, ct * cf
+        h0x, h0y = cp * ct, sp * ct  # h_0 = (cp ct, sp ct, -st), h_1 = (-sp, cp, 0), h_2 = e_z
+        L, S, JL, JS = [], [], [], []
+        for ax, ay, az, dx, dy, dz, ix, iy, iz, jx, jy, jz, kx, ky, kz, r in self.cables:
+            wx = r00 * ax + r01 * ay + r02 * az  # a' = R a'_P
+            wy = r10 * ax + r11 * ay + r12 * az
+            wz = r20 * ax + r21 * ay + r22 * az
+            vx, vy, vz = wx + x - dx, wy + y - dy, wz + z - dz  # varrho = a - d
+            vi, vj = ix * vx + iy * vy + iz * vz, jx * vx + jy * vy + jz * vz
+            vk = kx * vx + ky * vy + kz * vz
+            vu = hypot(vi, vj)
+            if vu < SINGULAR_TOL:
+                raise SingularPoseError(f"anchor on a swivel axis at pose {list(zeta_rpy)}")
+            cs, ss = vi / vu, vj / vu
+            d0x, d0y, d0z = h0y * wz + st * wy, -st * wx - h0x * wz, h0x * wy - h0y * wx
+            d1x, d1y, d1z = cp * wz, sp * wz, -sp * wy - cp * wx
+            if lengths:
+                e = vu - r
+                dist_c = hypot(e, vk)
+                if dist_c - r < SINGULAR_TOL:
+                    raise SingularPoseError("anchor inside a pulley circle (no tangent cable)")
+                tang = atan2(vk, e) + acos(r / dist_c)  # Eq. (2.18), see cables.geometry
+                L.append(r * (_PI - tang) + sqrt(dist_c * dist_c - r * r))  # Eq. (2.23)
+                t0, t1, t2 = sin(tang) * cs, sin(tang) * ss, -cos(tang)  # Eq. (2.6)
+                tx, ty, tz = (
+                    t0 * ix + t1 * jx + t2 * kx,
+                    t0 * iy + t1 * jy + t2 * ky,
+                    (t0 * iz + t1 * jz + t2 * kz),
+                )
+                JL.append(
+                    (
+                        tx,
+                        ty,
+                        tz,
+                        tx * d0x + ty * d0y + tz * d0z,
+                        tx * d1x + ty * d1y + tz * d1z,
+                        ty * wx - tx * wy,
+                    )
+                )
+            if swivel:
+                S.append(atan2(vj, vi))  # Eq. (2.10)
+                a, b = -ss / vu, cs / vu  # w / (u . varrho), Eq. (2.3)
+                tx, ty, tz = a * ix + b * jx, a * iy + b * jy, a * iz + b * jz
+                JS.append(
+                    (
+                        tx,
+                        ty,
+                        tz,
+                        tx * d0x + ty * d0y + tz * d0z,
+                        tx * d1x + ty * d1y + tz * d1z,
+                        ty * wx - tx * wy,
+                    )
+                )
+        return L, S, JL, JS
+
+    def evaluate(self, zeta_rpy):
+        """Arrays ``(l, sigma, J_l, J_sigma)``: (n,), (n,), (n, 6), (n, 6) at ``zeta_rpy``."""
+        L, S, JL, JS = self.rows(np.asarray(zeta_rpy, dtype=float).tolist())
+        return np.array(L), np.array(S), np.array(JL), np.array(JS)
+
+
+def _sensor(values, size: int, name: str):
+    if values is None:
+        return None
+    arr = np.asarray(values, dtype=float)
+    if arr.shape != (size,):
+        raise ConfigurationError(f"{name}: expected shape ({size},), got {arr.shape}")
+    if not math.isfinite(sum(arr.tolist())):
+        raise ConfigurationError(f"{name}: contains NaN or inf: {arr}")
+    return arr
+
+
+def _default_std(name: str, size: int) -> np.ndarray:
+    key = (name, size)
+    if key not in _DEFAULT_ARRAYS:  # constants: read-only arrays built once
+        arr = np.full(size, DEFAULT_STD[name])
+        arr.flags.writeable = False
+        _DEFAULT_ARRAYS[key] = arr
+    return _DEFAULT_ARRAYS[key]
+
+
+def standard_deviations(weights, sizes: dict) -> dict:
+    """Per-measurement standard deviations (arrays) from ``weights`` (dict of sd's or None)."""
+    if weights is None:
+        return {name: _default_std(name, size) for name, size in sizes.items()}
+    weights = dict(weights)
+    unknown = sorted(set(weights) - set(SENSORS))
+    if unknown:
+        raise ConfigurationError(f"weights: unknown sensors {unknown}; use {SENSORS}")
+    out = {}
+    for name, size in sizes.items():
+        sd = np.broadcast_to(np.asarray(weights.get(name, DEFAULT_STD[name]), float), (size,))
+        if not np.all(np.isfinite(sd)) or np.any(sd <= 0):
+            raise ConfigurationError(f"weights[{name!r}]: standard deviations must be > 0")
+        out[name] = np.array(sd)
+    return out
+
+
+@dataclass(frozen=True)
+class Block:
+    """One sensor block of the stacked residual: ``name``, rows ``slice``, ``std`` (size,)."""
+
+    name: str
+    rows: slice
+    std: np.ndarray
+
+
+class DKProblem:
+    """Weighted least-squares DK problem ``min 1/2 ||r_w(x)||^2`` in RPY coordinates.
+
+    Parameters
+    ----------
+    robot : the :class:`~cdpr_pin.robot.Robot` (any parametrization; only geometry is used).
+    lengths, swivel : (n,) measured lengths [m] / absolute swivel angles [rad], or None.
+    roll_pitch : (2,) measured RPY roll and pitch [rad], or None.
+    weights : dict of standard deviations ``{"lengths": m, "swivel": rad, "roll_pitch": rad}``
+        (scalars or per-measurement arrays); missing entries take :data:`DEFAULT_STD`.
+    roll_pitch_mode : "fixed" (roll/pitch imposed, unknowns x, y, z, yaw) or "weighted".
+    """
+
+    def __init__(
+        self,
+        robot,
+        lengths=None,
+        swivel=None,
+        roll_pitch=None,
+        weights=None,
+        roll_pitch_mode: str = "fixed",
+        kinematics: LeanKinematics | None = None,
+    ):
+        if roll_pitch_mode not in ROLL_PITCH_MODES:
+            raise ConfigurationError(f"roll_pitch_mode must be one of {ROLL_PITCH_MODES}")
+        n = robot.n_cables
+        self.lengths = _sensor(lengths, n, "lengths")
+        self.swivel = _sensor(swivel, n, "swivel")
+        self.roll_pitch = _sensor(roll_pitch, 2, "roll_pitch")
+        self.fixed_tilt = self.roll_pitch is not None and roll_pitch_mode == "fixed"
+        self.unknowns = tuple(CONTROLLED_RPY) if self.fixed_tilt else ALL
+        sizes = {k: v.size for k, v in self._measured().items()}
+        if self.fixed_tilt:
+            sizes.pop("roll_pitch")
+        self.std = standard_deviations(weights, sizes)
+        self.blocks, start = [], 0
+        for name, size in sizes.items():
+            self.blocks.append(Block(name, slice(start, start + size), self.std[name]))
+            start += size
+        self.n_measurements = start
+        if start < len(self.unknowns):
+            raise ConfigurationError(
+                f"{start} measurement equations for {len(self.unknowns)} unknowns "
+                f"({', '.join(sizes) or 'no sensors'}): give more sensors (e.g. roll/pitch)"
+            )
+        self.inv_std = np.concatenate([1.0 / self.std[b.name] for b in self.blocks])
+        self.kinematics = kinematics or LeanKinematics(robot)
+        self._use_l, self._use_s = self.lengths is not None, self.swivel is not None
+        self._soft_tilt = self.roll_pitch is not None and not self.fixed_tilt
+        self._measured_vector = np.concatenate([self._measured()[b.name] for b in self.blocks])
+        angles = [b.rows for b in self.blocks if b.name != "lengths"]
+        self._angle_rows = None if not angles else slice(angles[0].start, angles[-1].stop)
+
+    def _measured(self) -> dict:
+        pairs = (
+            ("lengths", self.lengths),
+            ("swivel", self.swivel),
+            ("roll_pitch", self.roll_pitch),
+        )
+        return {k: v for k, v in pairs if v is not None}
+
+    def pose(self, x) -> np.ndarray:
+        """RPY pose (6,) of the unknowns x."""
+        if not self.fixed_tilt:
+            return np.array(x, dtype=float)
+        return np.array((x[0], x[1], x[2], self.roll_pitch[0], self.roll_pitch[1], x[3]))
+
+    def unknowns_of(self, zeta_rpy) -> np.ndarray:
+        """The unknowns x of an RPY pose (tilt taken from the pose; fixed tilt ignores it)."""
+        return np.asarray(zeta_rpy, dtype=float)[list(self.unknowns)]
+
+    def residual_jacobian(self, x):
+        """Unweighted residual r (m,), weighted ``r_w = r / sd`` and ``J_w = d r_w / d x``."""
+        zeta = self.pose(x)
+        L, S, JL, JS = self.kinematics.rows(zeta.tolist(), self._use_l, self._use_s)
+        vals, rows = L + S, JL + JS
+        if self._soft_tilt:
+            vals += [zeta[3], zeta[4]]
+            rows += _TILT_ROWS
+        r = np.array(vals) - self._measured_vector
+        if self._angle_rows is not None:
+            r[self._angle_rows] = wrap_angle(r[self._angle_rows])
+        J = np.array(rows)
+        if self.fixed_tilt:
+            J = J[:, CONTROLLED_RPY]
+        w = self.inv_std
+        return r, r * w, J * w[:, None]
+
+    def split(self, vector) -> dict:
+        """Per-sensor views of a stacked residual vector."""
+        return {b.name: vector[b.rows] for b in self.blocks}
