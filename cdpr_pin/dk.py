@@ -69,8 +69,8 @@ class DKResult:
     """Outcome of one direct-kinematics solve.
 
     ``zeta`` is in the robot's parametrization, ``zeta_rpy`` in RPY (the solver's unknowns).
-    ``residual`` (m,) is ``h(zeta) - y`` stacked over the sensor blocks ``sensors`` [m, rad]
-    (``residuals`` per sensor), ``weighted_residual`` the same divided by the standard deviations
+    ``sensors`` are the sensors used; ``residual`` (m,) is ``h(zeta) - y`` stacked over the
+    residual blocks [m, rad] (``residuals``: per block; fixed roll/pitch has no block), ``weighted_residual`` the same divided by the standard deviations
     ``std``; ``cost = 1/2 ||weighted_residual||^2``. ``condition`` and ``singular_values`` are
     those of ``jacobian``, the weighted Jacobian of the unknowns ``unknowns`` at the solution.
     """
@@ -254,7 +254,7 @@ def build_result(robot, problem, raw: dict, guess, guess_rpy, opts) -> DKResult:
         singular_values=raw["sv"],
         singular=raw["singular"],
         status=status,
-        sensors=tuple(b.name for b in problem.blocks),
+        sensors=problem.sensors,
         unknowns=tuple(RPY_NAMES[i] for i in problem.unknowns),
         residuals=problem.split(raw["r"]),
         std=dict(problem.std),

@@ -106,7 +106,7 @@ def direct_kinematics_series(
     """Solve samples (N, n) / (N, 2) in order, each warm-started from the previous pose.
 
     ``guess`` (6,) is the guess for the first sample (robot parametrization). ``progress`` is
-    an optional callable ``progress(done, total, label)`` called every 1 % of the samples.
+    an optional callable ``progress(done, total, label)`` called every 5 % of the samples.
     Other arguments as :func:`cdpr_pin.dk.direct_kinematics`.
     """
     n_samples = _n_samples(lengths=lengths, swivel=swivel, roll_pitch=roll_pitch)
@@ -116,7 +116,7 @@ def direct_kinematics_series(
     opts, kin = SolverOptions(**options), LeanKinematics(robot)
     prev = np.asarray(guess, dtype=float)
     rows = []
-    step = max(1, n_samples // 100)
+    step = max(1, n_samples // 20)
     for k in range(n_samples):
         sample = {name: arr[k] for name, arr in data.items()}
         problem = DKProblem(
@@ -357,7 +357,7 @@ def direct_kinematics_batch(
         residual_norm=np.sqrt(np.einsum("nm,nm->n", rw, rw)),
         condition=cond,
         singular=~(cond <= opts.near_singular),
-        sensors=tuple(b.name for b in bp.probe.blocks),
+        sensors=bp.probe.sensors,
     )
 
 

@@ -255,6 +255,7 @@ class DKProblem:
         self.fixed_tilt = self.roll_pitch is not None and roll_pitch_mode == "fixed"
         self.unknowns = tuple(CONTROLLED_RPY) if self.fixed_tilt else ALL
         sizes = {k: v.size for k, v in self._measured().items()}
+        self.sensors = tuple(sizes)  # all sensors used (fixed roll/pitch included)
         if self.fixed_tilt:
             sizes.pop("roll_pitch")
         self.std = standard_deviations(weights, sizes)
