@@ -12,7 +12,7 @@ documented in docs/dynamics.md.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -168,7 +168,7 @@ def run_experiment(robot, config, seed=0, encoders=None, progress=None):
     _check_config(robot, config)
     suite = config.sensors
     if encoders is not None:
-        suite = SensorSuite(**{**suite.__dict__, "encoders": encoders})
+        suite = replace(suite, encoders=encoders)
     rng = np.random.default_rng(seed)
     rows = {"t": [], "segment": [], "zeta": [], "tensions": [], "v": [], "v_dot": []}
     centres, lengths, guess, t0 = [], [], None, 0.0
@@ -212,7 +212,7 @@ def run_experiment(robot, config, seed=0, encoders=None, progress=None):
             "config": config.name,
             "robot": robot.name,
             "seed": int(seed),
-            "sensors": suite.__dict__,
+            "sensors": asdict(suite),
             "sampling_rate": config.sampling_rate,
             "free_velocity": config.free_velocity.tolist(),
         },
