@@ -15,11 +15,16 @@ and ``gamma = J_dot v_b`` the drift. The cable force on the platform is ``-tau_i
 
 Body-frame Jacobian: ``l_dot = t . a_dot`` (Eq. 2.46) and ``a_dot = R (v + omega x a'_P)``
 give ``J_i = [t_P, a'_P x t_P]`` with ``t_P = R^T t``. Drift (Eq. 2.78 with Eq. 2.60):
-``l_ddot = t . a_ddot + sin(psi) varrho_u sigma_dot^2 + |rho| psi_dot^2`` where the
-classical anchor acceleration is ``a_ddot = R (v_dot + omega x a'_P_dot ...)``, i.e.
-``gamma_i = t_P . (omega x v + omega x (omega x a'_P)) + sin(psi) varrho_u sigma_dot^2 +
-|rho| psi_dot^2`` (the terms of Eq. 2.78 without ``v_dot``; the thesis writes them as
-``v^T xi'_l v``, Eq. 2.81, with the erratum on ``A_t``).
+``l_ddot = t . a_ddot + sin(psi) varrho_u sigma_dot^2 + |rho| psi_dot^2`` with the
+classical anchor acceleration ``a_ddot = R (v_dot + alpha x a'_P + omega x v + omega x
+(omega x a'_P))``, so that ``gamma_i = t_P . (omega x a_dot_P) + sin(psi) varrho_u
+sigma_dot^2 + |rho| psi_dot^2``, ``a_dot_P = v + omega x a'_P`` (the terms of Eq. 2.78
+without ``v_dot``; the thesis writes them as ``v^T xi'_l v``, Eq. 2.81, which needs the
+erratum on ``A_t``, NOTES.md).
+
+Pinocchio: ``M`` and ``h`` come from :class:`~cdpr_pin.platform.Platform`; only the
+stateless Lie-group helpers ``pinocchio.XYZQUATToSE3`` / ``pinocchio.integrate`` are called
+here.
 
 The mass matrix of one rigid body in body-twist coordinates does not depend on ``q``; it is
 taken from Pinocchio once (and tested to be constant).
