@@ -18,9 +18,9 @@ import time
 
 import numpy as np
 
-from ..exceptions import ConfigurationError
+from ..exceptions import CdprError, ConfigurationError
 from . import improved, thesis
-from .guess import initial_guess
+from .guess import initial_guess, solve_controlled
 from .problem import Formulation, NoiseModel, check_log, make_layout, unpack
 from .residuals import Residuals
 from .result import CalibrationResult
@@ -97,6 +97,21 @@ def calibrate(
     return _result(method, out, data, layout, res, elapsed)
 
 
+def project_poses(robot, data, layout, x):
+    """Return every pose of X onto l(zeta_k) = l^0 + delta_s(k), free coordinates held."""
+    u = unpack(x, layout, data)
+    lengths = u.l0 + u.segment_changes[data.segment_index]
+    try:
+        poses = solve_controlled(robot, u.poses, lengths, iterations=3, strict=False)
+    except CdprError:
+        return x
+    if not np.all(np.isfinite(poses)):
+        return x
+    out = x.copy()
+    out[: layout.n_pose_unknowns] = poses[:, list(layout.pose_cols)].ravel()
+    return out
+
+
 def _continuation(robot, data, layout, form, x0, max_iterations):
     """Schur LM, tightening the length-model tolerance from the dl noise to its final value.
 
@@ -107,9 +122,17 @@ def _continuation(robot, data, layout, form, x0, max_iterations):
     final = form.length_sd or form.noise.length_model_sd
     stages = [sd for sd in (form.noise.length_change_sd, 1e-4) if sd > final] + [final]
     x, total = x0, 0
-    for sd in stages:
+    for i, sd in enumerate(stages):
         res = Residuals(robot, data, layout, form.with_options(length_sd=sd))
-        out = solve_schur(res.evaluate, res.jacobian, x, layout.n_pose_unknowns, max_iterations)
+        out = solve_schur(
+            res.evaluate,
+            res.jacobian,
+            x,
+            layout.n_pose_unknowns,
+            max_iterations,
+            ftol=1e-9 if i == len(stages) - 1 else 1e-6,
+            project=lambda x: project_poses(robot, data, layout, x),
+        )
         x, total = out["x"], total + out["iterations"]
     out["iterations"] = total
     return out, res

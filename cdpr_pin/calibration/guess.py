@@ -34,11 +34,31 @@ def solve_controlled(
         if np.all(np.abs(err) < tol):
             return poses
         step = np.linalg.solve(jac.lengths[..., cols], err[..., None])[..., 0]
-        poses[:, cols] += np.clip(step, -0.2, 0.2)
+        poses = _line_search(robot, poses, cols, np.clip(step, -0.2, 0.2), lengths, err)
     worst = float(np.nanmax(np.abs(err)))
     if strict and not worst < 1e3 * tol:
         raise ConvergenceError(f"lengths not reached (worst error {worst:.3g} m)", {"error": err})
     return poses
+
+
+def _line_search(robot, poses, cols, step, lengths, err, halvings=6):
+    """Per pose, the largest of step, step/2, ... that decreases |l - lengths|."""
+    best = np.linalg.norm(err, axis=1)
+    out, todo = poses.copy(), np.ones(len(poses), bool)
+    scale = 1.0
+    for _ in range(halvings):
+        trial = poses.copy()
+        trial[:, cols] += scale * step
+        norm = np.linalg.norm(
+            lengths - robot.inverse_kinematics_batch(trial, False).lengths, axis=1
+        )
+        ok = todo & (norm < best)
+        out[ok] = trial[ok]
+        todo &= ~ok
+        if not todo.any():
+            break
+        scale *= 0.5
+    return out
 
 
 def fit_poses(robot, poses, swivel, lengths, swivel_sd, length_sd, free_fixed, iterations=8):
@@ -63,7 +83,7 @@ def circular_mean(angles, axis=0):
     return np.arctan2(np.sin(angles).mean(axis), np.cos(angles).mean(axis))
 
 
-def initial_guess(robot, data: Data, layout: Layout, formulation, initial_lengths=None):
+def initial_guess(robot, data: Data, layout: Layout, formulation, initial_lengths=None, rounds=4):
     """X_guess (layout.size,) from the data, the nominal home pose and ``initial_lengths``."""
     if initial_lengths is None:
         initial_lengths = robot.inverse_kinematics(robot.home_pose).lengths
@@ -82,11 +102,12 @@ def initial_guess(robot, data: Data, layout: Layout, formulation, initial_length
     poses = solve_controlled(robot, poses, lengths, strict=False)
     noise = formulation.noise
     sigma0 = None
-    swivel = data.swivel
-    if layout.has_sigma0:
-        sigma0 = circular_mean(robot.inverse_kinematics_batch(poses).swivel - data.swivel)
-        swivel = data.swivel + sigma0
-    poses = fit_poses(robot, poses, swivel, lengths, noise.swivel_sd, 1e-4, layout.m < 6)
+    for _ in range(rounds if layout.has_sigma0 else 1):  # alternate sigma^0 and the poses
+        swivel = data.swivel
+        if layout.has_sigma0:
+            sigma0 = circular_mean(robot.inverse_kinematics_batch(poses).swivel - data.swivel)
+            swivel = data.swivel + sigma0
+        poses = fit_poses(robot, poses, swivel, lengths, noise.swivel_sd, 1e-4, layout.m < 6)
     if layout.has_sigma0:
         sigma0 = circular_mean(robot.inverse_kinematics_batch(poses).swivel - data.swivel)
     return pack(layout, poses, l0, sigma0, data.segment_dl)

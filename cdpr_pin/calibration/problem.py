@@ -198,7 +198,7 @@ def make_layout(robot, data: Data, formulation: Formulation) -> Layout:
     if formulation.fixed_roll_pitch and set(robot.free) != {3, 4}:
         raise ConfigurationError("fixed roll/pitch needs the free coordinates (roll, pitch)")
     if formulation.length_changes not in ("exact", "prior"):
-        raise ConfigurationError(f"length_changes must be 'exact' or 'prior'")
+        raise ConfigurationError("length_changes must be 'exact' or 'prior'")
     return Layout(
         n_samples=len(data.segment_index),
         n_cables=robot.n_cables,

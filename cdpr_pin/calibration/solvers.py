@@ -65,8 +65,23 @@ def global_diagnostics(J, n_pose, n_dof_rows, cost):
     return sv, rank, cov
 
 
-def solve_schur(fun, jac, x0, n_pose, max_iterations=100, xtol=1e-10, ftol=1e-10, callback=None):
-    """Levenberg-Marquardt with Schur-complement steps; returns a result dict."""
+def solve_schur(
+    fun,
+    jac,
+    x0,
+    n_pose,
+    max_iterations=100,
+    xtol=1e-10,
+    ftol=1e-10,
+    callback=None,
+    project=None,
+):
+    """Levenberg-Marquardt with Schur-complement steps; returns a result dict.
+
+    ``project(x)`` (optional) is a retraction applied to every trial point, here the return
+    of each pose onto its constant-length manifold: with stiff length equations the LM steps
+    are tangent to a curved valley and the projection lets them be long.
+    """
     x = np.array(x0, dtype=float)
     r = fun(x)
     cost = 0.5 * r @ r
@@ -81,9 +96,7 @@ def solve_schur(fun, jac, x0, n_pose, max_iterations=100, xtol=1e-10, ftol=1e-10
             if mu > 1e12:
                 raise ConvergenceError(f"singular normal equations: {exc}", {"x": x}) from exc
             continue
-        x_new = x + dx
-        r_new = fun(x_new)
-        cost_new = 0.5 * r_new @ r_new
+        x_new, r_new, cost_new = _trial(fun, x + dx, project)
         if np.isfinite(cost_new) and cost_new <= cost:
             small = np.linalg.norm(dx) <= xtol * (xtol + np.linalg.norm(x))
             flat = cost - cost_new <= ftol * max(cost, 1e-300)
@@ -111,6 +124,19 @@ def solve_schur(fun, jac, x0, n_pose, max_iterations=100, xtol=1e-10, ftol=1e-10
         "jac": jac(x),
         "fun": r,
     }
+
+
+def _trial(fun, x, project):
+    """Residual at ``x`` and at its projection; keep the better one."""
+    r = fun(x)
+    cost = 0.5 * r @ r
+    if project is not None:
+        xp = project(x)
+        rp = fun(xp)
+        cost_p = 0.5 * rp @ rp
+        if np.isfinite(cost_p) and not cost_p > cost:
+            return xp, rp, cost_p
+    return x, r, cost
 
 
 def solve_trf(fun, jac, x0, sparsity=None, max_nfev=200, tol=1e-12, jac_mode="analytic"):

@@ -32,6 +32,8 @@ CONFIG_CENTRES = {
         for x, y in ((0, 0), (0.4, 0.3), (0.4, -0.3), (-0.4, -0.3), (-0.4, 0.3))
     ],
 }
+THESIS_NOISE = NoiseModel()
+SWING_AMPLITUDE = np.radians(8.0)  # [rad] of roll and pitch
 CONFIG_SAMPLES = {"P0": 500, "A": 600, "B": 600, "C": 1200, "D": 2200}
 
 
@@ -53,9 +55,12 @@ def swing_poses(robot, centre, n_samples, dt, amplitude, rng, damping=0.3):
     phase = rng.uniform(0, 2 * np.pi, 2)
     decay = np.exp(-damping * t)
     poses = np.tile(centre, (n_samples, 1))
-    for j, col in enumerate(robot.free):
-        poses[:, col] += amplitude * decay * np.sin(2 * np.pi * freq[j] * t + phase[j])
-    poses = solve_controlled(robot, poses, np.broadcast_to(lengths, (n_samples, len(lengths))))
+    target = np.broadcast_to(lengths, (n_samples, len(lengths)))
+    for scale in (0.25, 0.5, 0.75, 1.0):  # continuation in the swing amplitude
+        for j, col in enumerate(robot.free):
+            wave = np.sin(2 * np.pi * freq[j] * t + phase[j])
+            poses[:, col] = centre[col] + scale * amplitude * decay * wave
+        poses = solve_controlled(robot, poses, target, strict=scale == 1.0)
     return poses, lengths
 
 
@@ -63,12 +68,12 @@ def make_log(
     robot,
     config="C",
     seed=0,
-    noise: NoiseModel | None = NoiseModel(),
+    noise: NoiseModel | None = THESIS_NOISE,
     swivel="incremental",
     inclinometers=True,
     n_samples=None,
     dt=0.01,
-    amplitude=np.radians(8.0),
+    amplitude=SWING_AMPLITUDE,
 ):
     """A synthetic log of one thesis configuration and its ground truth.
 
