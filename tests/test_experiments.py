@@ -139,3 +139,11 @@ def test_cli_simulate(tmp_path):
     human = subprocess.run([*cmd, "--encoders", "absolute"], capture_output=True, text=True)
     assert human.returncode == 0 and "f [Hz]" in human.stdout
     assert read_log(out / "log.csv").swivel is not None
+
+
+def test_cli_reports_a_centre_outside_the_workspace(tmp_path):
+    cmd = [sys.executable, "-m", "cdpr_pin.cli", "simulate", "P0", "--out", str(tmp_path)]
+    result = subprocess.run([*cmd, "--robot", "offset"], capture_output=True, text=True)
+    assert result.returncode == 2
+    assert "not in the static workspace" in result.stderr
+    assert not (tmp_path / "log.csv").exists()
