@@ -64,6 +64,47 @@ class GroundTruth:
         return self.segment_lengths - self.segment_lengths[0]
 
 
+def score_initial_lengths(truth: GroundTruth, estimate) -> dict:
+    """Errors of an estimate of ``l^0`` (n,) [m], as in the thesis's Figs. 3.2-3.18:
+    ``error`` = estimate - true [m], ``percent`` = 100 error / true, and their max moduli."""
+    estimate = np.asarray(estimate, dtype=float)
+    if estimate.shape != truth.initial_lengths.shape:
+        raise LogFormatError(f"estimate: expected shape {truth.initial_lengths.shape}")
+    error = estimate - truth.initial_lengths
+    percent = 100.0 * error / truth.initial_lengths
+    return {
+        "error": error,
+        "percent": percent,
+        "max_abs_error": float(np.abs(error).max()),
+        "max_abs_percent": float(np.abs(percent).max()),
+    }
+
+
+def score_poses(truth: GroundTruth, zeta, rows=None) -> dict:
+    """Position error norms [m] and rotation angles of ``R_true^T R_est`` [rad] per sample.
+
+    ``zeta`` (M, 6) estimated poses of the samples ``rows`` (default: all), in the truth's
+    orientation parametrization.
+    """
+    from .orientation import get
+
+    zeta = np.asarray(zeta, dtype=float).reshape(-1, 6)
+    true = truth.zeta if rows is None else truth.zeta[rows]
+    if true.shape != zeta.shape:
+        raise LogFormatError(f"zeta: expected shape {true.shape}, got {zeta.shape}")
+    par = get(truth.orientation)
+    R_err = np.swapaxes(par.matrix(true[:, 3:]), 1, 2) @ par.matrix(zeta[:, 3:])
+    cos = np.clip((np.trace(R_err, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    position = np.linalg.norm(zeta[:, :3] - true[:, :3], axis=1)
+    angle = np.arccos(cos)
+    return {
+        "position": position,
+        "angle": angle,
+        "max_position": float(position.max()),
+        "max_angle": float(angle.max()),
+    }
+
+
 def write_truth(path, truth: GroundTruth) -> None:
     """Write ``truth`` as JSON (full float precision)."""
     payload = {"format": FORMAT, "orientation": truth.orientation, "metadata": truth.metadata}

@@ -147,3 +147,21 @@ def test_cli_reports_a_centre_outside_the_workspace(tmp_path):
     assert result.returncode == 2
     assert "not in the static workspace" in result.stderr
     assert not (tmp_path / "log.csv").exists()
+
+
+def test_scoring(run_a):
+    from cdpr_pin.truth import score_initial_lengths, score_poses
+
+    _, truth = run_a
+    est = truth.initial_lengths * 1.01
+    score = score_initial_lengths(truth, est)
+    np.testing.assert_allclose(score["percent"], 1.0)
+    assert score["max_abs_error"] == pytest.approx(0.01 * truth.initial_lengths.max())
+    zeta = truth.zeta[:10].copy()
+    zeta[:, 0] += 0.003
+    zeta[:, 5] += 0.02  # yaw
+    poses = score_poses(truth, zeta, rows=np.arange(10))
+    np.testing.assert_allclose(poses["position"], 0.003, atol=1e-12)
+    np.testing.assert_allclose(poses["angle"], 0.02, atol=1e-9)
+    with pytest.raises(LogFormatError):
+        score_initial_lengths(truth, [1.0, 2.0])
