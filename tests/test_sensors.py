@@ -112,12 +112,15 @@ def test_bad_sensor_options():
         sensors.inclinometers(np.eye(3)[None], -0.1, np.random.default_rng(0))
 
 
-def test_accelerometer_inclinometer_against_finite_differences():
+def test_accelerometer_inclinometer_against_finite_differences(robot_rpy):
     """Specific force at the COG from twice-differentiated COG positions of a swing."""
-    from cdpr_pin import simulation
+    from cdpr_pin import simulation, statics
 
-    robot = cdpr_pin.thesis_robot()
-    traj = simulation.swing(robot, robot.home_pose, 1.0, free_velocity=[0.5, -0.4])
+    robot = robot_rpy
+    home = robot.home_pose
+    eq = statics.inverse_geometrico_static(robot, home[list(robot.controlled)], guess=home)
+    amplitude = 0.5 if robot.name == "thesis" else 0.05
+    traj = simulation.swing(robot, eq.zeta, 1.0, free_velocity=[amplitude, -0.8 * amplitude])
     R = robot.orientation.matrix(traj.zeta[:, 3:])
     p_G = traj.q[:, :3] + R @ robot.platform.p_PG
     dt = traj.t[1] - traj.t[0]
@@ -135,8 +138,8 @@ def test_accelerometer_inclinometer_against_finite_differences():
         R, 0 * traj.v_body, 0 * traj.v_body, [0.1, 0.2, 0.3], robot.platform.gravity
     )
     np.testing.assert_allclose(rest, sensors.roll_pitch(R), atol=1e-12)
-    # on a 2 deg swing the dynamic error dwarfs the thesis's 0.2 deg noise
-    assert np.degrees(np.abs(model - sensors.roll_pitch(R)).max()) > 0.5
+    if robot.name == "thesis":  # on a 2 deg swing the error dwarfs the 0.2 deg noise
+        assert np.degrees(np.abs(model - sensors.roll_pitch(R)).max()) > 0.5
 
 
 def test_suite_accelerometer_model_needs_motion():
