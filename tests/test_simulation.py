@@ -245,3 +245,12 @@ def test_bad_inputs(robot_rpy):
         )
     with pytest.raises(ConfigurationError):
         initial_state(robot_rpy, eq.zeta, free_velocity=[1.0, 2.0, 3.0])
+
+
+def test_projection_keeps_lengths_with_a_coarse_step(robot_rpy):
+    """With dt = 20 ms RK4 alone drifts; the projection still holds the lengths."""
+    eq = equilibrium(robot_rpy)
+    start = initial_state(robot_rpy, eq.zeta, free_velocity=[0.05, -0.04])
+    traj = simulation.simulate(robot_rpy, start.q, start.v_body, start.locked_lengths, 2.0, dt=0.02)
+    assert traj.projections > 0
+    assert np.abs(traj.lengths - traj.locked_lengths).max() <= 1e-9

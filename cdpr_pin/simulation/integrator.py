@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigurationError, SlackCableError
+from ..exceptions import ConfigurationError, ConvergenceError, SlackCableError
 from .dynamics import LockedCableDynamics, quaternion_matrix
 
 
@@ -141,7 +141,13 @@ def simulate(
             np.abs(cs.lengths - dyn.locked_lengths).max() > tol_length
             or np.abs(cs.J @ v).max() > tol_rate
         ):
-            q, v, _ = dyn.project(q, v, tol=tol_length)
+            q, v, res = dyn.project(q, v, tol=tol_length)
+            if res > 100 * tol_length:
+                raise ConvergenceError(
+                    f"projection onto the locked lengths failed at t = {k * dt:.4f} s "
+                    f"(residual {res:.3g} m); step too large?",
+                    {"t": k * dt, "residual": res, "q": q},
+                )
             a1, tau_k, cs = dyn.accelerations(q, v)
             projections += 1
         Q[k], V[k], A[k], tau[k], lengths[k] = q, v, a1, tau_k, cs.lengths
