@@ -21,7 +21,7 @@ rotation by default); otherwise ``converged`` is False with a "far from the gues
 Warm-started from the previous sample the solver stays on its branch.
 
 Near-singular systems: ``condition`` is the 2-norm condition number of the weighted Jacobian of
-the unknowns (columns in m and rad); ``singular`` is set above ``near_singular`` (1e6) and
+the unknowns (columns in m and rad); ``singular`` is set above ``near_singular`` (1e4) and
 ``ok`` is False. Example: swivel angles + roll/pitch cannot observe motion along a direction
 parallel to all swivel axes (the "offset" robot's axes are all vertical: z is unobservable).
 
@@ -60,7 +60,7 @@ class SolverOptions:
     time_budget: float | None = None  # [s] per solve
     max_step: tuple[float, float] = (0.1, 0.25)  # per-iteration trust region [m, rad]
     max_offset: tuple[float, float] | None = (0.5, math.pi / 2)  # from the guess [m, rad]
-    near_singular: float = 1e6  # condition number of the weighted Jacobian
+    near_singular: float = 1e4  # condition number of the weighted Jacobian
     square_residual_tol: float = 1e-6  # square systems: max |weighted residual| of a solution
 
 
@@ -264,11 +264,11 @@ def build_result(robot, problem, raw: dict, guess, guess_rpy, opts) -> DKResult:
 
 
 def raise_if_failed(result: DKResult) -> None:
-    """ConvergenceError (not converged) or SingularPoseError (near-singular), with diagnostics."""
-    if not result.converged:
-        raise ConvergenceError(f"direct kinematics: {result.status}", diagnostics=result)
+    """SingularPoseError (near-singular) or ConvergenceError (not converged, diagnostics)."""
     if result.singular:
         raise SingularPoseError(f"direct kinematics: {result.status}")
+    if not result.converged:
+        raise ConvergenceError(f"direct kinematics: {result.status}", diagnostics=result)
 
 
 def direct_kinematics(
