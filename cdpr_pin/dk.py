@@ -70,9 +70,10 @@ class DKResult:
 
     ``zeta`` is in the robot's parametrization, ``zeta_rpy`` in RPY (the solver's unknowns).
     ``sensors`` are the sensors used; ``residual`` (m,) is ``h(zeta) - y`` stacked over the
-    residual blocks [m, rad] (``residuals``: per block; fixed roll/pitch has no block), ``weighted_residual`` the same divided by the standard deviations
-    ``std``; ``cost = 1/2 ||weighted_residual||^2``. ``condition`` and ``singular_values`` are
-    those of ``jacobian``, the weighted Jacobian of the unknowns ``unknowns`` at the solution.
+    residual blocks [m, rad] (``residuals``: per block; fixed roll/pitch has no block),
+    ``weighted_residual`` the same divided by the standard deviations ``std``;
+    ``cost = 1/2 ||weighted_residual||^2``. ``condition`` and ``singular_values`` are those of
+    ``jacobian``, the weighted Jacobian of the unknowns ``unknowns`` at the solution.
     """
 
     zeta: np.ndarray

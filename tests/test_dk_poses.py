@@ -8,7 +8,6 @@ import pytest
 import cdpr_pin
 from cdpr_pin import statics
 
-
 # Yaw range around the box's (natural) yaw: the compact "offset" robot keeps all cables taut
 # only within a few degrees of its natural yaw.
 YAW_SPREAD = {"thesis": 0.3, "offset": 0.05}  # [rad]
