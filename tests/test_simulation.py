@@ -254,3 +254,28 @@ def test_projection_keeps_lengths_with_a_coarse_step(robot_rpy):
     traj = simulation.simulate(robot_rpy, start.q, start.v_body, start.locked_lengths, 2.0, dt=0.02)
     assert traj.projections > 0
     assert np.abs(traj.lengths - traj.locked_lengths).max() <= 1e-9
+
+
+def test_twist_and_impulse_excitations(robot_rpy, rng):
+    eq = equilibrium(robot_rpy)
+    jac = robot_rpy.jacobians(eq.zeta)
+    basis = robot_rpy.free_controlled(eq.zeta).free_twist_basis
+    free = basis @ np.array([0.1, -0.05])
+    # a free twist is kept as is; the constrained part of an arbitrary twist is removed
+    start = initial_state(robot_rpy, eq.zeta, twist=free + jac.xi_lengths.T @ [1, 2, 3, 4])
+    np.testing.assert_allclose(jac.xi_lengths @ start.twist, 0.0, atol=1e-12)
+    np.testing.assert_allclose(start.twist, free + basis @ np.linalg.lstsq(
+        basis, jac.xi_lengths.T @ [1, 2, 3, 4], rcond=None)[0], atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(initial_state(robot_rpy, eq.zeta, twist=free).twist, free)
+    # impulse: constrained velocity jump minimizes the kinetic-energy metric distance
+    iota = rng.normal(size=6) * 0.01
+    imp = initial_state(robot_rpy, eq.zeta, impulse=iota)
+    np.testing.assert_allclose(jac.xi_lengths @ imp.twist, 0.0, atol=1e-12)
+    dyn = LockedCableDynamics(robot_rpy, imp.locked_lengths)
+    R = robot_rpy.orientation.matrix(imp.zeta[3:])
+    iota_b = np.concatenate([R.T @ iota[:3], R.T @ iota[3:]])
+    # Gauss: M dv - iota_b is a cable reaction J^T lambda  =>  orthogonal to free motions
+    B_b = np.vstack([R.T @ basis[:3], R.T @ basis[3:]])
+    np.testing.assert_allclose(B_b.T @ (dyn.M @ imp.v_body - iota_b), 0.0, atol=1e-12)
+    with pytest.raises(ConfigurationError):
+        initial_state(robot_rpy, eq.zeta, impulse=[1.0, 2.0])

@@ -2,13 +2,16 @@
 
 Sec. 3.1: the platform is excited by an impulse with locked winches and swings with taut
 cables. An impulse gives an initial twist; only its component in the free directions
-survives the constraints, so the excitation is given directly on the free coordinates:
+survives the constraints. Three ways to give it: directly on the free coordinates,
 ``zeta_dot = J_l^perp^T zeta_f_dot`` and ``v = Xi_l^perp^T zeta_f_dot`` (Eqs. 2.95, 2.99,
-the free-twist basis of Eq. 2.87). An initial offset on the free coordinates is the other
-option; the pose is then brought back onto ``l(zeta) = L`` by moving the controlled
-coordinates (continuation along the nullspace, then Newton with ``J_c``). Where ``J_c`` is
-ill-conditioned (yaw poorly held by the lengths, NOTES.md) the free coordinates reach a fold
-after a small offset: :class:`ConvergenceError` says so; a velocity excitation always works.
+the free-twist basis of Eq. 2.87); an arbitrary twist projected on those directions; or an
+impulsive wrench, whose velocity jump is the mass-weighted (KKT) projection.
+
+An initial offset on the free coordinates is the other option; the pose is then brought
+back onto ``l(zeta) = L`` by moving the controlled coordinates (continuation along the
+nullspace, then Newton with ``J_c``). Where ``J_c`` is ill-conditioned (yaw poorly held by
+the lengths, NOTES.md) the free coordinates reach a fold after a small offset:
+:class:`ConvergenceError` says so; a velocity excitation always works.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import numpy as np
 
 from ..exceptions import ConfigurationError, ConvergenceError
 from ..platform import Platform
+from .dynamics import LockedCableDynamics
 
 
 @dataclass(frozen=True)
@@ -41,7 +45,15 @@ def _free_vector(robot, value, name):
     return arr
 
 
-def initial_state(robot, zeta_center, free_velocity=None, free_offset=None, locked_lengths=None):
+def initial_state(
+    robot,
+    zeta_center,
+    free_velocity=None,
+    free_offset=None,
+    locked_lengths=None,
+    twist=None,
+    impulse=None,
+):
     """Initial state of a swing about ``zeta_center`` (usually an equilibrium pose).
 
     Parameters
@@ -49,6 +61,12 @@ def initial_state(robot, zeta_center, free_velocity=None, free_offset=None, lock
     zeta_center : (6,) pose whose cable lengths are locked (unless ``locked_lengths``).
     free_velocity : (n_free,) initial rates of the free coordinates [rad/s or m/s].
     free_offset : (n_free,) initial offset of the free coordinates [rad or m].
+    twist : (6,) world twist ``[p_dot; omega]``, projected (least squares) on the free
+        directions ``Xi_l^perp^T`` (Eq. 2.99).
+    impulse : (6,) impulsive wrench ``[f; m_P]`` [N s, N m s] (world axes, about P): the
+        velocity jump of the constrained body, ``dv = (I - M^-1 J^T A^-1 J) M^-1 iota``.
+
+    The velocity contributions of ``free_velocity``, ``twist`` and ``impulse`` add up.
     """
     zeta_center = np.asarray(zeta_center, dtype=float)
     zf_dot = _free_vector(robot, free_velocity, "free_velocity")
@@ -63,11 +81,34 @@ def initial_state(robot, zeta_center, free_velocity=None, free_offset=None, lock
         zeta = _hold_free(robot, zeta, locked_lengths)
     zeta[list(robot.free)] = zeta_center[list(robot.free)] + zf_off  # exact (predictor drift)
     zeta = _hold_free(robot, zeta, locked_lengths)
-    twist = robot.free_controlled(zeta).free_twist_basis @ zf_dot
+    basis = robot.free_controlled(zeta).free_twist_basis
+    v_world = basis @ zf_dot
+    if twist is not None:
+        v_world = v_world + basis @ np.linalg.lstsq(basis, _six(twist, "twist"), rcond=None)[0]
     R = robot.orientation.matrix(zeta[3:])
-    v_body = Platform.body_velocity(R, twist)
+    v_body = Platform.body_velocity(R, v_world)
     q = robot.configuration(zeta)
-    return InitialState(q, v_body, locked_lengths, zeta, twist)
+    if impulse is not None:
+        v_body = v_body + _impulse_response(robot, q, R, locked_lengths, _six(impulse, "impulse"))
+    v_world = np.concatenate([R @ v_body[:3], R @ v_body[3:]])
+    return InitialState(q, v_body, locked_lengths, zeta, v_world)
+
+
+def _six(value, name):
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.shape != (6,) or not np.all(np.isfinite(arr)):
+        raise ConfigurationError(f"{name}: need 6 finite values, got {value}")
+    return arr
+
+
+def _impulse_response(robot, q, R, lengths, impulse):
+    """Body-twist jump of the locked-cable platform under a world impulse about P."""
+    dyn = LockedCableDynamics(robot, lengths)
+    iota_body = np.concatenate([R.T @ impulse[:3], R.T @ impulse[3:]])
+    J = dyn.cables(q).J
+    dv = dyn.M_inv @ iota_body
+    MiJt = dyn.M_inv @ J.T
+    return dv - MiJt @ np.linalg.solve(J @ MiJt, J @ dv)
 
 
 def _hold_free(robot, zeta, lengths, tol=1e-13, max_iter=50):
