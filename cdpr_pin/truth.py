@@ -110,6 +110,7 @@ def write_truth(path, truth: GroundTruth) -> None:
     payload = {"format": FORMAT, "orientation": truth.orientation, "metadata": truth.metadata}
     for name in ARRAYS:
         payload[name] = np.asarray(getattr(truth, name)).tolist()
+    payload["initial_lengths"] = truth.initial_lengths.tolist()  # l^0, for readers
     Path(path).write_text(json.dumps(payload, indent=1))
 
 
