@@ -9,9 +9,10 @@ is solved as weighted least squares, ``min 1/2 sum_k ((h_k(zeta) - y_k) / sd_k)^
 
 Solver: Gauss-Newton (Newton for square systems) with the analytic Jacobians; when a step does
 not reduce the cost, Levenberg-Marquardt damping ``(J^T J + lam diag(J^T J)) dx = -J^T r``
-takes over until steps succeed again. Converged when the undamped Gauss-Newton step is below
-``step_tol`` (m or rad); that last step is applied and the reported residual is
-``r + J dx`` (exact to O(|dx|^2) < 1e-20).
+takes over until steps succeed again. Converged when the undamped Gauss-Newton step ``dx`` is
+below ``step_tol`` (m or rad), or when the quadratic-convergence estimate ``C |dx|^2`` (``C``
+from the last two full steps, ``|dx| <= 1e-6``) is: that last step is applied and the reported
+residual is ``r + J dx`` (exact to O(|dx|^2)). Warm-started at 100 Hz: 2-3 iterations.
 
 Choosing the solution nearest to the guess: with a poor guess the equations may have another
 solution (e.g. yaw + 180 deg for lengths + roll/pitch on compact robots). Every step is clipped
@@ -130,6 +131,15 @@ def _linear_solve(A, b):
     return x
 
 
+def _quadratic_stop(step: float, prev_step: float, tol: float) -> bool:
+    """Newton converges quadratically, ``e_{k+1} ~ C e_k^2``: with ``C`` estimated from the last
+    two full steps, stop when the error left after this step, ``C step^2``, is below ``tol``
+    (only in the asymptotic regime: small, fast-shrinking steps)."""
+    if step > 1e-6 or step > 0.1 * prev_step:
+        return False
+    return step * step * (step / (prev_step * prev_step)) <= tol
+
+
 def _evaluate(problem, x):
     try:
         r, rw, J = problem.residual_jacobian(x)
@@ -147,10 +157,12 @@ def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
     x, (r, rw, J, cost), lam = x0.copy(), first, 0.0
     square = J.shape[0] == J.shape[1]
     status = f"no convergence in {opts.max_iterations} iterations"
+    prev_step = math.inf  # size of the last full (undamped, unclipped) Newton step
     for it in range(1, opts.max_iterations + 1):
         A, g = J.T @ J, J.T @ rw
         dx = _linear_solve(J, -rw) if square else _linear_solve(A, -g)  # Newton / Gauss-Newton
-        if dx is not None and max(map(abs, dx.tolist())) <= opts.step_tol:
+        step = max(map(abs, dx.tolist())) if dx is not None else math.inf
+        if step <= opts.step_tol or _quadratic_stop(step, prev_step, opts.step_tol):
             rw = rw + J @ dx
             return x + dx, rw / problem.inv_std, rw, J, it, True, "converged"
         if opts.time_budget is not None and time.perf_counter() - start > opts.time_budget:
@@ -161,10 +173,12 @@ def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
             dx = _linear_solve(A + lam * np.diag(diag), -g)
             if dx is None:
                 return x, r, rw, J, it, False, "linear system not solvable (singular Jacobian)"
-        x_trial = x + _clip(dx, opts.max_step)
-        trial = _evaluate(problem, x_trial)
+        clipped = _clip(dx, opts.max_step)
+        trial = _evaluate(problem, x + clipped)
         if trial is not None and trial[3] <= cost * (1.0 + 1e-12) + 1e-300:
-            x, (r, rw, J, cost) = x_trial, trial
+            full = lam == 0.0 and clipped is dx
+            x, (r, rw, J, cost) = x + clipped, trial
+            prev_step = step if full else math.inf
             lam = 0.0 if lam < 1e-7 else lam / 10.0
         else:
             lam = lam * 10.0 if lam > 0.0 else 1e-6

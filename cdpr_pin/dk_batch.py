@@ -84,6 +84,8 @@ def _series_inputs(n_samples, n_cables, **arrays) -> dict:
 
 def _n_samples(**arrays) -> int:
     sizes = {len(np.asarray(a)) for a in arrays.values() if a is not None}
+    if not sizes:
+        raise ConfigurationError("no measurements given (lengths, swivel and/or roll_pitch)")
     if len(sizes) != 1:
         raise ConfigurationError(f"measurement arrays have different numbers of samples {sizes}")
     return sizes.pop()
