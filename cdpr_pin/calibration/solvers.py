@@ -24,7 +24,7 @@ from ..exceptions import ConvergenceError
 def _split_normal(J, n_pose, damping=0.0):
     H = (J.T @ J).tocsc()
     A = H[:n_pose, :n_pose]
-    B = H[:n_pose, n_pose:].toarray()
+    B = H[:n_pose, n_pose:].tocsr()  # sparse: B^T (A^-1 B) is much faster than dense BLAS
     C = H[n_pose:, n_pose:].toarray()
     if damping:
         A = A + damping * sp.diags(A.diagonal() + 1e-12)
@@ -36,7 +36,7 @@ def schur_solve(J, rhs, n_pose, damping=0.0):
     """Solve ``(J^T J + damping diag) dx = rhs`` by elimination of the pose block."""
     A, B, C = _split_normal(J, n_pose, damping)
     lu = spla.splu(A)
-    AiB = lu.solve(B)
+    AiB = lu.solve(B.toarray())
     Aib = lu.solve(rhs[:n_pose])
     S = C - B.T @ AiB
     dg = np.linalg.solve(S, rhs[n_pose:] - B.T @ Aib)
@@ -48,7 +48,7 @@ def global_diagnostics(J, n_pose, n_dof_rows, cost):
     A, B, C = _split_normal(J, n_pose)
     try:
         lu = spla.splu(A)
-        S = C - B.T @ lu.solve(B)
+        S = C - B.T @ lu.solve(B.toarray())
     except RuntimeError:  # singular pose block: nothing is observable
         g = C.shape[0]
         return np.zeros(g), 0, np.full((g, g), np.inf)
