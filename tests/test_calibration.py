@@ -146,3 +146,21 @@ def test_cli_json_has_initial_lengths(tmp_path, capsys):
     assert main(["calibrate", str(path), "--method", "incremental_swivel"]) == 0
     out = capsys.readouterr().out
     assert "l0 [mm]" in out and "incremental_swivel" in out
+
+
+def test_equation_count_with_segments():
+    """Thesis count n(3 lambda - N) holds for one segment; with S segments it is
+    2 n lambda + n (lambda - S N) (the G_k stencils do not straddle a segment change)."""
+    robot = cdpr_pin.thesis_robot()
+    log, _ = synthetic.make_log(robot, "C", seed=0, noise=None, n_samples=120)
+    n, lam, S, N = 4, 120, 6, 7
+    for method, unknowns in (
+        ("incremental_swivel", 2 * n + 6 * lam),
+        ("swivel_inclinometer", 2 * n + 4 * lam),
+    ):
+        _data, layout, res = build(robot, log, formulation_for(method, log))
+        assert res.n_rows == 2 * n * lam + n * (lam - S * N)
+        assert layout.size == unknowns
+    single, _ = synthetic.make_log(robot, "P0", seed=0, noise=None, n_samples=60, swivel="absolute")
+    _, _, res = build(robot, single, formulation_for("absolute_swivel", single))
+    assert res.n_rows == n * (3 * 60 - N)
