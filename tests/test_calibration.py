@@ -164,3 +164,20 @@ def test_equation_count_with_segments():
     single, _ = synthetic.make_log(robot, "P0", seed=0, noise=None, n_samples=60, swivel="absolute")
     _, _, res = build(robot, single, formulation_for("absolute_swivel", single))
     assert res.n_rows == n * (3 * 60 - N)
+
+
+def test_robust_loss_with_scipy_solver():
+    robot = cdpr_pin.thesis_robot()
+    log, truth = exact_log(robot, "C", "absolute", n_samples=60)
+    res = calibrate(
+        robot,
+        log,
+        "ml_absolute",
+        solver="trf",
+        loss="soft_l1",
+        initial_lengths=1.02 * truth.initial_lengths,
+        max_iterations=200,
+    )
+    np.testing.assert_allclose(res.initial_lengths, truth.initial_lengths, atol=1e-6)
+    with pytest.raises(ConfigurationError, match="robust"):
+        calibrate(robot, log, "ml_absolute", loss="huber")

@@ -62,6 +62,8 @@ def calibrate(
     solver=None,
     max_iterations=100,
     formulation=None,
+    loss="linear",
+    progress=None,
 ) -> CalibrationResult:
     """Estimate l^0 (and sigma^0, the poses) from a free-motion log.
 
@@ -76,6 +78,15 @@ def calibrate(
     order : order N of the backward differences in G_k (App. A).
     solver : "trf" (SciPy, default for thesis methods) or "schur" (default for improved).
     formulation : a custom :class:`Formulation` (overrides method's); method names it.
+    loss : robust loss of the SciPy solver ("linear", "soft_l1", "huber", ...; residuals are
+        already normalized by their sd, so ``f_scale = 1``); needs ``solver="trf"``.
+    progress : callable ``progress(iteration, cost)`` called by the Schur solver.
+
+    Returns
+    -------
+    CalibrationResult
+        ``converged`` is False if the solver stopped on its iteration limit; check
+        ``well_posed`` (rank of the reduced Jacobian) before trusting ``initial_lengths``.
     """
     method = method or improved.best_method(log)
     form = formulation or formulation_for(method, log, noise, velocity_equations, order)
@@ -89,10 +100,10 @@ def calibrate(
     data, layout, res = build(robot, log, form)
     x0 = initial_guess(robot, data, layout, form, initial_lengths)
     start = time.perf_counter()
-    if solver == "trf":
-        out = solve_trf(res.evaluate, res.jacobian, x0, max_nfev=max_iterations)
-    else:
-        out, res = _continuation(robot, data, layout, form, x0, max_iterations)
+    if loss != "linear" and solver != "trf":
+        raise ConfigurationError("robust losses need solver='trf'")
+    options = {"solver": solver, "loss": loss, "progress": progress}
+    out, res = _continuation(robot, data, layout, form, x0, max_iterations, options)
     elapsed = time.perf_counter() - start
     return _result(method, out, data, layout, res, elapsed)
 
@@ -112,27 +123,33 @@ def project_poses(robot, data, layout, x):
     return out
 
 
-def _continuation(robot, data, layout, form, x0, max_iterations):
-    """Schur LM, tightening the length-model tolerance from the dl noise to its final value.
+def _continuation(robot, data, layout, form, x0, max_iterations, options):
+    """Solve, tightening the length-model tolerance from the dl noise to its final value.
 
-    A far guess with the final (10 um) tolerance leaves LM in a narrow curved valley; each
-    stage starts from the previous solution (homotopy on the weights, same minimizer at the
-    end).
+    A far guess with the final (10 um) tolerance leaves the solver in a narrow curved valley;
+    each stage starts from the previous solution (homotopy on the weights, same minimizer at
+    the end). Thesis formulations weight the lengths by the dl noise: a single stage.
     """
     final = form.length_sd or form.noise.length_model_sd
     stages = [sd for sd in (form.noise.length_change_sd, 1e-4) if sd > final] + [final]
     x, total = x0, 0
     for i, sd in enumerate(stages):
         res = Residuals(robot, data, layout, form.with_options(length_sd=sd))
-        out = solve_schur(
-            res.evaluate,
-            res.jacobian,
-            x,
-            layout.n_pose_unknowns,
-            max_iterations,
-            ftol=1e-9 if i == len(stages) - 1 else 1e-6,
-            project=lambda x: project_poses(robot, data, layout, x),
-        )
+        if options["solver"] == "trf":
+            out = solve_trf(
+                res.evaluate, res.jacobian, x, max_nfev=max_iterations, loss=options["loss"]
+            )
+        else:
+            out = solve_schur(
+                res.evaluate,
+                res.jacobian,
+                x,
+                layout.n_pose_unknowns,
+                max_iterations,
+                ftol=1e-9 if i == len(stages) - 1 else 1e-6,
+                project=lambda x: project_poses(robot, data, layout, x),
+                callback=options["progress"],
+            )
         x, total = out["x"], total + out["iterations"]
     out["iterations"] = total
     return out, res

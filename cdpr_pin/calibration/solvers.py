@@ -139,7 +139,9 @@ def _trial(fun, x, project):
     return x, r, cost
 
 
-def solve_trf(fun, jac, x0, sparsity=None, max_nfev=200, tol=1e-12, jac_mode="analytic"):
+def solve_trf(
+    fun, jac, x0, sparsity=None, max_nfev=200, tol=1e-12, jac_mode="analytic", loss="linear"
+):
     """SciPy TRF with the sparse analytic Jacobian (or '2-point' with ``sparsity``)."""
     kwargs = dict(
         method="trf",
@@ -149,6 +151,7 @@ def solve_trf(fun, jac, x0, sparsity=None, max_nfev=200, tol=1e-12, jac_mode="an
         gtol=tol,
         max_nfev=max_nfev,
         tr_solver="lsmr",
+        loss=loss,
     )
     if jac_mode == "analytic":
         res = least_squares(fun, x0, jac=jac, **kwargs)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from . import add_robot_arguments, print_json, robot_from_args
@@ -37,7 +39,8 @@ def run(args) -> int:
     robot = robot_from_args(args)
     log = read_log(args.log)
     ve = None if args.velocity_equations is None else args.velocity_equations == "on"
-    result = calibrate(robot, log, args.method, velocity_equations=ve)
+    report = None if args.json else _progress
+    result = calibrate(robot, log, args.method, velocity_equations=ve, progress=report)
     payload = {"robot": robot.name, "log": args.log, "cables": robot.pulleys.names}
     payload.update(result.to_dict())
     if args.poses:
@@ -45,8 +48,14 @@ def run(args) -> int:
     if args.json:
         print_json(payload)
     else:
+        sys.stderr.write("\n")
         _print_human(robot, result, log)
     return 0 if result.converged else 1
+
+
+def _progress(iteration, cost) -> None:
+    sys.stderr.write(f"\rcalibrating: iteration {iteration}, cost {cost:.6g}   ")
+    sys.stderr.flush()
 
 
 def _print_human(robot, result, log) -> None:
