@@ -11,8 +11,9 @@ Solver: Gauss-Newton (Newton for square systems) with the analytic Jacobians; wh
 not reduce the cost, Levenberg-Marquardt damping ``(J^T J + lam diag(J^T J)) dx = -J^T r``
 takes over until steps succeed again. Converged when the undamped Gauss-Newton step ``dx`` is
 below ``step_tol`` (m or rad), or when the quadratic-convergence estimate ``C |dx|^2`` (``C``
-from the last two full steps, ``|dx| <= 1e-6``) is: that last step is applied and the reported
-residual is ``r + J dx`` (exact to O(|dx|^2)). Warm-started at 100 Hz: 2-3 iterations.
+from the last two full steps, ``|dx| <= 1e-4``; zero-residual problems only, where the
+convergence is quadratic) is: that last step is applied and the reported residual is
+``r + J dx`` (exact to O(|dx|^2)). Warm-started at 100 Hz: 2-3 iterations.
 
 Choosing the solution nearest to the guess: with a poor guess the equations may have another
 solution (e.g. yaw + 180 deg for lengths + roll/pitch on compact robots). Every step is clipped
@@ -42,12 +43,19 @@ import numpy as np
 from scipy.linalg.lapack import dgesdd as _gesdd
 from scipy.linalg.lapack import dgesv as _gesv
 
-from .dk_problem import DKProblem, LeanKinematics, rotation_angle, rpy_matrix
-from .exceptions import ConvergenceError, SingularPoseError
+from .dk_problem import DKProblem, LeanKinematics, rpy_matrix, rpy_rotation_angle
+from .exceptions import ConfigurationError, ConvergenceError, SingularPoseError
 from .orientation import get as get_orientation
 from .robot import as_pose
 
-__all__ = ["DKResult", "direct_kinematics", "guess_to_rpy", "rpy_to_robot", "solve_problem"]
+__all__ = [
+    "DKResult",
+    "DKSolver",
+    "direct_kinematics",
+    "guess_to_rpy",
+    "rpy_to_robot",
+    "solve_problem",
+]
 
 RPY_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
 
@@ -65,9 +73,12 @@ class SolverOptions:
     square_residual_tol: float = 1e-6  # square systems: max |weighted residual| of a solution
 
 
-@dataclass(frozen=True)
+_DEFAULTS = SolverOptions()
+
+
+@dataclass(slots=True)
 class DKResult:
-    """Outcome of one direct-kinematics solve.
+    """Outcome of one direct-kinematics solve (a plain record; slots, not frozen, for speed).
 
     ``zeta`` is in the robot's parametrization, ``zeta_rpy`` in RPY (the solver's unknowns).
     ``sensors`` are the sensors used; ``residual`` (m,) is ``h(zeta) - y`` stacked over the
@@ -135,7 +146,7 @@ def _quadratic_stop(step: float, prev_step: float, tol: float) -> bool:
     """Newton converges quadratically, ``e_{k+1} ~ C e_k^2``: with ``C`` estimated from the last
     two full steps, stop when the error left after this step, ``C step^2``, is below ``tol``
     (only in the asymptotic regime: small, fast-shrinking steps)."""
-    if step > 1e-6 or step > 0.1 * prev_step:
+    if step > 1e-4 or step > 0.1 * prev_step:
         return False
     return step * step * (step / (prev_step * prev_step)) <= tol
 
@@ -159,15 +170,24 @@ def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
     status = f"no convergence in {opts.max_iterations} iterations"
     prev_step = math.inf  # size of the last full (undamped, unclipped) Newton step
     for it in range(1, opts.max_iterations + 1):
-        A, g = J.T @ J, J.T @ rw
-        dx = _linear_solve(J, -rw) if square else _linear_solve(A, -g)  # Newton / Gauss-Newton
+        A = g = None
+        if square:
+            dx = _linear_solve(J, -rw)  # Newton
+        else:
+            A, g = J.T @ J, J.T @ rw
+            dx = _linear_solve(A, -g)  # Gauss-Newton
         step = max(map(abs, dx.tolist())) if dx is not None else math.inf
-        if step <= opts.step_tol or _quadratic_stop(step, prev_step, opts.step_tol):
+        zero_residual = square or cost <= 1e-12  # Newton / GN converge quadratically
+        if step <= opts.step_tol or (
+            zero_residual and _quadratic_stop(step, prev_step, opts.step_tol)
+        ):
             rw = rw + J @ dx
             return x + dx, rw / problem.inv_std, rw, J, it, True, "converged"
         if opts.time_budget is not None and time.perf_counter() - start > opts.time_budget:
             return x, r, rw, J, it, False, f"time budget of {opts.time_budget:g} s exceeded"
         if lam > 0.0 or dx is None:  # Levenberg-Marquardt
+            if A is None:
+                A, g = J.T @ J, J.T @ rw
             lam = max(lam, 1e-9)
             diag = np.diag(A) + 1e-12 * max(float(np.max(np.diag(A))), 1e-300)
             dx = _linear_solve(A + lam * np.diag(diag), -g)
@@ -188,7 +208,7 @@ def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
     return x, r, rw, J, opts.max_iterations, False, status
 
 
-def solve_problem(problem: DKProblem, x0, opts: SolverOptions = SolverOptions()) -> dict:
+def solve_problem(problem: DKProblem, x0, opts: SolverOptions = _DEFAULTS) -> dict:
     """Run the solver on a :class:`DKProblem` from unknowns ``x0``; a dict of raw results."""
     x, r, rw, J, it, converged, status = _iterate(problem, np.asarray(x0, dtype=float), opts)
     sv = _gesdd(J, compute_uv=0)[1]
@@ -241,7 +261,7 @@ def rpy_to_robot(robot, zeta_rpy, reference) -> np.ndarray:
 
 def _offset(guess_rpy, zeta_rpy) -> tuple[float, float]:
     dp = math.dist(zeta_rpy[:3].tolist(), guess_rpy[:3].tolist())
-    return dp, rotation_angle(rpy_matrix(guess_rpy[3:]), rpy_matrix(zeta_rpy[3:]))
+    return dp, rpy_rotation_angle(guess_rpy[3:], zeta_rpy[3:])
 
 
 def build_result(robot, problem, raw: dict, guess, guess_rpy, opts) -> DKResult:
@@ -286,6 +306,44 @@ def raise_if_failed(result: DKResult) -> None:
         raise ConvergenceError(f"direct kinematics: {result.status}", diagnostics=result)
 
 
+class DKSolver:
+    """A prepared solver for one robot, sensor set and weights, for control loops.
+
+    ``DKSolver(robot, sensors=("lengths", "roll_pitch")).solve(guess, lengths=...,
+    roll_pitch=...)`` gives the same result as :func:`direct_kinematics` without re-validating
+    the weights and options at every sample.
+    """
+
+    def __init__(
+        self,
+        robot,
+        sensors=("lengths", "roll_pitch"),
+        weights=None,
+        roll_pitch_mode: str = "fixed",
+        raise_on_failure: bool = False,
+        **options,
+    ):
+        n = robot.n_cables
+        dummy = {"lengths": np.ones(n), "swivel": np.ones(n), "roll_pitch": np.zeros(2)}
+        unknown = sorted(set(sensors) - set(dummy))
+        if unknown:
+            raise ConfigurationError(f"sensors: unknown {unknown}; use {tuple(dummy)}")
+        given = {k: v for k, v in dummy.items() if k in sensors}
+        self.robot, self.opts = robot, SolverOptions(**options)
+        self.raise_on_failure = raise_on_failure
+        self.template = DKProblem(robot, **given, weights=weights, roll_pitch_mode=roll_pitch_mode)
+
+    def solve(self, guess, lengths=None, swivel=None, roll_pitch=None) -> DKResult:
+        """Pose nearest to ``guess`` (6,) from this solver's sensors (see direct_kinematics)."""
+        problem = self.template.with_measurements(lengths, swivel, roll_pitch)
+        guess_rpy = guess_to_rpy(self.robot, guess)
+        raw = solve_problem(problem, problem.unknowns_of(guess_rpy), self.opts)
+        result = build_result(self.robot, problem, raw, guess, guess_rpy, self.opts)
+        if self.raise_on_failure:
+            raise_if_failed(result)
+        return result
+
+
 def direct_kinematics(
     robot,
     guess,
@@ -322,7 +380,7 @@ def direct_kinematics(
     -------
     DKResult
     """
-    opts = SolverOptions(**options)
+    opts = SolverOptions(**options) if options else _DEFAULTS
     problem = DKProblem(robot, lengths, swivel, roll_pitch, weights, roll_pitch_mode, kinematics)
     guess_rpy = guess_to_rpy(robot, guess)
     raw = solve_problem(problem, problem.unknowns_of(guess_rpy), opts)

@@ -26,6 +26,7 @@ The single-pose evaluation (:class:`LeanKinematics`) uses the closed forms of
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -68,24 +69,45 @@ atan2, hypot, acos, sqrt, sin, cos = (
 
 def rpy_matrix(eps) -> np.ndarray:
     """``R = Rz(psi) Ry(theta) Rx(phi)`` (3, 3) of one RPY triple (Eq. 2.1, corrected)."""
-    phi, theta, psi = (float(e) for e in eps)
+    return np.array(_rpy_entries(*(float(e) for e in eps))).reshape(3, 3)
+
+
+def _rpy_entries(phi: float, theta: float, psi: float) -> tuple:
     cf, sf, ct, st, cp, sp = cos(phi), sin(phi), cos(theta), sin(theta), cos(psi), sin(psi)
-    return np.array(
-        [
-            [cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
-            [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
-            [-st, ct * sf, ct * cf],
-        ]
+    return (
+        cp * ct,
+        cp * st * sf - sp * cf,
+        cp * st * cf + sp * sf,
+        sp * ct,
+        sp * st * sf + cp * cf,
+        sp * st * cf - cp * sf,
+        -st,
+        ct * sf,
+        ct * cf,
     )
 
 
 def rotation_angle(R_a, R_b) -> float:
-    """Geodesic angle between two rotations [rad], accurate near 0 (atan2 form)."""
+    """Geodesic angle between two rotations (3, 3) [rad], accurate near 0 (atan2 form)."""
     M = R_a.T @ R_b
     s = 0.5 * math.sqrt(
         (M[2, 1] - M[1, 2]) ** 2 + (M[0, 2] - M[2, 0]) ** 2 + (M[1, 0] - M[0, 1]) ** 2
     )
     return math.atan2(s, 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0))
+
+
+def rpy_rotation_angle(eps_a, eps_b) -> float:
+    """:func:`rotation_angle` of two RPY triples, in scalar arithmetic (a few us)."""
+    a = _rpy_entries(*(float(e) for e in eps_a))
+    b = _rpy_entries(*(float(e) for e in eps_b))
+    m = [
+        [a[i] * b[j] + a[3 + i] * b[3 + j] + a[6 + i] * b[6 + j] for j in range(3)]
+        for i in range(3)
+    ]
+    s = 0.5 * math.sqrt(
+        (m[2][1] - m[1][2]) ** 2 + (m[0][2] - m[2][0]) ** 2 + (m[1][0] - m[0][1]) ** 2
+    )
+    return math.atan2(s, 0.5 * (m[0][0] + m[1][1] + m[2][2] - 1.0))
 
 
 class LeanKinematics:
@@ -107,8 +129,9 @@ class LeanKinematics:
         ]
         self.cables = [tuple(float(v) for v in c) for c in self.cables]
 
-    def rows(self, zeta_rpy, lengths: bool = True, swivel: bool = True):
-        """Lists ``(l, sigma, J_l rows, J_sigma rows)`` (Python floats) at ``zeta_rpy`` (6,).
+    def rows(self, zeta_rpy, lengths: bool = True, swivel: bool = True, jacobian: bool = True):
+        """Lists ``(l, sigma, J_l rows, J_sigma rows)`` (Python floats) at ``zeta_rpy`` (6,);
+        the Jacobian lists are empty with ``jacobian=False``.
 
         Raises :class:`SingularPoseError` when an anchor is on a swivel axis or inside a pulley.
         """
@@ -130,6 +153,12 @@ class LeanKinematics:
             if vu < SINGULAR_TOL:
                 raise SingularPoseError(f"anchor on a swivel axis at pose {list(zeta_rpy)}")
             cs, ss = vi / vu, vj / vu
+            if not jacobian:
+                if lengths:
+                    L.append(self._length(vu, vk, r))
+                if swivel:
+                    S.append(atan2(vj, vi))
+                continue
             d0x, d0y, d0z = h0y * wz + st * wy, -st * wx - h0x * wz, h0x * wy - h0y * wx
             d1x, d1y, d1z = cp * wz, sp * wz, -sp * wy - cp * wx
             if lengths:
@@ -170,6 +199,15 @@ class LeanKinematics:
                     )
                 )
         return L, S, JL, JS
+
+    @staticmethod
+    def _length(vu, vk, r):
+        e = vu - r
+        dist_c = hypot(e, vk)
+        if dist_c - r < SINGULAR_TOL:
+            raise SingularPoseError("anchor inside a pulley circle (no tangent cable)")
+        tang = atan2(vk, e) + acos(r / dist_c)
+        return r * (_PI - tang) + sqrt(dist_c * dist_c - r * r)
 
     def evaluate(self, zeta_rpy):
         """Arrays ``(l, sigma, J_l, J_sigma)``: (n,), (n,), (n, 6), (n, 6) at ``zeta_rpy``."""
@@ -277,6 +315,19 @@ class DKProblem:
         angles = [b.rows for b in self.blocks if b.name != "lengths"]
         self._angle_rows = None if not angles else slice(angles[0].start, angles[-1].stop)
 
+    def with_measurements(self, lengths=None, swivel=None, roll_pitch=None) -> DKProblem:
+        """The same problem (sensors, weights, mode) with new measurement values (cheap)."""
+        new = copy.copy(self)
+        new.lengths = _sensor(lengths, self.kinematics.n, "lengths") if self._use_l else None
+        new.swivel = _sensor(swivel, self.kinematics.n, "swivel") if self._use_s else None
+        has_tilt = self.roll_pitch is not None
+        new.roll_pitch = _sensor(roll_pitch, 2, "roll_pitch") if has_tilt else None
+        given = (lengths is not None, swivel is not None, roll_pitch is not None)
+        if given != (self._use_l, self._use_s, has_tilt):
+            raise ConfigurationError(f"this problem measures {self.sensors}: give exactly those")
+        new._measured_vector = np.concatenate([new._measured()[b.name] for b in self.blocks])
+        return new
+
     def _measured(self) -> dict:
         pairs = (
             ("lengths", self.lengths),
@@ -311,6 +362,16 @@ class DKProblem:
             J = J[:, CONTROLLED_RPY]
         w = self.inv_std
         return r, r * w, J * w[:, None]
+
+    def weighted_residual(self, x) -> np.ndarray:
+        """``r_w(x)`` only (no Jacobian), e.g. for finite-difference baselines."""
+        zeta = self.pose(x)
+        L, S, _, _ = self.kinematics.rows(zeta.tolist(), self._use_l, self._use_s, False)
+        vals = L + S + ([zeta[3], zeta[4]] if self._soft_tilt else [])
+        r = np.array(vals) - self._measured_vector
+        if self._angle_rows is not None:
+            r[self._angle_rows] = wrap_angle(r[self._angle_rows])
+        return r * self.inv_std
 
     def split(self, vector) -> dict:
         """Per-sensor views of a stacked residual vector."""

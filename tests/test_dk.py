@@ -224,3 +224,19 @@ def test_top_level_entry_point(robot_rpy):
     )
     assert res.zeta.shape == (6,) and res.converged and res.iterations >= 1
     assert res.residual.shape == (4,)
+
+
+def test_prepared_solver_equals_direct_kinematics(robot_rpy):
+    from cdpr_pin.dk import DKSolver
+
+    poses = equilibrium_poses(robot_rpy, 3)
+    solver = DKSolver(robot_rpy, sensors=("lengths", "swivel", "roll_pitch"))
+    for zeta, guess in zip(poses, perturbed(poses, np.random.default_rng(1), 0.01, 0.02)):
+        meas = measurements(robot_rpy, zeta, SETS["all"])
+        a, b = solver.solve(guess, **meas), direct_kinematics(robot_rpy, guess, **meas)
+        np.testing.assert_allclose(a.zeta, b.zeta, atol=1e-14)
+        assert a.iterations == b.iterations and a.ok
+    with pytest.raises(cdpr_pin.exceptions.ConfigurationError, match="give exactly those"):
+        solver.solve(poses[0], lengths=meas["lengths"], roll_pitch=meas["roll_pitch"])
+    with pytest.raises(cdpr_pin.exceptions.ConfigurationError, match="unknown"):
+        DKSolver(robot_rpy, sensors=("length",))

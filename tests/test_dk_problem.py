@@ -119,3 +119,14 @@ def test_anchor_on_swivel_axis_is_singular(robot_rpy):
     zeta[:3] = pul.p_WD[0] - robot_rpy.p_PA[0] + 0.3 * pul.R_WD[0][:, 2]  # A_0 on z_0
     with pytest.raises(SingularPoseError):
         lean.evaluate(zeta)
+
+
+def test_weighted_residual_only_equals_full_evaluation(robot_rpy, rng):
+    for zeta in random_poses(robot_rpy, rng, 3):
+        ik = robot_rpy.inverse_kinematics(zeta + 0.01)
+        for mode in ("fixed", "weighted"):
+            problem = DKProblem(robot_rpy, ik.lengths, ik.swivel, zeta[3:5], None, mode)
+            x = problem.unknowns_of(zeta)
+            np.testing.assert_allclose(
+                problem.weighted_residual(x), problem.residual_jacobian(x)[1], atol=1e-12
+            )
