@@ -129,9 +129,17 @@ class LeanKinematics:
         ]
         self.cables = [tuple(float(v) for v in c) for c in self.cables]
 
-    def rows(self, zeta_rpy, lengths: bool = True, swivel: bool = True, jacobian: bool = True):
+    def rows(
+        self,
+        zeta_rpy,
+        lengths: bool = True,
+        swivel: bool = True,
+        jacobian: bool = True,
+        yaw_only: bool = False,
+    ):
         """Lists ``(l, sigma, J_l rows, J_sigma rows)`` (Python floats) at ``zeta_rpy`` (6,);
-        the Jacobian lists are empty with ``jacobian=False``.
+        the Jacobian lists are empty with ``jacobian=False``; with ``yaw_only`` the rows hold
+        the columns x, y, z, yaw only (fixed roll/pitch).
 
         Raises :class:`SingularPoseError` when an anchor is on a swivel axis or inside a pulley.
         """
@@ -159,8 +167,9 @@ class LeanKinematics:
                 if swivel:
                     S.append(atan2(vj, vi))
                 continue
-            d0x, d0y, d0z = h0y * wz + st * wy, -st * wx - h0x * wz, h0x * wy - h0y * wx
-            d1x, d1y, d1z = cp * wz, sp * wz, -sp * wy - cp * wx
+            if not yaw_only:
+                d0x, d0y, d0z = h0y * wz + st * wy, -st * wx - h0x * wz, h0x * wy - h0y * wx
+                d1x, d1y, d1z = cp * wz, sp * wz, -sp * wy - cp * wx
             if lengths:
                 e = vu - r
                 dist_c = hypot(e, vk)
@@ -174,30 +183,36 @@ class LeanKinematics:
                     t0 * iy + t1 * jy + t2 * ky,
                     (t0 * iz + t1 * jz + t2 * kz),
                 )
-                JL.append(
-                    (
-                        tx,
-                        ty,
-                        tz,
-                        tx * d0x + ty * d0y + tz * d0z,
-                        tx * d1x + ty * d1y + tz * d1z,
-                        ty * wx - tx * wy,
+                if yaw_only:
+                    JL.append((tx, ty, tz, ty * wx - tx * wy))
+                else:
+                    JL.append(
+                        (
+                            tx,
+                            ty,
+                            tz,
+                            tx * d0x + ty * d0y + tz * d0z,
+                            tx * d1x + ty * d1y + tz * d1z,
+                            ty * wx - tx * wy,
+                        )
                     )
-                )
             if swivel:
                 S.append(atan2(vj, vi))  # Eq. (2.10)
                 a, b = -ss / vu, cs / vu  # w / (u . varrho), Eq. (2.3)
                 tx, ty, tz = a * ix + b * jx, a * iy + b * jy, a * iz + b * jz
-                JS.append(
-                    (
-                        tx,
-                        ty,
-                        tz,
-                        tx * d0x + ty * d0y + tz * d0z,
-                        tx * d1x + ty * d1y + tz * d1z,
-                        ty * wx - tx * wy,
+                if yaw_only:
+                    JS.append((tx, ty, tz, ty * wx - tx * wy))
+                else:
+                    JS.append(
+                        (
+                            tx,
+                            ty,
+                            tz,
+                            tx * d0x + ty * d0y + tz * d0z,
+                            tx * d1x + ty * d1y + tz * d1z,
+                            ty * wx - tx * wy,
+                        )
                     )
-                )
         return L, S, JL, JS
 
     @staticmethod
@@ -312,8 +327,16 @@ class DKProblem:
         self._use_l, self._use_s = self.lengths is not None, self.swivel is not None
         self._soft_tilt = self.roll_pitch is not None and not self.fixed_tilt
         self._measured_vector = np.concatenate([self._measured()[b.name] for b in self.blocks])
+        self._inv_std_col = self.inv_std[:, None]
+        self._set_lists()
         angles = [b.rows for b in self.blocks if b.name != "lengths"]
         self._angle_rows = None if not angles else slice(angles[0].start, angles[-1].stop)
+
+    def _set_lists(self) -> None:
+        """Measurements as Python lists for the scalar residual loop."""
+        self._meas_l = [] if self.lengths is None else self.lengths.tolist()
+        self._meas_s = [] if self.swivel is None else self.swivel.tolist()
+        self._meas_f = [] if self.roll_pitch is None else self.roll_pitch.tolist()
 
     def with_measurements(self, lengths=None, swivel=None, roll_pitch=None) -> DKProblem:
         """The same problem (sensors, weights, mode) with new measurement values (cheap)."""
@@ -326,6 +349,7 @@ class DKProblem:
         if given != (self._use_l, self._use_s, has_tilt):
             raise ConfigurationError(f"this problem measures {self.sensors}: give exactly those")
         new._measured_vector = np.concatenate([new._measured()[b.name] for b in self.blocks])
+        new._set_lists()
         return new
 
     def _measured(self) -> dict:
@@ -348,20 +372,16 @@ class DKProblem:
 
     def residual_jacobian(self, x):
         """Unweighted residual r (m,), weighted ``r_w = r / sd`` and ``J_w = d r_w / d x``."""
-        zeta = self.pose(x)
-        L, S, JL, JS = self.kinematics.rows(zeta.tolist(), self._use_l, self._use_s)
-        vals, rows = L + S, JL + JS
+        zeta = self.pose(x).tolist()
+        L, S, JL, JS = self.kinematics.rows(zeta, self._use_l, self._use_s, True, self.fixed_tilt)
+        res = [a - b for a, b in zip(L, self._meas_l)]
+        res += [_PI - (_PI - a + b) % _TWO_PI for a, b in zip(S, self._meas_s)]  # wrapped
+        rows = JL + JS
         if self._soft_tilt:
-            vals += [zeta[3], zeta[4]]
+            res += [_PI - (_PI - a + b) % _TWO_PI for a, b in zip(zeta[3:5], self._meas_f)]
             rows += _TILT_ROWS
-        r = np.array(vals) - self._measured_vector
-        if self._angle_rows is not None:
-            r[self._angle_rows] = wrap_angle(r[self._angle_rows])
-        J = np.array(rows)
-        if self.fixed_tilt:
-            J = J[:, CONTROLLED_RPY]
-        w = self.inv_std
-        return r, r * w, J * w[:, None]
+        r = np.array(res)
+        return r, r * self.inv_std, np.array(rows) * self._inv_std_col
 
     def weighted_residual(self, x) -> np.ndarray:
         """``r_w(x)`` only (no Jacobian), e.g. for finite-difference baselines."""
