@@ -149,7 +149,7 @@ def figure(rows, config, methods, path):
     axes[1].set(xlabel="cable", ylabel="|l0 error| [mm]", yscale="log")
     axes[0].set_title(f"Config {config}: percentage error (median, bar to max)")
     axes[1].set_title("absolute error")
-    axes[1].legend(fontsize=7)
+    axes[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

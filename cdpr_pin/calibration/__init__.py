@@ -27,6 +27,8 @@ from .result import CalibrationResult
 from .solvers import global_diagnostics, solve_schur, solve_trf
 
 METHODS = thesis.THESIS_METHODS + improved.IMPROVED_METHODS
+STAGES = (1e-4,)  # [m] intermediate length-model tolerances (homotopy)
+FALLBACK_STAGES = (None, 1e-4)  # None: the length-change sd; tried if STAGES fails
 
 __all__ = ["METHODS", "CalibrationResult", "Formulation", "NoiseModel", "build", "calibrate"]
 
@@ -102,8 +104,13 @@ def calibrate(
     start = time.perf_counter()
     if loss != "linear" and solver != "trf":
         raise ConfigurationError("robust losses need solver='trf'")
-    options = {"solver": solver, "loss": loss, "progress": progress}
+    options = {"solver": solver, "loss": loss, "progress": progress, "stages": STAGES}
     out, res = _continuation(robot, data, layout, form, x0, max_iterations, options)
+    if not out["converged"] and solver == "schur":  # a longer homotopy from the same guess
+        options["stages"] = FALLBACK_STAGES
+        other, res = _continuation(robot, data, layout, form, x0, max_iterations, options)
+        if (other["converged"], -other["cost"]) > (out["converged"], -out["cost"]):
+            out = other
     elapsed = time.perf_counter() - start
     return _result(method, out, data, layout, res, elapsed)
 
@@ -128,10 +135,13 @@ def _continuation(robot, data, layout, form, x0, max_iterations, options):
 
     A far guess with the final (10 um) tolerance leaves the solver in a narrow curved valley;
     each stage starts from the previous solution (homotopy on the weights, same minimizer at
-    the end). Thesis formulations weight the lengths by the dl noise: a single stage.
+    the end). Too loose a first stage lets a weakly observable l^0 drift away (Config A), so
+    the default is short and the long homotopy is a fallback. Thesis formulations weight the
+    lengths by the dl noise: a single stage.
     """
     final = form.length_sd or form.noise.length_model_sd
-    stages = [sd for sd in (form.noise.length_change_sd, 1e-4) if sd > final] + [final]
+    stages = [form.noise.length_change_sd if sd is None else sd for sd in options["stages"]]
+    stages = [sd for sd in stages if sd > final] + [final]
     x, total = x0, 0
     for i, sd in enumerate(stages):
         res = Residuals(robot, data, layout, form.with_options(length_sd=sd))
