@@ -27,10 +27,12 @@ the unknowns (columns in m and rad); ``singular`` is set above ``near_singular``
 ``ok`` is False. Example: swivel angles + roll/pitch cannot observe motion along a direction
 parallel to all swivel axes (the "offset" robot's axes are all vertical: z is unobservable).
 
-Thesis notes: Eq. (2.1) prints ``Rx(psi)``; RPY is ``Rz(psi) Ry(theta) Rx(phi)`` and the
-inclinometer angles are its phi, theta whatever the robot's parametrization (converted here).
-Eq. (4.2) ``d theta = J d zeta`` holds for the proper Jacobian of the parametrization in which
-zeta_f is measured (RPY), not for the tilt-and-torsion H of Eq. (2.26).
+Thesis notes (tested; see docs/direct_kinematics.md): Eq. (2.1) prints ``Rx(psi)``; RPY is
+``Rz(psi) Ry(theta) Rx(phi)`` and the inclinometer angles are its phi, theta whatever the
+robot's parametrization (converted here); Eq. (4.2) holds for the proper Jacobian of that
+parametrization, not for the tilt-and-torsion H of Eq. (2.26). Secs. 4.2-4.3 call both 4 x 4
+problems well posed: swivel + roll/pitch is singular when all swivel axes are parallel, and
+both can have several exact solutions a few degrees of yaw apart.
 """
 
 from __future__ import annotations
