@@ -121,16 +121,20 @@ def markdown(r) -> str:
         f"{r['n_samples']} samples, method `{r['method']}`, {r['n_unknowns']} unknowns, "
         f"{r['n_equations']} equations. Command: `python benchmarks/bench_calibration.py`.",
         "",
-        "| solver | time [s] | iterations / nfev | converged | max abs l0 error [mm] |",
-        "|---|---|---|---|---|",
+        "| solver | time [s] | iterations / nfev | converged | final cost | max abs l0 error [mm] |",
+        "|---|---|---|---|---|---|",
     ]
     for name, v, it in rows:
         err = v["max_abs_l0_error_mm"]
-        lines.append(f"| {name} | {v['time_s']:.2f} | {it} | {v['converged']} | {err:.3f} |")
+        lines.append(
+            f"| {name} | {v['time_s']:.2f} | {it} | {v['converged']} | {v['cost']:.2f} | {err:.3f} |"
+        )
     lines += [
         "",
         f"Speed-up vs the finite-difference baseline: {r['speedup_vs_2point']:.1f}x; "
         f"vs SciPy TRF with the analytic Jacobian: {r['speedup_vs_trf_analytic']:.1f}x.",
+        "The SciPy runs stop on max_nfev (not converged); compare the final costs (same",
+        "objective): a lower cost is the better least-squares solution, whatever its l0 error.",
     ]
     return "\n".join(lines) + "\n"
 
