@@ -121,13 +121,14 @@ def markdown(r) -> str:
         f"{r['n_samples']} samples, method `{r['method']}`, {r['n_unknowns']} unknowns, "
         f"{r['n_equations']} equations. Command: `python benchmarks/bench_calibration.py`.",
         "",
-        "| solver | time [s] | iterations / nfev | converged | final cost | max abs l0 error [mm] |",
+        "| solver | time [s] | iterations / nfev | converged | final cost "
+        "| max abs l0 error [mm] |",
         "|---|---|---|---|---|---|",
     ]
     for name, v, it in rows:
-        err = v["max_abs_l0_error_mm"]
+        err, cost = v["max_abs_l0_error_mm"], v["cost"]
         lines.append(
-            f"| {name} | {v['time_s']:.2f} | {it} | {v['converged']} | {v['cost']:.2f} | {err:.3f} |"
+            f"| {name} | {v['time_s']:.2f} | {it} | {v['converged']} | {cost:.2f} | {err:.3f} |"
         )
     lines += [
         "",
