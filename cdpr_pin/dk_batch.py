@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .cables import SINGULAR_TOL
 from .dk import (
     SolverOptions,
     build_result,
@@ -27,7 +28,7 @@ from .dk import (
     solve_problem,
 )
 from .dk_problem import CONTROLLED_RPY, SENSORS, DKProblem, LeanKinematics, wrap_angle
-from .exceptions import ConfigurationError, ConvergenceError
+from .exceptions import ConfigurationError, ConvergenceError, SingularPoseError
 from .orientation import get as get_orientation
 
 __all__ = [
@@ -246,7 +247,9 @@ class _BatchProblem:
         J = np.concatenate(rows, axis=1)[:, :, self.cols] * self.inv_std[:, None]
         rw = r * self.inv_std
         cost = 0.5 * np.einsum("nm,nm->n", rw, rw)
-        return r, rw, J, np.where(np.isfinite(cost), cost, np.inf)
+        g = ik.geometry  # singular poses (as cables.geometry's check): cost inf
+        singular = (g.varrho_u.min(1) < SINGULAR_TOL) | ((g.rho_norm < SINGULAR_TOL).any(1))
+        return r, rw, J, np.where(np.isfinite(cost) & ~singular, cost, np.inf)
 
 
 def _solve_batch(A, b):
@@ -285,7 +288,8 @@ def direct_kinematics_batch(
     """Solve N independent samples at once (all iterations vectorized over the samples).
 
     ``guesses`` (N, 6) or (6,) in the robot's parametrization; measurements (N, n) / (N, 2).
-    Same solver, options and flags as :func:`cdpr_pin.dk.direct_kinematics`.
+    Same solver, options and flags as :func:`cdpr_pin.dk.direct_kinematics` (stop on the
+    Gauss-Newton step size only; ``time_budget`` is not applied to the batch).
     """
     n_samples = _n_samples(lengths=lengths, swivel=swivel, roll_pitch=roll_pitch)
     data = _series_inputs(
@@ -298,7 +302,7 @@ def direct_kinematics_batch(
     X = guess_rpy[:, bp.cols].copy()
     r, rw, J, cost = bp.evaluate(X, np.arange(n_samples))
     if not np.all(np.isfinite(cost)):
-        raise ConfigurationError(
+        raise SingularPoseError(
             f"singular cable geometry at guesses {np.flatnonzero(~np.isfinite(cost))}"
         )
     lam = np.zeros(n_samples)

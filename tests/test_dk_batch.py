@@ -15,7 +15,7 @@ from cdpr_pin.dk_batch import (
     direct_kinematics_series,
     log_measurements,
 )
-from cdpr_pin.exceptions import ConfigurationError, ConvergenceError
+from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SingularPoseError
 from cdpr_pin.logs import MeasurementLog, write_log
 
 
@@ -171,3 +171,12 @@ def test_cli_reports_failures(tmp_path, capsys):
     assert main(["dk", str(path), "--robot", "offset", "--json"]) == 1  # swivel only: singular
     payload = json.loads(capsys.readouterr().out)
     assert payload["n_failed"] == 5 and payload["first_failed_sample"] == 0
+
+
+def test_batch_singular_guess_raises(robot_rpy):
+    pul = robot_rpy.pulleys
+    guess = np.zeros(6)
+    guess[:3] = pul.p_WD[0] - robot_rpy.p_PA[0] + 0.3 * pul.R_WD[0][:, 2]  # A_0 on z_0
+    _, swivel, rp = arrays(robot_rpy, robot_rpy.home_pose[None])
+    with pytest.raises(SingularPoseError):
+        direct_kinematics_batch(robot_rpy, guess, swivel=swivel, roll_pitch=rp)
