@@ -158,6 +158,7 @@ def figure(rows, config, methods, path):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--configs", nargs="+", default=["P0", "A", "B", "C", "D"])
     ap.add_argument("--methods", nargs="+", default=list(LABELS), choices=LABELS)
     ap.add_argument("--robot", default="thesis")
@@ -171,7 +172,7 @@ def main(argv=None):
     rows = [r for f in args.merge for r in json.loads(Path(f).read_text())]
     total, done = len(args.configs) * args.seeds * len(variants), 0
     for c in args.configs:
-        for s in range(args.seeds):
+        for s in range(args.first_seed, args.first_seed + args.seeds):
             for enc in ("incremental", "absolute"):
                 todo = [v for v in variants if v[2] == enc]
                 if not todo:
