@@ -64,6 +64,19 @@ class MeasurementLog:
             raise LogFormatError("the log has no dl_i columns")
         return np.array([self.length_changes[rows[0]] for rows in self.segments])
 
+    def subset(self, rows) -> MeasurementLog:
+        """The log restricted to sample indices ``rows`` (e.g. one segment)."""
+        pick = lambda a: None if a is None else a[rows]  # noqa: E731
+        return MeasurementLog(
+            t=self.t[rows],
+            segment=self.segment[rows],
+            swivel=pick(self.swivel),
+            swivel_increments=pick(self.swivel_increments),
+            length_changes=pick(self.length_changes),
+            roll_pitch=pick(self.roll_pitch),
+            comments=self.comments,
+        )
+
     @property
     def sample_period(self) -> float:
         """Median sampling period [s]."""
