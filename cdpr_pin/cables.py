@@ -11,6 +11,7 @@ Notation per cable: ``i, j, k`` pulley axes x_i, y_i, z_i (world); ``varrho = a 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,7 +60,54 @@ def geometry(p_WA, p_WD, R_WD, radius, check: bool = True) -> CableGeometry:
     if not check:  # batch use: singular poses give NaN instead of an exception
         with np.errstate(divide="ignore", invalid="ignore"):
             return _geometry(p_WA, p_WD, R_WD, radius, False)
+    if np.ndim(p_WA) == 2 and np.ndim(radius) == 1:  # one pose: scalar loop over the cables
+        return pose_geometry(p_WA, p_WD, R_WD, radius)[0]
     return _geometry(p_WA, p_WD, R_WD, radius, True)
+
+
+_atan2, _hypot, _acos = math.atan2, math.hypot, math.acos
+_sqrt, _cos, _sin = math.sqrt, math.cos, math.sin
+
+
+def pose_geometry(p_WA, p_WD, R_WD, radius) -> tuple[CableGeometry, np.ndarray]:
+    """:func:`geometry` of one pose (``p_WA`` (n, 3), checked) and the rate rows (n, 3, 3).
+
+    Row k of ``rates[i]`` maps cable i's anchor velocity to sigma_dot, psi_dot, l_dot for
+    k = 0, 1, 2: ``w / (u . varrho)``, ``n / |rho|``, ``t`` (Eqs. 2.34, 2.41, 2.46), so that
+    ``rates @ J_anchor`` is :func:`kinematic_jacobians`. Same formulas as :func:`geometry`,
+    written as a scalar loop over the n <= 5 cables (numpy calls on (n,) arrays cost more than
+    the arithmetic): per cable the pulley-frame coordinates of u, w, n, t and of the rate rows,
+    then one batched product with the pulley axes gives them in world.
+    """
+    varrho = p_WA - p_WD
+    local = (varrho[:, None, :] @ R_WD).tolist()  # R_WD^T varrho: pulley-frame coordinates
+    flat: list = []
+    for ((vi, vj, vk),), r in zip(local, radius.tolist()):
+        vu = _hypot(vi, vj)  # u . varrho
+        e = vu - r
+        dist_C = _hypot(e, vk)  # |A - C|
+        if vu < SINGULAR_TOL or dist_C - r < SINGULAR_TOL:
+            _geometry(p_WA, p_WD, R_WD, radius, True)  # raises SingularPoseError
+        c_s, s_s = vi / vu, vj / vu
+        psi = _atan2(vk, e) + _acos(r / dist_C)  # Eq. (2.18), see geometry
+        c_p, s_p = _cos(psi), _sin(psi)
+        rho_norm = _sqrt(dist_C * dist_C - r * r)
+        a, b, c, d = c_s / vu, s_s / vu, c_p / rho_norm, s_p / rho_norm
+        flat += (
+            c_s, s_s, 0.0,  # u, Eq. (2.4)
+            -s_s, c_s, 0.0,  # w, Eq. (2.3)
+            c_p * c_s, c_p * s_s, s_p,  # n, Eq. (2.5)
+            -b, a, 0.0,  # w / (u . varrho)
+            c * c_s, c * s_s, d,  # n / |rho|
+            s_p * c_s, s_p * s_s, -c_p,  # t, Eq. (2.6)
+            _atan2(vj, vi), psi, r * (math.pi - psi) + rho_norm, vu, rho_norm,
+        )  # fmt: skip
+    arr = np.fromiter(flat, float, len(flat)).reshape(-1, 23)
+    vectors = arr[:, :18].reshape(-1, 6, 3) @ R_WD.transpose(0, 2, 1)  # rows in world
+    swivel, tangency, lengths, varrho_u, rho_norm = arr[:, 18:].T
+    u, w, n = vectors[:, 0], vectors[:, 1], vectors[:, 2]
+    g = CableGeometry(swivel, tangency, lengths, varrho, u, w, n, vectors[:, 5], varrho_u, rho_norm)
+    return g, vectors[:, 3:]
 
 
 def _geometry(p_WA, p_WD, R_WD, radius, check: bool) -> CableGeometry:

@@ -109,10 +109,7 @@ class Platform:
     @staticmethod
     def configuration(p_WP: np.ndarray, R_WP: np.ndarray) -> np.ndarray:
         """Pinocchio free-flyer configuration ``q`` (7,) of the pose (p, R)."""
-        q = np.empty(7)
-        q[:3] = p_WP
-        q[3:] = pin.Quaternion(R_WP).coeffs()
-        return q
+        return pin.SE3ToXYZQUAT(pin.SE3(R_WP, p_WP))  # [p; qx, qy, qz, qw]
 
     @staticmethod
     def body_velocity(R_WP, v):
@@ -135,8 +132,10 @@ class Platform:
 
     def anchor_positions(self) -> np.ndarray:
         """Anchor points ``p_WA`` (n, 3) from the last :meth:`update`."""
-        oMf = self.data.oMf
-        return np.array([oMf[i].translation for i in self.anchor_ids])
+        model, data = self.model, self.data  # updateFramePlacement: the SE3 of oMf[i]
+        return np.array(
+            [pin.updateFramePlacement(model, data, i).translation for i in self.anchor_ids]
+        )
 
     def anchor_jacobians(self, R_WP: np.ndarray) -> np.ndarray:
         """Anchor-point Jacobians (n, 3, 6) w.r.t. ``v = [p_dot; omega_W]`` (Eq. 2.29).
@@ -145,10 +144,9 @@ class Platform:
         ``a_dot``; right-multiplying by ``blockdiag(R^T, R^T)`` expresses it in ``v``.
         Requires a preceding :meth:`update` without velocity (joint Jacobians computed).
         """
-        J = np.array(
-            [pin.getFrameJacobian(self.model, self.data, i, LWA)[:3, :6] for i in self.anchor_ids]
-        ).reshape(-1, 3, 2, 3)
-        return (J @ R_WP.T).reshape(-1, 3, 6)
+        model, data = self.model, self.data
+        J = np.array([pin.getFrameJacobian(model, data, i, LWA)[:3] for i in self.anchor_ids])
+        return (J.reshape(-1, 3) @ R_WP.T).reshape(-1, 3, 6)  # rows of 3: linear | angular
 
     def anchor_velocities(self) -> np.ndarray:
         """Anchor velocities ``a_dot`` (n, 3), world axes (Eq. 2.29); needs ``update(q, v, a)``."""

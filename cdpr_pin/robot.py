@@ -17,6 +17,15 @@ from .exceptions import ConfigurationError
 from .platform import Platform
 
 _EYE6 = np.eye(6)
+_D_TOP = tuple(tuple(row) for row in _EYE6[:3].tolist())
+
+
+def _rotation_and_D(orientation, eps) -> tuple[np.ndarray, np.ndarray]:
+    """R(eps) (3, 3) and D(eps) = blockdiag(I, H(eps)) (6, 6) (Eq. 2.27) of one pose, from one
+    evaluation of the sines and cosines (the parametrization's closed-form hooks)."""
+    _, c, s = orientation._trig(eps)
+    D = np.array((*_D_TOP, *((0.0, 0.0, 0.0, *row) for row in orientation._H(c, s))))
+    return np.array(orientation._R(c, s)), D
 
 
 def as_pose(zeta, name: str = "zeta") -> np.ndarray:
@@ -145,13 +154,13 @@ class Robot:
     def kinematics(self, zeta) -> tuple[InverseKinematics, Jacobians]:
         """Inverse kinematics and Jacobians with one Pinocchio update."""
         zeta = as_pose(zeta)
-        R = self.orientation.matrix(zeta[3:])
-        self.platform.update(Platform.configuration(zeta[:3], R))
-        p_WA = self.platform.anchor_positions()
-        g = self._geometry(p_WA)
-        J_anchor = self.platform.anchor_jacobians(R)  # (n, 3, 6) w.r.t. v
-        xi = cables.kinematic_jacobians(g, J_anchor)  # (n, 3, 6): sigma, psi, l rows
-        D = self.D(zeta)
+        R, D = _rotation_and_D(self.orientation, zeta[3:])
+        platform, pul = self.platform, self.pulleys
+        platform.update(Platform.configuration(zeta[:3], R))
+        p_WA = platform.anchor_positions()
+        g, rates = cables.pose_geometry(p_WA, pul.p_WD, pul.R_WD, pul.radius)
+        # = cables.kinematic_jacobians(g, J_anchor): (n, 3, 6), rows sigma, psi, l
+        xi = rates @ platform.anchor_jacobians(R)  # J_anchor (n, 3, 6) w.r.t. v
         J = xi @ D
         jac = Jacobians(J[:, 2], J[:, 0], J[:, 1], xi[:, 2], xi[:, 0], xi[:, 1], D)
         return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g), jac
