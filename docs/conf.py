@@ -21,7 +21,7 @@ extensions = [
     "sphinx_gallery.gen_gallery",
 ]
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
-exclude_patterns = ["_build", "dev", "auto_examples/*.ipynb", "**/*.py.md5"]
+exclude_patterns = ["_build", "dev", "figures", "auto_examples/*.ipynb", "**/*.py.md5"]
 myst_heading_anchors = 3
 myst_enable_extensions = ["dollarmath"]
 suppress_warnings = ["myst.header", "myst.xref_missing", "config.cache"]
