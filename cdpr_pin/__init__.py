@@ -24,6 +24,8 @@ _LAZY_MODULES = (
     "logs",
     "orientation",
     "viewer",
+    "experiments",
+    "truth",
 )
 
 
