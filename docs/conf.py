@@ -21,7 +21,14 @@ extensions = [
     "sphinx_gallery.gen_gallery",
 ]
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
-exclude_patterns = ["_build", "dev", "figures", "auto_examples/*.ipynb", "**/*.py.md5"]
+exclude_patterns = [
+    "_build",
+    "_generated",
+    "dev",
+    "figures",
+    "auto_examples/*.ipynb",
+    "**/*.py.md5",
+]
 myst_heading_anchors = 3
 myst_enable_extensions = ["dollarmath"]
 suppress_warnings = ["myst.header", "myst.xref_missing", "config.cache"]
@@ -44,3 +51,25 @@ sphinx_gallery_conf = {
 
 html_theme = "furo"
 html_title = "cdpr_pin"
+
+
+def _write_cli_help() -> None:
+    """docs/_generated/cli_help.md: the --help of every subcommand (included by cli.md)."""
+    import argparse
+
+    sys.path.insert(0, str(ROOT))
+    from cdpr_pin.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    parts = []
+    for name, subparser in sorted(sub.choices.items()):
+        subparser.prog = f"cdpr {name}"
+        parts.append(f"## `cdpr {name}`\n\n```text\n{subparser.format_help()}```\n")
+    out = ROOT / "docs" / "_generated"
+    out.mkdir(exist_ok=True)
+    (out / "cli_help.md").write_text("\n".join(parts))
+
+
+os.environ.setdefault("COLUMNS", "100")
+_write_cli_help()
