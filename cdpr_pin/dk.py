@@ -37,6 +37,7 @@ both can have several exact solutions a few degrees of yaw apart.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -76,6 +77,7 @@ class SolverOptions:
 
 
 _DEFAULTS = SolverOptions()
+_SQRT3 = math.sqrt(3.0)
 
 
 @dataclass(slots=True)
@@ -127,19 +129,20 @@ class DKResult:
         return float(np.sqrt(2.0 * self.cost))
 
 
-def _clip(dx, max_step) -> np.ndarray:
+def _clip(dx: list, max_step) -> list:
     """Scale the step into the trust region ``|dp| <= max_step[0], |d angles| <= max_step[1]``
-    (position = first 3 unknowns, angles = the others)."""
-    v = dx.tolist()
-    dp, da = math.hypot(*v[:3]), math.hypot(*v[3:])
+    (position = first 3 unknowns, angles = the others); ``dx`` itself when inside."""
+    dp, da = math.hypot(*dx[:3]), math.hypot(*dx[3:])
     scale = min(1.0, max_step[0] / dp if dp > 0 else 1.0, max_step[1] / da if da > 0 else 1.0)
-    return dx * scale if scale < 1.0 else dx
+    return [v * scale for v in dx] if scale < 1.0 else dx
 
 
 def _linear_solve(A, b):
-    """Solution of A x = b (LAPACK gesv, no numpy wrapper overhead), None if singular."""
+    """Solution of A x = b (LAPACK gesv, no numpy wrapper overhead) as a list, None if
+    singular."""
     x, info = _gesv(A, b)[2:]
-    if info != 0 or not math.isfinite(sum(x.tolist())):
+    x = x.tolist()
+    if info != 0 or not math.isfinite(sum(x)):
         return None
     return x
 
@@ -153,67 +156,91 @@ def _quadratic_stop(step: float, prev_step: float, tol: float) -> bool:
     return step * step * (step / (prev_step * prev_step)) <= tol
 
 
-def _evaluate(problem, x):
+def _evaluate(problem, x: list):
+    """``(A, M, cost)`` at the unknowns x: ``A = [J | r]`` (:meth:`DKProblem.stacked`), the
+    weighted ``M = [J_w | r_w]`` and the cost; None at a singular pose."""
     try:
-        r, rw, J = problem.residual_jacobian(x)
+        A = problem.stacked(x)
     except SingularPoseError:
         return None
-    return r, rw, J, 0.5 * float(rw @ rw)
+    M = A * problem._inv_std_col
+    rw = M[:, -1]
+    return A, M, 0.5 * float(rw.dot(rw))
+
+
+def _damped_step(J, rw, lam):
+    """Levenberg-Marquardt step ``(A + lam diag(A)) dx = -g``, ``A = J^T J``, ``g = J^T r``;
+    the step as a list, None if not solvable."""
+    A, g = J.T @ J, J.T @ rw
+    diag = np.diag(A) + 1e-12 * max(float(np.max(np.diag(A))), 1e-300)
+    return _linear_solve(A + lam * np.diag(diag), -g)
+
+
+def _newton_step(M, square: bool):
+    """Newton (square) or Gauss-Newton step of ``M = [J_w | r_w]``: ``J_w dx = -r_w`` or
+    ``J_w^T J_w dx = -J_w^T r_w`` (both from one product ``M^T M``); a list or None."""
+    if square:
+        return _linear_solve(M[:, :-1], -M[:, -1])
+    G = M.T @ M
+    return _linear_solve(G[:-1, :-1], -G[:-1, -1])
 
 
 def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
-    """Gauss-Newton / Levenberg-Marquardt loop: (x, r, rw, J, iterations, converged, status)."""
-    start = time.perf_counter()
-    first = _evaluate(problem, x0)
+    """Gauss-Newton / Levenberg-Marquardt loop: (x, r, rw, J, iterations, converged, status).
+
+    The unknowns and steps are Python lists (4 or 6 floats); numpy only for [J | r] and the
+    linear solves.
+    """
+    budget, tol, max_step = opts.time_budget, opts.step_tol, opts.max_step
+    min_step = min(max_step)
+    start = time.perf_counter() if budget is not None else 0.0
+    first = _evaluate(problem, x0.tolist())
     if first is None:
         raise SingularPoseError(f"the guess is a singular pose of the cable geometry: {x0}")
-    x, (r, rw, J, cost), lam = x0.copy(), first, 0.0
-    square = J.shape[0] == J.shape[1]
+    x, (A, M, cost), lam = x0.tolist(), first, 0.0
+    square = M.shape[0] + 1 == M.shape[1]
     status = f"no convergence in {opts.max_iterations} iterations"
     prev_step = math.inf  # size of the last full (undamped, unclipped) Newton step
+    it = 0
     for it in range(1, opts.max_iterations + 1):
-        A = g = None
-        if square:
-            dx = _linear_solve(J, -rw)  # Newton
-        else:
-            A, g = J.T @ J, J.T @ rw
-            dx = _linear_solve(A, -g)  # Gauss-Newton
-        step = max(map(abs, dx.tolist())) if dx is not None else math.inf
+        dx = _newton_step(M, square)
+        step = max(map(abs, dx)) if dx is not None else math.inf
         zero_residual = square or cost <= 1e-12  # Newton / GN converge quadratically
-        if step <= opts.step_tol or (
-            zero_residual and _quadratic_stop(step, prev_step, opts.step_tol)
-        ):
-            rw = rw + J @ dx
-            return x + dx, rw / problem.inv_std, rw, J, it, True, "converged"
-        if opts.time_budget is not None and time.perf_counter() - start > opts.time_budget:
-            return x, r, rw, J, it, False, f"time budget of {opts.time_budget:g} s exceeded"
+        if step <= tol or (zero_residual and _quadratic_stop(step, prev_step, tol)):
+            J, dx = M[:, :-1].copy(), np.array(dx)
+            rw = M[:, -1] + J @ dx
+            return np.array(x) + dx, rw / problem.inv_std, rw, J, it, True, "converged"
+        if budget is not None and time.perf_counter() - start > budget:
+            status = f"time budget of {budget:g} s exceeded"
+            break
         if lam > 0.0 or dx is None:  # Levenberg-Marquardt
-            if A is None:
-                A, g = J.T @ J, J.T @ rw
             lam = max(lam, 1e-9)
-            diag = np.diag(A) + 1e-12 * max(float(np.max(np.diag(A))), 1e-300)
-            dx = _linear_solve(A + lam * np.diag(diag), -g)
+            dx = _damped_step(M[:, :-1], M[:, -1], lam)
             if dx is None:
-                return x, r, rw, J, it, False, "linear system not solvable (singular Jacobian)"
-        clipped = _clip(dx, opts.max_step)
-        trial = _evaluate(problem, x + clipped)
-        if trial is not None and trial[3] <= cost * (1.0 + 1e-12) + 1e-300:
+                status = "linear system not solvable (singular Jacobian)"
+                break
+            clipped = _clip(dx, max_step)
+        else:  # inside the trust region for sure when sqrt(3) max|dx_i| <= min(max_step)
+            clipped = dx if step * _SQRT3 <= min_step else _clip(dx, max_step)
+        trial_x = [a + b for a, b in zip(x, clipped)]
+        trial = _evaluate(problem, trial_x)
+        if trial is not None and trial[2] <= cost * (1.0 + 1e-12) + 1e-300:
             full = lam == 0.0 and clipped is dx
-            x, (r, rw, J, cost) = x + clipped, trial
+            x, (A, M, cost) = trial_x, trial
             prev_step = step if full else math.inf
             lam = 0.0 if lam < 1e-7 else lam / 10.0
         else:
             lam = lam * 10.0 if lam > 0.0 else 1e-6
             if lam > 1e16:
                 status = "damping exhausted: no descent direction (singular or flat problem)"
-                return x, r, rw, J, it, False, status
-    return x, r, rw, J, opts.max_iterations, False, status
+                break
+    return np.array(x), A[:, -1].copy(), M[:, -1].copy(), M[:, :-1].copy(), it, False, status
 
 
 def solve_problem(problem: DKProblem, x0, opts: SolverOptions = _DEFAULTS) -> dict:
     """Run the solver on a :class:`DKProblem` from unknowns ``x0``; a dict of raw results."""
     x, r, rw, J, it, converged, status = _iterate(problem, np.asarray(x0, dtype=float), opts)
-    sv = _gesdd(J, compute_uv=0)[1]
+    sv = _gesdd(J.T, compute_uv=0)[1]  # J^T: Fortran order, no copy; same singular values
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
     if (
         converged
@@ -243,7 +270,7 @@ def guess_to_rpy(robot, guess) -> np.ndarray:
     """A pose of the robot's parametrization as an RPY pose (6,)."""
     guess = as_pose(guess, "guess")
     if robot.orientation.name == "rpy":
-        return guess.astype(float).copy()
+        return guess.copy()
     eps = get_orientation("rpy").from_matrix(robot.orientation.matrix(guess[3:]))
     return np.concatenate([guess[:3], eps])
 
@@ -251,19 +278,25 @@ def guess_to_rpy(robot, guess) -> np.ndarray:
 def rpy_to_robot(robot, zeta_rpy, reference) -> np.ndarray:
     """An RPY pose in the robot's parametrization, angles shifted by 2 pi k nearest to
     ``reference`` (6,) (same rotation, continuous along a log)."""
+    zeta = zeta_rpy.tolist()
     if robot.orientation.name == "rpy":
-        eps = zeta_rpy[3:].tolist()
+        eps = zeta[3:]
     else:
-        eps = robot.orientation.from_matrix(rpy_matrix(zeta_rpy[3:])).tolist()
-    ref = np.asarray(reference, dtype=float)[3:].tolist()
+        eps = robot.orientation.from_matrix(rpy_matrix(zeta[3:])).tolist()
+    ref = np.asarray(reference, dtype=float).tolist()[3:]
     two_pi = 2.0 * math.pi
     eps = [e - two_pi * round((e - r) / two_pi) for e, r in zip(eps, ref)]
-    return np.array(zeta_rpy[:3].tolist() + eps)
+    return np.array(zeta[:3] + eps)
+
+
+@functools.lru_cache
+def _names(unknowns: tuple) -> tuple[str, ...]:
+    return tuple(RPY_NAMES[i] for i in unknowns)
 
 
 def _offset(guess_rpy, zeta_rpy) -> tuple[float, float]:
-    dp = math.dist(zeta_rpy[:3].tolist(), guess_rpy[:3].tolist())
-    return dp, rpy_rotation_angle(guess_rpy[3:], zeta_rpy[3:])
+    guess, zeta = guess_rpy.tolist(), zeta_rpy.tolist()
+    return math.dist(zeta[:3], guess[:3]), rpy_rotation_angle(guess[3:], zeta[3:])
 
 
 def build_result(robot, problem, raw: dict, guess, guess_rpy, opts) -> DKResult:
@@ -286,13 +319,13 @@ def build_result(robot, problem, raw: dict, guess, guess_rpy, opts) -> DKResult:
         iterations=raw["iterations"],
         residual=raw["r"],
         weighted_residual=rw,
-        cost=0.5 * float(rw @ rw),
+        cost=0.5 * float(rw.dot(rw)),
         condition=raw["condition"],
         singular_values=raw["sv"],
         singular=raw["singular"],
         status=status,
         sensors=problem.sensors,
-        unknowns=tuple(RPY_NAMES[i] for i in problem.unknowns),
+        unknowns=_names(problem.unknowns),
         residuals=problem.split(raw["r"]),
         std=dict(problem.std),
         jacobian=raw["J"],

@@ -26,7 +26,6 @@ The single-pose evaluation (:class:`LeanKinematics`) uses the closed forms of
 
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass
 
@@ -57,14 +56,8 @@ def wrap_angle(angle):
 
 
 _PI, _TWO_PI = math.pi, 2.0 * math.pi
-atan2, hypot, acos, sqrt, sin, cos = (
-    math.atan2,
-    math.hypot,
-    math.acos,
-    math.sqrt,
-    math.sin,
-    math.cos,
-)
+atan2, hypot, acos = math.atan2, math.hypot, math.acos
+sqrt, sin, cos = math.sqrt, math.sin, math.cos
 
 
 def rpy_matrix(eps) -> np.ndarray:
@@ -97,17 +90,16 @@ def rotation_angle(R_a, R_b) -> float:
 
 
 def rpy_rotation_angle(eps_a, eps_b) -> float:
-    """:func:`rotation_angle` of two RPY triples, in scalar arithmetic (a few us)."""
-    a = _rpy_entries(*(float(e) for e in eps_a))
-    b = _rpy_entries(*(float(e) for e in eps_b))
-    m = [
-        [a[i] * b[j] + a[3 + i] * b[3 + j] + a[6 + i] * b[6 + j] for j in range(3)]
-        for i in range(3)
-    ]
-    s = 0.5 * math.sqrt(
-        (m[2][1] - m[1][2]) ** 2 + (m[0][2] - m[2][0]) ** 2 + (m[1][0] - m[0][1]) ** 2
-    )
-    return math.atan2(s, 0.5 * (m[0][0] + m[1][1] + m[2][2] - 1.0))
+    """:func:`rotation_angle` of two RPY triples, in scalar arithmetic (a few us): with the rows
+    a_k, b_k of R_a, R_b, ``trace(R_a^T R_b) = sum_k a_k . b_k`` and the axis part of
+    ``R_a^T R_b`` is ``-sum_k a_k x b_k``."""
+    a, b = _rpy_entries(*map(float, eps_a)), _rpy_entries(*map(float, eps_b))
+    sx = sy = sz = trace = 0.0
+    for k in (0, 3, 6):
+        (a0, a1, a2), (b0, b1, b2) = a[k : k + 3], b[k : k + 3]
+        sx, sy, sz = sx + a1 * b2 - a2 * b1, sy + a2 * b0 - a0 * b2, sz + a0 * b1 - a1 * b0
+        trace += a0 * b0 + a1 * b1 + a2 * b2
+    return math.atan2(0.5 * math.sqrt(sx * sx + sy * sy + sz * sz), 0.5 * (trace - 1.0))
 
 
 class LeanKinematics:
@@ -128,6 +120,8 @@ class LeanKinematics:
             for i in range(self.n)
         ]
         self.cables = [tuple(float(v) for v in c) for c in self.cables]
+        self._anchors = [c[:3] for c in self.cables]  # a'_P
+        self._pulleys = [c[3:] for c in self.cables]  # d, x_i, y_i, z_i, r
 
     def rows(
         self,
@@ -139,7 +133,7 @@ class LeanKinematics:
     ):
         """Lists ``(l, sigma, J_l rows, J_sigma rows)`` (Python floats) at ``zeta_rpy`` (6,);
         the Jacobian lists are empty with ``jacobian=False``; with ``yaw_only`` the rows hold
-        the columns x, y, z, yaw only (fixed roll/pitch).
+        the columns x, y, z, yaw only (fixed roll/pitch; see also :meth:`yaw_rows`).
 
         Raises :class:`SingularPoseError` when an anchor is on a swivel axis or inside a pulley.
         """
@@ -167,53 +161,84 @@ class LeanKinematics:
                 if swivel:
                     S.append(atan2(vj, vi))
                 continue
-            if not yaw_only:
-                d0x, d0y, d0z = h0y * wz + st * wy, -st * wx - h0x * wz, h0x * wy - h0y * wx
-                d1x, d1y, d1z = cp * wz, sp * wz, -sp * wy - cp * wx
+            d0x, d0y, d0z = h0y * wz + st * wy, -st * wx - h0x * wz, h0x * wy - h0y * wx
+            d1x, d1y, d1z = cp * wz, sp * wz, -sp * wy - cp * wx
             if lengths:
-                e = vu - r
-                dist_c = hypot(e, vk)
-                if dist_c - r < SINGULAR_TOL:
-                    raise SingularPoseError("anchor inside a pulley circle (no tangent cable)")
-                tang = atan2(vk, e) + acos(r / dist_c)  # Eq. (2.18), see cables.geometry
-                L.append(r * (_PI - tang) + sqrt(dist_c * dist_c - r * r))  # Eq. (2.23)
+                length, tang = self._length_tangency(vu, vk, r)
+                L.append(length)
                 t0, t1, t2 = sin(tang) * cs, sin(tang) * ss, -cos(tang)  # Eq. (2.6)
-                tx, ty, tz = (
-                    t0 * ix + t1 * jx + t2 * kx,
-                    t0 * iy + t1 * jy + t2 * ky,
-                    (t0 * iz + t1 * jz + t2 * kz),
-                )
-                if yaw_only:
-                    JL.append((tx, ty, tz, ty * wx - tx * wy))
-                else:
-                    JL.append(
-                        (
-                            tx,
-                            ty,
-                            tz,
-                            tx * d0x + ty * d0y + tz * d0z,
-                            tx * d1x + ty * d1y + tz * d1z,
-                            ty * wx - tx * wy,
-                        )
-                    )
+                tx, ty = t0 * ix + t1 * jx + t2 * kx, t0 * iy + t1 * jy + t2 * ky
+                tz = t0 * iz + t1 * jz + t2 * kz
+                j0, j1 = tx * d0x + ty * d0y + tz * d0z, tx * d1x + ty * d1y + tz * d1z
+                JL.append((tx, ty, tz, j0, j1, ty * wx - tx * wy))
             if swivel:
                 S.append(atan2(vj, vi))  # Eq. (2.10)
                 a, b = -ss / vu, cs / vu  # w / (u . varrho), Eq. (2.3)
                 tx, ty, tz = a * ix + b * jx, a * iy + b * jy, a * iz + b * jz
-                if yaw_only:
-                    JS.append((tx, ty, tz, ty * wx - tx * wy))
-                else:
-                    JS.append(
-                        (
-                            tx,
-                            ty,
-                            tz,
-                            tx * d0x + ty * d0y + tz * d0z,
-                            tx * d1x + ty * d1y + tz * d1z,
-                            ty * wx - tx * wy,
-                        )
-                    )
+                j0, j1 = tx * d0x + ty * d0y + tz * d0z, tx * d1x + ty * d1y + tz * d1z
+                JS.append((tx, ty, tz, j0, j1, ty * wx - tx * wy))
+        if yaw_only:
+            JL, JS = ([(a, b, c, f) for a, b, c, _, _, f in rows] for rows in (JL, JS))
         return L, S, JL, JS
+
+    def tilt(self, phi: float, theta: float) -> list[tuple]:
+        """The anchors rotated by ``Ry(theta) Rx(phi)``, ``b = R(phi, theta, 0) a'_P`` (Eq. 2.1):
+        the constants of :meth:`yaw_rows` at fixed roll/pitch."""
+        cf, sf, ct, st = cos(phi), sin(phi), cos(theta), sin(theta)
+        return [
+            (
+                ct * ax + st * (sf * ay + cf * az),
+                cf * ay - sf * az,
+                ct * (sf * ay + cf * az) - st * ax,
+            )
+            for ax, ay, az in self._anchors
+        ]
+
+    def yaw_rows(self, x, tilted, lengths=None, swivel=None) -> list:
+        """Rows ``(J row, h - y)`` of the fixed-tilt residual at the unknowns ``x = (x, y, z,
+        psi)``, ``a' = Rz(psi) b`` with ``b`` of :meth:`tilt`: a flat list, the rows of the
+        measured ``lengths`` then of ``swivel`` (lists; None: not measured; wrapped to
+        (-pi, pi]); Jacobian columns x, y, z, yaw (the rows of :meth:`rows`)."""
+        px, py, pz, psi = x
+        cp, sp = cos(psi), sin(psi)
+        FL, FS = [], []
+        for k, ((bx, by, wz), (dx, dy, dz, ix, iy, iz, jx, jy, jz, kx, ky, kz, r)) in enumerate(
+            zip(tilted, self._pulleys)
+        ):
+            wx, wy = cp * bx - sp * by, sp * bx + cp * by  # a' = Rz(psi) b
+            vx, vy, vz = wx + px - dx, wy + py - dy, wz + pz - dz  # varrho = a - d
+            vi, vj = ix * vx + iy * vy + iz * vz, jx * vx + jy * vy + jz * vz
+            vu = hypot(vi, vj)
+            if vu < SINGULAR_TOL:
+                raise SingularPoseError(f"anchor on a swivel axis at pose {list(x)} (x, y, z, yaw)")
+            cs, ss = vi / vu, vj / vu
+            if lengths is not None:
+                e, vk = vu - r, kx * vx + ky * vy + kz * vz
+                dist_c = hypot(e, vk)
+                if dist_c - r < SINGULAR_TOL:
+                    raise SingularPoseError("anchor inside a pulley circle (no tangent cable)")
+                tang = atan2(vk, e) + acos(r / dist_c)  # Eq. (2.18), see cables.geometry
+                length = r * (_PI - tang) + sqrt(dist_c * dist_c - r * r)  # Eq. (2.23)
+                s_t = sin(tang)
+                t0, t1, t2 = s_t * cs, s_t * ss, -cos(tang)  # Eq. (2.6)
+                tx, ty = t0 * ix + t1 * jx + t2 * kx, t0 * iy + t1 * jy + t2 * ky
+                FL += (tx, ty, t0 * iz + t1 * jz + t2 * kz, ty * wx - tx * wy, length - lengths[k])
+            if swivel is not None:
+                a, b = -ss / vu, cs / vu  # w / (u . varrho), Eq. (2.3)
+                tx, ty = a * ix + b * jx, a * iy + b * jy
+                res = _PI - (_PI - atan2(vj, vi) + swivel[k]) % _TWO_PI  # Eq. (2.10), wrapped
+                FS += (tx, ty, a * iz + b * jz, ty * wx - tx * wy, res)
+        return FL + FS
+
+    @staticmethod
+    def _length_tangency(vu, vk, r):
+        """Length (Eq. 2.23) and tangency angle (Eq. 2.18, see cables.geometry)."""
+        e = vu - r
+        dist_c = hypot(e, vk)
+        if dist_c - r < SINGULAR_TOL:
+            raise SingularPoseError("anchor inside a pulley circle (no tangent cable)")
+        tang = atan2(vk, e) + acos(r / dist_c)
+        return r * (_PI - tang) + sqrt(dist_c * dist_c - r * r), tang
 
     @staticmethod
     def _length(vu, vk, r):
@@ -307,6 +332,7 @@ class DKProblem:
         self.roll_pitch = _sensor(roll_pitch, 2, "roll_pitch")
         self.fixed_tilt = self.roll_pitch is not None and roll_pitch_mode == "fixed"
         self.unknowns = tuple(CONTROLLED_RPY) if self.fixed_tilt else ALL
+        self._unknown_index = np.array(self.unknowns)
         sizes = {k: v.size for k, v in self._measured().items()}
         self.sensors = tuple(sizes)  # all sensors used (fixed roll/pitch included)
         if self.fixed_tilt:
@@ -326,21 +352,26 @@ class DKProblem:
         self.kinematics = kinematics or LeanKinematics(robot)
         self._use_l, self._use_s = self.lengths is not None, self.swivel is not None
         self._soft_tilt = self.roll_pitch is not None and not self.fixed_tilt
-        self._measured_vector = np.concatenate([self._measured()[b.name] for b in self.blocks])
         self._inv_std_col = self.inv_std[:, None]
         self._set_lists()
         angles = [b.rows for b in self.blocks if b.name != "lengths"]
         self._angle_rows = None if not angles else slice(angles[0].start, angles[-1].stop)
 
     def _set_lists(self) -> None:
-        """Measurements as Python lists for the scalar residual loop."""
+        """Measurements as Python lists for the scalar residual loop, stacked in block order,
+        and the fixed-tilt constants of :meth:`LeanKinematics.yaw_rows`."""
         self._meas_l = [] if self.lengths is None else self.lengths.tolist()
         self._meas_s = [] if self.swivel is None else self.swivel.tolist()
         self._meas_f = [] if self.roll_pitch is None else self.roll_pitch.tolist()
+        tilt = self._meas_f if self._soft_tilt else []
+        self._measured_vector = np.array(self._meas_l + self._meas_s + tilt)
+        self._tilted = self.kinematics.tilt(*self._meas_f) if self.fixed_tilt else None
+        self._yaw_measured = (self._meas_l or None, self._meas_s or None)  # [] if unused
 
     def with_measurements(self, lengths=None, swivel=None, roll_pitch=None) -> DKProblem:
         """The same problem (sensors, weights, mode) with new measurement values (cheap)."""
-        new = copy.copy(self)
+        new = object.__new__(type(self))  # a shallow copy (copy.copy, without its overhead)
+        new.__dict__.update(self.__dict__)
         new.lengths = _sensor(lengths, self.kinematics.n, "lengths") if self._use_l else None
         new.swivel = _sensor(swivel, self.kinematics.n, "swivel") if self._use_s else None
         has_tilt = self.roll_pitch is not None
@@ -348,7 +379,6 @@ class DKProblem:
         given = (lengths is not None, swivel is not None, roll_pitch is not None)
         if given != (self._use_l, self._use_s, has_tilt):
             raise ConfigurationError(f"this problem measures {self.sensors}: give exactly those")
-        new._measured_vector = np.concatenate([new._measured()[b.name] for b in self.blocks])
         new._set_lists()
         return new
 
@@ -364,24 +394,34 @@ class DKProblem:
         """RPY pose (6,) of the unknowns x."""
         if not self.fixed_tilt:
             return np.array(x, dtype=float)
-        return np.array((x[0], x[1], x[2], self.roll_pitch[0], self.roll_pitch[1], x[3]))
+        px, py, pz, yaw = np.asarray(x, dtype=float).tolist()
+        return np.array([px, py, pz, *self._meas_f, yaw])
 
     def unknowns_of(self, zeta_rpy) -> np.ndarray:
         """The unknowns x of an RPY pose (tilt taken from the pose; fixed tilt ignores it)."""
-        return np.asarray(zeta_rpy, dtype=float)[list(self.unknowns)]
+        return np.asarray(zeta_rpy, dtype=float)[self._unknown_index]
 
     def residual_jacobian(self, x):
         """Unweighted residual r (m,), weighted ``r_w = r / sd`` and ``J_w = d r_w / d x``."""
-        zeta = self.pose(x).tolist()
-        L, S, JL, JS = self.kinematics.rows(zeta, self._use_l, self._use_s, True, self.fixed_tilt)
+        A = self.stacked(np.asarray(x, dtype=float).tolist())
+        r = A[:, -1].copy()
+        return r, r * self.inv_std, A[:, :-1] * self._inv_std_col
+
+    def stacked(self, x: list) -> np.ndarray:
+        """``[J | r]`` (m, k + 1), unweighted, at the unknowns ``x`` (a list of k floats)."""
+        if self.fixed_tilt:
+            flat = self.kinematics.yaw_rows(x, self._tilted, *self._yaw_measured)
+            return np.fromiter(flat, float, len(flat)).reshape(-1, 5)
+        L, S, JL, JS = self.kinematics.rows(x, self._use_l, self._use_s)
         res = [a - b for a, b in zip(L, self._meas_l)]
         res += [_PI - (_PI - a + b) % _TWO_PI for a, b in zip(S, self._meas_s)]  # wrapped
         rows = JL + JS
         if self._soft_tilt:
-            res += [_PI - (_PI - a + b) % _TWO_PI for a, b in zip(zeta[3:5], self._meas_f)]
+            res += [_PI - (_PI - a + b) % _TWO_PI for a, b in zip(x[3:5], self._meas_f)]
             rows += _TILT_ROWS
-        r = np.array(res)
-        return r, r * self.inv_std, np.array(rows) * self._inv_std_col
+        A = np.empty((self.n_measurements, 7))
+        A[:, :6], A[:, 6] = rows, res
+        return A
 
     def weighted_residual(self, x) -> np.ndarray:
         """``r_w(x)`` only (no Jacobian), e.g. for finite-difference baselines."""
