@@ -240,7 +240,7 @@ def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
 def solve_problem(problem: DKProblem, x0, opts: SolverOptions = _DEFAULTS) -> dict:
     """Run the solver on a :class:`DKProblem` from unknowns ``x0``; a dict of raw results."""
     x, r, rw, J, it, converged, status = _iterate(problem, np.asarray(x0, dtype=float), opts)
-    sv = _gesdd(J.T, compute_uv=0)[1]  # J^T: Fortran order, no copy; same singular values
+    sv = _gesdd(J, compute_uv=0)[1]
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
     if (
         converged
@@ -379,6 +379,24 @@ class DKSolver:
         return result
 
 
+def _problem(robot, lengths, swivel, roll_pitch, weights, mode, kinematics) -> DKProblem:
+    """``DKProblem(...)``; with default weights and a reusable ``kinematics``, the measurements
+    of a template of the sensor set (built and validated once, kept by ``kinematics``)."""
+    if weights is not None or kinematics is None or robot.n_cables != kinematics.n:
+        return DKProblem(robot, lengths, swivel, roll_pitch, weights, mode, kinematics)
+    key = (lengths is not None, swivel is not None, roll_pitch is not None, mode)
+    template = kinematics.templates.get(key)
+    if template is None:
+        ones, zeros = np.ones(kinematics.n), np.zeros(2)
+        dummy = [ones if key[0] else None, ones if key[1] else None, zeros if key[2] else None]
+        try:
+            template = DKProblem(robot, *dummy, None, mode, kinematics)
+        except ConfigurationError:  # raised by the real values, in DKProblem's order
+            return DKProblem(robot, lengths, swivel, roll_pitch, weights, mode, kinematics)
+        kinematics.templates[key] = template
+    return template.with_measurements(lengths, swivel, roll_pitch)
+
+
 def direct_kinematics(
     robot,
     guess,
@@ -416,7 +434,7 @@ def direct_kinematics(
     DKResult
     """
     opts = SolverOptions(**options) if options else _DEFAULTS
-    problem = DKProblem(robot, lengths, swivel, roll_pitch, weights, roll_pitch_mode, kinematics)
+    problem = _problem(robot, lengths, swivel, roll_pitch, weights, roll_pitch_mode, kinematics)
     guess_rpy = guess_to_rpy(robot, guess)
     raw = solve_problem(problem, problem.unknowns_of(guess_rpy), opts)
     result = build_result(robot, problem, raw, np.asarray(guess, dtype=float), guess_rpy, opts)

@@ -121,6 +121,7 @@ class LeanKinematics:
         ]
         self.cables = [tuple(float(v) for v in c) for c in self.cables]
         self._anchors = [c[:3] for c in self.cables]  # a'_P
+        self.templates: dict = {}  # DKProblem templates by sensor set (dk.direct_kinematics)
         self._pulleys = [c[3:] for c in self.cables]  # d, x_i, y_i, z_i, r
 
     def rows(
