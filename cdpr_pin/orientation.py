@@ -154,7 +154,7 @@ class Parametrization(ABC):
         return np.einsum("...k,...kij->...ij", ed, dH)
 
     def is_singular(self, eps, tol: float = 1e-9):
-        """Bool (...) array: |det H(eps)| < tol, det H = +-cos or +-sin of eps_1 (closed form)."""
+        """Bool (...) array: ``abs(det H(eps)) < tol`` (det H = +-cos or +-sin of eps_1)."""
         _, c, s = self._trig(eps)
         return np.abs(self._det(c, s)) < tol
 

@@ -91,7 +91,7 @@ def direct_geometrico_static(
 
     Returns
     -------
-    :class:`Equilibrium` with ``length_residual`` = max |l(zeta) - L| [m].
+    :class:`Equilibrium` with ``length_residual`` = ``max abs(l(zeta) - L)`` [m].
     """
     L = validate_lengths(robot, lengths)
     limits = equilibrium.resolve_tension_limits(robot, tension_limits)

@@ -133,7 +133,7 @@ def inverse_geometrico_static(
     tension_limits : (tau_min, tau_max) [N]; see :func:`resolve_tension_limits`.
     raise_on_failure : raise :class:`ConvergenceError` (not converged) or
         :class:`SlackCableError` (a tension below tau_min) instead of flagging.
-    tol : Newton tolerance on the residual norm [N, N m] (default 1e-10 m |g|).
+    tol : Newton tolerance on the residual norm [N, N m] (default ``1e-10 m abs(g)``).
 
     Returns
     -------
