@@ -156,16 +156,20 @@ def _quadratic_stop(step: float, prev_step: float, tol: float) -> bool:
     return step * step * (step / (prev_step * prev_step)) <= tol
 
 
-def _evaluate(problem, x: list):
-    """``(A, M, cost)`` at the unknowns x: ``A = [J | r]`` (:meth:`DKProblem.stacked`), the
-    weighted ``M = [J_w | r_w]`` and the cost; None at a singular pose."""
+def _evaluate(problem, x: list, square: bool):
+    """``(A, M, cost, G)`` at the unknowns x: ``A = [J | r]`` (:meth:`DKProblem.stacked`), the
+    weighted ``M = [J_w | r_w]``, the cost and (Gauss-Newton, not ``square``) ``G = M^T M``,
+    which holds ``J_w^T J_w``, ``J_w^T r_w`` and ``r_w^T r_w``; None at a singular pose."""
     try:
         A = problem.stacked(x)
     except SingularPoseError:
         return None
     M = A * problem._inv_std_col
-    rw = M[:, -1]
-    return A, M, 0.5 * float(rw.dot(rw))
+    if square:
+        rw = M[:, -1]
+        return A, M, 0.5 * float(rw.dot(rw)), None
+    G = M.T @ M
+    return A, M, 0.5 * float(G[-1, -1]), G
 
 
 def _damped_step(J, rw, lam):
@@ -176,12 +180,11 @@ def _damped_step(J, rw, lam):
     return _linear_solve(A + lam * np.diag(diag), -g)
 
 
-def _newton_step(M, square: bool):
-    """Newton (square) or Gauss-Newton step of ``M = [J_w | r_w]``: ``J_w dx = -r_w`` or
-    ``J_w^T J_w dx = -J_w^T r_w`` (both from one product ``M^T M``); a list or None."""
-    if square:
+def _newton_step(M, G):
+    """Newton step ``J_w dx = -r_w`` of ``M = [J_w | r_w]`` (square) or Gauss-Newton step
+    ``J_w^T J_w dx = -J_w^T r_w`` from ``G = M^T M``; a list or None."""
+    if G is None:
         return _linear_solve(M[:, :-1], -M[:, -1])
-    G = M.T @ M
     return _linear_solve(G[:-1, :-1], -G[:-1, -1])
 
 
@@ -194,22 +197,23 @@ def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
     budget, tol, max_step = opts.time_budget, opts.step_tol, opts.max_step
     min_step = min(max_step)
     start = time.perf_counter() if budget is not None else 0.0
-    first = _evaluate(problem, x0.tolist())
+    x, lam = x0.tolist(), 0.0
+    square = problem.n_measurements == len(x)
+    first = _evaluate(problem, x, square)
     if first is None:
         raise SingularPoseError(f"the guess is a singular pose of the cable geometry: {x0}")
-    x, (A, M, cost), lam = x0.tolist(), first, 0.0
-    square = M.shape[0] + 1 == M.shape[1]
+    A, M, cost, G = first
     status = f"no convergence in {opts.max_iterations} iterations"
     prev_step = math.inf  # size of the last full (undamped, unclipped) Newton step
     it = 0
     for it in range(1, opts.max_iterations + 1):
-        dx = _newton_step(M, square)
+        dx = _newton_step(M, G)
         step = max(map(abs, dx)) if dx is not None else math.inf
         zero_residual = square or cost <= 1e-12  # Newton / GN converge quadratically
         if step <= tol or (zero_residual and _quadratic_stop(step, prev_step, tol)):
-            J, dx = M[:, :-1].copy(), np.array(dx)
-            rw = M[:, -1] + J @ dx
-            return np.array(x) + dx, rw / problem.inv_std, rw, J, it, True, "converged"
+            rw = M @ np.array([*dx, 1.0])  # r_w + J_w dx
+            x = np.array([a + b for a, b in zip(x, dx)])
+            return x, rw / problem.inv_std, rw, M[:, :-1].copy(), it, True, "converged"
         if budget is not None and time.perf_counter() - start > budget:
             status = f"time budget of {budget:g} s exceeded"
             break
@@ -223,10 +227,10 @@ def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
         else:  # inside the trust region for sure when sqrt(3) max|dx_i| <= min(max_step)
             clipped = dx if step * _SQRT3 <= min_step else _clip(dx, max_step)
         trial_x = [a + b for a, b in zip(x, clipped)]
-        trial = _evaluate(problem, trial_x)
+        trial = _evaluate(problem, trial_x, square)
         if trial is not None and trial[2] <= cost * (1.0 + 1e-12) + 1e-300:
             full = lam == 0.0 and clipped is dx
-            x, (A, M, cost) = trial_x, trial
+            x, (A, M, cost, G) = trial_x, trial
             prev_step = step if full else math.inf
             lam = 0.0 if lam < 1e-7 else lam / 10.0
         else:
@@ -278,14 +282,16 @@ def guess_to_rpy(robot, guess) -> np.ndarray:
 def rpy_to_robot(robot, zeta_rpy, reference) -> np.ndarray:
     """An RPY pose in the robot's parametrization, angles shifted by 2 pi k nearest to
     ``reference`` (6,) (same rotation, continuous along a log)."""
-    zeta = zeta_rpy.tolist()
+    return _to_robot(robot, zeta_rpy.tolist(), np.asarray(reference, dtype=float).tolist())
+
+
+def _to_robot(robot, zeta: list, ref: list) -> np.ndarray:
     if robot.orientation.name == "rpy":
         eps = zeta[3:]
     else:
         eps = robot.orientation.from_matrix(rpy_matrix(zeta[3:])).tolist()
-    ref = np.asarray(reference, dtype=float).tolist()[3:]
     two_pi = 2.0 * math.pi
-    eps = [e - two_pi * round((e - r) / two_pi) for e, r in zip(eps, ref)]
+    eps = [e - two_pi * round((e - r) / two_pi) for e, r in zip(eps, ref[3:])]
     return np.array(zeta[:3] + eps)
 
 
@@ -294,15 +300,16 @@ def _names(unknowns: tuple) -> tuple[str, ...]:
     return tuple(RPY_NAMES[i] for i in unknowns)
 
 
-def _offset(guess_rpy, zeta_rpy) -> tuple[float, float]:
-    guess, zeta = guess_rpy.tolist(), zeta_rpy.tolist()
+def _offset(guess: list, zeta: list) -> tuple[float, float]:
+    """Position [m] and rotation [rad] distances of two RPY poses (lists)."""
     return math.dist(zeta[:3], guess[:3]), rpy_rotation_angle(guess[3:], zeta[3:])
 
 
 def build_result(robot, problem, raw: dict, guess, guess_rpy, opts) -> DKResult:
     """Assemble a :class:`DKResult` from :func:`solve_problem` output (checks ``max_offset``)."""
     zeta_rpy = problem.pose(raw["x"])
-    offset = _offset(guess_rpy, zeta_rpy)
+    zeta = zeta_rpy.tolist()
+    offset = _offset(guess_rpy.tolist(), zeta)
     converged, status = raw["converged"], raw["status"]
     if converged and opts.max_offset is not None:
         if offset[0] > opts.max_offset[0] or offset[1] > opts.max_offset[1]:
@@ -313,7 +320,7 @@ def build_result(robot, problem, raw: dict, guess, guess_rpy, opts) -> DKResult:
             )
     rw = raw["rw"]
     return DKResult(
-        zeta=rpy_to_robot(robot, zeta_rpy, guess),
+        zeta=_to_robot(robot, zeta, np.asarray(guess, dtype=float).tolist()),
         zeta_rpy=zeta_rpy,
         converged=converged,
         iterations=raw["iterations"],
