@@ -135,7 +135,8 @@ class LockedCableDynamics:
         c_p = (u_r * r - vk * rho) / dist2  # cos(psi), psi of Eq. (2.18)
         s_p = (vk * r + u_r * rho) / dist2
         lengths = r * (np.pi - np.arctan2(s_p, c_p)) + rho  # Eq. (2.23)
-        t_loc = np.stack([s_p * c_s, s_p * s_s, -c_p], axis=1)[:, :, None]
+        t_loc = np.empty((len(r), 3, 1))  # t in pulley axes (Eq. 2.6)
+        t_loc[:, 0, 0], t_loc[:, 1, 0], t_loc[:, 2, 0] = s_p * c_s, s_p * s_s, -c_p
         J = (self._E @ (np.swapaxes(G, 1, 2) @ t_loc))[:, :, 0]  # [t_P, a'_P x t_P]
         if v_b is None:
             return CableState(lengths, J, None)
