@@ -17,14 +17,14 @@ from .exceptions import ConfigurationError
 from .platform import Platform
 
 _EYE6 = np.eye(6)
-_D_TOP = tuple(tuple(row) for row in _EYE6[:3].tolist())
 
 
 def _rotation_and_D(orientation, eps) -> tuple[np.ndarray, np.ndarray]:
     """R(eps) (3, 3) and D(eps) = blockdiag(I, H(eps)) (6, 6) (Eq. 2.27) of one pose, from one
     evaluation of the sines and cosines (the parametrization's closed-form hooks)."""
     _, c, s = orientation._trig(eps)
-    D = np.array((*_D_TOP, *((0.0, 0.0, 0.0, *row) for row in orientation._H(c, s))))
+    D = _EYE6.copy()
+    D[3:, 3:] = orientation._H(c, s)
     return np.array(orientation._R(c, s)), D
 
 
