@@ -93,12 +93,12 @@ def rpy_rotation_angle(eps_a, eps_b) -> float:
     """:func:`rotation_angle` of two RPY triples, in scalar arithmetic (a few us): with the rows
     a_k, b_k of R_a, R_b, ``trace(R_a^T R_b) = sum_k a_k . b_k`` and the axis part of
     ``R_a^T R_b`` is ``-sum_k a_k x b_k``."""
-    a, b = _rpy_entries(*map(float, eps_a)), _rpy_entries(*map(float, eps_b))
-    sx = sy = sz = trace = 0.0
-    for k in (0, 3, 6):
-        (a0, a1, a2), (b0, b1, b2) = a[k : k + 3], b[k : k + 3]
-        sx, sy, sz = sx + a1 * b2 - a2 * b1, sy + a2 * b0 - a0 * b2, sz + a0 * b1 - a1 * b0
-        trace += a0 * b0 + a1 * b1 + a2 * b2
+    a0, a1, a2, a3, a4, a5, a6, a7, a8 = _rpy_entries(*map(float, eps_a))
+    b0, b1, b2, b3, b4, b5, b6, b7, b8 = _rpy_entries(*map(float, eps_b))
+    sx = a1 * b2 - a2 * b1 + a4 * b5 - a5 * b4 + a7 * b8 - a8 * b7
+    sy = a2 * b0 - a0 * b2 + a5 * b3 - a3 * b5 + a8 * b6 - a6 * b8
+    sz = a0 * b1 - a1 * b0 + a3 * b4 - a4 * b3 + a6 * b7 - a7 * b6
+    trace = a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3 + a4 * b4 + a5 * b5 + a6 * b6 + a7 * b7 + a8 * b8
     return math.atan2(0.5 * math.sqrt(sx * sx + sy * sy + sz * sz), 0.5 * (trace - 1.0))
 
 
