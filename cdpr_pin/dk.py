@@ -10,10 +10,10 @@ is solved as weighted least squares, ``min 1/2 sum_k ((h_k(zeta) - y_k) / sd_k)^
 Solver: Gauss-Newton (Newton for square systems) with the analytic Jacobians; when a step does
 not reduce the cost, Levenberg-Marquardt damping ``(J^T J + lam diag(J^T J)) dx = -J^T r``
 takes over until steps succeed again. Converged when the undamped Gauss-Newton step ``dx`` is
-below ``step_tol`` (m or rad), or when the quadratic-convergence estimate ``C |dx|^2`` (``C``
-from the last two full steps, ``|dx| <= 1e-4``; zero-residual problems only, where the
-convergence is quadratic) is: that last step is applied and the reported residual is
-``r + J dx`` (exact to O(|dx|^2)). Warm-started at 100 Hz: 2-3 iterations.
+below ``step_tol`` (m or rad), or when the quadratic-convergence estimate ``C norm(dx)^2``
+(``C`` from the last two full steps, ``norm(dx) <= 1e-4``; zero-residual problems only, where
+the convergence is quadratic) is: that last step is applied and the reported residual is
+``r + J dx`` (exact to ``O(norm(dx)^2)``). Warm-started at 100 Hz: 2-3 iterations.
 
 Choosing the solution nearest to the guess: with a poor guess the equations may have another
 solution (e.g. yaw + 180 deg for lengths + roll/pitch on compact robots). Every step is clipped
@@ -425,8 +425,8 @@ def direct_kinematics(
     guess : (6,) pose in the robot's parametrization [m, rad] (e.g. the previous sample).
     lengths : (n,) cable lengths [m] (Eq. 2.23); swivel : (n,) absolute swivel angles [rad]
         (Eq. 2.10, residuals wrapped to (-pi, pi]); roll_pitch : (2,) RPY roll, pitch [rad].
-    weights : dict of sensor standard deviations ``{"lengths": m, "swivel": rad,
-        "roll_pitch": rad}`` (scalar or per measurement; default ``dk_problem.DEFAULT_STD``);
+    weights : dict of sensor standard deviations, keys ``lengths`` [m], ``swivel`` [rad] and
+        ``roll_pitch`` [rad] (scalar or per measurement; default ``dk_problem.DEFAULT_STD``);
         residuals are divided by them.
     roll_pitch_mode : "fixed" imposes the measured roll/pitch (unknowns x, y, z, yaw; the
         thesis's Eqs. 4.33, 4.48) or "weighted" treats them as soft measurements (6 unknowns).
