@@ -134,6 +134,11 @@ class Parametrization(ABC):
         lead, c, s = self._trig(eps)
         return _assemble(lead, self._H(c, s), (3, 3))
 
+    def matrix_and_H(self, eps) -> tuple[np.ndarray, np.ndarray]:
+        """``(matrix(eps), H(eps))`` from one evaluation of the sines and cosines."""
+        lead, c, s = self._trig(eps)
+        return _assemble(lead, self._R(c, s), (3, 3)), _assemble(lead, self._H(c, s), (3, 3))
+
     def dH(self, eps) -> np.ndarray:
         """Partial derivatives, ``dH[..., k, :, :] = dH/deps_k`` (Eq. 2.55), (..., 3, 3, 3)."""
         lead, c, s = self._trig(eps)

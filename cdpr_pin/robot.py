@@ -21,11 +21,11 @@ _EYE6 = np.eye(6)
 
 def _rotation_and_D(orientation, eps) -> tuple[np.ndarray, np.ndarray]:
     """R(eps) (3, 3) and D(eps) = blockdiag(I, H(eps)) (6, 6) (Eq. 2.27) of one pose, from one
-    evaluation of the sines and cosines (the parametrization's closed-form hooks)."""
-    _, c, s = orientation._trig(eps)
+    evaluation of the sines and cosines."""
+    R, H = orientation.matrix_and_H(eps)
     D = _EYE6.copy()
-    D[3:, 3:] = orientation._H(c, s)
-    return np.array(orientation._R(c, s)), D
+    D[3:, 3:] = H
+    return R, D
 
 
 def as_pose(zeta, name: str = "zeta") -> np.ndarray:

@@ -266,3 +266,13 @@ def test_bad_inputs_raise():
         p.from_matrix(np.eye(2))
     with pytest.raises(ParametrizationError):
         p.H_dot(np.zeros(3), np.zeros(2))
+
+
+@pytest.mark.parametrize("name", ori.names())
+def test_matrix_and_H_equal_separate_calls(name):
+    par = ori.get(name)
+    eps = np.random.default_rng(7).uniform(-1.0, 1.0, (4, 3))
+    for e in (eps, eps[0]):
+        R, H = par.matrix_and_H(e)
+        np.testing.assert_allclose(R, par.matrix(e), atol=0)
+        np.testing.assert_allclose(H, par.H(e), atol=0)
