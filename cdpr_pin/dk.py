@@ -40,13 +40,13 @@ from __future__ import annotations
 import functools
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg.lapack import dgesdd as _gesdd
 from scipy.linalg.lapack import dgesv as _gesv
 
 from .dk_problem import DKProblem, LeanKinematics, rpy_matrix, rpy_rotation_angle
+from .dk_result import DKResult, singular_values
 from .exceptions import ConfigurationError, ConvergenceError, SingularPoseError
 from .orientation import get as get_orientation
 from .robot import as_pose
@@ -80,55 +80,6 @@ _DEFAULTS = SolverOptions()
 _SQRT3 = math.sqrt(3.0)
 
 
-@dataclass(slots=True)
-class DKResult:
-    """Outcome of one direct-kinematics solve (a plain record; slots, not frozen, for speed).
-
-    ``zeta`` is in the robot's parametrization, ``zeta_rpy`` in RPY (the solver's unknowns).
-    ``sensors`` are the sensors used; ``residual`` (m,) is ``h(zeta) - y`` stacked over the
-    residual blocks [m, rad] (``residuals``: per block; fixed roll/pitch has no block),
-    ``weighted_residual`` the same divided by the standard deviations ``std``;
-    ``cost = 1/2 ||weighted_residual||^2``. ``condition`` and ``singular_values`` are those of
-    ``jacobian``, the weighted Jacobian of the unknowns ``unknowns`` at the solution.
-    """
-
-    zeta: np.ndarray
-    zeta_rpy: np.ndarray
-    converged: bool
-    iterations: int
-    residual: np.ndarray
-    weighted_residual: np.ndarray
-    cost: float
-    condition: float
-    singular_values: np.ndarray
-    singular: bool
-    status: str
-    sensors: tuple[str, ...]
-    unknowns: tuple[str, ...]
-    residuals: dict = field(repr=False)
-    std: dict = field(repr=False)
-    jacobian: np.ndarray = field(repr=False)
-    offset_from_guess: tuple[float, float] = (0.0, 0.0)  # position [m], rotation [rad]
-
-    @property
-    def ok(self) -> bool:
-        """Converged near the guess and not near-singular."""
-        return self.converged and not self.singular
-
-    @property
-    def estimate_std(self) -> np.ndarray:
-        """First-order standard deviations of the unknowns [m, rad] given the sensors' ``std``:
-        ``sqrt(diag((J_w^T J_w)^-1))``; inf when the system is singular."""
-        if not self.condition < 1e12:
-            return np.full(len(self.unknowns), np.inf)
-        return np.sqrt(np.diag(np.linalg.inv(self.jacobian.T @ self.jacobian)))
-
-    @property
-    def residual_norm(self) -> float:
-        """2-norm of the weighted residual (dimensionless, in standard deviations)."""
-        return float(np.sqrt(2.0 * self.cost))
-
-
 def _clip(dx: list, max_step) -> list:
     """Scale the step into the trust region ``|dp| <= max_step[0], |d angles| <= max_step[1]``
     (position = first 3 unknowns, angles = the others); ``dx`` itself when inside."""
@@ -137,14 +88,14 @@ def _clip(dx: list, max_step) -> list:
     return [v * scale for v in dx] if scale < 1.0 else dx
 
 
-def _linear_solve(A, b):
-    """Solution of A x = b (LAPACK gesv, no numpy wrapper overhead) as a list, None if
-    singular."""
+def _linear_solve(A, b, negate: bool = False):
+    """Solution of A x = b (LAPACK gesv, no numpy wrapper overhead) as a list (of -x with
+    ``negate``), None if singular."""
     x, info = _gesv(A, b)[2:]
     x = x.tolist()
     if info != 0 or not math.isfinite(sum(x)):
         return None
-    return x
+    return [-v for v in x] if negate else x
 
 
 def _quadratic_stop(step: float, prev_step: float, tol: float) -> bool:
@@ -157,19 +108,20 @@ def _quadratic_stop(step: float, prev_step: float, tol: float) -> bool:
 
 
 def _evaluate(problem, x: list, square: bool):
-    """``(A, M, cost, G)`` at the unknowns x: ``A = [J | r]`` (:meth:`DKProblem.stacked`), the
-    weighted ``M = [J_w | r_w]``, the cost and (Gauss-Newton, not ``square``) ``G = M^T M``,
-    which holds ``J_w^T J_w``, ``J_w^T r_w`` and ``r_w^T r_w``; None at a singular pose."""
+    """``(M, cost, G)`` at the unknowns x: the weighted ``M = [J_w | r_w]`` (of
+    :meth:`DKProblem.stacked`, weighted in place), the cost and (Gauss-Newton, not ``square``)
+    ``G = M^T M``, which holds ``J_w^T J_w``, ``J_w^T r_w`` and ``r_w^T r_w``; None at a
+    singular pose."""
     try:
-        A = problem.stacked(x)
+        M = problem.stacked(x)
     except SingularPoseError:
         return None
-    M = A * problem._inv_std_col
+    M *= problem._inv_std_col
     if square:
         rw = M[:, -1]
-        return A, M, 0.5 * float(rw.dot(rw)), None
-    G = M.T @ M
-    return A, M, 0.5 * float(G[-1, -1]), G
+        return M, 0.5 * float(rw.dot(rw)), None
+    G = M.T.dot(M)
+    return M, 0.5 * float(G[-1, -1]), G
 
 
 def _damped_step(J, rw, lam):
@@ -184,8 +136,8 @@ def _newton_step(M, G):
     """Newton step ``J_w dx = -r_w`` of ``M = [J_w | r_w]`` (square) or Gauss-Newton step
     ``J_w^T J_w dx = -J_w^T r_w`` from ``G = M^T M``; a list or None."""
     if G is None:
-        return _linear_solve(M[:, :-1], -M[:, -1])
-    return _linear_solve(G[:-1, :-1], -G[:-1, -1])
+        return _linear_solve(M[:, :-1], M[:, -1], True)
+    return _linear_solve(G[:-1, :-1], G[:-1, -1], True)
 
 
 def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
@@ -202,7 +154,7 @@ def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
     first = _evaluate(problem, x, square)
     if first is None:
         raise SingularPoseError(f"the guess is a singular pose of the cable geometry: {x0}")
-    A, M, cost, G = first
+    M, cost, G = first
     status = f"no convergence in {opts.max_iterations} iterations"
     prev_step = math.inf  # size of the last full (undamped, unclipped) Newton step
     it = 0
@@ -211,9 +163,7 @@ def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
         step = max(map(abs, dx)) if dx is not None else math.inf
         zero_residual = square or cost <= 1e-12  # Newton / GN converge quadratically
         if step <= tol or (zero_residual and _quadratic_stop(step, prev_step, tol)):
-            rw = M @ np.array([*dx, 1.0])  # r_w + J_w dx
-            x = np.array([a + b for a, b in zip(x, dx)])
-            return x, rw / problem.inv_std, rw, M[:, :-1].copy(), it, True, "converged"
+            return [a + b for a, b in zip(x, dx)], M, dx, it, True, "converged"
         if budget is not None and time.perf_counter() - start > budget:
             status = f"time budget of {budget:g} s exceeded"
             break
@@ -228,9 +178,9 @@ def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
             clipped = dx if step * _SQRT3 <= min_step else _clip(dx, max_step)
         trial_x = [a + b for a, b in zip(x, clipped)]
         trial = _evaluate(problem, trial_x, square)
-        if trial is not None and trial[2] <= cost * (1.0 + 1e-12) + 1e-300:
+        if trial is not None and trial[1] <= cost * (1.0 + 1e-12) + 1e-300:
             full = lam == 0.0 and clipped is dx
-            x, (A, M, cost, G) = trial_x, trial
+            x, (M, cost, G) = trial_x, trial
             prev_step = step if full else math.inf
             lam = 0.0 if lam < 1e-7 else lam / 10.0
         else:
@@ -238,32 +188,41 @@ def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
             if lam > 1e16:
                 status = "damping exhausted: no descent direction (singular or flat problem)"
                 break
-    return np.array(x), A[:, -1].copy(), M[:, -1].copy(), M[:, :-1].copy(), it, False, status
+    return x, M, None, it, False, status
+
+
+def _solve(problem: DKProblem, x0, opts: SolverOptions) -> tuple:
+    """:func:`_iterate` plus the square-system residual check: ``(x (list), M, dx,
+    iterations, converged, status)``, ``M = [J_w | r_w]`` of the last evaluation and ``dx`` the
+    applied final step (None if not converged); residuals and SVD left to :class:`DKResult`."""
+    out = _iterate(problem, x0, opts)
+    M, dx = out[1], out[2]
+    if dx is not None and M.shape[0] + 1 == M.shape[1]:  # square: r_w + J_w dx must vanish
+        if max(map(abs, M.dot([*dx, 1.0]).tolist())) > opts.square_residual_tol:
+            status = "stopped at a local minimum of the cost, not a solution (residual not zero)"
+            return (*out[:4], False, status)
+    return out
 
 
 def solve_problem(problem: DKProblem, x0, opts: SolverOptions = _DEFAULTS) -> dict:
     """Run the solver on a :class:`DKProblem` from unknowns ``x0``; a dict of raw results."""
-    x, r, rw, J, it, converged, status = _iterate(problem, np.asarray(x0, dtype=float), opts)
-    sv = _gesdd(J, compute_uv=0)[1]
-    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
-    if (
-        converged
-        and J.shape[0] == J.shape[1]
-        and max(map(abs, rw.tolist())) > opts.square_residual_tol
-    ):
-        converged = False
-        status = "stopped at a local minimum of the cost, not a solution (residual not zero)"
+    x, M, dx, it, converged, status = _solve(problem, np.asarray(x0, dtype=float), opts)
+    rw = M[:, -1].copy() if dx is None else M.dot([*dx, 1.0])
+    r, J = rw / problem.inv_std, M[:, :-1].copy()
+    sv, cond = singular_values(J)
     singular = not cond <= opts.near_singular
+    base_status = status
     if singular:
         status += f"; near-singular system (condition number {cond:.3g})"
     return dict(
-        x=x,
+        x=np.array(x),
         r=r,
         rw=rw,
         J=J,
         iterations=it,
         converged=converged,
         status=status,
+        base_status=base_status,
         sv=sv,
         condition=cond,
         singular=singular,
@@ -272,9 +231,13 @@ def solve_problem(problem: DKProblem, x0, opts: SolverOptions = _DEFAULTS) -> di
 
 def guess_to_rpy(robot, guess) -> np.ndarray:
     """A pose of the robot's parametrization as an RPY pose (6,)."""
-    guess = as_pose(guess, "guess")
+    return _guess_rpy(robot, as_pose(guess, "guess")).copy()
+
+
+def _guess_rpy(robot, guess: np.ndarray) -> np.ndarray:
+    """:func:`guess_to_rpy` of a validated guess (the guess itself for an RPY robot)."""
     if robot.orientation.name == "rpy":
-        return guess.copy()
+        return guess
     eps = get_orientation("rpy").from_matrix(robot.orientation.matrix(guess[3:]))
     return np.concatenate([guess[:3], eps])
 
@@ -300,17 +263,26 @@ def _names(unknowns: tuple) -> tuple[str, ...]:
     return tuple(RPY_NAMES[i] for i in unknowns)
 
 
-def _offset(guess: list, zeta: list) -> tuple[float, float]:
-    """Position [m] and rotation [rad] distances of two RPY poses (lists)."""
-    return math.dist(zeta[:3], guess[:3]), rpy_rotation_angle(guess[3:], zeta[3:])
-
-
 def build_result(robot, problem, raw: dict, guess, guess_rpy, opts) -> DKResult:
     """Assemble a :class:`DKResult` from :func:`solve_problem` output (checks ``max_offset``)."""
-    zeta_rpy = problem.pose(raw["x"])
-    zeta = zeta_rpy.tolist()
-    offset = _offset(guess_rpy.tolist(), zeta)
-    converged, status = raw["converged"], raw["status"]
+    arrays = (None, raw["r"], raw["rw"], raw["J"])
+    out = (raw["x"].tolist(), arrays, raw["iterations"], raw["converged"])
+    out += (raw.get("base_status", raw["status"]),)
+    guess = np.asarray(guess, dtype=float)
+    return _result(robot, problem, out, guess, guess_rpy, opts, (raw["sv"], raw["condition"]))
+
+
+def _result(robot, problem, out, guess, guess_rpy, opts, svd=None) -> DKResult:
+    """:class:`DKResult` of :func:`_solve` output ``out`` (checks ``max_offset``); ``out[1]``
+    is ``M`` (with ``dx``: see :class:`DKResult`) or the final arrays."""
+    if len(out) == 6:
+        x, M, dx, it, converged, status = out
+        arrays = (M, dx, problem.inv_std)
+    else:
+        x, arrays, it, converged, status = out
+    zeta = problem.pose_list(x)
+    g = guess_rpy.tolist()
+    offset = (math.dist(zeta[:3], g[:3]), rpy_rotation_angle(g[3:], zeta[3:]))
     if converged and opts.max_offset is not None:
         if offset[0] > opts.max_offset[0] or offset[1] > opts.max_offset[1]:
             converged = False
@@ -318,25 +290,28 @@ def build_result(robot, problem, raw: dict, guess, guess_rpy, opts) -> DKResult:
                 f"solution far from the guess ({offset[0]:.3g} m, {math.degrees(offset[1]):.3g}"
                 " deg > max_offset): possibly another solution branch; give a better guess"
             )
-    rw = raw["rw"]
+    if robot.orientation.name == "rpy":
+        ref = g  # guess_rpy is a copy of the guess
+        eps = zeta[3:]
+    else:
+        ref = guess.tolist()
+        eps = robot.orientation.from_matrix(rpy_matrix(zeta[3:])).tolist()
+    two_pi = 2.0 * math.pi
+    eps = [e - two_pi * round((e - q) / two_pi) for e, q in zip(eps, ref[3:])]
     return DKResult(
-        zeta=_to_robot(robot, zeta, np.asarray(guess, dtype=float).tolist()),
-        zeta_rpy=zeta_rpy,
-        converged=converged,
-        iterations=raw["iterations"],
-        residual=raw["r"],
-        weighted_residual=rw,
-        cost=0.5 * float(rw.dot(rw)),
-        condition=raw["condition"],
-        singular_values=raw["sv"],
-        singular=raw["singular"],
-        status=status,
-        sensors=problem.sensors,
-        unknowns=_names(problem.unknowns),
-        residuals=problem.split(raw["r"]),
-        std=dict(problem.std),
-        jacobian=raw["J"],
-        offset_from_guess=offset,
+        np.array(zeta[:3] + eps),
+        np.array(zeta),
+        converged,
+        it,
+        arrays,
+        status,
+        problem.sensors,
+        _names(problem.unknowns),
+        problem.blocks,
+        dict(problem.std),
+        offset,
+        opts.near_singular,
+        svd,
     )
 
 
@@ -378,9 +353,10 @@ class DKSolver:
     def solve(self, guess, lengths=None, swivel=None, roll_pitch=None) -> DKResult:
         """Pose nearest to ``guess`` (6,) from this solver's sensors (see direct_kinematics)."""
         problem = self.template.with_measurements(lengths, swivel, roll_pitch)
-        guess_rpy = guess_to_rpy(self.robot, guess)
-        raw = solve_problem(problem, problem.unknowns_of(guess_rpy), self.opts)
-        result = build_result(self.robot, problem, raw, guess, guess_rpy, self.opts)
+        guess = as_pose(guess, "guess")
+        guess_rpy = _guess_rpy(self.robot, guess)
+        out = _solve(problem, problem.unknowns_of(guess_rpy), self.opts)
+        result = _result(self.robot, problem, out, guess, guess_rpy, self.opts)
         if self.raise_on_failure:
             raise_if_failed(result)
         return result
@@ -442,9 +418,10 @@ def direct_kinematics(
     """
     opts = SolverOptions(**options) if options else _DEFAULTS
     problem = _problem(robot, lengths, swivel, roll_pitch, weights, roll_pitch_mode, kinematics)
-    guess_rpy = guess_to_rpy(robot, guess)
-    raw = solve_problem(problem, problem.unknowns_of(guess_rpy), opts)
-    result = build_result(robot, problem, raw, np.asarray(guess, dtype=float), guess_rpy, opts)
+    guess = as_pose(guess, "guess")
+    guess_rpy = _guess_rpy(robot, guess)
+    out = _solve(problem, problem.unknowns_of(guess_rpy), opts)
+    result = _result(robot, problem, out, guess, guess_rpy, opts)
     if raise_on_failure:
         raise_if_failed(result)
     return result

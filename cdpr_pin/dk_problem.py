@@ -183,16 +183,21 @@ class LeanKinematics:
         return L, S, JL, JS
 
     def tilt(self, phi: float, theta: float) -> list[tuple]:
-        """The anchors rotated by ``Ry(theta) Rx(phi)``, ``b = R(phi, theta, 0) a'_P`` (Eq. 2.1):
-        the constants of :meth:`yaw_rows` at fixed roll/pitch."""
+        """Per cable, the anchor rotated by ``Ry(theta) Rx(phi)``, ``b = R(phi, theta, 0) a'_P``
+        (Eq. 2.1), as ``(b_x, b_y, b_z - d_z)`` followed by the pulley constants ``d_x, d_y``,
+        the axes ``i, j, k`` and the radius: the constants of :meth:`yaw_rows` at fixed
+        roll/pitch."""
         cf, sf, ct, st = cos(phi), sin(phi), cos(theta), sin(theta)
         return [
             (
                 ct * ax + st * (sf * ay + cf * az),
                 cf * ay - sf * az,
-                ct * (sf * ay + cf * az) - st * ax,
+                ct * (sf * ay + cf * az) - st * ax - pul[2],
+                pul[0],
+                pul[1],
+                *pul[3:],
             )
-            for ax, ay, az in self._anchors
+            for (ax, ay, az), pul in zip(self._anchors, self._pulleys)
         ]
 
     def yaw_rows(self, x, tilted, lengths=None, swivel=None) -> list:
@@ -203,16 +208,14 @@ class LeanKinematics:
         px, py, pz, psi = x
         cp, sp = cos(psi), sin(psi)
         FL, FS = [], []
-        for k, ((bx, by, wz), (dx, dy, dz, ix, iy, iz, jx, jy, jz, kx, ky, kz, r)) in enumerate(
-            zip(tilted, self._pulleys)
-        ):
+        k = 0
+        for bx, by, bzd, dx, dy, ix, iy, iz, jx, jy, jz, kx, ky, kz, r in tilted:
             wx, wy = cp * bx - sp * by, sp * bx + cp * by  # a' = Rz(psi) b
-            vx, vy, vz = wx + px - dx, wy + py - dy, wz + pz - dz  # varrho = a - d
+            vx, vy, vz = wx + px - dx, wy + py - dy, bzd + pz  # varrho = a - d
             vi, vj = ix * vx + iy * vy + iz * vz, jx * vx + jy * vy + jz * vz
             vu = hypot(vi, vj)
             if vu < SINGULAR_TOL:
                 raise SingularPoseError(f"anchor on a swivel axis at pose {list(x)} (x, y, z, yaw)")
-            cs, ss = vi / vu, vj / vu
             if lengths is not None:
                 e, vk = vu - r, kx * vx + ky * vy + kz * vz
                 dist_c = hypot(e, vk)
@@ -220,15 +223,17 @@ class LeanKinematics:
                     raise SingularPoseError("anchor inside a pulley circle (no tangent cable)")
                 tang = atan2(vk, e) + acos(r / dist_c)  # Eq. (2.18), see cables.geometry
                 length = r * (_PI - tang) + sqrt(dist_c * dist_c - r * r)  # Eq. (2.23)
-                s_t = sin(tang)
-                t0, t1, t2 = s_t * cs, s_t * ss, -cos(tang)  # Eq. (2.6)
+                s_t = sin(tang) / vu
+                t0, t1, t2 = s_t * vi, s_t * vj, -cos(tang)  # Eq. (2.6)
                 tx, ty = t0 * ix + t1 * jx + t2 * kx, t0 * iy + t1 * jy + t2 * ky
                 FL += (tx, ty, t0 * iz + t1 * jz + t2 * kz, ty * wx - tx * wy, length - lengths[k])
             if swivel is not None:
-                a, b = -ss / vu, cs / vu  # w / (u . varrho), Eq. (2.3)
+                vu2 = vu * vu
+                a, b = -vj / vu2, vi / vu2  # w / (u . varrho), Eq. (2.3)
                 tx, ty = a * ix + b * jx, a * iy + b * jy
                 res = _PI - (_PI - atan2(vj, vi) + swivel[k]) % _TWO_PI  # Eq. (2.10), wrapped
                 FS += (tx, ty, a * iz + b * jz, ty * wx - tx * wy, res)
+            k += 1
         return FL + FS
 
     @staticmethod
@@ -265,6 +270,20 @@ def _sensor(values, size: int, name: str):
     if not math.isfinite(sum(arr.tolist())):
         raise ConfigurationError(f"{name}: contains NaN or inf: {arr}")
     return arr
+
+
+def _sensor_list(values, size: int, name: str):
+    """``(array, list)`` of a given measurement vector (validated as :func:`_sensor`); the
+    problem measures it, so None is an error (raised by the caller)."""
+    if values is None:
+        return None, []
+    arr = np.asarray(values, dtype=float)
+    if arr.shape != (size,):
+        raise ConfigurationError(f"{name}: expected shape ({size},), got {arr.shape}")
+    vals = arr.tolist()
+    if not math.isfinite(sum(vals)):
+        raise ConfigurationError(f"{name}: contains NaN or inf: {arr}")
+    return arr, vals
 
 
 def _default_std(name: str, size: int) -> np.ndarray:
@@ -364,8 +383,12 @@ class DKProblem:
         self._meas_l = [] if self.lengths is None else self.lengths.tolist()
         self._meas_s = [] if self.swivel is None else self.swivel.tolist()
         self._meas_f = [] if self.roll_pitch is None else self.roll_pitch.tolist()
+        self._set_derived()
         tilt = self._meas_f if self._soft_tilt else []
         self._measured_vector = np.array(self._meas_l + self._meas_s + tilt)
+
+    def _set_derived(self) -> None:
+        self._measured_vector = None  # built by weighted_residual on first use (new values)
         self._tilted = self.kinematics.tilt(*self._meas_f) if self.fixed_tilt else None
         self._yaw_measured = (self._meas_l or None, self._meas_s or None)  # [] if unused
 
@@ -373,14 +396,21 @@ class DKProblem:
         """The same problem (sensors, weights, mode) with new measurement values (cheap)."""
         new = object.__new__(type(self))  # a shallow copy (copy.copy, without its overhead)
         new.__dict__.update(self.__dict__)
-        new.lengths = _sensor(lengths, self.kinematics.n, "lengths") if self._use_l else None
-        new.swivel = _sensor(swivel, self.kinematics.n, "swivel") if self._use_s else None
+        n = self.kinematics.n
+        if self._use_l:
+            new.lengths, new._meas_l = _sensor_list(lengths, n, "lengths")
+        if self._use_s:
+            new.swivel, new._meas_s = _sensor_list(swivel, n, "swivel")
         has_tilt = self.roll_pitch is not None
-        new.roll_pitch = _sensor(roll_pitch, 2, "roll_pitch") if has_tilt else None
-        given = (lengths is not None, swivel is not None, roll_pitch is not None)
-        if given != (self._use_l, self._use_s, has_tilt):
+        if has_tilt:
+            new.roll_pitch, new._meas_f = _sensor_list(roll_pitch, 2, "roll_pitch")
+        if (lengths is not None, swivel is not None, roll_pitch is not None) != (
+            self._use_l,
+            self._use_s,
+            has_tilt,
+        ):
             raise ConfigurationError(f"this problem measures {self.sensors}: give exactly those")
-        new._set_lists()
+        new._set_derived()
         return new
 
     def _measured(self) -> dict:
@@ -397,6 +427,12 @@ class DKProblem:
             return np.array(x, dtype=float)
         px, py, pz, yaw = np.asarray(x, dtype=float).tolist()
         return np.array([px, py, pz, *self._meas_f, yaw])
+
+    def pose_list(self, x: list) -> list:
+        """RPY pose (a list of 6 floats) of the unknowns x (a list)."""
+        if not self.fixed_tilt:
+            return list(x)
+        return [*x[:3], *self._meas_f, x[3]]
 
     def unknowns_of(self, zeta_rpy) -> np.ndarray:
         """The unknowns x of an RPY pose (tilt taken from the pose; fixed tilt ignores it)."""
@@ -429,6 +465,9 @@ class DKProblem:
         zeta = self.pose(x)
         L, S, _, _ = self.kinematics.rows(zeta.tolist(), self._use_l, self._use_s, False)
         vals = L + S + ([zeta[3], zeta[4]] if self._soft_tilt else [])
+        if self._measured_vector is None:
+            tilt = self._meas_f if self._soft_tilt else []
+            self._measured_vector = np.array(self._meas_l + self._meas_s + tilt)
         r = np.array(vals) - self._measured_vector
         if self._angle_rows is not None:
             r[self._angle_rows] = wrap_angle(r[self._angle_rows])
