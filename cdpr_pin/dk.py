@@ -108,20 +108,19 @@ def _quadratic_stop(step: float, prev_step: float, tol: float) -> bool:
 
 
 def _evaluate(problem, x: list, square: bool):
-    """``(M, cost, G)`` at the unknowns x: the weighted ``M = [J_w | r_w]`` (of
-    :meth:`DKProblem.stacked`, weighted in place), the cost and (Gauss-Newton, not ``square``)
+    """``(M, cost, G)`` at the unknowns x: the weighted ``M = [J_w | r_w]``
+    (:meth:`DKProblem.weighted_stacked`), the cost and (Gauss-Newton, not ``square``)
     ``G = M^T M``, which holds ``J_w^T J_w``, ``J_w^T r_w`` and ``r_w^T r_w``; None at a
     singular pose."""
     try:
-        M = problem.stacked(x)
+        M = problem.weighted_stacked(x)
     except SingularPoseError:
         return None
-    M *= problem._inv_std_col
     if square:
         rw = M[:, -1]
         return M, 0.5 * float(rw.dot(rw)), None
     G = M.T.dot(M)
-    return M, 0.5 * float(G[-1, -1]), G
+    return M, 0.5 * G.item(-1), G
 
 
 def _damped_step(J, rw, lam):
@@ -132,16 +131,9 @@ def _damped_step(J, rw, lam):
     return _linear_solve(A + lam * np.diag(diag), -g)
 
 
-def _newton_step(M, G):
-    """Newton step ``J_w dx = -r_w`` of ``M = [J_w | r_w]`` (square) or Gauss-Newton step
-    ``J_w^T J_w dx = -J_w^T r_w`` from ``G = M^T M``; a list or None."""
-    if G is None:
-        return _linear_solve(M[:, :-1], M[:, -1], True)
-    return _linear_solve(G[:-1, :-1], G[:-1, -1], True)
-
-
-def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
-    """Gauss-Newton / Levenberg-Marquardt loop: (x, r, rw, J, iterations, converged, status).
+def _iterate(problem: DKProblem, x0, opts: SolverOptions):
+    """Gauss-Newton / Levenberg-Marquardt loop: ``(x, M, dx, iterations, converged, status)``
+    (see :func:`_solve`).
 
     The unknowns and steps are Python lists (4 or 6 floats); numpy only for [J | r] and the
     linear solves.
@@ -149,17 +141,20 @@ def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
     budget, tol, max_step = opts.time_budget, opts.step_tol, opts.max_step
     min_step = min(max_step)
     start = time.perf_counter() if budget is not None else 0.0
-    x, lam = x0.tolist(), 0.0
+    x, lam = (x0.tolist() if isinstance(x0, np.ndarray) else list(x0)), 0.0
     square = problem.n_measurements == len(x)
     first = _evaluate(problem, x, square)
     if first is None:
         raise SingularPoseError(f"the guess is a singular pose of the cable geometry: {x0}")
     M, cost, G = first
-    status = f"no convergence in {opts.max_iterations} iterations"
+    status = None
     prev_step = math.inf  # size of the last full (undamped, unclipped) Newton step
     it = 0
     for it in range(1, opts.max_iterations + 1):
-        dx = _newton_step(M, G)
+        if G is None:  # Newton step J_w dx = -r_w (square) or Gauss-Newton from G = M^T M
+            dx = _linear_solve(M[:, :-1], M[:, -1], True)
+        else:
+            dx = _linear_solve(G[:-1, :-1], G[:-1, -1], True)
         step = max(map(abs, dx)) if dx is not None else math.inf
         zero_residual = square or cost <= 1e-12  # Newton / GN converge quadratically
         if step <= tol or (zero_residual and _quadratic_stop(step, prev_step, tol)):
@@ -188,7 +183,7 @@ def _iterate(problem: DKProblem, x0: np.ndarray, opts: SolverOptions):
             if lam > 1e16:
                 status = "damping exhausted: no descent direction (singular or flat problem)"
                 break
-    return x, M, None, it, False, status
+    return x, M, None, it, False, status or f"no convergence in {opts.max_iterations} iterations"
 
 
 def _solve(problem: DKProblem, x0, opts: SolverOptions) -> tuple:
@@ -269,10 +264,24 @@ def build_result(robot, problem, raw: dict, guess, guess_rpy, opts) -> DKResult:
     out = (raw["x"].tolist(), arrays, raw["iterations"], raw["converged"])
     out += (raw.get("base_status", raw["status"]),)
     guess = np.asarray(guess, dtype=float)
-    return _result(robot, problem, out, guess, guess_rpy, opts, (raw["sv"], raw["condition"]))
+    g = np.asarray(guess_rpy, dtype=float).tolist()
+    return _result(robot, problem, out, guess, g, opts, (raw["sv"], raw["condition"]))
 
 
-def _result(robot, problem, out, guess, guess_rpy, opts, svd=None) -> DKResult:
+def _solve_one(robot, problem: DKProblem, guess, opts: SolverOptions) -> DKResult:
+    """Solve ``problem`` from ``guess`` (robot parametrization) into a :class:`DKResult`."""
+    guess = np.asarray(guess, dtype=float)
+    g = guess.tolist() if guess.shape == (6,) else [math.nan]
+    if not math.isfinite(sum(g)):  # cheap check first; as_pose raises the usual errors
+        as_pose(guess, "guess")
+        raise ConfigurationError(f"guess: expected shape (6,), got {guess.shape}")
+    if robot.orientation.name != "rpy":
+        g = _guess_rpy(robot, guess).tolist()
+    out = _solve(problem, [g[i] for i in problem.unknowns], opts)
+    return _result(robot, problem, out, guess, g, opts)
+
+
+def _result(robot, problem, out, guess, g: list, opts, svd=None) -> DKResult:
     """:class:`DKResult` of :func:`_solve` output ``out`` (checks ``max_offset``); ``out[1]``
     is ``M`` (with ``dx``: see :class:`DKResult`) or the final arrays."""
     if len(out) == 6:
@@ -281,7 +290,6 @@ def _result(robot, problem, out, guess, guess_rpy, opts, svd=None) -> DKResult:
     else:
         x, arrays, it, converged, status = out
     zeta = problem.pose_list(x)
-    g = guess_rpy.tolist()
     offset = (math.dist(zeta[:3], g[:3]), rpy_rotation_angle(g[3:], zeta[3:]))
     if converged and opts.max_offset is not None:
         if offset[0] > opts.max_offset[0] or offset[1] > opts.max_offset[1]:
@@ -291,7 +299,7 @@ def _result(robot, problem, out, guess, guess_rpy, opts, svd=None) -> DKResult:
                 " deg > max_offset): possibly another solution branch; give a better guess"
             )
     if robot.orientation.name == "rpy":
-        ref = g  # guess_rpy is a copy of the guess
+        ref = g  # the RPY guess is the guess
         eps = zeta[3:]
     else:
         ref = guess.tolist()
@@ -353,10 +361,7 @@ class DKSolver:
     def solve(self, guess, lengths=None, swivel=None, roll_pitch=None) -> DKResult:
         """Pose nearest to ``guess`` (6,) from this solver's sensors (see direct_kinematics)."""
         problem = self.template.with_measurements(lengths, swivel, roll_pitch)
-        guess = as_pose(guess, "guess")
-        guess_rpy = _guess_rpy(self.robot, guess)
-        out = _solve(problem, problem.unknowns_of(guess_rpy), self.opts)
-        result = _result(self.robot, problem, out, guess, guess_rpy, self.opts)
+        result = _solve_one(self.robot, problem, guess, self.opts)
         if self.raise_on_failure:
             raise_if_failed(result)
         return result
@@ -418,10 +423,7 @@ def direct_kinematics(
     """
     opts = SolverOptions(**options) if options else _DEFAULTS
     problem = _problem(robot, lengths, swivel, roll_pitch, weights, roll_pitch_mode, kinematics)
-    guess = as_pose(guess, "guess")
-    guess_rpy = _guess_rpy(robot, guess)
-    out = _solve(problem, problem.unknowns_of(guess_rpy), opts)
-    result = _result(robot, problem, out, guess, guess_rpy, opts)
+    result = _solve_one(robot, problem, guess, opts)
     if raise_on_failure:
         raise_if_failed(result)
     return result

@@ -182,11 +182,11 @@ class LeanKinematics:
             JL, JS = ([(a, b, c, f) for a, b, c, _, _, f in rows] for rows in (JL, JS))
         return L, S, JL, JS
 
-    def tilt(self, phi: float, theta: float) -> list[tuple]:
+    def tilt(self, phi: float, theta: float, weights=None) -> list[tuple]:
         """Per cable, the anchor rotated by ``Ry(theta) Rx(phi)``, ``b = R(phi, theta, 0) a'_P``
         (Eq. 2.1), as ``(b_x, b_y, b_z - d_z)`` followed by the pulley constants ``d_x, d_y``,
-        the axes ``i, j, k`` and the radius: the constants of :meth:`yaw_rows` at fixed
-        roll/pitch."""
+        the axes ``i, j, k``, the radius and the row weights ``(w_l, w_s)`` (``weights``, per
+        cable; default 1): the constants of :meth:`yaw_rows` at fixed roll/pitch."""
         cf, sf, ct, st = cos(phi), sin(phi), cos(theta), sin(theta)
         return [
             (
@@ -196,20 +196,24 @@ class LeanKinematics:
                 pul[0],
                 pul[1],
                 *pul[3:],
+                *w,
             )
-            for (ax, ay, az), pul in zip(self._anchors, self._pulleys)
+            for (ax, ay, az), pul, w in zip(
+                self._anchors, self._pulleys, weights or [(1.0, 1.0)] * self.n
+            )
         ]
 
     def yaw_rows(self, x, tilted, lengths=None, swivel=None) -> list:
         """Rows ``(J row, h - y)`` of the fixed-tilt residual at the unknowns ``x = (x, y, z,
         psi)``, ``a' = Rz(psi) b`` with ``b`` of :meth:`tilt`: a flat list, the rows of the
         measured ``lengths`` then of ``swivel`` (lists; None: not measured; wrapped to
-        (-pi, pi]); Jacobian columns x, y, z, yaw (the rows of :meth:`rows`)."""
+        (-pi, pi]); Jacobian columns x, y, z, yaw (the rows of :meth:`rows`), each row times
+        its weight of :meth:`tilt`."""
         px, py, pz, psi = x
         cp, sp = cos(psi), sin(psi)
         FL, FS = [], []
         k = 0
-        for bx, by, bzd, dx, dy, ix, iy, iz, jx, jy, jz, kx, ky, kz, r in tilted:
+        for bx, by, bzd, dx, dy, ix, iy, iz, jx, jy, jz, kx, ky, kz, r, w_l, w_s in tilted:
             wx, wy = cp * bx - sp * by, sp * bx + cp * by  # a' = Rz(psi) b
             vx, vy, vz = wx + px - dx, wy + py - dy, bzd + pz  # varrho = a - d
             vi, vj = ix * vx + iy * vy + iz * vz, jx * vx + jy * vy + jz * vz
@@ -223,16 +227,17 @@ class LeanKinematics:
                     raise SingularPoseError("anchor inside a pulley circle (no tangent cable)")
                 tang = atan2(vk, e) + acos(r / dist_c)  # Eq. (2.18), see cables.geometry
                 length = r * (_PI - tang) + sqrt(dist_c * dist_c - r * r)  # Eq. (2.23)
-                s_t = sin(tang) / vu
-                t0, t1, t2 = s_t * vi, s_t * vj, -cos(tang)  # Eq. (2.6)
+                s_t = sin(tang) * w_l / vu
+                t0, t1, t2 = s_t * vi, s_t * vj, -cos(tang) * w_l  # Eq. (2.6), weighted
                 tx, ty = t0 * ix + t1 * jx + t2 * kx, t0 * iy + t1 * jy + t2 * ky
-                FL += (tx, ty, t0 * iz + t1 * jz + t2 * kz, ty * wx - tx * wy, length - lengths[k])
+                res = (length - lengths[k]) * w_l
+                FL += (tx, ty, t0 * iz + t1 * jz + t2 * kz, ty * wx - tx * wy, res)
             if swivel is not None:
-                vu2 = vu * vu
-                a, b = -vj / vu2, vi / vu2  # w / (u . varrho), Eq. (2.3)
+                c = w_s / (vu * vu)
+                a, b = -vj * c, vi * c  # w / (u . varrho), Eq. (2.3), weighted
                 tx, ty = a * ix + b * jx, a * iy + b * jy
                 res = _PI - (_PI - atan2(vj, vi) + swivel[k]) % _TWO_PI  # Eq. (2.10), wrapped
-                FS += (tx, ty, a * iz + b * jz, ty * wx - tx * wy, res)
+                FS += (tx, ty, a * iz + b * jz, ty * wx - tx * wy, res * w_s)
             k += 1
         return FL + FS
 
@@ -261,20 +266,9 @@ class LeanKinematics:
         return np.array(L), np.array(S), np.array(JL), np.array(JS)
 
 
-def _sensor(values, size: int, name: str):
-    if values is None:
-        return None
-    arr = np.asarray(values, dtype=float)
-    if arr.shape != (size,):
-        raise ConfigurationError(f"{name}: expected shape ({size},), got {arr.shape}")
-    if not math.isfinite(sum(arr.tolist())):
-        raise ConfigurationError(f"{name}: contains NaN or inf: {arr}")
-    return arr
-
-
 def _sensor_list(values, size: int, name: str):
-    """``(array, list)`` of a given measurement vector (validated as :func:`_sensor`); the
-    problem measures it, so None is an error (raised by the caller)."""
+    """``(array, list)`` of a measurement vector (shape and finite values checked), or
+    ``(None, [])``."""
     if values is None:
         return None, []
     arr = np.asarray(values, dtype=float)
@@ -347,9 +341,9 @@ class DKProblem:
         if roll_pitch_mode not in ROLL_PITCH_MODES:
             raise ConfigurationError(f"roll_pitch_mode must be one of {ROLL_PITCH_MODES}")
         n = robot.n_cables
-        self.lengths = _sensor(lengths, n, "lengths")
-        self.swivel = _sensor(swivel, n, "swivel")
-        self.roll_pitch = _sensor(roll_pitch, 2, "roll_pitch")
+        self.lengths = _sensor_list(lengths, n, "lengths")[0]
+        self.swivel = _sensor_list(swivel, n, "swivel")[0]
+        self.roll_pitch = _sensor_list(roll_pitch, 2, "roll_pitch")[0]
         self.fixed_tilt = self.roll_pitch is not None and roll_pitch_mode == "fixed"
         self.unknowns = tuple(CONTROLLED_RPY) if self.fixed_tilt else ALL
         self._unknown_index = np.array(self.unknowns)
@@ -373,6 +367,9 @@ class DKProblem:
         self._use_l, self._use_s = self.lengths is not None, self.swivel is not None
         self._soft_tilt = self.roll_pitch is not None and not self.fixed_tilt
         self._inv_std_col = self.inv_std[:, None]
+        n = robot.n_cables  # per-cable row weights (1 / sd) of the fixed-tilt loop
+        w = {b.name: (1.0 / b.std).tolist() for b in self.blocks}
+        self._row_w = list(zip(w.get("lengths", [1.0] * n), w.get("swivel", [1.0] * n)))
         self._set_lists()
         angles = [b.rows for b in self.blocks if b.name != "lengths"]
         self._angle_rows = None if not angles else slice(angles[0].start, angles[-1].stop)
@@ -389,7 +386,7 @@ class DKProblem:
 
     def _set_derived(self) -> None:
         self._measured_vector = None  # built by weighted_residual on first use (new values)
-        self._tilted = self.kinematics.tilt(*self._meas_f) if self.fixed_tilt else None
+        self._tilted = self.kinematics.tilt(*self._meas_f, self._row_w) if self.fixed_tilt else None
         self._yaw_measured = (self._meas_l or None, self._meas_s or None)  # [] if unused
 
     def with_measurements(self, lengths=None, swivel=None, roll_pitch=None) -> DKProblem:
@@ -447,8 +444,7 @@ class DKProblem:
     def stacked(self, x: list) -> np.ndarray:
         """``[J | r]`` (m, k + 1), unweighted, at the unknowns ``x`` (a list of k floats)."""
         if self.fixed_tilt:
-            flat = self.kinematics.yaw_rows(x, self._tilted, *self._yaw_measured)
-            return np.fromiter(flat, float, len(flat)).reshape(-1, 5)
+            return self.weighted_stacked(x) / self._inv_std_col
         L, S, JL, JS = self.kinematics.rows(x, self._use_l, self._use_s)
         res = [a - b for a, b in zip(L, self._meas_l)]
         res += [_PI - (_PI - a + b) % _TWO_PI for a, b in zip(S, self._meas_s)]  # wrapped
@@ -458,6 +454,16 @@ class DKProblem:
             rows += _TILT_ROWS
         A = np.empty((self.n_measurements, 7))
         A[:, :6], A[:, 6] = rows, res
+        return A
+
+    def weighted_stacked(self, x: list) -> np.ndarray:
+        """``[J_w | r_w]``: :meth:`stacked` with the rows divided by the standard deviations
+        (a new array)."""
+        if self.fixed_tilt:
+            flat = self.kinematics.yaw_rows(x, self._tilted, *self._yaw_measured)
+            return np.fromiter(flat, float, len(flat)).reshape(-1, 5)
+        A = self.stacked(x)
+        A *= self._inv_std_col
         return A
 
     def weighted_residual(self, x) -> np.ndarray:
