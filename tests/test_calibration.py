@@ -181,3 +181,16 @@ def test_robust_loss_with_scipy_solver():
     np.testing.assert_allclose(res.initial_lengths, truth.initial_lengths, atol=1e-6)
     with pytest.raises(ConfigurationError, match="robust"):
         calibrate(robot, log, "ml_absolute", loss="huber")
+
+
+def test_calibrate_accepts_a_log_path(tmp_path):
+    from cdpr_pin.experiments import load_config, run_experiment
+
+    robot = cdpr_pin.thesis_robot()
+    config = load_config("B")
+    config = replace(config, samples_per_swing=np.full(config.n_segments, 60))
+    log, _ = run_experiment(robot, config, seed=3)
+    write_log(tmp_path / "log.csv", log)
+    from_path = calibrate(robot, str(tmp_path / "log.csv"))
+    from_log = calibrate(robot, log)
+    np.testing.assert_allclose(from_path.initial_lengths, from_log.initial_lengths, atol=1e-9)

@@ -15,10 +15,12 @@ swivel offsets sigma^0 with incremental encoders) and the pose of every sample f
 from __future__ import annotations
 
 import time
+from os import PathLike
 
 import numpy as np
 
 from ..exceptions import CdprError, ConfigurationError
+from ..logs import read_log
 from . import improved, thesis
 from .guess import initial_guess, solve_controlled
 from .problem import Formulation, NoiseModel, check_log, make_layout, unpack
@@ -72,7 +74,7 @@ def calibrate(
     Parameters
     ----------
     robot : cdpr_pin.Robot
-    log : cdpr_pin.logs.MeasurementLog
+    log : cdpr_pin.logs.MeasurementLog, or the path of a CSV log
     method : one of :data:`METHODS`, or None for the best one for the log's columns.
     initial_lengths : (n,) guess of l^0 [m]; default: lengths at the robot's home pose.
     noise : :class:`NoiseModel` of the sensors (residual weights); default: thesis values.
@@ -90,6 +92,8 @@ def calibrate(
         ``converged`` is False if the solver stopped on its iteration limit; check
         ``well_posed`` (rank of the reduced Jacobian) before trusting ``initial_lengths``.
     """
+    if isinstance(log, (str, PathLike)):
+        log = read_log(log)
     method = method or improved.best_method(log)
     form = formulation or formulation_for(method, log, noise, velocity_equations, order)
     if initial_lengths is not None:
