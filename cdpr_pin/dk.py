@@ -367,6 +367,20 @@ class DKSolver:
         return result
 
 
+def _cached_kinematics(robot) -> LeanKinematics:
+    """The :class:`LeanKinematics` of ``robot`` cached on it (rebuilt if its anchors or pulleys
+    are replaced; geometry arrays changed in place are not detected)."""
+    p_PA, pulleys = robot.p_PA, robot.pulleys
+    cached = getattr(robot, "_dk_lean_kinematics", None)
+    if cached is None or cached[0] is not p_PA or cached[1] is not pulleys:
+        cached = (p_PA, pulleys, LeanKinematics(robot))
+        try:
+            robot._dk_lean_kinematics = cached
+        except AttributeError:  # no instance attributes (slots, frozen): no cache
+            pass
+    return cached[2]
+
+
 def _problem(robot, lengths, swivel, roll_pitch, weights, mode, kinematics) -> DKProblem:
     """``DKProblem(...)``; with default weights and a reusable ``kinematics``, the measurements
     of a template of the sensor set (built and validated once, kept by ``kinematics``)."""
@@ -413,7 +427,9 @@ def direct_kinematics(
         thesis's Eqs. 4.33, 4.48) or "weighted" treats them as soft measurements (6 unknowns).
     raise_on_failure : raise :class:`ConvergenceError` / :class:`SingularPoseError` instead of
         returning a result with ``converged``/``singular`` flags.
-    kinematics : a reusable :class:`LeanKinematics` of ``robot`` (saves ~10 us per call).
+    kinematics : a reusable :class:`LeanKinematics` of ``robot``; by default one cached on the
+        robot (private attribute, built on first use; the robot's geometry is taken as
+        immutable after construction: an in-place change of its arrays is not seen).
     **options : fields of :class:`SolverOptions` (max_iterations, step_tol, time_budget,
         max_step, max_offset, near_singular).
 
@@ -422,6 +438,8 @@ def direct_kinematics(
     DKResult
     """
     opts = SolverOptions(**options) if options else _DEFAULTS
+    if kinematics is None:
+        kinematics = _cached_kinematics(robot)
     problem = _problem(robot, lengths, swivel, roll_pitch, weights, roll_pitch_mode, kinematics)
     result = _solve_one(robot, problem, guess, opts)
     if raise_on_failure:

@@ -21,11 +21,11 @@ import numpy as np
 from .cables import SINGULAR_TOL
 from .dk import (
     SolverOptions,
-    build_result,
+    _problem,
+    _solve_one,
     guess_to_rpy,
     raise_if_failed,
     rpy_to_robot,
-    solve_problem,
 )
 from .dk_problem import CONTROLLED_RPY, SENSORS, DKProblem, LeanKinematics, wrap_angle
 from .exceptions import ConfigurationError, ConvergenceError, SingularPoseError
@@ -116,18 +116,15 @@ def direct_kinematics_series(
     data = _series_inputs(
         n_samples, robot.n_cables, lengths=lengths, swivel=swivel, roll_pitch=roll_pitch
     )
+    lengths, swivel, roll_pitch = (data.get(k) for k in SENSORS)
     opts, kin = SolverOptions(**options), LeanKinematics(robot)
     prev = np.asarray(guess, dtype=float)
     rows = []
     step = max(1, n_samples // 20)
     for k in range(n_samples):
-        sample = {name: arr[k] for name, arr in data.items()}
-        problem = DKProblem(
-            robot, **sample, weights=weights, roll_pitch_mode=roll_pitch_mode, kinematics=kin
-        )
-        prev_rpy = guess_to_rpy(robot, prev)
-        raw = solve_problem(problem, problem.unknowns_of(prev_rpy), opts)
-        res = build_result(robot, problem, raw, prev, prev_rpy, opts)
+        sample = [None if a is None else a[k] for a in (lengths, swivel, roll_pitch)]
+        problem = _problem(robot, *sample, weights, roll_pitch_mode, kin)  # template reuse
+        res = _solve_one(robot, problem, prev, opts)
         if raise_on_failure:
             try:
                 raise_if_failed(res)
@@ -295,6 +292,7 @@ def direct_kinematics_batch(
     data = _series_inputs(
         n_samples, robot.n_cables, lengths=lengths, swivel=swivel, roll_pitch=roll_pitch
     )
+    lengths, swivel, roll_pitch = (data.get(k) for k in SENSORS)
     opts = SolverOptions(**options)
     guesses = np.broadcast_to(np.asarray(guesses, dtype=float), (n_samples, 6))
     guess_rpy = np.array([guess_to_rpy(robot, g) for g in guesses])

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .cables import SINGULAR_TOL
+from .dk_result import rotation_angle, rpy_matrix, rpy_rotation_angle  # noqa: F401 (re-exported)
 from .exceptions import ConfigurationError, SingularPoseError
 
 SENSORS = ("lengths", "swivel", "roll_pitch")
@@ -58,48 +59,6 @@ def wrap_angle(angle):
 _PI, _TWO_PI = math.pi, 2.0 * math.pi
 atan2, hypot, acos = math.atan2, math.hypot, math.acos
 sqrt, sin, cos = math.sqrt, math.sin, math.cos
-
-
-def rpy_matrix(eps) -> np.ndarray:
-    """``R = Rz(psi) Ry(theta) Rx(phi)`` (3, 3) of one RPY triple (Eq. 2.1, corrected)."""
-    return np.array(_rpy_entries(*(float(e) for e in eps))).reshape(3, 3)
-
-
-def _rpy_entries(phi: float, theta: float, psi: float) -> tuple:
-    cf, sf, ct, st, cp, sp = cos(phi), sin(phi), cos(theta), sin(theta), cos(psi), sin(psi)
-    return (
-        cp * ct,
-        cp * st * sf - sp * cf,
-        cp * st * cf + sp * sf,
-        sp * ct,
-        sp * st * sf + cp * cf,
-        sp * st * cf - cp * sf,
-        -st,
-        ct * sf,
-        ct * cf,
-    )
-
-
-def rotation_angle(R_a, R_b) -> float:
-    """Geodesic angle between two rotations (3, 3) [rad], accurate near 0 (atan2 form)."""
-    M = R_a.T @ R_b
-    s = 0.5 * math.sqrt(
-        (M[2, 1] - M[1, 2]) ** 2 + (M[0, 2] - M[2, 0]) ** 2 + (M[1, 0] - M[0, 1]) ** 2
-    )
-    return math.atan2(s, 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0))
-
-
-def rpy_rotation_angle(eps_a, eps_b) -> float:
-    """:func:`rotation_angle` of two RPY triples, in scalar arithmetic (a few us): with the rows
-    a_k, b_k of R_a, R_b, ``trace(R_a^T R_b) = sum_k a_k . b_k`` and the axis part of
-    ``R_a^T R_b`` is ``-sum_k a_k x b_k``."""
-    a0, a1, a2, a3, a4, a5, a6, a7, a8 = _rpy_entries(*map(float, eps_a))
-    b0, b1, b2, b3, b4, b5, b6, b7, b8 = _rpy_entries(*map(float, eps_b))
-    sx = a1 * b2 - a2 * b1 + a4 * b5 - a5 * b4 + a7 * b8 - a8 * b7
-    sy = a2 * b0 - a0 * b2 + a5 * b3 - a3 * b5 + a8 * b6 - a6 * b8
-    sz = a0 * b1 - a1 * b0 + a3 * b4 - a4 * b3 + a6 * b7 - a7 * b6
-    trace = a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3 + a4 * b4 + a5 * b5 + a6 * b6 + a7 * b7 + a8 * b8
-    return math.atan2(0.5 * math.sqrt(sx * sx + sy * sy + sz * sz), 0.5 * (trace - 1.0))
 
 
 class LeanKinematics:
@@ -253,12 +212,7 @@ class LeanKinematics:
 
     @staticmethod
     def _length(vu, vk, r):
-        e = vu - r
-        dist_c = hypot(e, vk)
-        if dist_c - r < SINGULAR_TOL:
-            raise SingularPoseError("anchor inside a pulley circle (no tangent cable)")
-        tang = atan2(vk, e) + acos(r / dist_c)
-        return r * (_PI - tang) + sqrt(dist_c * dist_c - r * r)
+        return LeanKinematics._length_tangency(vu, vk, r)[0]
 
     def evaluate(self, zeta_rpy):
         """Arrays ``(l, sigma, J_l, J_sigma)``: (n,), (n,), (n, 6), (n, 6) at ``zeta_rpy``."""
