@@ -146,21 +146,26 @@ class LeanKinematics:
         (Eq. 2.1), as ``(b_x, b_y, b_z - d_z)`` followed by the pulley constants ``d_x, d_y``,
         the axes ``i, j, k``, the radius and the row weights ``(w_l, w_s)`` (``weights``, per
         cable; default 1): the constants of :meth:`yaw_rows` at fixed roll/pitch."""
-        cf, sf, ct, st = cos(phi), sin(phi), cos(theta), sin(theta)
+        return self.tilt_with(phi, theta, self.tilt_constants(weights))
+
+    def tilt_constants(self, weights=None) -> list[tuple]:
+        """The pose-independent part of :meth:`tilt`: per cable ``(a'_P, d_z, rest)``."""
+        weights = weights or [(1.0, 1.0)] * self.n
         return [
-            (
-                ct * ax + st * (sf * ay + cf * az),
-                cf * ay - sf * az,
-                ct * (sf * ay + cf * az) - st * ax - pul[2],
-                pul[0],
-                pul[1],
-                *pul[3:],
-                *w,
-            )
-            for (ax, ay, az), pul, w in zip(
-                self._anchors, self._pulleys, weights or [(1.0, 1.0)] * self.n
-            )
+            (*a, pul[2], (pul[0], pul[1], *pul[3:], *w))
+            for a, pul, w in zip(self._anchors, self._pulleys, weights)
         ]
+
+    @staticmethod
+    def tilt_with(phi: float, theta: float, constants: list) -> list[tuple]:
+        """:meth:`tilt` from :meth:`tilt_constants`."""
+        cf, sf, ct, st = cos(phi), sin(phi), cos(theta), sin(theta)
+        out = []
+        for ax, ay, az, dz, rest in constants:
+            u = sf * ay + cf * az
+            b = (ct * ax + st * u, cf * ay - sf * az, ct * u - st * ax - dz)
+            out.append(b + rest)  # tuple concatenation: faster than unpacking
+        return out
 
     def yaw_rows(self, x, tilted, lengths=None, swivel=None) -> list:
         """Rows ``(J row, h - y)`` of the fixed-tilt residual at the unknowns ``x = (x, y, z,
@@ -323,7 +328,8 @@ class DKProblem:
         self._inv_std_col = self.inv_std[:, None]
         n = robot.n_cables  # per-cable row weights (1 / sd) of the fixed-tilt loop
         w = {b.name: (1.0 / b.std).tolist() for b in self.blocks}
-        self._row_w = list(zip(w.get("lengths", [1.0] * n), w.get("swivel", [1.0] * n)))
+        row_w = list(zip(w.get("lengths", [1.0] * n), w.get("swivel", [1.0] * n)))
+        self._tilt_constants = self.kinematics.tilt_constants(row_w)
         self._set_lists()
         angles = [b.rows for b in self.blocks if b.name != "lengths"]
         self._angle_rows = None if not angles else slice(angles[0].start, angles[-1].stop)
@@ -340,7 +346,10 @@ class DKProblem:
 
     def _set_derived(self) -> None:
         self._measured_vector = None  # built by weighted_residual on first use (new values)
-        self._tilted = self.kinematics.tilt(*self._meas_f, self._row_w) if self.fixed_tilt else None
+        if self.fixed_tilt:
+            self._tilted = self.kinematics.tilt_with(*self._meas_f, self._tilt_constants)
+        else:
+            self._tilted = None
         self._yaw_measured = (self._meas_l or None, self._meas_s or None)  # [] if unused
 
     def with_measurements(self, lengths=None, swivel=None, roll_pitch=None) -> DKProblem:

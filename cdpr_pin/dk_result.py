@@ -56,8 +56,10 @@ def rpy_rotation_angle(eps_a, eps_b) -> float:
     """:func:`rotation_angle` of two RPY triples, in scalar arithmetic (a few us): with the rows
     a_k, b_k of R_a, R_b, ``trace(R_a^T R_b) = sum_k a_k . b_k`` and the axis part of
     ``R_a^T R_b`` is ``-sum_k a_k x b_k``."""
-    a0, a1, a2, a3, a4, a5, a6, a7, a8 = _rpy_entries(*map(float, eps_a))
-    b0, b1, b2, b3, b4, b5, b6, b7, b8 = _rpy_entries(*map(float, eps_b))
+    eps_a = eps_a if type(eps_a) is list else list(map(float, eps_a))  # lists: Python floats
+    eps_b = eps_b if type(eps_b) is list else list(map(float, eps_b))
+    a0, a1, a2, a3, a4, a5, a6, a7, a8 = _rpy_entries(*eps_a)
+    b0, b1, b2, b3, b4, b5, b6, b7, b8 = _rpy_entries(*eps_b)
     sx = a1 * b2 - a2 * b1 + a4 * b5 - a5 * b4 + a7 * b8 - a8 * b7
     sy = a2 * b0 - a0 * b2 + a5 * b3 - a3 * b5 + a8 * b6 - a6 * b8
     sz = a0 * b1 - a1 * b0 + a3 * b4 - a4 * b3 + a6 * b7 - a7 * b6
