@@ -93,7 +93,7 @@ def bench_single(robot, sensors):
     m = meas(robot, zetas, sensors)
     kin = LeanKinematics(robot)
     solver = DKSolver(robot, sensors=(*sensors, "roll_pitch"))
-    t = {"one_shot": [], "solver": [], "lm": [], "trf": []}
+    t = {"one_shot": [], "solver": [], "lm": [], "trf": [], "one_shot_after_solver": []}
     err = {k: [] for k in t}
     iters = []
     for k in range(1, len(zetas)):
@@ -106,6 +106,10 @@ def bench_single(robot, sensors):
         dt, res = timed(partial(solver.solve, guess, **sample))
         t["solver"].append(dt)
         err["solver"].append(np.abs(res.zeta - true).max() if res.ok else np.inf)
+        # the same one-shot call again, not first after SciPy (caches warm, as for the solver)
+        dt, res = timed(partial(direct_kinematics, robot, guess, **sample, kinematics=kin))
+        t["one_shot_after_solver"].append(dt)
+        err["one_shot_after_solver"].append(np.abs(res.zeta - true).max() if res.ok else np.inf)
         problem = DKProblem(robot, **sample, kinematics=kin)
         x0 = problem.unknowns_of(guess)
         for method in ("lm", "trf"):
@@ -302,6 +306,7 @@ def report(p) -> str:
         "(one-shot / solver) | vs trf | iterations (median/max) | max error (ours / lm) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
+    warm = []
     for case, s in p["single"].items():
         m, e = s["median_us"], s["max_error"]
         L.append(
@@ -311,6 +316,15 @@ def report(p) -> str:
             f"{s['speedup_solver_vs_trf']:.1f}x | {s['iterations_median']:.0f}/"
             f"{s['iterations_max']} | {e['one_shot']:.1e} / {e['lm']:.1e} |"
         )
+        if "one_shot_after_solver" in m:
+            warm.append(f"{case} {m['one_shot_after_solver']:.0f}")
+    if warm:
+        L += [
+            "",
+            "Each sample is timed in the order one-shot, solver, SciPy lm, SciPy trf, so the "
+            "one-shot call runs first after SciPy (CPU caches cold). The same one-shot call "
+            "timed again right after the solver [us]: " + ", ".join(warm) + ".",
+        ]
     L += [
         "",
         "## Throughput",
