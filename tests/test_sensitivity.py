@@ -77,7 +77,10 @@ def fd_indices(robot, zeta_rpy, measured, h):
 @pytest.mark.parametrize("measured", ["lengths", "swivel"])
 def test_indices_equal_finite_difference_direct_kinematics(robot_rpy, rng, measured):
     if measured == "swivel" and robot_rpy.name == "offset":
-        pytest.skip("offset robot: all swivel axes vertical, tested singular below")
+        # all swivel axes vertical: a vertical translation moves no swivel angle
+        with pytest.raises(SingularPoseError):
+            sensitivity.indices(robot_rpy, random_poses(robot_rpy, rng, 1)[0], measured)
+        return
     for zeta in random_poses(robot_rpy, rng, 3):
         idx = sensitivity.indices(robot_rpy, zeta, measured)
         h = 1e-8
