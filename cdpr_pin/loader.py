@@ -69,6 +69,7 @@ def load_robot(urdf_path=None, pulleys_yaml_path=None, orientation=None, control
         name=spec.name,
         home_pose=spec.home_pose,
         tension_limits=spec.tension_limits,
+        urdf_path=urdf,
     )
 
 

@@ -90,7 +90,9 @@ class Robot:
         name: str = "robot",
         home_pose=None,
         tension_limits=None,
+        urdf_path=None,
     ):
+        self.urdf_path = urdf_path  # platform URDF (viewer visuals); None when unknown
         self.platform = platform
         self.pulleys = pulleys
         self.name = name

@@ -7,11 +7,15 @@ without touching the others. Positions are in metres (world frame, z up).
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 
 from ..exceptions import ConfigurationError
 from ..robot import as_pose
 from .colors import ColorScale
+
+log = logging.getLogger(__name__)
 
 ROOT = "cdpr"
 PLATFORM_RGB = 0x8FA3B8
@@ -47,15 +51,45 @@ def platform_box(robot) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (lo + hi), size
 
 
+def _hex(rgba) -> int:
+    r, g, b = (round(255 * min(max(float(c), 0.0), 1.0)) for c in rgba[:3])
+    return (r << 16) | (g << 8) | b
+
+
+def _draw_visuals(body, robot) -> bool:
+    """The URDF visuals under ``body`` (platform frame); False (logged) when unavailable."""
+    from .visuals import VisualsUnavailable, platform_visuals
+
+    g = _g()
+    try:
+        visuals = platform_visuals(robot)
+    except VisualsUnavailable as exc:
+        log.warning("platform drawn as a box: %s", exc)
+        return False
+    for k, (visual, T) in enumerate(visuals):
+        rgba = visual.rgba or (1.0, 1.0, 1.0, 1.0)
+        color = _hex(visual.rgba) if visual.rgba else PLATFORM_RGB
+        material = g.MeshLambertMaterial(
+            color=color, opacity=rgba[3], transparent=bool(rgba[3] < 1.0)
+        )
+        node = body[f"visual_{k}"]
+        node.set_object(g.TriangularMeshGeometry(visual.vertices, visual.faces), material)
+        node.set_transform(T)
+    return True
+
+
 def draw_platform(vis, robot, zeta) -> None:
-    """The platform as a box (anchors on its faces) at pose zeta, plus its anchor points."""
+    """The platform's URDF visuals (else a box through the anchors) at pose zeta, and anchors."""
     g = _g()
     zeta = as_pose(zeta)
     R = robot.orientation.matrix(zeta[3:])
-    centre, size = platform_box(robot)
     node = vis[f"{ROOT}/platform"]
-    node["body"].set_object(g.Box(size.tolist()), g.MeshLambertMaterial(color=PLATFORM_RGB))
-    node["body"].set_transform(homogeneous(p=centre))
+    node["body"].delete()
+    if not _draw_visuals(node["body"], robot):
+        centre, size = platform_box(robot)
+        box = node["body/box"]
+        box.set_object(g.Box(size.tolist()), g.MeshLambertMaterial(color=PLATFORM_RGB))
+        box.set_transform(homogeneous(p=centre))
     node.set_transform(homogeneous(R, zeta[:3]))
     for i, a in enumerate(robot.p_PA):
         node[f"anchor_{i}"].set_object(g.Sphere(0.012), g.MeshLambertMaterial(color=CABLE_RGB))
