@@ -158,21 +158,8 @@ def bench_throughput(robot, sensors):
 
 
 def equilibria(robot, count=N_EQ, seed=7, spread=None):
-    rng = np.random.default_rng(seed)
-    box = statics.default_box(robot)
     spread = spread if spread is not None else {"thesis": 0.3, "offset": 0.05}[robot.name]
-    low, high = 0.8 * box[:, 0] + 0.2 * box[:, 1], 0.2 * box[:, 0] + 0.8 * box[:, 1]
-    out = []
-    while len(out) < count:
-        c = rng.uniform(low, high)
-        c[3] = box[3].mean() + rng.uniform(-spread, spread)
-        try:
-            sol = statics.inverse_geometrico_static(robot, c)
-        except cdpr_pin.CdprError:
-            continue
-        if np.all(sol.tensions > 0):
-            out.append(sol.zeta)
-    return np.array(out)
+    return statics.random_equilibria(robot, count, np.random.default_rng(seed), spread)
 
 
 def conditioning(robot, poses):

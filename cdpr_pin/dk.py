@@ -68,7 +68,7 @@ class SolverOptions:
     """Iteration limits and safeguards shared by the single, log and batch solvers."""
 
     max_iterations: int = 30
-    step_tol: float = 1e-10  # [m or rad] on the undamped Gauss-Newton step
+    step_tol: float = 1e-12  # [m or rad] on the undamped Gauss-Newton step
     time_budget: float | None = None  # [s] per solve
     max_step: tuple[float, float] = (0.1, 0.25)  # per-iteration trust region [m, rad]
     max_offset: tuple[float, float] | None = (0.5, math.pi / 2)  # from the guess [m, rad]

@@ -19,21 +19,7 @@ def _equilibria(name: str, count: int, seed: int) -> np.ndarray:
     the central 60 % of ``statics.default_box``, yaw within ``YAW_SPREAD``."""
     robot = cdpr_pin.embedded_robot(name)
     rng = np.random.default_rng(seed)
-    box = statics.default_box(robot)
-    low, high = 0.8 * box[:, 0] + 0.2 * box[:, 1], 0.2 * box[:, 0] + 0.8 * box[:, 1]
-    poses = []
-    for _ in range(20 * count):
-        controlled = rng.uniform(low, high)
-        controlled[3] = box[3].mean() + rng.uniform(-1.0, 1.0) * YAW_SPREAD[name]
-        try:
-            sol = statics.inverse_geometrico_static(robot, controlled)
-        except cdpr_pin.CdprError:
-            continue
-        if np.all(sol.tensions > 0):
-            poses.append(sol.zeta)
-        if len(poses) == count:
-            return np.array(poses)
-    raise RuntimeError(f"only {len(poses)} equilibrium poses found for {name}")
+    return statics.random_equilibria(robot, count, rng, yaw_spread=YAW_SPREAD[name])
 
 
 def equilibrium_poses(robot, count: int = 40, seed: int = 7) -> np.ndarray:

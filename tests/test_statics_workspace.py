@@ -122,3 +122,20 @@ def test_cli_workspace(tmp_path, capsys):
     assert main(["workspace", "--shape", "2", "2", "2", "1", "--out", str(npz)]) == 0
     assert np.load(npz)["zeta"].shape == (8, 6)
     assert main(["workspace", "--box", "0", "1", "--shape", "2", "2", "2", "1"]) == 2
+
+
+def test_random_equilibria_are_taut_equilibria_inside_the_box():
+    from cdpr_pin import statics
+
+    robot = cdpr_pin.thesis_robot()
+    poses = statics.random_equilibria(robot, 5, np.random.default_rng(0), yaw_spread=0.2)
+    box = statics.default_box(robot)
+    ctrl = poses[:, list(robot.controlled)]
+    assert np.all(ctrl[:, :3] >= box[:3, 0]) and np.all(ctrl[:, :3] <= box[:3, 1])  # x, y, z
+    assert np.all(np.abs(ctrl[:, 3] - box[3].mean()) <= 0.2)  # yaw within the spread
+    for zeta in poses:
+        eq = statics.inverse_geometrico_static(robot, zeta[list(robot.controlled)])
+        np.testing.assert_allclose(eq.zeta, zeta, atol=1e-9)
+        assert np.all(eq.tensions > 0)
+    with pytest.raises(ConfigurationError):
+        statics.random_equilibria(robot, 2, np.random.default_rng(0), max_tries=1)

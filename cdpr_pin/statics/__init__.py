@@ -6,7 +6,13 @@ from .equilibrium import DEFAULT_TENSION_LIMITS, Equilibrium, resolve_tension_li
 from .inverse import inverse_geometrico_static
 from .stability import is_stable, reduced_stiffness
 from .vibrations import natural_frequencies, normal_modes, reduced_mass_matrix
-from .workspace import Workspace, default_box, static_workspace, workspace_grid
+from .workspace import (
+    Workspace,
+    default_box,
+    random_equilibria,
+    static_workspace,
+    workspace_grid,
+)
 
 __all__ = [
     "DEFAULT_TENSION_LIMITS",
@@ -18,6 +24,7 @@ __all__ = [
     "is_stable",
     "natural_frequencies",
     "normal_modes",
+    "random_equilibria",
     "reduced_mass_matrix",
     "reduced_stiffness",
     "resolve_tension_limits",

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import ConfigurationError
+from ..exceptions import ConfigurationError, SingularPoseError
 from . import equilibrium, inverse
 
 
@@ -205,3 +205,28 @@ def static_workspace(
     feasible = converged & c.stable & ~c.slack & ~c.over_limit
     return Workspace(grid, zeta, tau, converged, c.stable & converged, feasible, c.residual,
                      iters, c.eigenvalues, limits)  # fmt: skip
+
+
+def random_equilibria(robot, count, rng, yaw_spread=0.3, inner=0.6, max_tries=None):
+    """``count`` equilibrium poses (count, 6) with all tensions > 0, at random controlled
+    coordinates in the central ``inner`` fraction of :func:`default_box` (yaw within
+    ``+-yaw_spread`` [rad] of the box's yaw). Raises ConfigurationError after ``max_tries``
+    (default ``20 count``) draws."""
+    box = default_box(robot)
+    margin = 0.5 * (1.0 - inner) * (box[:, 1] - box[:, 0])
+    low, high = box[:, 0] + margin, box[:, 1] - margin
+    yaw = robot.controlled.index(5) if 5 in robot.controlled else None
+    poses = []
+    for _ in range(max_tries or 20 * count):
+        controlled = rng.uniform(low, high)
+        if yaw is not None:
+            controlled[yaw] = box[yaw].mean() + rng.uniform(-yaw_spread, yaw_spread)
+        try:
+            sol = inverse.inverse_geometrico_static(robot, controlled)
+        except SingularPoseError:
+            continue
+        if sol.converged and np.all(sol.tensions > 0):
+            poses.append(sol.zeta)
+            if len(poses) == count:
+                return np.array(poses)
+    raise ConfigurationError(f"only {len(poses)} of {count} equilibria found in the box")
