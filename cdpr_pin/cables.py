@@ -74,10 +74,11 @@ def pose_geometry(p_WA, p_WD, R_WD, radius) -> tuple[CableGeometry, np.ndarray]:
 
     Row k of ``rates[i]`` maps cable i's anchor velocity to sigma_dot, psi_dot, l_dot for
     k = 0, 1, 2: ``w / (u . varrho)``, ``n / |rho|``, ``t`` (Eqs. 2.34, 2.41, 2.46), so that
-    ``rates @ J_anchor`` is :func:`kinematic_jacobians`. Same formulas as :func:`geometry`,
-    written as a scalar loop over the n <= 5 cables (numpy calls on (n,) arrays cost more than
-    the arithmetic): per cable the pulley-frame coordinates of u, w, n, t and of the rate rows,
-    then one batched product with the pulley axes gives them in world.
+    ``rates @ J_anchor`` stacks the rows of Xi_sigma, Xi_psi, Xi_l (Eqs. 2.48-2.50). Same
+    formulas as :func:`geometry`, written as a scalar loop over the n <= 5 cables (numpy calls
+    on (n,) arrays cost more than the arithmetic): per cable the pulley-frame coordinates of
+    u, w, n, t and of the rate rows, then one batched product with the pulley axes gives them
+    in world.
     """
     varrho = p_WA - p_WD
     local = (varrho[:, None, :] @ R_WD).tolist()  # R_WD^T varrho: pulley-frame coordinates
@@ -153,19 +154,6 @@ def tangency_eq_2_18(varrho_u, varrho_k, radius):
     """Tangency angle exactly as printed in Eq. (2.18), for tests (needs varrho_u > 0)."""
     q = varrho_k / varrho_u
     return 2.0 * np.arctan(q + np.sqrt(q**2 + 1.0 - 2.0 * radius / varrho_u))
-
-
-def kinematic_jacobians(g: CableGeometry, J_anchor) -> np.ndarray:
-    """Stacked Xi_sigma, Xi_psi, Xi_l: (..., n, 3, 6) from anchor Jacobians (..., n, 3, 6).
-
-    Row k of ``out[..., i, :, :]`` is cable i's row of Xi_sigma, Xi_psi, Xi_l for k = 0, 1, 2
-    (Eqs. 2.34, 2.41, 2.46 composed with ``a_dot = J_anchor v``; Eqs. 2.48-2.50).
-    """
-    rates = np.empty((*g.lengths.shape, 3, 3))
-    rates[..., 0, :] = g.w / g.varrho_u[..., None]
-    rates[..., 1, :] = g.n / g.rho_norm[..., None]
-    rates[..., 2, :] = g.t
-    return rates @ J_anchor
 
 
 def second_derivatives(g: CableGeometry, radius, a_dot, a_ddot):

@@ -161,8 +161,8 @@ class Robot:
         platform.update(Platform.configuration(zeta[:3], R))
         p_WA = platform.anchor_positions()
         g, rates = cables.pose_geometry(p_WA, pul.p_WD, pul.R_WD, pul.radius)
-        # = cables.kinematic_jacobians(g, J_anchor): (n, 3, 6), rows sigma, psi, l
-        xi = rates @ platform.anchor_jacobians(R)  # J_anchor (n, 3, 6) w.r.t. v
+        # Xi rows (n, 3, 6): sigma, psi, l, composed with the anchor Jacobians (n, 3, 6) w.r.t. v
+        xi = rates @ platform.anchor_jacobians(R)
         J = xi @ D
         jac = Jacobians(J[:, 2], J[:, 0], J[:, 1], xi[:, 2], xi[:, 0], xi[:, 1], D)
         return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g), jac
