@@ -46,7 +46,7 @@ import numpy as np
 from scipy.linalg.lapack import dgesv as _gesv
 
 from .dk_problem import DKProblem, LeanKinematics, rpy_matrix, rpy_rotation_angle
-from .dk_result import DKResult, singular_values
+from .dk_result import DKResult
 from .exceptions import ConfigurationError, ConvergenceError, SingularPoseError
 from .orientation import get as get_orientation
 from .robot import as_pose
@@ -57,7 +57,6 @@ __all__ = [
     "direct_kinematics",
     "guess_to_rpy",
     "rpy_to_robot",
-    "solve_problem",
 ]
 
 RPY_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -199,31 +198,6 @@ def _solve(problem: DKProblem, x0, opts: SolverOptions) -> tuple:
     return out
 
 
-def solve_problem(problem: DKProblem, x0, opts: SolverOptions = _DEFAULTS) -> dict:
-    """Run the solver on a :class:`DKProblem` from unknowns ``x0``; a dict of raw results."""
-    x, M, dx, it, converged, status = _solve(problem, np.asarray(x0, dtype=float), opts)
-    rw = M[:, -1].copy() if dx is None else M.dot([*dx, 1.0])
-    r, J = rw / problem.inv_std, M[:, :-1].copy()
-    sv, cond = singular_values(J)
-    singular = not cond <= opts.near_singular
-    base_status = status
-    if singular:
-        status += f"; near-singular system (condition number {cond:.3g})"
-    return dict(
-        x=np.array(x),
-        r=r,
-        rw=rw,
-        J=J,
-        iterations=it,
-        converged=converged,
-        status=status,
-        base_status=base_status,
-        sv=sv,
-        condition=cond,
-        singular=singular,
-    )
-
-
 def guess_to_rpy(robot, guess) -> np.ndarray:
     """A pose of the robot's parametrization as an RPY pose (6,)."""
     return _guess_rpy(robot, as_pose(guess, "guess")).copy()
@@ -258,16 +232,6 @@ def _names(unknowns: tuple) -> tuple[str, ...]:
     return tuple(RPY_NAMES[i] for i in unknowns)
 
 
-def build_result(robot, problem, raw: dict, guess, guess_rpy, opts) -> DKResult:
-    """Assemble a :class:`DKResult` from :func:`solve_problem` output (checks ``max_offset``)."""
-    arrays = (None, raw["r"], raw["rw"], raw["J"])
-    out = (raw["x"].tolist(), arrays, raw["iterations"], raw["converged"])
-    out += (raw.get("base_status", raw["status"]),)
-    guess = np.asarray(guess, dtype=float)
-    g = np.asarray(guess_rpy, dtype=float).tolist()
-    return _result(robot, problem, out, guess, g, opts, (raw["sv"], raw["condition"]))
-
-
 def _solve_one(robot, problem: DKProblem, guess, opts: SolverOptions) -> DKResult:
     """Solve ``problem`` from ``guess`` (robot parametrization) into a :class:`DKResult`."""
     guess = np.asarray(guess, dtype=float)
@@ -281,14 +245,11 @@ def _solve_one(robot, problem: DKProblem, guess, opts: SolverOptions) -> DKResul
     return _result(robot, problem, out, guess, g, opts)
 
 
-def _result(robot, problem, out, guess, g: list, opts, svd=None) -> DKResult:
+def _result(robot, problem, out, guess, g: list, opts) -> DKResult:
     """:class:`DKResult` of :func:`_solve` output ``out`` (checks ``max_offset``); ``out[1]``
-    is ``M`` (with ``dx``: see :class:`DKResult`) or the final arrays."""
-    if len(out) == 6:
-        x, M, dx, it, converged, status = out
-        arrays = (M, dx, problem.inv_std)
-    else:
-        x, arrays, it, converged, status = out
+    is the solver's last ``M`` and ``out[2]`` its step ``dx`` (see :class:`DKResult`)."""
+    x, M, dx, it, converged, status = out
+    arrays = (M, dx, problem.inv_std)
     zeta = problem.pose_list(x)
     offset = (math.dist(zeta[:3], g[:3]), rpy_rotation_angle(g[3:], zeta[3:]))
     if converged and opts.max_offset is not None:
@@ -319,7 +280,6 @@ def _result(robot, problem, out, guess, g: list, opts, svd=None) -> DKResult:
         dict(problem.std),
         offset,
         opts.near_singular,
-        svd,
     )
 
 

@@ -122,25 +122,17 @@ class DKResult:
         std,
         offset_from_guess=(0.0, 0.0),
         near_singular=1e4,
-        singular_values=None,
     ):
         """``arrays``: ``(M, dx, inv_std)``, the solver's last weighted ``[J_w | r_w]``, the
-        final Gauss-Newton step (applied; None if not) and ``1 / std`` stacked, or
-        ``(None, residual, weighted_residual, jacobian)``, the final arrays themselves."""
+        final Gauss-Newton step (applied; None if not) and ``1 / std`` stacked."""
         self.zeta, self.zeta_rpy = zeta, zeta_rpy
         self.converged, self.iterations = converged, iterations
         self._status, self.sensors, self.unknowns = status, sensors, unknowns
         self._blocks, self._residuals, self.std = blocks, _UNSET, std
         self.offset_from_guess, self.near_singular = offset_from_guess, near_singular
         self._sv = self._condition = _UNSET
-        if singular_values is not None:
-            self._sv, self._condition = singular_values
-        if len(arrays) == 3:
-            self._M, self._dx, self._inv_std = arrays
-            self._r = self._rw = self._J = _UNSET
-        else:
-            self._M = None
-            self._r, self._rw, self._J = arrays[1:]
+        self._M, self._dx, self._inv_std = arrays
+        self._r = self._rw = self._J = _UNSET
 
     @property
     def weighted_residual(self) -> np.ndarray:
