@@ -26,7 +26,7 @@ import numpy as np
 import cdpr_pin
 from cdpr_pin.calibration import calibrate, synthetic
 from cdpr_pin.calibration.thesis import THESIS_METHODS
-from cdpr_pin.commands import progress
+from cdpr_pin.reporting import progress
 
 ROOT = Path(__file__).resolve().parents[1]
 # What the thesis states in its text (Sec. 3.1.2, 3.2.2, 3.3.2); the rest is in figures only.
@@ -63,7 +63,7 @@ LABELS = tuple(v[0] for v in VARIANTS)
 def simulate(robot, config, seed, encoders, source):
     """(log, true l0) of a run: the free-motion simulator, or synthetic kinematic swings."""
     if source == "simulator":
-        from cdpr_pin.experiments import run_experiment
+        from cdpr_pin.experiments.runner import run_experiment
 
         log, truth = run_experiment(robot, config, seed=seed, encoders=encoders)
         return log, truth.initial_lengths

@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import cdpr_pin
-from cdpr_pin.commands import progress
+from cdpr_pin.reporting import progress
 from cdpr_pin.statics import natural_frequencies, static_workspace, workspace_grid
 
 OUT = Path(__file__).resolve().parent.parent / "docs" / "figures" / "workspace_thesis.png"

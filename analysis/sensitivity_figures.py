@@ -26,7 +26,7 @@ import numpy as np
 
 import cdpr_pin
 from cdpr_pin import sensitivity, statics
-from cdpr_pin.commands import progress
+from cdpr_pin.reporting import progress
 from cdpr_pin.sensitivity.figures import THESIS_LENGTH_BOUNDS, THESIS_TILT_BOUND, thesis_figures
 from cdpr_pin.sensitivity.units import label, to_report
 
@@ -161,7 +161,7 @@ def main() -> int:
     (FIGURES / "sensitivity_ranges.md").write_text(table)
     payload = {"regions": meta, "ranges": results, "centre_pose": centre, "centre": centre_rows,
                "figures": {k: str(p.name) for k, p in paths.items()}}  # fmt: skip
-    from cdpr_pin.commands import to_jsonable
+    from cdpr_pin.reporting import to_jsonable
 
     (FIGURES / "sensitivity_ranges.json").write_text(json.dumps(to_jsonable(payload), indent=2))
     print(table)

@@ -29,7 +29,7 @@ from cdpr_pin.calibration import build, calibrate, formulation_for
 from cdpr_pin.calibration.guess import initial_guess
 from cdpr_pin.calibration.improved import best_method
 from cdpr_pin.calibration.problem import unpack
-from cdpr_pin.experiments import run_experiment
+from cdpr_pin.experiments.runner import run_experiment
 
 OUT = Path(__file__).resolve().parent / "results"
 

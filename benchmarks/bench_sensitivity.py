@@ -20,7 +20,7 @@ from scipy.optimize import approx_fprime
 
 import cdpr_pin
 from cdpr_pin import sensitivity
-from cdpr_pin.norms import norm_inf_2
+from cdpr_pin.sensitivity.norms import norm_inf_2
 
 N_POSES = 10_000
 DL, DTILT = 0.02, np.radians(0.2)

@@ -16,7 +16,7 @@ from common import time_call, write_report
 from scipy.optimize import fsolve
 
 import cdpr_pin
-from cdpr_pin.commands import progress
+from cdpr_pin.reporting import progress
 from cdpr_pin.statics import inverse as inv
 from cdpr_pin.statics import inverse_geometrico_static, static_workspace, workspace_grid, wrench
 

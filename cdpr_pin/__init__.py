@@ -4,29 +4,35 @@ Modelling (thesis Ch. 2), statics and free motion, direct kinematics with redund
 measurements (Ch. 4), initial-pose self-calibration (Ch. 3) and sensitivity analysis.
 """
 
-from .exceptions import CdprError
-from .loader import embedded_names, embedded_robot, load_robot, thesis_robot
-from .robot import Robot
+from cdpr_pin.exceptions import CdprError
+from cdpr_pin.model.loader import embedded_names, embedded_robot, load_robot, thesis_robot
+from cdpr_pin.model.robot import Robot
 
 __version__ = "0.1.0"
 
 # Functions and submodules loaded on first use (keeps `import cdpr_pin` light).
 _LAZY_FUNCTIONS = {
     "direct_kinematics": "cdpr_pin.dk",
-    "load_grab_json": "cdpr_pin.grab_json",
+    "load_grab_json": "cdpr_pin.model.grab_json",
 }
 _LAZY_MODULES = (
     "statics",
     "sensitivity",
     "calibration",
     "simulation",
-    "sensors",
-    "logs",
-    "orientation",
     "viewer",
     "experiments",
-    "truth",
+    "dk",
+    "kinematics",
+    "model",
 )
+# Module paths of release 0.1, kept one release as aliases of their new homes.
+_LEGACY_MODULES = {
+    "sensors": "cdpr_pin.experiments.sensors",
+    "logs": "cdpr_pin.experiments.logs",
+    "truth": "cdpr_pin.experiments.truth",
+    "orientation": "cdpr_pin.kinematics.orientation",
+}
 
 
 def __getattr__(name):
@@ -36,6 +42,8 @@ def __getattr__(name):
         return getattr(importlib.import_module(_LAZY_FUNCTIONS[name]), name)
     if name in _LAZY_MODULES:
         return importlib.import_module(f"cdpr_pin.{name}")
+    if name in _LEGACY_MODULES:
+        return importlib.import_module(_LEGACY_MODULES[name])
     raise AttributeError(f"module 'cdpr_pin' has no attribute {name!r}")
 
 

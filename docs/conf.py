@@ -58,7 +58,7 @@ def _write_cli_help() -> None:
     import argparse
 
     sys.path.insert(0, str(ROOT))
-    from cdpr_pin.cli import build_parser
+    from cdpr_pin.app.cli import build_parser
 
     parser = build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))

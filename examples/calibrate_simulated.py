@@ -19,8 +19,8 @@ import numpy as np
 
 import cdpr_pin
 from cdpr_pin.calibration import calibrate
-from cdpr_pin.experiments import load_config, run_experiment
-from cdpr_pin.truth import score_initial_lengths
+from cdpr_pin.experiments.runner import load_config, run_experiment
+from cdpr_pin.experiments.truth import score_initial_lengths
 
 
 def report(name, result, truth):

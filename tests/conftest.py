@@ -29,9 +29,9 @@ def random_poses(robot, rng, count):
     base = robot.home_pose
     poses = np.empty((count, 6))
     poses[:, :3] = base[:3] + rng.uniform([-0.4, -0.3, -0.3], [0.4, 0.3, 0.3], (count, 3))
-    R = cdpr_pin.orientation.get("rpy").matrix(rng.uniform(-0.3, 0.3, (count, 3)))
+    R = cdpr_pin.kinematics.orientation.get("rpy").matrix(rng.uniform(-0.3, 0.3, (count, 3)))
     # tilted away from identity so that tilt-torsion / Euler ZYZ are regular
-    R = R @ cdpr_pin.orientation.get("rpy").matrix(np.array([0.25, 0.2, 0.0]))
+    R = R @ cdpr_pin.kinematics.orientation.get("rpy").matrix(np.array([0.25, 0.2, 0.0]))
     poses[:, 3:] = robot.orientation.from_matrix(R)
     return poses
 

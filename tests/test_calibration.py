@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 import cdpr_pin
+from cdpr_pin.app.cli import main
 from cdpr_pin.calibration import METHODS, build, calibrate, formulation_for, synthetic
 from cdpr_pin.calibration.guess import initial_guess
 from cdpr_pin.calibration.problem import unpack
-from cdpr_pin.cli import main
 from cdpr_pin.exceptions import ConfigurationError, LogFormatError
-from cdpr_pin.logs import MeasurementLog, write_log
+from cdpr_pin.experiments.logs import MeasurementLog, write_log
 
 AMPLITUDE = {"thesis": np.radians(8.0), "offset": np.radians(2.0)}
 
@@ -184,7 +184,7 @@ def test_robust_loss_with_scipy_solver():
 
 
 def test_calibrate_accepts_a_log_path(tmp_path):
-    from cdpr_pin.experiments import load_config, run_experiment
+    from cdpr_pin.experiments.runner import load_config, run_experiment
 
     robot = cdpr_pin.thesis_robot()
     config = load_config("B")

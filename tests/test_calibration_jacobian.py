@@ -84,7 +84,9 @@ def test_velocity_residual_is_backward_difference(robot_and_log):
     G = r[layout.n_samples * res.rows_per_sample :][: res.n_velocity] * res.velocity_sd
     J_l = robot.kinematics_batch(poses)[1].lengths
     seg0 = np.flatnonzero(data.segment_index == 0)
-    dz = cdpr_pin.finite_differences.backward_derivative(poses[seg0], data.dt, form.order)
+    dz = cdpr_pin.calibration.finite_differences.backward_derivative(
+        poses[seg0], data.dt, form.order
+    )
     expected = np.einsum("kic,kc->ki", J_l[seg0[form.order :]], dz)
     np.testing.assert_allclose(G[: expected.size].reshape(expected.shape), expected, atol=1e-9)
 

@@ -7,8 +7,8 @@ import pytest
 
 import cdpr_pin
 from cdpr_pin.calibration import METHODS, calibrate
-from cdpr_pin.experiments import load_config, run_experiment
-from cdpr_pin.sensors import SensorSuite
+from cdpr_pin.experiments.runner import load_config, run_experiment
+from cdpr_pin.experiments.sensors import SensorSuite
 
 EXACT = SensorSuite(swivel_error=0.0, length_error=0.0, inclinometer_sd=0.0)
 

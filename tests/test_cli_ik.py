@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import cdpr_pin
-from cdpr_pin.cli import main
-from cdpr_pin.loader import embedded_paths
+from cdpr_pin.app.cli import main
+from cdpr_pin.model.loader import embedded_paths
 
 
 def run_json(capsys, *argv):

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from cdpr_pin.cli import main
+from cdpr_pin.app.cli import main
 
 
 @pytest.fixture(scope="module")

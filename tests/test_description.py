@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import cdpr_pin
-from cdpr_pin.description import example_robot_data_dir
 from cdpr_pin.exceptions import CdprError, FrameNotFound, RobotDescriptionError
-from cdpr_pin.loader import data_dir, embedded_paths
+from cdpr_pin.model.loader import embedded_paths
+from cdpr_pin.resources import example_robot_data_dir, robots_dir
 
 THESIS_URDF, THESIS_YAML = embedded_paths("thesis")
 
@@ -37,7 +37,7 @@ def write(tmp_path, text, name="p.yaml"):
 
 
 def test_embedded_files_ship_with_the_package():
-    assert (data_dir() / "thesis" / "platform.urdf").is_file()
+    assert (robots_dir() / "thesis" / "platform.urdf").is_file()
     assert set(cdpr_pin.embedded_names()) >= {"thesis", "offset"}
 
 

@@ -6,8 +6,8 @@ from conftest import random_poses
 from test_dk_poses import equilibrium_poses, perturbed
 
 import cdpr_pin
-from cdpr_pin.dk import direct_kinematics
-from cdpr_pin.dk_problem import rotation_angle, rpy_matrix
+from cdpr_pin.dk.problem import rotation_angle, rpy_matrix
+from cdpr_pin.dk.solver import direct_kinematics
 from cdpr_pin.exceptions import ConvergenceError, SingularPoseError
 
 SETS = {
@@ -20,7 +20,7 @@ SETS = {
 def measurements(robot, zeta, sensors):
     """Noise-free lengths/swivel of ``zeta`` and its RPY roll, pitch."""
     ik = robot.inverse_kinematics(zeta)
-    rpy = cdpr_pin.orientation.get("rpy").from_matrix(robot.orientation.matrix(zeta[3:]))
+    rpy = cdpr_pin.kinematics.orientation.get("rpy").from_matrix(robot.orientation.matrix(zeta[3:]))
     out = {"roll_pitch": rpy[:2]}
     if "lengths" in sensors:
         out["lengths"] = ik.lengths
@@ -37,7 +37,7 @@ def pose_errors(robot, zeta_a, zeta_b):
 
 def is_exact_solution(robot, zeta, meas):
     ik = robot.inverse_kinematics(zeta)
-    rpy = cdpr_pin.orientation.get("rpy").from_matrix(robot.orientation.matrix(zeta[3:]))
+    rpy = cdpr_pin.kinematics.orientation.get("rpy").from_matrix(robot.orientation.matrix(zeta[3:]))
     ok = np.allclose(rpy[:2], meas["roll_pitch"], atol=1e-12)
     if "lengths" in meas:
         ok &= np.allclose(ik.lengths, meas["lengths"], atol=1e-10)
@@ -227,7 +227,7 @@ def test_top_level_entry_point(robot_rpy):
 
 
 def test_prepared_solver_equals_direct_kinematics(robot_rpy):
-    from cdpr_pin.dk import DKSolver
+    from cdpr_pin.dk.solver import DKSolver
 
     poses = equilibrium_poses(robot_rpy, 3)
     solver = DKSolver(robot_rpy, sensors=("lengths", "swivel", "roll_pitch"))

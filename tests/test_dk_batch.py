@@ -7,16 +7,16 @@ import pytest
 from test_dk_poses import equilibrium_poses, perturbed
 
 import cdpr_pin
-from cdpr_pin.cli import main
-from cdpr_pin.dk import direct_kinematics
-from cdpr_pin.dk_batch import (
+from cdpr_pin.app.cli import main
+from cdpr_pin.dk.batch import (
     direct_kinematics_batch,
     direct_kinematics_log,
     direct_kinematics_series,
     log_measurements,
 )
+from cdpr_pin.dk.solver import direct_kinematics
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SingularPoseError
-from cdpr_pin.logs import MeasurementLog, write_log
+from cdpr_pin.experiments.logs import MeasurementLog, write_log
 
 
 def trajectory(robot, n_samples=200, dt=0.01):

@@ -8,8 +8,8 @@ from test_dk_poses import equilibrium_poses
 
 import cdpr_pin
 from cdpr_pin import sensitivity
-from cdpr_pin.dk import direct_kinematics
-from cdpr_pin.norms import norm_inf_2
+from cdpr_pin.dk.solver import direct_kinematics
+from cdpr_pin.sensitivity.norms import norm_inf_2
 
 # robot, measured, d theta_max [m or rad], d zeta_f,max [rad]. Thesis robot + lengths: 1 mm and
 # the thesis's 0.2 deg inclinometer bound (first-order bounds ~3 mm / 1 deg). The two

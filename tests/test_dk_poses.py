@@ -27,7 +27,9 @@ def equilibrium_poses(robot, count: int = 40, seed: int = 7) -> np.ndarray:
     rpy = _equilibria(robot.name, count, seed)
     if robot.orientation.name == "rpy":
         return rpy.copy()
-    eps = robot.orientation.from_matrix(cdpr_pin.orientation.get("rpy").matrix(rpy[:, 3:]))
+    eps = robot.orientation.from_matrix(
+        cdpr_pin.kinematics.orientation.get("rpy").matrix(rpy[:, 3:])
+    )
     return np.hstack([rpy[:, :3], eps])
 
 

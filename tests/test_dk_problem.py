@@ -5,7 +5,7 @@ import pytest
 from conftest import random_poses
 
 import cdpr_pin
-from cdpr_pin.dk_problem import (
+from cdpr_pin.dk.problem import (
     DEFAULT_STD,
     DKProblem,
     LeanKinematics,
@@ -41,7 +41,7 @@ def test_lean_jacobians_match_finite_differences(robot_rpy, rng):
 
 
 def test_rpy_matrix_and_rotation_angle():
-    rpy = cdpr_pin.orientation.get("rpy")
+    rpy = cdpr_pin.kinematics.orientation.get("rpy")
     eps = np.array([0.3, -0.2, 2.5])
     np.testing.assert_allclose(rpy_matrix(eps), rpy.matrix(eps), atol=1e-15)
     R = rpy_matrix(eps)

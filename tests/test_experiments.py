@@ -10,8 +10,8 @@ import pytest
 import cdpr_pin
 from cdpr_pin import experiments, statics
 from cdpr_pin.exceptions import ConfigurationError, LogFormatError
-from cdpr_pin.logs import read_log, write_log
-from cdpr_pin.truth import read_truth, write_truth
+from cdpr_pin.experiments.logs import read_log, write_log
+from cdpr_pin.experiments.truth import read_truth, write_truth
 
 SAMPLES = {"P0": (1, 500), "A": (3, 600), "B": (3, 600), "C": (6, 1200), "D": (11, 2200)}
 
@@ -128,7 +128,7 @@ def test_bad_configs(robot, tmp_path):
 
 def test_cli_simulate(tmp_path):
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "cdpr_pin.cli", "simulate", "P0", "--out", str(out)]
+    cmd = [sys.executable, "-m", "cdpr_pin.app.cli", "simulate", "P0", "--out", str(out)]
     result = subprocess.run([*cmd, "--seed", "3", "--json"], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     payload = json.loads(result.stdout)
@@ -142,7 +142,7 @@ def test_cli_simulate(tmp_path):
 
 
 def test_cli_reports_a_centre_outside_the_workspace(tmp_path):
-    cmd = [sys.executable, "-m", "cdpr_pin.cli", "simulate", "P0", "--out", str(tmp_path)]
+    cmd = [sys.executable, "-m", "cdpr_pin.app.cli", "simulate", "P0", "--out", str(tmp_path)]
     result = subprocess.run([*cmd, "--robot", "offset"], capture_output=True, text=True)
     assert result.returncode == 2
     assert "not in the static workspace" in result.stderr
@@ -150,7 +150,7 @@ def test_cli_reports_a_centre_outside_the_workspace(tmp_path):
 
 
 def test_scoring(run_a):
-    from cdpr_pin.truth import score_initial_lengths, score_poses
+    from cdpr_pin.experiments.truth import score_initial_lengths, score_poses
 
     _, truth = run_a
     est = truth.initial_lengths * 1.01

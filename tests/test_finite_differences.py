@@ -1,4 +1,4 @@
-"""Tests of cdpr_pin.finite_differences (thesis Appendix A, Eq. A.9)."""
+"""Tests of cdpr_pin.calibration.finite_differences (thesis Appendix A, Eq. A.9)."""
 
 from __future__ import annotations
 
@@ -10,14 +10,14 @@ import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cdpr_pin.exceptions import ConfigurationError
-from cdpr_pin.finite_differences import (
+from cdpr_pin.calibration.finite_differences import (
     backward_coefficients,
     backward_coefficients_exact,
     backward_derivative,
     backward_difference_matrix,
     vandermonde_coefficients,
 )
+from cdpr_pin.exceptions import ConfigurationError
 
 KNOWN = {
     1: [1, -1],

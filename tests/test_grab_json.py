@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 import cdpr_pin
-from cdpr_pin import grab_json, statics
+from cdpr_pin import statics
 from cdpr_pin.exceptions import RobotDescriptionError
-from cdpr_pin.orientation import get
+from cdpr_pin.kinematics.orientation import get
+from cdpr_pin.model import grab_json
 
 DATA = Path(__file__).parent / "data"
 CASES = {  # JSON file -> (embedded robot, orientation named in the JSON)

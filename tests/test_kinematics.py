@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 from conftest import random_poses
 
-from cdpr_pin import cables, closed_forms, orientation
+from cdpr_pin.kinematics import cables, closed_forms, orientation
 
 FIELDS = ("lengths", "swivel", "tangency")
 

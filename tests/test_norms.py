@@ -1,4 +1,4 @@
-"""Tests of cdpr_pin.norms.norm_inf_2 (thesis Ch. 4, Eqs. 4.38-4.45)."""
+"""Tests of cdpr_pin.sensitivity.norms.norm_inf_2 (thesis Ch. 4, Eqs. 4.38-4.45)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from cdpr_pin.exceptions import ConfigurationError
-from cdpr_pin.norms import MAX_COLUMNS, norm_inf_2, sign_vertices
+from cdpr_pin.sensitivity.norms import MAX_COLUMNS, norm_inf_2, sign_vertices
 
 
 def brute_force(M):

@@ -1,4 +1,4 @@
-"""Tests of cdpr_pin.orientation: R, H (thesis Eq. 2.26), dH (Eq. 2.55), H_dot (Eq. 2.54)."""
+"""Tests of cdpr_pin.kinematics.orientation: R, H (Eq. 2.26), dH (Eq. 2.55), H_dot (Eq. 2.54)."""
 
 import numpy as np
 import pinocchio as pin
@@ -6,8 +6,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cdpr_pin import orientation as ori
 from cdpr_pin.exceptions import CdprError, ParametrizationError
+from cdpr_pin.kinematics import orientation as ori
 
 NAMES = ori.names()
 Rx, Ry, Rz = ori.elementary_x, ori.elementary_y, ori.elementary_z

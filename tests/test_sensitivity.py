@@ -17,7 +17,7 @@ from conftest import random_poses
 import cdpr_pin
 from cdpr_pin import sensitivity
 from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
-from cdpr_pin.orientation import get as get_parametrization
+from cdpr_pin.kinematics.orientation import get as get_parametrization
 
 RPY = get_parametrization("rpy")
 CONTROLLED = [0, 1, 2, 5]
@@ -236,7 +236,7 @@ def test_bad_pose_is_rejected():
 
 
 def test_norm_is_reexported():
-    from cdpr_pin.norms import norm_inf_2
+    from cdpr_pin.sensitivity.norms import norm_inf_2
 
     assert sensitivity.norm_inf_2 is norm_inf_2
 

@@ -10,8 +10,8 @@ import pytest
 
 import cdpr_pin
 from cdpr_pin import sensitivity
-from cdpr_pin.cli import main
-from cdpr_pin.commands.sensitivity import parse_grid
+from cdpr_pin.app.cli import main
+from cdpr_pin.app.commands.sensitivity import parse_grid
 from cdpr_pin.exceptions import ConfigurationError
 
 

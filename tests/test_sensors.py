@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import cdpr_pin
-from cdpr_pin import sensors
 from cdpr_pin.exceptions import ConfigurationError
-from cdpr_pin.orientation import get
+from cdpr_pin.experiments import sensors
+from cdpr_pin.kinematics.orientation import get
 
 DEG = np.pi / 180
 

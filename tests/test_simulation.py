@@ -65,7 +65,7 @@ def test_drift_matches_second_derivatives(robot_rpy, rng):
     zeta_dot, zeta_ddot = rng.normal(size=6), rng.normal(size=6)
     v, v_dot = robot_rpy.twist(zeta, zeta_dot, zeta_ddot)
     R = robot_rpy.orientation.matrix(zeta[3:])
-    from cdpr_pin.platform import Platform
+    from cdpr_pin.model.platform import Platform
 
     v_b, a_b = Platform.body_velocity(R, v), Platform.body_acceleration(R, v, v_dot)
     dyn = LockedCableDynamics(robot_rpy, robot_rpy.inverse_kinematics(zeta).lengths)

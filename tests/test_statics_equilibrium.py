@@ -192,7 +192,7 @@ def test_bad_lengths_raise(robot):
 def test_cable_wrench_derivative_agrees_with_xi_prime_eq_2_81(robot, rng):
     """d xi_l / dx (from the statics module) gives the same quadratic form as xi'_l of
     Eq. (2.81) (with its erratum), since l_ddot = v^T xi'_l v + xi_l . v_dot."""
-    from cdpr_pin import closed_forms
+    from cdpr_pin.kinematics import closed_forms
 
     zeta = robot.home_pose + rng.uniform(-0.2, 0.2, 6)
     terms = wrench.pose_terms(robot, zeta)

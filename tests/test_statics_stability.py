@@ -168,7 +168,7 @@ def test_frequencies_scale_with_sqrt_of_gravity(tmp_path):
     """Same geometry, gravity x4: same equilibrium, tensions x4, frequencies x2."""
     import shutil
 
-    urdf, yaml_path = cdpr_pin.loader.embedded_paths("thesis")
+    urdf, yaml_path = cdpr_pin.model.loader.embedded_paths("thesis")
     shutil.copy(urdf, tmp_path / urdf.name)
     text = yaml_path.read_text()
     text = text.replace("gravity: [0.0, 0.0, -9.81]", "gravity: [0.0, 0.0, -39.24]")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import cdpr_pin
-from cdpr_pin.cli import main
+from cdpr_pin.app.cli import main
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.statics import (
     DEFAULT_TENSION_LIMITS,

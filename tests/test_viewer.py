@@ -15,9 +15,9 @@ import pytest
 
 import cdpr_pin
 from cdpr_pin import viewer
-from cdpr_pin.description import load_yaml
 from cdpr_pin.exceptions import ConfigurationError
-from cdpr_pin.loader import embedded_paths
+from cdpr_pin.model.description import load_yaml
+from cdpr_pin.model.loader import embedded_paths
 from cdpr_pin.viewer import scene, visuals
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")

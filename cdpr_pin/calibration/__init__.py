@@ -2,7 +2,7 @@
 
 ``calibrate(robot, log, method=None)`` estimates the initial cable lengths l^0 (and the
 swivel offsets sigma^0 with incremental encoders) and the pose of every sample from a
-:class:`~cdpr_pin.logs.MeasurementLog` of free swings. Methods:
+:class:`~cdpr_pin.experiments.logs.MeasurementLog` of free swings. Methods:
 
 * thesis, as published: ``"incremental_swivel"`` (Sec. 3.1), ``"absolute_swivel"``
   (Sec. 3.2), ``"swivel_inclinometer"`` (Sec. 3.3), solved by SciPy TRF;
@@ -19,14 +19,14 @@ from os import PathLike
 
 import numpy as np
 
-from ..exceptions import CdprError, ConfigurationError
-from ..logs import read_log
-from . import improved, thesis
-from .guess import initial_guess, solve_controlled
-from .problem import Formulation, NoiseModel, check_log, make_layout, unpack
-from .residuals import Residuals
-from .result import CalibrationResult
-from .solvers import global_diagnostics, solve_schur, solve_trf
+from cdpr_pin.calibration import improved, thesis
+from cdpr_pin.calibration.guess import initial_guess, solve_controlled
+from cdpr_pin.calibration.problem import Formulation, NoiseModel, check_log, make_layout, unpack
+from cdpr_pin.calibration.residuals import Residuals
+from cdpr_pin.calibration.result import CalibrationResult
+from cdpr_pin.calibration.solvers import global_diagnostics, solve_schur, solve_trf
+from cdpr_pin.exceptions import CdprError, ConfigurationError
+from cdpr_pin.experiments.logs import read_log
 
 METHODS = thesis.THESIS_METHODS + improved.IMPROVED_METHODS
 STAGES = (1e-4,)  # [m] intermediate length-model tolerances (homotopy)
@@ -74,7 +74,7 @@ def calibrate(
     Parameters
     ----------
     robot : cdpr_pin.Robot
-    log : cdpr_pin.logs.MeasurementLog, or the path of a CSV log
+    log : cdpr_pin.experiments.logs.MeasurementLog, or the path of a CSV log
     method : one of :data:`METHODS`, or None for the best one for the log's columns.
     initial_lengths : (n,) guess of l^0 [m]; default: lengths at the robot's home pose.
     noise : :class:`NoiseModel` of the sensors (residual weights); default: thesis values.

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import ConvergenceError
-from .problem import Data, Layout, pack
+from cdpr_pin.calibration.problem import Data, Layout, pack
+from cdpr_pin.exceptions import ConvergenceError
 
 
 def solve_controlled(

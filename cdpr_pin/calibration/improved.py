@@ -20,7 +20,7 @@ Differences from the thesis (Ch. 3), each motivated by what carries information:
 
 from __future__ import annotations
 
-from .problem import Formulation, NoiseModel
+from cdpr_pin.calibration.problem import Formulation, NoiseModel
 
 IMPROVED_METHODS = ("ml_incremental", "ml_absolute", "ml_inclinometer")
 

@@ -19,8 +19,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..exceptions import ConfigurationError, LogFormatError
-from ..finite_differences import backward_coefficients
+from cdpr_pin.calibration.finite_differences import backward_coefficients
+from cdpr_pin.exceptions import ConfigurationError, LogFormatError
 
 SQRT3 = np.sqrt(3.0)
 

@@ -22,8 +22,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from ..closed_forms import xi_prime
-from .problem import Data, Formulation, Layout, unpack
+from cdpr_pin.calibration.problem import Data, Formulation, Layout, unpack
+from cdpr_pin.kinematics.closed_forms import xi_prime
 
 
 def length_hessians(robot, poses, ik, jac) -> np.ndarray:
@@ -164,7 +164,7 @@ class Residuals:
 
 
 def _take(ik, k):
-    from ..robot import InverseKinematics
+    from cdpr_pin.model.robot import InverseKinematics
 
     g = ik.geometry
     geo = type(g)(*(getattr(g, f)[k] for f in g.__dataclass_fields__))

@@ -18,7 +18,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.optimize import least_squares
 
-from ..exceptions import ConvergenceError
+from cdpr_pin.exceptions import ConvergenceError
 
 
 def _split_normal(J, n_pose, damping=0.0):

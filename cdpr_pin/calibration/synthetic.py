@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..logs import MeasurementLog
-from .guess import solve_controlled
-from .problem import NoiseModel
+from cdpr_pin.calibration.guess import solve_controlled
+from cdpr_pin.calibration.problem import NoiseModel
+from cdpr_pin.experiments.logs import MeasurementLog
 
 # Swing centres (offsets from the home pose [m]) of the thesis's Figs. 3.1-3.9.
 CONFIG_CENTRES = {

@@ -19,7 +19,7 @@ which the thesis uses but does not write.
 
 from __future__ import annotations
 
-from .problem import Formulation, NoiseModel
+from cdpr_pin.calibration.problem import Formulation, NoiseModel
 
 THESIS_METHODS = ("incremental_swivel", "absolute_swivel", "swivel_inclinometer")
 

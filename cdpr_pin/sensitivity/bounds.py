@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import ConfigurationError
-from ..norms import norm_inf_2
-from .kinematic_indices import SensitivityIndices, indices
+from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.sensitivity.kinematic_indices import SensitivityIndices, indices
+from cdpr_pin.sensitivity.norms import norm_inf_2
 
 COMBINED = ("thesis", "exact")
 

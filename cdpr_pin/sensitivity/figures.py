@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import ConfigurationError
-from .maps import SensitivityMap
-from .units import MM, label, to_report
+from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.sensitivity.maps import SensitivityMap
+from cdpr_pin.sensitivity.units import MM, label, to_report
 
 THESIS_LENGTH_BOUNDS = (0.020, 0.015, 0.010)  # d l_max of Figs. 4.3, 4.4, 4.5 [m]
 THESIS_TILT_BOUND = np.radians(0.2)  # d zeta_f,max [rad]

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..norms import norm_inf_2
-from .linearization import Linearization, linearization, linearization_batch
+from cdpr_pin.sensitivity.linearization import Linearization, linearization, linearization_batch
+from cdpr_pin.sensitivity.norms import norm_inf_2
 
 #: SI unit of each index, by measured variable.
 _TILT_UNITS = {"position_tilt": "m/rad", "yaw_tilt": "rad/rad"}

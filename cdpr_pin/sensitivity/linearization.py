@@ -21,9 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import ConfigurationError, SingularPoseError
-from ..orientation import get as get_parametrization
-from ..robot import as_pose
+from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
+from cdpr_pin.kinematics.orientation import get as get_parametrization
+from cdpr_pin.model.robot import as_pose
 
 MEASURED = ("lengths", "swivel")
 #: Indices into the RPY pose of the unknowns [x, y, z, yaw] and of the measured [roll, pitch].

@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import ConfigurationError
-from ..robot import as_pose
-from .bounds import accuracy
-from .kinematic_indices import INDEX_NAMES, UNITS, from_linearization
-from .linearization import check_measured, linearization_batch
+from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.model.robot import as_pose
+from cdpr_pin.sensitivity.bounds import accuracy
+from cdpr_pin.sensitivity.kinematic_indices import INDEX_NAMES, UNITS, from_linearization
+from cdpr_pin.sensitivity.linearization import check_measured, linearization_batch
 
 #: Poses per vectorized chunk (bounds the memory of the (chunk, 3, 2^3) norm products).
 CHUNK = 4096

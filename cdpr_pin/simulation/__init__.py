@@ -6,10 +6,10 @@
 - :mod:`.frequencies`: dominant frequencies of the simulated swing.
 """
 
-from .dynamics import LockedCableDynamics
-from .excitation import InitialState, initial_state
-from .frequencies import dominant_frequencies
-from .integrator import Trajectory, simulate
+from cdpr_pin.simulation.dynamics import LockedCableDynamics
+from cdpr_pin.simulation.excitation import InitialState, initial_state
+from cdpr_pin.simulation.frequencies import dominant_frequencies
+from cdpr_pin.simulation.integrator import Trajectory, simulate
 
 
 def swing(robot, zeta_center, duration, free_velocity=None, free_offset=None, **options):

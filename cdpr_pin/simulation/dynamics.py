@@ -9,7 +9,7 @@ lengths are constant, ``l_i(q) = L_i``, and the equations of motion are the KKT 
     M \\dot v_b + h(q, v_b) = f - J^T \\tau, \\qquad J \\dot v_b = -\\gamma,
 
 with ``M`` (``crba``) and ``h`` (``nonLinearEffects``) from Pinocchio (via
-:class:`~cdpr_pin.platform.Platform`), ``J`` (n, 6) the length Jacobian w.r.t. the body twist
+:class:`~cdpr_pin.model.platform.Platform`), ``J`` (n, 6) the length Jacobian w.r.t. the body twist
 and ``gamma = J_dot v_b`` the drift. The cable force on the platform is ``-tau_i t_i``
 (NOTES.md), whose generalized force is ``-J^T tau``: the multipliers are the tensions.
 
@@ -22,7 +22,7 @@ sigma_dot^2 + |rho| psi_dot^2``, ``a_dot_P = v + omega x a'_P`` (the terms of Eq
 without ``v_dot``; the thesis writes them as ``v^T xi'_l v``, Eq. 2.81, which needs the
 erratum on ``A_t``, NOTES.md).
 
-Pinocchio: ``M`` and ``h`` come from :class:`~cdpr_pin.platform.Platform`; only the
+Pinocchio: ``M`` and ``h`` come from :class:`~cdpr_pin.model.platform.Platform`; only the
 stateless Lie-group helpers ``pinocchio.XYZQUATToSE3`` / ``pinocchio.integrate`` are called
 here.
 
@@ -38,8 +38,8 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
-from ..exceptions import ConfigurationError, SingularPoseError
-from ..orientation import skew
+from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
+from cdpr_pin.kinematics.orientation import skew
 
 
 def quaternion_matrix(q) -> np.ndarray:
@@ -72,7 +72,7 @@ class LockedCableDynamics:
 
     Parameters
     ----------
-    robot : the :class:`~cdpr_pin.robot.Robot`.
+    robot : the :class:`~cdpr_pin.model.robot.Robot`.
     locked_lengths : (n,) cable lengths held by the locked winches [m].
     damping : viscous damping on the body twist, scalar or (6,) [N s/m, N m s/rad]
         (generalized force ``-damping * v_b``); 0 conserves energy.

@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import ConfigurationError, ConvergenceError
-from ..platform import Platform
-from .dynamics import LockedCableDynamics
+from cdpr_pin.exceptions import ConfigurationError, ConvergenceError
+from cdpr_pin.model.platform import Platform
+from cdpr_pin.simulation.dynamics import LockedCableDynamics
 
 
 @dataclass(frozen=True)

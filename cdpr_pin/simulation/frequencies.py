@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..exceptions import ConfigurationError, ConvergenceError
+from cdpr_pin.exceptions import ConfigurationError, ConvergenceError
 
 
 def _fft_peaks(t, signals, count, pad=16):

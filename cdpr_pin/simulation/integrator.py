@@ -15,8 +15,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigurationError, ConvergenceError, SlackCableError
-from .dynamics import LockedCableDynamics, quaternion_matrix
+from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SlackCableError
+from cdpr_pin.simulation.dynamics import LockedCableDynamics, quaternion_matrix
 
 
 def _ad(x, y):

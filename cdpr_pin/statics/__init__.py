@@ -1,12 +1,12 @@
 """Statics of under-actuated cable robots: geometrico-static problems, stability, natural
 frequencies and the static workspace (see docs/statics.md)."""
 
-from .direct import direct_geometrico_static
-from .equilibrium import DEFAULT_TENSION_LIMITS, Equilibrium, resolve_tension_limits
-from .inverse import inverse_geometrico_static
-from .stability import is_stable, reduced_stiffness
-from .vibrations import natural_frequencies, normal_modes, reduced_mass_matrix
-from .workspace import (
+from cdpr_pin.statics.direct import direct_geometrico_static
+from cdpr_pin.statics.equilibrium import DEFAULT_TENSION_LIMITS, Equilibrium, resolve_tension_limits
+from cdpr_pin.statics.inverse import inverse_geometrico_static
+from cdpr_pin.statics.stability import is_stable, reduced_stiffness
+from cdpr_pin.statics.vibrations import natural_frequencies, normal_modes, reduced_mass_matrix
+from cdpr_pin.statics.workspace import (
     Workspace,
     default_box,
     random_equilibria,

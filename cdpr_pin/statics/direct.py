@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import ConfigurationError
-from ..robot import as_pose
-from . import equilibrium, newton, wrench
-from .equilibrium import Equilibrium
+from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.model.robot import as_pose
+from cdpr_pin.statics import equilibrium, newton, wrench
+from cdpr_pin.statics.equilibrium import Equilibrium
 
 
 def _length_scale(robot) -> float:

@@ -16,8 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..exceptions import ConfigurationError, ConvergenceError, SlackCableError
-from . import newton, stability, wrench
+from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SlackCableError
+from cdpr_pin.statics import newton, stability, wrench
 
 DEFAULT_TENSION_LIMITS = (1.0, np.inf)  # [N]
 PACKAGE_DEFAULT_LIMITS = (0.0, np.inf)  # what Robot uses when the YAML sets none

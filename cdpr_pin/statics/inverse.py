@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import ConfigurationError
-from . import equilibrium, newton, wrench
-from .equilibrium import Equilibrium
+from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.statics import equilibrium, newton, wrench
+from cdpr_pin.statics.equilibrium import Equilibrium
 
 
 def validate_controlled(robot, controlled) -> np.ndarray:

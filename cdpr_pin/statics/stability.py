@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import SingularPoseError
-from . import wrench
+from cdpr_pin.exceptions import SingularPoseError
+from cdpr_pin.statics import wrench
 
 #: J_c with a larger condition number has no usable free/controlled split.
 SINGULAR_COND = 1e10
@@ -65,7 +65,7 @@ def _tensions_at(robot, terms, tensions):
         return wrench.least_squares_tensions(terms)[0]
     tau = np.asarray(tensions, dtype=float).reshape(1, -1)
     if tau.shape[1] != robot.n_cables:
-        from ..exceptions import ConfigurationError
+        from cdpr_pin.exceptions import ConfigurationError
 
         raise ConfigurationError(f"tensions: expected {robot.n_cables} values, got {tau.shape}")
     return tau

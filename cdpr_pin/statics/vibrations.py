@@ -16,9 +16,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-from ..exceptions import NotAnEquilibriumError, SlackCableError, UnstableEquilibriumError
-from ..robot import as_pose
-from . import stability, wrench
+from cdpr_pin.exceptions import NotAnEquilibriumError, SlackCableError, UnstableEquilibriumError
+from cdpr_pin.model.robot import as_pose
+from cdpr_pin.statics import stability, wrench
 
 
 def reduced_mass_matrix(robot, zeta, nullspace) -> np.ndarray:
@@ -58,7 +58,7 @@ def normal_modes(robot, zeta, tolerance: float = 1e-6):
     tau = _equilibrium_tensions(robot, terms, tolerance)
     K, N, regular = stability.reduced_stiffness_batch(robot, terms, tau)
     if not regular[0]:
-        from ..exceptions import SingularPoseError
+        from cdpr_pin.exceptions import SingularPoseError
 
         raise SingularPoseError("J_c is singular: no free/controlled split at this pose")
     M = reduced_mass_matrix(robot, terms.zeta[0], N[0])

@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import ConfigurationError, SingularPoseError
-from . import equilibrium, inverse
+from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
+from cdpr_pin.statics import equilibrium, inverse
 
 
 @dataclass(frozen=True)
@@ -177,7 +177,7 @@ def static_workspace(
     tension_limits : (tau_min, tau_max) [N]; default see
         :func:`~cdpr_pin.statics.resolve_tension_limits`.
     progress : callable ``progress(done, total, label)`` (e.g.
-        :func:`cdpr_pin.commands.progress`), called after each chunk.
+        :func:`cdpr_pin.app.commands.progress`), called after each chunk.
     chunk : points per batched Newton solve (bounds memory).
     retries : continuation waves: points that did not converge are re-solved from the
         solution of a converged grid neighbour (within 1.5 grid steps), wave after wave.

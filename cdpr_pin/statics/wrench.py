@@ -31,8 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import cables
-from ..robot import as_pose
+from cdpr_pin.kinematics import cables
+from cdpr_pin.model.robot import as_pose
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """Meshcat view of a cable robot and of workspace maps (headless server, HTML export)."""
 
-from .colors import ColorScale
-from .session import Viewer, export_html, show
+from cdpr_pin.viewer.colors import ColorScale
+from cdpr_pin.viewer.session import Viewer, export_html, show
 
 __all__ = ["ColorScale", "Viewer", "export_html", "show"]

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..exceptions import ConfigurationError
+from cdpr_pin.exceptions import ConfigurationError
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,9 @@ import logging
 
 import numpy as np
 
-from ..exceptions import ConfigurationError
-from ..robot import as_pose
-from .colors import ColorScale
+from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.model.robot import as_pose
+from cdpr_pin.viewer.colors import ColorScale
 
 log = logging.getLogger(__name__)
 
@@ -58,7 +58,7 @@ def _hex(rgba) -> int:
 
 def _draw_visuals(body, robot) -> bool:
     """The URDF visuals under ``body`` (platform frame); False (logged) when unavailable."""
-    from .visuals import VisualsUnavailable, platform_visuals
+    from cdpr_pin.viewer.visuals import VisualsUnavailable, platform_visuals
 
     g = _g()
     try:

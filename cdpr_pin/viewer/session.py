@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import ConfigurationError
-from . import scene
-from .colors import ColorScale
+from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.viewer import scene
+from cdpr_pin.viewer.colors import ColorScale
 
 
 def _import_meshcat():

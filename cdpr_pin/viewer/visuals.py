@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import CdprError
+from cdpr_pin.exceptions import CdprError
 
 
 class VisualsUnavailable(CdprError):
@@ -43,7 +43,7 @@ def resolve_uri(filename: str, urdf_dir: Path) -> Path:
     if filename.startswith("package://"):
         package, _, rest = filename[len("package://") :].partition("/")
         try:
-            from ..description import example_robot_data_dir
+            from cdpr_pin.resources import example_robot_data_dir
 
             share = example_robot_data_dir().parent.parent
             candidates += [share / package / rest]

@@ -1,0 +1,1 @@
+"""The application layer: the ``cdpr`` command line, its subcommands and the demo."""

@@ -1,0 +1,102 @@
+"""``cdpr demo``: the whole pipeline on an embedded robot, with a human summary."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+from cdpr_pin.app.commands import add_robot_arguments, print_json, robot_from_args
+
+NAME = "demo"
+HELP = (
+    "end-to-end demo: workspace, simulated experiment, self-calibration, direct "
+    "kinematics, sensitivity maps"
+)
+
+
+def add_arguments(parser) -> None:
+    add_robot_arguments(parser)
+    parser.add_argument("--out", default="cdpr_demo", help="output folder (default: cdpr_demo)")
+    parser.add_argument("--config", default="C", help="experiment: P0, A, B, C, D or a YAML")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+
+
+def run(args) -> int:
+    from cdpr_pin.app.demo import run_demo
+
+    robot = robot_from_args(args)
+    t0 = time.perf_counter()
+    say = (
+        None
+        if args.json
+        else (
+            lambda msg: print(
+                f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True
+            )
+        )
+    )
+    results = run_demo(robot, args.config, args.seed, args.out, log_step=say)
+    results["elapsed"] = time.perf_counter() - t0
+    if args.json:
+        print_json(results)
+    else:
+        _summary(results, args.out)
+    failed = results["direct_kinematics"]["failed"]
+    return 0 if results["calibration"]["converged"] and failed == 0 else 1
+
+
+def _summary(r: dict, out) -> None:
+    ws, cal, dk, sens = r["workspace"], r["calibration"], r["direct_kinematics"], r["sensitivity"]
+    print(f"cdpr demo: robot {r['robot']!r}, experiment {r['config']}, seed {r['seed']}")
+    print(
+        f"static workspace: {ws['feasible']} of {ws['points']} grid points feasible, "
+        f"tensions {ws['tension_range'][0]:.2f}-{ws['tension_range'][1]:.2f} N"
+    )
+    exp = r["experiment"]
+    print(
+        f"experiment: {exp['segments']} swings, {exp['samples']} samples at "
+        f"{1 / exp['sample_period']:.0f} Hz"
+    )
+    print(f"self-calibration ({cal['method']}, converged={cal['converged']}):")
+    print(
+        f"{'cable':>7} {'true l0 [mm]':>13} {'estimate [mm]':>14} {'error [mm]':>11} "
+        f"{'2 sd [mm]':>10}"
+    )
+    for i, (lt, le, e, s) in enumerate(
+        zip(
+            cal["true_initial_lengths"],
+            cal["initial_lengths"],
+            cal["error"],
+            cal["initial_lengths_std"],
+        )
+    ):
+        print(f"{i + 1:>7} {lt * 1e3:13.2f} {le * 1e3:14.2f} {e * 1e3:11.2f} {2 * s * 1e3:10.2f}")
+    print(
+        f"  largest |error| {cal['max_abs_error'] * 1e3:.2f} mm "
+        f"({cal['max_abs_percent']:.3f} %); thesis best: about 10 mm (0.5 %)"
+    )
+    if dk["max_position_error"] is not None:
+        mm = {k: dk[k] * 1e3 for k in ("median_position_error", "max_position_error")}
+        deg = {k: np.degrees(dk[k]) for k in ("median_angle_error", "max_angle_error")}
+        print(
+            f"direct kinematics (calibrated lengths + roll/pitch): {dk['samples']} samples, "
+            f"{dk['failed']} failed; position error median {mm['median_position_error']:.2f} "
+            f"mm, max {mm['max_position_error']:.2f} mm; rotation error median "
+            f"{deg['median_angle_error']:.3f} deg, max {deg['max_angle_error']:.3f} deg"
+        )
+    print(f"sensitivity over {sens['points']} feasible poses (ours vs thesis):")
+    for name, v in sens["ranges"].items():
+        print(
+            f"  {name:>14}: {v['ours'][0]:.2f}-{v['ours'][1]:.2f} {v['unit']} "
+            f"(thesis {v['thesis'][0]:.2f}-{v['thesis'][1]:.2f})"
+        )
+    acc = sens["centre_accuracy"]
+    print(
+        f"  centre accuracy for dl_max = {acc['dl_max'] * 1e3:g} mm, "
+        f"{np.degrees(acc['tilt_max']):g} deg: {acc['position'] * 1e3:.1f} mm, "
+        f"{np.degrees(acc['yaw']):.1f} deg (thesis about 20 mm / 8 deg)"
+    )
+    print(f"wrote {out}/: " + ", ".join(r.get("files", {}).values()))
+    print(f"total time {r['elapsed']:.1f} s")

@@ -1,0 +1,83 @@
+"""``cdpr simulate``: run a free-motion experiment, write the measurement log and ground truth."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from cdpr_pin.app.commands import add_robot_arguments, print_json, robot_from_args
+from cdpr_pin.reporting import progress
+
+NAME = "simulate"
+HELP = "simulate a free-motion experiment (P0, A-D or a YAML): writes log.csv and truth.json"
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("config", help="shipped configuration (P0, A, B, C, D) or a YAML path")
+    parser.add_argument("--out", required=True, help="output folder (created if needed)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    parser.add_argument(
+        "--encoders",
+        choices=("absolute", "incremental"),
+        default=None,
+        help="swivel encoder type (default: the configuration's)",
+    )
+    add_robot_arguments(parser)
+
+
+def run(args) -> int:
+    from cdpr_pin.experiments.logs import write_log
+    from cdpr_pin.experiments.runner import load_config, run_experiment, summarize
+    from cdpr_pin.experiments.truth import write_truth
+
+    robot = robot_from_args(args)
+    config = load_config(args.config)
+    log, truth = run_experiment(
+        robot,
+        config,
+        seed=args.seed,
+        encoders=args.encoders,
+        progress=lambda k, total: progress(k, total, f"simulating {config.name}: swing"),
+    )
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_log(out / "log.csv", log)
+    write_truth(out / "truth.json", truth)
+    summary = summarize(robot, log, truth)
+    summary.update(
+        config=config.name,
+        robot=robot.name,
+        seed=args.seed,
+        log=str(out / "log.csv"),
+        truth=str(out / "truth.json"),
+    )
+    if args.json:
+        print_json(summary)
+    else:
+        _print_human(robot, config, log, summary)
+    return 0
+
+
+def _print_human(robot, config, log, summary) -> None:
+    names = [robot.coordinate_names[i] for i in robot.controlled]
+    print(f"experiment {config.name!r} on robot {robot.name!r} (seed {summary['seed']})")
+    print(f"  {config.description}")
+    print(f"  {log.n_samples} samples at {config.sampling_rate:g} Hz, {config.n_segments} swings")
+    print(f"  sensors: {config.sensors.describe()}")
+    free = ", ".join(robot.coordinate_names[i] for i in robot.free)
+    print(
+        f"{'seg':>3} {'samples':>7}  centre ({', '.join(names)}) [mm, deg]"
+        f"{'':>8}f [Hz]{'':>8}tension [N]  swing {free} [deg]"
+    )
+    for seg in summary["segments"]:
+        c = seg["centre"][list(robot.controlled)]
+        shown = [f"{v * 1e3:7.1f}" if i < 3 else f"{np.degrees(v):6.2f}"
+                 for i, v in zip(robot.controlled, c)]  # fmt: skip
+        freqs = " ".join(f"{f:6.3f}" for f in seg["frequencies"])
+        amp = " ".join(f"{np.degrees(a):5.2f}" for a in seg["free_amplitude"])
+        print(
+            f"{seg['segment']:>3} {seg['samples']:>7}  {' '.join(shown)}  {freqs}"
+            f"  {seg['tension_min']:6.2f}-{seg['tension_max']:6.2f}  {amp}"
+        )
+    print(f"wrote {summary['log']} and {summary['truth']}")

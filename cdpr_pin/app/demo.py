@@ -1,0 +1,206 @@
+"""The end-to-end demonstration: workspace -> experiment -> calibration -> DK -> accuracy.
+
+:func:`run_demo` runs the whole pipeline of the package on one robot (default: the
+embedded thesis robot) with no other input:
+
+1. static workspace over the default grid (``cdpr_pin.statics``);
+2. a simulated free-motion experiment (thesis Config C by default) under the thesis noise
+   model (``cdpr_pin.experiments``);
+3. self-calibration of the initial cable lengths (``cdpr_pin.calibration``, the most
+   accurate formulation for the log's columns);
+4. direct kinematics of every sample with the calibrated lengths and the measured roll and
+   pitch (``cdpr_pin.dk.batch``), scored against the ground truth;
+5. sensitivity indices and accuracy bounds over the workspace (``cdpr_pin.sensitivity``),
+   next to the thesis's published ranges.
+
+Each step's results go into a JSON-able dict; :mod:`cdpr_pin.app.demo_figures` draws them.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cdpr_pin import calibration, experiments, sensitivity, statics
+from cdpr_pin.dk.batch import direct_kinematics_log
+from cdpr_pin.experiments.logs import write_log
+from cdpr_pin.experiments.truth import score_initial_lengths, score_poses, write_truth
+
+#: Chapter 4 ranges published in the thesis (report units), for the summary.
+THESIS_RANGES = {
+    "position": (1.78, 6.19, "mm/mm"),
+    "yaw": (0.77, 1.51, "deg/mm"),
+    "position_tilt": (0.64, 3.89, "mm/deg"),
+    "yaw_tilt": (0.01, 1.81, "deg/deg"),
+}
+REPORT_SCALE = {
+    "position": 1.0,
+    "yaw": np.degrees(1e-3),
+    "position_tilt": np.radians(1e3),
+    "yaw_tilt": 1.0,
+}  # SI -> mm/mm, deg/mm, mm/deg, deg/deg
+DL_MAX = 0.010  # [m] length error bound of the accuracy map (thesis Fig. 4.5)
+TILT_MAX = np.radians(0.2)  # [rad] roll/pitch error bound (thesis)
+
+
+def _step(name, log_step, fn, *args, **kwargs):
+    t0 = time.perf_counter()
+    if log_step:
+        log_step(f"{name} ...")
+    out = fn(*args, **kwargs)
+    elapsed = time.perf_counter() - t0
+    if log_step:
+        log_step(f"{name}: done in {elapsed:.1f} s")
+    return out, elapsed
+
+
+def workspace_step(robot, shape=None):
+    """Static workspace on the default box (``statics.default_box``)."""
+    grid = statics.workspace_grid(robot, shape=shape)
+    ws = statics.static_workspace(robot, grid)
+    feasible = ws.feasible
+    summary = {
+        "points": len(ws),
+        "feasible": int(feasible.sum()),
+        "box": statics.default_box(robot),
+        "tension_range": [float(ws.tensions[feasible].min()), float(ws.tensions[feasible].max())],
+    }
+    return ws, summary
+
+
+def calibration_step(robot, log, truth):
+    """Self-calibration of l0 with the best formulation for the log, scored."""
+    result = calibration.calibrate(robot, log)
+    score = score_initial_lengths(truth, result.initial_lengths)
+    summary = {
+        "method": result.method,
+        "converged": bool(result.converged),
+        "well_posed": bool(result.well_posed),
+        "initial_lengths": result.initial_lengths,
+        "initial_lengths_std": result.initial_lengths_std,
+        "true_initial_lengths": truth.initial_lengths,
+        "error": score["error"],
+        "max_abs_error": score["max_abs_error"],
+        "max_abs_percent": score["max_abs_percent"],
+        "iterations": int(result.iterations),
+    }
+    return result, summary
+
+
+def dk_step(robot, log, truth, cal):
+    """Direct kinematics of every sample from calibrated lengths + roll/pitch, scored.
+
+    Each segment (swing) starts from the geometrico-static equilibrium of its lengths
+    ``l0 + dl`` (the centre the platform swings about; never the ground truth); the other
+    samples are warm-started from the previous one.
+    """
+    parts = []
+    for rows in log.segments:
+        lengths = cal.initial_lengths + log.length_changes[rows[0]]
+        guess = statics.direct_geometrico_static(robot, lengths).zeta
+        parts.append(
+            direct_kinematics_log(
+                robot,
+                log.subset(rows),
+                cal.initial_lengths,
+                guess=guess,
+                sensors=("lengths", "roll_pitch"),
+            )
+        )
+    series = _concatenate(parts)
+    ok = series.ok
+    score = score_poses(truth, series.zeta[ok], rows=np.flatnonzero(ok)) if ok.any() else None
+    summary = {
+        "samples": len(series.zeta),
+        "failed": int(series.n_failed),
+        "max_position_error": None if score is None else score["max_position"],
+        "median_position_error": None if score is None else float(np.median(score["position"])),
+        "max_angle_error": None if score is None else score["max_angle"],
+        "median_angle_error": None if score is None else float(np.median(score["angle"])),
+    }
+    return series, score, summary
+
+
+def _concatenate(parts):
+    from dataclasses import fields, replace
+
+    merged = {}
+    for f in fields(parts[0]):
+        values = [getattr(p, f.name) for p in parts]
+        merged[f.name] = np.concatenate(values) if isinstance(values[0], np.ndarray) else values[0]
+    return replace(parts[0], **merged)
+
+
+def sensitivity_step(robot, ws):
+    """Indices and accuracy bounds (dl_max = 10 mm, 0.2 deg) over the feasible workspace."""
+    smap = sensitivity.sensitivity_map(robot, ws, "lengths", DL_MAX, TILT_MAX)
+    ranges = {}
+    for name, (lo, hi, unit) in THESIS_RANGES.items():
+        vmin, vmax = smap.ranges()[name]
+        k = REPORT_SCALE[name]
+        ranges[name] = {"ours": [vmin * k, vmax * k], "thesis": [lo, hi], "unit": unit}
+    centre = statics.inverse_geometrico_static(robot, statics.default_box(robot).mean(axis=1))
+    pos, yaw = sensitivity.max_errors(robot, centre.zeta, "lengths", DL_MAX, TILT_MAX)
+    summary = {
+        "points": len(smap),
+        "ranges": ranges,
+        "centre_accuracy": {"dl_max": DL_MAX, "tilt_max": TILT_MAX, "position": pos, "yaw": yaw},
+    }
+    return smap, summary
+
+
+def run_demo(robot, config="C", seed=0, out=None, log_step=None, workspace_shape=None) -> dict:
+    """Run the pipeline; write log.csv, truth.json, results.json and figures to ``out``.
+
+    Returns the results dict (SI units). ``log_step(message)`` reports progress.
+    """
+    results, timings = {"robot": robot.name, "config": str(config), "seed": int(seed)}, {}
+    (ws, results["workspace"]), timings["workspace"] = _step(
+        "static workspace", log_step, workspace_step, robot, workspace_shape
+    )
+    (log, truth), timings["experiment"] = _step(
+        f"free-motion experiment {config}",
+        log_step,
+        experiments.run_experiment,
+        robot,
+        config,
+        seed,
+    )
+    results["experiment"] = {
+        "samples": log.n_samples,
+        "segments": len(log.segments),
+        "sample_period": log.sample_period,
+    }
+    (cal, results["calibration"]), timings["calibration"] = _step(
+        "self-calibration", log_step, calibration_step, robot, log, truth
+    )
+    (series, dk_score, results["direct_kinematics"]), timings["direct_kinematics"] = _step(
+        "direct kinematics of the log", log_step, dk_step, robot, log, truth, cal
+    )
+    (smap, results["sensitivity"]), timings["sensitivity"] = _step(
+        "sensitivity map", log_step, sensitivity_step, robot, ws
+    )
+    results["timings"] = timings
+    if out is not None:
+        results["files"] = _write(Path(out), results, log, truth, ws, cal, series, dk_score, smap)
+    return results
+
+
+def _write(out: Path, results, log, truth, ws, cal, series, dk_score, smap) -> dict:
+    import json
+
+    from cdpr_pin.app.demo_figures import draw_all
+    from cdpr_pin.reporting import to_jsonable
+
+    out.mkdir(parents=True, exist_ok=True)
+    write_log(out / "log.csv", log)
+    write_truth(out / "truth.json", truth)
+    files = {"log": "log.csv", "truth": "truth.json", "results": "results.json"}
+    figures = draw_all(out, truth, cal, series, dk_score, smap)
+    files.update({k: str(p.relative_to(out)) for k, p in figures.items()})
+    (out / "results.json").write_text(
+        json.dumps(to_jsonable({**results, "files": files}), indent=2) + "\n"
+    )
+    return files

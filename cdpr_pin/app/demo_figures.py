@@ -1,0 +1,94 @@
+"""Figures of the end-to-end demo (:mod:`cdpr_pin.app.demo`): calibration errors, direct
+kinematics errors along the log, the trajectory, sensitivity and accuracy maps."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from cdpr_pin.sensitivity.figures import accuracy_figure, sensitivity_figures
+
+MM = 1e3
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def calibration_figure(truth, cal, path) -> Path:
+    """Error of the estimated initial lengths per cable [mm], with 2-sigma bars."""
+    plt = _pyplot()
+    error = (cal.initial_lengths - truth.initial_lengths) * MM
+    std = cal.initial_lengths_std * MM
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    cables = np.arange(1, len(error) + 1)
+    ax.bar(cables, error, yerr=2 * std, capsize=4, color="tab:blue")
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_xticks(cables)
+    ax.set_xlabel("cable i")
+    ax.set_ylabel("l0 estimate - true [mm]")
+    ax.set_title(f"Self-calibration ({cal.method}): error and 2-sigma of l0")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def dk_error_figure(truth, series, score, path) -> Path:
+    """Position [mm] and rotation [deg] errors of the direct kinematics along the log."""
+    plt = _pyplot()
+    ok = np.flatnonzero(series.ok)
+    fig, axes = plt.subplots(2, 1, figsize=(7, 4.5), sharex=True)
+    t = truth.t[ok]
+    axes[0].plot(t, score["position"] * MM, ".", ms=2)
+    axes[0].set_ylabel("position error [mm]")
+    axes[1].plot(t, np.degrees(score["angle"]), ".", ms=2, color="tab:orange")
+    axes[1].set_ylabel("rotation error [deg]")
+    axes[1].set_xlabel("t [s]")
+    for k in range(1, int(truth.segment.max()) + 1):
+        start = truth.t[np.argmax(truth.segment == k)]
+        for ax in axes:
+            ax.axvline(start, color="0.7", lw=0.8)
+    axes[0].set_title("Direct kinematics from calibrated lengths + roll/pitch (segments: lines)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def trajectory_figure(truth, series, path, segment: int = 0) -> Path:
+    """x, y, z of P along one swing: true and estimated by the direct kinematics [m]."""
+    plt = _pyplot()
+    rows = np.flatnonzero(truth.segment == segment)
+    ok = rows[series.ok[rows]]
+    fig, axes = plt.subplots(3, 1, figsize=(7, 5.5), sharex=True)
+    for i, ax in enumerate(axes):
+        ax.plot(truth.t[rows], truth.zeta[rows, i], "-", lw=1.5, label="true")
+        ax.plot(truth.t[ok], series.zeta[ok, i], ".", ms=2, label="DK estimate")
+        ax.set_ylabel(f"{'xyz'[i]} [m]")
+    axes[0].legend(loc="upper right", markerscale=4)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(f"Swing {segment}: position of P, true and from direct kinematics")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def draw_all(out: Path, truth, cal, series, dk_score, smap) -> dict[str, Path]:
+    """All demo figures into ``out``; returns {name: path}."""
+    figures = {"calibration_figure": calibration_figure(truth, cal, out / "calibration.png")}
+    if dk_score is not None:
+        figures["dk_figure"] = dk_error_figure(truth, series, dk_score, out / "dk_errors.png")
+        figures["trajectory_figure"] = trajectory_figure(truth, series, out / "trajectory.png")
+    sens = sensitivity_figures(smap, out)
+    figures["sensitivity_figure"] = sens["measured"]
+    figures["sensitivity_tilt_figure"] = sens["tilt"]
+    figures["accuracy_figure"] = accuracy_figure(smap, out / "accuracy.png")
+    return figures

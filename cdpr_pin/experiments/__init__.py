@@ -1,0 +1,22 @@
+"""Experiments: simulated free-motion runs (configs P0, A-D), sensor models, measurement
+logs and ground truth."""
+
+from cdpr_pin.experiments.runner import (
+    SHIPPED,
+    ExperimentConfig,
+    config_from_dict,
+    load_config,
+    run_experiment,
+    summarize,
+    swing_centre,
+)
+
+__all__ = [
+    "SHIPPED",
+    "ExperimentConfig",
+    "config_from_dict",
+    "load_config",
+    "run_experiment",
+    "summarize",
+    "swing_centre",
+]

@@ -1,0 +1,239 @@
+"""Simulated free-motion experiments (thesis Sec. 3.1.2, 3.3.2): configurations P0, A-D.
+
+An experiment is a sequence of swing centres. For centre k the winches bring the platform
+to the equilibrium of the controlled coordinates ``c_k`` (inverse geometrico-static problem)
+and lock there, at lengths ``L_k``; the platform is excited (a twist on the free directions,
+Eq. 2.87) and swings with taut cables while the sensors are sampled; then the winches move
+to the next centre. Segment k of the log holds the samples of swing k. The thesis gives no
+coordinates for its configurations: the shipped ones (``cdpr_pin/experiments/configs``) are
+chosen inside the static workspace of the thesis robot (``statics.default_box``) and
+documented in docs/dynamics.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from cdpr_pin import simulation, statics
+from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.experiments.logs import MeasurementLog
+from cdpr_pin.experiments.sensors import SensorSuite, sample_indices
+from cdpr_pin.experiments.truth import GroundTruth
+from cdpr_pin.resources import experiment_configs_dir
+
+SHIPPED = ("P0", "A", "B", "C", "D")
+KEYS = {
+    "name",
+    "description",
+    "robot",
+    "sampling_rate",
+    "samples_per_swing",
+    "centres",
+    "excitation",
+    "pause",
+    "time_step",
+    "sensors",
+}
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """Swing centres (K, n) (controlled coordinates, robot.controlled order) [m, rad], samples
+    per swing (K,), sampling rate [Hz], excitation ``free_velocity`` (n_free,) [rad/s or m/s],
+    pause between swings [s], simulation step [s] and the sensors."""
+
+    name: str
+    centres: np.ndarray
+    samples_per_swing: np.ndarray
+    sampling_rate: float = 100.0
+    free_velocity: np.ndarray = field(default_factory=lambda: np.array([0.5, -0.4]))
+    pause: float = 1.0
+    time_step: float = 1e-3
+    sensors: SensorSuite = field(default_factory=SensorSuite)
+    description: str = ""
+    robot: str | None = None
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.samples_per_swing.sum())
+
+    @property
+    def n_segments(self) -> int:
+        return len(self.centres)
+
+
+def _positive(value, name, where):
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"{where}: {name} must be a number, got {value!r}") from None
+    if not (np.isfinite(value) and value > 0):
+        raise ConfigurationError(f"{where}: {name} must be > 0, got {value}")
+    return value
+
+
+def config_from_dict(data: dict, where: str = "experiment config") -> ExperimentConfig:
+    """Validate a configuration mapping (the YAML schema of docs/dynamics.md)."""
+    if not isinstance(data, dict):
+        raise ConfigurationError(f"{where}: the top level must be a mapping")
+    unknown = sorted(set(data) - KEYS)
+    if unknown:
+        raise ConfigurationError(f"{where}: unknown keys {unknown}; allowed {sorted(KEYS)}")
+    if "centres" not in data or "samples_per_swing" not in data:
+        raise ConfigurationError(f"{where}: needs 'centres' and 'samples_per_swing'")
+    try:
+        centres = np.atleast_2d(np.asarray(data["centres"], dtype=float))
+    except (TypeError, ValueError):
+        raise ConfigurationError(f"{where}: centres must be a list of number lists") from None
+    if centres.ndim != 2 or not len(centres) or not np.all(np.isfinite(centres)):
+        raise ConfigurationError(f"{where}: centres must be a non-empty (K, n) list of numbers")
+    samples = np.broadcast_to(np.asarray(data["samples_per_swing"]), (len(centres),))
+    if samples.dtype.kind not in "iu" or np.any(samples < 2):
+        raise ConfigurationError(f"{where}: samples_per_swing must be integers >= 2")
+    excitation = dict(data.get("excitation") or {})
+    if set(excitation) - {"free_velocity"}:
+        raise ConfigurationError(f"{where}: excitation takes only 'free_velocity'")
+    options = {}
+    for key in ("sampling_rate", "pause", "time_step"):
+        if key in data:
+            options[key] = _positive(data[key], key, where) if key != "pause" else float(data[key])
+    if options.get("pause", 0.0) < 0:
+        raise ConfigurationError(f"{where}: pause must be >= 0")
+    if "free_velocity" in excitation:
+        options["free_velocity"] = np.asarray(excitation["free_velocity"], dtype=float)
+    return ExperimentConfig(
+        name=str(data.get("name", "experiment")),
+        centres=centres,
+        samples_per_swing=samples.astype(int).copy(),
+        sensors=SensorSuite.from_dict(data.get("sensors")),
+        description=str(data.get("description", "")),
+        robot=data.get("robot"),
+        **options,
+    )
+
+
+def load_config(name_or_path) -> ExperimentConfig:
+    """A shipped configuration (``"P0"``, ``"A"`` ... ``"D"``) or a YAML file."""
+    path = Path(name_or_path)
+    if str(name_or_path) in SHIPPED:
+        path = experiment_configs_dir() / f"{name_or_path}.yaml"
+    elif not path.is_file():
+        raise ConfigurationError(
+            f"experiment config {name_or_path!r}: no such file; shipped configs: {SHIPPED}"
+        )
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigurationError(f"cannot read experiment config {path}: {exc}") from exc
+    return config_from_dict(data, str(path))
+
+
+def swing_centre(robot, controlled, guess=None):
+    """Equilibrium of a swing centre; :class:`ConfigurationError` outside the workspace."""
+    eq = statics.inverse_geometrico_static(robot, controlled, guess=guess)
+    if not eq.converged or not eq.stable or eq.slack or eq.over_limit:
+        raise ConfigurationError(
+            f"swing centre {np.round(controlled, 4).tolist()} is not in the static workspace "
+            f"(converged={eq.converged}, stable={eq.stable}, tensions {np.round(eq.tensions, 3)}"
+            f" N): {eq.message}"
+        )
+    return eq
+
+
+def _check_config(robot, config: ExperimentConfig) -> None:
+    if config.centres.shape[1] != robot.n_cables:
+        raise ConfigurationError(
+            f"config {config.name!r}: centres have {config.centres.shape[1]} coordinates, the "
+            f"robot controls {robot.n_cables}"
+        )
+    if config.free_velocity.shape != (robot.n_free,):
+        raise ConfigurationError(f"config {config.name!r}: free_velocity needs {robot.n_free}")
+    stride = 1.0 / (config.sampling_rate * config.time_step)
+    if abs(stride - round(stride)) > 1e-6:
+        raise ConfigurationError("1 / sampling_rate must be a multiple of time_step")
+
+
+def run_experiment(robot, config, seed=0, encoders=None, progress=None):
+    """Simulate ``config`` (name, path or :class:`ExperimentConfig`) on ``robot``.
+
+    Returns ``(MeasurementLog, GroundTruth)``. ``encoders`` ("absolute"/"incremental")
+    overrides the configuration; ``seed`` seeds all sensor noise; ``progress(k, K)``.
+    """
+    if not isinstance(config, ExperimentConfig):
+        config = load_config(config)
+    _check_config(robot, config)
+    suite = config.sensors
+    if encoders is not None:
+        suite = replace(suite, encoders=encoders)
+    rng = np.random.default_rng(seed)
+    rows = {"t": [], "segment": [], "zeta": [], "tensions": [], "v": [], "v_dot": []}
+    centres, lengths, guess, t0 = [], [], None, 0.0
+    for k, (controlled, count) in enumerate(zip(config.centres, config.samples_per_swing)):
+        eq = swing_centre(robot, controlled, guess)
+        guess = eq.zeta
+        duration = (count - 1) / config.sampling_rate
+        traj = simulation.swing(
+            robot, eq.zeta, duration, free_velocity=config.free_velocity, dt=config.time_step
+        )
+        idx = sample_indices(traj.t, config.sampling_rate, count)
+        rows["t"].append(t0 + traj.t[idx])
+        rows["segment"].append(np.full(count, k))
+        rows["zeta"].append(traj.zeta[idx])
+        rows["tensions"].append(traj.tensions[idx])
+        rows["v"].append(traj.v_body[idx])
+        rows["v_dot"].append(traj.v_body_dot[idx])
+        centres.append(eq.zeta)
+        lengths.append(traj.locked_lengths)
+        t0 += duration + 1.0 / config.sampling_rate + config.pause
+        if progress is not None:
+            progress(k + 1, config.n_segments)
+    t, segment, zeta, tensions, v_body, v_body_dot = (np.concatenate(rows[k]) for k in rows)
+    lengths = np.array(lengths)
+    comments = (
+        f"simulated experiment {config.name!r} on robot {robot.name!r}, seed {seed}",
+        f"sensors: {suite.describe()}",
+        f"{config.n_segments} swing centres, {len(t)} samples at {config.sampling_rate:g} Hz",
+    )
+    log = suite.measure(robot, t, segment, zeta, lengths, rng, comments, (v_body, v_body_dot))
+    truth = GroundTruth(
+        t=t,
+        segment=segment,
+        zeta=zeta,
+        segment_lengths=lengths,
+        swivel_0=robot.inverse_kinematics(zeta[0]).swivel,
+        centres=np.array(centres),
+        tensions=tensions,
+        orientation=robot.orientation.name,
+        metadata={
+            "config": config.name,
+            "robot": robot.name,
+            "seed": int(seed),
+            "sensors": asdict(suite),
+            "sampling_rate": config.sampling_rate,
+            "free_velocity": config.free_velocity.tolist(),
+        },
+    )
+    return log, truth
+
+
+def summarize(robot, log: MeasurementLog, truth: GroundTruth) -> dict:
+    """Per-segment summary: centre, samples, natural frequencies [Hz], tension range [N]."""
+    segments = []
+    for k, rows in enumerate(log.segments):
+        segments.append(
+            {
+                "segment": k,
+                "centre": truth.centres[k],
+                "samples": len(rows),
+                "lengths": truth.segment_lengths[k],
+                "frequencies": statics.natural_frequencies(robot, truth.centres[k]),
+                "tension_min": float(truth.tensions[rows].min()),
+                "tension_max": float(truth.tensions[rows].max()),
+                "free_amplitude": np.ptp(truth.zeta[rows][:, list(robot.free)], axis=0),
+            }
+        )
+    return {"samples": log.n_samples, "segments": segments}

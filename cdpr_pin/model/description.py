@@ -1,0 +1,232 @@
+"""Robot description: the pulley YAML schema, validated into arrays (see docs/yaml_schema.md).
+
+A robot is a URDF (the platform) plus a YAML file that lists, for every cable, the anchor
+frame ``A_i`` on the platform, the pulley point ``D_i`` (world), the pulley axes
+``x_i, y_i, z_i`` (world; ``z_i`` is the swivel axis) and the pulley radius ``r_i``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from cdpr_pin.exceptions import RobotDescriptionError
+from cdpr_pin.resources import example_robot_data_dir
+
+TOP_KEYS = {
+    "name",
+    "urdf",
+    "orientation",
+    "gravity",
+    "controlled",
+    "axes_tolerance",
+    "home_pose",
+    "locked_joints",
+    "cables",
+    "tension_limits",
+}
+CABLE_KEYS = {"name", "anchor_frame", "anchor", "pulley_point", "axes", "rotation", "radius"}
+ANCHOR_KEYS = {"parent_frame", "position"}
+DEFAULT_AXES_TOLERANCE = 0.01
+ERD_SCHEME = "example-robot-data://"  # `urdf:` prefix for files of example-robot-data
+
+
+def _resolve_urdf(urdf: str, base_dir: Path | None) -> Path:
+    if urdf.startswith(ERD_SCHEME):
+        return example_robot_data_dir() / urdf[len(ERD_SCHEME) :]
+    return Path(urdf) if base_dir is None else base_dir / urdf
+
+
+@dataclass(frozen=True)
+class AnchorSpec:
+    """Where cable ``i`` is attached: an existing frame, or a point in a parent frame."""
+
+    frame: str  # name of the anchor frame in the model (created if `parent_frame` is set)
+    parent_frame: str | None = None
+    position: np.ndarray | None = None  # (3,) in the parent frame [m]
+
+
+@dataclass(frozen=True)
+class PulleySpec:
+    """Pulley set of a robot, stacked over cables (n = number of cables)."""
+
+    names: tuple[str, ...]
+    anchors: tuple[AnchorSpec, ...]
+    p_WD: np.ndarray  # (n, 3) pulley points D_i in world [m]
+    R_WD: np.ndarray  # (n, 3, 3) columns = x_i, y_i, z_i in world
+    radius: np.ndarray  # (n,) [m]
+
+    @property
+    def n_cables(self) -> int:
+        return len(self.names)
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """Everything the YAML says about a robot besides the URDF itself."""
+
+    name: str
+    pulleys: PulleySpec
+    urdf: Path | None = None
+    orientation: str = "rpy"
+    gravity: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -9.81]))
+    controlled: tuple | None = None
+    home_pose: np.ndarray | None = None
+    locked_joints: dict = field(default_factory=dict)
+    tension_limits: tuple[float, float] | None = None
+
+
+def _vector(value, where: str, size: int = 3) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise RobotDescriptionError(f"{where}: expected {size} numbers, got {value!r}") from exc
+    if arr.size != size or not np.all(np.isfinite(arr)):
+        raise RobotDescriptionError(f"{where}: expected {size} finite numbers, got {value!r}")
+    return arr
+
+
+def nearest_rotation(A: np.ndarray, where: str, tolerance: float) -> np.ndarray:
+    """Nearest rotation matrix (SVD) to ``A``; reject ``A`` farther than ``tolerance``."""
+    U, _, Vt = np.linalg.svd(A)
+    R = U @ Vt
+    if np.linalg.det(R) < 0:
+        raise RobotDescriptionError(f"{where}: axes are left-handed (det < 0)")
+    deviation = np.abs(A - R).max()
+    if deviation > tolerance:
+        raise RobotDescriptionError(
+            f"{where}: axes are not orthonormal (largest deviation {deviation:.3g} from the "
+            f"nearest rotation, tolerance {tolerance:g})"
+        )
+    return R
+
+
+def _check_keys(data: dict, allowed: set, where: str) -> None:
+    if not isinstance(data, dict):
+        raise RobotDescriptionError(f"{where}: expected a mapping, got {type(data).__name__}")
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise RobotDescriptionError(f"{where}: unknown keys {unknown}; allowed: {sorted(allowed)}")
+
+
+def _parse_axes(cable: dict, where: str, tolerance: float) -> np.ndarray:
+    if ("axes" in cable) == ("rotation" in cable):
+        raise RobotDescriptionError(f"{where}: give exactly one of 'axes' or 'rotation'")
+    if "rotation" in cable:
+        A = np.asarray(cable["rotation"], dtype=float)
+        if A.shape != (3, 3):
+            raise RobotDescriptionError(f"{where}.rotation: expected a 3x3 matrix")
+    else:
+        axes = cable["axes"]
+        _check_keys(axes, {"x", "y", "z"}, f"{where}.axes")
+        missing = {"x", "y", "z"} - set(axes)
+        if missing:
+            raise RobotDescriptionError(f"{where}.axes: missing {sorted(missing)}")
+        A = np.column_stack([_vector(axes[k], f"{where}.axes.{k}") for k in "xyz"])
+    return nearest_rotation(A, f"{where}: pulley axes", tolerance)
+
+
+def _parse_anchor(cable: dict, where: str) -> AnchorSpec:
+    if ("anchor_frame" in cable) == ("anchor" in cable):
+        raise RobotDescriptionError(f"{where}: give exactly one of 'anchor_frame' or 'anchor'")
+    if "anchor_frame" in cable:
+        return AnchorSpec(frame=str(cable["anchor_frame"]))
+    anchor = cable["anchor"]
+    _check_keys(anchor, ANCHOR_KEYS, f"{where}.anchor")
+    if "parent_frame" not in anchor or "position" not in anchor:
+        raise RobotDescriptionError(f"{where}.anchor: needs 'parent_frame' and 'position'")
+    name = f"{cable.get('name', where)}_anchor"
+    return AnchorSpec(
+        frame=name,
+        parent_frame=str(anchor["parent_frame"]),
+        position=_vector(anchor["position"], f"{where}.anchor.position"),
+    )
+
+
+def parse_pulleys(cables, tolerance: float = DEFAULT_AXES_TOLERANCE) -> PulleySpec:
+    """Validate the ``cables`` list of the YAML into a :class:`PulleySpec`."""
+    if not isinstance(cables, list) or not cables:
+        raise RobotDescriptionError("'cables' must be a non-empty list")
+    names, anchors, points, rotations, radii = [], [], [], [], []
+    for i, cable in enumerate(cables):
+        where = f"cables[{i}]"
+        _check_keys(cable, CABLE_KEYS, where)
+        for key in ("pulley_point", "radius"):
+            if key not in cable:
+                raise RobotDescriptionError(f"{where}: missing {key!r}")
+        name = str(cable.get("name", f"cable_{i + 1}"))
+        radius = cable["radius"]
+        if not isinstance(radius, (int, float)) or not np.isfinite(radius) or radius < 0:
+            raise RobotDescriptionError(f"{where}.radius: must be a number >= 0, got {radius!r}")
+        names.append(name)
+        anchors.append(_parse_anchor(cable, where))
+        points.append(_vector(cable["pulley_point"], f"{where}.pulley_point"))
+        rotations.append(_parse_axes(cable, where, tolerance))
+        radii.append(float(radius))
+    _check_duplicates(names, anchors, points)
+    return PulleySpec(
+        tuple(names), tuple(anchors), np.array(points), np.array(rotations), np.array(radii)
+    )
+
+
+def _check_duplicates(names, anchors, points) -> None:
+    if len(set(names)) != len(names):
+        raise RobotDescriptionError(f"duplicated cable names: {names}")
+    seen = {}
+    for name, anchor, point in zip(names, anchors, points):
+        key = (anchor.frame, tuple(np.round(point, 9)))
+        if key in seen:
+            raise RobotDescriptionError(
+                f"cables {seen[key]!r} and {name!r} are duplicates (same anchor and pulley)"
+            )
+        seen[key] = name
+
+
+def load_yaml(path) -> dict:
+    """Read a YAML mapping with a clear error on I/O or syntax problems."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise RobotDescriptionError(f"cannot read {path}: {exc}") from exc
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise RobotDescriptionError(f"{path}: invalid YAML: {exc}") from exc
+    if not isinstance(data, dict):
+        raise RobotDescriptionError(f"{path}: the top level must be a mapping")
+    return data
+
+
+def parse_robot_spec(data: dict, base_dir: Path | None = None) -> RobotSpec:
+    """Validate a whole pulley YAML mapping into a :class:`RobotSpec`."""
+    _check_keys(data, TOP_KEYS, "pulley YAML")
+    if "cables" not in data:
+        raise RobotDescriptionError("pulley YAML: missing 'cables'")
+    tolerance = float(data.get("axes_tolerance", DEFAULT_AXES_TOLERANCE))
+    pulleys = parse_pulleys(data["cables"], tolerance)
+    urdf = data.get("urdf")
+    if urdf is not None:
+        urdf = _resolve_urdf(str(urdf), base_dir)
+    spec = dict(name=str(data.get("name", "robot")), pulleys=pulleys, urdf=urdf)
+    if "orientation" in data:
+        spec["orientation"] = str(data["orientation"])
+    if "gravity" in data:
+        spec["gravity"] = _vector(data["gravity"], "gravity")
+    if "controlled" in data:
+        spec["controlled"] = tuple(data["controlled"])
+    if "home_pose" in data:
+        spec["home_pose"] = _vector(data["home_pose"], "home_pose", size=6)
+    if "locked_joints" in data:
+        locked = data["locked_joints"]
+        _check_keys(locked, set(locked) if isinstance(locked, dict) else set(), "locked_joints")
+        spec["locked_joints"] = {str(k): float(v) for k, v in locked.items()}
+    if "tension_limits" in data:
+        lo, hi = _vector(data["tension_limits"], "tension_limits", size=2)
+        if not 0 <= lo < hi:
+            raise RobotDescriptionError("tension_limits: need 0 <= min < max")
+        spec["tension_limits"] = (float(lo), float(hi))
+    return RobotSpec(**spec)

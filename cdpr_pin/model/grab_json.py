@@ -1,0 +1,291 @@
+"""Robots described in the JSON format of the University of Bologna's cdpr_matlab code.
+
+Format (docs/bologna_json.md): top-level ``rotation_parametrization``; ``actuator``: list of
+``{active, pulley: {radius, pos_OD_glob, vers_i, vers_j, vers_k, ...}, winch: {pos_PA_loc,
+l0, ...}}``; ``platform: {mass, inertia_mat_G_loc, pos_PG_loc, grav_ax, ext_force_loc,
+ext_torque_loc}``. Vectors are nested single-element lists ``[[x], [y], [z]]`` (flat lists
+are accepted too); matrices are lists of rows. Extra keys (transmission ratios, encoder
+resolutions, drum data) are ignored.
+
+Mapping to cdpr_pin: ``pos_OD_glob`` -> pulley point D_i, ``vers_i, vers_j, vers_k`` -> pulley
+axes x_i, y_i, z_i (z_i the swivel axis), ``pos_PA_loc`` -> anchor in P; only ``active``
+actuators become cables. Gravity is ``-g grav_ax`` with g = 9.80665 m/s^2, as in cdpr_matlab
+(``grav_ax`` defaults to [0, 0, 1] when absent). Parametrizations: ``TAYT_BRYAN`` (sic) =
+Rx Ry Rz -> ``tait_bryan``; ``TILT_TORSION`` -> ``tilt_torsion``; ``EULER_ZYZ`` ->
+``euler_zyz``; ``RPY`` -> ``rpy``, but cdpr_matlab orders the RPY angles ``[yaw, pitch,
+roll]`` while our ``eps = [roll, pitch, yaw]`` (same matrix Rz Ry Rx): convert poses with
+:func:`grab_angles_to_eps` / :func:`eps_to_grab_angles`.
+
+The platform URDF is generated (one link with the inertial of the JSON, one fixed child link
+per anchor) together with a pulley YAML, in a temporary folder or in ``out_dir``.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from cdpr_pin.exceptions import RobotDescriptionError
+
+GRAVITY = 9.80665  # [m/s^2], cdpr_matlab's g
+PARAMETRIZATIONS = {
+    "TAYT_BRYAN": "tait_bryan",
+    "TAIT_BRYAN": "tait_bryan",
+    "TILT_TORSION": "tilt_torsion",
+    "RPY": "rpy",
+    "EULER_ZYZ": "euler_zyz",
+}
+
+
+@dataclass(frozen=True)
+class GrabDescription:
+    """Parsed content of a cdpr_matlab robot JSON (active actuators only), SI units."""
+
+    name: str
+    orientation: str  # cdpr_pin parametrization name
+    mass: float  # [kg]
+    p_PG: np.ndarray  # (3,) COG in P [m]
+    I_G: np.ndarray  # (3, 3) inertia about the COG, P axes [kg m^2]
+    gravity: np.ndarray  # (3,) [m/s^2]
+    external_wrench_local: np.ndarray  # (6,) [f; m] in platform axes [N, N m]
+    p_WD: np.ndarray  # (n, 3)
+    axes: np.ndarray  # (n, 3, 3) columns vers_i, vers_j, vers_k
+    radius: np.ndarray  # (n,)
+    p_PA: np.ndarray  # (n, 3)
+    l0: np.ndarray  # (n,) winch l0 [m]
+    actuator_indices: tuple[int, ...]  # indices of the active actuators in the file
+
+    @property
+    def n_cables(self) -> int:
+        return len(self.radius)
+
+
+def _vector(value, where: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise RobotDescriptionError(f"{where}: expected 3 numbers, got {value!r}") from None
+    if arr.shape not in ((3,), (3, 1), (1, 3)) or not np.all(np.isfinite(arr)):
+        raise RobotDescriptionError(f"{where}: expected [[x], [y], [z]], got {value!r}")
+    return arr.reshape(3)
+
+
+def _get(data, key, where):
+    if not isinstance(data, dict):
+        raise RobotDescriptionError(f"{where}: expected an object, got {type(data).__name__}")
+    if key not in data:
+        raise RobotDescriptionError(f"{where}: missing {key!r}")
+    return data[key]
+
+
+def _number(value, where, minimum=None) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        raise RobotDescriptionError(f"{where}: expected a number, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise RobotDescriptionError(f"{where}: must be >= {minimum}, got {value}")
+    return float(value)
+
+
+def _platform(p) -> dict:
+    where = "platform"
+    mass = _number(_get(p, "mass", where), f"{where}.mass")
+    if mass <= 0:
+        raise RobotDescriptionError(f"{where}.mass must be > 0, got {mass}")
+    try:
+        I_G = np.asarray(_get(p, "inertia_mat_G_loc", where), dtype=float)
+    except (TypeError, ValueError):
+        raise RobotDescriptionError(f"{where}.inertia_mat_G_loc: expected a 3x3 matrix") from None
+    if I_G.shape != (3, 3) or not np.all(np.isfinite(I_G)):
+        raise RobotDescriptionError(f"{where}.inertia_mat_G_loc: expected a 3x3 matrix")
+    if np.abs(I_G - I_G.T).max() > 1e-9 * max(1.0, np.abs(I_G).max()):
+        raise RobotDescriptionError(f"{where}.inertia_mat_G_loc is not symmetric: {I_G.tolist()}")
+    if np.linalg.eigvalsh(I_G).min() <= 0:
+        raise RobotDescriptionError(f"{where}.inertia_mat_G_loc is not positive definite")
+    grav_ax = _vector(p.get("grav_ax", [[0.0], [0.0], [1.0]]), f"{where}.grav_ax")
+    norm = np.linalg.norm(grav_ax)
+    if abs(norm - 1.0) > 1e-3:
+        raise RobotDescriptionError(f"{where}.grav_ax must be a unit vector, |grav_ax| = {norm}")
+    zero = [[0.0], [0.0], [0.0]]
+    return {
+        "mass": mass,
+        "I_G": 0.5 * (I_G + I_G.T),
+        "p_PG": _vector(_get(p, "pos_PG_loc", where), f"{where}.pos_PG_loc"),
+        "gravity": -GRAVITY * grav_ax / norm + 0.0,  # (+ 0.0: no negative zeros)
+        "external_wrench_local": np.concatenate(
+            [
+                _vector(p.get("ext_force_loc", zero), f"{where}.ext_force_loc"),
+                _vector(p.get("ext_torque_loc", zero), f"{where}.ext_torque_loc"),
+            ]
+        ),
+    }
+
+
+def _actuators(actuators) -> dict:
+    if not isinstance(actuators, list) or not actuators:
+        raise RobotDescriptionError("'actuator' must be a non-empty list")
+    rows = {"p_WD": [], "axes": [], "radius": [], "p_PA": [], "l0": [], "idx": []}
+    for k, act in enumerate(actuators):
+        where = f"actuator[{k}]"
+        active = _get(act, "active", where)
+        if not isinstance(active, (bool, int)):
+            raise RobotDescriptionError(f"{where}.active must be true or false, got {active!r}")
+        if not active:
+            continue
+        pulley, winch = _get(act, "pulley", where), _get(act, "winch", where)
+        rows["p_WD"].append(
+            _vector(_get(pulley, "pos_OD_glob", f"{where}.pulley"), f"{where}.pulley.pos_OD_glob")
+        )
+        rows["axes"].append(
+            np.column_stack(
+                [
+                    _vector(_get(pulley, v, f"{where}.pulley"), f"{where}.pulley.{v}")
+                    for v in ("vers_i", "vers_j", "vers_k")
+                ]
+            )
+        )
+        rows["radius"].append(
+            _number(_get(pulley, "radius", f"{where}.pulley"), f"{where}.pulley.radius", 0.0)
+        )
+        rows["p_PA"].append(
+            _vector(_get(winch, "pos_PA_loc", f"{where}.winch"), f"{where}.winch.pos_PA_loc")
+        )
+        rows["l0"].append(_number(winch.get("l0", 0.0), f"{where}.winch.l0", 0.0))
+        rows["idx"].append(k)
+    if not rows["idx"]:
+        raise RobotDescriptionError("no active actuator: the robot has no cables")
+    return rows
+
+
+def read_grab_json(path) -> GrabDescription:
+    """Parse and validate a cdpr_matlab robot JSON file."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except OSError as exc:
+        raise RobotDescriptionError(f"cannot read {path}: {exc}") from exc
+    except json.JSONDecodeError as exc:
+        raise RobotDescriptionError(f"{path}: invalid JSON: {exc}") from exc
+    if not isinstance(data, dict):
+        raise RobotDescriptionError(f"{path}: the top level must be an object")
+    param = _get(data, "rotation_parametrization", str(path))
+    if param not in PARAMETRIZATIONS:
+        raise RobotDescriptionError(
+            f"{path}: unknown rotation_parametrization {param!r}; use {sorted(PARAMETRIZATIONS)}"
+        )
+    plat = _platform(_get(data, "platform", str(path)))
+    act = _actuators(_get(data, "actuator", str(path)))
+    return GrabDescription(
+        name=path.stem,
+        orientation=PARAMETRIZATIONS[param],
+        p_WD=np.array(act["p_WD"]),
+        axes=np.array(act["axes"]),
+        radius=np.array(act["radius"]),
+        p_PA=np.array(act["p_PA"]),
+        l0=np.array(act["l0"]),
+        actuator_indices=tuple(act["idx"]),
+        **plat,
+    )
+
+
+def platform_urdf(desc: GrabDescription) -> str:
+    """URDF text: link ``platform`` (inertial at the COG) and fixed anchor links ``anchor_i``."""
+    I = desc.I_G
+    lines = [
+        '<?xml version="1.0"?>',
+        f"<!-- generated by cdpr_pin.model.grab_json from {desc.name}.json -->",
+        f'<robot name="{desc.name}_platform">',
+        '  <link name="platform">',
+        "    <inertial>",
+        '      <origin xyz="{:.17g} {:.17g} {:.17g}" rpy="0 0 0"/>'.format(*desc.p_PG),
+        f'      <mass value="{desc.mass:.17g}"/>',
+        f'      <inertia ixx="{I[0, 0]:.17g}" ixy="{I[0, 1]:.17g}" ixz="{I[0, 2]:.17g}" '
+        f'iyy="{I[1, 1]:.17g}" iyz="{I[1, 2]:.17g}" izz="{I[2, 2]:.17g}"/>',
+        "    </inertial>",
+        "  </link>",
+    ]
+    for i, a in enumerate(desc.p_PA, start=1):
+        lines += [
+            f'  <link name="anchor_{i}"/>',
+            f'  <joint name="anchor_{i}_joint" type="fixed">',
+            f'    <parent link="platform"/><child link="anchor_{i}"/>',
+            '    <origin xyz="{:.17g} {:.17g} {:.17g}" rpy="0 0 0"/>'.format(*a),
+            "  </joint>",
+        ]
+    return "\n".join([*lines, "</robot>", ""])
+
+
+def pulley_yaml(desc: GrabDescription, urdf_name: str = "platform.urdf") -> dict:
+    """The pulley YAML mapping (docs/yaml_schema.md) of the description."""
+    cables = [
+        {
+            "name": f"cable_{i + 1}",
+            "anchor_frame": f"anchor_{i + 1}",
+            "pulley_point": desc.p_WD[i].tolist(),
+            "radius": float(desc.radius[i]),
+            "axes": {k: desc.axes[i][:, c].tolist() for c, k in enumerate("xyz")},
+        }
+        for i in range(desc.n_cables)
+    ]
+    return {
+        "name": desc.name,
+        "urdf": urdf_name,
+        "orientation": desc.orientation,
+        "gravity": desc.gravity.tolist(),
+        "cables": cables,
+    }
+
+
+def load_grab_json(path, out_dir=None, orientation=None, controlled=None):
+    """Build a :class:`~cdpr_pin.model.robot.Robot` from a cdpr_matlab robot JSON.
+
+    ``out_dir``: keep the generated ``platform.urdf`` and ``pulleys.yaml`` there (default: a
+    temporary folder, removed after loading). Non-zero ``ext_force_loc``/``ext_torque_loc``
+    cannot be carried by a Robot (gravity only): they raise; read them with
+    :func:`read_grab_json` and pass them to the statics solvers.
+    """
+    from cdpr_pin.model.loader import load_robot
+
+    desc = read_grab_json(path)
+    if np.any(desc.external_wrench_local != 0):
+        raise RobotDescriptionError(
+            f"{path}: non-zero ext_force_loc/ext_torque_loc {desc.external_wrench_local} is not "
+            "part of a Robot; use read_grab_json(path).external_wrench_local with the statics"
+        )
+
+    def build(folder: Path):
+        (folder / "platform.urdf").write_text(platform_urdf(desc))
+        (folder / "pulleys.yaml").write_text(yaml.safe_dump(pulley_yaml(desc), sort_keys=False))
+        return load_robot(
+            None, folder / "pulleys.yaml", orientation=orientation, controlled=controlled
+        )
+
+    if out_dir is not None:
+        folder = Path(out_dir)
+        folder.mkdir(parents=True, exist_ok=True)
+        return build(folder)
+    with tempfile.TemporaryDirectory(prefix="cdpr_grab_") as tmp:
+        return build(Path(tmp))
+
+
+def grab_angles_to_eps(parametrization: str, angles) -> np.ndarray:
+    """cdpr_matlab orientation angles (..., 3) -> our ``eps`` (RPY: [yaw, pitch, roll] reversed)."""
+    angles = np.asarray(angles, dtype=float)
+    return angles[..., ::-1].copy() if _mapped(parametrization) == "rpy" else angles.copy()
+
+
+def eps_to_grab_angles(parametrization: str, eps) -> np.ndarray:
+    """Our ``eps`` (..., 3) -> cdpr_matlab angles (inverse of :func:`grab_angles_to_eps`)."""
+    return grab_angles_to_eps(parametrization, eps)
+
+
+def _mapped(parametrization: str) -> str:
+    if parametrization in PARAMETRIZATIONS:
+        return PARAMETRIZATIONS[parametrization]
+    if parametrization in PARAMETRIZATIONS.values():
+        return parametrization
+    raise RobotDescriptionError(f"unknown rotation parametrization {parametrization!r}")

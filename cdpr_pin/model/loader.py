@@ -1,0 +1,73 @@
+"""Loading robots: any URDF + pulley YAML, and the embedded robots shipped in the wheel."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from cdpr_pin.exceptions import RobotDescriptionError
+from cdpr_pin.model import coordinates
+from cdpr_pin.model.description import load_yaml, parse_robot_spec
+from cdpr_pin.model.platform import Platform
+from cdpr_pin.model.robot import Robot
+from cdpr_pin.resources import robots_dir
+
+EMBEDDED = {
+    "thesis": "thesis/pulleys.yaml",  # Tables 3.1-3.2 of the thesis, r_i = 0
+    "offset": "offset/pulleys.yaml",  # pulley radii > 0, anchors off the COG
+    "solo12": "solo12/pulleys.yaml",  # example-robot-data quadruped, legs locked
+}
+
+
+def embedded_names() -> tuple[str, ...]:
+    return tuple(EMBEDDED)
+
+
+def embedded_paths(name: str) -> tuple[Path, Path]:
+    """(URDF, pulley YAML) paths of an embedded robot."""
+    if name not in EMBEDDED:
+        raise RobotDescriptionError(f"unknown embedded robot {name!r}; have {embedded_names()}")
+    yaml_path = robots_dir() / EMBEDDED[name]
+    spec = parse_robot_spec(load_yaml(yaml_path), yaml_path.parent)
+    return spec.urdf, yaml_path
+
+
+def load_robot(urdf_path=None, pulleys_yaml_path=None, orientation=None, controlled=None):
+    """Build a :class:`Robot` from a platform URDF and a pulley YAML.
+
+    ``urdf_path`` may be None when the YAML names its URDF (``urdf:``, relative to the
+    YAML file). ``orientation`` and ``controlled`` override the YAML settings.
+    """
+    if pulleys_yaml_path is None:
+        raise RobotDescriptionError("a pulley YAML file is required")
+    yaml_path = Path(pulleys_yaml_path)
+    spec = parse_robot_spec(load_yaml(yaml_path), yaml_path.parent)
+    urdf = Path(urdf_path) if urdf_path is not None else spec.urdf
+    if urdf is None:
+        raise RobotDescriptionError(f"{yaml_path}: no URDF given and none named in the YAML")
+    platform = Platform.from_urdf(urdf, spec.pulleys.anchors, spec.gravity, spec.locked_joints)
+    if controlled is None and spec.controlled is not None:
+        # resolve names in the YAML's own parametrization, then keep the indices
+        controlled = coordinates.resolve_controlled(
+            spec.controlled, spec.pulleys.n_cables, spec.orientation
+        )
+    return Robot(
+        platform,
+        spec.pulleys,
+        orientation or spec.orientation,
+        controlled=controlled,
+        name=spec.name,
+        home_pose=spec.home_pose,
+        tension_limits=spec.tension_limits,
+        urdf_path=urdf,
+    )
+
+
+def embedded_robot(name: str = "thesis", orientation=None) -> Robot:
+    """One of the robots shipped with the package (see :func:`embedded_names`)."""
+    urdf, yaml_path = embedded_paths(name)
+    return load_robot(urdf, yaml_path, orientation=orientation)
+
+
+def thesis_robot(orientation: str = "rpy") -> Robot:
+    """The 4-cable robot of the thesis (Tables 3.1, 3.2): r_i = 0, m = 1 kg, P = COG."""
+    return embedded_robot("thesis", orientation=orientation)
