@@ -29,8 +29,9 @@ from scipy.optimize import least_squares
 import cdpr_pin
 from cdpr_pin import sensitivity, statics
 from cdpr_pin.dk.batch import direct_kinematics_batch, direct_kinematics_series
-from cdpr_pin.dk.problem import DEFAULT_STD, DKProblem, LeanKinematics
+from cdpr_pin.dk.problem import DEFAULT_STD, DKProblem
 from cdpr_pin.dk.solver import DKSolver, direct_kinematics
+from cdpr_pin.kinematics.fast import LeanKinematics
 
 N_TRAJ, N_BATCH, N_EQ = 300, 4000, 60
 SETS = {"lengths+rp": ("lengths",), "swivel+rp": ("swivel",), "all": ("lengths", "swivel")}

@@ -6,9 +6,9 @@ from conftest import random_poses
 from test_dk_poses import equilibrium_poses, perturbed
 
 import cdpr_pin
-from cdpr_pin.dk.problem import rotation_angle, rpy_matrix
 from cdpr_pin.dk.solver import direct_kinematics
 from cdpr_pin.exceptions import ConvergenceError, SingularPoseError
+from cdpr_pin.kinematics.spatial import rotation_angle, rpy_matrix
 
 SETS = {
     "lengths+roll_pitch": ("lengths",),

@@ -5,15 +5,10 @@ import pytest
 from conftest import random_poses
 
 import cdpr_pin
-from cdpr_pin.dk.problem import (
-    DEFAULT_STD,
-    DKProblem,
-    LeanKinematics,
-    rotation_angle,
-    rpy_matrix,
-    wrap_angle,
-)
+from cdpr_pin.dk.problem import DEFAULT_STD, DKProblem
 from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
+from cdpr_pin.kinematics.fast import LeanKinematics
+from cdpr_pin.kinematics.spatial import rotation_angle, rpy_matrix, wrap_angle
 
 
 def test_lean_kinematics_equals_pinocchio(robot_rpy, rng):

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cdpr_pin.dk.problem import CONTROLLED_RPY, SENSORS, DKProblem, LeanKinematics, wrap_angle
+from cdpr_pin.dk.problem import CONTROLLED_RPY, SENSORS, DKProblem
 from cdpr_pin.dk.solver import (
     SolverOptions,
     _problem,
@@ -30,7 +30,9 @@ from cdpr_pin.dk.solver import (
 )
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SingularPoseError
 from cdpr_pin.kinematics.cables import SINGULAR_TOL
+from cdpr_pin.kinematics.fast import LeanKinematics
 from cdpr_pin.kinematics.orientation import get as get_orientation
+from cdpr_pin.kinematics.spatial import wrap_angle
 
 __all__ = [
     "DKSeriesResult",

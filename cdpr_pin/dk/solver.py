@@ -45,10 +45,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg.lapack import dgesv as _gesv
 
-from cdpr_pin.dk.problem import DKProblem, LeanKinematics, rpy_matrix, rpy_rotation_angle
+from cdpr_pin.dk.problem import DKProblem
 from cdpr_pin.dk.result import DKResult
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SingularPoseError
+from cdpr_pin.kinematics.fast import LeanKinematics
 from cdpr_pin.kinematics.orientation import get as get_orientation
+from cdpr_pin.kinematics.spatial import rpy_matrix, rpy_rotation_angle
 from cdpr_pin.model.robot import as_pose
 
 __all__ = [
