@@ -66,3 +66,13 @@ class UnstableEquilibriumError(CdprError):
     def __init__(self, message: str, eigenvalues=None):
         self.eigenvalues = eigenvalues
         super().__init__(message)
+
+
+class OutputError(CdprError, ValueError):
+    """An output path cannot be written (missing folder, a file where a folder is expected,
+    another run's files in the way); raised before any long computation."""
+
+
+class DataInconsistentError(CdprError):
+    """The data are inconsistent with the model beyond the documented threshold (e.g. a
+    misfit far above its degrees of freedom); the CLI exits with status 3."""

@@ -155,7 +155,7 @@ def _delete(keys):
         (_delete(["platform"]), "missing 'platform'"),
         (_set(["platform", "mass"], 0.0), "mass"),
         (_set(["platform", "inertia_mat_G_loc"], [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]]), "symm"),
-        (_set(["platform", "inertia_mat_G_loc"], [[1, 0, 0], [0, -1, 0], [0, 0, 1]]), "definite"),
+        (_set(["platform", "inertia_mat_G_loc"], [[1, 0, 0], [0, -1, 0], [0, 0, 1]]), "negative"),
         (_set(["platform", "pos_PG_loc"], [[0.0], [0.0]]), "pos_PG_loc"),
         (_set(["platform", "grav_ax"], [[0.0], [0.0], [2.0]]), "unit"),
         (_set(["platform", "ext_force_loc"], [[0.0], [1.0], [0.0]]), "ext_force_loc"),

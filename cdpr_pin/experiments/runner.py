@@ -23,6 +23,7 @@ from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.experiments.logs import MeasurementLog
 from cdpr_pin.experiments.sensors import SensorSuite, sample_indices
 from cdpr_pin.experiments.truth import GroundTruth
+from cdpr_pin.model.validation import real_array, real_number
 from cdpr_pin.resources import experiment_configs_dir
 
 SHIPPED = ("P0", "A", "B", "C", "D")
@@ -66,14 +67,31 @@ class ExperimentConfig:
         return len(self.centres)
 
 
-def _positive(value, name, where):
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ConfigurationError(f"{where}: {name} must be a number, got {value!r}") from None
-    if not (np.isfinite(value) and value > 0):
-        raise ConfigurationError(f"{where}: {name} must be > 0, got {value}")
-    return value
+def _number(value, name, where, positive=True) -> float:
+    if positive:
+        return real_number(value, f"{where}: {name}", positive=True, error=ConfigurationError)
+    return real_number(value, f"{where}: {name}", minimum=0.0, error=ConfigurationError)
+
+
+def _centres(value, where) -> np.ndarray:
+    rows = value if isinstance(value, list) and value and isinstance(value[0], list) else [value]
+    if not all(isinstance(r, list) and len(r) == len(rows[0]) for r in rows):
+        raise ConfigurationError(f"{where}: centres must be a (K, n) list of number lists")
+    flat = real_array(rows, f"{where}: centres", None, " [m, rad]", error=ConfigurationError)
+    return flat.reshape(len(rows), -1)
+
+
+def _samples(value, count, where) -> np.ndarray:
+    values = value if isinstance(value, list) else [value] * count
+    ok = len(values) == count and all(
+        isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 2 for v in values
+    )
+    if not ok:
+        raise ConfigurationError(
+            f"{where}: samples_per_swing must be an integer >= 2 or one per centre ({count}), "
+            f"got {value!r}"
+        )
+    return np.array(values, dtype=int)
 
 
 def config_from_dict(data: dict, where: str = "experiment config") -> ExperimentConfig:
@@ -85,30 +103,24 @@ def config_from_dict(data: dict, where: str = "experiment config") -> Experiment
         raise ConfigurationError(f"{where}: unknown keys {unknown}; allowed {sorted(KEYS)}")
     if "centres" not in data or "samples_per_swing" not in data:
         raise ConfigurationError(f"{where}: needs 'centres' and 'samples_per_swing'")
-    try:
-        centres = np.atleast_2d(np.asarray(data["centres"], dtype=float))
-    except (TypeError, ValueError):
-        raise ConfigurationError(f"{where}: centres must be a list of number lists") from None
-    if centres.ndim != 2 or not len(centres) or not np.all(np.isfinite(centres)):
-        raise ConfigurationError(f"{where}: centres must be a non-empty (K, n) list of numbers")
-    samples = np.broadcast_to(np.asarray(data["samples_per_swing"]), (len(centres),))
-    if samples.dtype.kind not in "iu" or np.any(samples < 2):
-        raise ConfigurationError(f"{where}: samples_per_swing must be integers >= 2")
-    excitation = dict(data.get("excitation") or {})
-    if set(excitation) - {"free_velocity"}:
+    centres = _centres(data["centres"], where)
+    samples = _samples(data["samples_per_swing"], len(centres), where)
+    excitation = data.get("excitation") or {}
+    if not isinstance(excitation, dict) or set(excitation) - {"free_velocity"}:
         raise ConfigurationError(f"{where}: excitation takes only 'free_velocity'")
     options = {}
     for key in ("sampling_rate", "pause", "time_step"):
         if key in data:
-            options[key] = _positive(data[key], key, where) if key != "pause" else float(data[key])
-    if options.get("pause", 0.0) < 0:
-        raise ConfigurationError(f"{where}: pause must be >= 0")
+            options[key] = _number(data[key], f"{key} [Hz or s]", where, key != "pause")
     if "free_velocity" in excitation:
-        options["free_velocity"] = np.asarray(excitation["free_velocity"], dtype=float)
+        options["free_velocity"] = real_array(
+            excitation["free_velocity"], f"{where}: excitation.free_velocity", None,
+            " [rad/s or m/s]", error=ConfigurationError,
+        )  # fmt: skip
     return ExperimentConfig(
         name=str(data.get("name", "experiment")),
         centres=centres,
-        samples_per_swing=samples.astype(int).copy(),
+        samples_per_swing=samples,
         sensors=SensorSuite.from_dict(data.get("sensors")),
         description=str(data.get("description", "")),
         robot=data.get("robot"),
@@ -126,7 +138,9 @@ def load_config(name_or_path) -> ExperimentConfig:
             f"experiment config {name_or_path!r}: no such file; shipped configs: {SHIPPED}"
         )
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ConfigurationError(f"{path}: not UTF-8 text (byte {exc.start})") from None
     except (OSError, yaml.YAMLError) as exc:
         raise ConfigurationError(f"cannot read experiment config {path}: {exc}") from exc
     return config_from_dict(data, str(path))
@@ -157,6 +171,13 @@ def _check_config(robot, config: ExperimentConfig) -> None:
         raise ConfigurationError("1 / sampling_rate must be a multiple of time_step")
 
 
+def check_seed(seed) -> int:
+    """A noise seed: an integer >= 0 (numpy's ``default_rng`` rejects negative seeds)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigurationError(f"seed: expected an integer >= 0, got {seed!r}")
+    return int(seed)
+
+
 def run_experiment(robot, config, seed=0, encoders=None, progress=None):
     """Simulate ``config`` (name, path or :class:`ExperimentConfig`) on ``robot``.
 
@@ -166,6 +187,7 @@ def run_experiment(robot, config, seed=0, encoders=None, progress=None):
     if not isinstance(config, ExperimentConfig):
         config = load_config(config)
     _check_config(robot, config)
+    seed = check_seed(seed)
     suite = config.sensors
     if encoders is not None:
         suite = replace(suite, encoders=encoders)
@@ -198,7 +220,9 @@ def run_experiment(robot, config, seed=0, encoders=None, progress=None):
         f"sensors: {suite.describe()}",
         f"{config.n_segments} swing centres, {len(t)} samples at {config.sampling_rate:g} Hz",
     )
-    log = suite.measure(robot, t, segment, zeta, lengths, rng, comments, (v_body, v_body_dot))
+    log = suite.measure(
+        robot, t, segment, zeta, lengths, rng, comments, (v_body, v_body_dot), tensions
+    )
     truth = GroundTruth(
         t=t,
         segment=segment,

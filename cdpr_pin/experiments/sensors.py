@@ -8,13 +8,17 @@
   relative to segment 0, ``L_k - L_0 + e_k``, ``e_k ~ U[-a, a]`` (thesis 4 mm), 0 in segment 0.
 - Inclinometers: roll and pitch in the RPY sense (``R = Rz(yaw) Ry(pitch) Rx(roll)``,
   whatever the robot's parametrization: only they fix the gravity direction in the
-  platform frame, NOTES.md), plus Gaussian noise (thesis standard deviation 0.2 deg).
+  platform frame, docs/conventions.md), plus Gaussian noise (thesis standard deviation 0.2 deg).
   ``inclinometer_model="ideal"`` (the thesis's assumption, Sec. 3.3) reads the true angles;
   ``"accelerometer"`` models what a static inclinometer really senses on a swinging
   platform: the specific force ``f = R^T (a_S - g)`` at its mounting point S, whose
   direction is taken for "up" (``roll = atan2(f_y, f_z)``, ``pitch = atan2(-f_x,
   hypot(f_y, f_z))``). During a swing of a few degrees at ~2 Hz the accelerations reach a
   few percent of g, i.e. errors of the order of a degree, well above the 0.2 deg noise.
+
+- Optional (not in the thesis): absolute winch lengths ``l_i`` per row (locked length plus
+  ``N(0, length_sd^2)``) and load cells ``tau_i`` (true tension plus
+  ``N(0, load_cell_sd^2)``), the extra columns of docs/log_format.md.
 
 "Random error of maximum amplitude e" in the thesis is read as uniform in [-e, e].
 """
@@ -28,6 +32,7 @@ import numpy as np
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.experiments.logs import MeasurementLog
 from cdpr_pin.kinematics.orientation import get as get_orientation
+from cdpr_pin.model.validation import is_real
 
 DEG = np.pi / 180.0
 ENCODER_TYPES = ("absolute", "incremental")
@@ -35,7 +40,7 @@ INCLINOMETER_MODELS = ("ideal", "accelerometer")
 
 
 def _uniform(rng, amplitude, shape):
-    if amplitude < 0 or not np.isfinite(amplitude):
+    if not is_real(amplitude) or amplitude < 0 or not np.isfinite(amplitude):
         raise ConfigurationError(f"error amplitude must be finite and >= 0, got {amplitude}")
     return rng.uniform(-amplitude, amplitude, shape) if amplitude > 0 else np.zeros(shape)
 
@@ -69,8 +74,8 @@ def roll_pitch(R_WP) -> np.ndarray:
 
 def inclinometers(R_WP, sd, rng) -> np.ndarray:
     """Inclinometer readings (N, 2) [rad]: roll and pitch plus N(0, sd^2) noise."""
-    if sd < 0 or not np.isfinite(sd):
-        raise ConfigurationError(f"inclinometer standard deviation must be >= 0, got {sd}")
+    if not is_real(sd) or sd < 0 or not np.isfinite(sd):
+        raise ConfigurationError(f"inclinometer standard deviation must be >= 0, got {sd!r}")
     rp = roll_pitch(R_WP)
     return rp + (rng.normal(0.0, sd, rp.shape) if sd > 0 else 0.0)
 
@@ -122,7 +127,9 @@ class SensorSuite:
     ``swivel_error`` [rad] and ``length_error`` [m] are uniform amplitudes;
     ``inclinometer_sd`` [rad] (None: no inclinometers); ``winch_encoders``: write ``dl_i``;
     ``inclinometer_model``: ``"ideal"`` or ``"accelerometer"`` (at ``inclinometer_position``
-    in P [m], default the COG), see the module docstring.
+    in P [m], default the COG), see the module docstring; ``length_sd`` [m] (None: no
+    ``l_i`` columns) and ``load_cell_sd`` [N] (None: no ``tau_i`` columns) add per-row
+    absolute lengths and tensions.
     """
 
     encoders: str = "incremental"
@@ -132,8 +139,32 @@ class SensorSuite:
     winch_encoders: bool = True
     inclinometer_model: str = "ideal"
     inclinometer_position: tuple | None = None
+    length_sd: float | None = None
+    load_cell_sd: float | None = None
 
     def __post_init__(self):
+        for name in ("swivel_error", "length_error", "inclinometer_sd", "length_sd",
+                     "load_cell_sd"):  # fmt: skip
+            value = getattr(self, name)
+            optional = name not in ("swivel_error", "length_error")
+            if (value is None and optional) or (is_real(value) and 0 <= value < np.inf):
+                continue
+            raise ConfigurationError(
+                f"sensors.{name}: expected a number >= 0 (SI units){' or null' * optional}, "
+                f"got {value!r}"
+            )
+        if not isinstance(self.winch_encoders, bool):
+            raise ConfigurationError(
+                f"sensors.winch_encoders: expected true or false, got {self.winch_encoders!r}"
+            )
+        position = self.inclinometer_position
+        if position is not None and (
+            not isinstance(position, (list, tuple)) or len(position) != 3
+            or not all(is_real(v) and np.isfinite(v) for v in position)
+        ):  # fmt: skip
+            raise ConfigurationError(
+                f"sensors.inclinometer_position: expected 3 numbers [m], got {position!r}"
+            )
         if self.encoders not in ENCODER_TYPES:
             raise ConfigurationError(f"encoders must be one of {ENCODER_TYPES}: {self.encoders!r}")
         if self.inclinometer_model not in INCLINOMETER_MODELS:
@@ -144,6 +175,8 @@ class SensorSuite:
 
     @classmethod
     def from_dict(cls, data: dict | None) -> SensorSuite:
+        if data is not None and not isinstance(data, dict):
+            raise ConfigurationError(f"sensors: expected a mapping, got {data!r}")
         data = dict(data or {})
         allowed = set(cls.__dataclass_fields__)
         unknown = sorted(set(data) - allowed)
@@ -151,11 +184,15 @@ class SensorSuite:
             raise ConfigurationError(f"sensors: unknown keys {unknown}; allowed {sorted(allowed)}")
         return cls(**data)
 
-    def measure(self, robot, t, segment, zeta, segment_lengths, rng, comments=(), motion=None):
+    def measure(
+        self, robot, t, segment, zeta, segment_lengths, rng, comments=(), motion=None,
+        tensions=None,
+    ):  # fmt: skip
         """A :class:`MeasurementLog` of true poses ``zeta`` (N, 6) sampled at times ``t``.
 
         ``segment`` (N,) indexes the rows of ``segment_lengths`` (K, n) [m]. ``motion`` =
-        (v_body, v_body_dot) (N, 6) each, needed by the accelerometer inclinometer model.
+        (v_body, v_body_dot) (N, 6) each, needed by the accelerometer inclinometer model;
+        ``tensions`` (N, n) [N], needed by the load cells.
         """
         zeta = np.asarray(zeta, dtype=float)
         sigma = robot.inverse_kinematics_batch(zeta).swivel
@@ -168,6 +205,7 @@ class SensorSuite:
             dl = winch_length_changes(segment_lengths, self.length_error, rng)[segment]
         if self.inclinometer_sd is not None:
             rp = self._inclinometers(robot, zeta, motion, rng)
+        extra = self._winch_and_load_cells(segment_lengths, segment, tensions, rng)
         return MeasurementLog(
             t=np.asarray(t, dtype=float),
             segment=np.asarray(segment, dtype=int),
@@ -176,7 +214,21 @@ class SensorSuite:
             length_changes=dl,
             roll_pitch=rp,
             comments=tuple(comments),
+            **extra,
         )
+
+    def _winch_and_load_cells(self, segment_lengths, segment, tensions, rng) -> dict:
+        out = {}
+        if self.length_sd is not None:
+            L = np.asarray(segment_lengths, dtype=float)[segment]
+            out["lengths"] = L + (rng.normal(0.0, self.length_sd, L.shape) if self.length_sd else 0)
+        if self.load_cell_sd is not None:
+            if tensions is None:
+                raise ConfigurationError("load cells (load_cell_sd) need the true tensions")
+            tau = np.asarray(tensions, dtype=float)
+            sd = self.load_cell_sd
+            out["tensions"] = tau + (rng.normal(0.0, sd, tau.shape) if sd else 0.0)
+        return out
 
     def _inclinometers(self, robot, zeta, motion, rng):
         R = robot.orientation.matrix(zeta[:, 3:])
@@ -198,4 +250,8 @@ class SensorSuite:
                 f"{self.inclinometer_model} inclinometers sd {self.inclinometer_sd / DEG:g} deg"
                 " (Gaussian)"
             )
+        if self.length_sd is not None:
+            parts.append(f"absolute winch lengths sd {self.length_sd * 1e3:g} mm")
+        if self.load_cell_sd is not None:
+            parts.append(f"load cells sd {self.load_cell_sd:g} N")
         return "; ".join(parts)

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from cdpr_pin.exceptions import LogFormatError
+from cdpr_pin.outputs import write_text
 
 FORMAT = "cdpr_pin.ground_truth/1"
 ARRAYS = {
@@ -64,10 +65,17 @@ class GroundTruth:
         return self.segment_lengths - self.segment_lengths[0]
 
 
+def _floats(value, name) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise LogFormatError(f"{name}: expected numbers, got {value!r:.80}") from None
+
+
 def score_initial_lengths(truth: GroundTruth, estimate) -> dict:
     """Errors of an estimate of ``l^0`` (n,) [m], as in the thesis's Figs. 3.2-3.18:
     ``error`` = estimate - true [m], ``percent`` = 100 error / true, and their max moduli."""
-    estimate = np.asarray(estimate, dtype=float)
+    estimate = _floats(estimate, "estimate")
     if estimate.shape != truth.initial_lengths.shape:
         raise LogFormatError(f"estimate: expected shape {truth.initial_lengths.shape}")
     error = estimate - truth.initial_lengths
@@ -88,7 +96,10 @@ def score_poses(truth: GroundTruth, zeta, rows=None) -> dict:
     """
     from cdpr_pin.kinematics.orientation import get
 
-    zeta = np.asarray(zeta, dtype=float).reshape(-1, 6)
+    zeta = _floats(zeta, "zeta")
+    if zeta.size % 6:
+        raise LogFormatError(f"zeta: expected poses of 6 values, got shape {zeta.shape}")
+    zeta = zeta.reshape(-1, 6)
     true = truth.zeta if rows is None else truth.zeta[rows]
     if true.shape != zeta.shape:
         raise LogFormatError(f"zeta: expected shape {true.shape}, got {zeta.shape}")
@@ -111,15 +122,15 @@ def write_truth(path, truth: GroundTruth) -> None:
     for name in ARRAYS:
         payload[name] = np.asarray(getattr(truth, name)).tolist()
     payload["initial_lengths"] = truth.initial_lengths.tolist()  # l^0, for readers
-    Path(path).write_text(json.dumps(payload, indent=1))
+    write_text(path, json.dumps(payload, indent=1))
 
 
 def read_truth(path) -> GroundTruth:
     """Read a ground-truth JSON written by :func:`write_truth`."""
     path = Path(path)
     try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:  # ValueError: JSON syntax or not UTF-8
         raise LogFormatError(f"cannot read ground truth {path}: {exc}") from exc
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise LogFormatError(f"{path}: not a ground-truth file (format {FORMAT!r} expected)")
@@ -128,7 +139,10 @@ def read_truth(path) -> GroundTruth:
         raise LogFormatError(f"{path}: missing {missing}")
     arrays = {}
     for name, ndim in ARRAYS.items():
-        arr = np.asarray(data[name], dtype=int if name == "segment" else float)
+        try:
+            arr = np.asarray(data[name], dtype=int if name == "segment" else float)
+        except (TypeError, ValueError):
+            raise LogFormatError(f"{path}: {name} must hold numbers") from None
         if arr.ndim != ndim and arr.size:
             raise LogFormatError(f"{path}: {name} must have {ndim} dimensions")
         if not np.all(np.isfinite(arr)):

@@ -7,13 +7,16 @@ frame ``A_i`` on the platform, the pulley point ``D_i`` (world), the pulley axes
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from cdpr_pin.exceptions import RobotDescriptionError
+from cdpr_pin.exceptions import ParametrizationError, RobotDescriptionError
+from cdpr_pin.kinematics import orientation as orientations
+from cdpr_pin.model.validation import check_gravity, is_real, real_array, real_number
 from cdpr_pin.resources import example_robot_data_dir
 
 TOP_KEYS = {
@@ -80,13 +83,13 @@ class RobotSpec:
 
 
 def _vector(value, where: str, size: int = 3) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise RobotDescriptionError(f"{where}: expected {size} numbers, got {value!r}") from exc
-    if arr.size != size or not np.all(np.isfinite(arr)):
-        raise RobotDescriptionError(f"{where}: expected {size} finite numbers, got {value!r}")
-    return arr
+    return real_array(value, where, size, " [m, rad, N or m/s^2]" if size != 3 else " [m]")
+
+
+def _string(value, where: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise RobotDescriptionError(f"{where}: expected a non-empty string, got {value!r}")
+    return value
 
 
 def nearest_rotation(A: np.ndarray, where: str, tolerance: float) -> np.ndarray:
@@ -116,9 +119,10 @@ def _parse_axes(cable: dict, where: str, tolerance: float) -> np.ndarray:
     if ("axes" in cable) == ("rotation" in cable):
         raise RobotDescriptionError(f"{where}: give exactly one of 'axes' or 'rotation'")
     if "rotation" in cable:
-        A = np.asarray(cable["rotation"], dtype=float)
-        if A.shape != (3, 3):
-            raise RobotDescriptionError(f"{where}.rotation: expected a 3x3 matrix")
+        rows = cable["rotation"]
+        if not isinstance(rows, list) or len(rows) != 3:
+            raise RobotDescriptionError(f"{where}.rotation: expected a 3x3 matrix (3 rows)")
+        A = real_array(rows, f"{where}.rotation", 9, " (a 3x3 matrix, rows)").reshape(3, 3)
     else:
         axes = cable["axes"]
         _check_keys(axes, {"x", "y", "z"}, f"{where}.axes")
@@ -133,7 +137,7 @@ def _parse_anchor(cable: dict, where: str) -> AnchorSpec:
     if ("anchor_frame" in cable) == ("anchor" in cable):
         raise RobotDescriptionError(f"{where}: give exactly one of 'anchor_frame' or 'anchor'")
     if "anchor_frame" in cable:
-        return AnchorSpec(frame=str(cable["anchor_frame"]))
+        return AnchorSpec(frame=_string(cable["anchor_frame"], f"{where}.anchor_frame"))
     anchor = cable["anchor"]
     _check_keys(anchor, ANCHOR_KEYS, f"{where}.anchor")
     if "parent_frame" not in anchor or "position" not in anchor:
@@ -141,7 +145,7 @@ def _parse_anchor(cable: dict, where: str) -> AnchorSpec:
     name = f"{cable.get('name', where)}_anchor"
     return AnchorSpec(
         frame=name,
-        parent_frame=str(anchor["parent_frame"]),
+        parent_frame=_string(anchor["parent_frame"], f"{where}.anchor.parent_frame"),
         position=_vector(anchor["position"], f"{where}.anchor.position"),
     )
 
@@ -149,7 +153,7 @@ def _parse_anchor(cable: dict, where: str) -> AnchorSpec:
 def parse_pulleys(cables, tolerance: float = DEFAULT_AXES_TOLERANCE) -> PulleySpec:
     """Validate the ``cables`` list of the YAML into a :class:`PulleySpec`."""
     if not isinstance(cables, list) or not cables:
-        raise RobotDescriptionError("'cables' must be a non-empty list")
+        raise RobotDescriptionError(f"cables: expected a non-empty list, got {cables!r}")
     names, anchors, points, rotations, radii = [], [], [], [], []
     for i, cable in enumerate(cables):
         where = f"cables[{i}]"
@@ -157,10 +161,8 @@ def parse_pulleys(cables, tolerance: float = DEFAULT_AXES_TOLERANCE) -> PulleySp
         for key in ("pulley_point", "radius"):
             if key not in cable:
                 raise RobotDescriptionError(f"{where}: missing {key!r}")
-        name = str(cable.get("name", f"cable_{i + 1}"))
-        radius = cable["radius"]
-        if not isinstance(radius, (int, float)) or not np.isfinite(radius) or radius < 0:
-            raise RobotDescriptionError(f"{where}.radius: must be a number >= 0, got {radius!r}")
+        name = _string(cable.get("name", f"cable_{i + 1}"), f"{where}.name")
+        radius = real_number(cable["radius"], f"{where}.radius [m]", minimum=0.0)
         names.append(name)
         anchors.append(_parse_anchor(cable, where))
         points.append(_vector(cable["pulley_point"], f"{where}.pulley_point"))
@@ -186,10 +188,14 @@ def _check_duplicates(names, anchors, points) -> None:
 
 
 def load_yaml(path) -> dict:
-    """Read a YAML mapping with a clear error on I/O or syntax problems."""
+    """Read a UTF-8 YAML mapping with a clear error on I/O, encoding or syntax problems."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise RobotDescriptionError(
+            f"{path}: not UTF-8 text (byte {exc.start}): save the YAML file as UTF-8"
+        ) from exc
     except OSError as exc:
         raise RobotDescriptionError(f"cannot read {path}: {exc}") from exc
     try:
@@ -201,32 +207,75 @@ def load_yaml(path) -> dict:
     return data
 
 
+def read_robot_spec(path) -> RobotSpec:
+    """Load and validate a pulley YAML file; errors name the file."""
+    path = Path(path)
+    data = load_yaml(path)
+    try:
+        return parse_robot_spec(data, path.parent)
+    except RobotDescriptionError as exc:
+        raise RobotDescriptionError(f"{path}: {exc}") from exc
+
+
+def _orientation(value) -> str:
+    if isinstance(value, str):
+        with contextlib.suppress(ParametrizationError):
+            return orientations.get(value).name
+    raise RobotDescriptionError(
+        f"orientation: unknown parametrization {value!r}; expected one of "
+        f"{list(orientations.names())}"
+    )
+
+
+def _controlled(value) -> tuple:
+    if not isinstance(value, list) or not all(
+        isinstance(c, str) or (is_real(c) and float(c).is_integer()) for c in value
+    ):
+        raise RobotDescriptionError(
+            f"controlled: expected a list of coordinate names or indices, e.g. [x, y, z, yaw], "
+            f"got {value!r}"
+        )
+    return tuple(value)
+
+
+def _locked_joints(value) -> dict:
+    if not isinstance(value, dict):
+        raise RobotDescriptionError(
+            f"locked_joints: expected a mapping joint: angle, got {value!r}"
+        )
+    return {str(k): real_number(v, f"locked_joints.{k} [rad or m]") for k, v in value.items()}
+
+
+def _axes_tolerance(data) -> float:
+    value = data.get("axes_tolerance", DEFAULT_AXES_TOLERANCE)
+    return real_number(value, "axes_tolerance (largest deviation from a rotation)", positive=True)
+
+
 def parse_robot_spec(data: dict, base_dir: Path | None = None) -> RobotSpec:
     """Validate a whole pulley YAML mapping into a :class:`RobotSpec`."""
-    _check_keys(data, TOP_KEYS, "pulley YAML")
+    _check_keys(data, TOP_KEYS, "top level")
     if "cables" not in data:
-        raise RobotDescriptionError("pulley YAML: missing 'cables'")
-    tolerance = float(data.get("axes_tolerance", DEFAULT_AXES_TOLERANCE))
-    pulleys = parse_pulleys(data["cables"], tolerance)
+        raise RobotDescriptionError("top level: missing 'cables'")
+    pulleys = parse_pulleys(data["cables"], _axes_tolerance(data))
     urdf = data.get("urdf")
     if urdf is not None:
-        urdf = _resolve_urdf(str(urdf), base_dir)
-    spec = dict(name=str(data.get("name", "robot")), pulleys=pulleys, urdf=urdf)
+        urdf = _resolve_urdf(_string(urdf, "urdf"), base_dir)
+    spec = dict(name=_string(str(data.get("name", "robot")), "name"), pulleys=pulleys, urdf=urdf)
     if "orientation" in data:
-        spec["orientation"] = str(data["orientation"])
+        spec["orientation"] = _orientation(data["orientation"])
     if "gravity" in data:
-        spec["gravity"] = _vector(data["gravity"], "gravity")
+        spec["gravity"] = check_gravity(_vector(data["gravity"], "gravity", size=3))
     if "controlled" in data:
-        spec["controlled"] = tuple(data["controlled"])
+        spec["controlled"] = _controlled(data["controlled"])
     if "home_pose" in data:
         spec["home_pose"] = _vector(data["home_pose"], "home_pose", size=6)
     if "locked_joints" in data:
-        locked = data["locked_joints"]
-        _check_keys(locked, set(locked) if isinstance(locked, dict) else set(), "locked_joints")
-        spec["locked_joints"] = {str(k): float(v) for k, v in locked.items()}
+        spec["locked_joints"] = _locked_joints(data["locked_joints"])
     if "tension_limits" in data:
         lo, hi = _vector(data["tension_limits"], "tension_limits", size=2)
         if not 0 <= lo < hi:
-            raise RobotDescriptionError("tension_limits: need 0 <= min < max")
+            raise RobotDescriptionError(
+                f"tension_limits: need 0 <= min < max [N], got [{lo:g}, {hi:g}]"
+            )
         spec["tension_limits"] = (float(lo), float(hi))
     return RobotSpec(**spec)

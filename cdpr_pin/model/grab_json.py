@@ -18,19 +18,27 @@ roll]`` while our ``eps = [roll, pitch, yaw]`` (same matrix Rz Ry Rx): convert p
 
 The platform URDF is generated (one link with the inertial of the JSON, one fixed child link
 per anchor) together with a pulley YAML, in a temporary folder or in ``out_dir``.
+
+Home pose (the default guess of statics, DK and calibration): the equilibrium on the JSON's
+winch lengths ``l0`` when they are all > 0 and give a feasible equilibrium, else the
+equilibrium at the centre of the default static-workspace box (``statics.default_box``).
+Equilibria are the statics layer's: :func:`default_home_pose` imports :mod:`cdpr_pin.statics` at
+call time, the one use of a higher layer by the model layer (robot import only).
 """
 
 from __future__ import annotations
 
 import json
 import tempfile
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from cdpr_pin.exceptions import RobotDescriptionError
+from cdpr_pin.exceptions import CdprError, RobotDescriptionError
+from cdpr_pin.model.validation import check_inertia, real_array, real_number
 
 GRAVITY = 9.80665  # [m/s^2], cdpr_matlab's g
 PARAMETRIZATIONS = {
@@ -65,14 +73,12 @@ class GrabDescription:
         return len(self.radius)
 
 
+class GrabJsonWarning(UserWarning):
+    """A Bologna JSON entry that cannot be used as given (e.g. winch l0 with no equilibrium)."""
+
+
 def _vector(value, where: str) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise RobotDescriptionError(f"{where}: expected 3 numbers, got {value!r}") from None
-    if arr.shape not in ((3,), (3, 1), (1, 3)) or not np.all(np.isfinite(arr)):
-        raise RobotDescriptionError(f"{where}: expected [[x], [y], [z]], got {value!r}")
-    return arr.reshape(3)
+    return real_array(value, where, 3, " as [[x], [y], [z]]")
 
 
 def _get(data, key, where):
@@ -84,11 +90,7 @@ def _get(data, key, where):
 
 
 def _number(value, where, minimum=None) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise RobotDescriptionError(f"{where}: expected a number, got {value!r}")
-    if minimum is not None and value < minimum:
-        raise RobotDescriptionError(f"{where}: must be >= {minimum}, got {value}")
-    return float(value)
+    return real_number(value, where, minimum=minimum)
 
 
 def _platform(p) -> dict:
@@ -96,15 +98,12 @@ def _platform(p) -> dict:
     mass = _number(_get(p, "mass", where), f"{where}.mass")
     if mass <= 0:
         raise RobotDescriptionError(f"{where}.mass must be > 0, got {mass}")
-    try:
-        I_G = np.asarray(_get(p, "inertia_mat_G_loc", where), dtype=float)
-    except (TypeError, ValueError):
-        raise RobotDescriptionError(f"{where}.inertia_mat_G_loc: expected a 3x3 matrix") from None
-    if I_G.shape != (3, 3) or not np.all(np.isfinite(I_G)):
-        raise RobotDescriptionError(f"{where}.inertia_mat_G_loc: expected a 3x3 matrix")
-    if np.abs(I_G - I_G.T).max() > 1e-9 * max(1.0, np.abs(I_G).max()):
-        raise RobotDescriptionError(f"{where}.inertia_mat_G_loc is not symmetric: {I_G.tolist()}")
-    if np.linalg.eigvalsh(I_G).min() <= 0:
+    rows = _get(p, "inertia_mat_G_loc", where)
+    if not isinstance(rows, list) or len(rows) != 3:
+        raise RobotDescriptionError(f"{where}.inertia_mat_G_loc: expected a 3x3 matrix (3 rows)")
+    I_G = real_array(rows, f"{where}.inertia_mat_G_loc", 9, " (3x3, kg m^2)").reshape(3, 3)
+    check_inertia(mass, I_G, f"{where}.inertia_mat_G_loc")
+    if np.linalg.eigvalsh(0.5 * (I_G + I_G.T)).min() <= 0:
         raise RobotDescriptionError(f"{where}.inertia_mat_G_loc is not positive definite")
     grav_ax = _vector(p.get("grav_ax", [[0.0], [0.0], [1.0]]), f"{where}.grav_ax")
     norm = np.linalg.norm(grav_ax)
@@ -132,7 +131,7 @@ def _actuators(actuators) -> dict:
     for k, act in enumerate(actuators):
         where = f"actuator[{k}]"
         active = _get(act, "active", where)
-        if not isinstance(active, (bool, int)):
+        if not isinstance(active, bool) and active not in (0, 1):
             raise RobotDescriptionError(f"{where}.active must be true or false, got {active!r}")
         if not active:
             continue
@@ -165,7 +164,11 @@ def read_grab_json(path) -> GrabDescription:
     """Parse and validate a cdpr_matlab robot JSON file."""
     path = Path(path)
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise RobotDescriptionError(
+            f"{path}: not UTF-8 text (byte {exc.start}): save the JSON file as UTF-8"
+        ) from exc
     except OSError as exc:
         raise RobotDescriptionError(f"cannot read {path}: {exc}") from exc
     except json.JSONDecodeError as exc:
@@ -173,12 +176,17 @@ def read_grab_json(path) -> GrabDescription:
     if not isinstance(data, dict):
         raise RobotDescriptionError(f"{path}: the top level must be an object")
     param = _get(data, "rotation_parametrization", str(path))
-    if param not in PARAMETRIZATIONS:
+    if not isinstance(param, str) or param not in PARAMETRIZATIONS:
         raise RobotDescriptionError(
             f"{path}: unknown rotation_parametrization {param!r}; use {sorted(PARAMETRIZATIONS)}"
         )
-    plat = _platform(_get(data, "platform", str(path)))
-    act = _actuators(_get(data, "actuator", str(path)))
+    try:
+        plat = _platform(_get(data, "platform", str(path)))
+        act = _actuators(_get(data, "actuator", str(path)))
+    except RobotDescriptionError as exc:
+        if str(exc).startswith(str(path)):
+            raise
+        raise RobotDescriptionError(f"{path}: {exc}") from exc
     return GrabDescription(
         name=path.stem,
         orientation=PARAMETRIZATIONS[param],
@@ -240,13 +248,14 @@ def pulley_yaml(desc: GrabDescription, urdf_name: str = "platform.urdf") -> dict
     }
 
 
-def load_grab_json(path, out_dir=None, orientation=None, controlled=None):
+def load_grab_json(path, out_dir=None, orientation=None, controlled=None, home_pose=None):
     """Build a :class:`~cdpr_pin.model.robot.Robot` from a cdpr_matlab robot JSON.
 
     ``out_dir``: keep the generated ``platform.urdf`` and ``pulleys.yaml`` there (default: a
-    temporary folder, removed after loading). Non-zero ``ext_force_loc``/``ext_torque_loc``
-    cannot be carried by a Robot (gravity only): they raise; read them with
-    :func:`read_grab_json` and pass them to the statics solvers.
+    temporary folder, removed after loading). ``home_pose`` (6,): default from the JSON (see
+    :func:`home_pose`), written into the YAML. Non-zero ``ext_force_loc``/
+    ``ext_torque_loc`` cannot be carried by a Robot (gravity only): they raise; read them
+    with :func:`read_grab_json` and pass them to the statics solvers.
     """
     from cdpr_pin.model.loader import load_robot
 
@@ -257,19 +266,63 @@ def load_grab_json(path, out_dir=None, orientation=None, controlled=None):
             "part of a Robot; use read_grab_json(path).external_wrench_local with the statics"
         )
 
-    def build(folder: Path):
-        (folder / "platform.urdf").write_text(platform_urdf(desc))
-        (folder / "pulleys.yaml").write_text(yaml.safe_dump(pulley_yaml(desc), sort_keys=False))
+    def build(folder: Path, home=None):
+        spec = pulley_yaml(desc)
+        if home is not None:
+            spec["home_pose"] = [float(v) for v in home]
+        (folder / "platform.urdf").write_text(platform_urdf(desc), encoding="utf-8")
+        (folder / "pulleys.yaml").write_text(yaml.safe_dump(spec, sort_keys=False))
         return load_robot(
             None, folder / "pulleys.yaml", orientation=orientation, controlled=controlled
         )
 
+    def build_with_home(folder: Path):
+        home = home_pose
+        if home is None:
+            home = default_home_pose(build(folder), desc.l0, str(path))
+        return build(folder, home)
+
     if out_dir is not None:
         folder = Path(out_dir)
         folder.mkdir(parents=True, exist_ok=True)
-        return build(folder)
+        return build_with_home(folder)
     with tempfile.TemporaryDirectory(prefix="cdpr_grab_") as tmp:
-        return build(Path(tmp))
+        return build_with_home(Path(tmp))
+
+
+def default_home_pose(robot, l0, where: str = "robot JSON") -> np.ndarray:
+    """Home pose inside the static workspace (see the module docstring).
+
+    The equilibrium at the centre of ``statics.default_box``; when the winch lengths ``l0``
+    (n,) [m] are all > 0, the equilibrium on those lengths (:func:`direct_geometrico_static`
+    from the centre), if it is feasible (else a :class:`GrabJsonWarning` and the centre).
+    """
+    from cdpr_pin import statics  # equilibria live in the statics layer (see module doc)
+
+    try:
+        centre = statics.inverse_geometrico_static(robot, statics.default_box(robot).mean(axis=1))
+    except CdprError as exc:
+        raise RobotDescriptionError(
+            f"{where}: no equilibrium at the workspace centre: {exc}"
+        ) from exc
+    if not centre.feasible:
+        raise RobotDescriptionError(
+            f"{where}: the centre of the default workspace box is not a feasible equilibrium "
+            f"({centre.message}); give home_pose"
+        )
+    l0 = np.asarray(l0, dtype=float)
+    if not np.all(l0 > 0):
+        return centre.zeta
+    eq = statics.direct_geometrico_static(robot, l0, guess=centre.zeta)
+    if eq.feasible:
+        return eq.zeta
+    warnings.warn(
+        f"{where}: winch l0 = {l0.tolist()} m give no feasible equilibrium ({eq.message}); "
+        "the home pose is the workspace centre",
+        GrabJsonWarning,
+        stacklevel=3,
+    )
+    return centre.zeta
 
 
 def grab_angles_to_eps(parametrization: str, angles) -> np.ndarray:

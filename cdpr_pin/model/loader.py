@@ -6,9 +6,10 @@ from pathlib import Path
 
 from cdpr_pin.exceptions import RobotDescriptionError
 from cdpr_pin.model import coordinates
-from cdpr_pin.model.description import load_yaml, parse_robot_spec
+from cdpr_pin.model.description import read_robot_spec
 from cdpr_pin.model.platform import Platform
 from cdpr_pin.model.robot import Robot
+from cdpr_pin.model.validation import check_scale, check_urdf_inertials
 from cdpr_pin.resources import robots_dir
 
 EMBEDDED = {
@@ -27,39 +28,47 @@ def embedded_paths(name: str) -> tuple[Path, Path]:
     if name not in EMBEDDED:
         raise RobotDescriptionError(f"unknown embedded robot {name!r}; have {embedded_names()}")
     yaml_path = robots_dir() / EMBEDDED[name]
-    spec = parse_robot_spec(load_yaml(yaml_path), yaml_path.parent)
-    return spec.urdf, yaml_path
+    return read_robot_spec(yaml_path).urdf, yaml_path
 
 
-def load_robot(urdf_path=None, pulleys_yaml_path=None, orientation=None, controlled=None):
+def load_robot(
+    urdf_path=None, pulleys_yaml_path=None, orientation=None, controlled=None, home_pose=None
+):
     """Build a :class:`Robot` from a platform URDF and a pulley YAML.
 
     ``urdf_path`` may be None when the YAML names its URDF (``urdf:``, relative to the
-    YAML file). ``orientation`` and ``controlled`` override the YAML settings.
+    YAML file). ``orientation``, ``controlled`` and ``home_pose`` override the YAML settings.
+    The URDF inertials are checked (physical inertias) and so is the scale of the robot
+    (metres, see :func:`cdpr_pin.model.validation.check_scale`).
     """
     if pulleys_yaml_path is None:
         raise RobotDescriptionError("a pulley YAML file is required")
     yaml_path = Path(pulleys_yaml_path)
-    spec = parse_robot_spec(load_yaml(yaml_path), yaml_path.parent)
+    spec = read_robot_spec(yaml_path)
     urdf = Path(urdf_path) if urdf_path is not None else spec.urdf
     if urdf is None:
         raise RobotDescriptionError(f"{yaml_path}: no URDF given and none named in the YAML")
+    if not urdf.is_file():
+        raise RobotDescriptionError(f"{yaml_path}: URDF file not found: {urdf}")
+    check_urdf_inertials(urdf)
     platform = Platform.from_urdf(urdf, spec.pulleys.anchors, spec.gravity, spec.locked_joints)
     if controlled is None and spec.controlled is not None:
         # resolve names in the YAML's own parametrization, then keep the indices
         controlled = coordinates.resolve_controlled(
             spec.controlled, spec.pulleys.n_cables, spec.orientation
         )
-    return Robot(
+    robot = Robot(
         platform,
         spec.pulleys,
         orientation or spec.orientation,
         controlled=controlled,
         name=spec.name,
-        home_pose=spec.home_pose,
+        home_pose=spec.home_pose if home_pose is None else home_pose,
         tension_limits=spec.tension_limits,
         urdf_path=urdf,
     )
+    check_scale(robot, str(yaml_path))
+    return robot
 
 
 def embedded_robot(name: str = "thesis", orientation=None) -> Robot:

@@ -1,0 +1,151 @@
+"""Checks shared by the robot readers (pulley YAML, URDF, Bologna JSON).
+
+Numbers must be real numbers (YAML/JSON ``true`` or ``"0.1"`` are rejected, not read as 1
+or 0.1); inertias must be physical (principal moments >= 0 satisfying the triangle
+inequality ``I1 + I2 >= I3``); gravity must be non-zero with a plausible magnitude; the
+scale of a robot must be plausible in metres (pulley coordinates in millimetres are
+caught). Every error is a :class:`RobotDescriptionError` naming the file and the entry.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from cdpr_pin.exceptions import RobotDescriptionError
+
+GRAVITY_RANGE = (0.1, 100.0)  # [m/s^2] plausible |g| (the Moon to 10 g)
+SCALE_RATIO_MAX = 1000.0  # pulley span / platform size above which metres are implausible
+INERTIA_RTOL = 1e-9
+
+
+def is_real(value) -> bool:
+    """A real number (int or float, numpy scalars included), not a bool or a string."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_)
+    )
+
+
+def real_number(
+    value, where: str, minimum=None, positive: bool = False, error=RobotDescriptionError
+) -> float:
+    """A finite real number (``minimum`` inclusive, ``positive``: > 0); ``error`` is the
+    exception class raised."""
+    if not is_real(value) or not np.isfinite(value):
+        raise error(f"{where}: expected a finite number, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise error(f"{where}: must be >= {minimum}, got {value!r}")
+    if positive and value <= 0:
+        raise error(f"{where}: must be > 0, got {value!r}")
+    return float(value)
+
+
+def _flatten(value, where: str) -> list:
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if not isinstance(value, (list, tuple)):
+        return [value]
+    return [x for item in value for x in _flatten(item, where)]
+
+
+def real_array(
+    value, where: str, size: int | None, hint: str = "", error=RobotDescriptionError
+) -> np.ndarray:
+    """``size`` (None: any number of) finite real numbers from a (possibly nested) list, as
+    a flat array; ``error`` is the exception class raised."""
+    items = _flatten(value, where) if isinstance(value, (list, tuple, np.ndarray)) else None
+    expected = f"{size or 'one or more'} finite numbers{hint}"
+    if (
+        items is None
+        or not items
+        or (size is not None and len(items) != size)
+        or not all(is_real(x) for x in items)
+    ):
+        raise error(f"{where}: expected {expected}, got {value!r:.200}")
+    arr = np.array(items, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise error(f"{where}: expected {expected}, got {value!r:.200}")
+    return arr
+
+
+def check_gravity(g, where: str = "gravity") -> np.ndarray:
+    """A gravity vector [m/s^2] with ``GRAVITY_RANGE[0] <= |g| <= GRAVITY_RANGE[1]``."""
+    g = np.asarray(g, dtype=float)
+    norm = float(np.linalg.norm(g))
+    lo, hi = GRAVITY_RANGE
+    if not lo <= norm <= hi:
+        raise RobotDescriptionError(
+            f"{where}: |g| = {norm:g} m/s^2 is not plausible; expected a vector in m/s^2 with "
+            f"{lo:g} <= |g| <= {hi:g}, e.g. [0, 0, -9.81] (a robot hangs under gravity)"
+        )
+    return g
+
+
+def check_inertia(mass: float, inertia, where: str) -> None:
+    """Mass >= 0, finite symmetric inertia whose principal moments are >= 0 and satisfy the
+    triangle inequality (each <= the sum of the two others)."""
+    I = np.asarray(inertia, dtype=float)
+    if not np.isfinite(mass) or mass < 0:
+        raise RobotDescriptionError(f"{where}: mass must be >= 0 kg, got {mass!r}")
+    if I.shape != (3, 3) or not np.all(np.isfinite(I)):
+        raise RobotDescriptionError(f"{where}: inertia must be a finite 3x3 matrix [kg m^2]")
+    scale = max(np.abs(I).max(), 1e-300)
+    tol = INERTIA_RTOL * scale
+    if np.abs(I - I.T).max() > tol:
+        raise RobotDescriptionError(f"{where}: inertia is not symmetric: {I.tolist()}")
+    moments = np.linalg.eigvalsh(0.5 * (I + I.T))
+    shown = ", ".join(f"{m:.6g}" for m in moments)
+    if moments.min() < -tol:
+        raise RobotDescriptionError(
+            f"{where}: inertia has a negative principal moment (principal moments {shown} "
+            "kg m^2); all must be >= 0"
+        )
+    if moments[2] > moments[0] + moments[1] + tol:
+        raise RobotDescriptionError(
+            f"{where}: inertia violates the triangle inequality I1 + I2 >= I3 (principal "
+            f"moments {shown} kg m^2): no rigid body has it"
+        )
+
+
+def check_urdf_inertials(urdf_path) -> None:
+    """Check the ``<inertial>`` of every link of a URDF (mass, inertia), naming the link."""
+    import yourdfpy
+
+    path = Path(urdf_path)
+    try:
+        urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False,
+                                  build_collision_scene_graph=False,
+                                  load_collision_meshes=False)  # fmt: skip
+    except Exception as exc:  # lxml/yourdfpy raise many types on malformed files
+        raise RobotDescriptionError(f"{path}: cannot parse the URDF: {exc}") from exc
+    for link in urdf.robot.links:
+        inertial = link.inertial
+        if inertial is None:
+            continue
+        mass = 0.0 if inertial.mass is None else float(inertial.mass)
+        inertia = np.zeros((3, 3)) if inertial.inertia is None else inertial.inertia
+        check_inertia(mass, inertia, f"{path}: link {link.name!r}")
+
+
+def check_scale(robot, where: str) -> None:
+    """Reject a robot whose pulley span is implausibly large for its platform (a robot
+    written in millimetres: 1.8 km cables) or whose platform is far larger than its mass
+    distribution (anchors in millimetres)."""
+    platform = robot.platform
+    p_WD = robot.pulleys.p_WD
+    span = float(np.max(np.linalg.norm(p_WD[:, None] - p_WD[None], axis=-1)))
+    anchors = float(np.max(np.linalg.norm(robot.p_PA - platform.p_PG, axis=1)))
+    gyration = float(np.sqrt(max(np.linalg.eigvalsh(platform.I_G).max(), 0.0) / platform.mass))
+    size = max(anchors, gyration)
+    if size > 0 and span > SCALE_RATIO_MAX * size:
+        raise RobotDescriptionError(
+            f"{where}: the pulley points span {span:.4g} m but the platform is {size:.3g} m "
+            f"across ({span / size:.0f} times): are the pulley coordinates in millimetres? "
+            "All lengths are in metres"
+        )
+    if gyration > 0 and anchors > SCALE_RATIO_MAX * gyration:
+        raise RobotDescriptionError(
+            f"{where}: anchors up to {anchors:.4g} m from the COG for a radius of gyration of "
+            f"{gyration:.3g} m: are the anchor coordinates in millimetres? Lengths are in metres"
+        )
