@@ -20,7 +20,8 @@ def test_demo_writes_log_results_and_figures(demo_dir):
     for name in results["files"].values():
         assert (demo_dir / name).is_file(), name
     assert results["experiment"]["samples"] == 1200 and results["experiment"]["segments"] == 6
-    assert (demo_dir / "log.csv").read_text().startswith("#")
+    assert (demo_dir / "log.csv").read_text().startswith("t,segment,")  # header first
+    assert json.loads((demo_dir / "log.meta.json").read_text())["comments"]
 
 
 def test_demo_numbers_are_consistent(demo_dir):
@@ -37,6 +38,6 @@ def test_demo_numbers_are_consistent(demo_dir):
 
 
 def test_demo_human_summary(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path), "--config", "P0"]) in (0, 1)
+    assert main(["demo", "--out", str(tmp_path / "demo"), "--config", "P0"]) in (0, 1)
     text = capsys.readouterr().out
     assert "self-calibration" in text and "sensitivity over" in text

@@ -136,7 +136,11 @@ def test_cli_simulate(tmp_path):
     assert len(payload["segments"][0]["frequencies"]) == 2
     log, truth = read_log(out / "log.csv"), read_truth(out / "truth.json")
     assert log.n_samples == 500 and truth.metadata["seed"] == 3
-    human = subprocess.run([*cmd, "--encoders", "absolute"], capture_output=True, text=True)
+    again = subprocess.run([*cmd, "--encoders", "absolute"], capture_output=True, text=True)
+    assert again.returncode == 2 and "--force" in again.stderr  # the first run is kept
+    assert read_log(out / "log.csv").swivel is None
+    human = subprocess.run([*cmd, "--encoders", "absolute", "--force"], capture_output=True,
+                           text=True)  # fmt: skip
     assert human.returncode == 0 and "f [Hz]" in human.stdout
     assert read_log(out / "log.csv").swivel is not None
 

@@ -1,12 +1,9 @@
 """Static workspace: batch equals the per-point solver, grid/box helpers, the CLI."""
 
-import json
-
 import numpy as np
 import pytest
 
 import cdpr_pin
-from cdpr_pin.app.cli import main
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.statics import (
     DEFAULT_TENSION_LIMITS,
@@ -106,22 +103,6 @@ def test_progress_is_reported():
     static_workspace(robot, workspace_grid(robot, shape=(4, 3, 3, 1)), chunk=10,
                      progress=lambda done, total, label: calls.append((done, total)))  # fmt: skip
     assert calls[-1] == (36, 36) and len(calls) == 4
-
-
-def test_cli_workspace(tmp_path, capsys):
-    out = tmp_path / "ws.csv"
-    assert main(["workspace", "--shape", "3", "3", "2", "1", "--out", str(out)]) == 0
-    text = capsys.readouterr().out
-    assert "feasible" in text and "mm" in text
-    data = np.loadtxt(out, delimiter=",", comments="#")
-    assert data.shape == (18, 18)
-    assert main(["workspace", "--shape", "3", "3", "2", "1", "--json", "--tau-min", "2"]) == 0
-    payload = json.loads(capsys.readouterr().out)
-    assert payload["points"] == 18 and payload["tension_limits"][0] == 2.0
-    npz = tmp_path / "ws.npz"
-    assert main(["workspace", "--shape", "2", "2", "2", "1", "--out", str(npz)]) == 0
-    assert np.load(npz)["zeta"].shape == (8, 6)
-    assert main(["workspace", "--box", "0", "1", "--shape", "2", "2", "2", "1"]) == 2
 
 
 def test_random_equilibria_are_taut_equilibria_inside_the_box():

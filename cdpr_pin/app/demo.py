@@ -14,6 +14,7 @@ embedded thesis robot) with no other input:
    next to the thesis's published ranges.
 
 Each step's results go into a JSON-able dict; :mod:`cdpr_pin.app.demo_figures` draws them.
+Timings: ``elapsed_s`` (total) and ``step_elapsed_s`` (per step) [s].
 """
 
 from __future__ import annotations
@@ -25,8 +26,11 @@ import numpy as np
 
 from cdpr_pin import calibration, experiments, sensitivity, statics
 from cdpr_pin.dk.batch import direct_kinematics_log
+from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.experiments.logs import write_log
+from cdpr_pin.experiments.runner import check_seed
 from cdpr_pin.experiments.truth import score_initial_lengths, score_poses, write_truth
+from cdpr_pin.outputs import RunFolder, write_json
 
 #: Chapter 4 ranges published in the thesis (report units), for the summary.
 THESIS_RANGES = {
@@ -56,15 +60,22 @@ def _step(name, log_step, fn, *args, **kwargs):
     return out, elapsed
 
 
-def workspace_step(robot, shape=None):
+def workspace_step(robot, shape=None, tension_limits=None):
     """Static workspace on the default box (``statics.default_box``)."""
     grid = statics.workspace_grid(robot, shape=shape)
-    ws = statics.static_workspace(robot, grid)
+    ws = statics.static_workspace(robot, grid, tension_limits)
     feasible = ws.feasible
+    if not feasible.any():
+        raise ConfigurationError(
+            f"robot {robot.name!r}: no feasible point in the default workspace box with "
+            f"tension limits {ws.tension_limits} N"
+        )
     summary = {
         "points": len(ws),
         "feasible": int(feasible.sum()),
         "box": statics.default_box(robot),
+        "grid": list(shape) if shape is not None else None,
+        "tension_limits": list(ws.tension_limits),
         "tension_range": [float(ws.tensions[feasible].min()), float(ws.tensions[feasible].max())],
     }
     return ws, summary
@@ -151,14 +162,32 @@ def sensitivity_step(robot, ws):
     return smap, summary
 
 
-def run_demo(robot, config="C", seed=0, out=None, log_step=None, workspace_shape=None) -> dict:
+def run_demo(
+    robot,
+    config="C",
+    seed=0,
+    out=None,
+    log_step=None,
+    workspace_shape=None,
+    *,
+    force=False,
+    tension_limits=None,
+    metadata=None,
+) -> dict:
     """Run the pipeline; write log.csv, truth.json, results.json and figures to ``out``.
 
-    Returns the results dict (SI units). ``log_step(message)`` reports progress.
+    ``out`` (a folder) is checked before anything is computed and written at the end in one
+    step (:class:`cdpr_pin.outputs.RunFolder`: another run's files are replaced only with
+    ``force``; an interrupted run leaves the previous files). Returns the results dict (SI
+    units). ``log_step(message)`` reports progress.
     """
+    check_seed(seed)
+    run = None
+    if out is not None:
+        run = RunFolder(out, force=force, command="cdpr demo", metadata=metadata)
     results, timings = {"robot": robot.name, "config": str(config), "seed": int(seed)}, {}
     (ws, results["workspace"]), timings["workspace"] = _step(
-        "static workspace", log_step, workspace_step, robot, workspace_shape
+        "static workspace", log_step, workspace_step, robot, workspace_shape, tension_limits
     )
     (log, truth), timings["experiment"] = _step(
         f"free-motion experiment {config}",
@@ -182,25 +211,22 @@ def run_demo(robot, config="C", seed=0, out=None, log_step=None, workspace_shape
     (smap, results["sensitivity"]), timings["sensitivity"] = _step(
         "sensitivity map", log_step, sensitivity_step, robot, ws
     )
-    results["timings"] = timings
-    if out is not None:
-        results["files"] = _write(Path(out), results, log, truth, ws, cal, series, dk_score, smap)
+    results["step_elapsed_s"] = timings
+    results["elapsed_s"] = float(sum(timings.values()))
+    if run is not None:
+        with run.writing() as folder:
+            results["files"] = _write(folder, results, log, truth, cal, series, dk_score, smap)
     return results
 
 
-def _write(out: Path, results, log, truth, ws, cal, series, dk_score, smap) -> dict:
-    import json
-
+def _write(out: Path, results, log, truth, cal, series, dk_score, smap) -> dict:
     from cdpr_pin.app.demo_figures import draw_all
-    from cdpr_pin.reporting import to_jsonable
 
-    out.mkdir(parents=True, exist_ok=True)
     write_log(out / "log.csv", log)
     write_truth(out / "truth.json", truth)
-    files = {"log": "log.csv", "truth": "truth.json", "results": "results.json"}
+    files = {"log": "log.csv", "log_metadata": "log.meta.json", "truth": "truth.json",
+             "results": "results.json"}  # fmt: skip
     figures = draw_all(out, truth, cal, series, dk_score, smap)
     files.update({k: str(p.relative_to(out)) for k, p in figures.items()})
-    (out / "results.json").write_text(
-        json.dumps(to_jsonable({**results, "files": files}), indent=2) + "\n"
-    )
+    write_json(out / "results.json", {**results, "files": files})
     return files

@@ -4,6 +4,7 @@ logs and ground truth."""
 from cdpr_pin.experiments.runner import (
     SHIPPED,
     ExperimentConfig,
+    check_seed,
     config_from_dict,
     load_config,
     run_experiment,
@@ -14,6 +15,7 @@ from cdpr_pin.experiments.runner import (
 __all__ = [
     "SHIPPED",
     "ExperimentConfig",
+    "check_seed",
     "config_from_dict",
     "load_config",
     "run_experiment",

@@ -51,8 +51,9 @@ def _name(array: str, col: int) -> str:
     return f"{base}_{col + 1}" if col >= 0 and array not in ("t", "segment", "yaw") else base
 
 
-def check_values(arrays: dict, segments, at) -> None:
-    """Validate the float arrays of a log (name -> array); ``at(row)`` locates a row."""
+def check_values(arrays: dict, segments, at, dl_relative_to_first: bool = True) -> None:
+    """Validate the float arrays of a log (name -> array); ``at(row)`` locates a row;
+    ``dl_relative_to_first``: the ``dl_i`` of the first segment must be 0."""
     for name, arr in arrays.items():
         bad = ~np.isfinite(arr) if name not in NAN_ALLOWED else np.isinf(arr)
         if bad.any():
@@ -61,7 +62,7 @@ def check_values(arrays: dict, segments, at) -> None:
                 f"{at(row)}: {_name(name, col)} is {arr[bad][0]}: expected a finite number"
                 + ("" if name in NAN_ALLOWED else " (NaN is allowed only in l_i, tau_i, yaw)")
             )
-    _check_time_and_segments(arrays, segments, at)
+    _check_time_and_segments(arrays, segments, at, dl_relative_to_first)
     for name, (limit, hint) in _RANGES.items():
         arr = arrays.get(name)
         if arr is None:
@@ -79,7 +80,7 @@ def check_values(arrays: dict, segments, at) -> None:
         raise LogFormatError(f"{at(row)}: {_name('lengths', col)} <= 0: lengths are positive [m]")
 
 
-def _check_time_and_segments(arrays, segments, at) -> None:
+def _check_time_and_segments(arrays, segments, at, dl_relative_to_first) -> None:
     t, segment = arrays["t"], arrays["segment"]
     if np.any(segment != np.round(segment)):
         raise LogFormatError(f"{at(int(np.argmax(segment != np.round(segment))))}: "
@@ -88,7 +89,8 @@ def _check_time_and_segments(arrays, segments, at) -> None:
     if np.any(steps <= 0):
         row = int(np.argmax(steps <= 0)) + 1
         raise LogFormatError(
-            f"{at(row)}: t = {t[row]!r} s does not increase (previous {t[row - 1]!r} s): "
+            f"{at(row)}: t = {float(t[row])!r} s does not increase (previous "
+            f"{float(t[row - 1])!r} s): "
             "t must increase strictly"
         )
     dl = arrays.get("length_changes")
@@ -104,7 +106,7 @@ def _check_time_and_segments(arrays, segments, at) -> None:
                 "in l_i columns"
             )
     first = np.abs(dl[segments[0][0]])
-    if first.max() > SEGMENT0_TOL:
+    if dl_relative_to_first and first.max() > SEGMENT0_TOL:
         col = int(np.argmax(first))
         raise LogFormatError(
             f"{at(int(segments[0][0]))}: dl_{col + 1} = {dl[segments[0][0], col]:.6g} m in the "

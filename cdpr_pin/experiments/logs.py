@@ -50,7 +50,9 @@ class MeasurementLog:
 
     ``lengths``, ``tensions`` and ``yaw`` may hold NaN (no reading at that row); the other
     arrays are finite. ``source`` and ``line_numbers`` (file line of each row) only serve
-    error messages.
+    error messages. ``dl_relative_to_first`` is False for a :meth:`subset` that starts after
+    the first segment (its ``dl_i`` stay relative to the original first segment); else
+    ``dl_i`` must be 0 in the first segment.
     """
 
     t: np.ndarray  # (N,) [s]
@@ -65,6 +67,7 @@ class MeasurementLog:
     yaw: np.ndarray | None = None  # (N,) AHRS yaw [rad] (RPY sense), NaN allowed
     source: str = field(default="", compare=False)
     line_numbers: np.ndarray | None = field(default=None, compare=False, repr=False)
+    dl_relative_to_first: bool = field(default=True, compare=False, repr=False)
 
     def __post_init__(self):
         _validate(self)
@@ -105,6 +108,9 @@ class MeasurementLog:
             value = getattr(self, f.name)
             if isinstance(value, np.ndarray):
                 changes[f.name] = value[rows]
+        first = self.segment[0] if self.n_samples else None
+        starts_first = len(changes["t"]) > 0 and changes["segment"][0] == first
+        changes["dl_relative_to_first"] = self.dl_relative_to_first and bool(starts_first)
         return replace(self, **changes)
 
     @property
@@ -192,7 +198,13 @@ def _validate(log: MeasurementLog) -> None:
         raise LogFormatError(f"{where}yaw needs the roll and pitch columns (RPY angles)")
     if log.line_numbers is not None and len(log.line_numbers) != n:
         raise LogFormatError(f"{where}line_numbers: {len(log.line_numbers)} rows, expected {n}")
-    check_values(arrays, log.segments if n else (), _locator(log))
+    segment = arrays["segment"]
+    ids = list(dict.fromkeys(segment.tolist()))
+    segments = tuple(np.flatnonzero(segment == s) for s in ids)
+    check_values(arrays, segments, _locator(log), log.dl_relative_to_first)
+    for name, arr in arrays.items():  # store arrays (lists are accepted as input)
+        if not isinstance(getattr(log, name), np.ndarray) or name == "segment":
+            object.__setattr__(log, name, arr.astype(int) if name == "segment" else arr)
 
 
 def _locator(log):

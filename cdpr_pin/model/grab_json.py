@@ -29,6 +29,7 @@ call time, the one use of a higher layer by the model layer (robot import only).
 from __future__ import annotations
 
 import json
+import re
 import tempfile
 import warnings
 from dataclasses import dataclass
@@ -257,7 +258,7 @@ def load_grab_json(path, out_dir=None, orientation=None, controlled=None, home_p
     ``ext_torque_loc`` cannot be carried by a Robot (gravity only): they raise; read them
     with :func:`read_grab_json` and pass them to the statics solvers.
     """
-    from cdpr_pin.model.loader import load_robot
+    from cdpr_pin.model.loader import load_robot, name_source
 
     desc = read_grab_json(path)
     if np.any(desc.external_wrench_local != 0):
@@ -282,12 +283,19 @@ def load_grab_json(path, out_dir=None, orientation=None, controlled=None, home_p
             home = default_home_pose(build(folder), desc.l0, str(path))
         return build(folder, home)
 
-    if out_dir is not None:
-        folder = Path(out_dir)
-        folder.mkdir(parents=True, exist_ok=True)
-        return build_with_home(folder)
-    with tempfile.TemporaryDirectory(prefix="cdpr_grab_") as tmp:
-        return build_with_home(Path(tmp))
+    try:
+        if out_dir is not None:
+            folder = Path(out_dir)
+            folder.mkdir(parents=True, exist_ok=True)
+            return build_with_home(folder)
+        with tempfile.TemporaryDirectory(prefix="cdpr_grab_") as tmp:
+            return build_with_home(Path(tmp))
+    except RobotDescriptionError as exc:  # errors of the generated YAML/URDF: name the JSON
+        if exc.args:
+            generated = re.sub(r"\S*cdpr_grab_\w+/", "generated ", str(exc.args[0]))
+            exc.args = (generated, *exc.args[1:])
+        name_source(exc, f"{path} (cable i = i-th active actuator)")
+        raise
 
 
 def default_home_pose(robot, l0, where: str = "robot JSON") -> np.ndarray:

@@ -51,24 +51,39 @@ def load_robot(
     if not urdf.is_file():
         raise RobotDescriptionError(f"{yaml_path}: URDF file not found: {urdf}")
     check_urdf_inertials(urdf)
-    platform = Platform.from_urdf(urdf, spec.pulleys.anchors, spec.gravity, spec.locked_joints)
-    if controlled is None and spec.controlled is not None:
-        # resolve names in the YAML's own parametrization, then keep the indices
-        controlled = coordinates.resolve_controlled(
-            spec.controlled, spec.pulleys.n_cables, spec.orientation
+    try:
+        platform = Platform.from_urdf(urdf, spec.pulleys.anchors, spec.gravity, spec.locked_joints)
+    except RobotDescriptionError as exc:
+        name_source(exc, f"{yaml_path} with {urdf.name}")
+        raise
+    try:
+        if controlled is None and spec.controlled is not None:
+            # resolve names in the YAML's own parametrization, then keep the indices
+            controlled = coordinates.resolve_controlled(
+                spec.controlled, spec.pulleys.n_cables, spec.orientation
+            )
+        robot = Robot(
+            platform,
+            spec.pulleys,
+            orientation or spec.orientation,
+            controlled=controlled,
+            name=spec.name,
+            home_pose=spec.home_pose if home_pose is None else home_pose,
+            tension_limits=spec.tension_limits,
+            urdf_path=urdf,
         )
-    robot = Robot(
-        platform,
-        spec.pulleys,
-        orientation or spec.orientation,
-        controlled=controlled,
-        name=spec.name,
-        home_pose=spec.home_pose if home_pose is None else home_pose,
-        tension_limits=spec.tension_limits,
-        urdf_path=urdf,
-    )
+    except RobotDescriptionError as exc:
+        name_source(exc, str(yaml_path))
+        raise
     check_scale(robot, str(yaml_path))
     return robot
+
+
+def name_source(exc: RobotDescriptionError, source: str) -> RobotDescriptionError:
+    """``exc`` (same class and attributes) with its message prefixed by ``source``."""
+    if exc.args and not str(exc.args[0]).startswith(source):
+        exc.args = (f"{source}: {exc.args[0]}", *exc.args[1:])
+    return exc
 
 
 def embedded_robot(name: str = "thesis", orientation=None) -> Robot:

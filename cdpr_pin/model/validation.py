@@ -108,24 +108,42 @@ def check_inertia(mass: float, inertia, where: str) -> None:
         )
 
 
+def _inertial(link, where: str) -> tuple[float, np.ndarray] | None:
+    """(mass, inertia) of a URDF ``<link>`` element, or None without ``<inertial>``."""
+    inertial = link.find("inertial")
+    if inertial is None:
+        return None
+    mass = inertial.find("mass")
+    tensor = inertial.find("inertia")
+    try:
+        m = float(mass.get("value", "0")) if mass is not None else 0.0
+        get = (lambda k: float(tensor.get(k, "0"))) if tensor is not None else (lambda k: 0.0)
+        ixx, ixy, ixz, iyy, iyz, izz = (get(k) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"))
+    except ValueError as exc:
+        raise RobotDescriptionError(f"{where}: inertial values must be numbers: {exc}") from None
+    return m, np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+
+
 def check_urdf_inertials(urdf_path) -> None:
-    """Check the ``<inertial>`` of every link of a URDF (mass, inertia), naming the link."""
-    import yourdfpy
+    """Check the ``<inertial>`` of every link of a URDF (mass, inertia), naming the link.
+
+    The file is parsed strictly (``xml.etree``): malformed XML or bytes that are not in the
+    declared encoding are reported here, before Pinocchio reads the file.
+    """
+    from xml.etree import ElementTree
 
     path = Path(urdf_path)
     try:
-        urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False,
-                                  build_collision_scene_graph=False,
-                                  load_collision_meshes=False)  # fmt: skip
-    except Exception as exc:  # lxml/yourdfpy raise many types on malformed files
-        raise RobotDescriptionError(f"{path}: cannot parse the URDF: {exc}") from exc
-    for link in urdf.robot.links:
-        inertial = link.inertial
-        if inertial is None:
-            continue
-        mass = 0.0 if inertial.mass is None else float(inertial.mass)
-        inertia = np.zeros((3, 3)) if inertial.inertia is None else inertial.inertia
-        check_inertia(mass, inertia, f"{path}: link {link.name!r}")
+        root = ElementTree.parse(path).getroot()
+    except (ElementTree.ParseError, OSError) as exc:
+        raise RobotDescriptionError(f"{path}: cannot parse the URDF: {exc}") from None
+    if root.tag != "robot":
+        raise RobotDescriptionError(f"{path}: not a URDF (root element <{root.tag}>, not <robot>)")
+    for link in root.iter("link"):
+        where = f"{path}: link {link.get('name')!r}"
+        found = _inertial(link, where)
+        if found is not None:
+            check_inertia(*found, where)
 
 
 def check_scale(robot, where: str) -> None:

@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 
-from cdpr_pin.app.commands import add_robot_arguments, print_json, robot_from_args
+from cdpr_pin.app import exit_codes
+from cdpr_pin.app.commands import (
+    add_robot_arguments,
+    finite_float,
+    positive_int,
+    print_json,
+    robot_from_args,
+)
+from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.reporting import Progress
 
 NAME = "calibrate"
 HELP = "self-calibration of the initial cable lengths from a free-motion log (thesis Ch. 3)"
@@ -29,18 +36,57 @@ def add_arguments(parser) -> None:
         default=None,
         help="use the G_k equations (default: on for thesis methods, off for improved)",
     )
+    parser.add_argument(
+        "--initial-lengths",
+        nargs="+",
+        type=finite_float,
+        metavar="L",
+        help="guess of the cable lengths l_0 of the first segment [m] (default: the lengths "
+        "at the robot's home pose)",
+    )
+    parser.add_argument(
+        "--max-iterations",
+        type=positive_int,
+        default=100,
+        help="iteration limit of the solver (default 100)",
+    )
     parser.add_argument("--poses", action="store_true", help="include every pose in the JSON")
+
+
+def _initial_lengths(robot, values):
+    if values is None:
+        return None
+    if len(values) != robot.n_cables or min(values) <= 0:
+        raise ConfigurationError(
+            f"--initial-lengths: need {robot.n_cables} positive lengths [m] (one per cable of "
+            f"robot {robot.name!r}), got {values}"
+        )
+    return np.array(values)
 
 
 def run(args) -> int:
     from cdpr_pin.calibration import calibrate
+    from cdpr_pin.experiments.log_checks import check_log_for_robot
     from cdpr_pin.experiments.logs import read_log
 
     robot = robot_from_args(args)
     log = read_log(args.log)
+    check_log_for_robot(log, robot)
+    initial = _initial_lengths(robot, args.initial_lengths)
     ve = None if args.velocity_equations is None else args.velocity_equations == "on"
-    report = None if args.json else _progress
-    result = calibrate(robot, log, args.method, velocity_equations=ve, progress=report)
+    bar = Progress("calibrating: iteration")
+    try:
+        result = calibrate(
+            robot,
+            log,
+            args.method,
+            initial_lengths=initial,
+            velocity_equations=ve,
+            max_iterations=args.max_iterations,
+            progress=lambda it, cost: bar.update(it, f"cost {cost:.6g}"),
+        )
+    finally:
+        bar.close()
     payload = {"robot": robot.name, "log": args.log, "cables": robot.pulleys.names}
     payload.update(result.to_dict())
     if args.poses:
@@ -48,14 +94,8 @@ def run(args) -> int:
     if args.json:
         print_json(payload)
     else:
-        sys.stderr.write("\n")
         _print_human(robot, result, log)
-    return 0 if result.converged else 1
-
-
-def _progress(iteration, cost) -> None:
-    sys.stderr.write(f"\rcalibrating: iteration {iteration}, cost {cost:.6g}   ")
-    sys.stderr.flush()
+    return exit_codes.for_result(result)
 
 
 def _print_human(robot, result, log) -> None:

@@ -7,7 +7,17 @@ import time
 
 import numpy as np
 
-from cdpr_pin.app.commands import add_robot_arguments, print_json, robot_from_args
+from cdpr_pin.app.commands import (
+    add_output_arguments,
+    add_robot_arguments,
+    add_tension_arguments,
+    nonnegative_int,
+    print_json,
+    robot_from_args,
+    run_metadata,
+    tension_limits_from_args,
+)
+from cdpr_pin.reporting import is_quiet
 
 NAME = "demo"
 HELP = (
@@ -18,9 +28,13 @@ HELP = (
 
 def add_arguments(parser) -> None:
     add_robot_arguments(parser)
-    parser.add_argument("--out", default="cdpr_demo", help="output folder (default: cdpr_demo)")
+    add_output_arguments(parser, "folder", default="cdpr_demo",
+                         help="output folder (default: cdpr_demo)")  # fmt: skip
     parser.add_argument("--config", default="C", help="experiment: P0, A, B, C, D or a YAML")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    parser.add_argument(
+        "--seed", type=nonnegative_int, default=0, help="seed of the sensor noise (>= 0)"
+    )
+    add_tension_arguments(parser)
 
 
 def run(args) -> int:
@@ -28,17 +42,20 @@ def run(args) -> int:
 
     robot = robot_from_args(args)
     t0 = time.perf_counter()
-    say = (
-        None
-        if args.json
-        else (
-            lambda msg: print(
-                f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True
-            )
-        )
+
+    def say(msg):
+        print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
+
+    results = run_demo(
+        robot,
+        args.config,
+        args.seed,
+        args.out,
+        log_step=None if args.json or is_quiet() else say,
+        force=args.force,
+        tension_limits=tension_limits_from_args(robot, args),
+        metadata=run_metadata(args, robot, config=args.config, seed=args.seed),
     )
-    results = run_demo(robot, args.config, args.seed, args.out, log_step=say)
-    results["elapsed"] = time.perf_counter() - t0
     if args.json:
         print_json(results)
     else:
@@ -99,4 +116,4 @@ def _summary(r: dict, out) -> None:
         f"{np.degrees(acc['yaw']):.1f} deg (thesis about 20 mm / 8 deg)"
     )
     print(f"wrote {out}/: " + ", ".join(r.get("files", {}).values()))
-    print(f"total time {r['elapsed']:.1f} s")
+    print(f"total time {r['elapsed_s']:.1f} s")

@@ -1,7 +1,9 @@
 """``cdpr sensitivity``: sensitivity and accuracy map over the static workspace (thesis Ch. 4).
 
-Writes ``DIR/sensitivity_map.csv`` and ``.npz`` (SI units), the figures (PNG) and
-``DIR/scene.html`` (standalone Meshcat page); ``--view`` also serves the scene on localhost and
+Writes ``DIR/sensitivity_map.csv`` (the table convention of :mod:`cdpr_pin.tables`, with
+``sensitivity_map.meta.json``) and ``.npz`` (SI units), ``summary.json``, the figures (PNG)
+and ``DIR/scene.html`` (standalone Meshcat page), all at once when the run finishes
+(:class:`cdpr_pin.outputs.RunFolder`); ``--view`` also serves the scene on localhost and
 prints its URL. Bounds are SI: ``--measurement-bound`` in m (lengths) or rad (swivel),
 ``--tilt-bound`` in rad.
 """
@@ -14,9 +16,24 @@ from pathlib import Path
 
 import numpy as np
 
-from cdpr_pin.app.commands import add_robot_arguments, print_json, robot_from_args
+from cdpr_pin.app.commands import (
+    add_grid_arguments,
+    add_output_arguments,
+    add_robot_arguments,
+    add_tension_arguments,
+    finite_float,
+    grid_from_args,
+    parse_grid,
+    print_json,
+    robot_from_args,
+    run_metadata,
+    tension_limits_from_args,
+)
 from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
-from cdpr_pin.reporting import progress
+from cdpr_pin.reporting import labelled, progress
+from cdpr_pin.sensitivity.maps import FIELDS
+
+__all__ = ["parse_grid"]  # kept here for callers of release 0.1
 
 NAME = "sensitivity"
 HELP = "sensitivity indices and accuracy bounds over the static workspace (thesis Ch. 4)"
@@ -26,62 +43,41 @@ DEFAULT_BOUNDS = {"lengths": 0.02, "swivel": float(np.radians(0.5))}  # thesis S
 
 def add_arguments(parser) -> None:
     add_robot_arguments(parser)
+    add_grid_arguments(parser)
+    add_tension_arguments(parser)
     parser.add_argument(
-        "--grid",
-        nargs="+",
-        default=None,
-        help="grid counts per controlled coordinate, e.g. 25 20 20 1 or 25x20x20x1 "
-        "(default: the statics default, 10,000 points for the thesis robot)",
+        "--measured",
+        choices=("lengths", "swivel"),
+        default="lengths",
+        help="measured cable quantity of the indices: lengths (default) or swivel angles",
     )
     parser.add_argument(
-        "--box", nargs="+", type=float, metavar="LOW HIGH",
-        help="2 n values [m, rad]: low high per controlled coordinate (default: default_box)",
-    )  # fmt: skip
-    parser.add_argument("--measured", choices=("lengths", "swivel"), default="lengths")
-    parser.add_argument(
-        "--measurement-bound", type=float, default=None,
+        "--measurement-bound", type=finite_float, default=None,
         help="max measurement error [m or rad] (default 0.02 m lengths, 0.5 deg swivel)",
     )  # fmt: skip
     parser.add_argument(
-        "--tilt-bound", type=float, default=float(np.radians(0.2)),
+        "--tilt-bound", type=finite_float, default=float(np.radians(0.2)),
         help="max roll/pitch error [rad] (default 0.2 deg)",
     )  # fmt: skip
-    parser.add_argument("--out", required=True, help="output directory")
+    add_output_arguments(parser, "folder", required=True, help="output folder")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--view", action="store_true", help="serve the Meshcat scene")
     parser.add_argument(
         "--color", default="position", help="field colouring the points (default position)"
     )
     parser.add_argument(
-        "--serve-seconds", type=float, default=None,
+        "--serve-seconds", type=finite_float, default=None,
         help="with --view: stop serving after this many seconds (default: until Ctrl-C)",
     )  # fmt: skip
 
 
-def parse_grid(tokens, n: int):
-    """``["25", "20", "20", "1"]`` or ``["25x20x20x1"]`` -> tuple of n positive ints."""
-    if tokens is None:
-        return None
-    parts = [p for t in tokens for p in str(t).lower().split("x") if p]
-    try:
-        shape = tuple(int(p) for p in parts)
-    except ValueError as exc:
-        raise ConfigurationError(f"--grid: expected integers, got {tokens}") from exc
-    if len(shape) != n or min(shape) < 1:
-        raise ConfigurationError(f"--grid: need {n} positive counts, got {tokens}")
-    return shape
-
-
 def _workspace(robot, args):
-    from cdpr_pin.statics import static_workspace, workspace_grid
+    from cdpr_pin.statics import static_workspace
 
-    box = None
-    if args.box is not None:
-        if len(args.box) != 2 * robot.n_cables:
-            raise ConfigurationError(f"--box needs {2 * robot.n_cables} values (low high each)")
-        box = np.reshape(args.box, (robot.n_cables, 2))
-    grid = workspace_grid(robot, box, parse_grid(args.grid, robot.n_cables))
-    return grid, static_workspace(robot, grid, progress=progress)
+    box, shape, grid = grid_from_args(robot, args)
+    limits = tension_limits_from_args(robot, args)
+    ws = static_workspace(robot, grid, limits, progress=progress)
+    return box, shape, grid, ws
 
 
 def _centre_pose(robot, grid, smap):
@@ -132,7 +128,7 @@ def _summary(robot, smap, ws, centre, seconds) -> dict:
         "tilt_bound": smap.tilt_bound,
         "ranges": fields,
         "centre": {"zeta": centre, "position_error": pos, "yaw_error": yaw},
-        "seconds": seconds,
+        "elapsed_s": seconds,
     }
 
 
@@ -140,7 +136,7 @@ def _print_human(summary) -> None:
     print(
         f"{summary['robot']}: {summary['feasible_points']} feasible of {summary['grid_points']} "
         f"grid points, measured {summary['measured']} ({summary['singular_points']} singular), "
-        f"{summary['seconds']:.1f} s"
+        f"{summary['elapsed_s']:.1f} s"
     )
     for name, r in summary["ranges"].items():
         print(
@@ -156,15 +152,40 @@ def _print_human(summary) -> None:
         print(f"  wrote {name}: {path}")
 
 
-def _write(smap, out: Path, figures: bool, robot, centre, color) -> dict:
+def map_table(robot, smap) -> tuple[dict, dict]:
+    """Columns and units of ``sensitivity_map.csv`` (the :mod:`cdpr_pin.tables` convention)."""
+    from cdpr_pin.tables import column_name
+
+    units = {**smap.units, "position_error": "m", "yaw_error": "rad", "condition": None}
+    names = robot.coordinate_names
+    cols, col_units = {}, {}
+
+    def add(quantity, unit, values):
+        name = column_name(quantity, unit)
+        cols[name], col_units[name] = values, unit
+
+    for i in range(6):
+        add(names[i], "m" if i < 3 else "rad", smap.zeta[:, i])
+    for k, angle in enumerate(("roll", "pitch", "yaw")):
+        add(f"rpy_{angle}", "rad", smap.zeta_rpy[:, 3 + k])
+    for name in FIELDS:
+        add(name, units.get(name), smap.values(name))
+    add("singular", None, smap.singular)
+    if smap.stable is not None:
+        add("stable", None, np.asarray(smap.stable, dtype=bool))
+    return cols, col_units
+
+
+def _write(smap, out: Path, figures: bool, robot, centre, color, meta) -> dict:
     from cdpr_pin.sensitivity.figures import accuracy_figure, sensitivity_figures
     from cdpr_pin.sensitivity.units import label, to_report
+    from cdpr_pin.tables import write_table
     from cdpr_pin.viewer import export_html
 
-    files = {
-        "csv": smap.to_csv(out / "sensitivity_map.csv"),
-        "npz": smap.to_npz(out / "sensitivity_map.npz"),
-    }
+    cols, units = map_table(robot, smap)
+    csv_path, meta_path = write_table(out / "sensitivity_map.csv", cols, units, meta)
+    files = {"csv": csv_path, "csv_metadata": meta_path,
+             "npz": smap.to_npz(out / "sensitivity_map.npz")}  # fmt: skip
     if figures and np.any(~smap.singular):
         figs = sensitivity_figures(smap, out)
         files.update(figure_measured=figs["measured"], figure_tilt=figs["tilt"])
@@ -176,7 +197,7 @@ def _write(smap, out: Path, figures: bool, robot, centre, color) -> dict:
         )
     else:
         sys.stderr.write(f"no finite {color} value (all points singular): no scene.html\n")
-    return {k: str(v) for k, v in files.items()}
+    return {k: Path(v).name for k, v in files.items()}
 
 
 def _start_viewer(robot, centre, smap, color):
@@ -201,35 +222,35 @@ def _serve(viewer, seconds) -> None:
 
 
 def run(args) -> int:
+    from cdpr_pin.outputs import RunFolder, write_json
     from cdpr_pin.sensitivity import sensitivity_map
-    from cdpr_pin.sensitivity.maps import FIELDS
 
     if args.color not in FIELDS:
         raise ConfigurationError(f"--color must be one of {FIELDS}, got {args.color!r}")
     robot = robot_from_args(args)
     bound = args.measurement_bound
     bound = DEFAULT_BOUNDS[args.measured] if bound is None else bound
+    meta = run_metadata(args, robot, measured=args.measured, measurement_bound=bound,
+                        tilt_bound=args.tilt_bound)  # fmt: skip
+    run_folder = RunFolder(args.out, force=args.force, command=meta["command"], metadata=meta)
     t0 = time.perf_counter()
-    grid, ws = _workspace(robot, args)
-    smap = sensitivity_map(
-        robot,
-        ws,
-        args.measured,
-        measurement_bound=bound,
-        tilt_bound=args.tilt_bound,
-        progress=lambda s, t: progress(s, t, "sensitivity map"),
-    )
+    box, shape, grid, ws = _workspace(robot, args)
+    meta.update(box=box, grid=list(shape), tension_limits=list(ws.tension_limits))
+    smap = sensitivity_map(robot, ws, args.measured, measurement_bound=bound,
+                           tilt_bound=args.tilt_bound,
+                           progress=labelled("sensitivity map"))  # fmt: skip
     centre = _centre_pose(robot, grid, smap)
     summary = _summary(robot, smap, ws, centre, time.perf_counter() - t0)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    summary["files"] = _write(smap, out, not args.no_figures, robot, centre, args.color)
+    summary.update(box=box, grid=list(shape), tension_limits=list(ws.tension_limits))
+    with run_folder.writing() as folder:
+        files = _write(smap, folder, not args.no_figures, robot, centre, args.color, meta)
+        write_json(folder / "summary.json", {**summary, "files": files})
+    summary["files"] = {k: str(run_folder.path / v) for k, v in files.items()}
     viewer = None
     if args.view:
-        if "html" not in summary["files"]:
+        if "html" not in files:
             raise ConfigurationError(f"--view: no finite {args.color} value to show")
         viewer = _start_viewer(robot, centre, smap, args.color)
-    if viewer is not None:
         summary["url"] = viewer.url
     if args.json:
         print_json(summary)

@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+import time
 
 import numpy as np
 
-from cdpr_pin.app.commands import add_robot_arguments, print_json, robot_from_args
-from cdpr_pin.reporting import progress
+from cdpr_pin.app.commands import (
+    add_output_arguments,
+    add_robot_arguments,
+    nonnegative_int,
+    print_json,
+    robot_from_args,
+    run_metadata,
+)
+from cdpr_pin.reporting import labelled
 
 NAME = "simulate"
 HELP = "simulate a free-motion experiment (P0, A-D or a YAML): writes log.csv and truth.json"
@@ -15,8 +22,11 @@ HELP = "simulate a free-motion experiment (P0, A-D or a YAML): writes log.csv an
 
 def add_arguments(parser) -> None:
     parser.add_argument("config", help="shipped configuration (P0, A, B, C, D) or a YAML path")
-    parser.add_argument("--out", required=True, help="output folder (created if needed)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    add_output_arguments(parser, "folder", required=True,
+                         help="output folder (created if needed)")  # fmt: skip
+    parser.add_argument(
+        "--seed", type=nonnegative_int, default=0, help="seed of the sensor noise (>= 0)"
+    )
     parser.add_argument(
         "--encoders",
         choices=("absolute", "incremental"),
@@ -30,28 +40,29 @@ def run(args) -> int:
     from cdpr_pin.experiments.logs import write_log
     from cdpr_pin.experiments.runner import load_config, run_experiment, summarize
     from cdpr_pin.experiments.truth import write_truth
+    from cdpr_pin.outputs import RunFolder, write_json
 
+    t0 = time.perf_counter()
     robot = robot_from_args(args)
     config = load_config(args.config)
+    meta = run_metadata(args, robot, config=config.name, seed=args.seed)
+    run_folder = RunFolder(args.out, force=args.force, command=meta["command"], metadata=meta)
     log, truth = run_experiment(
         robot,
         config,
         seed=args.seed,
         encoders=args.encoders,
-        progress=lambda k, total: progress(k, total, f"simulating {config.name}: swing"),
+        progress=labelled(f"simulating {config.name}: swing"),
     )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    write_log(out / "log.csv", log)
-    write_truth(out / "truth.json", truth)
     summary = summarize(robot, log, truth)
-    summary.update(
-        config=config.name,
-        robot=robot.name,
-        seed=args.seed,
-        log=str(out / "log.csv"),
-        truth=str(out / "truth.json"),
-    )
+    summary.update(config=config.name, robot=robot.name, seed=args.seed,
+                   log=str(run_folder.path / "log.csv"),
+                   truth=str(run_folder.path / "truth.json"))  # fmt: skip
+    with run_folder.writing() as folder:
+        write_log(folder / "log.csv", log)
+        write_truth(folder / "truth.json", truth)
+        summary["elapsed_s"] = time.perf_counter() - t0
+        write_json(folder / "summary.json", summary)
     if args.json:
         print_json(summary)
     else:

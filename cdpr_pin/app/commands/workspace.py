@@ -2,11 +2,22 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
 
-from cdpr_pin.app.commands import add_robot_arguments, print_json, robot_from_args
+from cdpr_pin.app.commands import (
+    add_grid_arguments,
+    add_output_arguments,
+    add_robot_arguments,
+    add_tension_arguments,
+    grid_from_args,
+    print_json,
+    robot_from_args,
+    run_metadata,
+    tension_limits_from_args,
+)
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.reporting import progress
 
@@ -16,44 +27,38 @@ HELP = "static workspace: feasible equilibria over a grid of controlled coordina
 
 def add_arguments(parser) -> None:
     add_robot_arguments(parser)
-    parser.add_argument(
-        "--box",
-        nargs="+",
-        type=float,
-        metavar="LOW HIGH",
-        help="2 n values [m, rad]: low high per controlled coordinate (default: default_box)",
-    )
-    parser.add_argument("--shape", nargs="+", type=int, help="n grid counts (default 25 20 20 1)")
-    parser.add_argument("--tau-min", type=float, default=None, help="minimum tension [N]")
-    parser.add_argument("--tau-max", type=float, default=None, help="maximum tension [N]")
-    parser.add_argument("--out", default=None, help="write all points to a .csv or .npz file")
+    add_grid_arguments(parser)
+    add_tension_arguments(parser)
+    add_output_arguments(parser, "file", help="write all points to a .csv table (with a "
+                         ".meta.json sidecar) or a .npz file")  # fmt: skip
 
 
-def _limits(robot, args):
-    from cdpr_pin.statics import resolve_tension_limits
+def _check_out(args):
+    from cdpr_pin.outputs import check_output_file
 
-    low, high = resolve_tension_limits(robot)
-    return (
-        low if args.tau_min is None else args.tau_min,
-        high if args.tau_max is None else args.tau_max,
-    )
+    if not args.out:
+        return None
+    path = check_output_file(args.out, args.force)
+    if path.suffix not in (".csv", ".npz"):
+        raise ConfigurationError(f"--out: use a .csv or .npz file name, got {path}")
+    return path
 
 
 def run(args) -> int:
-    from cdpr_pin.statics import static_workspace, workspace_grid
+    from cdpr_pin.statics import static_workspace
 
+    t0 = time.perf_counter()
     robot = robot_from_args(args)
-    box = None
-    if args.box is not None:
-        if len(args.box) != 2 * robot.n_cables:
-            raise ConfigurationError(f"--box needs {2 * robot.n_cables} values (low high each)")
-        box = np.reshape(args.box, (robot.n_cables, 2))
-    grid = workspace_grid(robot, box, args.shape)
-    ws = static_workspace(robot, grid, _limits(robot, args), progress=progress)
+    out = _check_out(args)
+    limits = tension_limits_from_args(robot, args)
+    box, shape, grid = grid_from_args(robot, args)
+    ws = static_workspace(robot, grid, limits, progress=progress)
     summary = _summary(robot, ws)
-    if args.out:
-        _write(Path(args.out), robot, ws)
-        summary["out"] = args.out
+    summary.update(box=box, grid=list(shape), elapsed_s=time.perf_counter() - t0)
+    if out is not None:
+        meta = run_metadata(args, robot, box=box, grid=list(shape), tension_limits=limits)
+        _write(out, robot, ws, meta)
+        summary["out"] = str(out)
     if args.json:
         print_json(summary)
     else:
@@ -106,25 +111,49 @@ def _print_human(s: dict) -> None:
         print(f"wrote {s['out']}")
 
 
-def _columns(robot, ws):
-    n = robot.n_cables
-    names = [f"{c}_controlled" for c in (robot.coordinate_names[i] for i in robot.controlled)]
-    names += list(robot.coordinate_names) + [f"tau_{i + 1}" for i in range(n)]
-    names += ["converged", "stable", "feasible", "residual"]
-    data = np.column_stack([ws.controlled, ws.zeta, ws.tensions, ws.converged, ws.stable,
-                            ws.feasible, ws.residual])  # fmt: skip
-    return names, data
+def coordinate_unit(index: int) -> str:
+    return "m" if index < 3 else "rad"
 
 
-def _write(path: Path, robot, ws) -> None:
-    if path.suffix == ".npz":
-        np.savez(path, controlled=ws.controlled, zeta=ws.zeta, tensions=ws.tensions,
+def table_columns(robot, ws) -> tuple[dict, dict]:
+    """Columns (name -> values) and units of the workspace table (docs/log_format.md)."""
+    from cdpr_pin.tables import column_name
+
+    names = robot.coordinate_names
+    cols, units = {}, {}
+
+    def add(quantity, unit, values):
+        name = column_name(quantity, unit)
+        cols[name], units[name] = values, unit
+
+    for k, i in enumerate(robot.controlled):
+        add(f"grid_{names[i]}", coordinate_unit(i), ws.controlled[:, k])
+    for i in range(6):
+        add(names[i], coordinate_unit(i), ws.zeta[:, i])
+    for j in range(robot.n_cables):
+        add(f"tau_{j + 1}", "N", ws.tensions[:, j])
+    for flag in ("converged", "stable", "feasible"):
+        add(flag, None, getattr(ws, flag))
+    add("residual_norm", None, ws.residual)
+    units["residual_norm"] = "N, N m (norm of the six equilibrium equations)"
+    add("iterations", None, ws.iterations)
+    return cols, units
+
+
+def _write(path: Path, robot, ws, meta) -> None:
+    from cdpr_pin.outputs import atomic_path, write_json
+    from cdpr_pin.tables import sidecar_path, write_table
+
+    cols, units = table_columns(robot, ws)
+    if path.suffix == ".csv":
+        write_table(path, cols, units, meta)
+        return
+    with atomic_path(path) as tmp:
+        np.savez(tmp, controlled=ws.controlled, zeta=ws.zeta, tensions=ws.tensions,
                  converged=ws.converged, stable=ws.stable, feasible=ws.feasible,
                  residual=ws.residual, tension_limits=np.array(ws.tension_limits),
                  coordinate_names=np.array(robot.coordinate_names))  # fmt: skip
-    elif path.suffix == ".csv":
-        names, data = _columns(robot, ws)
-        header = "SI units: m, rad, N; one row per grid point\n" + ",".join(names)
-        np.savetxt(path, data, delimiter=",", header=header, fmt="%.10g", comments="# ")
-    else:
-        raise ConfigurationError(f"--out: use a .csv or .npz file name, got {path}")
+    units = {"controlled": "m, rad", "zeta": "m, rad", "tensions": "N", "residual": "N, N m",
+             "tension_limits": "N"}  # fmt: skip
+    write_json(sidecar_path(path), {"format": "cdpr_pin.arrays/1", "file": path.name,
+                                    "units": units, "metadata": meta})  # fmt: skip
