@@ -58,14 +58,29 @@ def garbage(folder: Path) -> dict[str, list[str]]:
     irma = str(DATA / "irma4u_robot.json")
     return {
         "calibrate: log in degrees (config C)": ["calibrate", str(folder / "degrees.csv")],
-        "calibrate: real log in millimetres": ["calibrate", str(folder / "mm.csv"),
-                                               "--robot-json", irma],  # fmt: skip
+        "calibrate: real log in millimetres": [
+            "calibrate",
+            str(folder / "mm.csv"),
+            "--robot-json",
+            irma,
+        ],
         "calibrate: log of a 3-cable robot": ["calibrate", str(folder / "three.csv")],
         "dk: log in degrees": ["dk", str(folder / "degrees.csv")],
-        "sensitivity --grid 400 400 400 1": ["sensitivity", "--grid", "400", "400", "400", "1",
-                                             "--out", str(folder / "s")],  # fmt: skip
-        "workspace --out into a missing folder": ["workspace", "--out",
-                                                  str(folder / "no" / "ws.csv")],  # fmt: skip
+        "sensitivity --grid 400 400 400 1": [
+            "sensitivity",
+            "--grid",
+            "400",
+            "400",
+            "400",
+            "1",
+            "--out",
+            str(folder / "s"),
+        ],
+        "workspace --out into a missing folder": [
+            "workspace",
+            "--out",
+            str(folder / "no" / "ws.csv"),
+        ],
         "demo --out a foreign folder": ["demo", "--out", str(DATA)],
     }
 

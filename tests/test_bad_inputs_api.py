@@ -6,16 +6,14 @@ Cases that today end in a non-CdprError exception in code owned by others are ma
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 import pytest
+from bad_input_helpers import expect
 
 import cdpr_pin
 from cdpr_pin import experiments
 from cdpr_pin.app.commands import check_grid_size, parse_grid
 from cdpr_pin.exceptions import (
-    CdprError,
     ConfigurationError,
     LogFormatError,
     OutputError,
@@ -27,16 +25,6 @@ from cdpr_pin.experiments.sensors import SensorSuite
 from cdpr_pin.experiments.truth import read_truth, score_initial_lengths, score_poses
 from cdpr_pin.model.loader import embedded_paths, load_robot
 from cdpr_pin.outputs import RunFolder, check_output_file, write_text
-
-
-def expect(call, exc, *patterns):
-    assert issubclass(exc, CdprError)
-    with pytest.raises(exc) as info:
-        call()
-    message = str(info.value)
-    for pattern in patterns:
-        assert re.search(pattern, message), f"{pattern!r} not in {message!r}"
-    return message
 
 
 @pytest.fixture(scope="module")

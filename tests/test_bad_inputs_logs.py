@@ -11,9 +11,10 @@ import re
 
 import numpy as np
 import pytest
+from bad_input_helpers import expect
 
 import cdpr_pin
-from cdpr_pin.exceptions import CdprError, LogFormatError
+from cdpr_pin.exceptions import LogFormatError
 from cdpr_pin.experiments.log_checks import check_log_for_robot
 from cdpr_pin.experiments.logs import MeasurementLog, as_log, read_log
 
@@ -25,16 +26,6 @@ ROWS = [
     "1.00,1,0.13,0.23,0.33,0.43,0.05,0.05,0.05,0.05,0.01,0.02",
     "1.01,1,0.14,0.24,0.34,0.44,0.05,0.05,0.05,0.05,0.01,0.02",
 ]
-
-
-def expect(call, exc, *patterns):
-    assert issubclass(exc, CdprError)
-    with pytest.raises(exc) as info:
-        call()
-    message = str(info.value)
-    for pattern in patterns:
-        assert re.search(pattern, message), f"{pattern!r} not in {message!r}"
-    return message
 
 
 def _cell(row: int, column: str, value: str):

@@ -14,23 +14,13 @@ from pathlib import Path
 
 import pytest
 import yaml
+from bad_input_helpers import expect
 
 import cdpr_pin
-from cdpr_pin.exceptions import CdprError, FrameNotFound, RobotDescriptionError
+from cdpr_pin.exceptions import FrameNotFound, RobotDescriptionError
 from cdpr_pin.model.loader import embedded_paths, load_robot
 
 DATA = Path(__file__).parent / "data"
-
-
-def expect(call, exc, *patterns):
-    """Run ``call``; it must raise ``exc`` (a CdprError) whose message matches every pattern."""
-    assert issubclass(exc, CdprError)
-    with pytest.raises(exc) as info:
-        call()
-    message = str(info.value)
-    for pattern in patterns:
-        assert re.search(pattern, message), f"{pattern!r} not in {message!r}"
-    return message
 
 
 # -- pulley YAML ----------------------------------------------------------------------------

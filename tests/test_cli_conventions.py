@@ -55,7 +55,7 @@ def test_same_concept_same_option():
     options = {n: {o for a in p._actions for o in a.option_strings} for n, p in commands.items()}
     for name in ("workspace", "sensitivity"):
         assert {"--grid", "--box", "--tau-min", "--tau-max", "--max-points"} <= options[name]
-    assert {"--tau-min", "--tau-max"} <= options["demo"]
+    assert {"--tau-min", "--tau-max"} <= options["demo"] & options["simulate"]
     for name, opts in options.items():
         assert {"--robot", "--robot-json", "--urdf", "--pulleys", "--json", "--quiet"} <= opts
         if "--out" in opts and name != "dk":
@@ -120,6 +120,24 @@ def test_every_output_table_reads_with_pandas_and_numpy(outputs):
     assert names[:3] == ["t", "segment", "dsigma_1"]  # the log format keeps its names
 
 
+@pytest.mark.xfail(
+    strict=True,
+    reason="app/commands/dk.py (dkpkg): poses.csv has a comment line before the header and "
+    "names without units (x, e1, ...); fix: write it with cdpr_pin.tables.write_table "
+    "(t_s, x_m, ..., roll_rad, ..., converged, residual_norm, iterations, condition) and "
+    "put the comment into the sidecar",
+)
+def test_dk_poses_table_follows_the_convention(outputs):
+    truth = json.loads((outputs / "sim" / "truth.json").read_text())
+    out = outputs / "poses.csv"
+    lengths = [str(v) for v in truth["initial_lengths"]]
+    argv = ["dk", str(outputs / "sim" / "log.csv"), "--initial-lengths", *lengths, "--quiet"]
+    assert main([*argv, "--out", str(out)]) == 0
+    names, _ = _read_both(out)
+    assert names[:2] == ["t_s", "x_m"]
+    _check_names(names)
+
+
 def test_sidecars_record_the_inputs(outputs):
     meta = json.loads(sidecar_path(outputs / "ws.csv").read_text())
     assert meta["format"] == "cdpr_pin.table/1" and meta["metadata"]["grid"] == [3, 3, 2, 1]
@@ -167,7 +185,7 @@ def test_workspace_npz_and_bad_out(tmp_path, capsys):
     assert main(["workspace", "--box", "0", "1", "--grid", "2", "2", "2", "1"]) == 2
 
 
-@pytest.mark.parametrize("json_file", ["thesis_grab.json", "irma4u_robot.json"])
+@pytest.mark.parametrize("json_file", ["thesis_grab.json", "offset_grab.json", "irma4u_robot.json"])
 def test_robot_json_is_accepted_by_every_command(tmp_path, capsys, json_file):
     path = str(DATA / json_file)
     assert main(["ik", "--robot-json", path, "--json"]) == 0

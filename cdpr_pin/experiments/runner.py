@@ -146,9 +146,12 @@ def load_config(name_or_path) -> ExperimentConfig:
     return config_from_dict(data, str(path))
 
 
-def swing_centre(robot, controlled, guess=None):
-    """Equilibrium of a swing centre; :class:`ConfigurationError` outside the workspace."""
-    eq = statics.inverse_geometrico_static(robot, controlled, guess=guess)
+def swing_centre(robot, controlled, guess=None, tension_limits=None):
+    """Equilibrium of a swing centre; :class:`ConfigurationError` outside the workspace
+    (``tension_limits`` (tau_min, tau_max) [N], default the robot's)."""
+    eq = statics.inverse_geometrico_static(
+        robot, controlled, guess=guess, tension_limits=tension_limits
+    )
     if not eq.converged or not eq.stable or eq.slack or eq.over_limit:
         raise ConfigurationError(
             f"swing centre {np.round(controlled, 4).tolist()} is not in the static workspace "
@@ -178,11 +181,13 @@ def check_seed(seed) -> int:
     return int(seed)
 
 
-def run_experiment(robot, config, seed=0, encoders=None, progress=None):
+def run_experiment(robot, config, seed=0, encoders=None, progress=None, tension_limits=None):
     """Simulate ``config`` (name, path or :class:`ExperimentConfig`) on ``robot``.
 
     Returns ``(MeasurementLog, GroundTruth)``. ``encoders`` ("absolute"/"incremental")
-    overrides the configuration; ``seed`` seeds all sensor noise; ``progress(k, K)``.
+    overrides the configuration; ``seed`` (integer >= 0) seeds all sensor noise;
+    ``progress(k, K)``; ``tension_limits`` (tau_min, tau_max) [N] every swing centre must
+    respect (default: the robot's).
     """
     if not isinstance(config, ExperimentConfig):
         config = load_config(config)
@@ -195,7 +200,7 @@ def run_experiment(robot, config, seed=0, encoders=None, progress=None):
     rows = {"t": [], "segment": [], "zeta": [], "tensions": [], "v": [], "v_dot": []}
     centres, lengths, guess, t0 = [], [], None, 0.0
     for k, (controlled, count) in enumerate(zip(config.centres, config.samples_per_swing)):
-        eq = swing_centre(robot, controlled, guess)
+        eq = swing_centre(robot, controlled, guess, tension_limits)
         guess = eq.zeta
         duration = (count - 1) / config.sampling_rate
         traj = simulation.swing(

@@ -82,8 +82,15 @@ class RobotSpec:
     tension_limits: tuple[float, float] | None = None
 
 
-def _vector(value, where: str, size: int = 3) -> np.ndarray:
-    return real_array(value, where, size, " [m, rad, N or m/s^2]" if size != 3 else " [m]")
+def _vector(value, where: str, size: int = 3, unit: str = "m") -> np.ndarray:
+    return real_array(value, where, size, f" [{unit}]")
+
+
+def name_source(exc: RobotDescriptionError, source: str) -> RobotDescriptionError:
+    """``exc`` (same class and attributes) with its message prefixed by ``source``."""
+    if exc.args and not str(exc.args[0]).startswith(source):
+        exc.args = (f"{source}: {exc.args[0]}", *exc.args[1:])
+    return exc
 
 
 def _string(value, where: str) -> str:
@@ -129,7 +136,7 @@ def _parse_axes(cable: dict, where: str, tolerance: float) -> np.ndarray:
         missing = {"x", "y", "z"} - set(axes)
         if missing:
             raise RobotDescriptionError(f"{where}.axes: missing {sorted(missing)}")
-        A = np.column_stack([_vector(axes[k], f"{where}.axes.{k}") for k in "xyz"])
+        A = np.column_stack([_vector(axes[k], f"{where}.axes.{k}", 3, "-") for k in "xyz"])
     return nearest_rotation(A, f"{where}: pulley axes", tolerance)
 
 
@@ -214,7 +221,8 @@ def read_robot_spec(path) -> RobotSpec:
     try:
         return parse_robot_spec(data, path.parent)
     except RobotDescriptionError as exc:
-        raise RobotDescriptionError(f"{path}: {exc}") from exc
+        name_source(exc, str(path))
+        raise
 
 
 def _orientation(value) -> str:
@@ -264,15 +272,15 @@ def parse_robot_spec(data: dict, base_dir: Path | None = None) -> RobotSpec:
     if "orientation" in data:
         spec["orientation"] = _orientation(data["orientation"])
     if "gravity" in data:
-        spec["gravity"] = check_gravity(_vector(data["gravity"], "gravity", size=3))
+        spec["gravity"] = check_gravity(_vector(data["gravity"], "gravity", 3, "m/s^2"))
     if "controlled" in data:
         spec["controlled"] = _controlled(data["controlled"])
     if "home_pose" in data:
-        spec["home_pose"] = _vector(data["home_pose"], "home_pose", size=6)
+        spec["home_pose"] = _vector(data["home_pose"], "home_pose", 6, "m, rad")
     if "locked_joints" in data:
         spec["locked_joints"] = _locked_joints(data["locked_joints"])
     if "tension_limits" in data:
-        lo, hi = _vector(data["tension_limits"], "tension_limits", size=2)
+        lo, hi = _vector(data["tension_limits"], "tension_limits", 2, "N")
         if not 0 <= lo < hi:
             raise RobotDescriptionError(
                 f"tension_limits: need 0 <= min < max [N], got [{lo:g}, {hi:g}]"

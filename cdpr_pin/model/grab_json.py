@@ -39,6 +39,7 @@ import numpy as np
 import yaml
 
 from cdpr_pin.exceptions import CdprError, RobotDescriptionError
+from cdpr_pin.model.description import name_source
 from cdpr_pin.model.validation import check_inertia, real_array, real_number
 
 GRAVITY = 9.80665  # [m/s^2], cdpr_matlab's g
@@ -185,9 +186,8 @@ def read_grab_json(path) -> GrabDescription:
         plat = _platform(_get(data, "platform", str(path)))
         act = _actuators(_get(data, "actuator", str(path)))
     except RobotDescriptionError as exc:
-        if str(exc).startswith(str(path)):
-            raise
-        raise RobotDescriptionError(f"{path}: {exc}") from exc
+        name_source(exc, str(path))
+        raise
     return GrabDescription(
         name=path.stem,
         orientation=PARAMETRIZATIONS[param],
@@ -254,11 +254,11 @@ def load_grab_json(path, out_dir=None, orientation=None, controlled=None, home_p
 
     ``out_dir``: keep the generated ``platform.urdf`` and ``pulleys.yaml`` there (default: a
     temporary folder, removed after loading). ``home_pose`` (6,): default from the JSON (see
-    :func:`home_pose`), written into the YAML. Non-zero ``ext_force_loc``/
+    :func:`default_home_pose`), written into the YAML. Non-zero ``ext_force_loc``/
     ``ext_torque_loc`` cannot be carried by a Robot (gravity only): they raise; read them
     with :func:`read_grab_json` and pass them to the statics solvers.
     """
-    from cdpr_pin.model.loader import load_robot, name_source
+    from cdpr_pin.model.loader import load_robot
 
     desc = read_grab_json(path)
     if np.any(desc.external_wrench_local != 0):
@@ -270,7 +270,7 @@ def load_grab_json(path, out_dir=None, orientation=None, controlled=None, home_p
     def build(folder: Path, home=None):
         spec = pulley_yaml(desc)
         if home is not None:
-            spec["home_pose"] = [float(v) for v in home]
+            spec["home_pose"] = real_array(home, "home_pose", 6, " [m, rad]").tolist()
         (folder / "platform.urdf").write_text(platform_urdf(desc), encoding="utf-8")
         (folder / "pulleys.yaml").write_text(yaml.safe_dump(spec, sort_keys=False))
         return load_robot(

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from cdpr_pin.exceptions import RobotDescriptionError
 from cdpr_pin.model import coordinates
-from cdpr_pin.model.description import read_robot_spec
+from cdpr_pin.model.description import name_source, read_robot_spec
 from cdpr_pin.model.platform import Platform
 from cdpr_pin.model.robot import Robot
 from cdpr_pin.model.validation import check_scale, check_urdf_inertials
@@ -77,13 +77,6 @@ def load_robot(
         raise
     check_scale(robot, str(yaml_path))
     return robot
-
-
-def name_source(exc: RobotDescriptionError, source: str) -> RobotDescriptionError:
-    """``exc`` (same class and attributes) with its message prefixed by ``source``."""
-    if exc.args and not str(exc.args[0]).startswith(source):
-        exc.args = (f"{source}: {exc.args[0]}", *exc.args[1:])
-    return exc
 
 
 def embedded_robot(name: str = "thesis", orientation=None) -> Robot:

@@ -9,10 +9,12 @@ import numpy as np
 from cdpr_pin.app.commands import (
     add_output_arguments,
     add_robot_arguments,
+    add_tension_arguments,
     nonnegative_int,
     print_json,
     robot_from_args,
     run_metadata,
+    tension_limits_from_args,
 )
 from cdpr_pin.reporting import labelled
 
@@ -33,6 +35,7 @@ def add_arguments(parser) -> None:
         default=None,
         help="swivel encoder type (default: the configuration's)",
     )
+    add_tension_arguments(parser)
     add_robot_arguments(parser)
 
 
@@ -45,7 +48,8 @@ def run(args) -> int:
     t0 = time.perf_counter()
     robot = robot_from_args(args)
     config = load_config(args.config)
-    meta = run_metadata(args, robot, config=config.name, seed=args.seed)
+    limits = tension_limits_from_args(robot, args)
+    meta = run_metadata(args, robot, config=config.name, seed=args.seed, tension_limits=limits)
     run_folder = RunFolder(args.out, force=args.force, command=meta["command"], metadata=meta)
     log, truth = run_experiment(
         robot,
@@ -53,6 +57,7 @@ def run(args) -> int:
         seed=args.seed,
         encoders=args.encoders,
         progress=labelled(f"simulating {config.name}: swing"),
+        tension_limits=limits,
     )
     summary = summarize(robot, log, truth)
     summary.update(config=config.name, robot=robot.name, seed=args.seed,
