@@ -135,7 +135,7 @@ class RunFolder:
     """
 
     def __init__(self, path, force: bool = False, command: str = "", metadata=None):
-        self.path = Path(path)
+        self.path = Path(os.path.abspath(path))
         self.force = bool(force)
         self.command = command
         self.metadata = dict(metadata or {})
@@ -145,6 +145,12 @@ class RunFolder:
     def check(self) -> None:
         """Raise :class:`OutputError` if the run could not write its folder."""
         path = self.path
+        cwd = Path.cwd()
+        if path == cwd or path in cwd.parents:
+            raise OutputError(
+                f"--out {path}: the current folder (or one above it) cannot be replaced; give a "
+                "subfolder, e.g. --out results"
+            )
         if path.exists() and not path.is_dir():
             raise OutputError(f"--out {path}: is a file, expected a folder")
         ancestor = path

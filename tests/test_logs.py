@@ -167,3 +167,14 @@ def test_sensor_suite_validation():
     assert SensorSuite(length_sd=0.0).length_sd == 0.0
     with pytest.raises(ConfigurationError, match="load_cell_sd"):
         SensorSuite(load_cell_sd=-1.0)
+
+
+def test_calibrate_guesses_l0_from_absolute_lengths(robot):
+    from cdpr_pin.app.commands.calibrate import _initial_lengths
+
+    log = read_log(DATA / "freemotion02_head.csv")
+    guess = _initial_lengths(robot, None, log)
+    np.testing.assert_allclose(guess, np.median(log.lengths, axis=0))
+    np.testing.assert_array_equal(_initial_lengths(robot, [1.0, 1.1, 1.2, 1.3], log),
+                                  [1.0, 1.1, 1.2, 1.3])  # fmt: skip
+    assert _initial_lengths(robot, None, full_log().subset([3, 4])) is not None

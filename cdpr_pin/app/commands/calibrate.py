@@ -41,8 +41,9 @@ def add_arguments(parser) -> None:
         nargs="+",
         type=finite_float,
         metavar="L",
-        help="guess of the cable lengths l_0 of the first segment [m] (default: the lengths "
-        "at the robot's home pose)",
+        help="guess of the cable lengths l_0 of the first segment [m] (default: the median "
+        "l_i of the first segment if the log has l_i columns, else the lengths at the "
+        "robot's home pose)",
     )
     parser.add_argument(
         "--max-iterations",
@@ -53,9 +54,13 @@ def add_arguments(parser) -> None:
     parser.add_argument("--poses", action="store_true", help="include every pose in the JSON")
 
 
-def _initial_lengths(robot, values):
+def _initial_lengths(robot, values, log):
     if values is None:
-        return None
+        if log.lengths is None:
+            return None
+        first = log.lengths[log.segments[0]]
+        guess = np.nanmedian(first, axis=0) if np.isfinite(first).any(axis=0).all() else None
+        return guess
     if len(values) != robot.n_cables or min(values) <= 0:
         raise ConfigurationError(
             f"--initial-lengths: need {robot.n_cables} positive lengths [m] (one per cable of "
@@ -72,9 +77,9 @@ def run(args) -> int:
     robot = robot_from_args(args)
     log = read_log(args.log)
     check_log_for_robot(log, robot)
-    initial = _initial_lengths(robot, args.initial_lengths)
+    initial = _initial_lengths(robot, args.initial_lengths, log)
     ve = None if args.velocity_equations is None else args.velocity_equations == "on"
-    bar = Progress("calibrating: iteration")
+    bar = Progress("calibration iteration")
     try:
         result = calibrate(
             robot,
