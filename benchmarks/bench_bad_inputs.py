@@ -1,6 +1,7 @@
 """Time to failure of the CLI on garbage inputs (issue 10, target: well under 5 s), against
-the start-up of a trivial command (``cdpr ik``) measured in the same run, and the outcome
-count of the bad-input corpus (``tests/test_bad_inputs_*.py``).
+the start-up of a trivial command (``cdpr ik``) measured in the same run (fastest of 3 runs
+each, wall time of the whole process), and the outcome count of the bad-input corpus
+(``tests/test_bad_inputs_*.py``).
 
 Run: ``python benchmarks/bench_bad_inputs.py`` (writes results/bad_inputs.{json,md}).
 """
@@ -19,6 +20,7 @@ from common import write_report
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "tests" / "data"
+REPEAT = 3  # runs per input (minimum reported)
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
 
 
@@ -109,12 +111,14 @@ def corpus_outcomes() -> dict:
 
 
 def main() -> None:
-    baseline = min(cdpr("ik", "--quiet")[0] for _ in range(3))
+    baseline = min(cdpr("ik", "--quiet")[0] for _ in range(REPEAT))
     rows, results = [], {}
     with tempfile.TemporaryDirectory() as tmp:
         for label, argv in garbage(Path(tmp)).items():
-            seconds, status, message = cdpr(*argv)
-            results[label] = {"elapsed_s": seconds, "exit_status": status, "message": message}
+            runs = [cdpr(*argv) for _ in range(REPEAT)]  # a shared machine: keep the fastest
+            seconds, status, message = min(runs)
+            results[label] = {"elapsed_s": seconds, "runs_s": [r[0] for r in runs],
+                              "exit_status": status, "message": message}  # fmt: skip
             rows.append((label, f"{seconds:.2f}", f"{seconds / baseline:.2f}", status,
                          message[:110].replace("|", "/")))  # fmt: skip
     corpus = corpus_outcomes()
