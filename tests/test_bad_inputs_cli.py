@@ -77,7 +77,10 @@ CASES = {
     ),
     "tau_order": (["workspace", "--tau-min", "5", "--tau-max", "1"], [r"need 0 <= min < max"]),
     "tau_negative": (["sensitivity", "--tau-min", "-1", "--out", "{d}/s"], [r"0 <= min"]),
-    "max_points_zero": (["workspace", "--max-points", "0"], [r"--max-points: expected .*>= 1"]),
+    "max_points_zero": (
+        ["workspace", "--max-points", "0"],
+        [r"--max-points: .*>= 1, got 0"],
+    ),
     "color": (["sensitivity", "--color", "nope", "--out", "{d}/s"], [r"--color must be one of"]),
     "measured": (["sensitivity", "--measured", "tension", "--out", "{d}/s"], [r"invalid choice"]),
     "robot_unknown": (["ik", "--robot", "nosuch"], [r"unknown embedded robot 'nosuch'"]),
@@ -119,7 +122,7 @@ CASES = {
     ),
     "max_iterations": (
         ["calibrate", "{d}/log.csv", "--max-iterations", "-1"],
-        [r"--max-iterations: expected an integer >= 0, got -1"],
+        [r"--max-iterations: expected an integer >= 1, got -1"],
     ),
     "method": (["calibrate", "{d}/log.csv", "--method", "magic"], [r"invalid choice: 'magic'"]),
     "dk_log_missing": (["dk", "{d}/none.csv"], [r"cannot read .*none\.csv"]),
