@@ -30,26 +30,23 @@ BYTES_PER_POINT = 1000  # [B] result arrays, CSV text and solver temporaries
 DEFAULT_MAX_POINTS = 1_000_000
 
 
-def nonnegative_int(text: str) -> int:
-    """argparse type: an integer >= 0 (e.g. ``--seed``)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    return value
+def _int_at_least(minimum: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < minimum:
+            shown = repr(text) if value is None else value
+            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {shown}")
+        return value
+
+    return parse
 
 
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1 (e.g. ``--max-iterations``)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
-    return value
+#: argparse types: an integer >= 0 (e.g. ``--seed``), >= 1 (e.g. ``--max-iterations``).
+nonnegative_int = _int_at_least(0)
+positive_int = _int_at_least(1)
 
 
 def finite_float(text: str) -> float:
