@@ -17,6 +17,8 @@ LAYERS = {
     "exceptions": 0,
     "resources": 1,
     "reporting": 1,
+    "outputs": 1,
+    "tables": 1,
     "kinematics": 2,
     "model": 3,
     "statics": 4,
