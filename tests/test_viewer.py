@@ -1,4 +1,4 @@
-"""Meshcat viewer: headless server on localhost, standalone HTML, screenshot in Chromium."""
+"""Meshcat viewer: in-memory scenes, standalone HTML, URDF visuals, camera fit."""
 
 from __future__ import annotations
 
@@ -6,9 +6,6 @@ import base64
 import copy
 import logging
 import re
-import shutil
-import subprocess
-import urllib.request
 
 import numpy as np
 import pytest
@@ -18,9 +15,7 @@ from cdpr_pin import viewer
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.model.description import load_yaml
 from cdpr_pin.model.loader import embedded_paths
-from cdpr_pin.viewer import scene, visuals
-
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+from cdpr_pin.viewer import camera, scene, visuals
 
 
 def scene_commands(html):
@@ -52,15 +47,14 @@ def mesh_vertices(obj):
     return np.frombuffer(position["array"].data, dtype=np.float32).reshape(-1, 3)
 
 
-def platform_meshes(robot, zeta, session):
+def platform_meshes(robot, zeta):
     """{path: (vertices, world transform, colour)} of the platform's mesh objects."""
-    viewer.show(robot, zeta, viewer=session)
-    objects, transforms = scene_objects(session.static_html())
+    objects, transforms = scene_objects(viewer.draw(robot, zeta).html())
     root = "/meshcat/cdpr/platform"
     out = {}
     for path, obj in objects.items():
         if path.startswith(f"{root}/body/") and obj["geometries"][0]["type"] == "BufferGeometry":
-            T = transforms[root] @ transforms.get(path, np.eye(4))
+            T = transforms[root] @ transforms.get(path, np.eye(4))  # world (before the view)
             out[path] = (mesh_vertices(obj), T, obj["materials"][0]["color"])
     return out
 
@@ -72,48 +66,99 @@ def grid_points():
     return np.column_stack([x.ravel(), y.ravel(), z.ravel()])
 
 
-@pytest.fixture(scope="module")
-def session():
-    v = viewer.Viewer()
-    yield v
-    v.close()
-    assert v.server_process.poll() is not None
+def test_export_draws_every_part_as_standalone_html_without_a_server(
+    robot_rpy, tmp_path, monkeypatch
+):
+    def no_server(*args, **kwargs):
+        raise AssertionError("export_html must not start a Meshcat server")
 
-
-def test_server_serves_the_page_on_localhost(session):
-    assert session.url.startswith("http://127.0.0.1:")
-    with urllib.request.urlopen(session.url, timeout=10) as response:
-        assert response.status == 200
-        assert b"<html" in response.read().lower()
-
-
-def test_show_draws_every_part_and_exports_standalone_html(session, robot_rpy, tmp_path):
+    monkeypatch.setattr("cdpr_pin.viewer.session.start_server", no_server)
     pts = grid_points()
     values = np.linspace(1.0, 6.0, len(pts))
     values[3] = np.nan
-    viewer.show(robot_rpy, robot_rpy.home_pose, pts, values, label="S [mm/mm]", viewer=session)
-    html = session.save_html(tmp_path / "scene.html").read_text()
+    path = viewer.export_html(
+        robot_rpy, robot_rpy.home_pose, tmp_path / "scene.html", pts, values, r"$S$ [mm/mm]"
+    )
+    html = path.read_text()
     objects = {path for kind, path in scene_commands(html) if kind == "set_object"}
-    for part in (
-        "platform/body/visual_0",
-        "cables",
-        "pulleys/axes",
-        "pulleys/wheel_3",
-        "points",
-        "legend",
-    ):
+    parts = ["platform/body/visual_0", "cables", "points"]
+    parts += [f"pulleys/{what}_{i}" for what in ("wheel", "D") for i in range(4)]
+    parts += [f"pulleys/frame_{i}/{axis}" for i in range(4) for axis in "xyz"]
+    for part in parts:
         assert f"/meshcat/cdpr/{part}" in objects, (part, objects)
+    assert "legend" not in " ".join(objects)  # the colour bar is 2-D HTML, not a 3-D panel
+    assert 'id="cdpr-overlay"' in html and 'alt="colour bar" src="data:image/png;base64,' in html
     assert 'src="http' not in html  # three.js and the scene are inlined: works offline
     assert len(html) > 100_000
 
 
-def test_bad_input(session, robot_rpy):
+def test_points_are_semi_transparent_and_do_not_hide_the_platform():
+    robot = cdpr_pin.thesis_robot()
+    objects, _ = scene_objects(viewer.draw(robot, robot.home_pose, grid_points(),
+                                           grid_points()[:, 0]).html())  # fmt: skip
+    material = objects["/meshcat/cdpr/points"]["materials"][0]
+    assert material["transparent"] and material["opacity"] < 0.5
+    assert material["depthWrite"] is False
+
+
+def test_pulley_frames_are_the_columns_of_R_WD(robot_rpy):
+    objects, transforms = scene_objects(viewer.draw(robot_rpy, robot_rpy.home_pose).html())
+    length = scene.frame_axis_length(robot_rpy)
+    for i in range(robot_rpy.n_cables):
+        for k, axis in enumerate("xyz"):
+            path = f"/meshcat/cdpr/pulleys/frame_{i}/{axis}"
+            assert objects[path]["geometries"][0]["height"] == pytest.approx(length)
+            T = transforms[path]  # cylinder axis = its local y, centred half-way
+            np.testing.assert_allclose(T[:3, 1], robot_rpy.pulleys.R_WD[i, :, k], atol=1e-12)
+            np.testing.assert_allclose(
+                T[:3, 3], robot_rpy.pulleys.p_WD[i] + 0.5 * length * T[:3, 1], atol=1e-12
+            )
+            assert objects[path]["materials"][0]["color"] == scene.AXIS_RGB[k]
+
+
+def test_bad_input(robot_rpy):
     with pytest.raises(ConfigurationError):
-        viewer.show(robot_rpy, robot_rpy.home_pose, points=grid_points(), viewer=session)
+        viewer.draw(robot_rpy, robot_rpy.home_pose, points=grid_points())
     with pytest.raises(ConfigurationError):
-        viewer.show(robot_rpy, robot_rpy.home_pose, grid_points(), np.ones(3), viewer=session)
+        viewer.draw(robot_rpy, robot_rpy.home_pose, grid_points(), np.ones(3))
     with pytest.raises(ConfigurationError):
         viewer.ColorScale.of([np.nan, np.nan])
+
+
+@pytest.mark.parametrize("legend", [False, True])
+def test_camera_fit_holds_every_key_point(robot_rpy, legend):
+    pts = grid_points()
+    key = scene.key_points(robot_rpy, robot_rpy.home_pose, pts)
+    view = camera.fit(key, legend=legend)
+    box = camera.NDC_BOX_LEGEND if legend else camera.NDC_BOX
+    ndc = view.ndc(key)
+    assert np.all(ndc[:, 0] >= box["x"][0] - 1e-6) and np.all(ndc[:, 0] <= box["x"][1] + 1e-6)
+    assert np.all(ndc[:, 1] >= box["y"][0] - 1e-6) and np.all(ndc[:, 1] <= box["y"][1] + 1e-6)
+    # the closest such view: one axis is filled, or the camera is at its smallest distance
+    filled = max(np.ptp(ndc[:, 0]) / np.diff(box["x"])[0], np.ptp(ndc[:, 1]) / np.diff(box["y"])[0])
+    distance = np.linalg.norm(view.position - view.target)
+    closest = camera.MIN_DISTANCE * camera.bounding_radius(key)
+    assert filled > 0.99 or distance == pytest.approx(closest, rel=1e-6)
+    assert filled > 0.7
+    assert np.all((key - view.position) @ view.basis()[2] > 0)  # all in front of the camera
+    pixels = camera.project(view, key, 1024, 768)
+    assert np.all((pixels >= 0) & (pixels <= [1024, 768]))
+
+
+def test_camera_is_applied_around_the_target():
+    robot = cdpr_pin.thesis_robot()
+    recorder = viewer.draw(robot, robot.home_pose)
+    html = recorder.html()
+    _, transforms = scene_objects(html)
+    view = camera.fit(scene.key_points(robot, robot.home_pose))
+    np.testing.assert_allclose(transforms["/meshcat/cdpr"][:3, 3], -view.target, atol=1e-9)
+    import umsgpack
+
+    blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
+    props = [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+    position = next(p["value"] for p in props if p.get("property") == "position")
+    offset = view.position - view.target  # rotated camera frame = [x, z, -y] of the world
+    np.testing.assert_allclose(position, [offset[0], offset[2], -offset[1]], atol=1e-9)
 
 
 def test_color_scale():
@@ -136,10 +181,10 @@ def test_platform_box_spans_the_anchors(robot_rpy):
     assert np.all(rel <= size / 2 + 1e-12)
 
 
-def test_thesis_platform_is_its_urdf_box_at_the_pose(session):
+def test_thesis_platform_is_its_urdf_box_at_the_pose():
     robot = cdpr_pin.thesis_robot()
     zeta = np.array([0.1, -0.2, -1.1, 0.1, -0.2, 0.3])
-    meshes = platform_meshes(robot, zeta, session)
+    meshes = platform_meshes(robot, zeta)
     assert list(meshes) == ["/meshcat/cdpr/platform/body/visual_0"]
     vertices, T, colour = meshes["/meshcat/cdpr/platform/body/visual_0"]
     np.testing.assert_allclose(np.ptp(vertices, axis=0), [0.2, 0.3, 0.3], atol=1e-6)
@@ -149,9 +194,9 @@ def test_thesis_platform_is_its_urdf_box_at_the_pose(session):
     assert colour == scene._hex((0.6, 0.65, 0.7))  # URDF material "steel"
 
 
-def test_solo12_visuals_with_the_legs_folded(session):
+def test_solo12_visuals_with_the_legs_folded():
     robot = cdpr_pin.embedded_robot("solo12")
-    meshes = platform_meshes(robot, robot.home_pose, session)
+    meshes = platform_meshes(robot, robot.home_pose)
     assert len(meshes) >= 9  # base, 4 shoulders, 4 upper legs, 4 lower legs, feet
     # link transforms = yourdfpy forward kinematics at the YAML's locked joint values
     import yourdfpy
@@ -184,7 +229,7 @@ def _thesis_variant(tmp_path, edit):
 
 
 @pytest.mark.parametrize("case", ["no urdf", "no visual", "missing mesh"])
-def test_platform_falls_back_to_the_box(session, tmp_path, caplog, case):
+def test_platform_falls_back_to_the_box(tmp_path, caplog, case):
     box = '<box size="0.2 0.3 0.3"/>'
     if case == "no urdf":
         robot = copy.copy(cdpr_pin.thesis_robot())
@@ -197,51 +242,9 @@ def test_platform_falls_back_to_the_box(session, tmp_path, caplog, case):
         missing = '<mesh filename="package://nowhere/missing.stl"/>'
         robot = _thesis_variant(tmp_path, lambda t: t.replace(box, missing))
     with caplog.at_level(logging.WARNING, logger="cdpr_pin.viewer.scene"):
-        meshes = platform_meshes(robot, robot.home_pose, session)
+        meshes = platform_meshes(robot, robot.home_pose)
     assert meshes == {}
-    objects, _ = scene_objects(session.static_html())
+    objects, _ = scene_objects(viewer.draw(robot, robot.home_pose).html())
     assert objects["/meshcat/cdpr/platform/body/box"]["geometries"][0]["type"] == "BoxGeometry"
     assert not any("visual_" in p for p in objects)
     assert "platform drawn as a box" in caplog.text
-
-
-def screenshot(html_path, png_path, tmp_path):
-    cmd = [
-        CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-        "--no-first-run", "--disable-background-networking", "--disable-component-update",
-        "--disable-sync", f"--user-data-dir={tmp_path / 'chrome-profile'}",
-        f"--screenshot={png_path}", "--window-size=1024,768", "--virtual-time-budget=5000",
-        f"file://{html_path}",
-    ]  # fmt: skip
-    subprocess.run(cmd, check=True, capture_output=True, timeout=90)
-    from matplotlib.image import imread
-
-    return (imread(str(png_path))[..., :3] * 255).astype(int)
-
-
-def foreground(image):
-    """Pixels that differ from the background gradient (median colour of their row)."""
-    body = image[30:]  # skip meshcat's "Open Controls" bar
-    background = np.median(body, axis=1, keepdims=True)
-    mask = np.abs(body - background).max(axis=-1) > 30
-    return body[mask]
-
-
-@pytest.mark.browser
-@pytest.mark.skipif(CHROMIUM is None, reason="chromium not installed (apt-get install chromium)")
-def test_scene_is_drawn_in_headless_chromium(tmp_path):
-    robot = cdpr_pin.thesis_robot()
-    pts = grid_points()
-    viewer.export_html(
-        robot, robot.home_pose, tmp_path / "scene.html", pts, pts[:, 2], label="z [m]"
-    )
-    drawn = foreground(screenshot(tmp_path / "scene.html", tmp_path / "scene.png", tmp_path))
-    with viewer.Viewer() as empty:  # negative control: same page, nothing drawn
-        scene.set_camera(empty.vis, np.zeros(3), np.ones(3))
-        empty.save_html(tmp_path / "empty.html")
-    blank = foreground(screenshot(tmp_path / "empty.html", tmp_path / "empty.png", tmp_path))
-    n_pixels = 738 * 1024
-    assert len(blank) < 0.001 * n_pixels
-    assert len(drawn) > 0.01 * n_pixels
-    colours = np.unique(drawn // 16, axis=0)
-    assert len(colours) > 20  # points of many colours, cables, platform, legend

@@ -46,19 +46,21 @@ class ColorScale:
         out[~np.isfinite(values)] = self.nan_rgb
         return out
 
-    def legend_png(self, width_px: int = 300, height_px: int = 640) -> bytes:
-        """A vertical colour bar with ticks and the label, as PNG bytes (Agg backend)."""
+    def legend_png(self, width_px: int = 150, height_px: int = 340) -> bytes:
+        """A vertical colour bar with ticks and the label (matplotlib mathtext), PNG bytes."""
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.cm import ScalarMappable
         from matplotlib.colors import Normalize
         from matplotlib.figure import Figure
 
         dpi = 100
-        fig = Figure(figsize=(width_px / dpi, height_px / dpi), dpi=dpi, facecolor="white")
-        ax = fig.add_axes((0.1, 0.04, 0.25, 0.92))
-        mappable = ScalarMappable(Normalize(self.vmin, self.vmax), self.cmap)
-        bar = fig.colorbar(mappable, cax=ax)
-        bar.set_label(self.label, fontsize=20)
-        bar.ax.tick_params(labelsize=18)
+        fig = Figure(figsize=(width_px / dpi, height_px / dpi), dpi=dpi)
+        fig.patch.set_alpha(0.0)
+        FigureCanvasAgg(fig)
+        ax = fig.add_axes((0.08, 0.04, 0.16, 0.92))
+        bar = fig.colorbar(ScalarMappable(Normalize(self.vmin, self.vmax), self.cmap), cax=ax)
+        bar.set_label(self.label, fontsize=12)
+        bar.ax.tick_params(labelsize=10)
         buffer = io.BytesIO()
-        fig.savefig(buffer, format="png", dpi=dpi)
+        fig.savefig(buffer, format="png", dpi=dpi, transparent=True)
         return buffer.getvalue()

@@ -1,8 +1,11 @@
-"""Meshcat scene of a cable robot: platform, cables B_i -> A_i, pulleys, coloured points.
+"""Meshcat scene of a cable robot: platform, cables B_i -> A_i, pulleys and their frames,
+coloured workspace points.
 
 Every function takes a ``meshcat.Visualizer`` (or a sub-path of one) and draws one part of the
 scene under a fixed path (``/cdpr/platform``, ``/cdpr/cables``, ...), so a part can be redrawn
-without touching the others. Positions are in metres (world frame, z up).
+without touching the others. Positions are in metres (world frame, z up). The points are
+semi-transparent and do not hide what lies behind them (no depth writes), so the platform
+inside the cloud stays visible.
 """
 
 from __future__ import annotations
@@ -21,13 +24,17 @@ ROOT = "cdpr"
 PLATFORM_RGB = 0x8FA3B8
 CABLE_RGB = 0xE8701A
 PULLEY_RGB = 0x303030
+#: Colours of the pulley frame axes x_i, y_i, z_i (red, green, blue as in Meshcat's triads).
+AXIS_RGB = (0xE02020, 0x20A020, 0x2040E0)
 #: Drawn radius of pulleys with r_i = 0 (a marker; the model has no wheel) [m].
 MIN_PULLEY_RADIUS = 0.04
-#: Orientation of the legend panel so that its image reads upright from the -y side.
-LEGEND_ROTATION = np.eye(3)
+POINT_OPACITY = 0.35
 
 
 def _g():
+    from cdpr_pin.viewer.recorder import import_meshcat
+
+    import_meshcat()
     import meshcat.geometry as g
 
     return g
@@ -114,41 +121,101 @@ def draw_cables(vis, robot, zeta) -> None:
     )
 
 
-def _circle(centre, e1, e2, radius, count=48) -> np.ndarray:
+def _ring(centre, e1, e2, radius, width, count=48):
+    """Flat annulus (vertices (2 count, 3), faces) in the plane of e1, e2."""
     a = np.linspace(0.0, 2.0 * np.pi, count, endpoint=False)
-    pts = centre + radius * (np.cos(a)[:, None] * e1 + np.sin(a)[:, None] * e2)
-    return pts.T.astype(np.float32)
+    rim = np.cos(a)[:, None] * e1 + np.sin(a)[:, None] * e2
+    vertices = np.vstack([centre + radius * rim, centre + (radius - width) * rim])
+    k = np.arange(count)
+    k1 = (k + 1) % count
+    faces = np.vstack(
+        [np.column_stack([k, k1, k + count]), np.column_stack([k1, k1 + count, k + count])]
+    )
+    return vertices.astype(np.float32), faces.astype(np.uint32)
+
+
+def pulley_span(robot) -> float:
+    """Largest extent of the pulley points [m] (sets the size of markers and axes)."""
+    return max(float(np.max(np.ptp(robot.pulleys.p_WD, axis=0))), 0.2)
 
 
 def draw_pulleys(vis, robot, zeta) -> None:
-    """Each pulley as a circle in its plane (normal w_i) and its swivel axis z_i through D_i."""
+    """Each pulley as a ring in its plane (spanned by u_i and z_i) and a sphere at D_i."""
     g = _g()
     pul = robot.pulleys
     geom = robot.inverse_kinematics(as_pose(zeta)).geometry
-    axis_half = 0.12
-    axes = _segments(
-        pul.p_WD - axis_half * pul.R_WD[:, :, 2], pul.p_WD + axis_half * pul.R_WD[:, :, 2]
-    )
-    vis[f"{ROOT}/pulleys/axes"].set_object(
-        g.LineSegments(g.PointsGeometry(axes), g.LineBasicMaterial(color=PULLEY_RGB, linewidth=2))
-    )
+    marker = 0.006 * pulley_span(robot)
     for i in range(pul.n_cables):
         r = float(pul.radius[i])
         shown = max(r, MIN_PULLEY_RADIUS)
         u, z = geom.u[i], pul.R_WD[i, :, 2]
-        centre = pul.p_WD[i] + (r if r > 0 else 0.0) * u
-        loop = _circle(centre, u, z, shown)
+        centre = pul.p_WD[i] + r * u
+        vertices, faces = _ring(centre, u, z, shown, 0.25 * shown)
         vis[f"{ROOT}/pulleys/wheel_{i}"].set_object(
-            g.LineLoop(g.PointsGeometry(loop), g.LineBasicMaterial(color=PULLEY_RGB, linewidth=2))
+            g.TriangularMeshGeometry(vertices, faces),
+            g.MeshBasicMaterial(color=PULLEY_RGB, side=2),
         )
         vis[f"{ROOT}/pulleys/D_{i}"].set_object(
-            g.Sphere(0.015), g.MeshLambertMaterial(color=PULLEY_RGB)
+            g.Sphere(max(marker, 0.012)), g.MeshBasicMaterial(color=PULLEY_RGB)
         )
         vis[f"{ROOT}/pulleys/D_{i}"].set_transform(homogeneous(p=pul.p_WD[i]))
 
 
-def draw_points(vis, points, values, scale: ColorScale, size: float = 0.035) -> None:
-    """Workspace points (N, 3) [m] coloured by ``values`` (N,) on ``scale``."""
+def _axis_transform(origin, direction, length) -> np.ndarray:
+    """Pose of a meshcat Cylinder (axis y, centred) from ``origin`` along ``direction``."""
+    y = direction / np.linalg.norm(direction)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(y[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(y, helper)
+    x /= np.linalg.norm(x)
+    return homogeneous(np.column_stack([x, y, np.cross(x, y)]), origin + 0.5 * length * y)
+
+
+def frame_axis_length(robot) -> float:
+    """Drawn length of the pulley frame axes [m]: 8 % of the pulley span."""
+    return 0.08 * pulley_span(robot)
+
+
+def draw_pulley_frames(vis, robot) -> None:
+    """The pulley frames: x_i, y_i, z_i (columns of ``R_WD``) from D_i, red, green, blue."""
+    g = _g()
+    pul = robot.pulleys
+    length = frame_axis_length(robot)
+    radius = 0.02 * length
+    for i in range(pul.n_cables):
+        for k, name in enumerate("xyz"):
+            node = vis[f"{ROOT}/pulleys/frame_{i}/{name}"]
+            node.set_object(g.Cylinder(length, radius), g.MeshBasicMaterial(color=AXIS_RGB[k]))
+            node.set_transform(_axis_transform(pul.p_WD[i], pul.R_WD[i, :, k], length))
+
+
+class _TransparentPoints:
+    """``PointsMaterial`` with per-vertex colours, opacity and no depth writes."""
+
+    def __init__(self, size: float, opacity: float):
+        import uuid
+
+        self.uuid = str(uuid.uuid1())
+        self.size, self.opacity = size, opacity
+
+    def lower_in_object(self, object_data):
+        object_data.setdefault("materials", []).append(self.lower(object_data))
+        return self.uuid
+
+    def lower(self, object_data):
+        return {
+            "uuid": self.uuid,
+            "type": "PointsMaterial",
+            "color": 0xFFFFFF,
+            "size": self.size,
+            "vertexColors": 2,
+            "transparent": True,
+            "opacity": self.opacity,
+            "depthWrite": False,
+        }
+
+
+def draw_points(vis, points, values, scale: ColorScale, size: float = 0.03) -> None:
+    """Workspace points (N, 3) [m] coloured by ``values`` (N,) on ``scale``, semi-transparent."""
     g = _g()
     points = np.asarray(points, dtype=float)
     values = np.asarray(values, dtype=float)
@@ -156,44 +223,20 @@ def draw_points(vis, points, values, scale: ColorScale, size: float = 0.035) -> 
         raise ConfigurationError(f"points must have shape (N, 3), got {points.shape}")
     if values.shape != (len(points),):
         raise ConfigurationError(f"values must have shape ({len(points)},), got {values.shape}")
-    vis[f"{ROOT}/points"].set_object(
-        g.PointCloud(points.T.astype(np.float32), scale.rgb(values).T.astype(np.float32), size=size)
-    )
+    geometry = g.PointsGeometry(points.T.astype(np.float32), scale.rgb(values).T.astype(np.float32))
+    vis[f"{ROOT}/points"].set_object(g.Points(geometry, _TransparentPoints(size, POINT_OPACITY)))
 
 
-def draw_legend(vis, scale: ColorScale, centre, height: float = 1.2) -> None:
-    """The colour bar as a textured upright panel at ``centre`` [m], facing -y."""
-    g = _g()
-    png = scale.legend_png()
-    width = height * 300 / 640
-    texture = g.ImageTexture(image=g.PngImage(png))
-    vis[f"{ROOT}/legend"].set_object(
-        g.Box([width, 0.002, height]), g.MeshBasicMaterial(map=texture, color=0xFFFFFF)
-    )
-    vis[f"{ROOT}/legend"].set_transform(homogeneous(LEGEND_ROTATION, np.asarray(centre, float)))
-
-
-def scene_bounds(robot, zeta, points=None) -> tuple[np.ndarray, np.ndarray]:
-    """Axis-aligned bounds (lo, hi) [m] of the pulleys, the platform and the points."""
-    pts = [robot.pulleys.p_WD, np.asarray(zeta, dtype=float)[None, :3]]
+def key_points(robot, zeta, points=None) -> np.ndarray:
+    """World points [m] the camera must see: pulleys with their frames, platform, points."""
+    zeta = as_pose(zeta)
+    pul = robot.pulleys
+    tips = pul.p_WD[:, None, :] + frame_axis_length(robot) * np.swapaxes(pul.R_WD, 1, 2)
+    R = robot.orientation.matrix(zeta[3:])
+    centre, size = platform_box(robot)
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    box = zeta[:3] + (centre + 0.5 * corners * size) @ R.T
+    parts = [pul.p_WD, tips.reshape(-1, 3), box]
     if points is not None and len(points):
-        pts.append(np.asarray(points, dtype=float))
-    allp = np.vstack(pts)
-    return allp.min(axis=0), allp.max(axis=0)
-
-
-def set_camera(vis, lo, hi) -> None:
-    """Centre the scene on the orbit target and put the camera in front (-y), above.
-
-    Meshcat's orbit controls look at the origin, so the ``/cdpr`` root is shifted by minus
-    the centre of the bounds (display only; the drawn geometry is in world coordinates).
-    """
-    centre = 0.5 * (lo + hi)
-    extent = float(np.max(hi - lo))
-    vis[ROOT].set_transform(homogeneous(p=-centre))
-    # the camera's parent frame is y-up (three.js): [x, y_up, z_towards_viewer]
-    vis["/Cameras/default/rotated/<object>"].set_property(
-        "position", [0.2 * extent, 0.25 * extent, 0.8 * extent]
-    )
-    vis["/Grid"].set_property("visible", False)
-    vis["/Axes"].set_property("visible", False)
+        parts.append(np.asarray(points, dtype=float))
+    return np.vstack(parts)

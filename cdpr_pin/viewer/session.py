@@ -1,56 +1,192 @@
-"""A headless Meshcat session: the zmq + web server on localhost, standalone HTML export.
+"""Meshcat sessions: an in-memory scene (HTML export, no server) and a served viewer.
 
-``meshcat.Visualizer()`` starts ``meshcat.servers.zmqserver`` as a subprocess (web page on
-``http://127.0.0.1:7000/static/`` or the next free port). :class:`Viewer` owns that process and
-kills it in :meth:`Viewer.close` (also on garbage collection / ``with`` exit).
+- :func:`draw` draws a robot (and optional coloured workspace points) into a
+  :class:`~cdpr_pin.viewer.recorder.SceneRecorder`; :func:`export_html` writes it as one
+  standalone page. Neither starts a server or opens a socket.
+- :class:`Viewer` starts one Meshcat server process (:mod:`cdpr_pin.viewer.server`), bound
+  to ``host`` (default 127.0.0.1), prints "You can open the visualizer by visiting the
+  following URL:" once, on stderr, and ends the process in :meth:`Viewer.close`. The server
+  also exits by itself when this process ends, whatever the cause (it watches the pipe of
+  its standard input), so SIGINT, SIGTERM or a crash never leave it running.
+- :func:`serve` serves a scene until Ctrl-C, SIGTERM or a time limit (the CLI's ``--view``).
 """
 
 from __future__ import annotations
 
 import contextlib
+import signal
+import subprocess
 import sys
-import warnings
+import tempfile
+import threading
+import time
 from pathlib import Path
 
-import numpy as np
-
-from cdpr_pin.exceptions import ConfigurationError
-from cdpr_pin.viewer import scene
+from cdpr_pin.exceptions import CdprError, ConfigurationError
+from cdpr_pin.viewer import camera, overlay, scene
 from cdpr_pin.viewer.colors import ColorScale
+from cdpr_pin.viewer.recorder import SceneRecorder, import_meshcat
+from cdpr_pin.viewer.server import OVERLAY_COMMAND
+
+DEFAULT_HOST = "127.0.0.1"
+START_TIMEOUT = 30.0  # [s] for the server process to report its URLs
 
 
-def _import_meshcat():
-    """meshcat, importing pyzmq's deprecated ``zmq.eventloop.ioloop`` without a warning."""
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", "zmq.eventloop.ioloop is deprecated", DeprecationWarning)
-        import meshcat
-        import meshcat.servers.zmqserver
+class ViewerError(CdprError):
+    """The Meshcat server could not be started or reached."""
 
-    return meshcat
+
+def _visualizer(window):
+    import_meshcat()
+    import meshcat
+
+    return meshcat.Visualizer(window=window)
+
+
+class _Stop(Exception):
+    """Raised by the SIGTERM handler of :meth:`Viewer.wait`."""
+
+
+class _LiveWindow:
+    """A meshcat window that sends every command to the server and to a local recorder."""
+
+    def __init__(self, zmq_url: str, recorder: SceneRecorder):
+        import zmq
+
+        self.recorder = recorder
+        self.context = zmq.Context.instance()
+        self.socket = self.context.socket(zmq.REQ)
+        self.socket.setsockopt(zmq.LINGER, 0)
+        self.socket.setsockopt(zmq.RCVTIMEO, int(START_TIMEOUT * 1000))
+        self.socket.connect(zmq_url)
+
+    def _request(self, frames) -> bytes:
+        import zmq
+
+        try:
+            self.socket.send_multipart(frames)
+            return self.socket.recv()
+        except zmq.ZMQError as exc:
+            raise ViewerError(f"the Meshcat server does not answer: {exc}") from exc
+
+    def send(self, command) -> None:
+        import umsgpack
+
+        data = command.lower()
+        self.send_packed(data["type"], data["path"], umsgpack.packb(data))
+
+    def send_packed(self, kind: str, path: str, packed: bytes) -> None:
+        self.recorder.send_packed(kind, path, packed)
+        self._request([kind.encode(), path.encode(), packed])
+
+    def set_overlay(self, html: str) -> None:
+        self.recorder.overlay = html
+        self._request([OVERLAY_COMMAND, b"", html.encode("utf-8")])
+
+    def get_scene(self) -> str:
+        return self.recorder.html()
+
+    def close(self) -> None:
+        self.socket.close(linger=0)
+
+
+def start_server(host: str = DEFAULT_HOST, port: int | None = None):
+    """Start the server process; returns ``(process, zmq_url, web_url)``."""
+    args = [sys.executable, "-u", "-m", "cdpr_pin.viewer.server", "--host", host]
+    if port is not None:
+        args += ["--port", str(int(port))]
+    log = tempfile.TemporaryFile()
+    proc = subprocess.Popen(
+        args, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, start_new_session=True
+    )
+    urls, deadline = {}, time.monotonic() + START_TIMEOUT
+    while len(urls) < 2 and time.monotonic() < deadline:
+        line = proc.stdout.readline().decode("utf-8", "replace").strip()
+        if not line and proc.poll() is not None:
+            break
+        key, _, value = line.partition("=")
+        if key in ("zmq_url", "web_url"):
+            urls[key] = value
+    if len(urls) < 2:
+        proc.kill()
+        proc.wait()
+        log.seek(0)
+        detail = log.read().decode("utf-8", "replace").strip().splitlines()[-3:]
+        raise ViewerError(f"the Meshcat server did not start on {host}: {' / '.join(detail)}")
+    log.close()
+    return proc, urls["zmq_url"], urls["web_url"]
 
 
 class Viewer:
-    """A meshcat visualizer with its own server process (headless: no browser is opened)."""
+    """A Meshcat viewer served by its own server process (headless: no browser is opened).
 
-    def __init__(self, zmq_url: str | None = None):
-        meshcat = _import_meshcat()
-        # meshcat prints the URL on stdout; keep stdout clean for --json output
-        with contextlib.redirect_stdout(sys.stderr):
-            self.vis = meshcat.Visualizer(zmq_url=zmq_url)
+    Parameters
+    ----------
+    host : str
+        Address the web page is served on (default 127.0.0.1: this machine only; "0.0.0.0"
+        for every interface).
+    port : int, optional
+        Web port (default: 7000 or the next free one).
+    announce : bool
+        Print "You can open the visualizer by visiting the following URL:" and the URL on
+        stderr (once, here).
+    """
+
+    def __init__(self, host: str = DEFAULT_HOST, port: int | None = None, announce: bool = True):
+        self.recorder = SceneRecorder()
+        self._proc, zmq_url, self._url = start_server(host, port)
         self._closed = False
+        self.window = _LiveWindow(zmq_url, self.recorder)
+        self.vis = _visualizer(self.window)
+        if announce:
+            sys.stderr.write(
+                f"You can open the visualizer by visiting the following URL:\n{self._url}\n"
+            )
+            sys.stderr.flush()
 
     @property
     def url(self) -> str:
-        """URL of the served page (localhost)."""
-        return self.vis.url()
+        """URL of the served page."""
+        return self._url
 
     @property
-    def server_process(self):
-        return self.vis.window.server_proc
+    def server_process(self) -> subprocess.Popen:
+        return self._proc
+
+    def set_overlay(self, html: str) -> None:
+        """2-D HTML drawn over the 3-D pane (served page and saved HTML)."""
+        self.window.set_overlay(html)
+
+    def display(self, recorder: SceneRecorder) -> None:
+        """Serve an in-memory scene (e.g. from :func:`draw`) as it is."""
+        import umsgpack
+
+        for blob in recorder.packed_commands():
+            data = umsgpack.unpackb(blob)
+            self.window.send_packed(data["type"], data["path"], blob)
+        self.set_overlay(recorder.overlay)
+
+    def wait(self, seconds: float | None = None) -> None:
+        """Block until Ctrl-C, SIGTERM or ``seconds`` [s], then close the viewer."""
+
+        def stop(signum, frame):
+            raise _Stop
+
+        deadline = None if seconds is None else time.monotonic() + seconds
+        main = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGTERM, stop) if main else None
+        try:
+            with contextlib.suppress(KeyboardInterrupt, _Stop):
+                while deadline is None or time.monotonic() < deadline:
+                    time.sleep(0.05)
+        finally:
+            if main:
+                signal.signal(signal.SIGTERM, previous)
+            self.close()
 
     def static_html(self) -> str:
-        """The scene as one standalone HTML page (three.js and the scene inlined)."""
-        return self.vis.static_html()
+        """The scene as one standalone HTML page (three.js, scene and overlay inlined)."""
+        return self.recorder.html()
 
     def save_html(self, path) -> Path:
         path = Path(path)
@@ -58,21 +194,22 @@ class Viewer:
         return path
 
     def close(self) -> None:
-        """Close the zmq socket and kill the server process (idempotent)."""
+        """Close the socket and end the server process (idempotent)."""
         if self._closed:
             return
         self._closed = True
-        window = self.vis.window
         with contextlib.suppress(Exception):
-            window.zmq_socket.close(linger=0)
-        proc = window.server_proc
-        if proc is not None and proc.poll() is None:
+            self.window.close()
+        proc = self._proc
+        with contextlib.suppress(Exception):
+            proc.stdin.close()  # the server exits on end of file
+        try:
+            proc.wait(timeout=5)
+        except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(timeout=10)
-        if proc is not None:
-            for stream in (proc.stdout, proc.stderr):
-                if stream is not None:
-                    stream.close()
+        if proc.stdout is not None:
+            proc.stdout.close()
 
     def __enter__(self) -> Viewer:
         return self
@@ -85,7 +222,7 @@ class Viewer:
             self.close()
 
 
-def show(
+def draw(
     robot,
     zeta,
     points=None,
@@ -93,9 +230,10 @@ def show(
     label: str = "",
     cmap: str = "viridis",
     scale: ColorScale | None = None,
-    viewer: Viewer | None = None,
-    point_size: float = 0.035,
-) -> Viewer:
+    target=None,
+    point_size: float = 0.03,
+    title: str | None = None,
+):
     """Draw the robot at pose ``zeta`` and optional points coloured by ``values``.
 
     Parameters
@@ -105,38 +243,68 @@ def show(
         Platform pose [m, rad] (robot parametrization).
     points : array_like (N, 3), optional
         Workspace points [m]; ``values`` (N,) colours them (NaN drawn grey) on ``scale``
-        (default: the range of the finite values) with a colour-bar legend titled ``label``.
-    viewer : Viewer, optional
-        Reuse a session; a new headless server is started otherwise.
+        (default: the range of the finite values); the colour bar, titled ``label``
+        (matplotlib mathtext allowed), is a 2-D HTML overlay.
+    target : Viewer or SceneRecorder, optional
+        Where to draw; a new in-memory :class:`SceneRecorder` by default (no server).
+    title : str, optional
+        Overlay heading (default: the robot name).
 
     Returns
     -------
-    Viewer
-        The session (``.url``, ``.save_html(path)``, ``.close()``).
+    Viewer or SceneRecorder
+        ``target``; ``.html()`` / ``.static_html()`` give the standalone page.
     """
     if (points is None) != (values is None):
         raise ConfigurationError("give both points and values, or neither")
-    viewer = viewer or Viewer()
-    vis = viewer.vis
+    target = SceneRecorder() if target is None else target
+    vis = target.vis if isinstance(target, Viewer) else _visualizer(target)
     scene.draw_platform(vis, robot, zeta)
     scene.draw_cables(vis, robot, zeta)
     scene.draw_pulleys(vis, robot, zeta)
-    lo, hi = scene.scene_bounds(robot, zeta, points)
+    scene.draw_pulley_frames(vis, robot)
     if points is not None:
         scale = scale or ColorScale.of(values, label, cmap)
         scene.draw_points(vis, points, values, scale, size=point_size)
-        height = 0.6 * float(hi[2] - lo[2]) or 1.0
-        centre = np.array(
-            [hi[0] + 0.25 + 0.2 * height, 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])]
-        )
-        scene.draw_legend(vis, scale, centre, height)
-        hi = np.maximum(hi, centre + 0.2 * height)
-    scene.set_camera(vis, lo, hi)
+    else:
+        scale = None
+        vis[f"{scene.ROOT}/points"].delete()
+    view = camera.fit(scene.key_points(robot, zeta, points), legend=scale is not None)
+    camera.apply(vis, view)
+    html = overlay.overlay_html(title or robot.name, scale)
+    if isinstance(target, Viewer):
+        target.set_overlay(html)
+    else:
+        target.overlay = html
+    return target
+
+
+def show(robot, zeta, points=None, values=None, label: str = "", viewer=None, **kwargs) -> Viewer:
+    """:func:`draw` into a served :class:`Viewer` (a new one on 127.0.0.1 by default)."""
+    viewer = viewer if viewer is not None else Viewer(kwargs.pop("host", DEFAULT_HOST))
+    draw(robot, zeta, points, values, label, target=viewer, **kwargs)
     return viewer
 
 
 def export_html(robot, zeta, path, points=None, values=None, label: str = "", **kwargs) -> Path:
-    """Standalone HTML of :func:`show` written to ``path`` (the server is closed afterwards)."""
-    with Viewer() as viewer:
-        show(robot, zeta, points, values, label, viewer=viewer, **kwargs)
-        return viewer.save_html(path)
+    """Standalone HTML of :func:`draw` written to ``path`` (no server is started)."""
+    recorder = draw(robot, zeta, points, values, label, **kwargs)
+    path = Path(path)
+    path.write_text(recorder.html(), encoding="utf-8")
+    return path
+
+
+def serve(
+    recorder: SceneRecorder,
+    host: str = DEFAULT_HOST,
+    port: int | None = None,
+    seconds: float | None = None,
+) -> str:
+    """Serve ``recorder``'s scene until Ctrl-C, SIGTERM or ``seconds``; returns the URL.
+
+    One server is started (its URL printed once, on stderr) and ended before returning.
+    """
+    with Viewer(host, port) as viewer:
+        viewer.display(recorder)
+        viewer.wait(seconds)
+        return viewer.url
