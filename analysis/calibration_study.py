@@ -11,6 +11,8 @@ Writes docs/calibration_results.md and docs/figures/calibration_<config>.png.
 
 Usage: python analysis/calibration_study.py [--seeds 10] [--configs P0 A B C D]
        [--methods ...] [--robot thesis]
+Figures and table again from the committed results, without rerunning (seconds):
+       python analysis/calibration_study.py --seeds 0 --merge docs/calibration_results.json
 """
 
 from __future__ import annotations
@@ -150,9 +152,10 @@ def figure(rows, config, methods, path):
                 ecolor="k",
                 lw=0.6,
             )
-    axes[0].set(xlabel="cable", ylabel="|l0 error| [%]", yscale="log")
-    axes[1].set(xlabel="cable", ylabel="|l0 error| [mm]", yscale="log")
-    axes[0].set_title(f"Config {config}: percentage error (median, bar to max)")
+    error = r"$|\hat l^0_i - l^0_i|$"
+    axes[0].set(xlabel="cable $i$", ylabel=f"{error} [%]", yscale="log")
+    axes[1].set(xlabel="cable $i$", ylabel=f"{error} [mm]", yscale="log")
+    axes[0].set_title(f"Config {config}: relative error (median, bar to max)")
     axes[1].set_title("absolute error")
     axes[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()

@@ -6,9 +6,11 @@ indices at the equilibrium poses of the static workspace (``cdpr_pin.statics``).
 Writes, in ``docs/figures/``:
 - ``fig4_1_sensitivity_lengths.png`` ... ``fig4_5_accuracy_10mm.png`` (Figs. 4.1-4.5),
 - ``sensitivity_ranges.json`` and ``sensitivity_ranges.md`` (ranges per workspace region,
-  next to the thesis; norm variants; centre accuracies),
-- ``meshcat_sensitivity.png`` (headless Chromium screenshot of the Meshcat scene of the
-  S^{p,l} map), if Chromium is installed.
+  next to the thesis; norm variants; centre accuracies).
+
+The default region's grid passes through the home pose (``statics.figures.shape_through``:
+planes x = 0, y = 0 and z = -1 m), so the slices of the figures are at y = 0. The Meshcat
+screenshots are ``analysis/meshcat_scenes.py``.
 
 Run: ``python analysis/sensitivity_figures.py`` (about 30 s).
 """
@@ -16,10 +18,6 @@ Run: ``python analysis/sensitivity_figures.py`` (about 30 s).
 from __future__ import annotations
 
 import json
-import shutil
-import subprocess
-import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +26,8 @@ import cdpr_pin
 from cdpr_pin import sensitivity, statics
 from cdpr_pin.reporting import progress
 from cdpr_pin.sensitivity.figures import THESIS_LENGTH_BOUNDS, THESIS_TILT_BOUND, thesis_figures
-from cdpr_pin.sensitivity.units import label, to_report
+from cdpr_pin.sensitivity.units import to_report
+from cdpr_pin.statics.figures import shape_through
 
 FIGURES = Path(__file__).resolve().parent.parent / "docs" / "figures"
 FIELDS = ("position", "yaw", "position_tilt", "yaw_tilt")
@@ -37,13 +36,13 @@ THESIS = {"position": (1.78, 6.19), "yaw": (0.77, 1.51), "position_tilt": (0.64,
 THESIS_CENTRE = {0.020: (40.0, 15.0), 0.015: (30.0, 12.0), 0.010: (20.0, 8.0)}  # mm, deg
 # Workspace regions (controlled x, y, z, yaw; [m, rad]) and grid shapes.
 REGIONS = {
-    "default": (None, (25, 21, 20, 1)),  # statics.default_box: x +-1, y +-0.6, z -1.5..-0.5
+    "default": (None, None),  # statics.default_box: x +-1, y +-0.6, z -1.5..-0.5, 25x21x21x1
     "large": (np.array([[-1.25, 1.25], [-0.85, 0.85], [-2.0, -0.4], [0.0, 0.0]]), (26, 18, 17, 1)),
 }
 
 
 def workspace(robot, box, shape):
-    grid = statics.workspace_grid(robot, box, shape)
+    grid = statics.workspace_grid(robot, box, shape or shape_through(robot, box))
     return grid, statics.static_workspace(robot, grid, progress=progress)
 
 
@@ -106,30 +105,6 @@ def markdown(results, centre_rows) -> str:
     return "\n".join(lines) + "\n"
 
 
-def meshcat_screenshot(robot, centre, smap) -> None:
-    with tempfile.TemporaryDirectory() as tmp:
-        _screenshot(robot, centre, smap, Path(tmp))
-
-
-def _screenshot(robot, centre, smap, tmp: Path) -> None:
-    html = tmp / "meshcat_sensitivity.html"
-    values = to_report("lengths", "position", smap.position)
-    cdpr_pin.viewer.export_html(robot, centre, html, smap.points, values,
-                                label("lengths", "position"), point_size=0.03)  # fmt: skip
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if chromium is None:
-        sys.stderr.write("chromium not installed: no meshcat_sensitivity.png\n")
-        return
-    subprocess.run(
-        [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-         "--no-first-run", "--disable-background-networking", "--disable-component-update",
-         "--disable-sync", f"--user-data-dir={tmp / 'profile'}",
-         f"--screenshot={FIGURES / 'meshcat_sensitivity.png'}", "--window-size=1024,768",
-         "--virtual-time-budget=5000", f"file://{html}"],
-        check=True, capture_output=True, timeout=120,
-    )  # fmt: skip
-
-
 def main() -> int:
     FIGURES.mkdir(parents=True, exist_ok=True)
     robot = cdpr_pin.thesis_robot()
@@ -139,7 +114,8 @@ def main() -> int:
         smap = sensitivity.sensitivity_map(robot, ws)
         maps[name] = smap
         lo, hi = grid.min(axis=0), grid.max(axis=0)
-        meta[name] = {"box_low": lo, "box_high": hi, "shape": shape,
+        counts = [len(np.unique(c)) for c in grid.T]
+        meta[name] = {"box_low": lo, "box_high": hi, "shape": counts,
                       "feasible": int(ws.feasible.sum()), "grid_points": len(grid)}  # fmt: skip
         results[f"{name} (feasible)"] = report_ranges(smap)
         if name == "large":
@@ -156,7 +132,6 @@ def main() -> int:
             )
     centre, centre_rows = centre_accuracies(robot)
     paths = thesis_figures(maps["default"], FIGURES)
-    meshcat_screenshot(robot, centre, maps["default"])
     table = markdown(results, centre_rows)
     (FIGURES / "sensitivity_ranges.md").write_text(table)
     payload = {"regions": meta, "ranges": results, "centre_pose": centre, "centre": centre_rows,

@@ -1,5 +1,6 @@
-"""Figures of the end-to-end demo (:mod:`cdpr_pin.app.demo`): calibration errors, direct
-kinematics errors along the log, the trajectory, sensitivity and accuracy maps."""
+"""Figures of the end-to-end demo (:mod:`cdpr_pin.app.demo`): the static workspace,
+calibration errors, direct kinematics errors along the log, the trajectory, sensitivity and
+accuracy maps."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from cdpr_pin.sensitivity.figures import accuracy_figure, sensitivity_figures
+from cdpr_pin.statics.figures import workspace_figure
 
 MM = 1e3
 
@@ -31,9 +33,9 @@ def calibration_figure(truth, cal, path) -> Path:
     ax.bar(cables, error, yerr=2 * std, capsize=4, color="tab:blue")
     ax.axhline(0, color="k", lw=0.8)
     ax.set_xticks(cables)
-    ax.set_xlabel("cable i")
-    ax.set_ylabel("l0 estimate - true [mm]")
-    ax.set_title(f"Self-calibration ({cal.method}): error and 2-sigma of l0")
+    ax.set_xlabel("cable $i$")
+    ax.set_ylabel(r"$\hat l^0_i - l^0_i$ [mm]")
+    ax.set_title(rf"Self-calibration ({cal.method}): error of $l^0$ and $2\sigma$ bars")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -50,7 +52,7 @@ def dk_error_figure(truth, series, score, path) -> Path:
     axes[0].set_ylabel("position error [mm]")
     axes[1].plot(t, np.degrees(score["angle"]), ".", ms=2, color="tab:orange")
     axes[1].set_ylabel("rotation error [deg]")
-    axes[1].set_xlabel("t [s]")
+    axes[1].set_xlabel("$t$ [s]")
     for k in range(1, int(truth.segment.max()) + 1):
         start = truth.t[np.argmax(truth.segment == k)]
         for ax in axes:
@@ -71,9 +73,9 @@ def trajectory_figure(truth, series, path, segment: int = 0) -> Path:
     for i, ax in enumerate(axes):
         ax.plot(truth.t[rows], truth.zeta[rows, i], "-", lw=1.5, label="true")
         ax.plot(truth.t[ok], series.zeta[ok, i], ".", ms=2, label="DK estimate")
-        ax.set_ylabel(f"{'xyz'[i]} [m]")
+        ax.set_ylabel(f"${'xyz'[i]}$ [m]")
     axes[0].legend(loc="upper right", markerscale=4)
-    axes[-1].set_xlabel("t [s]")
+    axes[-1].set_xlabel("$t$ [s]")
     axes[0].set_title(f"Swing {segment}: position of P, true and from direct kinematics")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -81,9 +83,13 @@ def trajectory_figure(truth, series, path, segment: int = 0) -> Path:
     return Path(path)
 
 
-def draw_all(out: Path, truth, cal, series, dk_score, smap) -> dict[str, Path]:
-    """All demo figures into ``out``; returns {name: path}."""
-    figures = {"calibration_figure": calibration_figure(truth, cal, out / "calibration.png")}
+def draw_all(out: Path, truth, cal, series, dk_score, smap, robot=None, ws=None) -> dict[str, Path]:
+    """All demo figures into ``out``; returns {name: path}. With ``robot`` and its static
+    workspace ``ws`` also ``workspace.png`` (:func:`~cdpr_pin.statics.figures.workspace_figure`)."""
+    figures = {}
+    if robot is not None and ws is not None:
+        figures["workspace_figure"] = workspace_figure(robot, ws, out / "workspace.png")
+    figures["calibration_figure"] = calibration_figure(truth, cal, out / "calibration.png")
     if dk_score is not None:
         figures["dk_figure"] = dk_error_figure(truth, series, dk_score, out / "dk_errors.png")
         figures["trajectory_figure"] = trajectory_figure(truth, series, out / "trajectory.png")

@@ -18,6 +18,7 @@ from cdpr_pin.sensitivity.units import MM, label, to_report
 
 THESIS_LENGTH_BOUNDS = (0.020, 0.015, 0.010)  # d l_max of Figs. 4.3, 4.4, 4.5 [m]
 THESIS_TILT_BOUND = np.radians(0.2)  # d zeta_f,max [rad]
+AXIS_LABELS = ("$x$ [m]", "$y$ [m]", "$z$ [m]")
 
 
 def slice_mask(points, axis: int = 1, value=None) -> np.ndarray:
@@ -30,22 +31,32 @@ def slice_mask(points, axis: int = 1, value=None) -> np.ndarray:
     return np.abs(coords - level) < 1e-8
 
 
+def scatter3d(ax3, points, values, norm, cmap: str = "viridis", size: float = 3):
+    """3-D scatter of points (N, 3) [m] with readable axes: 4 ticks per axis, the tick labels
+    pushed off the axis and the axis labels beyond them (no overlap)."""
+    from matplotlib.ticker import MaxNLocator
+
+    art = ax3.scatter(*points.T, c=values, norm=norm, s=size, cmap=cmap, depthshade=False)
+    for axis, text, pad in zip((ax3.xaxis, ax3.yaxis, ax3.zaxis), AXIS_LABELS, (6, 6, 14)):
+        axis.set_major_locator(MaxNLocator(4))
+        axis.set_rotate_label(False)  # horizontal labels: their box is their text
+        axis.set_label_text(text)
+        axis.labelpad = pad
+    ax3.tick_params(axis="both", labelsize=8, pad=0)
+    ax3.tick_params(axis="z", pad=4)
+    ax3.set_box_aspect(None, zoom=0.78)
+    return art
+
+
 def _row(fig, gs_row, smap: SensitivityMap, field: str, title: str) -> None:
     from matplotlib.colors import Normalize
-    from matplotlib.ticker import MaxNLocator
 
     ok = ~smap.singular
     pts = smap.points[ok]
     vals = to_report(smap.measured, field, smap.values(field)[ok])
     norm = Normalize(float(np.min(vals)), float(np.max(vals)))
     ax3 = fig.add_subplot(gs_row[0], projection="3d")
-    art = ax3.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c=vals, norm=norm, s=3, cmap="viridis")
-    ax3.set_xlabel("x [m]")
-    ax3.set_ylabel("y [m]")
-    ax3.set_zlabel("z [m]", labelpad=2)
-    ax3.set_box_aspect(None, zoom=0.85)
-    for axis in (ax3.xaxis, ax3.yaxis, ax3.zaxis):
-        axis.set_major_locator(MaxNLocator(4))
+    art = scatter3d(ax3, pts, vals, norm)
     ax3.set_title(title, fontsize=10)
     ax2 = fig.add_subplot(gs_row[1])
     on = slice_mask(pts)
@@ -55,30 +66,36 @@ def _row(fig, gs_row, smap: SensitivityMap, field: str, title: str) -> None:
     ax2.scatter(
         pts[on, 0], pts[on, 2], c=vals[on], norm=norm, s=6, cmap="viridis", edgecolors="none"
     )
-    ax2.set_xlabel("x [m]")
-    ax2.set_ylabel("z [m]")
+    ax2.set_xlabel(AXIS_LABELS[0])
+    ax2.set_ylabel(AXIS_LABELS[2])
     ax2.set_aspect("equal", adjustable="box")
-    ax2.set_title(f"slice y = {y_level * MM:.0f} mm", fontsize=10)
+    ax2.set_title(f"slice $y$ = {y_level * MM:.0f} mm", fontsize=10)
     fig.colorbar(art, ax=[ax3, ax2], label=label(smap.measured, field), shrink=0.9)
 
 
 def plot_fields(smap: SensitivityMap, fields, titles, path, suptitle: str = "") -> Path:
     """One row per field (3-D scatter + slice), written as PNG to ``path``."""
+    path = Path(path)
+    fields_figure(smap, fields, titles, suptitle).savefig(path, dpi=110)
+    return path
+
+
+def fields_figure(smap: SensitivityMap, fields, titles, suptitle: str = ""):
+    """The matplotlib Figure of :func:`plot_fields` (Agg canvas attached)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     if not np.any(~smap.singular):
         raise ConfigurationError("the map has no regular point to plot")
-    fig = Figure(figsize=(11.5, 4.4 * len(fields)), layout="constrained")
+    fig = Figure(figsize=(12.0, 4.4 * len(fields)), layout="constrained")
     FigureCanvasAgg(fig)
+    fig.get_layout_engine().set(wspace=0.08)
     grid = fig.add_gridspec(len(fields), 2, width_ratios=(1.15, 1.0))
     for k, (field, title) in enumerate(zip(fields, titles)):
         _row(fig, grid[k, :].subgridspec(1, 2), smap, field, title)
     if suptitle:
         fig.suptitle(suptitle)
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    return path
+    return fig
 
 
 def sensitivity_figures(smap: SensitivityMap, out_dir, names=None) -> dict[str, Path]:
@@ -108,17 +125,25 @@ def sensitivity_figures(smap: SensitivityMap, out_dir, names=None) -> dict[str, 
     }
 
 
+def accuracy_title(smap: SensitivityMap) -> str:
+    """Figure title naming the error bounds in mathtext, e.g. "... $dl_{max}$ = 20 mm ..."."""
+    lengths = smap.measured == "lengths"
+    bound = smap.measurement_bound * (MM if lengths else 180 / np.pi)
+    symbol = "l" if lengths else r"\sigma"
+    return (
+        rf"Accuracies for $\mathrm{{d}}{symbol}_{{\max}}$ = {bound:g} {'mm' if lengths else 'deg'}"
+        rf" and $\mathrm{{d}}\zeta_{{f,\max}}$ = {np.degrees(smap.tilt_bound):g} deg"
+    )
+
+
 def accuracy_figure(smap: SensitivityMap, path) -> Path:
     """Position and yaw accuracy bounds of the map (Eqs. 4.46-4.47; Figs. 4.3-4.5)."""
-    unit = "mm" if smap.measured == "lengths" else "deg"
-    bound = smap.measurement_bound * (MM if unit == "mm" else 180 / np.pi)
     return plot_fields(
         smap,
         ("position_error", "yaw_error"),
         ("point-displacement accuracy", "yaw accuracy"),
         path,
-        f"Accuracies for d{'l' if unit == 'mm' else 'sigma'}_max = {bound:g} {unit} and "
-        f"d zeta_f,max = {np.degrees(smap.tilt_bound):g} deg",
+        accuracy_title(smap),
     )
 
 
