@@ -131,6 +131,14 @@ def test_serve_returns_after_the_time_limit_and_ends_the_server(capsys):
     assert capsys.readouterr().err.count(URL_MESSAGE) == 1
 
 
+def test_show_draws_into_one_new_viewer_on_the_given_host():
+    robot = cdpr_pin.thesis_robot()
+    with viewer.show(robot, robot.home_pose, host="127.0.0.1") as session:
+        assert session.url.startswith("http://127.0.0.1:")
+        again = viewer.show(robot, robot.home_pose, viewer=session)
+        assert again is session and 'id="cdpr-overlay"' in fetch(session.url)
+
+
 SESSION_SCRIPT = """
 import sys, time
 from cdpr_pin import viewer

@@ -279,9 +279,18 @@ def draw(
     return target
 
 
-def show(robot, zeta, points=None, values=None, label: str = "", viewer=None, **kwargs) -> Viewer:
-    """:func:`draw` into a served :class:`Viewer` (a new one on 127.0.0.1 by default)."""
-    viewer = viewer if viewer is not None else Viewer(kwargs.pop("host", DEFAULT_HOST))
+def show(
+    robot,
+    zeta,
+    points=None,
+    values=None,
+    label: str = "",
+    viewer: Viewer | None = None,
+    host: str = DEFAULT_HOST,
+    **kwargs,
+) -> Viewer:
+    """:func:`draw` into a served :class:`Viewer` (a new one on ``host`` if none is given)."""
+    viewer = viewer if viewer is not None else Viewer(host)
     draw(robot, zeta, points, values, label, target=viewer, **kwargs)
     return viewer
 
