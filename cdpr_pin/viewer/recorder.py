@@ -136,9 +136,3 @@ class SceneRecorder:
     # the meshcat "window" interface
     def get_scene(self) -> str:
         return self.html()
-
-
-def live_index_html(overlay: str) -> str:
-    """Meshcat's served ``index.html`` with ``overlay`` inserted before ``</body>``."""
-    page = (viewer_assets() / "index.html").read_text(encoding="utf-8")
-    return page.replace("</body>", f"{overlay}\n</body>", 1)

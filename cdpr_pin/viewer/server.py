@@ -1,7 +1,8 @@
 """The Meshcat server process of a :class:`~cdpr_pin.viewer.session.Viewer`.
 
-Run as ``python -m cdpr_pin.viewer.server --host H [--port P]`` by the viewer, never by hand.
-It is Meshcat's ZMQ/websocket bridge with three changes:
+Started by the viewer (:func:`cdpr_pin.viewer.session.start_server` runs this file in an
+isolated interpreter), never by hand. It imports nothing from cdpr_pin (it starts fast and
+does not load Pinocchio). It is Meshcat's ZMQ/websocket bridge with three changes:
 
 - the web server listens on ``--host`` only (default 127.0.0.1; Meshcat's own server listens
   on every interface), the ZMQ socket always on 127.0.0.1;
@@ -34,19 +35,27 @@ def _watch_parent() -> None:
         os._exit(0)
 
 
+def live_index_html(viewer_root, overlay: str) -> str:
+    """Meshcat's served ``index.html`` with ``overlay`` inserted before ``</body>``."""
+    with open(os.path.join(viewer_root, "index.html"), encoding="utf-8") as f:
+        page = f.read()
+    return page.replace("</body>", f"{overlay}\n</body>", 1)
+
+
 def make_bridge(host: str, port: int | None):
     """Meshcat's ZMQWebSocketBridge listening on ``host`` (web) and 127.0.0.1 (ZMQ)."""
+    import warnings
+
     import tornado.web
 
-    from cdpr_pin.viewer.recorder import import_meshcat, live_index_html
-
-    import_meshcat()
-    from meshcat.servers.zmqserver import (
-        VIEWER_ROOT,
-        StaticFileHandlerNoCache,
-        WebSocketHandler,
-        ZMQWebSocketBridge,
-    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        from meshcat.servers.zmqserver import (
+            VIEWER_ROOT,
+            StaticFileHandlerNoCache,
+            WebSocketHandler,
+            ZMQWebSocketBridge,
+        )
 
     class App(tornado.web.Application):
         def listen(self, port, address=None, **kwargs):
@@ -58,7 +67,7 @@ def make_bridge(host: str, port: int | None):
 
         def get(self):
             self.set_header("Cache-Control", "no-store, no-cache, must-revalidate, max-age=0")
-            self.write(live_index_html(self.bridge.overlay))
+            self.write(live_index_html(VIEWER_ROOT, self.bridge.overlay))
 
     class Bridge(ZMQWebSocketBridge):
         overlay = ""

@@ -14,6 +14,8 @@
 from __future__ import annotations
 
 import contextlib
+import os
+import select
 import signal
 import subprocess
 import sys
@@ -29,7 +31,8 @@ from cdpr_pin.viewer.recorder import SceneRecorder, import_meshcat
 from cdpr_pin.viewer.server import OVERLAY_COMMAND
 
 DEFAULT_HOST = "127.0.0.1"
-START_TIMEOUT = 30.0  # [s] for the server process to report its URLs
+START_TIMEOUT = 60.0  # [s] for the server process to report its URLs (loaded machines)
+SERVER_FILE = str(Path(__file__).with_name("server.py"))
 
 
 class ViewerError(CdprError):
@@ -90,28 +93,57 @@ class _LiveWindow:
         self.socket.close(linger=0)
 
 
+def _kill(proc, *files) -> None:
+    proc.kill()
+    proc.wait()
+    for f in (proc.stdin, proc.stdout, *files):
+        f.close()
+
+
+def _read_urls(fd: int, deadline: float) -> dict:
+    """``{"zmq_url": ..., "web_url": ...}`` from the server's first stdout lines (unbuffered
+    reads, so that no line waits in a buffer while ``select`` waits on the pipe)."""
+    urls, buffer = {}, b""
+    while len(urls) < 2:
+        if b"\n" in buffer:
+            line, buffer = buffer.split(b"\n", 1)
+            key, _, value = line.decode("utf-8", "replace").strip().partition("=")
+            if key in ("zmq_url", "web_url"):
+                urls[key] = value
+            continue
+        remaining = deadline - time.monotonic()
+        if remaining <= 0 or not select.select([fd], [], [], remaining)[0]:
+            break  # nothing within the time limit
+        chunk = os.read(fd, 4096)
+        if not chunk:
+            break  # the server exited
+        buffer += chunk
+    return urls
+
+
 def start_server(host: str = DEFAULT_HOST, port: int | None = None):
-    """Start the server process; returns ``(process, zmq_url, web_url)``."""
-    args = [sys.executable, "-u", "-m", "cdpr_pin.viewer.server", "--host", host]
-    if port is not None:
-        args += ["--port", str(int(port))]
+    """Start the server process; returns ``(process, zmq_url, web_url)``.
+
+    The server file runs in an isolated interpreter (``-I``: no current directory, user site
+    or PYTHON* variables on its path) and reads its standard input until end of file.
+    """
+    args = ["--host", host] + ([] if port is None else ["--port", str(int(port))])
+    code = f"import runpy, sys; sys.argv = {[SERVER_FILE, *args]!r}; " + (
+        f"runpy.run_path({SERVER_FILE!r}, run_name='__main__')"
+    )
     log = tempfile.TemporaryFile()
     proc = subprocess.Popen(
-        args, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log, start_new_session=True
+        [sys.executable, "-u", "-I", "-c", code],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=log,
+        start_new_session=True,
     )
-    urls, deadline = {}, time.monotonic() + START_TIMEOUT
-    while len(urls) < 2 and time.monotonic() < deadline:
-        line = proc.stdout.readline().decode("utf-8", "replace").strip()
-        if not line and proc.poll() is not None:
-            break
-        key, _, value = line.partition("=")
-        if key in ("zmq_url", "web_url"):
-            urls[key] = value
+    urls = _read_urls(proc.stdout.fileno(), time.monotonic() + START_TIMEOUT)
     if len(urls) < 2:
-        proc.kill()
-        proc.wait()
         log.seek(0)
         detail = log.read().decode("utf-8", "replace").strip().splitlines()[-3:]
+        _kill(proc, log)
         raise ViewerError(f"the Meshcat server did not start on {host}: {' / '.join(detail)}")
     log.close()
     return proc, urls["zmq_url"], urls["web_url"]
