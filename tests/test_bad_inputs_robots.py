@@ -180,7 +180,7 @@ URDF_CASES = {
     ),
     "triangle_inequality": (
         ('ixx="0.015"', 'ixx="0.5"'),
-        r"link 'platform'.*triangle inequality I1 \+ I2 >= I3",
+        r"platform \(joints locked\).*triangle inequality I1 \+ I2 >= I3",
     ),
     "negative_mass": (('<mass value="1.0"/>', '<mass value="-1.0"/>'), r"mass must be >= 0"),
     "zero_mass": (('<mass value="1.0"/>', '<mass value="0.0"/>'), r"no mass.*inertials"),

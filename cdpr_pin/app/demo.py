@@ -61,8 +61,11 @@ def _step(name, log_step, fn, *args, **kwargs):
 
 
 def workspace_step(robot, shape=None, tension_limits=None):
-    """Static workspace on the default box (``statics.default_box``)."""
-    grid = statics.workspace_grid(robot, shape=shape)
+    """Static workspace on the default box (``statics.default_box``), on a grid through the
+    home pose (``statics.figures.shape_through``) unless ``shape`` is given."""
+    from cdpr_pin.statics.figures import shape_through
+
+    grid = statics.workspace_grid(robot, shape=shape or shape_through(robot))
     ws = statics.static_workspace(robot, grid, tension_limits)
     feasible = ws.feasible
     if not feasible.any():
@@ -215,18 +218,20 @@ def run_demo(
     results["elapsed_s"] = float(sum(timings.values()))
     if run is not None:
         with run.writing() as folder:
-            results["files"] = _write(folder, results, log, truth, cal, series, dk_score, smap)
+            results["files"] = _write(
+                folder, results, log, truth, ws, cal, series, dk_score, smap, robot
+            )
     return results
 
 
-def _write(out: Path, results, log, truth, cal, series, dk_score, smap) -> dict:
+def _write(out: Path, results, log, truth, ws, cal, series, dk_score, smap, robot) -> dict:
     from cdpr_pin.app.demo_figures import draw_all
 
     write_log(out / "log.csv", log)
     write_truth(out / "truth.json", truth)
     files = {"log": "log.csv", "log_metadata": "log.meta.json", "truth": "truth.json",
              "results": "results.json"}  # fmt: skip
-    figures = draw_all(out, truth, cal, series, dk_score, smap)
+    figures = draw_all(out, truth, cal, series, dk_score, smap, robot=robot, ws=ws)
     files.update({k: str(p.relative_to(out)) for k, p in figures.items()})
     write_json(out / "results.json", {**results, "files": files})
     return files

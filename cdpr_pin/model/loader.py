@@ -9,13 +9,18 @@ from cdpr_pin.model import coordinates
 from cdpr_pin.model.description import name_source, read_robot_spec
 from cdpr_pin.model.platform import Platform
 from cdpr_pin.model.robot import Robot
-from cdpr_pin.model.validation import check_scale, check_urdf_inertials
+from cdpr_pin.model.validation import (
+    check_platform_inertia,
+    check_scale,
+    check_urdf_inertials,
+)
 from cdpr_pin.resources import robots_dir
 
 EMBEDDED = {
     "thesis": "thesis/pulleys.yaml",  # Tables 3.1-3.2 of the thesis, r_i = 0
     "offset": "offset/pulleys.yaml",  # pulley radii > 0, anchors off the COG
     "solo12": "solo12/pulleys.yaml",  # example-robot-data quadruped, legs locked
+    "go1": "go1/pulleys.yaml",  # example-robot-data Unitree Go1, legs locked
 }
 
 
@@ -75,6 +80,7 @@ def load_robot(
     except RobotDescriptionError as exc:
         name_source(exc, str(yaml_path))
         raise
+    check_platform_inertia(robot.platform, str(urdf))
     check_scale(robot, str(yaml_path))
     return robot
 

@@ -82,9 +82,9 @@ def check_gravity(g, where: str = "gravity") -> np.ndarray:
     return g
 
 
-def check_inertia(mass: float, inertia, where: str) -> None:
-    """Mass >= 0, finite symmetric inertia whose principal moments are >= 0 and satisfy the
-    triangle inequality (each <= the sum of the two others)."""
+def check_inertia(mass: float, inertia, where: str, triangle: bool = True) -> None:
+    """Mass >= 0, finite symmetric inertia whose principal moments are >= 0 and (with
+    ``triangle``) satisfy the triangle inequality (each <= the sum of the two others)."""
     I = np.asarray(inertia, dtype=float)
     if not np.isfinite(mass) or mass < 0:
         raise RobotDescriptionError(f"{where}: mass must be >= 0 kg, got {mass!r}")
@@ -101,7 +101,7 @@ def check_inertia(mass: float, inertia, where: str) -> None:
             f"{where}: inertia has a negative principal moment (principal moments {shown} "
             "kg m^2); all must be >= 0"
         )
-    if moments[2] > moments[0] + moments[1] + tol:
+    if triangle and moments[2] > moments[0] + moments[1] + tol:
         raise RobotDescriptionError(
             f"{where}: inertia violates the triangle inequality I1 + I2 >= I3 (principal "
             f"moments {shown} kg m^2): no rigid body has it"
@@ -127,6 +127,10 @@ def _inertial(link, where: str) -> tuple[float, np.ndarray] | None:
 def check_urdf_inertials(urdf_path) -> None:
     """Check the ``<inertial>`` of every link of a URDF (mass, inertia), naming the link.
 
+    Per link: masses and principal moments >= 0; the triangle inequality is checked on the
+    rigid body the platform makes with its joints locked (:func:`check_platform_inertia`),
+    since real URDFs carry degenerate placeholder inertias on tiny links (Go1's ``base``).
+
     The file is parsed strictly (``xml.etree``): malformed XML or bytes that are not in the
     declared encoding are reported here, before Pinocchio reads the file.
     """
@@ -143,7 +147,13 @@ def check_urdf_inertials(urdf_path) -> None:
         where = f"{path}: link {link.get('name')!r}"
         found = _inertial(link, where)
         if found is not None:
-            check_inertia(*found, where)
+            check_inertia(*found, where, triangle=False)
+
+
+def check_platform_inertia(platform, where: str) -> None:
+    """The locked platform is a physical rigid body: mass > 0, inertia about its COG with
+    principal moments >= 0 that satisfy the triangle inequality."""
+    check_inertia(platform.mass, platform.I_G, f"{where}: platform (joints locked)")
 
 
 def check_scale(robot, where: str) -> None:

@@ -201,14 +201,13 @@ def grid_from_args(robot, args):
         if np.any(box[:, 0] > box[:, 1]):
             raise ConfigurationError(f"--box: need low <= high per coordinate, got {box.tolist()}")
     shape = parse_grid(args.grid, n)
-    if shape is not None:
-        check_grid_size(shape, args.max_points)
+    if shape is None:  # the default counts, nudged so that the grid holds the home pose
+        from cdpr_pin.statics.figures import shape_through
+
+        shape = shape_through(robot, box)
+    check_grid_size(shape, args.max_points)
     grid = workspace_grid(robot, box, shape)
-    return box, shape or _shape_of(grid), grid
-
-
-def _shape_of(grid: np.ndarray) -> tuple[int, ...]:
-    return tuple(len(np.unique(grid[:, k])) for k in range(grid.shape[1]))
+    return box, shape, grid
 
 
 def check_grid_size(shape, max_points: int = DEFAULT_MAX_POINTS) -> None:

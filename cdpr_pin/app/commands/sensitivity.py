@@ -63,6 +63,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--view", action="store_true", help="serve the Meshcat scene")
     parser.add_argument(
+        "--host", default="127.0.0.1",
+        help="with --view: address to serve on (default 127.0.0.1; 0.0.0.0 for every interface)",
+    )  # fmt: skip
+    parser.add_argument(
         "--color", default="position", help="field colouring the points (default position)"
     )
     parser.add_argument(
@@ -200,25 +204,12 @@ def _write(smap, out: Path, figures: bool, robot, centre, color, meta) -> dict:
     return {k: Path(v).name for k, v in files.items()}
 
 
-def _start_viewer(robot, centre, smap, color):
+def _start_viewer(robot, centre, smap, color, host):
     from cdpr_pin.sensitivity.units import label, to_report
     from cdpr_pin.viewer import show
 
     values = to_report(smap.measured, color, smap.values(color))
-    return show(robot, centre, smap.points, values, label(smap.measured, color))
-
-
-def _serve(viewer, seconds) -> None:
-    """Keep the server up until Ctrl-C (or ``seconds``), then kill it."""
-    sys.stderr.write(f"serving the Meshcat scene at {viewer.url} (Ctrl-C to stop)\n")
-    deadline = None if seconds is None else time.monotonic() + seconds
-    try:
-        while deadline is None or time.monotonic() < deadline:
-            time.sleep(0.05)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        viewer.close()
+    return show(robot, centre, smap.points, values, label(smap.measured, color), host=host)
 
 
 def run(args) -> int:
@@ -250,14 +241,12 @@ def run(args) -> int:
     if args.view:
         if "html" not in files:
             raise ConfigurationError(f"--view: no finite {args.color} value to show")
-        viewer = _start_viewer(robot, centre, smap, args.color)
+        viewer = _start_viewer(robot, centre, smap, args.color, args.host)
         summary["url"] = viewer.url
     if args.json:
         print_json(summary)
     else:
         _print_human(summary)
-        if viewer is not None:
-            print(f"Meshcat scene: {viewer.url}", flush=True)
-    if viewer is not None:
-        _serve(viewer, args.serve_seconds)
+    if viewer is not None:  # its URL was printed once, on stderr, when it started
+        viewer.wait(args.serve_seconds)  # until Ctrl-C, SIGTERM or --serve-seconds
     return 0

@@ -31,6 +31,10 @@ def add_arguments(parser) -> None:
     add_tension_arguments(parser)
     add_output_arguments(parser, "file", help="write all points to a .csv table (with a "
                          ".meta.json sidecar) or a .npz file")  # fmt: skip
+    parser.add_argument(
+        "--plot", default=None, metavar="FILE.png",
+        help="draw the smallest tension on sections z = const (grid through the home pose)",
+    )  # fmt: skip
 
 
 def _check_out(args):
@@ -59,6 +63,10 @@ def run(args) -> int:
         meta = run_metadata(args, robot, box=box, grid=list(shape), tension_limits=limits)
         _write(out, robot, ws, meta)
         summary["out"] = str(out)
+    if args.plot:
+        from cdpr_pin.statics.figures import workspace_figure
+
+        summary["plot"] = str(workspace_figure(robot, ws, args.plot))
     if args.json:
         print_json(summary)
     else:
@@ -109,6 +117,8 @@ def _print_human(s: dict) -> None:
     print(f"  tension: {s['tension_range'][0]:.3f} .. {s['tension_range'][1]:.3f} N")
     if "out" in s:
         print(f"wrote {s['out']}")
+    if "plot" in s:
+        print(f"wrote {s['plot']}")
 
 
 def coordinate_unit(index: int) -> str:
