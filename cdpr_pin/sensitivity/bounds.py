@@ -12,6 +12,10 @@ push p the same way). The exact worst case over the box of all six errors is the
 of the stacked matrix ``||[M_p d theta_max, N_p d zeta_f,max]||_{inf,2}`` (6 columns, exact by
 vertex enumeration); ``combined="exact"`` returns it. For the yaw row both coincide: the
 induced norm of a row is its 1-norm, which is additive over the blocks.
+
+For other splits (:mod:`cdpr_pin.sensitivity.linearization`) ``d zeta_f,max`` bounds the
+errors of the measured angles and the "yaw" error is the 2-norm of the unknown angles' error
+(0 when every angle is measured: the orientation error is then the attitude sensor's own).
 """
 
 from __future__ import annotations
@@ -61,15 +65,15 @@ def exact_accuracy(idx: SensitivityIndices, measurement_bound, tilt_bound=0.0):
     """Exact worst-case ``(||dp||_2, |dpsi|)`` over the box of all errors (see module notes)."""
     d_theta = _bound(measurement_bound, "measurement_bound")
     d_tilt = _bound(tilt_bound, "tilt_bound")
-    stacked = np.concatenate([idx.M * d_theta, idx.N * d_tilt], axis=-1)  # (.., 4, 6)
+    stacked = np.concatenate([idx.M * d_theta, idx.N * d_tilt], axis=-1)  # (.., u, n + k)
     singular = np.asarray(idx.linearization.singular)
-    flat = stacked.reshape(-1, 4, stacked.shape[-1])
+    flat = stacked.reshape(int(np.prod(stacked.shape[:-2])), *stacked.shape[-2:])
     ok = ~singular.reshape(-1)
     position = np.full(flat.shape[0], np.nan)
     yaw = np.full(flat.shape[0], np.nan)
     if np.any(ok):
         position[ok] = norm_inf_2(flat[ok, :3])
-        yaw[ok] = norm_inf_2(flat[ok, 3:])
+        yaw[ok] = norm_inf_2(flat[ok, 3:]) if flat.shape[1] > 3 else 0.0
     if stacked.ndim == 2:
         return float(position[0]), float(yaw[0])
     return position, yaw
@@ -82,6 +86,7 @@ def max_errors(
     measurement_bound=None,
     tilt_bound=0.0,
     combined: str = "thesis",
+    measured_angles=None,
 ):
     """Maximum position [m] and yaw [rad] errors at a pose (Eqs. 4.46-4.47, 4.61-4.62).
 
@@ -96,6 +101,8 @@ def max_errors(
     combined : {"thesis", "exact"}
         ``"thesis"``: sum of the separate maxima (Eqs. 4.46-4.47, an upper bound);
         ``"exact"``: exact maximum over the joint error box.
+    measured_angles : as :func:`cdpr_pin.sensitivity.indices` (default: roll and pitch for
+        n < 6 cables, none for n >= 6); ``tilt_bound`` bounds their errors.
 
     Returns
     -------
@@ -108,7 +115,7 @@ def max_errors(
         )
     if combined not in COMBINED:
         raise ConfigurationError(f"combined must be one of {COMBINED}, got {combined!r}")
-    idx = indices(robot, zeta, measured)
+    idx = indices(robot, zeta, measured, measured_angles)
     if combined == "exact":
         return exact_accuracy(idx, measurement_bound, tilt_bound)
     position, yaw = accuracy(idx, measurement_bound, tilt_bound)

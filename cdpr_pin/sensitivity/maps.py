@@ -3,7 +3,10 @@
 The poses are those of the static workspace (``cdpr_pin.statics.static_workspace``: the
 equilibrium roll and pitch of each point matter, as in the thesis) or any explicit (N, 6)
 array. Everything is vectorized over the poses: closed-form Jacobians
-(``robot.kinematics_batch``), batched 4x4 inverses and a batched ``norm_inf_2``.
+(``robot.kinematics_batch``), batched inverses (or pseudo-inverses) and a batched
+``norm_inf_2``. Any split of unknown and measured coordinates
+(:mod:`cdpr_pin.sensitivity.linearization`): e.g. lengths alone on n >= 6 cables (the poses of
+a wrench-feasible workspace, or any array), or lengths with an IMU on 3 cables.
 """
 
 from __future__ import annotations
@@ -18,7 +21,12 @@ from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.model.robot import as_pose
 from cdpr_pin.sensitivity.bounds import accuracy
 from cdpr_pin.sensitivity.kinematic_indices import INDEX_NAMES, UNITS, from_linearization
-from cdpr_pin.sensitivity.linearization import check_measured, linearization_batch
+from cdpr_pin.sensitivity.linearization import (
+    TILT_RPY,
+    check_measured,
+    check_robot,
+    linearization_batch,
+)
 
 #: Poses per vectorized chunk (bounds the memory of the (chunk, 3, 2^3) norm products).
 CHUNK = 4096
@@ -31,7 +39,8 @@ class SensitivityMap:
 
     ``zeta`` are the poses (robot parametrization), ``zeta_rpy`` the same in RPY;
     ``position_error``/``yaw_error`` are Eqs. 4.46-4.47 (4.61-4.62) for
-    ``measurement_bound`` and ``tilt_bound``.
+    ``measurement_bound`` and ``tilt_bound``; the index names are those of the thesis's split
+    (:class:`~cdpr_pin.sensitivity.kinematic_indices.SensitivityIndices`).
     """
 
     measured: str
@@ -49,6 +58,7 @@ class SensitivityMap:
     yaw_error: np.ndarray
     stable: np.ndarray | None = None
     units: dict = field(default_factory=dict)
+    measured_angles: tuple[int, ...] = TILT_RPY  # RPY indices of the measured angles
 
     def __len__(self) -> int:
         return len(self.zeta)
@@ -98,6 +108,7 @@ class SensitivityMap:
             zeta_rpy=self.zeta_rpy,
             **{name: self.values(name) for name in FIELDS},
             singular=self.singular,
+            measured_angles=np.array(self.measured_angles, dtype=int),
         )
         return path
 
@@ -151,13 +162,14 @@ def sensitivity_map(
     tilt_bound=0.0,
     require_stable: bool = False,
     progress=None,
+    measured_angles=None,
 ) -> SensitivityMap:
     """Every index and accuracy bound at every feasible pose, vectorized.
 
     Parameters
     ----------
     robot : Robot
-        A 4-cable robot.
+        Any robot with enough measurements (see ``measured_angles``).
     workspace_or_poses : static workspace or array_like (N, 6)
         A result of ``cdpr_pin.statics.static_workspace`` (its ``.feasible`` poses are used,
         ``.stable`` is kept) or explicit poses in the robot's parametrization.
@@ -168,8 +180,11 @@ def sensitivity_map(
         Keep only the stable equilibria of the workspace.
     progress : callable(step, total) or None
         Called after each chunk of :data:`CHUNK` poses.
+    measured_angles : as :func:`cdpr_pin.sensitivity.indices` (default: roll and pitch for
+        n < 6 cables, none for n >= 6).
     """
     check_measured(measured)
+    angles = check_robot(robot, measured_angles)
     zeta, stable = _poses(workspace_or_poses, require_stable)
     if len(zeta) == 0:
         raise ConfigurationError("no pose to map (the workspace has no feasible point)")
@@ -177,7 +192,9 @@ def sensitivity_map(
     total = len(zeta)
     for start in range(0, total, CHUNK):
         parts.append(
-            from_linearization(linearization_batch(robot, zeta[start : start + CHUNK], measured))
+            from_linearization(
+                linearization_batch(robot, zeta[start : start + CHUNK], measured, angles)
+            )
         )
         if progress is not None:
             progress(min(start + CHUNK, total), total)
@@ -195,6 +212,7 @@ def sensitivity_map(
         yaw_error=np.zeros(total),
         stable=stable,
         units=dict(UNITS[measured]),
+        measured_angles=angles,
         **cat,
     )
     return smap.with_bounds(measurement_bound, tilt_bound)
