@@ -4,6 +4,8 @@ differences and against the Pinocchio path."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from any_robots import NEEDS_CORE, NEW_ROBOTS, load, yaml_path
@@ -34,9 +36,7 @@ def test_caspr_robots_are_what_the_importer_writes(tmp_path, name):
     """urdf/<name> == cdpr_pin.model.caspr.convert of tests/data/caspr (byte for byte)."""
     import importlib.util
 
-    path = robots_dir().parent / "analysis" / "build_embedded_robots.py"
-    if not path.is_file():
-        pytest.skip("analysis/ is not installed with the wheel")
+    path = Path(__file__).resolve().parents[1] / "analysis" / "build_embedded_robots.py"
     spec = importlib.util.spec_from_file_location("build_embedded_robots", path)
     builder = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(builder)

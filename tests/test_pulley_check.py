@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import math
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -152,3 +154,30 @@ def test_bad_input():
         check_pulleys(robot, np.zeros(5))
     with pytest.raises(CdprError):
         flipped_axis(robot, 4)
+
+
+def _figure_script():
+    path = Path(__file__).resolve().parents[1] / "analysis" / "pulley_frame_figure.py"
+    spec = importlib.util.spec_from_file_location("pulley_frame_figure", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_convention_figure_and_the_check_agree():
+    """docs/figures/pulley_frame.png, panels (b) and (c): the documented frame passes the
+    check and the flipped one is warned about, with the wraps the figure shows."""
+    figure = _figure_script()
+    robot = load("offset")
+    _, p_WA = robot.anchors_batch(robot.home_pose[None])
+    for case, axes in figure.CASES.items():
+        shown = figure.cable(axes)
+        p_WD, R_WD = np.array(robot.pulleys.p_WD), np.array(robot.pulleys.R_WD)
+        radius = np.array(robot.pulleys.radius)
+        p_WD[0], R_WD[0], radius[0] = p_WA[0, 0] - figure.VARRHO, axes, figure.R_DRAW
+        pulleys = dataclasses.replace(robot.pulleys, p_WD=p_WD, R_WD=R_WD, radius=radius)
+        other = type(robot)(robot.platform, pulleys, "rpy", home_pose=robot.home_pose)
+        report = check_pulleys(other, warn=False)
+        assert report.wrap_deg[0] == pytest.approx(shown["wrap_deg"], abs=1e-9)
+        warned = {f.cable for f in report.warnings}
+        assert warned == ({"cable_1"} if case == "flipped" else set()), case
