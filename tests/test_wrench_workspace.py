@@ -80,12 +80,16 @@ def test_chunks_and_progress(monkeypatch):
     assert calls[-1] == len(grid) and len(calls) == -(-len(grid) // 64)
 
 
-def test_default_pose_box_contains_home_and_feasible_points():
+def test_default_box_and_grid():
     robot = load("ipanema8")
     box = W.default_pose_box(robot)
     assert np.all(box[:, 0] <= robot.home_pose) and np.all(robot.home_pose <= box[:, 1])
-    ws = W.wrench_feasible(robot, W.pose_grid(box, (5, 5, 5, 1, 1, 1)), None, (1.0, 720.0))
-    assert ws.feasible.any()
+    np.testing.assert_allclose(box[3:], 0.0)  # orientation fixed at home
+    ws = W.wrench_feasible_workspace(robot, tension_limits=(1.0, 720.0))
+    assert len(ws) == 9**3 and ws.feasible.any()
+    np.testing.assert_array_equal(ws.zeta, W.pose_grid(box, (9, 9, 9, 1, 1, 1)))
+    same = W.wrench_feasible(robot, ws.zeta, None, (1.0, 720.0))
+    np.testing.assert_array_equal(ws.feasible, same.feasible)
 
 
 def test_bad_input():

@@ -44,10 +44,13 @@ __all__ = [
     "pose_grid",
     "wrench_feasible",
     "wrench_feasible_bruteforce",
+    "wrench_feasible_workspace",
 ]
 
 #: Poses per vectorized chunk (bounds the (chunk, C(n, 5), 6, 5, 5) minors).
 CHUNK = 1000
+#: Grid counts per open interval of the default box (a fixed coordinate gets 1).
+DEFAULT_COUNT = 9
 _SIGNS = np.array([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
 _MINOR_ROWS = np.array([[r for r in range(6) if r != k] for k in range(6)])  # (6, 5)
 
@@ -199,6 +202,19 @@ def wrench_feasible(
         if progress is not None:
             progress(min(start + CHUNK, len(zetas)), len(zetas))
     return WrenchWorkspace(zetas, *out, V, limits, float(length_scale))
+
+
+def wrench_feasible_workspace(
+    robot, box=None, shape=None, wrenches=None, tension_limits=None, **options
+) -> WrenchWorkspace:
+    """:func:`wrench_feasible` over the grid :func:`pose_grid` of ``box`` (6, 2) [m, rad]
+    (default :func:`default_pose_box`) with ``shape`` (6,) counts (default
+    :data:`DEFAULT_COUNT` per open interval); ``options`` as :func:`wrench_feasible`."""
+    box = default_pose_box(robot) if box is None else np.asarray(box, dtype=float)
+    if shape is None and np.shape(box) == (6, 2):
+        shape = tuple(1 if lo == hi else DEFAULT_COUNT for lo, hi in box)
+    grid = pose_grid(box, shape)
+    return wrench_feasible(robot, grid, wrenches, tension_limits, **options)
 
 
 def wrench_feasible_bruteforce(
