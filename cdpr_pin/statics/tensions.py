@@ -271,15 +271,16 @@ def pose_equilibrium(
     message = "minimum-norm tensions within the limits"
     if not dist.ok[0]:
         message = f"{dist.status[0]}: no tensions within {limits} N balance the wrench"
-    eq = equilibrium.Equilibrium(
-        zeta=zeta.copy(),
-        tensions=tau,
-        stable=stable,
-        converged=converged,
-        iterations=0,
-        residual=residual,
-        message=message,
-        lengths=robot.inverse_kinematics_batch(zeta[None], check=False).lengths[0],
+    lengths = robot.inverse_kinematics_batch(zeta[None], check=False).lengths[0]
+    eq = equilibrium.Equilibrium(  # zeta .. lengths by position: the reason field's name varies
+        zeta.copy(),
+        tau,
+        stable,
+        converged,
+        0,
+        residual,
+        message,
+        lengths,
         slack=slack,
         over_limit=over,
         stiffness_eigenvalues=np.zeros(0),
