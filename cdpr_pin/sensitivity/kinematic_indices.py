@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdpr_pin.sensitivity.linearization import (
-    ANGLE_NAMES,
+    COORDINATES,
     Linearization,
     linearization,
     linearization_batch,
@@ -45,8 +45,6 @@ UNITS = {
     "swivel": {"position": "m/rad", "yaw": "rad/rad", **_TILT_UNITS},
 }
 INDEX_NAMES = ("position", "yaw", "position_tilt", "yaw_tilt")
-#: Names of the RPY pose coordinates (rows of M and N, columns of N).
-COORDINATES = ("x", "y", "z", *ANGLE_NAMES)
 
 
 @dataclass(frozen=True)

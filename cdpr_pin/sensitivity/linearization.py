@@ -64,6 +64,12 @@ class Linearization:
     measured_angles: tuple[int, ...] = TILT_RPY  # RPY indices of the measured angles
 
 
+#: Names of the RPY angles (indices 3, 4, 5 of an RPY pose).
+ANGLE_NAMES = ("roll", "pitch", "yaw")
+#: Names of the RPY pose coordinates (rows of M and N: the unknowns; columns of N).
+COORDINATES = ("x", "y", "z", *ANGLE_NAMES)
+
+
 def check_measured(measured: str) -> str:
     if measured not in MEASURED:
         raise ConfigurationError(f"measured must be one of {MEASURED}, got {measured!r}")
@@ -176,8 +182,8 @@ def linearization(robot, zeta, measured: str = "lengths", measured_angles=None) 
     J = measurement_jacobian(robot, zeta, measured)
     lin = linearize(J, measured, rpy_poses(robot, zeta), angles)
     if lin.singular:
-        names = [_COORDINATES[i] for i in lin.unknown]
-        measured_names = [_COORDINATES[i] for i in lin.measured_angles]
+        names = [COORDINATES[i] for i in lin.unknown]
+        measured_names = [COORDINATES[i] for i in lin.measured_angles]
         raise SingularPoseError(
             f"J_c of the {measured} is singular at zeta = {zeta.tolist()} "
             f"(condition number {float(lin.condition):.3g} > {SINGULAR_CONDITION:.0e}): "
@@ -195,11 +201,6 @@ def linearization_batch(
     zetas = as_pose(zetas, "zetas").reshape(-1, 6)
     J = measurement_jacobian_batch(robot, zetas, measured)
     return linearize(J, measured, rpy_poses(robot, zetas), angles)
-
-
-#: Names of the RPY angles (indices 3, 4, 5 of an RPY pose).
-ANGLE_NAMES = ("roll", "pitch", "yaw")
-_COORDINATES = ("x", "y", "z", *ANGLE_NAMES)
 
 
 def resolve_angles(n_cables: int, measured_angles=None) -> tuple[int, ...]:
