@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from conftest import random_poses
-from test_dk_poses import equilibrium_poses, perturbed
+from test_dk_poses import equilibrium_poses, perturbed, precise_lengths
 
 import cdpr_pin
 from cdpr_pin.dk.solver import direct_kinematics
@@ -59,11 +59,19 @@ def test_exact_recovery_from_5cm_5deg(robot_rpy, sensor_set):
     """Equilibrium poses recovered to 1e-9 m / 1e-9 rad from guesses 5 cm and 5 deg away."""
     poses = equilibrium_poses(robot_rpy, 40)
     guesses = perturbed(poses, np.random.default_rng(3))
-    for (_, res), zeta in zip(solve_all(robot_rpy, poses, guesses, SETS[sensor_set]), poses):
-        dp, da = pose_errors(robot_rpy, res.zeta, zeta)
-        assert res.ok, res.status
-        assert dp < 1e-9 and da < 1e-9
-        assert res.residual_norm < 1e-9
+    # offset robot, lengths + roll/pitch: yaw sd 16-49 deg with the default 2.3 mm length sd,
+    # flagged ill-determined (checks.py); ok with 0.01 mm lengths (yaw sd < 0.3 deg)
+    weak = robot_rpy.name == "offset" and sensor_set == "lengths+roll_pitch"
+    for weights in [None, {"lengths": 1e-5}] if weak else [None]:
+        results = solve_all(robot_rpy, poses, guesses, SETS[sensor_set], weights=weights)
+        for (_, res), zeta in zip(results, poses):
+            dp, da = pose_errors(robot_rpy, res.zeta, zeta)
+            assert res.converged and dp < 1e-9 and da < 1e-9
+            assert res.residual_norm < 1e-9
+            if weak and weights is None:
+                assert not res.ok and res.ambiguous and "ill-determined yaw" in res.status
+            else:
+                assert res.ok, res.status
 
 
 def test_swivel_roll_pitch_thesis_robot_recovers_or_finds_another_exact_solution():
@@ -152,7 +160,8 @@ def test_faulty_sensor_is_visible_in_the_residual(robot_rpy):
 def test_warm_start_takes_few_iterations(robot_rpy):
     zeta = equilibrium_poses(robot_rpy, 1)[0]
     meas = measurements(robot_rpy, zeta, ("lengths",))
-    res = direct_kinematics(robot_rpy, zeta + np.r_[1e-3, -1e-3, 5e-4, 0, 0, 2e-3], **meas)
+    guess = zeta + np.r_[1e-3, -1e-3, 5e-4, 0, 0, 2e-3]
+    res = direct_kinematics(robot_rpy, guess, **meas, weights=precise_lengths(robot_rpy))
     assert res.ok and res.iterations <= 4
 
 

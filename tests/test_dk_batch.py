@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from test_dk_poses import equilibrium_poses, perturbed
+from test_dk_poses import equilibrium_poses, perturbed, precise_lengths
 
 import cdpr_pin
 from cdpr_pin.app.cli import main
@@ -71,7 +71,13 @@ def test_batch_flags_singular_and_other_parametrizations():
 def test_series_is_warm_started(robot_rpy):
     _t, zetas = trajectory(robot_rpy)
     lengths, _swivel, rp = arrays(robot_rpy, zetas)
-    res = direct_kinematics_series(robot_rpy, zetas[0] + 0.02, lengths=lengths, roll_pitch=rp)
+    res = direct_kinematics_series(
+        robot_rpy,
+        zetas[0] + 0.02,
+        lengths=lengths,
+        roll_pitch=rp,
+        weights=precise_lengths(robot_rpy),
+    )
     assert res.ok.all() and res.n_failed == 0
     np.testing.assert_allclose(res.zeta, zetas, atol=1e-9)
     assert np.median(res.iterations[1:]) <= 3 and res.iterations[1:].max() <= 4
@@ -81,8 +87,9 @@ def test_series_failures_restart_from_the_last_good_pose(robot_rpy):
     _t, zetas = trajectory(robot_rpy, 30)
     lengths, _swivel, rp = arrays(robot_rpy, zetas)
     lengths[10] += 0.3  # a corrupted sample: far from the previous pose
+    w = precise_lengths(robot_rpy)
     res = direct_kinematics_series(
-        robot_rpy, zetas[0], lengths=lengths, roll_pitch=rp, max_offset=(0.05, 0.2)
+        robot_rpy, zetas[0], lengths=lengths, roll_pitch=rp, max_offset=(0.05, 0.2), weights=w
     )
     assert not res.converged[10] and res.n_failed == 1
     np.testing.assert_allclose(res.zeta[11:], zetas[11:], atol=1e-9)
@@ -93,6 +100,7 @@ def test_series_failures_restart_from_the_last_good_pose(robot_rpy):
             lengths=lengths,
             roll_pitch=rp,
             max_offset=(0.05, 0.2),
+            weights=w,
             raise_on_failure=True,
         )
 

@@ -33,6 +33,12 @@ def equilibrium_poses(robot, count: int = 40, seed: int = 7) -> np.ndarray:
     return np.hstack([rpy[:, :3], eps])
 
 
+def precise_lengths(robot):
+    """Weights for lengths + roll/pitch tests: the offset robot's yaw is ill-determined from
+    its lengths at the default 2.3 mm sd (flagged ambiguous, dk/checks.py), not at 0.01 mm."""
+    return {"lengths": 1e-5} if robot.name == "offset" else None
+
+
 def perturbed(poses, rng, position=0.05, angle=0.08726646259971647):  # 5 deg
     """Guesses at exactly ``position`` [m] and ``angle`` [rad] (2-norms) from the poses."""
     d = rng.normal(size=poses.shape)

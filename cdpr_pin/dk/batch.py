@@ -1,264 +1,124 @@
-"""Direct kinematics over many samples: warm-started series (logs) and a vectorized batch.
+"""Direct kinematics of N independent samples at once: the steps of
+:func:`cdpr_pin.dk.solver.iterate` (Gauss-Newton, convergence relative to the noise, trust
+region, bounds, Levenberg-Marquardt after a failed step) and the checks of
+:func:`cdpr_pin.dk.solver.finish`, vectorized over the samples (no per-sample Python work);
+each sample has its own damping, flags and status.
 
-* :func:`direct_kinematics_series` / :func:`direct_kinematics_log`: samples solved in order,
-  each warm-started from the previous converged pose (the solver of :mod:`cdpr_pin.dk`).
-  A sample that fails is flagged and the next one restarts from the last converged pose.
-* :func:`direct_kinematics_batch`: independent samples, all Gauss-Newton / Levenberg-Marquardt
-  iterations at once with :meth:`Robot.kinematics_batch` (closed forms, Eqs. 2.34, 2.46),
-  each sample with its own damping and convergence flag; for throughput.
-
-Log input (:class:`cdpr_pin.experiments.logs.MeasurementLog`): lengths are ``l_0 + dl``
-with the initial lengths ``l_0`` (e.g. from calibration, Ch. 3) and the log's ``dl_i``
-columns; absolute swivel angles ``sigma_i`` (or ``sigma_0 + dsigma_i`` given
-``initial_swivel``); ``roll``, ``pitch``.
+The rows are those of the single-pose kernel, from the vectorized reference cable model
+(:func:`cdpr_pin.kinematics.cables.geometry`): ``xi_l = [t, a' x t]``, ``xi_sigma = [w, a' x
+w] / (u . varrho)`` (Eqs. 2.34, 2.46) times the RPY columns ``h_k`` of H (Eq. 2.27).
+Conditioning: the spectral decomposition is computed for every sample (it gives ``std``, the
+consistency and the ambiguity checks); ``condition`` too.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
 
 import numpy as np
 
-from cdpr_pin.dk.problem import CONTROLLED_RPY, SENSORS, DKProblem
-from cdpr_pin.dk.solver import (
-    SolverOptions,
-    _problem,
-    _solve_one,
-    guess_to_rpy,
-    raise_if_failed,
-    rpy_to_robot,
+from cdpr_pin.dk import checks
+from cdpr_pin.dk.problem import RPY_NAMES, SENSORS, DKProblem, from_rpy, to_rpy
+from cdpr_pin.dk.result import DKSeriesResult
+from cdpr_pin.dk.series import (  # the last three: re-exported from their old home
+    direct_kinematics_log,
+    direct_kinematics_series,
+    log_measurements,
+    measurement_arrays,
 )
-from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SingularPoseError
-from cdpr_pin.kinematics.cables import SINGULAR_TOL
-from cdpr_pin.kinematics.fast import LeanKinematics
-from cdpr_pin.kinematics.orientation import get as get_orientation
+from cdpr_pin.dk.solver import SolverOptions
+from cdpr_pin.exceptions import SingularPoseError
+from cdpr_pin.kinematics import cables
 from cdpr_pin.kinematics.spatial import wrap_angle
 
 __all__ = [
-    "DKSeriesResult",
+    "BatchProblem",
     "direct_kinematics_batch",
     "direct_kinematics_log",
     "direct_kinematics_series",
     "log_measurements",
 ]
 
-_RPY = get_orientation("rpy")
 
+class BatchProblem:
+    """Stacked weighted ``[J_w | r_w]`` of N samples of one sensor set (RPY unknowns)."""
 
-@dataclass(frozen=True)
-class DKSeriesResult:
-    """Per-sample DK results, arrays with one row per sample (N)."""
+    def __init__(self, robot, template: DKProblem, data: dict):
+        self.template, self.data = template, data
+        self.cols = list(template.unknowns)
+        self.inv_std = template.inv_std
+        pul = robot.pulleys
+        self.p_PA, self.p_WD, self.R_WD, self.radius = robot.p_PA, pul.p_WD, pul.R_WD, pul.radius
+        self.fixed = template.fixed
+        self.soft = [(b.name, b.rows) for b in template.blocks if b.name not in SENSORS[:2]]
 
-    zeta: np.ndarray  # (N, 6) robot parametrization
-    zeta_rpy: np.ndarray  # (N, 6)
-    converged: np.ndarray  # (N,) bool
-    iterations: np.ndarray  # (N,) int
-    residual: np.ndarray  # (N, m) unweighted [m, rad]
-    residual_norm: np.ndarray  # (N,) 2-norm of the weighted residual
-    condition: np.ndarray  # (N,)
-    singular: np.ndarray  # (N,) bool
-    sensors: tuple[str, ...]
-    t: np.ndarray | None = None  # (N,) [s] for logs
-
-    @property
-    def ok(self) -> np.ndarray:
-        return self.converged & ~self.singular
-
-    @property
-    def n_failed(self) -> int:
-        return int(np.count_nonzero(~self.ok))
-
-
-def _series_inputs(n_samples, n_cables, **arrays) -> dict:
-    out = {}
-    for name, arr in arrays.items():
-        if arr is None:
-            continue
-        arr = np.asarray(arr, dtype=float)
-        size = 2 if name == "roll_pitch" else n_cables
-        if arr.shape != (n_samples, size):
-            raise ConfigurationError(
-                f"{name}: expected shape ({n_samples}, {size}), got {arr.shape}"
-            )
-        out[name] = arr
-    if not out:
-        raise ConfigurationError("no measurements given (lengths, swivel and/or roll_pitch)")
-    return out
-
-
-def _n_samples(**arrays) -> int:
-    sizes = {len(np.asarray(a)) for a in arrays.values() if a is not None}
-    if not sizes:
-        raise ConfigurationError("no measurements given (lengths, swivel and/or roll_pitch)")
-    if len(sizes) != 1:
-        raise ConfigurationError(f"measurement arrays have different numbers of samples {sizes}")
-    return sizes.pop()
-
-
-def direct_kinematics_series(
-    robot,
-    guess,
-    lengths=None,
-    swivel=None,
-    roll_pitch=None,
-    weights=None,
-    *,
-    roll_pitch_mode="fixed",
-    raise_on_failure=False,
-    progress=None,
-    t=None,
-    **options,
-) -> DKSeriesResult:
-    """Solve samples (N, n) / (N, 2) in order, each warm-started from the previous pose.
-
-    ``guess`` (6,) is the guess for the first sample (robot parametrization). ``progress`` is
-    an optional callable ``progress(done, total, label)`` called every 5 % of the samples.
-    Other arguments as :func:`cdpr_pin.dk.direct_kinematics`.
-    """
-    n_samples = _n_samples(lengths=lengths, swivel=swivel, roll_pitch=roll_pitch)
-    data = _series_inputs(
-        n_samples, robot.n_cables, lengths=lengths, swivel=swivel, roll_pitch=roll_pitch
-    )
-    lengths, swivel, roll_pitch = (data.get(k) for k in SENSORS)
-    opts, kin = SolverOptions(**options), LeanKinematics(robot)
-    prev = np.asarray(guess, dtype=float)
-    rows = []
-    step = max(1, n_samples // 20)
-    for k in range(n_samples):
-        sample = [None if a is None else a[k] for a in (lengths, swivel, roll_pitch)]
-        problem = _problem(robot, *sample, weights, roll_pitch_mode, kin)  # template reuse
-        res = _solve_one(robot, problem, prev, opts)
-        if raise_on_failure:
-            try:
-                raise_if_failed(res)
-            except ConvergenceError as exc:
-                raise ConvergenceError(f"sample {k}: {exc}", exc.diagnostics) from None
-        if res.converged:
-            prev = res.zeta
-        rows.append(res)
-        if progress is not None and ((k + 1) % step == 0 or k + 1 == n_samples):
-            progress(k + 1, n_samples, "direct kinematics")
-    return DKSeriesResult(
-        zeta=np.array([r.zeta for r in rows]),
-        zeta_rpy=np.array([r.zeta_rpy for r in rows]),
-        converged=np.array([r.converged for r in rows]),
-        iterations=np.array([r.iterations for r in rows]),
-        residual=np.array([r.residual for r in rows]),
-        residual_norm=np.array([r.residual_norm for r in rows]),
-        condition=np.array([r.condition for r in rows]),
-        singular=np.array([r.singular for r in rows]),
-        sensors=rows[0].sensors if rows else (),
-        t=None if t is None else np.asarray(t, dtype=float),
-    )
-
-
-def log_measurements(log, initial_lengths=None, initial_swivel=None, sensors=None) -> dict:
-    """Measurement arrays of a :class:`MeasurementLog` (lengths = l_0 + dl, absolute swivel).
-
-    ``sensors`` selects among ("lengths", "swivel", "roll_pitch"); default: all available.
-    """
-    wanted = SENSORS if sensors is None else tuple(sensors)
-    bad = sorted(set(wanted) - set(SENSORS))
-    if bad:
-        raise ConfigurationError(f"sensors: unknown {bad}; use {SENSORS}")
-    out = {}
-    if "lengths" in wanted and log.length_changes is not None and initial_lengths is not None:
-        l0 = np.asarray(initial_lengths, dtype=float)
-        if l0.shape != (log.n_cables,):
-            raise ConfigurationError(f"initial_lengths: expected {log.n_cables} values")
-        out["lengths"] = l0 + log.length_changes
-    if "swivel" in wanted:
-        if log.swivel is not None:
-            out["swivel"] = log.swivel
-        elif initial_swivel is not None:
-            out["swivel"] = np.asarray(initial_swivel, dtype=float) + log.swivel_increments
-    if "roll_pitch" in wanted and log.roll_pitch is not None:
-        out["roll_pitch"] = log.roll_pitch
-    missing = sorted(set(wanted) - set(out)) if sensors is not None else []
-    if missing:
-        raise ConfigurationError(
-            f"sensors {missing} not available (lengths need dl_i columns and initial_lengths; "
-            "swivel needs sigma_i columns or dsigma_i plus initial_swivel)"
-        )
-    return out
-
-
-def direct_kinematics_log(
-    robot, log, initial_lengths=None, guess=None, *, initial_swivel=None, sensors=None, **kwargs
-) -> DKSeriesResult:
-    """Poses of every sample of a measurement log, warm-started sample to sample.
-
-    ``guess`` (6,) for the first sample defaults to ``robot.home_pose``; other keyword
-    arguments as :func:`direct_kinematics_series`.
-    """
-    meas = log_measurements(log, initial_lengths, initial_swivel, sensors)
-    guess = robot.home_pose if guess is None else guess
-    return direct_kinematics_series(robot, guess, **meas, t=log.t, **kwargs)
-
-
-# -- vectorized batch over independent samples ---------------------------------------------
-class _BatchProblem:
-    """Stacked weighted residuals of N independent samples (RPY unknowns)."""
-
-    def __init__(self, robot, data: dict, weights, roll_pitch_mode):
-        probe = DKProblem(
-            robot,
-            **{k: v[0] for k, v in data.items()},
-            weights=weights,
-            roll_pitch_mode=roll_pitch_mode,
-        )
-        self.robot, self.data, self.probe = robot, data, probe
-        self.cols = list(probe.unknowns)
-        self.inv_std = probe.inv_std
-        self.fixed_tilt = probe.fixed_tilt
-
-    def pose(self, X):
-        if not self.fixed_tilt:
+    def pose(self, X, index):
+        """Full RPY poses (Na, 6) of the unknowns X (Na, k) of samples ``index``."""
+        if self.fixed is None:
             return X
         Z = np.empty((len(X), 6))
-        Z[:, CONTROLLED_RPY] = X
-        Z[:, 3:5] = self.data["roll_pitch"][self.index]
+        Z[:, self.cols] = X
+        angles = self.data[self.fixed][index]
+        Z[:, 3 : 3 + angles.shape[1]] = angles
         return Z
 
-    def evaluate(self, X, index):
-        """r, rw (Na, m), J_w (Na, m, k), cost (Na,) at unknowns X of samples ``index``."""
-        self.index = index
-        Z = self.pose(X)
-        eps_robot = (
-            Z[:, 3:]
-            if self.robot.orientation.name == "rpy"
-            else (self.robot.orientation.from_matrix(_RPY.matrix(Z[:, 3:])))
-        )
-        ik, jac = self.robot.kinematics_batch(np.hstack([Z[:, :3], eps_robot]), check=False)
-        D = np.zeros((len(Z), 6, 6))
-        D[:, :3, :3] = np.eye(3)
-        D[:, 3:, 3:] = _RPY.H(Z[:, 3:])
+    def evaluate(self, X, index, jacobian: bool = True):
+        """``(M, cost)``: ``M = [J_w | r_w]`` (Na, m, k + 1) (or ``r_w`` (Na, m) without
+        ``jacobian``) and the cost (Na,), inf at singular poses."""
+        Z = self.pose(X, index)
+        phi, theta, psi = Z[:, 3], Z[:, 4], Z[:, 5]
+        cf, sf, ct, st, cp, sp = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), \
+            np.cos(psi), np.sin(psi)  # fmt: skip
+        R = np.empty((len(Z), 3, 3))  # Eq. (2.1), RPY
+        R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf
+        R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf
+        R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = -st, ct * sf, ct * cf
+        a_rel = np.einsum("Nij,nj->Nni", R, self.p_PA)  # a' (Na, n, 3)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            g = cables.geometry(Z[:, None, :3] + a_rel, self.p_WD, self.R_WD, self.radius, False)
         res, rows = [], []
         if "lengths" in self.data:
-            res.append(ik.lengths - self.data["lengths"][index])
-            rows.append(jac.xi_lengths @ D)
+            res.append(g.lengths - self.data["lengths"][index])
+            rows.append(g.t)
         if "swivel" in self.data:
-            res.append(wrap_angle(ik.swivel - self.data["swivel"][index]))
-            rows.append(jac.xi_swivel @ D)
-        if "roll_pitch" in self.data and not self.fixed_tilt:
-            res.append(wrap_angle(Z[:, 3:5] - self.data["roll_pitch"][index]))
-            rows.append(np.broadcast_to(np.eye(6)[3:5], (len(Z), 2, 6)))
-        r = np.concatenate(res, axis=1)
-        J = np.concatenate(rows, axis=1)[:, :, self.cols] * self.inv_std[:, None]
-        rw = r * self.inv_std
+            res.append(wrap_angle(g.swivel - self.data["swivel"][index]))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rows.append(g.w / g.varrho_u[..., None])
+        for name, _ in self.soft:
+            idx = [3, 4, 5][: self.data[name].shape[1]]
+            res.append(wrap_angle(Z[:, idx] - self.data[name][index]))
+        rw = np.concatenate(res, axis=1) * self.inv_std
+        singular = (g.varrho_u.min(1) < cables.SINGULAR_TOL) | np.isnan(g.rho_norm).any(1)
+        singular |= (g.rho_norm < cables.SINGULAR_TOL).any(1)
         cost = 0.5 * np.einsum("nm,nm->n", rw, rw)
-        g = ik.geometry  # singular poses (as cables.geometry's check): cost inf
-        singular = (g.varrho_u.min(1) < SINGULAR_TOL) | ((g.rho_norm < SINGULAR_TOL).any(1))
-        return r, rw, J, np.where(np.isfinite(cost) & ~singular, cost, np.inf)
+        cost = np.where(np.isfinite(cost) & ~singular, cost, np.inf)
+        if not jacobian:
+            return rw, cost
+        M = np.zeros((len(Z), len(self.inv_std), len(self.cols) + 1))
+        M[:, :, -1] = rw
+        if rows:
+            E = np.concatenate(rows, axis=1)  # (Na, m_cables, 3): rows w.r.t. p
+            A = np.concatenate([a_rel] * len(rows), axis=1)
+            C = np.cross(A, E)  # (a' x e): rows w.r.t. omega
+            H = np.zeros((len(Z), 3, 3))  # columns h_k of H (Eq. 2.27)
+            H[:, 0, 0], H[:, 1, 0], H[:, 2, 0] = cp * ct, sp * ct, -st
+            H[:, 0, 1], H[:, 1, 1], H[:, 2, 2] = -sp, cp, 1.0
+            full = np.concatenate([E, C @ H], axis=2)  # (Na, m_cables, 6)
+            M[:, : E.shape[1], :-1] = full[:, :, self.cols]
+        for name, rows_slice in self.soft:
+            for j, i in enumerate([3, 4, 5][: self.data[name].shape[1]]):
+                M[:, rows_slice.start + j, self.cols.index(i)] = 1.0
+        M[:, :, :-1] *= self.inv_std[:, None]
+        return M, cost
 
 
-def _solve_batch(A, b):
+def _solve(A, b):
     """Batched solve of A x = b (Na, k, k), (Na, k); NaN rows where singular."""
     try:
         return np.linalg.solve(A, b[..., None])[..., 0]
     except np.linalg.LinAlgError:
         out = np.full(b.shape, np.nan)
-        for i in range(len(A)):
+        for i in range(len(A)):  # only when some matrix is exactly singular
             try:
                 out[i] = np.linalg.solve(A[i], b[i])
             except np.linalg.LinAlgError:
@@ -266,12 +126,132 @@ def _solve_batch(A, b):
         return out
 
 
-def _clip_batch(dX, max_step):
+def _clip(dX, max_step):
     dp = np.linalg.norm(dX[:, :3], axis=1)
     da = np.linalg.norm(dX[:, 3:], axis=1)
     with np.errstate(divide="ignore"):
         scale = np.minimum(1.0, np.minimum(max_step[0] / dp, max_step[1] / da))
     return dX * scale[:, None]
+
+
+def _gram(M):
+    """``G = M^T M`` (Na, k + 1, k + 1)."""
+    return np.swapaxes(M, 1, 2) @ M
+
+
+def _iterate(bp: BatchProblem, X, opts: SolverOptions, n_samples: int):
+    """The loop of :func:`cdpr_pin.dk.solver.iterate`, vectorized; returns ``(X, M,
+    iterations, converged, status codes)`` (codes: :data:`_STATUS`)."""
+    M, cost = bp.evaluate(X, np.arange(n_samples))
+    if not np.all(np.isfinite(cost)):
+        bad = np.flatnonzero(~np.isfinite(cost))
+        raise SingularPoseError(f"singular cable geometry at guesses {bad[:10].tolist()}")
+    X0, prev, pressed = X.copy(), np.full(n_samples, np.inf), np.zeros(n_samples, int)
+    k = X.shape[1]
+    bounds = opts.bound_triples(tuple(bp.cols))
+    lam, iterations = np.zeros(n_samples), np.zeros(n_samples, int)
+    code = np.full(n_samples, 1)  # 1: no convergence in max_iterations
+    done = np.zeros(n_samples, bool)
+    diverged = 3.0 * opts.max_offset[0] if opts.max_offset is not None else np.inf
+    for _ in range(opts.max_iterations):
+        act = np.flatnonzero(~done)
+        if act.size == 0:
+            break
+        iterations[act] += 1
+        G = _gram(M[act])
+        A, g = G[:, :k, :k], G[:, :k, k]
+        dx = _solve(A, -g)
+        finite = np.isfinite(dx).all(1)
+        dec2 = np.where(finite, -np.einsum("nk,nk->n", dx, np.where(finite[:, None], g, 0)), np.inf)
+        step = np.where(finite, np.abs(np.nan_to_num(dx)).max(1), np.inf)
+        small = finite & _converged_step(dec2, cost[act], step, prev[act], opts)
+        fin = act[small]
+        X[fin] += dx[small]
+        M[fin, :, -1] += np.einsum("nmk,nk->nm", M[fin, :, :k], dx[small])  # r_w + J_w dx
+        code[fin], done[fin] = 0, True
+        keep = ~small
+        act, A, g, dx, dec2 = act[keep], A[keep], g[keep], dx[keep], dec2[keep]
+        step = step[keep]
+        damped = (lam[act] > 0) | ~np.isfinite(dx).all(1)
+        full = ~damped
+        if damped.any():
+            lam[act[damped]] = np.maximum(lam[act[damped]], 1e-9)
+            Ad = A[damped]
+            diag = np.einsum("nkk->nk", Ad) + 1e-12 * np.einsum("nkk->nk", Ad).max(1)[:, None]
+            Ad = Ad + lam[act[damped], None, None] * (diag[:, :, None] * np.eye(k))
+            dx[damped] = _solve(Ad, -g[damped])
+        ok_step = np.isfinite(dx).all(1)
+        code[act[~ok_step]], done[act[~ok_step]] = 2, True
+        act, dec2, step, full = act[ok_step], dec2[ok_step], step[ok_step], full[ok_step]
+        clipped = _clip(dx[ok_step], opts.max_step)
+        full &= (clipped == dx[ok_step]).all(1)
+        dx = clipped
+        cut = np.zeros(len(act), bool)
+        for i, lo, hi in bounds:
+            target = X[act, i] + dx[:, i]
+            crossing = (target < lo) | (target > hi)
+            cut |= crossing
+            dx[:, i] = np.where(crossing, np.clip(target, lo, hi) - X[act, i], dx[:, i])
+        full &= ~cut
+        pressed[act] = np.where(cut, pressed[act] + 1, 0)
+        blocked = (np.abs(dx).max(1) == 0.0) | (pressed[act] > 2)
+        code[act[blocked]], done[act[blocked]] = 5, True
+        keep = ~blocked
+        act, dx, dec2, step, full = act[keep], dx[keep], dec2[keep], step[keep], full[keep]
+        tM, tcost = bp.evaluate(X[act] + dx, act)
+        better = tcost <= cost[act] * (1.0 + 1e-12) + 1e-300
+        acc = act[better]
+        prev[acc] = np.where(full[better] & (lam[acc] == 0.0), step[better], np.inf)
+        X[acc] += dx[better]
+        M[acc], cost[acc] = tM[better], tcost[better]
+        lam[acc] = np.where(lam[acc] < 1e-7, 0.0, lam[acc] / 10.0)
+        far = acc[np.linalg.norm(X[acc, :3] - X0[acc, :3], axis=1) > diverged]
+        code[far], done[far] = 4, True
+        rej, rdec = act[~better], dec2[~better]
+        lam[rej] = np.where(lam[rej] > 0, lam[rej] * 10.0, 1e-6)
+        exhausted = lam[rej] > 1e16
+        floor = exhausted & (rdec <= 1e-4)  # at the noise floor: a solution (as iterate)
+        code[rej[exhausted]], done[rej[exhausted]] = 3, True
+        if floor.any():
+            fin, fdx = rej[floor], None
+            G = _gram(M[fin])
+            fdx = _solve(G[:, :k, :k], -G[:, :k, k])
+            X[fin] += fdx
+            M[fin, :, -1] += np.einsum("nmk,nk->nm", M[fin, :, :k], fdx)
+            code[fin] = 0
+    return X, M, iterations, code
+
+
+def _converged_step(dec2, cost, step, prev_step, opts: SolverOptions):
+    """:func:`cdpr_pin.dk.solver.converged_step`, vectorized (the same rule)."""
+    tol2 = opts.tolerance * opts.tolerance
+    noise_limited = (2.0 * cost > tol2) | (step <= opts.step_tol)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        quadratic = (step <= 1e-4) & (step <= 0.1 * prev_step)
+        quadratic &= step * step * (step / (prev_step * prev_step)) <= opts.step_tol
+    return (dec2 <= tol2) & (noise_limited | quadratic)
+
+
+_STATUS = {
+    1: "no convergence in {max_iterations} iterations",
+    2: "linear system not solvable (singular Jacobian)",
+    3: "damping exhausted: no descent direction (singular or flat problem)",
+    4: "diverging: iterate more than 3 max_offset from the guess",
+    5: "stopped at a bound",
+}
+
+
+def _offset_ok(guess_rpy, Z, max_offset):
+    """Samples whose solution lies within ``max_offset`` (m, rad) of their guess."""
+    if max_offset is None:
+        return np.ones(len(Z), bool)
+    from cdpr_pin.kinematics.orientation import get
+
+    rpy = get("rpy")
+    dp = np.linalg.norm(Z[:, :3] - guess_rpy[:, :3], axis=1)
+    M = np.swapaxes(rpy.matrix(guess_rpy[:, 3:]), 1, 2) @ rpy.matrix(Z[:, 3:])
+    cos_angle = np.clip(0.5 * (np.einsum("nii->n", M) - 1.0), -1.0, 1.0)
+    return (dp <= max_offset[0]) & (np.arccos(cos_angle) <= max_offset[1])
 
 
 def direct_kinematics_batch(
@@ -282,104 +262,123 @@ def direct_kinematics_batch(
     roll_pitch=None,
     weights=None,
     *,
+    attitude=None,
     roll_pitch_mode="fixed",
     **options,
 ) -> DKSeriesResult:
     """Solve N independent samples at once (all iterations vectorized over the samples).
 
-    ``guesses`` (N, 6) or (6,) in the robot's parametrization; measurements (N, n) / (N, 2).
-    Same solver, options and flags as :func:`cdpr_pin.dk.direct_kinematics` (stop on the
-    Gauss-Newton step size only; ``time_budget`` is not applied to the batch).
+    ``guesses`` (N, 6) or (6,) in the robot's parametrization; measurements (N, n), (N, 2),
+    (N, 3). Same solver, options, checks and flags as :func:`cdpr_pin.dk.direct_kinematics`
+    (``time_budget`` is not applied to the batch).
     """
-    n_samples = _n_samples(lengths=lengths, swivel=swivel, roll_pitch=roll_pitch)
-    data = _series_inputs(
-        n_samples, robot.n_cables, lengths=lengths, swivel=swivel, roll_pitch=roll_pitch
+    n_samples, data = measurement_arrays(
+        robot.n_cables, lengths=lengths, swivel=swivel, roll_pitch=roll_pitch, attitude=attitude
     )
-    lengths, swivel, roll_pitch = (data.get(k) for k in SENSORS)
     opts = SolverOptions(**options)
+    first = {k: v[0] for k, v in data.items()}
+    template = DKProblem(robot, **first, weights=weights, roll_pitch_mode=roll_pitch_mode)
     guesses = np.broadcast_to(np.asarray(guesses, dtype=float), (n_samples, 6))
-    guess_rpy = np.array([guess_to_rpy(robot, g) for g in guesses])
-    bp = _BatchProblem(robot, data, weights, roll_pitch_mode)
-    X = guess_rpy[:, bp.cols].copy()
-    r, rw, J, cost = bp.evaluate(X, np.arange(n_samples))
-    if not np.all(np.isfinite(cost)):
-        raise SingularPoseError(
-            f"singular cable geometry at guesses {np.flatnonzero(~np.isfinite(cost))}"
-        )
-    lam = np.zeros(n_samples)
-    done = np.zeros(n_samples, bool)
-    exhausted = np.zeros(n_samples, bool)
-    iterations = np.zeros(n_samples, int)
-    for _ in range(opts.max_iterations):
-        act = np.flatnonzero(~done)
-        if act.size == 0:
-            break
-        iterations[act] += 1
-        Ja, rwa = J[act], rw[act]
-        A = np.swapaxes(Ja, 1, 2) @ Ja
-        g = np.einsum("nmk,nm->nk", Ja, rwa)
-        dx_gn = _solve_batch(A, -g)
-        small = np.isfinite(dx_gn).all(1) & (np.abs(dx_gn).max(1) <= opts.step_tol)
-        fin = act[small]
-        X[fin] += dx_gn[small]
-        rw[fin] = rwa[small] + np.einsum("nmk,nk->nm", Ja[small], dx_gn[small])
-        r[fin] = rw[fin] / bp.inv_std
-        done[fin] = True
-        keep = ~small
-        act, A, g, dx = act[keep], A[keep], g[keep], dx_gn[keep]
-        damped = (lam[act] > 0) | ~np.isfinite(dx).all(1)
-        if damped.any():
-            lam[act[damped]] = np.maximum(lam[act[damped]], 1e-9)
-            Ad = A[damped]
-            diag = np.einsum("nkk->nk", Ad) + 1e-12 * np.einsum("nkk->nk", Ad).max(1)[:, None]
-            Ad = Ad + lam[act[damped], None, None] * (diag[:, :, None] * np.eye(A.shape[1]))
-            dx[damped] = _solve_batch(Ad, -g[damped])
-        ok_step = np.isfinite(dx).all(1)
-        act, dx = act[ok_step], _clip_batch(dx[ok_step], opts.max_step)
-        tr, trw, tJ, tcost = bp.evaluate(X[act] + dx, act)
-        better = tcost <= cost[act] * (1.0 + 1e-12) + 1e-300
-        acc = act[better]
-        X[acc] += dx[better]
-        r[acc], rw[acc], J[acc], cost[acc] = tr[better], trw[better], tJ[better], tcost[better]
-        lam[acc] = np.where(lam[acc] < 1e-7, 0.0, lam[acc] / 10.0)
-        rej = act[~better]
-        lam[rej] = np.where(lam[rej] > 0, lam[rej] * 10.0, 1e-6)
-        exhausted[rej[lam[rej] > 1e16]] = True  # no descent direction: not converged
-        done |= exhausted
-    converged = done & ~exhausted & np.isfinite(X).all(1)
-    if J.shape[1] == J.shape[2]:  # square: a solution has a zero residual (not a local min)
-        converged &= np.abs(rw).max(1) <= opts.square_residual_tol
-    sv = np.linalg.svd(J, compute_uv=False)
+    guess_rpy = to_rpy(robot, guesses)
+    bp = BatchProblem(robot, template, data)
+    X, M, iterations, code = _iterate(bp, guess_rpy[:, bp.cols].copy(), opts, n_samples)
+    return _finish(robot, bp, X, M, iterations, code, guesses, guess_rpy, opts)
+
+
+def _finish(robot, bp, X, M, iterations, code, guesses, guess_rpy, opts) -> DKSeriesResult:
+    """The checks of :func:`cdpr_pin.dk.solver.finish`, vectorized."""
+    n_samples, k = X.shape
+    template, idx = bp.template, np.arange(len(X))
+    J, rw = M[:, :, :k], M[:, :, k]
+    lam, V, std = checks.spectral(np.swapaxes(J, 1, 2) @ J)
+    sv = np.sqrt(lam[:, ::-1])
     with np.errstate(divide="ignore", invalid="ignore"):
         cond = np.where(sv[:, -1] > 0, sv[:, 0] / sv[:, -1], np.inf)
-    Z = _full_pose(X, data["roll_pitch"]) if bp.fixed_tilt else X
-    converged &= _within_offset(guess_rpy, Z, opts.max_offset)
-    zeta = np.array([rpy_to_robot(robot, z, g) for z, g in zip(Z, guesses)])
-    return DKSeriesResult(
-        zeta=zeta,
-        zeta_rpy=Z,
-        converged=converged,
-        iterations=iterations,
-        residual=r,
-        residual_norm=np.sqrt(np.einsum("nm,nm->n", rw, rw)),
-        condition=cond,
-        singular=~(cond <= opts.near_singular),
-        sensors=bp.probe.sensors,
+    singular = ~(cond <= opts.near_singular)
+    Z = bp.pose(X, idx)
+    converged = (code == 0) & np.isfinite(X).all(1)
+    far = converged & ~_offset_ok(guess_rpy, Z, opts.max_offset)
+    out_of_bounds = np.zeros(n_samples, bool)
+    for i, lo, hi in opts._bounds:
+        out_of_bounds |= converged & ((Z[:, i] < lo - 1e-12) | (Z[:, i] > hi + 1e-12))
+    converged &= ~far & ~out_of_bounds
+    std = np.where(singular[:, None], np.inf, std)
+    live = converged & ~singular
+    dof = template.n_measurements - k
+    chi2 = np.einsum("nm,nm->n", rw, rw)
+    z = checks.standardized(J, rw, V, lam)
+    worst = np.argmax(np.abs(z), axis=1) if dof > 0 else np.zeros(n_samples, int)
+    zmax = np.abs(z[idx, worst])
+    rejected = (
+        live
+        & (dof > 0)
+        & ((chi2 > checks.chi2_threshold(dof, opts.consistency_alpha)) | (zmax > opts.channel_sd))
     )
+    std = np.where(
+        rejected[:, None], std * np.sqrt(np.maximum(1.0, chi2 / max(dof, 1)))[:, None], std
+    )
+    names = [RPY_NAMES[i] for i in bp.cols]
+    angle = np.array([n not in ("x", "y", "z") for n in names])
+    limits = np.where(angle, opts.max_angle_sd, opts.max_position_sd)
+    ill = live & (std > limits).any(1)
+    distance = np.full(n_samples, np.inf)
+    if opts.probe and live.any():
+        distance[live] = _probe(
+            bp, X[live], np.flatnonzero(live), V[live], lam[live], J[live], opts
+        )
+    ambiguous = live & (ill | np.isfinite(distance))
+    ok = live & ~rejected & ~ambiguous
+    zeta = from_rpy(robot, Z, guesses)
+    failures = _reasons(
+        ok, code, far, out_of_bounds, singular, rejected, ill, distance, cond,
+        chi2, dof, worst, z, template.channels, opts,
+    )  # fmt: skip
+    return DKSeriesResult(
+        zeta=zeta, zeta_rpy=Z, ok=ok, converged=converged, iterations=iterations,
+        weighted_residual=rw, sensor_std=1.0 / template.inv_std, std=std, condition=cond,
+        singular=singular, ambiguous=ambiguous, consistent=~rejected, failures=failures,
+        sensors=template.sensors, unknowns=tuple(names), channels=template.channels,
+    )  # fmt: skip
 
 
-def _full_pose(X, roll_pitch):
-    Z = np.empty((len(X), 6))
-    Z[:, CONTROLLED_RPY] = X
-    Z[:, 3:5] = roll_pitch
-    return Z
+def _probe(bp, X, index, V, lam, J, opts):
+    """:func:`checks.root_distance` of the samples (two residual evaluations each)."""
+    s, v = np.sqrt(lam[:, 0]), V[:, :, 0]
+    names = [RPY_NAMES[i] for i in bp.cols]
+    delta = checks.probe_step(v, names, opts.max_step)
+    u = np.einsum("nmk,nk->nm", J, v) / s[:, None]
+    f = []
+    for sign in (1.0, -1.0):
+        rw, cost = bp.evaluate(X + sign * delta[:, None] * v, index, jacobian=False)
+        fs = np.einsum("nm,nm->n", u, np.nan_to_num(rw))
+        f.append(np.where(np.isfinite(cost), fs, sign * s * delta))  # singular: no root there
+    return checks.root_distance(s, delta, f[0], f[1], opts.root_sd)
 
 
-def _within_offset(guess_rpy, Z, max_offset):
-    """Samples whose solution lies within ``max_offset`` (m, rad) of their guess."""
-    if max_offset is None:
-        return np.ones(len(Z), bool)
-    dp = np.linalg.norm(Z[:, :3] - guess_rpy[:, :3], axis=1)
-    M = np.swapaxes(_RPY.matrix(guess_rpy[:, 3:]), 1, 2) @ _RPY.matrix(Z[:, 3:])
-    cos_angle = np.clip(0.5 * (np.einsum("nii->n", M) - 1.0), -1.0, 1.0)
-    return (dp <= max_offset[0]) & (np.arccos(cos_angle) <= max_offset[1])
+def _reasons(ok, code, far, oob, singular, rejected, ill, distance, cond, chi2, dof, worst, z,
+             channels, opts) -> dict:  # fmt: skip
+    """``{sample: reason}`` of the samples that are not ok (Python work for those only)."""
+    out = {}
+    for i in np.flatnonzero(~ok).tolist():
+        parts = []
+        if code[i]:
+            parts.append(_STATUS[int(code[i])].format(max_iterations=opts.max_iterations))
+        if far[i]:
+            parts.append("solution far from the guess (> max_offset): possibly another branch")
+        if oob[i]:
+            parts.append("solution outside the bounds: another branch?")
+        if singular[i]:
+            parts.append(f"near-singular system (condition number {cond[i]:.3g})")
+        if rejected[i]:
+            parts.append(
+                f"inconsistent measurements: chi2 {chi2[i]:.3g} for {dof} dof; "
+                f"{channels[worst[i]]} residual {z[i, worst[i]]:+.1f} sd: faulty sensor or "
+                "wrong noise model?"
+            )
+        if ill[i]:
+            parts.append("ill-determined pose: an estimate sd above max_angle_sd/max_position_sd")
+        elif math.isfinite(distance[i]):
+            parts.append(f"another solution predicted {distance[i]:.3g} sd away along the "
+                         "weakest direction: not locally unique")  # fmt: skip
+        out[i] = "; ".join(parts)
+    return out

@@ -1,28 +1,28 @@
 """Direct-kinematics measurement model: weighted residuals and Jacobians (thesis Ch. 4).
 
-The measured quantities are the cable lengths ``l`` (Eq. 2.23), the absolute swivel angles
-``sigma`` (Eq. 2.10) and the platform roll and pitch ``zeta_f = [phi, theta]`` measured by
-inclinometers. Inclinometers see the gravity direction in the platform frame, which depends on
-roll and pitch *in the roll-pitch-yaw sense* only, so the problem is always posed in RPY
-coordinates ``zeta = [x, y, z, phi, theta, psi]`` (``R = Rz(psi) Ry(theta) Rx(phi)``) whatever
-the robot's own parametrization; :mod:`cdpr_pin.dk` converts the guess and the result.
+Sensors (any combination giving at least as many equations as unknowns):
 
-Residuals, one block per sensor (each divided by the sensor's standard deviation):
+    lengths      (n,)  cable lengths l [m]                        Eq. (2.23)
+    swivel       (n,)  absolute swivel angles sigma [rad]         Eq. (2.10), wrapped
+    roll_pitch   (2,)  RPY roll, pitch of an inclinometer [rad]
+    attitude     (3,)  RPY roll, pitch, yaw of an IMU/AHRS [rad]
 
-    r_l = l(zeta) - l_meas                        (n,)   [m]    Eq. (2.23)
-    r_sigma = wrap(sigma(zeta) - sigma_meas)      (n,)   [rad]  Eq. (2.10), wrap to (-pi, pi]
-    r_f = wrap(zeta_f - zeta_f,meas)              (2,)   [rad]  only with ``roll_pitch="weighted"``
+Inclinometers and IMUs give angles *in the roll-pitch-yaw sense* (``R = Rz(psi) Ry(theta)
+Rx(phi)``), so the problem is posed in RPY coordinates ``zeta = [x, y, z, phi, theta, psi]``
+whatever the robot's own parametrization (:func:`to_rpy`, :func:`from_rpy` convert).
 
-With ``roll_pitch="fixed"`` (the thesis's formulation, Sec. 4.2-4.3) the measured roll and
-pitch are imposed and the unknowns are ``zeta_c = [x, y, z, psi]``; the Jacobian of the unknowns
-is then the column block ``J_c`` of Eqs. (4.33), (4.48). With ``"weighted"`` all six coordinates
-are unknown and roll/pitch are soft measurements (general weighted least squares).
+Residuals, one block per sensor, each divided by the sensor's standard deviation:
 
-The single-pose evaluation (:class:`LeanKinematics`) uses the closed forms of
-:mod:`cdpr_pin.kinematics.cables` / :mod:`cdpr_pin.kinematics.closed_forms` on the constant
-anchors ``robot.p_PA`` (no Pinocchio call, about 20 us): the rows ``xi_l = [t, a' x t]``,
-``xi_sigma = [w, a' x w] / (u . varrho)`` (Eqs. 2.34, 2.46) composed with
-``D = blockdiag(I, H_rpy)`` (Eq. 2.27).
+    r_l = l(zeta) - l_meas,  r_sigma = wrap(sigma(zeta) - sigma_meas),  r_f = wrap(eps - eps_meas)
+
+``mode="fixed"`` (the thesis's formulation, Secs. 4.2-4.3) imposes the measured angles: with
+roll/pitch the unknowns are ``zeta_c = [x, y, z, psi]`` (Jacobian block ``J_c`` of Eqs. 4.33,
+4.48), with a full attitude ``[x, y, z]``. ``"weighted"`` keeps all six coordinates unknown and
+the angles are soft measurements (general weighted least squares).
+
+The single-pose rows come from the scalar kernel :class:`~cdpr_pin.kinematics.fast.
+LeanKinematics` (no Pinocchio call): ``xi_l = [t, a' x t]``, ``xi_sigma = [w, a' x w] /
+(u . varrho)`` (Eqs. 2.34, 2.46) composed with ``D = blockdiag(I, H_rpy)`` (Eq. 2.27).
 """
 
 from __future__ import annotations
@@ -34,32 +34,78 @@ import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.kinematics.fast import LeanKinematics
+from cdpr_pin.kinematics.orientation import get as get_orientation
 from cdpr_pin.kinematics.spatial import wrap_angle
 
-_PI, _TWO_PI = math.pi, 2.0 * math.pi
+__all__ = [
+    "DEFAULT_STD",
+    "RPY_NAMES",
+    "SENSORS",
+    "DKProblem",
+    "from_rpy",
+    "kernel",
+    "standard_deviations",
+    "to_rpy",
+]
 
-SENSORS = ("lengths", "swivel", "roll_pitch")
-#: Default standard deviations, from the thesis's noise models (Sec. 3, NOTES.md): uniform
-#: length error of amplitude 4 mm and swivel error of 0.5 deg (sd = amplitude / sqrt(3)),
-#: Gaussian inclinometer error of sd 0.2 deg. Units: m, rad, rad.
+_PI, _TWO_PI = math.pi, 2.0 * math.pi
+_RPY = get_orientation("rpy")
+
+SENSORS = ("lengths", "swivel", "roll_pitch", "attitude")
+SIZES = {"roll_pitch": 2, "attitude": 3}  # angle sensors; lengths, swivel: one per cable
+#: Default standard deviations [m, rad]: the thesis's noise models (Sec. 3): uniform length
+#: error of amplitude 4 mm and swivel error of 0.5 deg (sd = amplitude / sqrt(3)), Gaussian
+#: inclinometer error of sd 0.2 deg; an IMU attitude of sd 0.5 deg per angle.
 DEFAULT_STD = {
     "lengths": 4e-3 / math.sqrt(3.0),
     "swivel": math.radians(0.5) / math.sqrt(3.0),
     "roll_pitch": math.radians(0.2),
+    "attitude": math.radians(0.5),
 }
-_DEFAULT_ARRAYS: dict = {}
-ROLL_PITCH_MODES = ("fixed", "weighted")
+MODES = ("fixed", "weighted")
+RPY_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
 ALL = (0, 1, 2, 3, 4, 5)
-CONTROLLED_RPY = [0, 1, 2, 5]  # x, y, z, yaw
-_TILT_ROWS = [(0.0, 0.0, 0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0, 1.0, 0.0)]
+_FIXED_UNKNOWNS = {"roll_pitch": (0, 1, 2, 5), "attitude": (0, 1, 2)}
+_ANGLE_ROWS = {"roll_pitch": (3, 4), "attitude": (3, 4, 5)}
+_DEFAULT_ARRAYS: dict = {}
+
+
+def kernel(robot) -> LeanKinematics:
+    """The scalar kinematics kernel of ``robot``: the robot's own read-only one when it offers
+    it (``robot.fast_kinematics``), else a new :class:`LeanKinematics` (about 15 us; keep a
+    :class:`~cdpr_pin.dk.DKSolver` to build it once)."""
+    cached = getattr(robot, "fast_kinematics", None)
+    return cached if cached is not None else LeanKinematics(robot)
+
+
+def to_rpy(robot, zeta) -> np.ndarray:
+    """Pose(s) (6,) or (N, 6) of the robot's parametrization as RPY pose(s) (same rotation)."""
+    zeta = np.asarray(zeta, dtype=float)
+    if robot.orientation.name == "rpy":
+        return zeta
+    eps = _RPY.from_matrix(robot.orientation.matrix(zeta[..., 3:]))
+    return np.concatenate([zeta[..., :3], eps], axis=-1)
+
+
+def from_rpy(robot, zeta_rpy, reference) -> np.ndarray:
+    """RPY pose(s) in the robot's parametrization, angles shifted by 2 pi k to the nearest of
+    ``reference`` (same shape; keeps angles continuous along a log)."""
+    zeta_rpy = np.asarray(zeta_rpy, dtype=float)
+    if robot.orientation.name == "rpy":
+        eps = zeta_rpy[..., 3:]
+    else:
+        eps = robot.orientation.from_matrix(_RPY.matrix(zeta_rpy[..., 3:]))
+    ref = np.asarray(reference, dtype=float)[..., 3:]
+    eps = eps - _TWO_PI * np.round((eps - ref) / _TWO_PI)
+    return np.concatenate([zeta_rpy[..., :3], eps], axis=-1)
 
 
 def _sensor_list(values, size: int, name: str):
-    """``(array, list)`` of a measurement vector (shape and finite values checked), or
-    ``(None, [])``."""
-    if values is None:
-        return None, []
-    arr = np.asarray(values, dtype=float)
+    """``(array, list)`` of a measurement vector (shape and finite values checked)."""
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigurationError(f"{name}: expected {size} numbers, got {values!r}") from exc
     if arr.shape != (size,):
         raise ConfigurationError(f"{name}: expected shape ({size},), got {arr.shape}")
     vals = arr.tolist()
@@ -81,13 +127,17 @@ def standard_deviations(weights, sizes: dict) -> dict:
     """Per-measurement standard deviations (arrays) from ``weights`` (dict of sd's or None)."""
     if weights is None:
         return {name: _default_std(name, size) for name, size in sizes.items()}
-    weights = dict(weights)
     unknown = sorted(set(weights) - set(SENSORS))
     if unknown:
         raise ConfigurationError(f"weights: unknown sensors {unknown}; use {SENSORS}")
     out = {}
     for name, size in sizes.items():
-        sd = np.broadcast_to(np.asarray(weights.get(name, DEFAULT_STD[name]), float), (size,))
+        try:
+            sd = np.broadcast_to(np.asarray(weights.get(name, DEFAULT_STD[name]), float), (size,))
+        except (TypeError, ValueError) as exc:
+            raise ConfigurationError(
+                f"weights[{name!r}]: expected a number or {size} numbers [m or rad]"
+            ) from exc
         if not np.all(np.isfinite(sd)) or np.any(sd <= 0):
             raise ConfigurationError(f"weights[{name!r}]: standard deviations must be > 0")
         out[name] = np.array(sd)
@@ -103,17 +153,27 @@ class Block:
     std: np.ndarray
 
 
+def _channel_names(name: str, size: int) -> list[str]:
+    """Log-style names of a block's rows: ``l_1..l_n``, ``sigma_1..``, ``roll``, ..."""
+    if name == "lengths":
+        return [f"l_{i + 1}" for i in range(size)]
+    if name == "swivel":
+        return [f"sigma_{i + 1}" for i in range(size)]
+    return ["roll", "pitch", "yaw"][:size]
+
+
 class DKProblem:
     """Weighted least-squares DK problem ``min 1/2 ||r_w(x)||^2`` in RPY coordinates.
 
     Parameters
     ----------
-    robot : the :class:`~cdpr_pin.model.robot.Robot` (any parametrization; only geometry is used).
+    robot : the :class:`~cdpr_pin.model.robot.Robot` (any parametrization; only geometry used).
     lengths, swivel : (n,) measured lengths [m] / absolute swivel angles [rad], or None.
-    roll_pitch : (2,) measured RPY roll and pitch [rad], or None.
-    weights : dict of standard deviations ``{"lengths": m, "swivel": rad, "roll_pitch": rad}``
-        (scalars or per-measurement arrays); missing entries take :data:`DEFAULT_STD`.
-    roll_pitch_mode : "fixed" (roll/pitch imposed, unknowns x, y, z, yaw) or "weighted".
+    roll_pitch : (2,) measured RPY roll and pitch [rad]; attitude : (3,) RPY roll, pitch, yaw.
+    weights : dict of standard deviations by sensor name (scalars or one per measurement);
+        missing entries take :data:`DEFAULT_STD`.
+    roll_pitch_mode : "fixed" (measured angles imposed) or "weighted" (soft measurements).
+    kinematics : the scalar kernel (default :func:`kernel` of the robot).
     """
 
     def __init__(
@@ -125,148 +185,142 @@ class DKProblem:
         weights=None,
         roll_pitch_mode: str = "fixed",
         kinematics: LeanKinematics | None = None,
+        attitude=None,
     ):
-        if roll_pitch_mode not in ROLL_PITCH_MODES:
-            raise ConfigurationError(f"roll_pitch_mode must be one of {ROLL_PITCH_MODES}")
+        if roll_pitch_mode not in MODES:
+            raise ConfigurationError(f"roll_pitch_mode must be one of {MODES}")
         n = robot.n_cables
-        self.lengths = _sensor_list(lengths, n, "lengths")[0]
-        self.swivel = _sensor_list(swivel, n, "swivel")[0]
-        self.roll_pitch = _sensor_list(roll_pitch, 2, "roll_pitch")[0]
-        self.fixed_tilt = self.roll_pitch is not None and roll_pitch_mode == "fixed"
-        self.unknowns = tuple(CONTROLLED_RPY) if self.fixed_tilt else ALL
+        given = {"lengths": lengths, "swivel": swivel, "roll_pitch": roll_pitch}
+        given["attitude"] = attitude
+        sizes = {k: SIZES.get(k, n) for k, v in given.items() if v is not None}
+        values = {k: _sensor_list(given[k], size, k)[0] for k, size in sizes.items()}
+        self.lengths, self.swivel = values.get("lengths"), values.get("swivel")
+        self.roll_pitch, self.attitude = values.get("roll_pitch"), values.get("attitude")
+        self.sensors = tuple(sizes)  # all sensors used (fixed angles included)
+        self.mode = roll_pitch_mode
+        angle_sensors = [k for k in ("roll_pitch", "attitude") if k in sizes]
+        if roll_pitch_mode == "fixed" and len(angle_sensors) == 2:
+            raise ConfigurationError(
+                "roll_pitch and attitude both given with roll_pitch_mode='fixed': impose one "
+                "of them (give only one) or use roll_pitch_mode='weighted'"
+            )
+        self.fixed = angle_sensors[0] if roll_pitch_mode == "fixed" and angle_sensors else None
+        self.fixed_tilt = self.fixed is not None
+        self.unknowns = _FIXED_UNKNOWNS[self.fixed] if self.fixed else ALL
         self._unknown_index = np.array(self.unknowns)
-        sizes = {k: v.size for k, v in self._measured().items()}
-        self.sensors = tuple(sizes)  # all sensors used (fixed roll/pitch included)
-        if self.fixed_tilt:
-            sizes.pop("roll_pitch")
+        if self.fixed:
+            sizes.pop(self.fixed)
         self.std = standard_deviations(weights, sizes)
-        self.blocks, start = [], 0
+        self.blocks, self.channels, start = [], [], 0
         for name, size in sizes.items():
             self.blocks.append(Block(name, slice(start, start + size), self.std[name]))
+            self.channels += _channel_names(name, size)
             start += size
+        self.channels = tuple(self.channels)
         self.n_measurements = start
         if start < len(self.unknowns):
             raise ConfigurationError(
                 f"{start} measurement equations for {len(self.unknowns)} unknowns "
-                f"({', '.join(sizes) or 'no sensors'}): give more sensors (e.g. roll/pitch)"
+                f"({', '.join(self.sensors) or 'no sensors'}): give more sensors (e.g. "
+                "roll_pitch or attitude)"
             )
         self.inv_std = np.concatenate([1.0 / self.std[b.name] for b in self.blocks])
-        self.kinematics = kinematics or LeanKinematics(robot)
+        self.kinematics = kinematics if kinematics is not None else kernel(robot)
         self._use_l, self._use_s = self.lengths is not None, self.swivel is not None
-        self._soft_tilt = self.roll_pitch is not None and not self.fixed_tilt
+        self._soft = [(b.name, _ANGLE_ROWS[b.name]) for b in self.blocks if b.name in SIZES]
         self._inv_std_col = self.inv_std[:, None]
-        n = robot.n_cables  # per-cable row weights (1 / sd) of the fixed-tilt loop
         w = {b.name: (1.0 / b.std).tolist() for b in self.blocks}
         row_w = list(zip(w.get("lengths", [1.0] * n), w.get("swivel", [1.0] * n)))
         self._tilt_constants = self.kinematics.tilt_constants(row_w)
-        self._set_lists()
         angles = [b.rows for b in self.blocks if b.name != "lengths"]
         self._angle_rows = None if not angles else slice(angles[0].start, angles[-1].stop)
+        self._set_lists()
 
     def _set_lists(self) -> None:
-        """Measurements as Python lists for the scalar residual loop, stacked in block order,
-        and the fixed-tilt constants of :meth:`LeanKinematics.yaw_rows`."""
+        """Measurements as Python lists for the scalar loops, and the fixed-angle constants of
+        :meth:`LeanKinematics.yaw_rows`."""
         self._meas_l = [] if self.lengths is None else self.lengths.tolist()
         self._meas_s = [] if self.swivel is None else self.swivel.tolist()
-        self._meas_f = [] if self.roll_pitch is None else self.roll_pitch.tolist()
-        self._set_derived()
-        tilt = self._meas_f if self._soft_tilt else []
-        self._measured_vector = np.array(self._meas_l + self._meas_s + tilt)
-
-    def _set_derived(self) -> None:
-        self._measured_vector = None  # built by weighted_residual on first use (new values)
-        if self.fixed_tilt:
-            self._tilted = self.kinematics.tilt_with(*self._meas_f, self._tilt_constants)
+        self._meas = {k: getattr(self, k).tolist() for k in SIZES if getattr(self, k) is not None}
+        if self.fixed:
+            self._fixed_angles = self._meas[self.fixed]
+            self._tilted = self.kinematics.tilt_with(*self._fixed_angles[:2], self._tilt_constants)
         else:
-            self._tilted = None
-        self._yaw_measured = (self._meas_l or None, self._meas_s or None)  # [] if unused
+            self._fixed_angles, self._tilted = [], None
+        self._yaw_measured = (self._meas_l or None, self._meas_s or None)  # None if unused
 
-    def with_measurements(self, lengths=None, swivel=None, roll_pitch=None) -> DKProblem:
+    def with_measurements(self, lengths=None, swivel=None, roll_pitch=None, attitude=None):
         """The same problem (sensors, weights, mode) with new measurement values (cheap)."""
+        given = (lengths, swivel, roll_pitch, attitude)
+        if tuple(v is not None for v in given) != tuple(k in self.sensors for k in SENSORS):
+            raise ConfigurationError(f"this problem measures {self.sensors}: give exactly those")
         new = object.__new__(type(self))  # a shallow copy (copy.copy, without its overhead)
         new.__dict__.update(self.__dict__)
         n = self.kinematics.n
-        if self._use_l:
-            new.lengths, new._meas_l = _sensor_list(lengths, n, "lengths")
-        if self._use_s:
-            new.swivel, new._meas_s = _sensor_list(swivel, n, "swivel")
-        has_tilt = self.roll_pitch is not None
-        if has_tilt:
-            new.roll_pitch, new._meas_f = _sensor_list(roll_pitch, 2, "roll_pitch")
-        if (lengths is not None, swivel is not None, roll_pitch is not None) != (
-            self._use_l,
-            self._use_s,
-            has_tilt,
-        ):
-            raise ConfigurationError(f"this problem measures {self.sensors}: give exactly those")
-        new._set_derived()
+        if lengths is not None:
+            new.lengths = _sensor_list(lengths, n, "lengths")[0]
+        if swivel is not None:
+            new.swivel = _sensor_list(swivel, n, "swivel")[0]
+        if roll_pitch is not None:
+            new.roll_pitch = _sensor_list(roll_pitch, 2, "roll_pitch")[0]
+        if attitude is not None:
+            new.attitude = _sensor_list(attitude, 3, "attitude")[0]
+        new._set_lists()
         return new
-
-    def _measured(self) -> dict:
-        pairs = (
-            ("lengths", self.lengths),
-            ("swivel", self.swivel),
-            ("roll_pitch", self.roll_pitch),
-        )
-        return {k: v for k, v in pairs if v is not None}
 
     def pose(self, x) -> np.ndarray:
         """RPY pose (6,) of the unknowns x."""
-        if not self.fixed_tilt:
-            return np.array(x, dtype=float)
-        px, py, pz, yaw = np.asarray(x, dtype=float).tolist()
-        return np.array([px, py, pz, *self._meas_f, yaw])
+        return np.array(self.pose_list(np.asarray(x, dtype=float).tolist()))
 
     def pose_list(self, x: list) -> list:
         """RPY pose (a list of 6 floats) of the unknowns x (a list)."""
-        if not self.fixed_tilt:
+        if self.fixed is None:
             return list(x)
-        return [*x[:3], *self._meas_f, x[3]]
+        if self.fixed == "attitude":
+            return [*x[:3], *self._fixed_angles]
+        return [*x[:3], *self._fixed_angles, x[3]]
 
     def unknowns_of(self, zeta_rpy) -> np.ndarray:
-        """The unknowns x of an RPY pose (tilt taken from the pose; fixed tilt ignores it)."""
+        """The unknowns x of an RPY pose (fixed angles ignored)."""
         return np.asarray(zeta_rpy, dtype=float)[self._unknown_index]
 
     def residual_jacobian(self, x):
         """Unweighted residual r (m,), weighted ``r_w = r / sd`` and ``J_w = d r_w / d x``."""
-        A = self.stacked(np.asarray(x, dtype=float).tolist())
-        r = A[:, -1].copy()
-        return r, r * self.inv_std, A[:, :-1] * self._inv_std_col
+        M = self.weighted_stacked(np.asarray(x, dtype=float).tolist())
+        rw = M[:, -1].copy()
+        return rw / self.inv_std, rw, M[:, :-1]
 
-    def stacked(self, x: list) -> np.ndarray:
-        """``[J | r]`` (m, k + 1), unweighted, at the unknowns ``x`` (a list of k floats)."""
-        if self.fixed_tilt:
-            return self.weighted_stacked(x) / self._inv_std_col
-        L, S, JL, JS = self.kinematics.rows(x, self._use_l, self._use_s)
+    def weighted_stacked(self, x: list) -> np.ndarray:
+        """``[J_w | r_w]`` (m, k + 1) at the unknowns ``x`` (a list of k floats): rows divided
+        by the standard deviations."""
+        kin = self.kinematics
+        if self.fixed == "roll_pitch":
+            flat = kin.yaw_rows(x, self._tilted, *self._yaw_measured)
+            return np.fromiter(flat, float, len(flat)).reshape(-1, 5)
+        if self.fixed == "attitude":
+            flat = kin.yaw_rows([*x, self._fixed_angles[2]], self._tilted, *self._yaw_measured)
+            return np.fromiter(flat, float, len(flat)).reshape(-1, 5)[:, [0, 1, 2, 4]]
+        L, S, JL, JS = kin.rows(x, self._use_l, self._use_s)
         res = [a - b for a, b in zip(L, self._meas_l)]
         res += [_PI - (_PI - a + b) % _TWO_PI for a, b in zip(S, self._meas_s)]  # wrapped
         rows = JL + JS
-        if self._soft_tilt:
-            res += [_PI - (_PI - a + b) % _TWO_PI for a, b in zip(x[3:5], self._meas_f)]
-            rows += _TILT_ROWS
+        for name, idx in self._soft:
+            res += [_PI - (_PI - x[i] + b) % _TWO_PI for i, b in zip(idx, self._meas[name])]
+            rows += [tuple(1.0 if c == i else 0.0 for c in range(6)) for i in idx]
         A = np.empty((self.n_measurements, 7))
         A[:, :6], A[:, 6] = rows, res
-        return A
-
-    def weighted_stacked(self, x: list) -> np.ndarray:
-        """``[J_w | r_w]``: :meth:`stacked` with the rows divided by the standard deviations
-        (a new array)."""
-        if self.fixed_tilt:
-            flat = self.kinematics.yaw_rows(x, self._tilted, *self._yaw_measured)
-            return np.fromiter(flat, float, len(flat)).reshape(-1, 5)
-        A = self.stacked(x)
         A *= self._inv_std_col
         return A
 
     def weighted_residual(self, x) -> np.ndarray:
-        """``r_w(x)`` only (no Jacobian), e.g. for finite-difference baselines."""
-        zeta = self.pose(x)
-        L, S, _, _ = self.kinematics.rows(zeta.tolist(), self._use_l, self._use_s, False)
-        vals = L + S + ([zeta[3], zeta[4]] if self._soft_tilt else [])
-        if self._measured_vector is None:
-            tilt = self._meas_f if self._soft_tilt else []
-            self._measured_vector = np.array(self._meas_l + self._meas_s + tilt)
-        r = np.array(vals) - self._measured_vector
+        """``r_w(x)`` only (no Jacobian), e.g. for probes and finite-difference baselines."""
+        zeta = self.pose_list(np.asarray(x, dtype=float).tolist())
+        L, S, _, _ = self.kinematics.rows(zeta, self._use_l, self._use_s, False)
+        vals, meas = L + S, self._meas_l + self._meas_s
+        for name, idx in self._soft:
+            vals += [zeta[i] for i in idx]
+            meas += self._meas[name]
+        r = np.array(vals) - np.array(meas)
         if self._angle_rows is not None:
             r[self._angle_rows] = wrap_angle(r[self._angle_rows])
         return r * self.inv_std

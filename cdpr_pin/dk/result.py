@@ -1,191 +1,209 @@
-"""The outcome of one direct-kinematics solve (:class:`DKResult`, see :mod:`cdpr_pin.dk`).
+"""Outcomes of direct-kinematics solves: :class:`DKResult` (one pose) and
+:class:`DKSeriesResult` (one row per sample), frozen dataclasses.
 
-The singular values of the final weighted Jacobian (an SVD, a few us) are computed on first
-access of ``singular_values``, ``condition``, ``singular``, ``ok`` or ``status`` (the status
-reports a near-singular system), not in the solver's loop; the residuals (``r_w + J_w dx`` of
-the last Gauss-Newton step), the Jacobian and the per-sensor ``residuals`` views likewise, from
-the solver's last ``[J_w | r_w]``. Every diagnostic is still there, with the same values.
+Package result convention: ``ok`` (usable: converged and no check failed) + ``status`` (the
+reason, "converged" when ok), ``converged``, ``iterations``, the residuals (stacked and per
+sensor) and ``std`` (first-order standard deviations of the estimated coordinates, scaled by
+the misfit when the consistency check rejects the data). Every other diagnostic (cost,
+chi-square, standardized residuals, condition number, offset from the guess) is computed from
+the fields.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
-from scipy.linalg.lapack import dgesdd as _gesdd
 
-__all__ = ["DKResult", "singular_values"]
+from cdpr_pin.exceptions import ConvergenceError, SingularPoseError
+from cdpr_pin.kinematics.spatial import rpy_rotation_angle
 
-_UNSET = object()
-sin, cos = math.sin, math.cos
-
-
-def singular_values(J: np.ndarray) -> tuple[np.ndarray, float]:
-    """Singular values (descending) and 2-norm condition number (inf if rank deficient)."""
-    sv = _gesdd(J, compute_uv=0)[1]
-    return sv, (float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf)
+__all__ = ["DKError", "DKResult", "DKSeriesResult", "raise_if_failed"]
 
 
+class DKError(ConvergenceError, SingularPoseError):
+    """A direct-kinematics result that is not ok (``diagnostics``: the :class:`DKResult`).
+
+    A :class:`ConvergenceError`; also a :class:`SingularPoseError` so that code catching
+    near-singular systems that way keeps working."""
+
+
+@dataclass(frozen=True, eq=False)
 class DKResult:
-    """Outcome of one direct-kinematics solve (a plain record with slots, for speed).
+    """Outcome of one direct-kinematics solve.
 
-    ``zeta`` is in the robot's parametrization, ``zeta_rpy`` in RPY (the solver's unknowns).
-    ``sensors`` are the sensors used; ``residual`` (m,) is ``h(zeta) - y`` stacked over the
-    residual blocks [m, rad] (``residuals``: per block; fixed roll/pitch has no block),
-    ``weighted_residual`` the same divided by the standard deviations ``std``;
-    ``cost = 1/2 ||weighted_residual||^2``. ``condition`` and ``singular_values`` are those of
-    ``jacobian``, the weighted Jacobian of the unknowns ``unknowns`` at the solution;
-    ``singular`` is set when ``condition`` exceeds ``near_singular`` (then ``status`` says so).
+    Attributes
+    ----------
+    zeta : (6,) pose in the robot's parametrization [m, rad]; zeta_rpy : (6,) the same in RPY.
+    ok : converged and every check passed; status : "converged" or the reasons why not.
+    converged : the iteration reached a solution (a zero of the gradient; for square systems a
+        zero residual) near the guess and inside the bounds.
+    singular, ambiguous, consistent : the checks (see :mod:`cdpr_pin.dk.checks`).
+    iterations : Gauss-Newton iterations.
+    sensors : sensors used; unknowns : names of the estimated RPY coordinates (k); channels :
+        names of the residual rows (m), e.g. ``l_1``, ``sigma_2``, ``roll``.
+    weighted_residual : (m,) ``(h(zeta) - y) / sd``; sensor_std : (m,) the sd's [m, rad].
+    jacobian : (m, k) weighted Jacobian of the unknowns at the solution.
+    singular_values : (k,) of ``jacobian``, descending.
+    std : (k,) first-order standard deviations of the unknowns [m, rad]
+        (``sqrt(diag((J^T J)^-1))``, times ``sqrt(chi2 / dof)`` when the data are rejected as
+        inconsistent; inf when singular).
+    guess_rpy : (6,) the guess, in RPY.
+    root_distance : predicted distance to another solution along the weakest direction, in
+        standard deviations of the estimate (inf if none predicted within the trust region).
     """
 
-    __slots__ = (
-        "_J",
-        "_M",
-        "_blocks",
-        "_condition",
-        "_dx",
-        "_inv_std",
-        "_r",
-        "_residuals",
-        "_rw",
-        "_status",
-        "_sv",
-        "converged",
-        "iterations",
-        "near_singular",
-        "offset_from_guess",
-        "sensors",
-        "std",
-        "unknowns",
-        "zeta",
-        "zeta_rpy",
-    )
-
-    def __init__(
-        self,
-        zeta,
-        zeta_rpy,
-        converged,
-        iterations,
-        arrays,
-        status,
-        sensors,
-        unknowns,
-        blocks,
-        std,
-        offset_from_guess=(0.0, 0.0),
-        near_singular=1e4,
-    ):
-        """``arrays``: ``(M, dx, inv_std)``, the solver's last weighted ``[J_w | r_w]``, the
-        final Gauss-Newton step (applied; None if not) and ``1 / std`` stacked."""
-        self.zeta, self.zeta_rpy = zeta, zeta_rpy
-        self.converged, self.iterations = converged, iterations
-        self._status, self.sensors, self.unknowns = status, sensors, unknowns
-        self._blocks, self._residuals, self.std = blocks, _UNSET, std
-        self.offset_from_guess, self.near_singular = offset_from_guess, near_singular
-        self._sv = self._condition = _UNSET
-        self._M, self._dx, self._inv_std = arrays
-        self._r = self._rw = self._J = _UNSET
-
-    @property
-    def weighted_residual(self) -> np.ndarray:
-        """``h(zeta) - y`` divided by the standard deviations (m,)."""
-        if self._rw is _UNSET:
-            M, dx = self._M, self._dx
-            self._rw = M[:, -1].copy() if dx is None else M.dot([*dx, 1.0])  # r_w + J_w dx
-        return self._rw
+    zeta: np.ndarray
+    zeta_rpy: np.ndarray
+    ok: bool
+    status: str
+    converged: bool
+    iterations: int
+    sensors: tuple[str, ...]
+    unknowns: tuple[str, ...]
+    channels: tuple[str, ...]
+    weighted_residual: np.ndarray
+    sensor_std: np.ndarray
+    jacobian: np.ndarray
+    singular_values: np.ndarray
+    std: np.ndarray
+    guess_rpy: np.ndarray
+    singular: bool = False
+    ambiguous: bool = False
+    consistent: bool = True
+    root_distance: float = math.inf
 
     @property
     def residual(self) -> np.ndarray:
         """``h(zeta) - y`` (m,) [m, rad]."""
-        if self._r is _UNSET:
-            self._r = self.weighted_residual / self._inv_std
-        return self._r
+        return self.weighted_residual * self.sensor_std
 
-    @property
-    def jacobian(self) -> np.ndarray:
-        """Weighted Jacobian of the unknowns at the solution (m, k)."""
-        if self._J is _UNSET:
-            self._J = self._M[:, :-1].copy()
-        return self._J
-
-    def _svd(self) -> None:
-        self._sv, self._condition = singular_values(self.jacobian)
-
-    @property
-    def singular_values(self) -> np.ndarray:
-        """Singular values of ``jacobian``, descending."""
-        if self._sv is _UNSET:
-            self._svd()
-        return self._sv
-
-    @property
-    def condition(self) -> float:
-        """2-norm condition number of ``jacobian`` (inf when rank deficient)."""
-        if self._condition is _UNSET:
-            self._svd()
-        return self._condition
-
-    @property
-    def singular(self) -> bool:
-        """Near-singular system: ``condition`` above ``near_singular`` (or not finite)."""
-        return not self.condition <= self.near_singular
-
-    @property
-    def status(self) -> str:
-        """What happened ("converged", or why not), plus a note when near-singular."""
-        if self.singular:
-            return f"{self._status}; near-singular system (condition number {self.condition:.3g})"
-        return self._status
-
-    @property
+    @cached_property
     def residuals(self) -> dict:
-        """Per-sensor views of ``residual``."""
-        if self._residuals is _UNSET:
-            self._residuals = {b.name: self.residual[b.rows] for b in self._blocks}
-        return self._residuals
+        """Per-sensor views of ``residual`` (fixed angles have no block)."""
+        out, r = {}, self.residual
+        for k, ch in enumerate(self.channels):
+            out.setdefault(_sensor_of(ch), []).append(r[k])
+        return {name: np.array(v) for name, v in out.items()}
 
     @property
     def cost(self) -> float:
         """``1/2 ||weighted_residual||^2``."""
-        rw = self.weighted_residual
-        return 0.5 * float(rw.dot(rw))
-
-    @property
-    def ok(self) -> bool:
-        """Converged near the guess and not near-singular."""
-        return self.converged and not self.singular
-
-    @property
-    def estimate_std(self) -> np.ndarray:
-        """First-order standard deviations of the unknowns [m, rad] given the sensors' ``std``:
-        ``sqrt(diag((J_w^T J_w)^-1))``; inf when the system is singular."""
-        if not self.condition < 1e12:
-            return np.full(len(self.unknowns), np.inf)
-        return np.sqrt(np.diag(np.linalg.inv(self.jacobian.T @ self.jacobian)))
+        return 0.5 * float(self.weighted_residual.dot(self.weighted_residual))
 
     @property
     def residual_norm(self) -> float:
         """2-norm of the weighted residual (dimensionless, in standard deviations)."""
-        return float(np.sqrt(2.0 * self.cost))
+        return math.sqrt(2.0 * self.cost)
 
-    _REPR = (
-        "zeta",
-        "zeta_rpy",
-        "converged",
-        "iterations",
-        "residual",
-        "weighted_residual",
-        "cost",
-        "condition",
-        "singular_values",
-        "singular",
-        "status",
-        "sensors",
-        "unknowns",
-        "offset_from_guess",
-    )
+    @property
+    def dof(self) -> int:
+        """Degrees of freedom of the fit: measurements minus unknowns."""
+        return len(self.channels) - len(self.unknowns)
+
+    @property
+    def chi2(self) -> float:
+        """Normalized cost ``||weighted_residual||^2`` (chi-square with ``dof`` degrees of
+        freedom when the model and the sd's are right)."""
+        return 2.0 * self.cost
+
+    @cached_property
+    def standardized_residuals(self) -> np.ndarray:
+        """Per channel ``r_w,i / sqrt(1 - h_ii)`` (``h`` the hat matrix ``J (J^T J)^-1 J^T``):
+        unit variance under the model; 0 where a channel fixes its own unknown (h = 1)."""
+        from cdpr_pin.dk.checks import standardized
+
+        return standardized(self.jacobian, self.weighted_residual)
+
+    @property
+    def condition(self) -> float:
+        """2-norm condition number of ``jacobian`` (inf when rank deficient)."""
+        sv = self.singular_values
+        return float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+
+    @property
+    def estimate_std(self) -> np.ndarray:
+        """Alias of ``std``."""
+        return self.std
+
+    @property
+    def offset_from_guess(self) -> tuple[float, float]:
+        """Distance (position [m], rotation angle [rad]) of the solution from the guess."""
+        g, z = self.guess_rpy.tolist(), self.zeta_rpy.tolist()
+        return math.dist(g[:3], z[:3]), rpy_rotation_angle(g[3:], z[3:])
 
     def __repr__(self) -> str:
-        body = ", ".join(f"{k}={getattr(self, k)!r}" for k in self._REPR)
-        return f"DKResult({body})"
+        keys = ("zeta", "ok", "status", "iterations", "residual_norm", "condition", "std")
+        return "DKResult(" + ", ".join(f"{k}={getattr(self, k)!r}" for k in keys) + ")"
+
+
+def _sensor_of(channel: str) -> str:
+    if channel.startswith("l_"):
+        return "lengths"
+    if channel.startswith("sigma_"):
+        return "swivel"
+    return "angles"
+
+
+def raise_if_failed(result, where: str = "direct kinematics") -> None:
+    """:class:`DKError` (a ConvergenceError, with the result as diagnostics) unless ok."""
+    if not result.ok:
+        raise DKError(f"{where}: {result.status}", diagnostics=result)
+
+
+@dataclass(frozen=True, eq=False)
+class DKSeriesResult:
+    """Per-sample DK results, one row per sample (N); fields as :class:`DKResult`.
+
+    ``failures`` maps the index of every sample that is not ok to its reason; ``restarts`` are
+    the samples where the solver restarted from a fresh guess (segment starts, retries).
+    """
+
+    zeta: np.ndarray  # (N, 6) robot parametrization
+    zeta_rpy: np.ndarray  # (N, 6)
+    ok: np.ndarray  # (N,) bool
+    converged: np.ndarray  # (N,) bool
+    iterations: np.ndarray  # (N,) int
+    weighted_residual: np.ndarray  # (N, m)
+    sensor_std: np.ndarray  # (m,)
+    std: np.ndarray  # (N, k)
+    condition: np.ndarray  # (N,) (NaN where not computed: batch samples not flagged)
+    singular: np.ndarray  # (N,) bool
+    ambiguous: np.ndarray  # (N,) bool
+    consistent: np.ndarray  # (N,) bool
+    failures: dict  # {sample index: reason}
+    sensors: tuple[str, ...]
+    unknowns: tuple[str, ...]
+    channels: tuple[str, ...]
+    t: np.ndarray | None = None  # (N,) [s] for logs
+    restarts: tuple[int, ...] = ()
+
+    @property
+    def residual(self) -> np.ndarray:
+        """(N, m) unweighted residuals [m, rad]."""
+        return self.weighted_residual * self.sensor_std
+
+    @property
+    def residual_norm(self) -> np.ndarray:
+        """(N,) 2-norm of the weighted residual."""
+        return np.sqrt(np.einsum("nm,nm->n", self.weighted_residual, self.weighted_residual))
+
+    @property
+    def n_failed(self) -> int:
+        return int(np.count_nonzero(~self.ok))
+
+    @property
+    def status(self) -> list[str]:
+        """Per sample "converged" or the reason it is not ok."""
+        return [self.failures.get(k, "converged") for k in range(len(self.ok))]
+
+    def raise_if_failed(self, where: str = "direct kinematics") -> None:
+        """:class:`DKError` naming the first failed sample and its reason, unless all ok."""
+        if self.n_failed:
+            k = min(self.failures)
+            raise DKError(
+                f"{where}: {self.n_failed} samples not ok; sample {k}: {self.failures[k]}",
+                diagnostics=self,
+            )

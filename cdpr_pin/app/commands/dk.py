@@ -1,4 +1,8 @@
-"""``cdpr dk LOG``: platform poses of every sample of a measurement log (direct kinematics)."""
+"""``cdpr dk LOG``: platform poses of every sample of a measurement log (direct kinematics).
+
+Exit status: 0 every sample ok; 1 some sample did not converge (or is near-singular);
+3 all converged but some are flagged (inconsistent measurements or not locally unique).
+"""
 
 from __future__ import annotations
 
@@ -24,7 +28,9 @@ COLUMNS = (
     "residual_norm",
     "iterations",
     "condition",
+    "ok",
 )
+EXIT_FAILED, EXIT_FLAGGED = 1, 3
 
 
 def add_arguments(parser) -> None:
@@ -73,6 +79,21 @@ def add_arguments(parser) -> None:
         default="fixed",
         help="impose the measured roll/pitch (fixed) or weight them (weighted)",
     )
+    parser.add_argument(
+        "--max-offset",
+        nargs=2,
+        type=float,
+        metavar=("POS", "ANGLE"),
+        help="largest distance of a solution from its guess (the previous sample) [m, rad] "
+        "(default 0.5 1.5708)",
+    )
+    parser.add_argument(
+        "--branch-window",
+        type=float,
+        metavar="ANGLE",
+        help="largest yaw change from a segment's first guess [rad] (default 1.5708; 0 "
+        "disables the branch check)",
+    )
     parser.add_argument("--out", help="write the poses to this CSV file")
 
 
@@ -97,6 +118,7 @@ def run(args) -> int:
         sensors=args.sensors,
         weights=_weights(args),
         roll_pitch_mode=args.roll_pitch_mode,
+        **_options(args),
         progress=(lambda k, n, label: progress(k, n, label)) if log.n_samples > 100 else None,
     )
     if args.out:
@@ -107,7 +129,18 @@ def run(args) -> int:
         print_json(summary)
     else:
         _print_human(summary)
-    return 0 if res.n_failed == 0 else 1
+    if not res.converged.all() or res.singular.any():
+        return EXIT_FAILED
+    return EXIT_FLAGGED if res.n_failed else 0
+
+
+def _options(args) -> dict:
+    out = {}
+    if args.max_offset is not None:
+        out["max_offset"] = tuple(args.max_offset)
+    if args.branch_window is not None:
+        out["branch_window"] = args.branch_window if args.branch_window > 0 else None
+    return out
 
 
 def _table(res) -> np.ndarray:
@@ -119,6 +152,7 @@ def _table(res) -> np.ndarray:
             res.residual_norm,
             res.iterations,
             res.condition,
+            res.ok.astype(float),
         ]
     )
 
@@ -134,7 +168,7 @@ def poses_csv(robot, res) -> str:
     out.write(",".join(COLUMNS) + "\n")
     for row in _table(res):
         out.write(f"{row[0]:.6f}," + ",".join(f"{v:.12g}" for v in row[1:7]))
-        out.write(f",{int(row[7])},{row[8]:.6g},{int(row[9])},{row[10]:.6g}\n")
+        out.write(f",{int(row[7])},{row[8]:.6g},{int(row[9])},{row[10]:.6g},{int(row[11])}\n")
     return out.getvalue()
 
 
@@ -151,6 +185,14 @@ def _summary(robot, path, log, res, out) -> dict:
         "residual_norm_max": float(np.max(res.residual_norm)) if log.n_samples else 0.0,
         "condition_max": float(np.max(res.condition)) if log.n_samples else 0.0,
         "first_failed_sample": int(np.flatnonzero(~ok)[0]) if res.n_failed else None,
+        "n_not_converged": int(np.count_nonzero(~res.converged)),
+        "n_inconsistent": int(np.count_nonzero(~res.consistent)),
+        "n_ambiguous": int(np.count_nonzero(res.ambiguous)),
+        "n_restarts": len(res.restarts),
+        "failures": [
+            {"sample": k, "t": float(res.t[k]) if res.t is not None else None, "reason": why}
+            for k, why in sorted(res.failures.items())
+        ],
         "out": out,
     }
 
@@ -164,6 +206,15 @@ def _print_human(s: dict) -> None:
         f"failed samples: {s['n_failed']}"
         + (f" (first: {s['first_failed_sample']})" if s["n_failed"] else "")
     )
+    if s["n_failed"]:
+        print(
+            f"  not converged {s['n_not_converged']}, inconsistent {s['n_inconsistent']}, "
+            f"not locally unique {s['n_ambiguous']}"
+        )
+        for f in s["failures"][:10]:
+            print(f"  sample {f['sample']} (t = {f['t']:.3f} s): {f['reason']}")
+        if len(s["failures"]) > 10:
+            print(f"  ... {len(s['failures']) - 10} more (all in --json)")
     print(
         f"mean iterations {s['iterations_mean']:.2f}, max weighted residual norm "
         f"{s['residual_norm_max']:.3g}, max condition number {s['condition_max']:.3g}"

@@ -1,0 +1,257 @@
+"""Direct kinematics over a series of samples (a log), in order and warm-started.
+
+Every sample is solved by the one solver loop (:class:`~cdpr_pin.dk.solver.DKSolver`) from
+the previous sample's pose. Around it:
+
+* **Segment restarts.** At the first sample of every segment (e.g. a new swing centre after
+  the winches moved) the solver restarts from that segment's guess: for logs, the
+  geometrico-static equilibrium of the segment's lengths (:func:`segment_guesses`), the pose
+  the platform swings about; never the previous segment's last pose.
+* **Warm start after a failure.** The warm start is refreshed only by converged, consistent
+  samples. A sample that fails from the warm start is retried once from the segment guess.
+* **Branch check.** The yaw of every sample must stay within ``branch_window`` (90 deg by
+  default; None disables) of the segment guess's yaw: iterates are kept inside that window
+  and a solution on its edge is flagged, so a series cannot drift silently to the yaw + 180
+  deg branch (lengths + roll/pitch on compact robots).
+* Per failed sample the reason is kept (``DKSeriesResult.failures``).
+
+Log input (:class:`cdpr_pin.experiments.logs.MeasurementLog`): lengths are ``l_0 + dl`` with
+the initial lengths ``l_0`` (e.g. from calibration, Ch. 3) and the log's ``dl_i`` columns;
+absolute swivel angles ``sigma_i`` (or ``sigma_0 + dsigma_i`` given ``initial_swivel``);
+``roll``, ``pitch``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cdpr_pin.dk.problem import SENSORS, SIZES, to_rpy
+from cdpr_pin.dk.result import DKSeriesResult
+from cdpr_pin.dk.solver import DKSolver
+from cdpr_pin.exceptions import CdprError, ConfigurationError
+
+__all__ = [
+    "collect",
+    "direct_kinematics_log",
+    "direct_kinematics_series",
+    "log_measurements",
+    "measurement_arrays",
+    "segment_guesses",
+]
+
+
+def measurement_arrays(n_cables: int, **arrays) -> tuple[int, dict]:
+    """``(N, {sensor: (N, size) array})`` of the given sample arrays, shapes checked."""
+    given = {k: v for k, v in arrays.items() if v is not None}
+    if not given:
+        raise ConfigurationError("no measurements given (lengths, swivel, roll_pitch, attitude)")
+    sizes = {len(np.asarray(a)) for a in given.values()}
+    if len(sizes) != 1:
+        raise ConfigurationError(f"measurement arrays have different numbers of samples {sizes}")
+    n_samples, out = sizes.pop(), {}
+    for name, arr in given.items():
+        arr = np.asarray(arr, dtype=float)
+        size = SIZES.get(name, n_cables)
+        if arr.shape != (n_samples, size):
+            raise ConfigurationError(
+                f"{name}: expected shape ({n_samples}, {size}), got {arr.shape}"
+            )
+        out[name] = arr
+    return n_samples, out
+
+
+def collect(results: list, sensors, t=None, restarts=()) -> DKSeriesResult:
+    """A :class:`DKSeriesResult` of per-sample :class:`DKResult`'s."""
+    first = results[0] if results else None
+    return DKSeriesResult(
+        zeta=np.array([r.zeta for r in results]).reshape(-1, 6),
+        zeta_rpy=np.array([r.zeta_rpy for r in results]).reshape(-1, 6),
+        ok=np.array([r.ok for r in results], bool),
+        converged=np.array([r.converged for r in results], bool),
+        iterations=np.array([r.iterations for r in results], int),
+        weighted_residual=np.array([r.weighted_residual for r in results]),
+        sensor_std=first.sensor_std if first else np.zeros(0),
+        std=np.array([r.std for r in results]),
+        condition=np.array([r.condition for r in results]),
+        singular=np.array([r.singular for r in results], bool),
+        ambiguous=np.array([r.ambiguous for r in results], bool),
+        consistent=np.array([r.consistent for r in results], bool),
+        failures={k: r.status for k, r in enumerate(results) if not r.ok},
+        sensors=tuple(sensors),
+        unknowns=first.unknowns if first else (),
+        channels=first.channels if first else (),
+        t=None if t is None else np.asarray(t, dtype=float),
+        restarts=tuple(restarts),
+    )
+
+
+def _starts(segment, n_samples: int) -> np.ndarray:
+    """Indices of the first sample of every segment (a change of the segment id)."""
+    if segment is None:
+        return np.array([0] if n_samples else [], int)
+    segment = np.asarray(segment)
+    if segment.shape != (n_samples,):
+        raise ConfigurationError(f"segment: expected shape ({n_samples},), got {segment.shape}")
+    return np.flatnonzero(np.r_[True, segment[1:] != segment[:-1]]) if n_samples else segment
+
+
+def direct_kinematics_series(
+    robot,
+    guess,
+    lengths=None,
+    swivel=None,
+    roll_pitch=None,
+    weights=None,
+    *,
+    attitude=None,
+    roll_pitch_mode="fixed",
+    raise_on_failure=False,
+    progress=None,
+    t=None,
+    segment=None,
+    branch_window: float | None = math.pi / 2,
+    **options,
+) -> DKSeriesResult:
+    """Solve samples (N, n) / (N, 2) / (N, 3) in order, each warm-started from the previous
+    pose, with the restarts, retries and branch check of the module doc.
+
+    ``guess``: (6,) the guess of the first sample, or (S, 6) one per segment (robot
+    parametrization); ``segment`` (N,): segment ids (restart where the id changes).
+    ``progress(done, total, label)`` is called every 5 % of the samples. ``raise_on_failure``
+    raises :class:`~cdpr_pin.dk.result.DKError` naming the first failed sample. Other
+    arguments as :func:`cdpr_pin.dk.direct_kinematics`.
+    """
+    n_samples, data = measurement_arrays(
+        robot.n_cables, lengths=lengths, swivel=swivel, roll_pitch=roll_pitch, attitude=attitude
+    )
+    starts = _starts(segment, n_samples)
+    guesses = np.asarray(guess, dtype=float)
+    if guesses.shape == (6,):
+        guesses = np.vstack([guesses[None], np.full((max(len(starts) - 1, 0), 6), np.nan)])
+    if guesses.shape != (len(starts), 6):
+        raise ConfigurationError(
+            f"guess: expected shape (6,) or ({len(starts)}, 6) (one per segment), got "
+            f"{guesses.shape}"
+        )
+    solver = DKSolver(
+        robot, sensors=tuple(k for k in SENSORS if k in data), weights=weights,
+        roll_pitch_mode=roll_pitch_mode, **options,
+    )  # fmt: skip
+    yaw_free = "yaw" in [
+        ("x", "y", "z", "roll", "pitch", "yaw")[i] for i in solver.template.unknowns
+    ]
+    window = branch_window if yaw_free else None
+    results, restarts, step = [], [], max(1, n_samples // 20)
+    seg_of = np.searchsorted(starts, np.arange(n_samples), side="right") - 1
+    prev = restart = bounds = None
+    for k in range(n_samples):
+        sample = {name: arr[k] for name, arr in data.items()}
+        if k in starts or prev is None:
+            if k in starts:
+                g = guesses[seg_of[k]]
+                restart = g if np.all(np.isfinite(g)) else (prev if prev is not None else g)
+            prev, bounds = restart, _branch_bounds(robot, restart, window)
+            restarts.append(k)
+        res = solver.solve(prev, bounds=bounds, **sample)
+        if not res.converged and prev is not restart:  # retry from the segment's guess
+            retry = solver.solve(restart, bounds=bounds, **sample)
+            if retry.converged:
+                res = retry
+                restarts.append(k)
+        if res.converged and res.consistent:
+            prev = res.zeta
+        results.append(res)
+        if progress is not None and ((k + 1) % step == 0 or k + 1 == n_samples):
+            progress(k + 1, n_samples, "direct kinematics")
+    out = collect(results, solver.sensors, t, restarts)
+    if raise_on_failure:
+        out.raise_if_failed()
+    return out
+
+
+def _branch_bounds(robot, reference, window):
+    """``{"yaw": (psi_ref - window, psi_ref + window)}`` around the RPY yaw of the reference."""
+    if window is None or reference is None:
+        return None
+    psi = float(to_rpy(robot, reference)[5])
+    return {"yaw": (psi - window, psi + window)}
+
+
+def log_measurements(log, initial_lengths=None, initial_swivel=None, sensors=None) -> dict:
+    """Measurement arrays of a :class:`MeasurementLog` (lengths = l_0 + dl, absolute swivel).
+
+    ``sensors`` selects among ("lengths", "swivel", "roll_pitch"); default: all available.
+    """
+    log_sensors = SENSORS[:3]
+    wanted = log_sensors if sensors is None else tuple(sensors)
+    bad = sorted(set(wanted) - set(log_sensors))
+    if bad:
+        raise ConfigurationError(f"sensors: unknown {bad}; use {log_sensors}")
+    out = {}
+    if "lengths" in wanted and log.length_changes is not None and initial_lengths is not None:
+        l0 = np.asarray(initial_lengths, dtype=float)
+        if l0.shape != (log.n_cables,):
+            raise ConfigurationError(
+                f"initial_lengths: expected {log.n_cables} values (the log has "
+                f"{log.n_cables} cables), got {l0.size}"
+            )
+        out["lengths"] = l0 + log.length_changes
+    if "swivel" in wanted:
+        if log.swivel is not None:
+            out["swivel"] = log.swivel
+        elif initial_swivel is not None:
+            s0 = np.asarray(initial_swivel, dtype=float)
+            if s0.shape != (log.n_cables,):
+                raise ConfigurationError(
+                    f"initial_swivel: expected {log.n_cables} values, got {s0.size}"
+                )
+            out["swivel"] = s0 + log.swivel_increments
+    if "roll_pitch" in wanted and log.roll_pitch is not None:
+        out["roll_pitch"] = log.roll_pitch
+    missing = sorted(set(wanted) - set(out)) if sensors is not None else []
+    if missing:
+        raise ConfigurationError(
+            f"sensors {missing} not available (lengths need dl_i columns and initial_lengths; "
+            "swivel needs sigma_i columns or dsigma_i plus initial_swivel)"
+        )
+    return out
+
+
+def segment_guesses(robot, log, lengths=None, guess=None) -> np.ndarray:
+    """One guess per segment (S, 6): the geometrico-static equilibrium of the segment's first
+    lengths (the centre the platform swings about) when lengths are measured, else NaN (the
+    series then continues from the last good pose); ``guess`` (if given) for segment 0."""
+    rows = [r[0] for r in log.segments]
+    out = np.full((len(rows), 6), np.nan)
+    if lengths is not None:
+        from cdpr_pin.statics import direct_geometrico_static
+
+        for j, row in enumerate(rows):
+            try:
+                eq = direct_geometrico_static(robot, lengths[row])
+            except CdprError:  # no equilibrium found: continue from the last good pose
+                continue
+            if eq.converged:
+                out[j] = eq.zeta
+    if guess is not None:
+        out[0] = guess
+    elif not np.all(np.isfinite(out[0])):
+        out[0] = robot.home_pose
+    return out
+
+
+def direct_kinematics_log(
+    robot, log, initial_lengths=None, guess=None, *, initial_swivel=None, sensors=None, **kwargs
+) -> DKSeriesResult:
+    """Poses of every sample of a measurement log: :func:`direct_kinematics_series` restarted
+    at every segment from :func:`segment_guesses` (``guess``, default the equilibrium or
+    ``robot.home_pose``, for segment 0). Keyword arguments as the series."""
+    meas = log_measurements(log, initial_lengths, initial_swivel, sensors)
+    if log.n_cables != robot.n_cables:
+        raise ConfigurationError(
+            f"the log has {log.n_cables} cables, the robot {robot.name!r} {robot.n_cables}"
+        )
+    guesses = segment_guesses(robot, log, meas.get("lengths"), guess)
+    return direct_kinematics_series(robot, guesses, **meas, t=log.t, segment=log.segment, **kwargs)
