@@ -189,7 +189,7 @@ class DKProblem:
     ):
         if roll_pitch_mode not in MODES:
             raise ConfigurationError(f"roll_pitch_mode must be one of {MODES}")
-        n = robot.n_cables
+        n, self.robot = robot.n_cables, robot
         given = {"lengths": lengths, "swivel": swivel, "roll_pitch": roll_pitch}
         given["attitude"] = attitude
         sizes = {k: SIZES.get(k, n) for k, v in given.items() if v is not None}

@@ -1,0 +1,203 @@
+"""From the solver loop's output to a :class:`~cdpr_pin.dk.result.DKResult`: residuals,
+spectral diagnostics and the checks (:mod:`cdpr_pin.dk.checks`), plus two re-solves that only
+run when needed:
+
+* **confirmation**: a solution more than one trust region (``max_step``) from its guess is
+  re-solved from the guess with a 4x smaller trust region; if that reaches another solution,
+  both are roots near the guess: ambiguous (not ok), the nearer one is reported.
+* **fault isolation**: when the consistency check rejects the data, every channel is dropped
+  in turn (its sd multiplied by 1e6) and the problem re-solved from the guess; the channel
+  whose removal leaves consistent data is named in the status ("without l_3 consistent").
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cdpr_pin.dk import checks
+from cdpr_pin.dk.iteration import iterate
+from cdpr_pin.dk.options import SolverOptions
+from cdpr_pin.dk.problem import RPY_NAMES, SENSORS, DKProblem, from_rpy
+from cdpr_pin.dk.result import DKResult
+from cdpr_pin.exceptions import SingularPoseError
+from cdpr_pin.kinematics.spatial import rpy_rotation_angle
+
+__all__ = ["finish", "isolate_fault"]
+
+
+def _offset(g: list, zeta: list, limit) -> tuple[float, float]:
+    """Position distance [m] and a rotation angle [rad] between guess and solution; the angle
+    is the cheap upper bound sum |d angles| unless that exceeds ``limit`` (then exact)."""
+    dp = math.dist(g[:3], zeta[:3])
+    da = sum(abs(a - b) for a, b in zip(g[3:], zeta[3:]))
+    if da > limit:
+        da = rpy_rotation_angle(g[3:], zeta[3:])
+    return dp, da
+
+
+def _offset_reason(dp: float, da: float, max_offset) -> str | None:
+    """Why the solution is too far from the guess, or None."""
+    if max_offset is None or (dp <= max_offset[0] and da <= max_offset[1]):
+        return None
+    return (
+        f"solution far from the guess ({dp:.3g} m, {math.degrees(da):.3g} deg > max_offset): "
+        "possibly another solution branch; give a better guess"
+    )
+
+
+def _bounds_reason(zeta: list, opts: SolverOptions) -> str | None:
+    for i, lo, hi in opts._bounds:
+        if not lo - 1e-12 <= zeta[i] <= hi + 1e-12:
+            return f"solution outside the bounds of {RPY_NAMES[i]} ({zeta[i]:.4g} not in " \
+                   f"[{lo:.4g}, {hi:.4g}]): another branch?"  # fmt: skip
+    return None
+
+
+def _probe(problem, x: list, V, lam, J, opts) -> float:
+    """:func:`checks.root_distance` of the solution ``x`` (two residual evaluations)."""
+    s, v = math.sqrt(lam[0]), V[:, 0]
+    names = [RPY_NAMES[i] for i in problem.unknowns]
+    delta = float(checks.probe_step(v, names, opts.max_step))
+    u = J.dot(v) / s
+    f = []
+    for sign in (1.0, -1.0):
+        try:
+            f.append(float(u.dot(problem.weighted_residual(np.add(x, sign * delta * v)))))
+        except SingularPoseError:  # the probe left the regular workspace: no root there
+            f.append(sign * s * delta)
+    return float(checks.root_distance(s, delta, f[0], f[1], opts.root_sd))
+
+
+def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKResult:
+    """:class:`DKResult` of :func:`iterate`'s output ``out`` from the RPY guess ``g`` (list;
+    ``guess``: the robot-parametrization guess, for angle continuity): residuals, spectral
+    diagnostics and the checks of :mod:`cdpr_pin.dk.checks`."""
+    x, M, G, dx, it, converged, status = out
+    J = M[:, :-1]
+    rw = M[:, -1] if dx is None else M.dot([*dx, 1.0])  # r_w + J_w dx
+    lam, V, std = checks.spectral(G[:-1, :-1] if G is not None else J.T @ J)
+    sv = np.sqrt(lam[::-1])
+    singular = not sv[0] <= opts.near_singular * sv[-1]
+    zeta = problem.pose_list(x)
+    reasons = [] if converged else [status]
+    limit = min(opts.max_step[1], opts.max_offset[1] if opts.max_offset else math.inf)
+    dp, da = _offset(g, zeta, limit)
+    if converged:
+        offset = _offset_reason(dp, da, opts.max_offset)
+        for reason in (offset, _bounds_reason(zeta, opts)):
+            if reason:
+                converged = False
+                reasons.append(reason)
+    if singular:
+        reasons.append(f"near-singular system (condition number {_cond(sv):.3g})")
+        std = np.full(len(x), math.inf)
+    consistent, ambiguous, distance = True, False, math.inf
+    dof = problem.n_measurements - len(x)
+    if converged and not singular:
+        chi2 = float(rw.dot(rw))
+        if dof > 0 and (chi2 > dof or float(np.max(np.abs(rw))) > opts.channel_sd * 0.5):
+            z = checks.standardized(J, rw, V, lam)
+            reason = checks.consistency_reason(
+                chi2, dof, z, problem.channels, opts.consistency_alpha, opts.channel_sd
+            )
+            if reason:
+                consistent = False
+                culprit = isolate_fault(problem, g, opts)
+                if culprit:
+                    reason += f"; without {culprit} the data are consistent"
+                reasons.append(reason)
+                std = std * math.sqrt(max(1.0, chi2 / dof))
+        if opts.probe:
+            distance = _probe(problem, x, V, lam, J, opts)
+        names = [RPY_NAMES[i] for i in problem.unknowns]
+        reason = checks.ambiguity_reason(std, names, distance, opts)
+        if reason is None and (dp > opts.max_step[0] or da > opts.max_step[1]):
+            reason = _confirm(problem, x, g, opts)
+        if reason:
+            ambiguous = True
+            reasons.append(reason)
+    ok = not reasons
+    zeta_arr = np.array(zeta)
+    return DKResult(
+        zeta=zeta_arr if robot.orientation.name == "rpy" else from_rpy(robot, zeta_arr, guess),
+        zeta_rpy=zeta_arr,
+        ok=ok,
+        status="converged" if ok else "; ".join(reasons),
+        converged=converged,
+        iterations=it,
+        sensors=problem.sensors,
+        unknowns=tuple(RPY_NAMES[i] for i in problem.unknowns),
+        channels=problem.channels,
+        weighted_residual=rw,
+        sensor_std=1.0 / problem.inv_std,
+        jacobian=J,
+        singular_values=sv,
+        std=std,
+        guess_rpy=np.array(g),
+        singular=singular,
+        ambiguous=ambiguous,
+        consistent=consistent,
+        root_distance=distance,
+    )
+
+
+def _cond(sv) -> float:
+    return float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+
+
+def _confirm(problem: DKProblem, x: list, g: list, opts: SolverOptions) -> str | None:
+    """Re-solve from the guess with a 4x smaller trust region (module doc); the reason when it
+    reaches another solution."""
+    small = object.__new__(SolverOptions)
+    small.__dict__.update(opts.__dict__)
+    object.__setattr__(small, "max_step", (opts.max_step[0] / 4, opts.max_step[1] / 4))
+    object.__setattr__(small, "max_iterations", 4 * opts.max_iterations)
+    try:
+        other = iterate(problem, [g[i] for i in problem.unknowns], small)
+    except SingularPoseError:
+        return None
+    if not other[5]:
+        return None
+    dp = math.dist(other[0][:3], x[:3])
+    da = max(abs(a - b) for a, b in zip(other[0][3:], x[3:])) if len(x) > 3 else 0.0
+    if dp <= 1e-6 and da <= 1e-6:
+        return None
+    return (
+        f"another solution {dp:.3g} m, {math.degrees(da):.3g} deg away is nearer the guess "
+        "(found with a smaller trust region): not locally unique"
+    )
+
+
+def isolate_fault(problem: DKProblem, g: list, opts: SolverOptions) -> str | None:
+    """The channel whose removal makes the data consistent (module doc), or None."""
+    dof = problem.n_measurements - len(problem.unknowns) - 1
+    if dof < 1:
+        return None
+    best, best_chi2 = None, math.inf
+    sd = {b.name: b.std for b in problem.blocks}
+    values = {k: getattr(problem, k) for k in SENSORS if getattr(problem, k) is not None}
+    for b in problem.blocks:
+        for j in range(b.rows.stop - b.rows.start):
+            weights = dict(sd)
+            weights[b.name] = sd[b.name].copy()
+            weights[b.name][j] *= 1e6
+            sub = DKProblem(
+                problem.robot, **values, weights=weights, roll_pitch_mode=problem.mode,
+                kinematics=problem.kinematics,
+            )  # fmt: skip
+            try:
+                out = iterate(sub, [g[i] for i in problem.unknowns], opts)
+            except SingularPoseError:
+                continue
+            M, dx = out[1], out[3]
+            if not out[5]:
+                continue
+            rw = M.dot([*dx, 1.0])
+            chi2 = float(rw.dot(rw))
+            if chi2 < best_chi2:
+                best, best_chi2 = problem.channels[b.rows.start + j], chi2
+    if best is not None and best_chi2 <= checks.chi2_threshold(dof, opts.consistency_alpha):
+        return best
+    return None

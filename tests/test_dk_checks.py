@@ -1,0 +1,164 @@
+"""Never silently wrong: consistency (chi-square) and ambiguity checks, fuzzed solves, fast
+failure (issue 10)."""
+
+import time
+
+import numpy as np
+import pytest
+from test_dk_poses import equilibrium_poses
+
+import cdpr_pin
+from cdpr_pin.dk import DKError, checks, direct_kinematics
+from cdpr_pin.kinematics.spatial import rotation_angle, rpy_matrix
+
+
+def ball(rng, count, radius):
+    """Points uniformly inside a 3-ball of ``radius``."""
+    d = rng.normal(size=(count, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return d * radius * rng.uniform(0, 1, (count, 1)) ** (1 / 3)
+
+
+def fuzz(robot, sensors, count, seed=0, position=0.3, angle=np.radians(30), weights=None):
+    """Noise-free solves from guesses up to ``position`` / ``angle`` away; returns the counts
+    (solves, ok, ok and wrong) and the largest time of one solve."""
+    rng = np.random.default_rng(seed)
+    poses = equilibrium_poses(robot, 40)[rng.integers(0, 40, count)]
+    poses[:, 3:5] += rng.uniform(-0.1, 0.1, (count, 2))  # off-equilibrium roll/pitch
+    guesses = poses.copy()
+    guesses[:, :3] += ball(rng, count, position)
+    guesses[:, 3:] += ball(rng, count, angle)
+    ik = robot.inverse_kinematics_batch(poses, check=False)
+    n_ok = n_wrong = 0
+    worst = 0.0
+    for k in range(count):
+        meas = {"roll_pitch": poses[k, 3:5]}
+        if "lengths" in sensors:
+            meas["lengths"] = ik.lengths[k]
+        if "swivel" in sensors:
+            meas["swivel"] = ik.swivel[k]
+        t0 = time.perf_counter()
+        try:
+            res = direct_kinematics(robot, guesses[k], **meas, weights=weights, time_budget=0.05)
+        except cdpr_pin.exceptions.SingularPoseError:  # a guess on a singular pose
+            continue
+        worst = max(worst, time.perf_counter() - t0)
+        if res.ok:
+            n_ok += 1
+            dp = np.linalg.norm(res.zeta[:3] - poses[k, :3])
+            da = rotation_angle(rpy_matrix(res.zeta[3:]), rpy_matrix(poses[k, 3:]))
+            n_wrong += bool(dp > 1e-6 or da > 1e-6)
+    return count, n_ok, n_wrong, worst
+
+
+@pytest.mark.parametrize("name", ["thesis", "offset"])
+@pytest.mark.parametrize("sensors", [("lengths",), ("lengths", "swivel")])
+def test_fuzz_no_ok_and_wrong(name, sensors):
+    """1,000 solves in all (250 per case; benchmarks/bench_dk_fuzz.py runs 10,000): guesses up
+    to 0.3 m / 30 deg away, noise-free data, default sensor sd's: no result is ok and wrong;
+    the time budget is honoured (a solve never takes much more than its 50 ms). (With 100x
+    more precise lengths the offset robot's yaw is determined, and a guess 20 deg off can sit
+    nearer another exact root 22 deg from the truth: no check can tell them apart.)"""
+    robot = cdpr_pin.embedded_robot(name)
+    count, n_ok, n_wrong, worst = fuzz(robot, sensors, 250, len(sensors))
+    assert n_wrong == 0
+    if name == "offset" and sensors == ("lengths",):  # yaw sd 16-49 deg: all flagged
+        assert n_ok == 0
+    else:
+        assert n_ok > 0.3 * count  # the checks do not reject everything
+    assert worst < 0.5
+
+
+def test_one_faulty_cable_is_rejected_with_its_channel():
+    """Issue 10: lengths + swivel + roll/pitch with one cable 0.2 m off used to be ok=True,
+    124 mm / 37 deg wrong. Now the chi-square test rejects it and names the cable."""
+    robot = cdpr_pin.embedded_robot("thesis")
+    zeta = equilibrium_poses(robot, 1)[0]
+    ik = robot.inverse_kinematics(zeta)
+    lengths = ik.lengths + np.r_[0, 0, 0.2, 0]
+    res = direct_kinematics(robot, zeta, lengths, ik.swivel, zeta[3:5])
+    assert res.converged and not res.ok and not res.consistent
+    assert "without l_3 the data are consistent" in res.status and "faulty sensor" in res.status
+    assert res.chi2 > checks.chi2_threshold(res.dof, 1e-6)
+    clean = direct_kinematics(robot, zeta, ik.lengths, ik.swivel, zeta[3:5])
+    assert clean.ok and clean.consistent
+    J = res.jacobian  # std scaled by the misfit: never overconfident
+    first_order = np.sqrt(np.diag(np.linalg.inv(J.T @ J)))
+    np.testing.assert_allclose(res.std, first_order * np.sqrt(res.chi2 / res.dof), rtol=1e-9)
+    with pytest.raises(DKError, match="inconsistent") as info:
+        direct_kinematics(robot, zeta, lengths, ik.swivel, zeta[3:5], raise_on_failure=True)
+    assert info.value.diagnostics is not None and not info.value.diagnostics.consistent
+    assert isinstance(info.value, cdpr_pin.exceptions.ConvergenceError)
+
+
+def test_consistent_noise_passes_the_chi_square_test():
+    """Data within the assumed noise: chi2 / dof near 1, no rejection in 200 noisy solves."""
+    robot = cdpr_pin.embedded_robot("thesis")
+    rng = np.random.default_rng(2)
+    poses = equilibrium_poses(robot, 40)
+    rejected, chi2 = 0, []
+    for zeta in poses[rng.integers(0, 40, 200)]:
+        ik = robot.inverse_kinematics(zeta)
+        std = cdpr_pin.dk.problem.DEFAULT_STD
+        res = direct_kinematics(
+            robot,
+            zeta,
+            ik.lengths + rng.normal(0, std["lengths"], 4),
+            ik.swivel + rng.normal(0, std["swivel"], 4),
+            zeta[3:5],
+        )
+        assert res.converged
+        rejected += not res.consistent
+        chi2.append(res.chi2 / res.dof)
+    assert rejected == 0
+    assert 0.7 < np.mean(chi2) < 1.3
+
+
+def test_standardized_residuals_have_unit_variance():
+    """``r_w,i / sqrt(1 - h_ii)``: the sd of every channel over noisy solves is 1."""
+    robot = cdpr_pin.embedded_robot("thesis")
+    zeta = equilibrium_poses(robot, 1)[0]
+    ik = robot.inverse_kinematics(zeta)
+    rng = np.random.default_rng(4)
+    std = cdpr_pin.dk.problem.DEFAULT_STD
+    z = []
+    for _ in range(400):
+        res = direct_kinematics(
+            robot,
+            zeta,
+            ik.lengths + rng.normal(0, std["lengths"], 4),
+            ik.swivel + rng.normal(0, std["swivel"], 4),
+            zeta[3:5],
+        )
+        z.append(res.standardized_residuals)
+    np.testing.assert_allclose(np.std(z, axis=0), 1.0, atol=0.12)
+
+
+def test_nearby_second_root_is_flagged():
+    """Thesis robot, swivel + roll/pitch: poses with another exact solution a few degrees of
+    yaw away (docs/direct_kinematics.md) are flagged as not locally unique."""
+    robot = cdpr_pin.embedded_robot("thesis")
+    flagged = 0
+    for zeta in equilibrium_poses(robot, 40):
+        ik = robot.inverse_kinematics(zeta)
+        res = direct_kinematics(robot, zeta, swivel=ik.swivel, roll_pitch=zeta[3:5])
+        assert res.converged
+        if res.ambiguous:
+            flagged += 1
+            assert "not locally unique" in res.status or "ill-determined" in res.status
+        else:
+            assert np.isinf(res.root_distance) or res.root_distance > 3
+    assert flagged > 0
+
+
+def test_diverging_solve_stops_fast_with_a_reason():
+    """Lengths in millimetres (wrong units): the solve stops within a few iterations."""
+    robot = cdpr_pin.embedded_robot("thesis")
+    zeta = robot.home_pose
+    ik = robot.inverse_kinematics(zeta)
+    t0 = time.perf_counter()
+    res = direct_kinematics(robot, zeta, ik.lengths * 1000.0, roll_pitch=zeta[3:5])
+    assert time.perf_counter() - t0 < 0.5
+    assert not res.ok and not res.converged
+    assert "diverging" in res.status or "far from the guess" in res.status
+    assert res.iterations <= 20
