@@ -19,7 +19,7 @@ def ball(rng, count, radius):
     return d * radius * rng.uniform(0, 1, (count, 1)) ** (1 / 3)
 
 
-def fuzz(robot, sensors, count, seed=0, position=0.3, angle=np.radians(30), weights=None):
+def fuzz(robot, sensors, count, seed=0, position=0.3, angle=0.5235987755982988, weights=None):
     """Noise-free solves from guesses up to ``position`` / ``angle`` away; returns the counts
     (solves, ok, ok and wrong) and the largest time of one solve."""
     rng = np.random.default_rng(seed)
