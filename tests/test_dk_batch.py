@@ -42,7 +42,9 @@ def test_batch_equals_single_solves(robot_rpy, mode):
     poses = equilibrium_poses(robot_rpy, 20)
     guesses = perturbed(poses, np.random.default_rng(5))
     lengths, swivel, rp = arrays(robot_rpy, poses)
-    batch = direct_kinematics_batch(robot_rpy, guesses, lengths, swivel, rp, roll_pitch_mode=mode)
+    batch = direct_kinematics_batch(
+        robot_rpy, guesses, lengths, swivel, rp, roll_pitch_mode=mode, condition=True
+    )
     for k in range(len(poses)):
         single = direct_kinematics(
             robot_rpy, guesses[k], lengths[k], swivel[k], rp[k], roll_pitch_mode=mode

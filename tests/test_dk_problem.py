@@ -125,3 +125,23 @@ def test_weighted_residual_only_equals_full_evaluation(robot_rpy, rng):
             np.testing.assert_allclose(
                 problem.weighted_residual(x), problem.residual_jacobian(x)[1], atol=1e-12
             )
+
+
+def test_batch_rows_equal_reference_and_scalar_kernel(robot_rpy, rng):
+    """dk.kernel.BatchRows (component-wise batch) against the reference cable model and the
+    scalar kernel: lengths, swivel angles and all six Jacobian columns."""
+    from cdpr_pin.dk.kernel import BatchRows
+
+    poses = random_poses(robot_rpy, rng, 12)
+    L, S, JL, JS, singular = BatchRows(robot_rpy).evaluate(poses, True, True, True)
+    ik, jac = robot_rpy.kinematics_batch(poses)
+    assert not singular.any()
+    np.testing.assert_allclose(L, ik.lengths, atol=1e-13)
+    np.testing.assert_allclose(S, ik.swivel, atol=1e-13)
+    np.testing.assert_allclose(JL, jac.lengths, atol=1e-12)
+    np.testing.assert_allclose(JS, jac.swivel, atol=1e-12)
+    lean = LeanKinematics(robot_rpy)
+    _, _, JL0, _ = lean.evaluate(poses[0])
+    cols = (0, 1, 2, 5)
+    _, _, JLc, _, _ = BatchRows(robot_rpy).evaluate(poses[:1], True, False, True, cols)
+    np.testing.assert_allclose(JLc[0], JL0[:, cols], atol=1e-12)

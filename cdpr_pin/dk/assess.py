@@ -55,19 +55,22 @@ def _bounds_reason(zeta: list, opts: SolverOptions) -> str | None:
     return None
 
 
-def _probe(problem, x: list, V, lam, J, opts) -> float:
-    """:func:`checks.root_distance` of the solution ``x`` (two residual evaluations)."""
-    s, v = math.sqrt(lam[0]), V[:, 0]
-    names = [RPY_NAMES[i] for i in problem.unknowns]
-    delta = float(checks.probe_step(v, names, opts.max_step))
-    u = J.dot(v) / s
-    f = []
-    for sign in (1.0, -1.0):
-        try:
-            f.append(float(u.dot(problem.weighted_residual(np.add(x, sign * delta * v)))))
-        except SingularPoseError:  # the probe left the regular workspace: no root there
-            f.append(sign * s * delta)
-    return float(checks.root_distance(s, delta, f[0], f[1], opts.root_sd))
+def _probe(problem, x: list, M, V, lam, opts) -> float:
+    """:func:`checks.root_distance` of the solution ``x`` (one extra evaluation)."""
+    s, v = math.sqrt(lam[0]), V[:, 0].tolist()
+    dp = math.hypot(*(v[i] for i in problem.position_index))
+    da = math.hypot(*(v[i] for i in problem.angle_index))
+    delta = min(opts.max_step[0] / dp if dp > 0 else math.inf,
+                opts.max_step[1] / da if da > 0 else math.inf)  # fmt: skip
+    eps = 0.1 * delta
+    try:
+        M1 = problem.weighted_stacked([a + eps * b for a, b in zip(x, v)])
+    except SingularPoseError:  # the probe left the regular workspace: no information
+        return math.inf
+    v = V[:, 0]
+    J = M[:, :-1]
+    curvature = float(J.dot(v).dot(M1[:, :-1].dot(v) - J.dot(v))) / (s * eps)
+    return checks.root_distance(s, curvature, delta, opts.root_sd)
 
 
 def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKResult:
@@ -77,7 +80,7 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKRes
     x, M, G, dx, it, converged, status = out
     J = M[:, :-1]
     rw = M[:, -1] if dx is None else M.dot([*dx, 1.0])  # r_w + J_w dx
-    lam, V, std = checks.spectral(G[:-1, :-1] if G is not None else J.T @ J)
+    lam, V, std = checks.spectral_one(G[:-1, :-1] if G is not None else J.T @ J)
     sv = np.sqrt(lam[::-1])
     singular = not sv[0] <= opts.near_singular * sv[-1]
     zeta = problem.pose_list(x)
@@ -97,7 +100,7 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKRes
     dof = problem.n_measurements - len(x)
     if converged and not singular:
         chi2 = float(rw.dot(rw))
-        if dof > 0 and (chi2 > dof or float(np.max(np.abs(rw))) > opts.channel_sd * 0.5):
+        if dof > 0:
             z = checks.standardized(J, rw, V, lam)
             reason = checks.consistency_reason(
                 chi2, dof, z, problem.channels, opts.consistency_alpha, opts.channel_sd
@@ -110,9 +113,8 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKRes
                 reasons.append(reason)
                 std = std * math.sqrt(max(1.0, chi2 / dof))
         if opts.probe:
-            distance = _probe(problem, x, V, lam, J, opts)
-        names = [RPY_NAMES[i] for i in problem.unknowns]
-        reason = checks.ambiguity_reason(std, names, distance, opts)
+            distance = _probe(problem, x, M, V, lam, opts)
+        reason = checks.ambiguity_reason(std, problem.unknown_names, distance, opts)
         if reason is None and (dp > opts.max_step[0] or da > opts.max_step[1]):
             reason = _confirm(problem, x, g, opts)
         if reason:
@@ -128,10 +130,10 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKRes
         converged=converged,
         iterations=it,
         sensors=problem.sensors,
-        unknowns=tuple(RPY_NAMES[i] for i in problem.unknowns),
+        unknowns=problem.unknown_names,
         channels=problem.channels,
         weighted_residual=rw,
-        sensor_std=1.0 / problem.inv_std,
+        sensor_std=problem.sensor_std,
         jacobian=J,
         singular_values=sv,
         std=std,

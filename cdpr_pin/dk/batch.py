@@ -4,11 +4,12 @@ region, bounds, Levenberg-Marquardt after a failed step) and the checks of
 :func:`cdpr_pin.dk.solver.finish`, vectorized over the samples (no per-sample Python work);
 each sample has its own damping, flags and status.
 
-The rows are those of the single-pose kernel, from the vectorized reference cable model
-(:func:`cdpr_pin.kinematics.cables.geometry`): ``xi_l = [t, a' x t]``, ``xi_sigma = [w, a' x
-w] / (u . varrho)`` (Eqs. 2.34, 2.46) times the RPY columns ``h_k`` of H (Eq. 2.27).
-Conditioning: the spectral decomposition is computed for every sample (it gives ``std``, the
-consistency and the ambiguity checks); ``condition`` too.
+The rows are those of the single-pose kernel, component-wise vectorized
+(:class:`cdpr_pin.dk.kernel.BatchRows`): ``xi_l = [t, a' x t]``, ``xi_sigma = [w, a' x w] /
+(u . varrho)`` (Eqs. 2.34, 2.46) times the RPY columns ``h_k`` of H (Eq. 2.27).
+Conditioning: ``std``, the standardized residuals and the weakest direction (the ambiguity
+probe, by power iteration) come from ``(J^T J)^-1``; eigenvalues (the condition number) are
+computed only for samples flagged by the bound ``cond <= sqrt(tr(A) tr(A^-1))`` or when asked.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import math
 import numpy as np
 
 from cdpr_pin.dk import checks
+from cdpr_pin.dk.kernel import BatchRows
 from cdpr_pin.dk.problem import RPY_NAMES, SENSORS, DKProblem, from_rpy, to_rpy
 from cdpr_pin.dk.result import DKSeriesResult
 from cdpr_pin.dk.series import (  # the last three: re-exported from their old home
@@ -28,7 +30,6 @@ from cdpr_pin.dk.series import (  # the last three: re-exported from their old h
 )
 from cdpr_pin.dk.solver import SolverOptions
 from cdpr_pin.exceptions import SingularPoseError
-from cdpr_pin.kinematics import cables
 from cdpr_pin.kinematics.spatial import wrap_angle
 
 __all__ = [
@@ -47,8 +48,7 @@ class BatchProblem:
         self.template, self.data = template, data
         self.cols = list(template.unknowns)
         self.inv_std = template.inv_std
-        pul = robot.pulleys
-        self.p_PA, self.p_WD, self.R_WD, self.radius = robot.p_PA, pul.p_WD, pul.R_WD, pul.radius
+        self.rows = BatchRows(robot)
         self.fixed = template.fixed
         self.soft = [(b.name, b.rows) for b in template.blocks if b.name not in SENSORS[:2]]
 
@@ -66,45 +66,29 @@ class BatchProblem:
         """``(M, cost)``: ``M = [J_w | r_w]`` (Na, m, k + 1) (or ``r_w`` (Na, m) without
         ``jacobian``) and the cost (Na,), inf at singular poses."""
         Z = self.pose(X, index)
-        phi, theta, psi = Z[:, 3], Z[:, 4], Z[:, 5]
-        cf, sf, ct, st, cp, sp = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), \
-            np.cos(psi), np.sin(psi)  # fmt: skip
-        R = np.empty((len(Z), 3, 3))  # Eq. (2.1), RPY
-        R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf
-        R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf
-        R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = -st, ct * sf, ct * cf
-        a_rel = np.einsum("Nij,nj->Nni", R, self.p_PA)  # a' (Na, n, 3)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            g = cables.geometry(Z[:, None, :3] + a_rel, self.p_WD, self.R_WD, self.radius, False)
+        use_l, use_s = "lengths" in self.data, "swivel" in self.data
+        L, S, JL, JS, singular = self.rows.evaluate(Z, use_l, use_s, jacobian, self.cols)
         res, rows = [], []
-        if "lengths" in self.data:
-            res.append(g.lengths - self.data["lengths"][index])
-            rows.append(g.t)
-        if "swivel" in self.data:
-            res.append(wrap_angle(g.swivel - self.data["swivel"][index]))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                rows.append(g.w / g.varrho_u[..., None])
+        if use_l:
+            res.append(L - self.data["lengths"][index])
+            rows.append(JL)
+        if use_s:
+            res.append(wrap_angle(S - self.data["swivel"][index]))
+            rows.append(JS)
         for name, _ in self.soft:
             idx = [3, 4, 5][: self.data[name].shape[1]]
             res.append(wrap_angle(Z[:, idx] - self.data[name][index]))
         rw = np.concatenate(res, axis=1) * self.inv_std
-        singular = (g.varrho_u.min(1) < cables.SINGULAR_TOL) | np.isnan(g.rho_norm).any(1)
-        singular |= (g.rho_norm < cables.SINGULAR_TOL).any(1)
         cost = 0.5 * np.einsum("nm,nm->n", rw, rw)
         cost = np.where(np.isfinite(cost) & ~singular, cost, np.inf)
         if not jacobian:
             return rw, cost
         M = np.zeros((len(Z), len(self.inv_std), len(self.cols) + 1))
         M[:, :, -1] = rw
-        if rows:
-            E = np.concatenate(rows, axis=1)  # (Na, m_cables, 3): rows w.r.t. p
-            A = np.concatenate([a_rel] * len(rows), axis=1)
-            C = np.cross(A, E)  # (a' x e): rows w.r.t. omega
-            H = np.zeros((len(Z), 3, 3))  # columns h_k of H (Eq. 2.27)
-            H[:, 0, 0], H[:, 1, 0], H[:, 2, 0] = cp * ct, sp * ct, -st
-            H[:, 0, 1], H[:, 1, 1], H[:, 2, 2] = -sp, cp, 1.0
-            full = np.concatenate([E, C @ H], axis=2)  # (Na, m_cables, 6)
-            M[:, : E.shape[1], :-1] = full[:, :, self.cols]
+        start = 0
+        for block in rows:
+            M[:, start : start + block.shape[1], :-1] = block
+            start += block.shape[1]
         for name, rows_slice in self.soft:
             for j, i in enumerate([3, 4, 5][: self.data[name].shape[1]]):
                 M[:, rows_slice.start + j, self.cols.index(i)] = 1.0
@@ -249,9 +233,14 @@ def _offset_ok(guess_rpy, Z, max_offset):
 
     rpy = get("rpy")
     dp = np.linalg.norm(Z[:, :3] - guess_rpy[:, :3], axis=1)
-    M = np.swapaxes(rpy.matrix(guess_rpy[:, 3:]), 1, 2) @ rpy.matrix(Z[:, 3:])
-    cos_angle = np.clip(0.5 * (np.einsum("nii->n", M) - 1.0), -1.0, 1.0)
-    return (dp <= max_offset[0]) & (np.arccos(cos_angle) <= max_offset[1])
+    ok = dp <= max_offset[0]
+    bound = np.abs(Z[:, 3:] - guess_rpy[:, 3:]).sum(1)  # >= the rotation angle
+    check = np.flatnonzero(ok & (bound > max_offset[1]))
+    if check.size:
+        M = np.swapaxes(rpy.matrix(guess_rpy[check, 3:]), 1, 2) @ rpy.matrix(Z[check, 3:])
+        cos_angle = np.clip(0.5 * (np.einsum("nii->n", M) - 1.0), -1.0, 1.0)
+        ok[check] = np.arccos(cos_angle) <= max_offset[1]
+    return ok
 
 
 def direct_kinematics_batch(
@@ -264,13 +253,16 @@ def direct_kinematics_batch(
     *,
     attitude=None,
     roll_pitch_mode="fixed",
+    condition: bool = False,
     **options,
 ) -> DKSeriesResult:
     """Solve N independent samples at once (all iterations vectorized over the samples).
 
     ``guesses`` (N, 6) or (6,) in the robot's parametrization; measurements (N, n), (N, 2),
     (N, 3). Same solver, options, checks and flags as :func:`cdpr_pin.dk.direct_kinematics`
-    (``time_budget`` is not applied to the batch).
+    (``time_budget`` is not applied to the batch). ``condition``: compute the condition
+    number of every sample (an eigen-decomposition each); by default only of the samples whose
+    cheap bound ``sqrt(tr(A) tr(A^-1))`` exceeds ``near_singular`` (NaN for the others).
     """
     n_samples, data = measurement_arrays(
         robot.n_cables, lengths=lengths, swivel=swivel, roll_pitch=roll_pitch, attitude=attitude
@@ -282,19 +274,26 @@ def direct_kinematics_batch(
     guess_rpy = to_rpy(robot, guesses)
     bp = BatchProblem(robot, template, data)
     X, M, iterations, code = _iterate(bp, guess_rpy[:, bp.cols].copy(), opts, n_samples)
-    return _finish(robot, bp, X, M, iterations, code, guesses, guess_rpy, opts)
+    return _finish(robot, bp, X, M, iterations, code, guesses, guess_rpy, opts, condition)
 
 
-def _finish(robot, bp, X, M, iterations, code, guesses, guess_rpy, opts) -> DKSeriesResult:
+def _finish(
+    robot, bp, X, M, iterations, code, guesses, guess_rpy, opts, condition
+) -> DKSeriesResult:
     """The checks of :func:`cdpr_pin.dk.solver.finish`, vectorized."""
     n_samples, k = X.shape
     template, idx = bp.template, np.arange(len(X))
     J, rw = M[:, :, :k], M[:, :, k]
-    lam, V, std = checks.spectral(np.swapaxes(J, 1, 2) @ J)
-    sv = np.sqrt(lam[:, ::-1])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cond = np.where(sv[:, -1] > 0, sv[:, 0] / sv[:, -1], np.inf)
-    singular = ~(cond <= opts.near_singular)
+    A = np.swapaxes(J, 1, 2) @ J
+    cov, bound = checks.covariance(A)  # no eigen-decomposition unless flagged or asked
+    cond = np.full(n_samples, np.nan)
+    flagged = np.flatnonzero(~(bound <= opts.near_singular) | condition)
+    if flagged.size:
+        lam = np.maximum(np.linalg.eigvalsh(A[flagged]), 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cond[flagged] = np.where(lam[:, 0] > 0, np.sqrt(lam[:, -1] / lam[:, 0]), np.inf)
+    singular = cond > opts.near_singular
+    std = np.sqrt(np.maximum(np.einsum("nkk->nk", cov), 0.0))
     Z = bp.pose(X, idx)
     converged = (code == 0) & np.isfinite(X).all(1)
     far = converged & ~_offset_ok(guess_rpy, Z, opts.max_offset)
@@ -306,7 +305,7 @@ def _finish(robot, bp, X, M, iterations, code, guesses, guess_rpy, opts) -> DKSe
     live = converged & ~singular
     dof = template.n_measurements - k
     chi2 = np.einsum("nm,nm->n", rw, rw)
-    z = checks.standardized(J, rw, V, lam)
+    z = checks.standardized_cov(J, rw, cov)
     worst = np.argmax(np.abs(z), axis=1) if dof > 0 else np.zeros(n_samples, int)
     zmax = np.abs(z[idx, worst])
     rejected = (
@@ -323,9 +322,8 @@ def _finish(robot, bp, X, M, iterations, code, guesses, guess_rpy, opts) -> DKSe
     ill = live & (std > limits).any(1)
     distance = np.full(n_samples, np.inf)
     if opts.probe and live.any():
-        distance[live] = _probe(
-            bp, X[live], np.flatnonzero(live), V[live], lam[live], J[live], opts
-        )
+        sel = np.flatnonzero(live)
+        distance[sel] = _probe(bp, X[sel], sel, cov[sel], J[sel], opts)
     ambiguous = live & (ill | np.isfinite(distance))
     ok = live & ~rejected & ~ambiguous
     zeta = from_rpy(robot, Z, guesses)
@@ -341,18 +339,18 @@ def _finish(robot, bp, X, M, iterations, code, guesses, guess_rpy, opts) -> DKSe
     )  # fmt: skip
 
 
-def _probe(bp, X, index, V, lam, J, opts):
-    """:func:`checks.root_distance` of the samples (two residual evaluations each)."""
-    s, v = np.sqrt(lam[:, 0]), V[:, :, 0]
+def _probe(bp, X, index, cov, J, opts):
+    """:func:`checks.root_distance` of the samples (one extra evaluation each)."""
+    s, v = checks.weakest(cov)
     names = [RPY_NAMES[i] for i in bp.cols]
     delta = checks.probe_step(v, names, opts.max_step)
-    u = np.einsum("nmk,nk->nm", J, v) / s[:, None]
-    f = []
-    for sign in (1.0, -1.0):
-        rw, cost = bp.evaluate(X + sign * delta[:, None] * v, index, jacobian=False)
-        fs = np.einsum("nm,nm->n", u, np.nan_to_num(rw))
-        f.append(np.where(np.isfinite(cost), fs, sign * s * delta))  # singular: no root there
-    return checks.root_distance(s, delta, f[0], f[1], opts.root_sd)
+    eps = 0.1 * delta
+    M1, cost = bp.evaluate(X + eps[:, None] * v, index)
+    Jv = np.einsum("nmk,nk->nm", J, v)
+    dJv = np.einsum("nmk,nk->nm", M1[:, :, :-1] - J, v)
+    curvature = np.einsum("nm,nm->n", Jv, dJv) / (s * eps)
+    curvature = np.where(np.isfinite(cost), curvature, 0.0)  # singular probe: no information
+    return checks.root_distance(s, curvature, delta, opts.root_sd)
 
 
 def _reasons(ok, code, far, oob, singular, rejected, ill, distance, cond, chi2, dof, worst, z,

@@ -16,12 +16,12 @@ values of ``J``):
 * **ambiguity**: the solution is not locally unique in practice when (a) an angle's sd exceeds
   ``max_angle_sd`` (10 deg) or the position's exceeds ``max_position_sd`` (0.1 m), or (b)
   another solution is predicted along the weakest direction ``v`` (``u = J v / s_min``) within
-  the trust region (``max_step``) or within ``root_sd`` (3) standard deviations. (b) probes the
-  weighted residual at ``x +- delta v`` (``delta v`` on the trust-region boundary): with
-  ``f(t) = u . r_w(x + t v)`` (``f(0) = 0``, ``f'(0) = s_min``), a sign change of
-  ``f(+-delta)`` against the linear prediction, or the root ``t* = 2 s_min / |c|`` of the
-  quadratic model (``c = (f(delta) + f(-delta)) / delta^2``) inside ``delta`` or within
-  ``root_sd`` sd (``t* s_min``), flags the sample.
+  the trust region (``max_step``) or within ``root_sd`` (3) standard deviations. (b) uses the
+  quadratic model of the residual along ``v``, ``f(t) = u . r_w(x + t v) ~ s_min t + c t^2 /
+  2``, whose second root is at ``|t*| = 2 s_min / |c|`` (``t* s_min`` in sd); the curvature
+  ``c = u . (J_w(x + eps v) - J_w(x)) v / eps`` comes from one extra evaluation at ``eps`` =
+  a tenth of the trust-region step ``delta`` along ``v``. Flagged when ``|t*| <= delta`` or
+  ``|t*| s_min <= root_sd``.
 """
 
 from __future__ import annotations
@@ -30,16 +30,21 @@ import math
 from functools import lru_cache
 
 import numpy as np
+from scipy.linalg.lapack import dsyev as _syev
 from scipy.stats import chi2 as _chi2
 
 __all__ = [
     "ambiguity_reason",
     "chi2_threshold",
     "consistency_reason",
+    "covariance",
     "probe_step",
     "root_distance",
     "spectral",
+    "spectral_one",
     "standardized",
+    "standardized_cov",
+    "weakest",
 ]
 
 
@@ -61,10 +66,51 @@ def spectral(A):
     return lam, V, std
 
 
+def covariance(A):
+    """``(A^-1, bound)`` for Gram matrices A (N, k, k): the inverse (inf where singular) and the
+    upper bound ``sqrt(tr(A) tr(A^-1)) >= cond(J)`` of the condition number."""
+    try:
+        inv = np.linalg.inv(A)
+    except np.linalg.LinAlgError:
+        inv = np.empty_like(A)
+        for i in range(len(A)):
+            try:
+                inv[i] = np.linalg.inv(A[i])
+            except np.linalg.LinAlgError:
+                inv[i] = np.inf
+    bound = np.sqrt(np.abs(np.einsum("nkk->n", A) * np.einsum("nkk->n", inv)))
+    return inv, np.where(np.isfinite(bound), bound, np.inf)
+
+
+def weakest(cov, iterations: int = 8):
+    """``(s_min, v)``: smallest singular value of J and its right singular vector (N,), (N, k),
+    by power iteration on ``cov = (J^T J)^-1`` (largest eigenvalue ``1 / s_min^2``)."""
+    v = np.ones(cov.shape[:-1]) / math.sqrt(cov.shape[-1])
+    v += 1e-3 * np.arange(cov.shape[-1])  # avoid a start orthogonal to the answer
+    for _ in range(iterations):
+        v = np.einsum("nij,nj->ni", cov, v)
+        v /= np.linalg.norm(v, axis=-1, keepdims=True)
+    rayleigh = np.einsum("ni,nij,nj->n", v, cov, v)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return 1.0 / np.sqrt(rayleigh), v
+
+
+def standardized_cov(J, rw, cov):
+    """:func:`standardized` from ``cov = (J^T J)^-1``: ``h_ii = J_i cov J_i^T``."""
+    h = np.einsum("nmk,nkl,nml->nm", J, cov, J)
+    one_minus_h = 1.0 - h
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(one_minus_h > 1e-10, rw / np.sqrt(np.abs(one_minus_h)), 0.0)
+
+
 def standardized(J, rw, V=None, lam=None):
     """Standardized residuals ``r_w,i / sqrt(1 - h_ii)`` (..., m); 0 where ``h_ii`` ~ 1."""
     if V is None:
         lam, V, _ = spectral(np.swapaxes(J, -1, -2) @ J)
+    if J.ndim == 2 and lam[0] > 0:  # one sample: h = (J V)^2 lam^-1
+        one_minus_h = 1.0 - ((J @ V) ** 2).dot(1.0 / lam)
+        safe = np.maximum(one_minus_h, 1e-300)
+        return np.where(one_minus_h > 1e-10, rw / np.sqrt(safe), 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
         U2 = np.where(lam[..., None, :] > 0, (J @ V) ** 2 / lam[..., None, :], 0.0)
         one_minus_h = 1.0 - U2.sum(-1)
@@ -90,23 +136,41 @@ def probe_step(v, unknowns, max_step):
     (position part ``max_step[0]`` [m], angle part ``max_step[1]`` [rad])."""
     pos = [i for i, u in enumerate(unknowns) if u in ("x", "y", "z")]
     ang = [i for i, u in enumerate(unknowns) if u not in ("x", "y", "z")]
+    if np.ndim(v) == 1:  # one sample: scalar arithmetic
+        vl = v.tolist()
+        dp, da = math.hypot(*(vl[i] for i in pos)), math.hypot(*(vl[i] for i in ang))
+        return min(
+            max_step[0] / dp if dp > 0 else math.inf, max_step[1] / da if da > 0 else math.inf
+        )
     dp = np.linalg.norm(v[..., pos], axis=-1)
     da = np.linalg.norm(v[..., ang], axis=-1) if ang else np.zeros_like(dp)
     with np.errstate(divide="ignore"):
         return np.minimum(max_step[0] / dp, np.where(da > 0, max_step[1] / da, np.inf))
 
 
-def root_distance(s_min, delta, f_plus, f_minus, root_sd: float):
+def root_distance(s_min, curvature, delta, root_sd: float):
     """Predicted distance (in sd of the estimate, ``t* s_min``) to another solution along the
-    weakest direction from the probes ``f(+-delta)`` (see module doc); inf if none predicted
-    within the trust region or within ``root_sd`` sd."""
-    sign_change = (f_plus <= 0.0) | (f_minus >= 0.0)
-    c = (f_plus + f_minus) / (delta * delta)
+    weakest direction (module doc); inf if none is predicted within the trust region
+    (``delta``) or within ``root_sd`` sd."""
+    if np.ndim(curvature) == 0:  # one sample
+        t_star = 2.0 * s_min / abs(curvature) if curvature != 0 else math.inf
+        near = t_star <= delta or t_star * s_min <= root_sd
+        return t_star * s_min if near else math.inf
     with np.errstate(divide="ignore", invalid="ignore"):
-        t_star = np.where(c != 0, 2.0 * s_min / np.abs(c), np.inf)
-        t_star = np.where(sign_change, np.minimum(t_star, delta), t_star)
+        t_star = np.where(curvature != 0, 2.0 * s_min / np.abs(curvature), np.inf)
     near = (t_star <= delta) | (t_star * s_min <= root_sd)
     return np.where(near, t_star * s_min, np.inf)
+
+
+def spectral_one(A):
+    """:func:`spectral` of one (k, k) Gram matrix (LAPACK dsyev, a few us)."""
+    lam, V, info = _syev(A)
+    if info != 0:
+        return spectral(A)
+    lam = np.maximum(lam, 0.0)
+    inv = [1.0 / v if v > lam[-1] * 1e-24 else math.inf for v in lam.tolist()]
+    std = np.sqrt((V * V).dot(inv))
+    return lam, V, std
 
 
 def ambiguity_reason(std, unknowns, distance: float, opts):

@@ -225,6 +225,10 @@ class DKProblem:
                 "roll_pitch or attitude)"
             )
         self.inv_std = np.concatenate([1.0 / self.std[b.name] for b in self.blocks])
+        self.sensor_std = 1.0 / self.inv_std
+        self.unknown_names = tuple(RPY_NAMES[i] for i in self.unknowns)
+        self.position_index = [i for i, u in enumerate(self.unknowns) if u < 3]
+        self.angle_index = [i for i, u in enumerate(self.unknowns) if u >= 3]
         self.kinematics = kinematics if kinematics is not None else kernel(robot)
         self._use_l, self._use_s = self.lengths is not None, self.swivel is not None
         self._soft = [(b.name, _ANGLE_ROWS[b.name]) for b in self.blocks if b.name in SIZES]

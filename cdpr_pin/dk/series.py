@@ -27,9 +27,10 @@ import math
 
 import numpy as np
 
+from cdpr_pin.dk.options import with_bounds
 from cdpr_pin.dk.problem import SENSORS, SIZES, to_rpy
 from cdpr_pin.dk.result import DKSeriesResult
-from cdpr_pin.dk.solver import DKSolver
+from cdpr_pin.dk.solver import DKSolver, solve_problem
 from cdpr_pin.exceptions import CdprError, ConfigurationError
 
 __all__ = [
@@ -145,18 +146,20 @@ def direct_kinematics_series(
     window = branch_window if yaw_free else None
     results, restarts, step = [], [], max(1, n_samples // 20)
     seg_of = np.searchsorted(starts, np.arange(n_samples), side="right") - 1
-    prev = restart = bounds = None
+    start_set = set(starts.tolist())
+    columns = [data.get(name) for name in SENSORS]  # per-sample rows, in template order
+    prev = restart = opts = None
     for k in range(n_samples):
-        sample = {name: arr[k] for name, arr in data.items()}
-        if k in starts or prev is None:
-            if k in starts:
-                g = guesses[seg_of[k]]
-                restart = g if np.all(np.isfinite(g)) else (prev if prev is not None else g)
-            prev, bounds = restart, _branch_bounds(robot, restart, window)
+        if k in start_set:
+            g = guesses[seg_of[k]]
+            restart = g if np.all(np.isfinite(g)) else (prev if prev is not None else g)
+            prev = restart
+            opts = with_bounds(solver.opts, _branch_bounds(robot, restart, window) or ())
             restarts.append(k)
-        res = solver.solve(prev, bounds=bounds, **sample)
+        problem = solver.template.with_measurements(*(None if c is None else c[k] for c in columns))
+        res = solve_problem(robot, problem, prev, opts)
         if not res.converged and prev is not restart:  # retry from the segment's guess
-            retry = solver.solve(restart, bounds=bounds, **sample)
+            retry = solve_problem(robot, problem, restart, opts)
             if retry.converged:
                 res = retry
                 restarts.append(k)
