@@ -81,15 +81,16 @@ def worker() -> dict:
         m = measurements(robot, zetas, sensors)
         solver = DKSolver(robot, sensors=(*sensors, "roll_pitch"))
         direct_kinematics(robot, zetas[0], **{k: v[0] for k, v in m.items()})  # warm caches
-        t_one, t_solver = [], []
+        t_one, t_solver, n_ok = [], [], 0
         for k in range(1, len(zetas)):
             sample = {key: arr[k] for key, arr in m.items()}
             t0 = time.perf_counter()
-            direct_kinematics(robot, zetas[k - 1], **sample).ok
+            ok = direct_kinematics(robot, zetas[k - 1], **sample).ok
             t1 = time.perf_counter()
-            solver.solve(zetas[k - 1], **sample).ok
+            ok &= solver.solve(zetas[k - 1], **sample).ok
             t2 = time.perf_counter()
             t_one.append(t1 - t0)
+            n_ok += ok
             t_solver.append(t2 - t1)
         t0 = time.perf_counter()
         series = direct_kinematics_series(robot, zetas[0], **m)
@@ -100,6 +101,7 @@ def worker() -> dict:
             "solver_us": 1e6 * float(np.median(t_solver)),
             "series_per_s": len(zetas) / t_series,
             "series_failed": int(series.n_failed),
+            "single_ok": int(n_ok),
         }
         if sensors == ("lengths",):
             poses, guesses = batch_poses(robot)
@@ -236,7 +238,7 @@ def best_of(runs: list[dict]) -> dict:
         if case == "package":
             continue
         out[case] = {}
-        for key, value in runs[0][case].items():
+        for key in runs[0][case]:
             values = [r[case][key] for r in runs]
             out[case][key] = min(values) if key.endswith("_us") else max(values)
     return out
