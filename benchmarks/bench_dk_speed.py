@@ -31,24 +31,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+from bench_dk import trajectory
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 CASES = [("thesis", ("lengths",)), ("thesis", ("lengths", "swivel")), ("offset", ("lengths",)),
          ("offset", ("lengths", "swivel"))]  # fmt: skip
 N_TRAJ, N_BATCH = 300, 10_000
-
-
-def trajectory(robot, n=N_TRAJ, dt=0.01):
-    t = np.arange(n) * dt
-    z = np.tile(robot.home_pose, (n, 1))
-    z[:, 0] += 0.2 * np.sin(0.7 * t)
-    z[:, 1] += 0.1 * np.sin(1.3 * t)
-    z[:, 2] += 0.1 * np.sin(0.5 * t)
-    z[:, 3] += 0.05 * np.sin(2.0 * t)
-    z[:, 4] += 0.05 * np.cos(1.7 * t)
-    z[:, 5] += 0.1 * np.sin(1.1 * t)
-    return z
 
 
 def batch_poses(robot, n=N_BATCH, seed=1):

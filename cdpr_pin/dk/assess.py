@@ -3,8 +3,8 @@ spectral diagnostics and the checks (:mod:`cdpr_pin.dk.checks`), plus two re-sol
 run when needed:
 
 * **confirmation**: a solution more than one trust region (``max_step``) from its guess is
-  re-solved from the guess with a 4x smaller trust region; if that reaches another solution,
-  both are roots near the guess: ambiguous (not ok), the nearer one is reported.
+  re-solved from the guess with a 4x smaller trust region; if that reaches another solution
+  (both are roots near the guess) or none, the solution is ambiguous (not ok).
 * **fault isolation**: when the consistency check rejects the data, every channel is dropped
   in turn (its sd multiplied by 1e6) and the problem re-solved from the guess; the channel
   whose removal leaves consistent data is named in the status ("without l_3 consistent").
@@ -159,9 +159,12 @@ def _confirm(problem: DKProblem, x: list, g: list, opts: SolverOptions) -> str |
     try:
         other = iterate(problem, [g[i] for i in problem.unknowns], small)
     except SingularPoseError:
-        return None
+        other = (None, None, None, None, 0, False, "singular")
     if not other[5]:
-        return None
+        return (
+            "a solution beyond the trust region from the guess that a cautious re-solve (trust "
+            "region / 4) does not reach: not confirmed, possibly another branch"
+        )
     dp = math.dist(other[0][:3], x[:3])
     da = max(abs(a - b) for a, b in zip(other[0][3:], x[3:])) if len(x) > 3 else 0.0
     if dp <= 1e-6 and da <= 1e-6:

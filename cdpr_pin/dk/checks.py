@@ -14,7 +14,8 @@ values of ``J``):
   exceeds ``channel_sd`` (5 sd); the status names the most suspicious channel. The estimate's
   ``std`` is then multiplied by ``sqrt(chi2 / dof)``.
 * **ambiguity**: the solution is not locally unique in practice when (a) an angle's sd exceeds
-  ``max_angle_sd`` (10 deg) or the position's exceeds ``max_position_sd`` (0.1 m), or (b)
+  ``max_angle_sd`` (7 deg) or a position's exceeds ``max_position_sd`` (0.05 m): about half
+  the trust-region step, so that the estimate's 2-sd region fits in one step, or (b)
   another solution is predicted along the weakest direction ``v`` (``u = J v / s_min``) within
   the trust region (``max_step``) or within ``root_sd`` (3) standard deviations. (b) uses the
   quadratic model of the residual along ``v``, ``f(t) = u . r_w(x + t v) ~ s_min t + c t^2 /

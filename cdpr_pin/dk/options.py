@@ -32,8 +32,8 @@ class SolverOptions:
     bounds: tuple = ()
     consistency_alpha: float = 1e-6  # chi-square test level
     channel_sd: float = 5.0  # [sd] standardized residual of one channel
-    max_angle_sd: float = math.radians(10.0)  # [rad] ambiguity: sd of an angle
-    max_position_sd: float = 0.1  # [m] ambiguity: sd of a position coordinate
+    max_angle_sd: float = math.radians(7.0)  # [rad] ambiguity: sd of an angle (~max_step/2)
+    max_position_sd: float = 0.05  # [m] ambiguity: sd of a position coordinate (max_step/2)
     root_sd: float = 3.0  # [sd] ambiguity: another root this close
     probe: bool = True  # run the root probe of the ambiguity check
     _bounds: tuple = field(default=(), repr=False, compare=False)
