@@ -24,10 +24,10 @@ from cdpr_pin.dk.result import DKResult
 from cdpr_pin.exceptions import SingularPoseError
 from cdpr_pin.kinematics.spatial import rpy_rotation_angle
 
-__all__ = ["finish", "isolate_fault"]
+__all__ = ["bounds_reason", "confirm", "finish", "isolate_fault", "offset", "offset_reason"]
 
 
-def _offset(g: list, zeta: list, limit) -> tuple[float, float]:
+def offset(g: list, zeta: list, limit) -> tuple[float, float]:
     """Position distance [m] and a rotation angle [rad] between guess and solution; the angle
     is the cheap upper bound sum |d angles| unless that exceeds ``limit`` (then exact)."""
     dp = math.dist(g[:3], zeta[:3])
@@ -37,7 +37,7 @@ def _offset(g: list, zeta: list, limit) -> tuple[float, float]:
     return dp, da
 
 
-def _offset_reason(dp: float, da: float, max_offset) -> str | None:
+def offset_reason(dp: float, da: float, max_offset) -> str | None:
     """Why the solution is too far from the guess, or None."""
     if max_offset is None or (dp <= max_offset[0] and da <= max_offset[1]):
         return None
@@ -47,7 +47,7 @@ def _offset_reason(dp: float, da: float, max_offset) -> str | None:
     )
 
 
-def _bounds_reason(zeta: list, opts: SolverOptions) -> str | None:
+def bounds_reason(zeta: list, opts: SolverOptions) -> str | None:
     for i, lo, hi in opts._bounds:
         if not lo - 1e-12 <= zeta[i] <= hi + 1e-12:
             return f"solution outside the bounds of {RPY_NAMES[i]} ({zeta[i]:.4g} not in " \
@@ -86,10 +86,10 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKRes
     zeta = problem.pose_list(x)
     reasons = [] if converged else [status]
     limit = min(opts.max_step[1], opts.max_offset[1] if opts.max_offset else math.inf)
-    dp, da = _offset(g, zeta, limit)
+    dp, da = offset(g, zeta, limit)
     if converged:
-        offset = _offset_reason(dp, da, opts.max_offset)
-        for reason in (offset, _bounds_reason(zeta, opts)):
+        too_far = offset_reason(dp, da, opts.max_offset)
+        for reason in (too_far, bounds_reason(zeta, opts)):
             if reason:
                 converged = False
                 reasons.append(reason)
@@ -116,7 +116,7 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKRes
             distance = _probe(problem, x, M, V, lam, opts)
         reason = checks.ambiguity_reason(std, problem.unknown_names, distance, opts)
         if reason is None and (dp > opts.max_step[0] or da > opts.max_step[1]):
-            reason = _confirm(problem, x, g, opts)
+            reason = confirm(problem, x, g, opts)
         if reason:
             ambiguous = True
             reasons.append(reason)
@@ -149,7 +149,7 @@ def _cond(sv) -> float:
     return float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
 
 
-def _confirm(problem: DKProblem, x: list, g: list, opts: SolverOptions) -> str | None:
+def confirm(problem: DKProblem, x: list, g: list, opts: SolverOptions) -> str | None:
     """Re-solve from the guess with a 4x smaller trust region (module doc); the reason when it
     reaches another solution."""
     small = object.__new__(SolverOptions)

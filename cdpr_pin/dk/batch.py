@@ -19,26 +19,32 @@ import math
 import numpy as np
 
 from cdpr_pin.dk import checks
+from cdpr_pin.dk.assess import confirm, isolate_fault
 from cdpr_pin.dk.kernel import BatchRows
-from cdpr_pin.dk.problem import RPY_NAMES, SENSORS, DKProblem, from_rpy, to_rpy
-from cdpr_pin.dk.result import DKSeriesResult
-from cdpr_pin.dk.series import (  # the last three: re-exported from their old home
-    direct_kinematics_log,
-    direct_kinematics_series,
-    log_measurements,
+from cdpr_pin.dk.options import SolverOptions
+from cdpr_pin.dk.problem import (
+    RPY_NAMES,
+    SENSORS,
+    DKProblem,
+    from_rpy,
     measurement_arrays,
+    to_rpy,
 )
-from cdpr_pin.dk.solver import SolverOptions
+from cdpr_pin.dk.result import DKSeriesResult
 from cdpr_pin.exceptions import SingularPoseError
 from cdpr_pin.kinematics.spatial import wrap_angle
 
-__all__ = [
-    "BatchProblem",
-    "direct_kinematics_batch",
-    "direct_kinematics_log",
-    "direct_kinematics_series",
-    "log_measurements",
-]
+__all__ = ["BatchProblem", "direct_kinematics_batch", "finish_batch"]
+_MOVED = ("direct_kinematics_log", "direct_kinematics_series", "log_measurements")
+
+
+def __getattr__(name: str):
+    """The series functions, importable from here as before (their home: dk.series)."""
+    if name in _MOVED:
+        from cdpr_pin.dk import series
+
+        return getattr(series, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class BatchProblem:
@@ -51,6 +57,10 @@ class BatchProblem:
         self.rows = BatchRows(robot)
         self.fixed = template.fixed
         self.soft = [(b.name, b.rows) for b in template.blocks if b.name not in SENSORS[:2]]
+
+    def sample(self, i: int) -> list:
+        """Measurements of sample i in :data:`SENSORS` order (None where not measured)."""
+        return [None if name not in self.data else self.data[name][i] for name in SENSORS]
 
     def pose(self, X, index):
         """Full RPY poses (Na, 6) of the unknowns X (Na, k) of samples ``index``."""
@@ -274,13 +284,19 @@ def direct_kinematics_batch(
     guess_rpy = to_rpy(robot, guesses)
     bp = BatchProblem(robot, template, data)
     X, M, iterations, code = _iterate(bp, guess_rpy[:, bp.cols].copy(), opts, n_samples)
-    return _finish(robot, bp, X, M, iterations, code, guesses, guess_rpy, opts, condition)
+    return finish_batch(robot, bp, X, M, iterations, code, guesses, guess_rpy, opts, condition)
 
 
-def _finish(
-    robot, bp, X, M, iterations, code, guesses, guess_rpy, opts, condition
-) -> DKSeriesResult:
-    """The checks of :func:`cdpr_pin.dk.solver.finish`, vectorized."""
+def finish_batch(
+    robot, bp, X, M, iterations, code, guesses, guess_rpy, opts, condition=False,
+    messages=None, t=None, restarts=(),
+) -> DKSeriesResult:  # fmt: skip
+    """The checks of :func:`cdpr_pin.dk.assess.finish`, vectorized over the samples (also
+    used by the series after its sequential loop): ``X`` (N, k) the solutions, ``M`` (N, m,
+    k + 1) the last ``[J_w | r_w]`` with the final step applied to ``r_w``, ``code`` (N,) 0
+    where the loop converged, ``messages`` ``{sample: reason}`` of the others (default: the
+    batch loop's reasons). The confirmation and fault isolation re-solves run per sample,
+    only for the samples that need them."""
     n_samples, k = X.shape
     template, idx = bp.template, np.arange(len(X))
     J, rw = M[:, :, :k], M[:, :, k]
@@ -325,17 +341,32 @@ def _finish(
         sel = np.flatnonzero(live)
         distance[sel] = _probe(bp, X[sel], sel, cov[sel], J[sel], opts)
     ambiguous = live & (ill | np.isfinite(distance))
+    culprits, unconfirmed = {}, {}
+    if live.any() and (rejected.any() or opts.max_step is not None):
+        beyond = live & ~ambiguous & ~_offset_ok(guess_rpy, Z, opts.max_step)
+        for i in np.flatnonzero(rejected | beyond).tolist():
+            problem = bp.template.with_measurements(*bp.sample(i))
+            g = guess_rpy[i].tolist()
+            if rejected[i]:
+                culprits[i] = isolate_fault(problem, g, opts)
+            elif beyond[i]:
+                reason = confirm(problem, X[i].tolist(), g, opts)
+                if reason:
+                    unconfirmed[i] = reason
+                    ambiguous[i] = True
     ok = live & ~rejected & ~ambiguous
     zeta = from_rpy(robot, Z, guesses)
+    notes = {"messages": messages or {}, "culprits": culprits, "unconfirmed": unconfirmed}
     failures = _reasons(
         ok, code, far, out_of_bounds, singular, rejected, ill, distance, cond,
-        chi2, dof, worst, z, template.channels, opts,
+        chi2, dof, worst, z, template.channels, opts, notes, std, names, limits,
     )  # fmt: skip
     return DKSeriesResult(
         zeta=zeta, zeta_rpy=Z, ok=ok, converged=converged, iterations=iterations,
         weighted_residual=rw, sensor_std=1.0 / template.inv_std, std=std, condition=cond,
         singular=singular, ambiguous=ambiguous, consistent=~rejected, failures=failures,
-        sensors=template.sensors, unknowns=tuple(names), channels=template.channels,
+        sensors=template.sensors, unknowns=tuple(names), channels=template.channels, t=t,
+        restarts=tuple(restarts),
     )  # fmt: skip
 
 
@@ -354,13 +385,14 @@ def _probe(bp, X, index, cov, J, opts):
 
 
 def _reasons(ok, code, far, oob, singular, rejected, ill, distance, cond, chi2, dof, worst, z,
-             channels, opts) -> dict:  # fmt: skip
+             channels, opts, notes, std, names, limits) -> dict:  # fmt: skip
     """``{sample: reason}`` of the samples that are not ok (Python work for those only)."""
     out = {}
     for i in np.flatnonzero(~ok).tolist():
         parts = []
         if code[i]:
-            parts.append(_STATUS[int(code[i])].format(max_iterations=opts.max_iterations))
+            msg = notes["messages"].get(i)
+            parts.append(msg or _STATUS[int(code[i])].format(max_iterations=opts.max_iterations))
         if far[i]:
             parts.append("solution far from the guess (> max_offset): possibly another branch")
         if oob[i]:
@@ -368,15 +400,22 @@ def _reasons(ok, code, far, oob, singular, rejected, ill, distance, cond, chi2, 
         if singular[i]:
             parts.append(f"near-singular system (condition number {cond[i]:.3g})")
         if rejected[i]:
+            culprit = notes["culprits"].get(i)
             parts.append(
                 f"inconsistent measurements: chi2 {chi2[i]:.3g} for {dof} dof; "
                 f"{channels[worst[i]]} residual {z[i, worst[i]]:+.1f} sd: faulty sensor or "
                 "wrong noise model?"
+                + (f"; without {culprit} the data are consistent" if culprit else "")
             )
         if ill[i]:
-            parts.append("ill-determined pose: an estimate sd above max_angle_sd/max_position_sd")
+            j = int(np.argmax(std[i] > limits))
+            sd = std[i, j]
+            value = f"{sd:.3g} m" if names[j] in ("x", "y", "z") else f"{np.degrees(sd):.3g} deg"
+            parts.append(f"ill-determined {names[j]}: sd {value} (another solution may lie close)")
         elif math.isfinite(distance[i]):
             parts.append(f"another solution predicted {distance[i]:.3g} sd away along the "
                          "weakest direction: not locally unique")  # fmt: skip
+        elif i in notes["unconfirmed"]:
+            parts.append(notes["unconfirmed"][i])
         out[i] = "; ".join(parts)
     return out

@@ -44,6 +44,7 @@ __all__ = [
     "DKProblem",
     "from_rpy",
     "kernel",
+    "measurement_arrays",
     "standard_deviations",
     "to_rpy",
 ]
@@ -332,3 +333,23 @@ class DKProblem:
     def split(self, vector) -> dict:
         """Per-sensor views of a stacked residual vector."""
         return {b.name: vector[b.rows] for b in self.blocks}
+
+
+def measurement_arrays(n_cables: int, **arrays) -> tuple[int, dict]:
+    """``(N, {sensor: (N, size) array})`` of the given sample arrays, shapes checked."""
+    given = {k: v for k, v in arrays.items() if v is not None}
+    if not given:
+        raise ConfigurationError("no measurements given (lengths, swivel, roll_pitch, attitude)")
+    sizes = {len(np.asarray(a)) for a in given.values()}
+    if len(sizes) != 1:
+        raise ConfigurationError(f"measurement arrays have different numbers of samples {sizes}")
+    n_samples, out = sizes.pop(), {}
+    for name, arr in given.items():
+        arr = np.asarray(arr, dtype=float)
+        size = SIZES.get(name, n_cables)
+        if arr.shape != (n_samples, size):
+            raise ConfigurationError(
+                f"{name}: expected shape ({n_samples}, {size}), got {arr.shape}"
+            )
+        out[name] = arr
+    return n_samples, out

@@ -1,7 +1,9 @@
 """Direct kinematics over a series of samples (a log), in order and warm-started.
 
-Every sample is solved by the one solver loop (:class:`~cdpr_pin.dk.solver.DKSolver`) from
-the previous sample's pose. Around it:
+Every sample is solved by the one solver loop (:func:`~cdpr_pin.dk.iteration.iterate`) from
+the previous sample's pose; the checks that do not steer the warm start (near-singular,
+consistency, ambiguity) then run vectorized over all samples (:func:`~cdpr_pin.dk.batch.
+finish_batch`, the batch's). Around the loop:
 
 * **Segment restarts.** At the first sample of every segment (e.g. a new swing centre after
   the winches moved) the solver restarts from that segment's guess: for logs, the
@@ -27,65 +29,22 @@ import math
 
 import numpy as np
 
+from cdpr_pin.dk import checks
+from cdpr_pin.dk.assess import bounds_reason, offset, offset_reason
+from cdpr_pin.dk.batch import BatchProblem, finish_batch
+from cdpr_pin.dk.iteration import iterate
 from cdpr_pin.dk.options import with_bounds
-from cdpr_pin.dk.problem import SENSORS, SIZES, to_rpy
+from cdpr_pin.dk.problem import SENSORS, from_rpy, measurement_arrays, to_rpy
 from cdpr_pin.dk.result import DKSeriesResult
-from cdpr_pin.dk.solver import DKSolver, solve_problem
+from cdpr_pin.dk.solver import DKSolver, rpy_guess
 from cdpr_pin.exceptions import CdprError, ConfigurationError
 
 __all__ = [
-    "collect",
     "direct_kinematics_log",
     "direct_kinematics_series",
     "log_measurements",
-    "measurement_arrays",
     "segment_guesses",
 ]
-
-
-def measurement_arrays(n_cables: int, **arrays) -> tuple[int, dict]:
-    """``(N, {sensor: (N, size) array})`` of the given sample arrays, shapes checked."""
-    given = {k: v for k, v in arrays.items() if v is not None}
-    if not given:
-        raise ConfigurationError("no measurements given (lengths, swivel, roll_pitch, attitude)")
-    sizes = {len(np.asarray(a)) for a in given.values()}
-    if len(sizes) != 1:
-        raise ConfigurationError(f"measurement arrays have different numbers of samples {sizes}")
-    n_samples, out = sizes.pop(), {}
-    for name, arr in given.items():
-        arr = np.asarray(arr, dtype=float)
-        size = SIZES.get(name, n_cables)
-        if arr.shape != (n_samples, size):
-            raise ConfigurationError(
-                f"{name}: expected shape ({n_samples}, {size}), got {arr.shape}"
-            )
-        out[name] = arr
-    return n_samples, out
-
-
-def collect(results: list, sensors, t=None, restarts=()) -> DKSeriesResult:
-    """A :class:`DKSeriesResult` of per-sample :class:`DKResult`'s."""
-    first = results[0] if results else None
-    return DKSeriesResult(
-        zeta=np.array([r.zeta for r in results]).reshape(-1, 6),
-        zeta_rpy=np.array([r.zeta_rpy for r in results]).reshape(-1, 6),
-        ok=np.array([r.ok for r in results], bool),
-        converged=np.array([r.converged for r in results], bool),
-        iterations=np.array([r.iterations for r in results], int),
-        weighted_residual=np.array([r.weighted_residual for r in results]),
-        sensor_std=first.sensor_std if first else np.zeros(0),
-        std=np.array([r.std for r in results]),
-        condition=np.array([r.condition for r in results]),
-        singular=np.array([r.singular for r in results], bool),
-        ambiguous=np.array([r.ambiguous for r in results], bool),
-        consistent=np.array([r.consistent for r in results], bool),
-        failures={k: r.status for k, r in enumerate(results) if not r.ok},
-        sensors=tuple(sensors),
-        unknowns=first.unknowns if first else (),
-        channels=first.channels if first else (),
-        t=None if t is None else np.asarray(t, dtype=float),
-        restarts=tuple(restarts),
-    )
 
 
 def _starts(segment, n_samples: int) -> np.ndarray:
@@ -140,14 +99,17 @@ def direct_kinematics_series(
         robot, sensors=tuple(k for k in SENSORS if k in data), weights=weights,
         roll_pitch_mode=roll_pitch_mode, **options,
     )  # fmt: skip
-    yaw_free = "yaw" in [
-        ("x", "y", "z", "roll", "pitch", "yaw")[i] for i in solver.template.unknowns
-    ]
-    window = branch_window if yaw_free else None
-    results, restarts, step = [], [], max(1, n_samples // 20)
+    template = solver.template
+    window = branch_window if 5 in template.unknowns else None
+    k_unknowns, m = len(template.unknowns), template.n_measurements
+    X, M = np.empty((n_samples, k_unknowns)), np.empty((n_samples, m, k_unknowns + 1))
+    G_rpy = np.empty((n_samples, 6))
+    iterations, code = np.zeros(n_samples, int), np.zeros(n_samples, int)
+    messages, restarts, step = {}, [], max(1, n_samples // 20)
     seg_of = np.searchsorted(starts, np.arange(n_samples), side="right") - 1
     start_set = set(starts.tolist())
     columns = [data.get(name) for name in SENSORS]  # per-sample rows, in template order
+    chi2_max = checks.chi2_threshold(m - k_unknowns, solver.opts.consistency_alpha)
     prev = restart = opts = None
     for k in range(n_samples):
         if k in start_set:
@@ -156,22 +118,51 @@ def direct_kinematics_series(
             prev = restart
             opts = with_bounds(solver.opts, _branch_bounds(robot, restart, window) or ())
             restarts.append(k)
-        problem = solver.template.with_measurements(*(None if c is None else c[k] for c in columns))
-        res = solve_problem(robot, problem, prev, opts)
-        if not res.converged and prev is not restart:  # retry from the segment's guess
-            retry = solve_problem(robot, problem, restart, opts)
-            if retry.converged:
-                res = retry
+        problem = template.with_measurements(*(None if c is None else c[k] for c in columns))
+        out = _solve(robot, problem, prev, opts)
+        if out[-1] is not None and prev is not restart:  # retry from the segment's guess
+            retry = _solve(robot, problem, restart, opts)
+            if retry[-1] is None:
+                out = retry
                 restarts.append(k)
-        if res.converged and res.consistent:
-            prev = res.zeta
-        results.append(res)
+        x, Mk, it, g_rpy, zeta, reason = out
+        X[k], M[k], iterations[k], G_rpy[k] = x, Mk, it, g_rpy
+        if reason is not None:
+            code[k], messages[k] = 1, reason
+        elif float(Mk[:, -1].dot(Mk[:, -1])) <= chi2_max:  # consistent: a good warm start
+            prev = zeta
         if progress is not None and ((k + 1) % step == 0 or k + 1 == n_samples):
             progress(k + 1, n_samples, "direct kinematics")
-    out = collect(results, solver.sensors, t, restarts)
+    bp = BatchProblem(robot, template, data)
+    guesses_robot = from_rpy(robot, G_rpy, G_rpy) if robot.orientation.name != "rpy" else G_rpy
+    result = finish_batch(
+        robot, bp, X, M, iterations, code, guesses_robot, G_rpy, solver.opts,
+        messages=messages, t=t, restarts=restarts,
+    )  # fmt: skip
     if raise_on_failure:
-        out.raise_if_failed()
-    return out
+        result.raise_if_failed()
+    return result
+
+
+def _solve(robot, problem, guess, opts) -> tuple:
+    """One sample: the solver loop from ``guess`` and the checks a warm start depends on
+    (within max_offset of the guess, inside the bounds); the others run vectorized after the
+    series (:func:`~cdpr_pin.dk.batch.finish_batch`). Returns ``(x, [J_w | r_w + J_w dx],
+    iterations, RPY guess, solution in the robot's parametrization, reason or None)``."""
+    guess, g = rpy_guess(robot, guess)
+    x, M, _, dx, it, converged, status = iterate(problem, [g[i] for i in problem.unknowns], opts)
+    if dx is not None:
+        M = M.copy()
+        M[:, -1] = M.dot([*dx, 1.0])
+    zeta_rpy = problem.pose_list(x)
+    reason = None if converged else status
+    if converged:
+        dp, da = offset(g, zeta_rpy, opts.max_offset[1] if opts.max_offset else math.inf)
+        reason = offset_reason(dp, da, opts.max_offset) or bounds_reason(zeta_rpy, opts)
+    zeta = np.array(zeta_rpy)
+    if robot.orientation.name != "rpy":
+        zeta = from_rpy(robot, zeta, guess)
+    return x, M, it, g, zeta, reason
 
 
 def _branch_bounds(robot, reference, window):

@@ -61,12 +61,13 @@ __all__ = [
     "finish",
     "guess_to_rpy",
     "iterate",
+    "rpy_guess",
     "rpy_to_robot",
     "solve_problem",
 ]
 
 
-def _rpy_guess(robot, guess) -> tuple[np.ndarray, list]:
+def rpy_guess(robot, guess) -> tuple[np.ndarray, list]:
     """Validated guess (6,) and its RPY pose as a list."""
     guess = np.asarray(guess, dtype=float)
     g = guess.tolist() if guess.shape == (6,) else [math.nan]
@@ -81,7 +82,7 @@ def _rpy_guess(robot, guess) -> tuple[np.ndarray, list]:
 def solve_problem(robot, problem: DKProblem, guess, opts=DEFAULTS, bounds=None) -> DKResult:
     """Solve ``problem`` from ``guess`` (robot parametrization, (6,)): :func:`iterate` then
     :func:`finish`. ``bounds`` overrides ``opts.bounds`` (index triples of the unknowns)."""
-    guess, g = _rpy_guess(robot, guess)
+    guess, g = rpy_guess(robot, guess)
     out = iterate(problem, [g[i] for i in problem.unknowns], opts, bounds)
     return finish(robot, problem, out, g, guess, opts)
 
