@@ -2,7 +2,9 @@
 
 Items (thesis and offset robots, 100 Hz trajectories, CPU time of one thread):
 
-1. warm-started single solve (guess = previous sample): ``direct_kinematics`` one-shot and
+1. warm-started single solve (guess = previous sample): ``direct_kinematics`` one-shot (with
+   an explicit kernel ``kinematics=``, and without: the old code then used a kernel cached on
+   the robot, the new one builds it unless the robot offers ``fast_kinematics``) and
    ``DKSolver.solve``, timed with the access of ``.ok`` (the old result computed its SVD on
    that access; the new one has every check done in the solve);
 2. warm-started series (``direct_kinematics_series``) [samples/s];
@@ -62,6 +64,7 @@ def worker() -> dict:
     import cdpr_pin
     from cdpr_pin.dk.batch import direct_kinematics_batch, direct_kinematics_series
     from cdpr_pin.dk.solver import DKSolver, direct_kinematics
+    from cdpr_pin.kinematics.fast import LeanKinematics
 
     out = {"package": str(Path(cdpr_pin.__file__).parent)}
     for name, sensors in CASES:
@@ -69,24 +72,29 @@ def worker() -> dict:
         zetas = trajectory(robot)
         m = measurements(robot, zetas, sensors)
         solver = DKSolver(robot, sensors=(*sensors, "roll_pitch"))
+        kin = LeanKinematics(robot)  # an explicit kernel (the old code also cached one)
         direct_kinematics(robot, zetas[0], **{k: v[0] for k, v in m.items()})  # warm caches
-        t_one, t_solver, n_ok = [], [], 0
+        t_one, t_solver, t_bare, n_ok = [], [], [], 0
         for k in range(1, len(zetas)):
             sample = {key: arr[k] for key, arr in m.items()}
             t0 = time.perf_counter()
-            ok = direct_kinematics(robot, zetas[k - 1], **sample).ok
+            ok = direct_kinematics(robot, zetas[k - 1], **sample, kinematics=kin).ok
             t1 = time.perf_counter()
             ok &= solver.solve(zetas[k - 1], **sample).ok
             t2 = time.perf_counter()
+            ok &= direct_kinematics(robot, zetas[k - 1], **sample).ok
+            t3 = time.perf_counter()
             t_one.append(t1 - t0)
             n_ok += ok
             t_solver.append(t2 - t1)
+            t_bare.append(t3 - t2)
         t0 = time.perf_counter()
         series = direct_kinematics_series(robot, zetas[0], **m)
         t_series = time.perf_counter() - t0
         case = f"{name} {'+'.join(sensors)}+rp"
         out[case] = {
             "one_shot_us": 1e6 * float(np.median(t_one)),
+            "one_shot_no_kernel_us": 1e6 * float(np.median(t_bare)),
             "solver_us": 1e6 * float(np.median(t_solver)),
             "series_per_s": len(zetas) / t_series,
             "series_failed": int(series.n_failed),
@@ -241,7 +249,8 @@ def report(p) -> str:
          "| case | item | old | new | new / old |", "|---|---|---|---|---|"]  # fmt: skip
     for case, new in p["new"].items():
         old = p["old"].get(case, {})
-        for key, unit in (("one_shot_us", "us"), ("solver_us", "us"),
+        for key, unit in (("one_shot_us", "us"), ("one_shot_no_kernel_us", "us"),
+                          ("solver_us", "us"),
                           ("series_per_s", "samples/s"), ("batch_per_s", "samples/s")):  # fmt: skip
             if key not in new:
                 continue

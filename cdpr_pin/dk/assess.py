@@ -81,8 +81,9 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKRes
     J = M[:, :-1]
     rw = M[:, -1] if dx is None else M.dot([*dx, 1.0])  # r_w + J_w dx
     lam, V, std = checks.spectral_one(G[:-1, :-1] if G is not None else J.T @ J)
+    lam_list = lam.tolist()
     sv = np.sqrt(lam[::-1])
-    singular = not sv[0] <= opts.near_singular * sv[-1]
+    singular = not math.sqrt(lam_list[-1]) <= opts.near_singular * math.sqrt(lam_list[0])
     zeta = problem.pose_list(x)
     reasons = [] if converged else [status]
     limit = min(opts.max_step[1], opts.max_offset[1] if opts.max_offset else math.inf)
@@ -94,13 +95,13 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKRes
                 converged = False
                 reasons.append(reason)
     if singular:
-        reasons.append(f"near-singular system (condition number {_cond(sv):.3g})")
+        reasons.append(f"near-singular system (condition number {_cond(sv.tolist()):.3g})")
         std = np.full(len(x), math.inf)
     consistent, ambiguous, distance = True, False, math.inf
     dof = problem.n_measurements - len(x)
     if converged and not singular:
-        chi2 = float(rw.dot(rw))
         if dof > 0:
+            chi2 = float(rw.dot(rw))
             z = checks.standardized(J, rw, V, lam)
             reason = checks.consistency_reason(
                 chi2, dof, z, problem.channels, opts.consistency_alpha, opts.channel_sd
@@ -122,7 +123,7 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKRes
             reasons.append(reason)
     ok = not reasons
     zeta_arr = np.array(zeta)
-    return DKResult(
+    return DKResult.build(
         zeta=zeta_arr if robot.orientation.name == "rpy" else from_rpy(robot, zeta_arr, guess),
         zeta_rpy=zeta_arr,
         ok=ok,

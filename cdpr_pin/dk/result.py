@@ -75,6 +75,16 @@ class DKResult:
     consistent: bool = True
     root_distance: float = math.inf
 
+    @classmethod
+    def build(cls, **fields) -> DKResult:
+        """The result with every field given (the frozen ``__init__`` without its per-field
+        ``object.__setattr__`` calls: the single-solve hot path)."""
+        if len(fields) != len(_FIELDS):
+            return cls(**fields)
+        new = object.__new__(cls)
+        new.__dict__.update(fields)
+        return new
+
     @property
     def residual(self) -> np.ndarray:
         """``h(zeta) - y`` (m,) [m, rad]."""
@@ -137,6 +147,9 @@ class DKResult:
     def __repr__(self) -> str:
         keys = ("zeta", "ok", "status", "iterations", "residual_norm", "condition", "std")
         return "DKResult(" + ", ".join(f"{k}={getattr(self, k)!r}" for k in keys) + ")"
+
+
+_FIELDS = tuple(DKResult.__dataclass_fields__)
 
 
 def _sensor_of(channel: str) -> str:
