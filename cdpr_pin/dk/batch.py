@@ -15,6 +15,7 @@ computed only for samples flagged by the bound ``cond <= sqrt(tr(A) tr(A^-1))`` 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -357,7 +358,7 @@ def finish_batch(
     ok = live & ~rejected & ~ambiguous
     zeta = from_rpy(robot, Z, guesses)
     notes = {"messages": messages or {}, "culprits": culprits, "unconfirmed": unconfirmed}
-    failures = _reasons(
+    failures = Reasons(
         ok, code, far, out_of_bounds, singular, rejected, ill, distance, cond,
         chi2, dof, worst, z, template.channels, opts, notes, std, names, limits,
     )  # fmt: skip
@@ -384,11 +385,40 @@ def _probe(bp, X, index, cov, J, opts):
     return checks.root_distance(s, curvature, delta, opts.root_sd)
 
 
-def _reasons(ok, code, far, oob, singular, rejected, ill, distance, cond, chi2, dof, worst, z,
-             channels, opts, notes, std, names, limits) -> dict:  # fmt: skip
-    """``{sample: reason}`` of the samples that are not ok (Python work for those only)."""
-    out = {}
-    for i in np.flatnonzero(~ok).tolist():
+class Reasons(Mapping):
+    """``{sample: reason}`` of the samples that are not ok, each reason formatted on access
+    (no per-sample Python work for samples nobody asks about)."""
+
+    def __init__(self, ok, code, far, oob, singular, rejected, ill, distance, cond, chi2, dof,
+                 worst, z, channels, opts, notes, std, names, limits):  # fmt: skip
+        self._failed = np.flatnonzero(~ok).tolist()
+        self._set = set(self._failed)
+        self._a = (code, far, oob, singular, rejected, ill, distance, cond, chi2, dof, worst, z,
+                   channels, opts, notes, std, names, limits)  # fmt: skip
+        self._cache: dict = {}
+
+    def __len__(self) -> int:
+        return len(self._failed)
+
+    def __iter__(self):
+        return iter(self._failed)
+
+    def __contains__(self, i) -> bool:
+        return i in self._set
+
+    def __getitem__(self, i: int) -> str:
+        if i not in self._set:
+            raise KeyError(i)
+        if i not in self._cache:
+            self._cache[i] = self._format(i)
+        return self._cache[i]
+
+    def __repr__(self) -> str:
+        return f"Reasons({len(self)} samples not ok)"
+
+    def _format(self, i: int) -> str:
+        (code, far, oob, singular, rejected, ill, distance, cond, chi2, dof, worst, z, channels,
+         opts, notes, std, names, limits) = self._a  # fmt: skip
         parts = []
         if code[i]:
             msg = notes["messages"].get(i)
@@ -417,5 +447,4 @@ def _reasons(ok, code, far, oob, singular, rejected, ill, distance, cond, chi2, 
                          "weakest direction: not locally unique")  # fmt: skip
         elif i in notes["unconfirmed"]:
             parts.append(notes["unconfirmed"][i])
-        out[i] = "; ".join(parts)
-    return out
+        return "; ".join(parts)

@@ -83,7 +83,7 @@ def covariance(A):
     return inv, np.where(np.isfinite(bound), bound, np.inf)
 
 
-def weakest(cov, iterations: int = 8):
+def weakest(cov, iterations: int = 6):
     """``(s_min, v)``: smallest singular value of J and its right singular vector (N,), (N, k),
     by power iteration on ``cov = (J^T J)^-1`` (largest eigenvalue ``1 / s_min^2``)."""
     v = np.ones(cov.shape[:-1]) / math.sqrt(cov.shape[-1])
@@ -98,9 +98,8 @@ def weakest(cov, iterations: int = 8):
 
 def standardized_cov(J, rw, cov):
     """:func:`standardized` from ``cov = (J^T J)^-1``: ``h_ii = J_i cov J_i^T``."""
-    h = np.einsum("nmk,nkl,nml->nm", J, cov, J)
-    one_minus_h = 1.0 - h
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # singular: inf cov
+        one_minus_h = 1.0 - ((J @ cov) * J).sum(-1)
         return np.where(one_minus_h > 1e-10, rw / np.sqrt(np.abs(one_minus_h)), 0.0)
 
 

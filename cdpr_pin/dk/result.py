@@ -12,6 +12,7 @@ the fields.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -186,7 +187,7 @@ class DKSeriesResult:
     singular: np.ndarray  # (N,) bool
     ambiguous: np.ndarray  # (N,) bool
     consistent: np.ndarray  # (N,) bool
-    failures: dict  # {sample index: reason}
+    failures: Mapping  # {sample index: reason} (formatted on access)
     sensors: tuple[str, ...]
     unknowns: tuple[str, ...]
     channels: tuple[str, ...]
