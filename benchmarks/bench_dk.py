@@ -103,14 +103,16 @@ def bench_single(robot, sensors):
         dt, res = timed(partial(direct_kinematics, robot, guess, **sample, kinematics=kin))
         t["one_shot"].append(dt)
         iters.append(res.iterations)
-        err["one_shot"].append(np.abs(res.zeta - true).max() if res.ok else np.inf)
+        err["one_shot"].append(np.abs(res.zeta - true).max() if res.converged else np.inf)
         dt, res = timed(partial(solver.solve, guess, **sample))
         t["solver"].append(dt)
-        err["solver"].append(np.abs(res.zeta - true).max() if res.ok else np.inf)
+        err["solver"].append(np.abs(res.zeta - true).max() if res.converged else np.inf)
         # the same one-shot call again, not first after SciPy (caches warm, as for the solver)
         dt, res = timed(partial(direct_kinematics, robot, guess, **sample, kinematics=kin))
         t["one_shot_after_solver"].append(dt)
-        err["one_shot_after_solver"].append(np.abs(res.zeta - true).max() if res.ok else np.inf)
+        err["one_shot_after_solver"].append(
+            np.abs(res.zeta - true).max() if res.converged else np.inf
+        )
         problem = DKProblem(robot, **sample, kinematics=kin)
         x0 = problem.unknowns_of(guess)
         for method in ("lm", "trf"):
@@ -149,7 +151,7 @@ def bench_throughput(robot, sensors):
     dt_batch, bres = timed(lambda: direct_kinematics_batch(robot, guesses, **mb))
     return {
         "series_samples_per_s": len(zetas) / dt_series,
-        "series_failed": res.n_failed,
+        "series_failed": res.n_failed,  # not ok: not converged or flagged by the checks
         "batch_samples": N_BATCH,
         "batch_samples_per_s": N_BATCH / dt_batch,
         "batch_us_per_sample": 1e6 * dt_batch / N_BATCH,

@@ -103,10 +103,15 @@ def worker() -> dict:
         if sensors == ("lengths",):
             poses, guesses = batch_poses(robot)
             mb = measurements(robot, poses, sensors)
-            t0 = time.perf_counter()
-            res = direct_kinematics_batch(robot, guesses, **mb)
-            dt = time.perf_counter() - t0
+            dt = floor = np.inf
+            for _ in range(2):  # batch and floor interleaved (same load)
+                t0 = time.perf_counter()
+                res = direct_kinematics_batch(robot, guesses, **mb)
+                t1 = time.perf_counter()
+                numpy_newton(robot, guesses, mb["lengths"], mb["roll_pitch"])
+                dt, floor = min(dt, t1 - t0), min(floor, time.perf_counter() - t1)
             out[case]["batch_per_s"] = N_BATCH / dt
+            out[case]["floor_per_s"] = N_BATCH / floor
             out[case]["batch_converged"] = float(np.mean(res.converged))
     return out
 
@@ -252,7 +257,7 @@ def report(p) -> str:
         for key, unit in (("one_shot_us", "us"), ("one_shot_no_kernel_us", "us"),
                           ("solver_us", "us"),
                           ("series_per_s", "samples/s"), ("batch_per_s", "samples/s")):  # fmt: skip
-            if key not in new:
+            if key not in new or key == "floor_per_s":
                 continue
             o = old.get(key, float("nan"))
             ratio = new[key] / o if key.endswith("_us") else o / new[key]
@@ -260,12 +265,13 @@ def report(p) -> str:
             L.append(f"| {case} | {label} [{unit}] | {o:,.1f} | {new[key]:,.1f} | "
                      f"{ratio:.2f} (time) |")  # fmt: skip
     L += ["", "Floors (same run):", "", "| robot | numpy vectorized Newton [samples/s] | "
-          "new batch / floor (time) | numba single solve [us] |", "|---|---|---|---|"]  # fmt: skip
+          "new batch / floor (time, interleaved) | numba single solve [us] |",
+          "|---|---|---|---|"]  # fmt: skip
     for name, f in p["floors"].items():
-        batch = p["new"][f"{name} lengths+rp"]["batch_per_s"]
+        case = p["new"][f"{name} lengths+rp"]
         nb = "not installed" if f["numba_single_us"] is None else f"{f['numba_single_us']:.1f}"
-        L.append(f"| {name} | {f['numpy_newton_per_s']:,.0f} | "
-                 f"{f['numpy_newton_per_s'] / batch:.2f}x | {nb} |")  # fmt: skip
+        L.append(f"| {name} | {case['floor_per_s']:,.0f} | "
+                 f"{case['floor_per_s'] / case['batch_per_s']:.2f}x | {nb} |")  # fmt: skip
     return "\n".join(L) + "\n"
 
 

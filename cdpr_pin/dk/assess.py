@@ -48,7 +48,7 @@ def offset_reason(dp: float, da: float, max_offset) -> str | None:
 
 
 def bounds_reason(zeta: list, opts: SolverOptions) -> str | None:
-    for i, lo, hi in opts._bounds:
+    for i, lo, hi in opts.bound_index:
         if not lo - 1e-12 <= zeta[i] <= hi + 1e-12:
             return f"solution outside the bounds of {RPY_NAMES[i]} ({zeta[i]:.4g} not in " \
                    f"[{lo:.4g}, {hi:.4g}]): another branch?"  # fmt: skip

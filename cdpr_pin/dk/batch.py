@@ -315,7 +315,7 @@ def finish_batch(
     converged = (code == 0) & np.isfinite(X).all(1)
     far = converged & ~_offset_ok(guess_rpy, Z, opts.max_offset)
     out_of_bounds = np.zeros(n_samples, bool)
-    for i, lo, hi in opts._bounds:
+    for i, lo, hi in opts.bound_index:
         out_of_bounds |= converged & ((Z[:, i] < lo - 1e-12) | (Z[:, i] > hi + 1e-12))
     converged &= ~far & ~out_of_bounds
     std = np.where(singular[:, None], np.inf, std)

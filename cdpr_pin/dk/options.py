@@ -36,7 +36,7 @@ class SolverOptions:
     max_position_sd: float = 0.05  # [m] ambiguity: sd of a position coordinate (max_step/2)
     root_sd: float = 3.0  # [sd] ambiguity: another root this close
     probe: bool = True  # run the root probe of the ambiguity check
-    _bounds: tuple = field(default=(), repr=False, compare=False)
+    bound_index: tuple = field(default=(), repr=False, compare=False, init=False)  # (i, lo, hi)
 
     def __post_init__(self):
         if not isinstance(self.max_iterations, (int, np.integer)) or self.max_iterations < 1:
@@ -55,11 +55,11 @@ class SolverOptions:
             if len(tuple(value)) != 2 or not all(float(v) > 0 for v in value):
                 raise ConfigurationError(f"{name} must be (position [m], angle [rad]) > 0")
             object.__setattr__(self, name, tuple(float(v) for v in value))
-        object.__setattr__(self, "_bounds", bound_triples(self.bounds))
+        object.__setattr__(self, "bound_index", bound_triples(self.bounds))
 
     def bound_triples(self, unknowns) -> list:
         """``[(position in x, low, high)]`` of the bounded coordinates among ``unknowns``."""
-        return [(unknowns.index(i), lo, hi) for i, lo, hi in self._bounds if i in unknowns]
+        return [(unknowns.index(i), lo, hi) for i, lo, hi in self.bound_index if i in unknowns]
 
 
 def bound_triples(bounds) -> tuple:
@@ -82,5 +82,5 @@ def with_bounds(opts: SolverOptions, bounds) -> SolverOptions:
     new = object.__new__(SolverOptions)
     new.__dict__.update(opts.__dict__)
     object.__setattr__(new, "bounds", bounds)
-    object.__setattr__(new, "_bounds", bound_triples(bounds))
+    object.__setattr__(new, "bound_index", bound_triples(bounds))
     return new
