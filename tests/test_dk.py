@@ -134,6 +134,9 @@ def test_weighted_roll_pitch_equals_fixed_without_noise(robot_rpy):
     assert fixed.unknowns == ("x", "y", "z", "yaw")
     assert soft.residual.shape == (10,) and fixed.residual.shape == (8,)
     assert fixed.sensors == ("lengths", "swivel", "roll_pitch")
+    assert list(soft.residuals) == ["lengths", "swivel", "roll_pitch"]
+    assert list(fixed.residuals) == ["lengths", "swivel"]  # fixed angles: no residual block
+    assert soft.channels[-2:] == ("roll", "pitch") and fixed.channels[0] == "l_1"
 
 
 def test_swivel_residuals_are_wrapped(robot_rpy):

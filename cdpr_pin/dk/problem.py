@@ -155,12 +155,15 @@ class Block:
 
 
 def _channel_names(name: str, size: int) -> list[str]:
-    """Log-style names of a block's rows: ``l_1..l_n``, ``sigma_1..``, ``roll``, ..."""
+    """Log-style names of a block's rows: ``l_1..l_n``, ``sigma_1..``, ``roll``, ``pitch``
+    (inclinometer), ``imu_roll``, ``imu_pitch``, ``imu_yaw`` (attitude)."""
     if name == "lengths":
         return [f"l_{i + 1}" for i in range(size)]
     if name == "swivel":
         return [f"sigma_{i + 1}" for i in range(size)]
-    return ["roll", "pitch", "yaw"][:size]
+    if name == "attitude":
+        return ["imu_roll", "imu_pitch", "imu_yaw"]
+    return ["roll", "pitch"]
 
 
 class DKProblem:

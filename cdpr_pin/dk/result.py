@@ -158,7 +158,7 @@ def _sensor_of(channel: str) -> str:
         return "lengths"
     if channel.startswith("sigma_"):
         return "swivel"
-    return "angles"
+    return "attitude" if channel.startswith("imu_") else "roll_pitch"
 
 
 def raise_if_failed(result, where: str = "direct kinematics") -> None:
