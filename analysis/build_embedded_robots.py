@@ -3,8 +3,8 @@ tests/data/caspr, and (with --grab-json) check urdf/grab3 against the Bologna so
 
     python analysis/build_embedded_robots.py [--grab-json PATH/Grab_prototype_33.json]
 
-The CASPR robots are what :func:`cdpr_pin.model.caspr.convert` writes (tests/test_embedded_any.py
-checks that the committed files are exactly that). GRAB's source, IRMA-LAB/cdpr_matlab
+The CASPR robots are what :func:`cdpr_pin.importers.caspr.convert` writes
+(tests/test_embedded_any.py checks that the committed files are exactly that). GRAB's source, IRMA-LAB/cdpr_matlab
 ``config/Grab_prototype_33.json`` at commit 140c33b5b9572cd4d0fcfd893ec3c11f332b974e, carries no
 license, so it is not shipped: only its numbers are in urdf/grab3, with this citation. Given the
 file, ``--grab-json`` prints the largest difference between it and urdf/grab3.
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cdpr_pin.model import caspr
+from cdpr_pin.importers import caspr
 
 ROOT = Path(__file__).resolve().parent.parent
 CASPR_DATA = ROOT / "tests" / "data" / "caspr"

@@ -13,7 +13,7 @@ __version__ = "0.1.0"
 # Functions and submodules loaded on first use (keeps `import cdpr_pin` light).
 _LAZY_FUNCTIONS = {
     "direct_kinematics": "cdpr_pin.dk",
-    "load_grab_json": "cdpr_pin.model.grab_json",
+    "load_grab_json": "cdpr_pin.importers.grab_json",
 }
 _LAZY_MODULES = (
     "statics",

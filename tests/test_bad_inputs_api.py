@@ -159,11 +159,6 @@ def test_calibrate_rejects_negative_max_iterations(robot, small_run):
     expect(lambda: calibrate(robot, log, max_iterations=-1), ConfigurationError, "max_iterations")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="dk/solver.py: SolverOptions(max_iterations=-1) accepted (0 iterations, "
-    "converged=False); fix: validate in SolverOptions.__post_init__",
-)
 def test_dk_rejects_negative_max_iterations(robot):
     lengths = robot.inverse_kinematics(robot.home_pose).lengths
     expect(lambda: cdpr_pin.direct_kinematics(robot, robot.home_pose, lengths=lengths,

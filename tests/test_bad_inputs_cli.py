@@ -161,18 +161,11 @@ def test_previous_run_needs_force(capsys, files):
     assert (files / "old" / "log.csv").read_text() == "new"  # foreign files: never replaced
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="dk/batch.py log_measurements: --initial-swivel of the wrong length broadcasts "
-    "(ValueError); fix: check len == log.n_cables and raise ConfigurationError naming "
-    "--initial-swivel",
-)
 def test_dk_initial_swivel_of_the_wrong_length(capsys, files):
     log = files / "inc.csv"
     log.write_text(LOG.replace("sigma_", "dsigma_").replace("0.8,-0.8,0.8,-0.8", "0,0,0,0"))
     run_cli(capsys, ["dk", str(log), "--initial-swivel", "0.1", "0.2", "--sensors", "swivel"],
-            r"--initial-swivel")  # fmt: skip
+            r"initial.swivel: expected 4 values")  # fmt: skip
 
 
 @pytest.mark.xfail(

@@ -11,7 +11,7 @@ import pytest
 from any_robots import NEEDS_CORE, load_yaml_robot
 
 from cdpr_pin.exceptions import CdprError, RobotDescriptionError
-from cdpr_pin.model import caspr
+from cdpr_pin.importers import caspr
 
 DATA = Path(__file__).resolve().parent / "data" / "caspr"
 LIST = DATA / "models_list.csv"

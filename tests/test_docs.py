@@ -36,12 +36,7 @@ SETUP_COMMANDS = ("pip", "pytest", "sphinx-build")
 RUN_KINDS = ("python", "bash", "yaml", "json")
 FENCE = re.compile(r"^(?P<fence>`{3,}|~{3,})\s*(?P<info>[^`\s]*)")
 #: (page, text in the block) -> reason; xfail(strict=True): remove the entry once it passes.
-KNOWN_FAILURES: dict[tuple[str, str], str] = {
-    ("docs/cli.md", "cdpr dk runs/D/log.csv"): (
-        "issue 10 (dk): `cdpr dk` over the multi-segment Config D log fails 1,400 of 2,200 "
-        "samples (the warm start crosses to the next swing centre) and exits 1"
-    ),
-}
+KNOWN_FAILURES: dict[tuple[str, str], str] = {}
 
 
 @dataclass(frozen=True)

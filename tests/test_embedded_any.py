@@ -33,7 +33,7 @@ def test_files_state_their_source(name):
 
 @pytest.mark.parametrize("name", ["ipanema8", "robocrane6"])
 def test_caspr_robots_are_what_the_importer_writes(tmp_path, name):
-    """urdf/<name> == cdpr_pin.model.caspr.convert of tests/data/caspr (byte for byte)."""
+    """urdf/<name> == cdpr_pin.importers.caspr.convert of tests/data/caspr (byte for byte)."""
     import importlib.util
 
     path = Path(__file__).resolve().parents[1] / "analysis" / "build_embedded_robots.py"

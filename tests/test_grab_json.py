@@ -10,8 +10,8 @@ import pytest
 import cdpr_pin
 from cdpr_pin import statics
 from cdpr_pin.exceptions import RobotDescriptionError
+from cdpr_pin.importers import grab_json
 from cdpr_pin.kinematics.orientation import get
-from cdpr_pin.model import grab_json
 
 DATA = Path(__file__).parent / "data"
 CASES = {  # JSON file -> (embedded robot, orientation named in the JSON)

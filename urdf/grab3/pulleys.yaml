@@ -2,7 +2,7 @@
 # Source: the calibrated numbers of IRMA-LAB/cdpr_matlab, config/Grab_prototype_33.json,
 # commit 140c33b5b9572cd4d0fcfd893ec3c11f332b974e (that repository has no license file: only
 # the numbers are used here, with this citation; the file itself is not distributed).
-# Mapping (as cdpr_pin.model.grab_json): the active actuators 0, 4, 6 -> cable_1..3;
+# Mapping (as cdpr_pin.importers.grab_json): the active actuators 0, 4, 6 -> cable_1..3;
 # pos_OD_glob -> pulley_point, vers_i/j/k -> axes x/y/z, radius -> radius;
 # rotation_parametrization TAIT_BRYAN -> tait_bryan.
 # Cable 1: the file's vers_k [-0.999997363202187, 0.001923144529993, 0.001255031390393] is not

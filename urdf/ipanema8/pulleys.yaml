@@ -1,4 +1,4 @@
-# Imported by cdpr_pin.model.caspr from the CASPR model 'IPAnema_1', cable set 'original'.
+# Imported by cdpr_pin.importers.caspr from the CASPR model 'IPAnema_1', cable set 'original'.
 # Source: darwinlau/CASPR, data/model_config/models/SCDM/spatial_manipulators/IPAnema_1/
 # IPAnema_1_bodies.xml and IPAnema_1_cables.xml
 # (commits: tests/data/caspr/SOURCES.md in the cdpr_pin repository).

@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!--
-  Imported by cdpr_pin.model.caspr from the CASPR model 'NIST_RoboCrane', cable set 'original'.
+  Imported by cdpr_pin.importers.caspr from the CASPR model 'NIST_RoboCrane', cable set 'original'.
   Source: darwinlau/CASPR, data/model_config/models/SCDM/spatial_manipulators/NIST_ROBOCRANE/
   NIST_RoboCrane_bodies.xml and NIST_RoboCrane_cables.xml
   (commits: tests/data/caspr/SOURCES.md in the cdpr_pin repository).

@@ -87,7 +87,7 @@ def add_robot_arguments(parser) -> None:
 
 def robot_from_args(args):
     """The robot selected by :func:`add_robot_arguments`."""
-    from cdpr_pin.model.grab_json import load_grab_json
+    from cdpr_pin.importers.grab_json import load_grab_json
     from cdpr_pin.model.loader import embedded_robot, load_robot
 
     chosen = [

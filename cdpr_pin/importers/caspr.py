@@ -42,8 +42,8 @@ import numpy as np
 import yaml
 
 from cdpr_pin.exceptions import RobotDescriptionError
+from cdpr_pin.importers.grab_json import platform_urdf
 from cdpr_pin.kinematics.orientation import get as get_parametrization
-from cdpr_pin.model.grab_json import platform_urdf
 from cdpr_pin.model.pulley_check import default_axes
 
 __all__ = [
@@ -402,7 +402,7 @@ def convert(
     axes = default_axes(D, home[:3] + p_PA @ R0.T, home[:3])
     notes.append(f"gravity {GRAVITY} m/s^2 along -z (CASPR); pulley radii 0 (point to point)")
     header = (
-        f"Imported by cdpr_pin.model.caspr from the CASPR model {model.name!r}, cable set "
+        f"Imported by cdpr_pin.importers.caspr from the CASPR model {model.name!r}, cable set "
         f"{model.cable_set!r}.\n{source}\nMass {body.mass:g} kg, COG {body.p_PG.tolist()} m in "
         "P (com_location);\nframe P = the CASPR joint frame of the link.\nPulley axes: "
         "cdpr_pin.model.pulley_check.default_axes (r = 0: they change no length).\n"
