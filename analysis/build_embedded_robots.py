@@ -4,7 +4,8 @@ tests/data/caspr, and (with --grab-json) check urdf/grab3 against the Bologna so
     python analysis/build_embedded_robots.py [--grab-json PATH/Grab_prototype_33.json]
 
 The CASPR robots are what :func:`cdpr_pin.importers.caspr.convert` writes
-(tests/test_embedded_any.py checks that the committed files are exactly that). GRAB's source, IRMA-LAB/cdpr_matlab
+(tests/test_embedded_any.py checks that the committed files are exactly that).
+GRAB's source, IRMA-LAB/cdpr_matlab
 ``config/Grab_prototype_33.json`` at commit 140c33b5b9572cd4d0fcfd893ec3c11f332b974e, carries no
 license, so it is not shipped: only its numbers are in urdf/grab3, with this citation. Given the
 file, ``--grab-json`` prints the largest difference between it and urdf/grab3.
