@@ -1,9 +1,11 @@
-"""Closed-form twist Jacobians of the thesis, vectorized over poses and cables.
+"""Closed-form Jacobian rows of the cable variables (thesis Eqs. 2.34-2.53, 2.61-2.82),
+vectorized over poses and cables: the numpy reference of the first and second derivatives.
 
-These are the formulas of Eqs. (2.34), (2.41), (2.46) and (2.61)-(2.82) written with the
-anchor vector ``a' = R a'_P`` (world axes). The :class:`~cdpr_pin.model.robot.Robot` builds its
-single-pose Jacobians from Pinocchio's frame Jacobians; the batch path uses these closed
-forms (no per-pose Pinocchio call) and the tests check that both agree.
+Twist rows (w.r.t. ``v = [p_dot; omega]``, omega in world axes) with ``a' = a - p``:
+``xi_sigma = [w, a' x w] / (u . varrho)`` (Eq. 2.34), ``xi_psi = [n, a' x n] / |rho|``
+(Eq. 2.41), ``xi_l = [t, a' x t]`` (Eq. 2.46), stacked into Xi (Eqs. 2.48-2.50). Proper rows
+``J = xi D`` (Eqs. 2.51-2.53) with ``D = blockdiag(I, H)`` (Eq. 2.27) are formed
+component-wise, ``J[3 + k] = sum_r xi[3 + r] H[r, k]``, with no (..., 6, 6) D product.
 """
 
 from __future__ import annotations
@@ -11,12 +13,51 @@ from __future__ import annotations
 import numpy as np
 
 from cdpr_pin.kinematics.cables import CableGeometry
-from cdpr_pin.kinematics.orientation import skew
+from cdpr_pin.kinematics.spatial import cross, skew
+
+#: Cable variables with Jacobians, in the order of :class:`~cdpr_pin.model.robot.Jacobians`.
+VARIABLES = ("lengths", "swivel", "tangency")
 
 
-def _xi(vec, a_rel, scale=None):
-    xi = np.concatenate([vec, np.cross(a_rel, vec)], axis=-1)
-    return xi if scale is None else xi / scale[..., None]
+def twist_row(vec, a_rel, scale=None) -> np.ndarray:
+    """``[vec, a' x vec] / scale`` (..., n, 6) for unit vectors ``vec`` (..., n, 3)."""
+    v = vec if scale is None else vec / scale[..., None]
+    out = np.empty((*np.broadcast_shapes(v.shape, a_rel.shape)[:-1], 6))
+    out[..., :3] = v
+    out[..., 3:] = cross(a_rel, v)
+    return out
+
+
+def twist_rows(g: CableGeometry, a_rel, variables=VARIABLES) -> dict:
+    """``{name: xi}`` (..., n, 6) for the requested ``variables`` (names of :data:`VARIABLES`)."""
+    vectors = {"lengths": (g.t, None), "swivel": (g.w, g.varrho_u), "tangency": (g.n, g.rho_norm)}
+    out = {}
+    for name in variables:
+        vec, scale = vectors[name]
+        out[name] = twist_row(vec, a_rel, scale)
+    return out
+
+
+def times_D(xi, H_rows, lead=None) -> np.ndarray:
+    """Proper rows ``xi D(eps)`` (..., n, 6) from twist rows ``xi`` (..., n, 6) and the entries
+    ``H_rows`` of :meth:`~cdpr_pin.kinematics.orientation.Parametrization.H_entries` (lead
+    shape ``lead``, broadcast over the cable axis); exact 0.0 / 1.0 entries are skipped."""
+    out = np.empty(xi.shape)
+    out[..., :3] = xi[..., :3]
+    ang = [xi[..., 3 + r] for r in range(3)]
+    for k in range(3):
+        acc = None
+        for r in range(3):
+            h = H_rows[r][k]
+            if isinstance(h, float):
+                if h == 0.0:
+                    continue
+                term = ang[r] if h == 1.0 else ang[r] * h
+            else:
+                term = ang[r] * (h[..., None] if lead is not None else h)
+            acc = term if acc is None else acc + term
+        out[..., 3 + k] = 0.0 if acc is None else acc
+    return out
 
 
 def xi_vectors(g: CableGeometry, a_rel):
@@ -24,12 +65,8 @@ def xi_vectors(g: CableGeometry, a_rel):
 
     ``a_rel`` (..., n, 3) is ``a'_i = a_i - p`` in world axes.
     """
-    return (
-        _xi(g.w, a_rel, g.varrho_u),
-        _xi(g.n, a_rel, g.rho_norm),
-        _xi(g.t, a_rel),
-        _xi(g.u, a_rel),
-    )
+    rows = twist_rows(g, a_rel)
+    return rows["swivel"], rows["tangency"], rows["lengths"], twist_row(g.u, a_rel)
 
 
 def _A_block(a_rel, vec):
@@ -52,9 +89,9 @@ def xi_prime(g: CableGeometry, a_rel, radius):
     xs, xp, xl, xu = xi_vectors(g, a_rel)
     vu = g.varrho_u[..., None, None]
     rn = g.rho_norm[..., None, None]
-    cos_psi = np.cos(g.tangency)[..., None, None]
-    sin_psi = np.sin(g.tangency)[..., None, None]
-    r = np.broadcast_to(radius, g.tangency.shape)[..., None, None]
+    cos_psi = g.cos_tangency[..., None, None]
+    sin_psi = g.sin_tangency[..., None, None]
+    r = np.broadcast_to(radius, g.varrho_u.shape)[..., None, None]
     xs_p = (-2.0 * outer(xu, xs) + _A_block(a_rel, g.w)) / vu
     xp_p = (
         vu * cos_psi * outer(xs, xs)

@@ -1,5 +1,15 @@
-"""The fast single-pose kernel: lengths, swivel angles and their proper Jacobians w.r.t. RPY
-pose rates as a scalar loop over the cables (tested against :mod:`cdpr_pin.kinematics.cables`).
+"""The fast single-pose kernel: per-cable scalar code for the hot paths, tested against the
+numpy reference :mod:`cdpr_pin.kinematics.cables` / :mod:`cdpr_pin.kinematics.closed_forms`.
+
+One object per robot (:class:`FastKinematics`, also ``robot.fast_kinematics``) serves
+
+* :meth:`FastKinematics.pose`: cable variables, geometry and twist / proper Jacobian rows of
+  one pose in the robot's parametrization (``robot.kinematics``);
+* :meth:`FastKinematics.rows`, :meth:`FastKinematics.yaw_rows`: lengths, swivel angles and
+  their proper Jacobians w.r.t. RPY pose rates as Python lists (direct kinematics).
+
+All share :func:`tangent` (Eqs. 2.18-2.23 of one cable). A scalar loop over the cables: for a
+few cables, numpy calls on (n,) arrays cost more than the arithmetic.
 """
 
 from __future__ import annotations
@@ -9,34 +19,115 @@ import math
 import numpy as np
 
 from cdpr_pin.exceptions import SingularPoseError
-from cdpr_pin.kinematics.cables import SINGULAR_TOL
+from cdpr_pin.kinematics.cables import SINGULAR_TOL, CableGeometry
 
 _PI, _TWO_PI = math.pi, 2.0 * math.pi
 atan2, hypot, acos = math.atan2, math.hypot, math.acos
 sqrt, sin, cos = math.sqrt, math.sin, math.cos
+_EYE6 = np.eye(6)
 
 
-class LeanKinematics:
-    """Lengths, swivel angles and their proper Jacobians (w.r.t. RPY pose rates) at one pose.
+def tangent(vu: float, vk: float, r: float) -> tuple:
+    """One cable's ``(psi, l, cos psi, sin psi, |rho|)`` from ``u . varrho``, ``k . varrho`` and
+    the pulley radius: Eq. (2.18) as in :func:`cdpr_pin.kinematics.cables.tangency_angles`,
+    Eq. (2.23) and the cosine/sine of :func:`cdpr_pin.kinematics.cables.geometry`.
 
-    A scalar loop over the cables (n <= 5): for 4 cables it is about 3x faster than the same
-    closed forms written with small numpy arrays, and equal to ``robot.kinematics`` of the
-    robot in RPY to rounding (tested). Per cable, with ``a' = R a'_P`` and the RPY columns
-    ``h_k`` of H (Eq. 2.27), ``d a / d eps_k = h_k x a'``; the Jacobian rows are
-    ``J_l = t^T [I, h_k x a']`` and ``J_sigma = w^T [I, h_k x a'] / (u . varrho)``.
+    Raises :class:`SingularPoseError` when the anchor is inside the pulley circle.
+    """
+    e = vu - r
+    dist = hypot(e, vk)
+    if dist - r < SINGULAR_TOL:
+        raise SingularPoseError("anchor inside a pulley circle (no tangent cable)")
+    d2 = dist * dist
+    rho = sqrt(d2 - r * r)
+    psi = atan2(vk, e) + acos(r / dist)
+    return psi, r * (_PI - psi) + rho, (e * r - vk * rho) / d2, (vk * r + e * rho) / d2, rho
+
+
+class FastKinematics:
+    """The single-pose kernel of one robot (its constant anchors ``a'_P``, pulleys, radii and
+    parametrization, copied at construction).
+
+    Attributes
+    ----------
+    n : number of cables.
+    cables : per cable ``(a'_P (3), d (3), x_i (3), y_i (3), z_i (3), r)`` as Python floats.
+    templates : dict, free for callers to keep prepared objects of this kernel (the DK keeps
+        its problem templates by sensor set there).
+
+    Per cable, with ``a' = R a'_P`` and the columns ``h_k`` of H (Eq. 2.27),
+    ``d a / d eps_k = h_k x a'``; the proper rows are ``J_l = t^T [I, h_k x a']`` and
+    ``J_sigma = w^T [I, h_k x a'] / (u . varrho)`` (Eqs. 2.51, 2.53).
     """
 
     def __init__(self, robot):
         pul = robot.pulleys
         self.n = robot.n_cables
+        self.orientation = robot.orientation
         self.cables = [
-            (*robot.p_PA[i], *pul.p_WD[i], *pul.R_WD[i].T.ravel(), float(pul.radius[i]))
-            for i in range(self.n)
+            tuple(float(v) for v in (*a, *d, *R.T.ravel(), r))
+            for a, d, R, r in zip(robot.p_PA, pul.p_WD, pul.R_WD, pul.radius)
         ]
-        self.cables = [tuple(float(v) for v in c) for c in self.cables]
         self._anchors = [c[:3] for c in self.cables]  # a'_P
-        self.templates: dict = {}  # DKProblem templates by sensor set (dk.direct_kinematics)
+        self.templates: dict = {}
         self._pulleys = [c[3:] for c in self.cables]  # d, x_i, y_i, z_i, r
+        self._p_WD = np.array(pul.p_WD, dtype=float)
+        self._R_WD_T = np.ascontiguousarray(np.swapaxes(pul.R_WD, 1, 2))  # rows x_i, y_i, z_i
+
+    def pose(self, zeta: list, jacobians: bool = True) -> tuple:
+        """Cable kinematics of one pose ``zeta`` (6 floats, the robot's parametrization).
+
+        Returns ``(geometry, p_WA, xi, J, H)``: the :class:`CableGeometry` (n,) / (n, 3),
+        anchors (n, 3), and with ``jacobians`` the twist rows ``xi`` (n, 3, 6) and proper rows
+        ``J = xi D`` (n, 3, 6) of (sigma, psi, l) (Eqs. 2.34, 2.41, 2.46, 2.51-2.53) and H
+        (3, 3) (else None). Same formulas as the reference; the local (pulley-frame)
+        coordinates of the vectors and rows are computed per cable, then rotated to world by
+        one batched product.
+        """
+        x, y, z, e0, e1, e2 = zeta
+        ((r00, r01, r02), (r10, r11, r12), (r20, r21, r22)), H = self.orientation.rows_scalar(
+            e0, e1, e2
+        )
+        flat: list = []
+        tail: list = []
+        for ax, ay, az, dx, dy, dz, ix, iy, iz, jx, jy, jz, kx, ky, kz, r in self.cables:
+            wx = r00 * ax + r01 * ay + r02 * az  # a' = R a'_P
+            wy = r10 * ax + r11 * ay + r12 * az
+            wz = r20 * ax + r21 * ay + r22 * az
+            vx, vy, vz = wx + x - dx, wy + y - dy, wz + z - dz  # varrho = a - d
+            vi, vj = ix * vx + iy * vy + iz * vz, jx * vx + jy * vy + jz * vz
+            vk = kx * vx + ky * vy + kz * vz
+            vu = hypot(vi, vj)
+            if vu < SINGULAR_TOL:
+                raise SingularPoseError(f"anchor on a swivel axis at pose {list(zeta)}")
+            cs, ss = vi / vu, vj / vu
+            psi, length, cp, sp, rho = tangent(vu, vk, r)
+            t0, t1 = sp * cs, sp * ss
+            flat += (cs, ss, 0.0, -ss, cs, 0.0, cp * cs, cp * ss, sp, t0, t1, -cp)  # u w n t
+            tail += (atan2(vj, vi), psi, length, vu, rho, cp, sp, wx + x, wy + y, wz + z)
+            if jacobians:
+                li, lj = ix * wx + iy * wy + iz * wz, jx * wx + jy * wy + jz * wz  # a', local
+                lk = kx * wx + ky * wy + kz * wz
+                s0, s1 = -ss / vu, cs / vu  # w / (u . varrho)
+                n0, n1, n2 = cp * cs / rho, cp * ss / rho, sp / rho  # n / |rho|
+                flat += (s0, s1, 0.0, n0, n1, n2, t0, t1, -cp,
+                         -lk * s1, lk * s0, li * s1 - lj * s0,  # a' x rows
+                         lj * n2 - lk * n1, lk * n0 - li * n2, li * n1 - lj * n0,
+                         -lj * cp - lk * t1, lk * t0 + li * cp, li * t1 - lj * t0)  # fmt: skip
+        n = self.n
+        W = np.array(flat).reshape(n, -1, 3) @ self._R_WD_T  # world: u, w, n, t [, rows]
+        sc = np.array(tail).reshape(n, 10)
+        p_WA = sc[:, 7:]
+        g = CableGeometry(sc[:, 0], sc[:, 1], sc[:, 2], p_WA - self._p_WD, W[:, 0], W[:, 1],
+                          W[:, 2], W[:, 3], sc[:, 3], sc[:, 4], sc[:, 5], sc[:, 6])  # fmt: skip
+        if not jacobians:
+            return g, p_WA, None, None, None
+        H = np.array(H)
+        rows = np.empty((2, n, 3, 6))  # xi, J
+        rows[:, :, :, :3] = W[:, 4:7]
+        rows[0, :, :, 3:] = W[:, 7:]
+        rows[1, :, :, 3:] = W[:, 7:] @ H
+        return g, p_WA, rows[0], rows[1], H
 
     def rows(
         self,
@@ -72,16 +163,16 @@ class LeanKinematics:
             cs, ss = vi / vu, vj / vu
             if not jacobian:
                 if lengths:
-                    L.append(self._length(vu, vk, r))
+                    L.append(tangent(vu, vk, r)[1])
                 if swivel:
                     S.append(atan2(vj, vi))
                 continue
             d0x, d0y, d0z = h0y * wz + st * wy, -st * wx - h0x * wz, h0x * wy - h0y * wx
             d1x, d1y, d1z = cp * wz, sp * wz, -sp * wy - cp * wx
             if lengths:
-                length, tang = self._length_tangency(vu, vk, r)
+                _, length, c_p, s_p, _ = tangent(vu, vk, r)
                 L.append(length)
-                t0, t1, t2 = sin(tang) * cs, sin(tang) * ss, -cos(tang)  # Eq. (2.6)
+                t0, t1, t2 = s_p * cs, s_p * ss, -c_p  # Eq. (2.6)
                 tx, ty = t0 * ix + t1 * jx + t2 * kx, t0 * iy + t1 * jy + t2 * ky
                 tz = t0 * iz + t1 * jz + t2 * kz
                 j0, j1 = tx * d0x + ty * d0y + tz * d0z, tx * d1x + ty * d1y + tz * d1z
@@ -140,14 +231,9 @@ class LeanKinematics:
             if vu < SINGULAR_TOL:
                 raise SingularPoseError(f"anchor on a swivel axis at pose {list(x)} (x, y, z, yaw)")
             if lengths is not None:
-                e, vk = vu - r, kx * vx + ky * vy + kz * vz
-                dist_c = hypot(e, vk)
-                if dist_c - r < SINGULAR_TOL:
-                    raise SingularPoseError("anchor inside a pulley circle (no tangent cable)")
-                tang = atan2(vk, e) + acos(r / dist_c)  # Eq. (2.18), see cables.geometry
-                length = r * (_PI - tang) + sqrt(dist_c * dist_c - r * r)  # Eq. (2.23)
-                s_t = sin(tang) * w_l / vu
-                t0, t1, t2 = s_t * vi, s_t * vj, -cos(tang) * w_l  # Eq. (2.6), weighted
+                _, length, c_p, s_p, _ = tangent(vu, kx * vx + ky * vy + kz * vz, r)
+                s_t = s_p * w_l / vu
+                t0, t1, t2 = s_t * vi, s_t * vj, -c_p * w_l  # Eq. (2.6), weighted
                 tx, ty = t0 * ix + t1 * jx + t2 * kx, t0 * iy + t1 * jy + t2 * ky
                 res = (length - lengths[k]) * w_l
                 FL += (tx, ty, t0 * iz + t1 * jz + t2 * kz, ty * wx - tx * wy, res)
@@ -160,21 +246,11 @@ class LeanKinematics:
             k += 1
         return FL + FS
 
-    @staticmethod
-    def _length_tangency(vu, vk, r):
-        """Length (Eq. 2.23) and tangency angle (Eq. 2.18, see cables.geometry)."""
-        e = vu - r
-        dist_c = hypot(e, vk)
-        if dist_c - r < SINGULAR_TOL:
-            raise SingularPoseError("anchor inside a pulley circle (no tangent cable)")
-        tang = atan2(vk, e) + acos(r / dist_c)
-        return r * (_PI - tang) + sqrt(dist_c * dist_c - r * r), tang
-
-    @staticmethod
-    def _length(vu, vk, r):
-        return LeanKinematics._length_tangency(vu, vk, r)[0]
-
     def evaluate(self, zeta_rpy):
         """Arrays ``(l, sigma, J_l, J_sigma)``: (n,), (n,), (n, 6), (n, 6) at ``zeta_rpy``."""
         L, S, JL, JS = self.rows(np.asarray(zeta_rpy, dtype=float).tolist())
         return np.array(L), np.array(S), np.array(JL), np.array(JS)
+
+
+#: The DK's name for the kernel (same class).
+LeanKinematics = FastKinematics

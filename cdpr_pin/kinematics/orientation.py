@@ -26,9 +26,11 @@ from types import SimpleNamespace
 import numpy as np
 
 from cdpr_pin.exceptions import ParametrizationError
+from cdpr_pin.kinematics.spatial import rpy_entries, skew
 
-__all__ = ["RPY", "EulerZYZ", "Parametrization", "TaitBryan", "TiltTorsion", "elementary_x",
-           "elementary_y", "elementary_z", "get", "names", "skew"]  # fmt: skip
+__all__ = ["RPY", "EulerZYZ", "Parametrization", "TaitBryan", "TiltTorsion", "block_D", "convert",
+           "convert_pose", "elementary_x", "elementary_y", "elementary_z", "from_rpy", "get",
+           "names", "skew", "to_rpy"]  # fmt: skip
 
 #: from_matrix: below this |cos| (Tait-Bryan) or |sin| (Euler) of the middle angle, eps_0 := 0.
 BRANCH_TOL = 1e-12
@@ -57,13 +59,6 @@ def _assemble(lead, rows, shape: tuple) -> np.ndarray:
     for idx in np.ndindex(*shape):
         out[idx] = reduce(list.__getitem__, idx, rows)
     return np.ascontiguousarray(out.reshape(math.prod(shape), -1).T).reshape(lead + shape)
-
-
-def skew(v) -> np.ndarray:
-    """Skew-symmetric matrix [v]_x with [v]_x w = v x w; (..., 3) -> (..., 3, 3)."""
-    v = _as_array(v, (3,), "v")
-    lead, (x, y, z) = (None, v.tolist()) if v.ndim == 1 else (v.shape[:-1], np.moveaxis(v, -1, 0))
-    return _assemble(lead, [[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]], (3, 3))
 
 
 def _elementary(axis: int):
@@ -139,6 +134,31 @@ class Parametrization(ABC):
         lead, c, s = self._trig(eps)
         return _assemble(lead, self._R(c, s), (3, 3)), _assemble(lead, self._H(c, s), (3, 3))
 
+    def rows_scalar(self, e0: float, e1: float, e2: float) -> tuple[list, list]:
+        """R(eps) and H(eps) of one angle triple (Python floats) as nested 3 x 3 lists of
+        floats: the scalar fast path of the single-pose kernels (no array is built)."""
+        c2 = e2 - e0 if self._shift else e2
+        c = (math.cos(e0), math.cos(e1), math.cos(c2))
+        s = (math.sin(e0), math.sin(e1), math.sin(c2))
+        return self._R(c, s), self._H(c, s)
+
+    def H_entries(self, eps) -> tuple:
+        """``(lead, rows)``: H(eps) as a nested 3 x 3 list of floats (eps (3,), lead None) or of
+        arrays of shape lead (eps (*lead, 3)); structural zeros and ones are the floats 0.0 and
+        1.0, so component-wise products can skip them (no (..., 3, 3) array is built)."""
+        lead, c, s = self._trig(eps)
+        return lead, self._H(c, s)
+
+    def entries(self, eps) -> tuple:
+        """``(lead, R rows, H rows)``: :meth:`H_entries` and the same for R(eps), from one
+        evaluation of the sines and cosines."""
+        lead, c, s = self._trig(eps)
+        return lead, self._R(c, s), self._H(c, s)
+
+    def D(self, eps) -> np.ndarray:
+        """``D(eps) = blockdiag(I, H(eps))`` (..., 6, 6), ``v = D zeta_dot`` (Eq. 2.27)."""
+        return block_D(*self.H_entries(eps))
+
     def dH(self, eps) -> np.ndarray:
         """Partial derivatives, ``dH[..., k, :, :] = dH/deps_k`` (Eq. 2.55), (..., 3, 3, 3)."""
         lead, c, s = self._trig(eps)
@@ -195,11 +215,7 @@ class RPY(Parametrization):
 
     name = "rpy"
 
-    def _R(self, c, s):
-        (cf, ct, cp), (sf, st, sp) = c, s
-        return [[cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
-                [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
-                [-st, ct * sf, ct * cf]]  # fmt: skip
+    _R = staticmethod(rpy_entries)
 
     def _H(self, c, s):
         (_, ct, cp), (_, st, sp) = c, s
@@ -322,6 +338,17 @@ class TiltTorsion(EulerZYZ):
         return phi, th, m.atan2(m.sin(phi + g), m.cos(phi + g))
 
 
+def block_D(lead, H_rows) -> np.ndarray:
+    """``D = blockdiag(I, H)`` (*lead, 6, 6) (Eq. 2.27) from the entries of
+    :meth:`Parametrization.H_entries` (lead None: one pose)."""
+    out = np.zeros((6, 6) if lead is None else (*lead, 6, 6))
+    out[..., 0, 0] = out[..., 1, 1] = out[..., 2, 2] = 1.0
+    for i in range(3):
+        for j in range(3):
+            out[..., 3 + i, 3 + j] = H_rows[i][j]
+    return out
+
+
 _REGISTRY = {p.name: p for p in (RPY(), TiltTorsion(), TaitBryan(), EulerZYZ())}
 _ALIASES = {"tayt_bryan": "tait_bryan"}
 
@@ -352,3 +379,38 @@ def get(name) -> Parametrization:
     if key not in _REGISTRY:
         raise ParametrizationError(f"unknown parametrization {name!r}; valid names: {names()}")
     return _REGISTRY[key]
+
+
+def convert(eps, from_name, to_name, reference=None) -> np.ndarray:
+    """Angles (..., 3) of the parametrization ``from_name`` as angles of ``to_name`` (same
+    rotation, through the matrix; the branch of ``to_name``'s ``from_matrix``).
+
+    ``reference`` (..., 3): shift each angle by ``2 pi k`` to the value nearest to it (keeps
+    series continuous). Same name and no reference: a float copy of ``eps``.
+    """
+    src, dst = get(from_name), get(to_name)
+    eps = _as_array(eps, (3,), "eps")
+    out = eps.copy() if src is dst else dst.from_matrix(src.matrix(eps))
+    if reference is not None:
+        ref = _as_array(reference, (3,), "reference")
+        out = out - 2.0 * np.pi * np.round((out - ref) / (2.0 * np.pi))
+    return out
+
+
+def convert_pose(zeta, from_name, to_name, reference=None) -> np.ndarray:
+    """Poses (..., 6) with the angles converted by :func:`convert` (positions copied)."""
+    zeta = _as_array(zeta, (6,), "zeta")
+    out = zeta.copy()
+    ref = None if reference is None else _as_array(reference, (6,), "reference")[..., 3:]
+    out[..., 3:] = convert(zeta[..., 3:], from_name, to_name, ref)
+    return out
+
+
+def to_rpy(eps, name) -> np.ndarray:
+    """Angles (..., 3) of parametrization ``name`` as roll-pitch-yaw angles."""
+    return convert(eps, name, "rpy")
+
+
+def from_rpy(eps_rpy, name, reference=None) -> np.ndarray:
+    """Roll-pitch-yaw angles (..., 3) as angles of ``name`` (nearest to ``reference``)."""
+    return convert(eps_rpy, "rpy", name, reference)

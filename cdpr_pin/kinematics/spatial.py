@@ -1,5 +1,6 @@
-"""Small spatial helpers written once: angle wrapping, RPY rotation entries and the geodesic
-angle between rotations (scalar arithmetic for the single-pose hot paths)."""
+"""Small spatial helpers written once: pose validation, angle wrapping, skew/cross products,
+the roll-pitch-yaw rotation entries (Eq. 2.1, corrected) and the geodesic angle between
+rotations (scalar arithmetic for the single-pose hot paths)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,37 @@ import math
 
 import numpy as np
 
+from cdpr_pin.exceptions import ConfigurationError
+
 sin, cos = math.sin, math.cos
+
+__all__ = [
+    "as_pose",
+    "cross",
+    "rotation_angle",
+    "rpy_entries",
+    "rpy_matrix",
+    "rpy_rotation_angle",
+    "skew",
+    "wrap_angle",
+]
+
+
+def as_pose(zeta, name: str = "zeta") -> np.ndarray:
+    """Validate a pose (6,) or a batch of poses (..., 6): shape and finite values.
+
+    Raises
+    ------
+    ConfigurationError
+        Wrong trailing shape, or NaN / inf anywhere (the message names ``name``).
+    """
+    arr = np.asarray(zeta, dtype=float)
+    if arr.shape[-1:] != (6,):
+        raise ConfigurationError(f"{name}: expected shape (..., 6), got {arr.shape}")
+    total = float(arr.sum())  # NaN or inf anywhere makes the sum non-finite
+    if total - total != 0.0:
+        raise ConfigurationError(f"{name}: contains NaN or inf: {arr}")
+    return arr
 
 
 def wrap_angle(angle):
@@ -15,24 +46,56 @@ def wrap_angle(angle):
     return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)
 
 
+def cross(a, b) -> np.ndarray:
+    """``a x b`` over the last axis, (..., 3) broadcast (cheaper than numpy.cross)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def skew(v) -> np.ndarray:
+    """Skew-symmetric matrix ``[v]_x`` with ``[v]_x w = v x w``; (..., 3) -> (..., 3, 3).
+
+    Raises
+    ------
+    ConfigurationError
+        ``v`` not numeric or without a trailing axis of 3.
+    """
+    try:
+        v = np.asarray(v, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigurationError(f"skew: v must be numeric, got {v!r}") from exc
+    if v.shape[-1:] != (3,):
+        raise ConfigurationError(f"skew: v must have trailing shape (3,), got {v.shape}")
+    out = np.zeros((*v.shape, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
+
+
+def rpy_entries(c, s) -> list:
+    """Rows of ``R = Rz(psi) Ry(theta) Rx(phi)`` (Eq. 2.1, corrected) from the cosines
+    ``c = (c_phi, c_theta, c_psi)`` and sines ``s`` (floats or arrays): a nested 3 x 3 list."""
+    (cf, ct, cp), (sf, st, sp) = c, s
+    return [[cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
+            [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
+            [-st, ct * sf, ct * cf]]  # fmt: skip
+
+
+def _rpy_flat(phi: float, theta: float, psi: float) -> list:
+    (a, b, c), (d, e, f), (g, h, i) = rpy_entries(
+        (cos(phi), cos(theta), cos(psi)), (sin(phi), sin(theta), sin(psi))
+    )
+    return [a, b, c, d, e, f, g, h, i]
+
+
 def rpy_matrix(eps) -> np.ndarray:
     """``R = Rz(psi) Ry(theta) Rx(phi)`` (3, 3) of one RPY triple (Eq. 2.1, corrected)."""
-    return np.array(_rpy_entries(*(float(e) for e in eps))).reshape(3, 3)
-
-
-def _rpy_entries(phi: float, theta: float, psi: float) -> tuple:
-    cf, sf, ct, st, cp, sp = cos(phi), sin(phi), cos(theta), sin(theta), cos(psi), sin(psi)
-    return (
-        cp * ct,
-        cp * st * sf - sp * cf,
-        cp * st * cf + sp * sf,
-        sp * ct,
-        sp * st * sf + cp * cf,
-        sp * st * cf - cp * sf,
-        -st,
-        ct * sf,
-        ct * cf,
-    )
+    return np.array(_rpy_flat(*(float(e) for e in eps))).reshape(3, 3)
 
 
 def rotation_angle(R_a, R_b) -> float:
@@ -50,8 +113,8 @@ def rpy_rotation_angle(eps_a, eps_b) -> float:
     ``R_a^T R_b`` is ``-sum_k a_k x b_k``."""
     eps_a = eps_a if type(eps_a) is list else list(map(float, eps_a))  # lists: Python floats
     eps_b = eps_b if type(eps_b) is list else list(map(float, eps_b))
-    a0, a1, a2, a3, a4, a5, a6, a7, a8 = _rpy_entries(*eps_a)
-    b0, b1, b2, b3, b4, b5, b6, b7, b8 = _rpy_entries(*eps_b)
+    a0, a1, a2, a3, a4, a5, a6, a7, a8 = _rpy_flat(*eps_a)
+    b0, b1, b2, b3, b4, b5, b6, b7, b8 = _rpy_flat(*eps_b)
     sx = a1 * b2 - a2 * b1 + a4 * b5 - a5 * b4 + a7 * b8 - a8 * b7
     sy = a2 * b0 - a0 * b2 + a5 * b3 - a3 * b5 + a8 * b6 - a6 * b8
     sz = a0 * b1 - a1 * b0 + a3 * b4 - a4 * b3 + a6 * b7 - a7 * b6

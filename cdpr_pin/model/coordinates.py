@@ -1,9 +1,12 @@
 """Free and controlled pose coordinates (thesis Sec. 2.4).
 
-With ``n`` cables only ``n`` pose coordinates ``zeta_c`` are controlled; the
+With ``n < 6`` cables only ``n`` pose coordinates ``zeta_c`` are controlled; the
 ``n_free = 6 - n`` others ``zeta_f`` follow from equilibrium. ``zeta_P = P zeta =
 [zeta_c; zeta_f]`` (Eq. 2.83), ``J_P = J_l P^T = [J_c J_f]`` (Eq. 2.92) and the free
 motions span the nullspace ``[-J_c^-1 J_f; I]`` (Eq. 2.95).
+
+With ``n >= 6`` cables (fully constrained, or redundant for n > 6) all six coordinates are
+controlled and none is free: ``J_c = J_l`` (n, 6), ``J_f`` and the nullspace are empty.
 """
 
 from __future__ import annotations
@@ -24,6 +27,10 @@ ANGLE_NAMES = {
 # Default controlled sets (sorted indices into zeta) by number of cables.
 DEFAULT_ORDER = (2, 0, 1, 5, 3, 4)  # z, x, y, yaw, then the two tilt angles
 SINGULAR_COND = 1e10
+#: Indices into an RPY pose of x, y, z, yaw: the unknowns when roll and pitch are measured.
+CONTROLLED_RPY = (0, 1, 2, 5)
+#: Indices into an RPY pose of roll and pitch.
+TILT_RPY = (3, 4)
 
 
 def coordinate_names(orientation: str) -> tuple[str, ...]:
@@ -31,12 +38,26 @@ def coordinate_names(orientation: str) -> tuple[str, ...]:
     return POSITION_NAMES + ANGLE_NAMES.get(orientation, ("e1", "e2", "e3"))
 
 
+def n_controlled(n_cables: int) -> int:
+    """Number of controlled coordinates: ``min(n, 6)``."""
+    return min(int(n_cables), 6)
+
+
+def free_coordinates(controlled) -> tuple[int, ...]:
+    """Indices of the free coordinates (those not in ``controlled``), ascending."""
+    return tuple(i for i in range(6) if i not in controlled)
+
+
 def resolve_controlled(controlled, n_cables: int, orientation: str) -> tuple[int, ...]:
-    """Indices of the controlled coordinates from names/indices (default by cable count)."""
-    if not 1 <= n_cables <= 5:
-        raise RobotDescriptionError(f"an under-actuated robot has 1 to 5 cables, not {n_cables}")
+    """Indices of the controlled coordinates from names/indices (default by cable count).
+
+    ``min(n, 6)`` distinct coordinates: with n >= 6 cables all six (the default).
+    """
+    if isinstance(n_cables, bool) or not isinstance(n_cables, (int, np.integer)) or n_cables < 1:
+        raise RobotDescriptionError(f"a cable robot needs at least 1 cable, not {n_cables!r}")
+    count = n_controlled(n_cables)
     if controlled is None:
-        return tuple(sorted(DEFAULT_ORDER[:n_cables]))
+        return tuple(sorted(DEFAULT_ORDER[:count]))
     names = coordinate_names(orientation)
     generic = ("x", "y", "z", "e1", "e2", "e3")
     indices = []
@@ -47,9 +68,10 @@ def resolve_controlled(controlled, n_cables: int, orientation: str) -> tuple[int
             indices.append(names.index(c) if c in names else generic.index(c))
         else:
             raise RobotDescriptionError(f"controlled: unknown coordinate {c!r}; use {names}")
-    if len(set(indices)) != len(indices) or len(indices) != n_cables:
+    if len(set(indices)) != len(indices) or len(indices) != count:
+        what = "one per cable" if n_cables < 6 else f"all six with {n_cables} cables"
         raise RobotDescriptionError(
-            f"controlled: need {n_cables} distinct coordinates (one per cable), got {controlled}"
+            f"controlled: need {count} distinct coordinates ({what}), got {controlled}"
         )
     return tuple(sorted(indices))
 
@@ -67,22 +89,28 @@ class FreeControlledSplit:
     ``free_twist_basis = D @ nullspace`` is Xi_l^perp^T (Eq. 2.99)."""
 
     P: np.ndarray
-    J_c: np.ndarray  # (n, n)
+    J_c: np.ndarray  # (n, n) ((n, 6) with n >= 6 cables)
     J_f: np.ndarray  # (n, n_free)
     nullspace: np.ndarray  # (6, n_free)
     free_twist_basis: np.ndarray  # (6, n_free)
-    condition: float  # condition number of J_c
+    condition: float  # condition number of J_c (2-norm, from the singular values)
 
 
 def split(J_lengths: np.ndarray, D: np.ndarray, controlled: tuple[int, ...]) -> FreeControlledSplit:
-    """Controlled/free partition of the proper length Jacobian ``J_l`` (n, 6)."""
+    """Controlled/free partition of the proper length Jacobian ``J_l`` (n, 6).
+
+    Raises :class:`SingularPoseError` when J_c is (numerically) rank deficient.
+    """
     P = permutation_matrix(controlled)
-    n = len(controlled)
+    m = len(controlled)
     J_P = J_lengths @ P.T
-    J_c, J_f = J_P[:, :n], J_P[:, n:]
+    J_c, J_f = J_P[:, :m], J_P[:, m:]
     cond = float(np.linalg.cond(J_c))
     if not np.isfinite(cond) or cond > SINGULAR_COND:
         raise SingularPoseError(f"J_c is singular (condition number {cond:.3g}) at this pose")
-    null_P = np.vstack([-np.linalg.solve(J_c, J_f), np.eye(6 - n)])
+    if m == 6:  # n >= 6 cables: no free coordinates
+        empty = np.zeros((6, 0))
+        return FreeControlledSplit(P, J_c, J_f, empty, empty.copy(), cond)
+    null_P = np.vstack([-np.linalg.solve(J_c, J_f), np.eye(6 - m)])
     nullspace = P.T @ null_P
     return FreeControlledSplit(P, J_c, J_f, nullspace, D @ nullspace, cond)

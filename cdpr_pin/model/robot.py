@@ -7,46 +7,41 @@ orientation parametrization. Twist ``v = [p_dot; omega]`` (omega in world axes) 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.kinematics import cables, closed_forms, orientation
+from cdpr_pin.kinematics.closed_forms import VARIABLES
+from cdpr_pin.kinematics.fast import FastKinematics
+from cdpr_pin.kinematics.spatial import as_pose
 from cdpr_pin.model import coordinates
 from cdpr_pin.model.description import PulleySpec
 from cdpr_pin.model.platform import Platform
 
-_EYE6 = np.eye(6)
+__all__ = ["InverseKinematics", "Jacobians", "Robot", "SecondDerivatives", "as_pose"]
 
 
-def _rotation_and_D(orientation, eps) -> tuple[np.ndarray, np.ndarray]:
-    """R(eps) (3, 3) and D(eps) = blockdiag(I, H(eps)) (6, 6) (Eq. 2.27) of one pose, from one
-    evaluation of the sines and cosines."""
-    R, H = orientation.matrix_and_H(eps)
-    D = _EYE6.copy()
-    D[3:, 3:] = H
-    return R, D
-
-
-def as_pose(zeta, name: str = "zeta") -> np.ndarray:
-    """Validate a pose (6,) or a batch of poses (..., 6): shape and finite values."""
-    arr = np.asarray(zeta, dtype=float)
-    if arr.shape[-1:] != (6,):
-        raise ConfigurationError(f"{name}: expected shape (..., 6), got {arr.shape}")
-    total = float(arr.sum())  # NaN or inf anywhere makes the sum non-finite
-    if total - total != 0.0:
-        raise ConfigurationError(f"{name}: contains NaN or inf: {arr}")
-    return arr
+def read_only(array) -> np.ndarray:
+    """A read-only float copy of ``array``."""
+    out = np.array(array, dtype=float)
+    out.flags.writeable = False
+    return out
 
 
 @dataclass(frozen=True)
 class InverseKinematics:
-    """Cable variables at a pose (each (n,) or (N, n) in batch mode) and the full geometry."""
+    """Cable variables at a pose (each (n,) or (N, n) in batch mode) and the full geometry.
+
+    ``swivel`` and ``tangency`` are None in batches computed with ``angles=False``.
+    """
 
     lengths: np.ndarray  # [m]
-    swivel: np.ndarray  # [rad]
-    tangency: np.ndarray  # [rad]
+    swivel: np.ndarray | None  # [rad]
+    tangency: np.ndarray | None  # [rad]
     p_WA: np.ndarray  # anchors in world [m]
     geometry: cables.CableGeometry
 
@@ -55,15 +50,17 @@ class InverseKinematics:
 class Jacobians:
     """Proper Jacobians ``J = Xi D`` (Eqs. 2.51-2.53): ``l_dot = lengths @ zeta_dot``.
 
-    ``xi_*`` are the kinematic Jacobians w.r.t. the twist v (Eqs. 2.48-2.50); D (6, 6).
+    ``xi_*`` are the kinematic Jacobians w.r.t. the twist v (Eqs. 2.48-2.50); D (6, 6)
+    (batches: (N, n, 6) and (N, 6, 6)). In batches computed for some variables only
+    (``kinematics_batch(..., jacobians=("lengths",))``) the others are None.
     """
 
-    lengths: np.ndarray  # (n, 6)
-    swivel: np.ndarray
-    tangency: np.ndarray
-    xi_lengths: np.ndarray  # (n, 6)
-    xi_swivel: np.ndarray
-    xi_tangency: np.ndarray
+    lengths: np.ndarray | None  # (n, 6)
+    swivel: np.ndarray | None
+    tangency: np.ndarray | None
+    xi_lengths: np.ndarray | None  # (n, 6)
+    xi_swivel: np.ndarray | None
+    xi_tangency: np.ndarray | None
     D: np.ndarray
 
 
@@ -80,7 +77,13 @@ class SecondDerivatives:
 
 
 class Robot:
-    """An under-actuated cable-driven parallel robot (n < 6 cables)."""
+    """A cable-driven parallel robot with n >= 1 cables: platform, pulleys and parametrization.
+
+    Under-actuated (n < 6): ``controlled`` are n pose coordinates, the 6 - n others are free
+    (Sec. 2.4). Fully constrained or redundant (n >= 6): all six are controlled, none free.
+    The geometry (``p_PA``, ``pulleys.p_WD``, ``R_WD``, ``radius``) is read-only, so that
+    prepared kernels (:attr:`fast_kinematics`) stay valid.
+    """
 
     def __init__(
         self,
@@ -95,13 +98,18 @@ class Robot:
     ):
         self.urdf_path = urdf_path  # platform URDF (viewer visuals); None when unknown
         self.platform = platform
-        self.pulleys = pulleys
+        self.pulleys = dataclasses.replace(
+            pulleys,
+            p_WD=read_only(pulleys.p_WD),
+            R_WD=read_only(pulleys.R_WD),
+            radius=read_only(pulleys.radius),
+        )
         self.name = name
         self.orientation = orientation.get(orientation_name)
         self.controlled = coordinates.resolve_controlled(
             controlled, pulleys.n_cables, self.orientation.name
         )
-        self.free = tuple(i for i in range(6) if i not in self.controlled)
+        self.free = coordinates.free_coordinates(self.controlled)
         self.home_pose = as_pose(home_pose if home_pose is not None else [0, 0, -1.0, 0, 0, 0])
         self.tension_limits = tuple(tension_limits) if tension_limits else (0.0, np.inf)
 
@@ -112,7 +120,8 @@ class Robot:
 
     @property
     def n_free(self) -> int:
-        return 6 - self.n_cables
+        """Number of free pose coordinates, ``max(0, 6 - n)``."""
+        return len(self.free)
 
     @property
     def coordinate_names(self) -> tuple[str, ...]:
@@ -120,8 +129,14 @@ class Robot:
 
     @property
     def p_PA(self) -> np.ndarray:
-        """Anchor points in the platform frame (n, 3) [m] (from Pinocchio)."""
+        """Anchor points in the platform frame (n, 3) [m] (from Pinocchio, read-only)."""
         return self.platform.p_PA
+
+    @cached_property
+    def fast_kinematics(self) -> FastKinematics:
+        """The single-pose scalar kernel of this robot (built once; the geometry it copies is
+        read-only). Also the kernel of the direct kinematics (``LeanKinematics``)."""
+        return FastKinematics(self)
 
     def configuration(self, zeta) -> np.ndarray:
         """Pinocchio free-flyer configuration q (7,) of the pose zeta."""
@@ -137,34 +152,31 @@ class Robot:
         return np.concatenate([q[:3], self.orientation.from_matrix(R)])
 
     def D(self, zeta) -> np.ndarray:
-        """D(eps) = blockdiag(I, H(eps)) (6, 6), ``v = D zeta_dot`` (Eq. 2.27)."""
-        D = _EYE6.copy()
-        D[3:, 3:] = self.orientation.H(np.asarray(zeta)[3:])
-        return D
+        """D(eps) = blockdiag(I, H(eps)) (6, 6) or (..., 6, 6), ``v = D zeta_dot`` (Eq. 2.27)."""
+        return self.orientation.D(np.asarray(zeta, dtype=float)[..., 3:])
 
-    def _geometry(self, p_WA, check=True) -> cables.CableGeometry:
+    def _geometry(self, p_WA, check=True, angles=True) -> cables.CableGeometry:
         pul = self.pulleys
-        return cables.geometry(p_WA, pul.p_WD, pul.R_WD, pul.radius, check=check)
+        return cables.geometry(p_WA, pul.p_WD, pul.R_WD, pul.radius, check, angles)
 
-    # -- single pose: Pinocchio -----------------------------------------------------------
+    # -- single pose: the scalar kernel ---------------------------------------------------
     def inverse_kinematics(self, zeta) -> InverseKinematics:
         """Lengths (Eq. 2.23), swivel (Eq. 2.10) and tangency (Eq. 2.18) angles at zeta."""
-        self.platform.update(self.configuration(zeta))
-        p_WA = self.platform.anchor_positions()
-        g = self._geometry(p_WA)
+        g, p_WA, *_ = self.fast_kinematics.pose(as_pose(zeta).tolist(), False)
         return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g)
 
     def kinematics(self, zeta) -> tuple[InverseKinematics, Jacobians]:
-        """Inverse kinematics and Jacobians with one Pinocchio update."""
+        """Inverse kinematics and Jacobians (Eqs. 2.48-2.53) at one pose zeta (6,).
+
+        The scalar kernel :meth:`FastKinematics.pose` on the constant anchors ``a'_P``
+        (tested against the numpy reference and against Pinocchio's frame Jacobians).
+        """
         zeta = as_pose(zeta)
-        R, D = _rotation_and_D(self.orientation, zeta[3:])
-        platform, pul = self.platform, self.pulleys
-        platform.update(Platform.configuration(zeta[:3], R))
-        p_WA = platform.anchor_positions()
-        g, rates = cables.pose_geometry(p_WA, pul.p_WD, pul.R_WD, pul.radius)
-        # Xi rows (n, 3, 6): sigma, psi, l, composed with the anchor Jacobians (n, 3, 6) w.r.t. v
-        xi = rates @ platform.anchor_jacobians(R)
-        J = xi @ D
+        if zeta.shape != (6,):
+            raise ConfigurationError(f"zeta: expected (6,), got {zeta.shape}")
+        g, p_WA, xi, J, H = self.fast_kinematics.pose(zeta.tolist(), True)
+        D = _EYE6.copy()
+        D[3:, 3:] = H
         jac = Jacobians(J[:, 2], J[:, 0], J[:, 1], xi[:, 2], xi[:, 0], xi[:, 1], D)
         return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g), jac
 
@@ -175,8 +187,9 @@ class Robot:
     def second_derivatives(self, zeta, zeta_dot, zeta_ddot) -> SecondDerivatives:
         """sigma_ddot, psi_ddot, l_ddot from (zeta, zeta_dot, zeta_ddot) (Eqs. 2.61-2.82).
 
-        The anchor velocity and classical acceleration come from Pinocchio (Eqs. 2.29,
-        2.60) with ``v = D zeta_dot`` and ``v_dot = D zeta_ddot + D_dot zeta_dot`` (Eq. 2.56).
+        The anchor positions, velocities and classical accelerations come from Pinocchio
+        (Eqs. 2.29, 2.60) with ``v = D zeta_dot`` and ``v_dot = D zeta_ddot + D_dot zeta_dot``
+        (Eq. 2.56).
         """
         zeta, zd, zdd = (
             as_pose(x, n)
@@ -212,28 +225,43 @@ class Robot:
 
     # -- batches: closed forms, no per-pose Pinocchio call --------------------------------
     def anchors_batch(self, zetas) -> tuple[np.ndarray, np.ndarray]:
-        """Rotations (N, 3, 3) and anchors ``p_WA`` (N, n, 3) of many poses."""
+        """Rotations (N, 3, 3) and anchors ``p_WA = p + R a'_P`` (N, n, 3) of poses (N, 6)."""
         zetas = as_pose(zetas, "zetas").reshape(-1, 6)
-        R = self.orientation.matrix(zetas[:, 3:])
-        a_rel = np.einsum("Nij,nj->Nni", R, self.p_PA)
-        return R, zetas[:, None, :3] + a_rel
+        _, R_rows, _ = self.orientation.entries(zetas[:, 3:])
+        return _stack_rows(R_rows, len(zetas)), _anchor_points(R_rows, zetas[:, :3], self.p_PA)
 
-    def inverse_kinematics_batch(self, zetas, check: bool = True) -> InverseKinematics:
-        """Inverse kinematics of N poses (N, 6): arrays (N, n)."""
+    def inverse_kinematics_batch(self, zetas, check: bool = True, angles: bool = True):
+        """Inverse kinematics of N poses (N, 6): arrays (N, n) (angles None without
+        ``angles``)."""
         _, p_WA = self.anchors_batch(zetas)
-        g = self._geometry(p_WA, check=check)
+        g = self._geometry(p_WA, check, angles)
         return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g)
 
-    def kinematics_batch(self, zetas, check: bool = True):
-        """Inverse kinematics and Jacobians (N, n, 6) of N poses (closed forms, Eq. 2.34...)."""
+    def kinematics_batch(
+        self, zetas, check: bool = True, jacobians=VARIABLES, angles: bool = True
+    ) -> tuple[InverseKinematics, Jacobians]:
+        """Inverse kinematics and Jacobians (N, n, 6) of N poses (closed forms, Eqs. 2.34,
+        2.41, 2.46, 2.51-2.53), computed component-wise.
+
+        Parameters
+        ----------
+        zetas : (N, 6) poses [m, rad].
+        check : raise :class:`SingularPoseError` at a singular pose (else NaN there).
+        jacobians : the variables whose Jacobians are computed (subset of ``("lengths",
+            "swivel", "tangency")``); the others are None.
+        angles : compute the swivel and tangency angles (else None).
+        """
         zetas = as_pose(zetas, "zetas").reshape(-1, 6)
-        _, p_WA = self.anchors_batch(zetas)
-        g = self._geometry(p_WA, check=check)
-        xs, xp, xl, _ = closed_forms.xi_vectors(g, p_WA - zetas[:, None, :3])
-        D = np.zeros((len(zetas), 6, 6))
-        D[:, :3, :3] = np.eye(3)
-        D[:, 3:, 3:] = self.orientation.H(zetas[:, 3:])
-        jac = Jacobians(xl @ D, xs @ D, xp @ D, xl, xs, xp, D)
+        bad = sorted(set(jacobians) - set(VARIABLES))
+        if bad:
+            raise ConfigurationError(f"jacobians: unknown {bad}; use {VARIABLES}")
+        lead, R_rows, H_rows = self.orientation.entries(zetas[:, 3:])
+        p_WA = _anchor_points(R_rows, zetas[:, :3], self.p_PA)
+        g = self._geometry(p_WA, check, angles)
+        xi = closed_forms.twist_rows(g, p_WA - zetas[:, None, :3], jacobians)
+        J = {k: closed_forms.times_D(v, H_rows, lead) for k, v in xi.items()}
+        D = orientation.block_D(lead, H_rows)
+        jac = Jacobians(*(J.get(k) for k in VARIABLES), *(xi.get(k) for k in VARIABLES), D)
         return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g), jac
 
     def __repr__(self) -> str:
@@ -242,3 +270,28 @@ class Robot:
             f"Robot({self.name!r}, n_cables={self.n_cables}, "
             f"orientation={self.orientation.name!r}, controlled={controlled})"
         )
+
+
+_EYE6 = np.eye(6)
+
+
+def _stack_rows(rows, count: int) -> np.ndarray:
+    """(count, 3, 3) array of nested 3 x 3 rows of (count,) arrays or floats."""
+    out = np.empty((count, 3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[:, i, j] = rows[i][j]
+    return out
+
+
+def _anchor_points(R_rows, p, p_PA) -> np.ndarray:
+    """``p + R a'_P`` (N, n, 3) from the entries of R (nested rows of (N,) arrays)."""
+    out = np.empty((len(p), len(p_PA), 3))
+    ax, ay, az = p_PA[:, 0], p_PA[:, 1], p_PA[:, 2]
+    for i, (r0, r1, r2) in enumerate(R_rows):
+        out[..., i] = _col(r0) * ax + _col(r1) * ay + _col(r2) * az + p[:, i, None]
+    return out
+
+
+def _col(entry):
+    return entry[:, None] if isinstance(entry, np.ndarray) else entry
