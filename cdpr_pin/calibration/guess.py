@@ -15,6 +15,7 @@ import numpy as np
 
 from cdpr_pin.calibration.problem import Data, Layout, pack
 from cdpr_pin.exceptions import ConvergenceError
+from cdpr_pin.model.length_fit import fit_controlled
 
 
 def solve_controlled(
@@ -22,43 +23,16 @@ def solve_controlled(
 ):
     """Adjust the controlled coordinates of ``poses`` (N, 6) so that l(zeta) = ``lengths``.
 
-    Batched Newton on ``J_c d zeta_c = lengths - l(zeta)`` (Eq. 2.92), free coordinates held.
-    Raises :class:`ConvergenceError` if some pose does not reach ``tol`` [m] (``strict``);
-    otherwise returns the last iterate (a guess only).
+    :func:`~cdpr_pin.model.length_fit.fit_controlled` (Eq. 2.92, free coordinates held, steps
+    of at most 0.2 per coordinate). Raises :class:`ConvergenceError` if some pose does not
+    reach ``1e3 tol`` [m] (``strict``); otherwise returns the last iterate (a guess only).
     """
-    poses = np.array(poses, dtype=float)
-    cols = list(robot.controlled)
-    for _ in range(iterations):
-        ik, jac = robot.kinematics_batch(poses, check=False)
-        err = lengths - ik.lengths
-        if np.all(np.abs(err) < tol):
-            return poses
-        step = np.linalg.solve(jac.lengths[..., cols], err[..., None])[..., 0]
-        poses = _line_search(robot, poses, cols, np.clip(step, -0.2, 0.2), lengths, err)
-    worst = float(np.nanmax(np.abs(err)))
+    fit = fit_controlled(robot, poses, lengths, tol=tol, max_iter=iterations, max_step=0.2,
+                         max_halvings=6)  # fmt: skip
+    worst = float(np.max(fit.residual))
     if strict and not worst < 1e3 * tol:
-        raise ConvergenceError(f"lengths not reached (worst error {worst:.3g} m)", {"error": err})
-    return poses
-
-
-def _line_search(robot, poses, cols, step, lengths, err, halvings=6):
-    """Per pose, the largest of step, step/2, ... that decreases |l - lengths|."""
-    best = np.linalg.norm(err, axis=1)
-    out, todo = poses.copy(), np.ones(len(poses), bool)
-    scale = 1.0
-    for _ in range(halvings):
-        trial = poses.copy()
-        trial[:, cols] += scale * step
-        norm = np.linalg.norm(
-            lengths - robot.inverse_kinematics_batch(trial, False).lengths, axis=1
-        )
-        ok = todo & (norm < best)
-        out[ok] = trial[ok]
-        todo &= ~ok
-        if not todo.any():
-            break
-        scale *= 0.5
-    return out
+        raise ConvergenceError(f"lengths not reached (worst error {worst:.3g} m)", fit)
+    return fit.zeta
 
 
 def fit_poses(robot, poses, swivel, lengths, swivel_sd, length_sd, free_fixed, iterations=8):

@@ -77,17 +77,16 @@ class FastKinematics:
     def pose(self, zeta: list, jacobians: bool = True) -> tuple:
         """Cable kinematics of one pose ``zeta`` (6 floats, the robot's parametrization).
 
-        Returns ``(geometry, p_WA, xi, J, H)``: the :class:`CableGeometry` (n,) / (n, 3),
-        anchors (n, 3), and with ``jacobians`` the twist rows ``xi`` (n, 3, 6) and proper rows
-        ``J = xi D`` (n, 3, 6) of (sigma, psi, l) (Eqs. 2.34, 2.41, 2.46, 2.51-2.53) and H
-        (3, 3) (else None). Same formulas as the reference; the local (pulley-frame)
-        coordinates of the vectors and rows are computed per cable, then rotated to world by
-        one batched product.
+        Returns ``(geometry, p_WA, R, xi, J, H)``: the :class:`CableGeometry` (n,) / (n, 3),
+        anchors (n, 3), R(eps) (3, 3), and with ``jacobians`` the twist rows ``xi`` (n, 3, 6)
+        and proper rows ``J = xi D`` (n, 3, 6) of (sigma, psi, l) (Eqs. 2.34, 2.41, 2.46,
+        2.51-2.53) and H (3, 3) (else None). Same formulas as the reference; the local
+        (pulley-frame) coordinates of the vectors and rows are computed per cable, then rotated
+        to world by one batched product.
         """
         x, y, z, e0, e1, e2 = zeta
-        ((r00, r01, r02), (r10, r11, r12), (r20, r21, r22)), H = self.orientation.rows_scalar(
-            e0, e1, e2
-        )
+        R, H = self.orientation.rows_scalar(e0, e1, e2)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
         flat: list = []
         tail: list = []
         for ax, ay, az, dx, dy, dz, ix, iy, iz, jx, jy, jz, kx, ky, kz, r in self.cables:
@@ -120,14 +119,66 @@ class FastKinematics:
         p_WA = sc[:, 7:]
         g = CableGeometry(sc[:, 0], sc[:, 1], sc[:, 2], p_WA - self._p_WD, W[:, 0], W[:, 1],
                           W[:, 2], W[:, 3], sc[:, 3], sc[:, 4], sc[:, 5], sc[:, 6])  # fmt: skip
+        R = np.array(R)
         if not jacobians:
-            return g, p_WA, None, None, None
+            return g, p_WA, R, None, None, None
         H = np.array(H)
         rows = np.empty((2, n, 3, 6))  # xi, J
         rows[:, :, :, :3] = W[:, 4:7]
         rows[0, :, :, 3:] = W[:, 7:]
         rows[1, :, :, 3:] = W[:, 7:] @ H
-        return g, p_WA, rows[0], rows[1], H
+        return g, p_WA, R, rows[0], rows[1], H
+
+    def locked_cables(self, R: list, p: list, v_b: list | None = None) -> tuple:
+        """Lengths, body-twist Jacobian rows and drift of the locked-winch dynamics at the
+        platform pose ``(R, p)`` (nested 3 x 3 list, 3 floats), as Python lists.
+
+        With ``t_P = R^T t``, ``l_dot = [t_P, a'_P x t_P] . v_b`` (Eq. 2.46 in body axes) and,
+        given the body twist ``v_b = [v; omega]``, the drift ``J_dot v_b = t_P . (omega x
+        a_dot_P) + sin(psi) (u . varrho) sigma_dot^2 + |rho| psi_dot^2`` (Eq. 2.78 without its
+        ``v_dot`` term), ``a_dot_P = v + omega x a'_P``. Returns ``(l, J rows, drift)``
+        (``drift`` None without ``v_b``).
+        """
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+        x, y, z = p
+        if v_b is not None:
+            bx, by, bz, ox, oy, oz = v_b
+        L, J, drift = [], [], []
+        for ax, ay, az, dx, dy, dz, ix, iy, iz, jx, jy, jz, kx, ky, kz, r in self.cables:
+            vx = r00 * ax + r01 * ay + r02 * az + x - dx  # varrho = R a'_P + p - d
+            vy = r10 * ax + r11 * ay + r12 * az + y - dy
+            vz = r20 * ax + r21 * ay + r22 * az + z - dz
+            vi, vj = ix * vx + iy * vy + iz * vz, jx * vx + jy * vy + jz * vz
+            vk = kx * vx + ky * vy + kz * vz
+            vu = hypot(vi, vj)
+            if vu < SINGULAR_TOL:
+                raise SingularPoseError("anchor on a swivel axis")
+            cs, ss = vi / vu, vj / vu
+            _, length, cp, sp, rho = tangent(vu, vk, r)
+            t0, t1 = sp * cs, sp * ss  # t in pulley axes: (t0, t1, -cp), Eq. (2.6)
+            tx, ty, tz = (
+                t0 * ix + t1 * jx - cp * kx,
+                t0 * iy + t1 * jy - cp * ky,
+                t0 * iz + t1 * jz - cp * kz,
+            )
+            px = r00 * tx + r10 * ty + r20 * tz  # t_P = R^T t
+            py = r01 * tx + r11 * ty + r21 * tz
+            pz = r02 * tx + r12 * ty + r22 * tz
+            L.append(length)
+            J += (px, py, pz, ay * pz - az * py, az * px - ax * pz, ax * py - ay * px)
+            if v_b is None:
+                continue
+            ux, uy, uz = bx + oy * az - oz * ay, by + oz * ax - ox * az, bz + ox * ay - oy * ax
+            wx = r00 * ux + r01 * uy + r02 * uz  # a_dot = R a_dot_P
+            wy = r10 * ux + r11 * uy + r12 * uz
+            wz = r20 * ux + r21 * uy + r22 * uz
+            di, dj = ix * wx + iy * wy + iz * wz, jx * wx + jy * wy + jz * wz
+            dk = kx * wx + ky * wy + kz * wz
+            sigma_d = (cs * dj - ss * di) / vu  # w . a_dot / (u . varrho), Eq. (2.34)
+            psi_d = (cp * (cs * di + ss * dj) + sp * dk) / rho  # n . a_dot / |rho|, Eq. (2.41)
+            t_omega = px * (oy * uz - oz * uy) + py * (oz * ux - ox * uz) + pz * (ox * uy - oy * ux)
+            drift.append(t_omega + sp * vu * sigma_d * sigma_d + rho * psi_d * psi_d)
+        return L, J, (drift if v_b is not None else None)
 
     def rows(
         self,

@@ -44,6 +44,7 @@ class InverseKinematics:
     tangency: np.ndarray | None  # [rad]
     p_WA: np.ndarray  # anchors in world [m]
     geometry: cables.CableGeometry
+    R_WP: np.ndarray | None = None  # platform rotation(s) (3, 3) / (N, 3, 3)
 
 
 @dataclass(frozen=True)
@@ -162,8 +163,8 @@ class Robot:
     # -- single pose: the scalar kernel ---------------------------------------------------
     def inverse_kinematics(self, zeta) -> InverseKinematics:
         """Lengths (Eq. 2.23), swivel (Eq. 2.10) and tangency (Eq. 2.18) angles at zeta."""
-        g, p_WA, *_ = self.fast_kinematics.pose(as_pose(zeta).tolist(), False)
-        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g)
+        g, p_WA, R, *_ = self.fast_kinematics.pose(as_pose(zeta).tolist(), False)
+        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g, R)
 
     def kinematics(self, zeta) -> tuple[InverseKinematics, Jacobians]:
         """Inverse kinematics and Jacobians (Eqs. 2.48-2.53) at one pose zeta (6,).
@@ -174,11 +175,11 @@ class Robot:
         zeta = as_pose(zeta)
         if zeta.shape != (6,):
             raise ConfigurationError(f"zeta: expected (6,), got {zeta.shape}")
-        g, p_WA, xi, J, H = self.fast_kinematics.pose(zeta.tolist(), True)
+        g, p_WA, R, xi, J, H = self.fast_kinematics.pose(zeta.tolist(), True)
         D = _EYE6.copy()
         D[3:, 3:] = H
         jac = Jacobians(J[:, 2], J[:, 0], J[:, 1], xi[:, 2], xi[:, 0], xi[:, 1], D)
-        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g), jac
+        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g, R), jac
 
     def jacobians(self, zeta) -> Jacobians:
         """Proper and kinematic Jacobians (Eqs. 2.48-2.53) at zeta."""
@@ -233,9 +234,9 @@ class Robot:
     def inverse_kinematics_batch(self, zetas, check: bool = True, angles: bool = True):
         """Inverse kinematics of N poses (N, 6): arrays (N, n) (angles None without
         ``angles``)."""
-        _, p_WA = self.anchors_batch(zetas)
+        R, p_WA = self.anchors_batch(zetas)
         g = self._geometry(p_WA, check, angles)
-        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g)
+        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g, R)
 
     def kinematics_batch(
         self, zetas, check: bool = True, jacobians=VARIABLES, angles: bool = True
@@ -262,7 +263,8 @@ class Robot:
         J = {k: closed_forms.times_D(v, H_rows, lead) for k, v in xi.items()}
         D = orientation.block_D(lead, H_rows)
         jac = Jacobians(*(J.get(k) for k in VARIABLES), *(xi.get(k) for k in VARIABLES), D)
-        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g), jac
+        R = _stack_rows(R_rows, len(zetas))
+        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g, R), jac
 
     def __repr__(self) -> str:
         controlled = [self.coordinate_names[i] for i in self.controlled]

@@ -14,7 +14,8 @@ and ``gamma = J_dot v_b`` the drift. The cable force on the platform is ``-tau_i
 (NOTES.md), whose generalized force is ``-J^T tau``: the multipliers are the tensions.
 
 Body-frame Jacobian: ``l_dot = t . a_dot`` (Eq. 2.46) and ``a_dot = R (v + omega x a'_P)``
-give ``J_i = [t_P, a'_P x t_P]`` with ``t_P = R^T t``. Drift (Eq. 2.78 with Eq. 2.60):
+give ``J_i = [t_P, a'_P x t_P]`` with ``t_P = R^T t`` (computed by the shared scalar kernel
+:meth:`~cdpr_pin.kinematics.fast.FastKinematics.locked_cables`). Drift (Eq. 2.78 with Eq. 2.60):
 ``l_ddot = t . a_ddot + sin(psi) varrho_u sigma_dot^2 + |rho| psi_dot^2`` with the
 classical anchor acceleration ``a_ddot = R (v_dot + alpha x a'_P + omega x v + omega x
 (omega x a'_P))``, so that ``gamma_i = t_P . (omega x a_dot_P) + sin(psi) varrho_u
@@ -39,7 +40,6 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
-from cdpr_pin.kinematics.orientation import skew
 
 
 def quaternion_matrix(q) -> np.ndarray:
@@ -95,81 +95,20 @@ class LockedCableDynamics:
         q0 = robot.configuration(robot.home_pose)
         self.M = self.platform.mass_matrix(q0)
         self.M_inv = np.linalg.inv(self.M)
-        pul = robot.pulleys
-        n = robot.n_cables
-        self._p_PA = robot.p_PA
-        self._p_PA_col = robot.p_PA[:, :, None]
-        self._p_WD = pul.p_WD
-        self._R_WD_T = np.ascontiguousarray(np.swapaxes(pul.R_WD, 1, 2))
-        R_WD_T_flat = self._R_WD_T.reshape(3 * n, 3)
-        d_local = np.einsum("nij,nj->ni", self._R_WD_T, pul.p_WD)
-        self._R_WD_T_flat, self._d_local = R_WD_T_flat, d_local
-        S = skew(robot.p_PA)  # (n, 3, 3)
-        eye = np.broadcast_to(np.eye(3), (n, 3, 3))
-        self._E = np.concatenate([eye, S], axis=1)  # (n, 6, 3): t_P -> [t_P, a'_P x t_P]
-        self._F = np.concatenate([eye, -S], axis=2)  # (n, 3, 6): v_b -> v + omega x a'_P
-        self._radius = pul.radius
-        self._has_radius = bool(np.any(pul.radius > 0))
+        self._kernel = robot.fast_kinematics
 
     # -- cable constraints -------------------------------------------------------------
     def cables(self, q, v_b=None) -> CableState:
-        """Lengths, body-twist Jacobian and (if ``v_b`` is given) drift ``J_dot v_b``.
-
-        Written for speed (a few small matrix products per call, no trigonometry):
-        ``G_i = R_WD_i^T R`` maps platform axes to pulley axes; ``t, n, w`` are handled in
-        pulley axes (Eqs. 2.3-2.6) and ``a_ddot`` minus its ``v_dot`` part is
-        ``omega x a_dot`` in platform axes. With all radii zero the pulley axes drop out.
-        """
-        R = pin.XYZQUATToSE3(q).rotation
-        if not self._has_radius:
-            return self._straight_cables(q[:3], R, v_b)
-        G = self._R_WD_T @ R  # (n, 3, 3)
-        local = (G @ self._p_PA_col)[:, :, 0] + self._local_offset(q)
-        vi, vj, vk = local[:, 0], local[:, 1], local[:, 2]
-        varrho_u = np.hypot(vi, vj)
-        c_s, s_s = vi / varrho_u, vj / varrho_u
-        r = self._radius
-        u_r = varrho_u - r
-        dist2 = u_r * u_r + vk * vk
-        rho = np.sqrt(dist2 - r * r)
-        c_p = (u_r * r - vk * rho) / dist2  # cos(psi), psi of Eq. (2.18)
-        s_p = (vk * r + u_r * rho) / dist2
-        lengths = r * (np.pi - np.arctan2(s_p, c_p)) + rho  # Eq. (2.23)
-        t_loc = np.empty((len(r), 3, 1))  # t in pulley axes (Eq. 2.6)
-        t_loc[:, 0, 0], t_loc[:, 1, 0], t_loc[:, 2, 0] = s_p * c_s, s_p * s_s, -c_p
-        J = (self._E @ (np.swapaxes(G, 1, 2) @ t_loc))[:, :, 0]  # [t_P, a'_P x t_P]
-        if v_b is None:
-            return CableState(lengths, J, None)
-        a_dot_P = self._F @ v_b  # (n, 3) v + omega x a'_P
-        ad = (G @ a_dot_P[:, :, None])[:, :, 0]  # a_dot in pulley axes
-        wx, wy, wz = v_b[3:].tolist()
-        a_ddot_P = a_dot_P @ np.array([[0.0, wz, -wy], [-wz, 0.0, wx], [wy, -wx, 0.0]])
-        t_dot_add = (J[:, :3] * a_ddot_P).sum(axis=1)  # t . (omega x a_dot), platform axes
-        radial_d = c_s * ad[:, 0] + s_s * ad[:, 1]
-        sigma_d = (c_s * ad[:, 1] - s_s * ad[:, 0]) / varrho_u  # w . a_dot / varrho_u
-        psi_d = (c_p * radial_d + s_p * ad[:, 2]) / rho  # n . a_dot / |rho|
-        drift = t_dot_add + s_p * varrho_u * sigma_d**2 + rho * psi_d**2  # Eq. (2.78)
-        return CableState(lengths, J, drift)
-
-    def _straight_cables(self, p, R, v_b) -> CableState:
-        """All radii zero: ``t = (a - d) / l``, ``l_ddot = t . a_ddot + |a_dot x t|^2 / l``."""
-        varrho_P = self._p_PA + (p - self._p_WD) @ R  # R^T (a - d), platform axes
-        lengths = np.sqrt((varrho_P * varrho_P).sum(axis=1))
-        t_P = varrho_P / lengths[:, None]
-        J = (self._E @ t_P[:, :, None])[:, :, 0]
-        if v_b is None:
-            return CableState(lengths, J, None)
-        a_dot_P = self._F @ v_b
-        wx, wy, wz = v_b[3:].tolist()
-        a_ddot_P = a_dot_P @ np.array([[0.0, wz, -wy], [-wz, 0.0, wx], [wy, -wx, 0.0]])
-        l_dot = (t_P * a_dot_P).sum(axis=1)
-        normal2 = (a_dot_P * a_dot_P).sum(axis=1) - l_dot * l_dot
-        drift = (t_P * a_ddot_P).sum(axis=1) + normal2 / lengths
-        return CableState(lengths, J, drift)
-
-    def _local_offset(self, q):
-        """``R_WD^T (p - d)`` (n, 3): pulley-axes position of P relative to D."""
-        return (self._R_WD_T_flat @ q[:3]).reshape(-1, 3) - self._d_local
+        """Lengths, body-twist Jacobian and (if ``v_b`` is given) drift ``J_dot v_b``, from
+        the scalar kernel :meth:`~cdpr_pin.kinematics.fast.FastKinematics.locked_cables`."""
+        R = pin.XYZQUATToSE3(q).rotation.tolist()
+        p = [float(q[0]), float(q[1]), float(q[2])]
+        vb = None if v_b is None else np.asarray(v_b, dtype=float).tolist()
+        L, J, drift = self._kernel.locked_cables(R, p, vb)
+        n = len(L)
+        return CableState(
+            np.array(L), np.array(J).reshape(n, 6), None if drift is None else np.array(drift)
+        )
 
     # -- KKT solve ---------------------------------------------------------------------
     def accelerations(self, q, v_b, baumgarte=None):

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError
+from cdpr_pin.model.length_fit import fit_controlled
 from cdpr_pin.model.platform import Platform
 from cdpr_pin.simulation.dynamics import LockedCableDynamics
 
@@ -112,32 +113,19 @@ def _impulse_response(robot, q, R, lengths, impulse):
 
 
 def _hold_free(robot, zeta, lengths, tol=1e-13, max_iter=50):
-    """Damped Newton on the controlled coordinates, ``J_c d zeta_c = -(l - L)`` (Eq. 2.92).
-
-    The step is halved until the residual decreases (J_c may be ill-conditioned in yaw).
-    """
-    ctrl = list(robot.controlled)
-    ik, jac = robot.kinematics(zeta)
-    res = ik.lengths - lengths
-    for _ in range(max_iter):
-        if np.abs(res).max() <= tol:
-            return zeta
-        step = np.linalg.solve(jac.lengths[:, ctrl], res)
-        for _ in range(30):
-            trial = zeta.copy()
-            trial[ctrl] -= step
-            ik_t, jac_t = robot.kinematics(trial)
-            res_t = ik_t.lengths - lengths
-            if np.linalg.norm(res_t) < np.linalg.norm(res):
-                break
-            step = 0.5 * step
-        else:
-            break
-        zeta, jac, res = trial, jac_t, res_t
-    cond = np.linalg.cond(jac.lengths[:, ctrl])
+    """Controlled coordinates back onto the locked lengths (free ones held):
+    :func:`~cdpr_pin.model.length_fit.fit_controlled`; ConvergenceError at a fold."""
+    fit = fit_controlled(robot, zeta, lengths, tol=tol, max_iter=max_iter)
+    if fit.ok:
+        return fit.zeta[0]
     raise ConvergenceError(
-        f"cannot bring the start pose onto the locked lengths (residual {np.abs(res).max():.3g}"
-        f" m, cond(J_c) = {cond:.3g}): the free coordinates cannot take this offset here "
-        "(fold of the free-motion manifold); use a smaller offset or free_velocity",
-        {"zeta": zeta, "residual": res, "condition": cond},
+        f"cannot bring the start pose onto the locked lengths (residual {fit.residual[0]:.3g}"
+        f" m, cond(J_c) = {fit.condition[0]:.3g}): the free coordinates cannot take this offset "
+        "here (fold of the free-motion manifold); use a smaller offset or free_velocity",
+        {
+            "zeta": fit.zeta[0],
+            "residual": fit.residual[0],
+            "condition": fit.condition[0],
+            "fit": fit,
+        },
     )

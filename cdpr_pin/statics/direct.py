@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError
-from cdpr_pin.model.robot import as_pose
+from cdpr_pin.kinematics.spatial import as_pose
+from cdpr_pin.model.length_fit import fit_controlled
 from cdpr_pin.statics import equilibrium, newton, wrench
 from cdpr_pin.statics.equilibrium import Equilibrium
 
@@ -33,21 +34,10 @@ def validate_lengths(robot, lengths) -> np.ndarray:
 
 
 def geometric_guess(robot, lengths, zeta0) -> np.ndarray:
-    """Pose with the free coordinates of ``zeta0`` and controlled ones fitting the lengths."""
-    c = list(robot.controlled)
-
-    def fun(rows, x, jacobian):
-        zeta = np.tile(zeta0, (len(x), 1))
-        zeta[:, c] = x
-        terms = wrench.pose_terms(robot, zeta)
-        F = terms.lengths - lengths
-        return (F, terms.J_lengths[:, :, c]) if jacobian else F
-
-    result = newton.damped_newton(fun, zeta0[c][None], 1e-12, max_iter=50)
-    zeta = zeta0.copy()
-    if np.isfinite(result.residual[0]):
-        zeta[c] = result.x[0]
-    return zeta
+    """Pose with the free coordinates of ``zeta0`` and controlled ones fitting the lengths
+    (:func:`~cdpr_pin.model.length_fit.fit_controlled`; its last iterate if not converged)."""
+    fit = fit_controlled(robot, zeta0, lengths, tol=1e-12, max_iter=50)
+    return fit.zeta[0] if np.isfinite(fit.residual[0]) else np.array(zeta0, dtype=float)
 
 
 def equations(robot, x, lengths, external=None, jacobian=True, scale=None):

@@ -22,7 +22,8 @@ kinematics of Ch. 2 and are checked against finite differences in ``tests/test_s
 The per-cable matrix ``d xi_l / dx`` has the quadratic form of ``xi'_l`` of Eq. (2.81) only
 with that equation's erratum (lower block of ``A_t`` is ``[a']x [t]x``, not ``[a']x t``; see
 NOTES.md); a test checks the agreement.
-Everything here uses the closed forms of :meth:`Robot.kinematics_batch` (no Pinocchio call).
+Everything here uses the closed forms of :meth:`Robot.kinematics_batch` (no Pinocchio call),
+with only the length Jacobians and no angles computed.
 """
 
 from __future__ import annotations
@@ -31,8 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cdpr_pin.kinematics import cables
-from cdpr_pin.model.robot import as_pose
+from cdpr_pin.kinematics.closed_forms import twist_row
+from cdpr_pin.kinematics.spatial import as_pose, cross, skew
 
 
 @dataclass(frozen=True)
@@ -54,49 +55,25 @@ class PoseTerms:
 def pose_terms(robot, zetas, check: bool = False) -> PoseTerms:
     """Batch kinematics for statics at poses (N, 6) (or (6,), treated as N = 1)."""
     zetas = as_pose(zetas, "zeta").reshape(-1, 6)
-    R, p_WA, g = _anchors_and_geometry(robot, zetas, check)
-    a_rel = p_WA - zetas[:, None, :3]
-    xi = np.concatenate([g.t, _cross(a_rel, g.t)], axis=-1)
-    D = np.zeros((len(zetas), 6, 6))
-    D[:, 0, 0] = D[:, 1, 1] = D[:, 2, 2] = 1.0
-    D[:, 3:, 3:] = robot.orientation.H(zetas[:, 3:])
+    ik, jac = robot.kinematics_batch(zetas, check, jacobians=("lengths",), angles=False)
+    g = ik.geometry
     with np.errstate(divide="ignore", invalid="ignore"):
-        G = _outer(g.n, g.n) / g.rho_norm[..., None, None] + (np.sin(g.tangency) / g.varrho_u)[
+        G = _outer(g.n, g.n) / g.rho_norm[..., None, None] + (g.sin_tangency / g.varrho_u)[
             ..., None, None
         ] * _outer(g.w, g.w)
-    return PoseTerms(zetas, R, g.lengths, xi @ D, xi, D, a_rel, g.t, G, weight_wrench(robot, R))
-
-
-def _anchors_and_geometry(robot, zetas, check):
-    R, p_WA = robot.anchors_batch(zetas)
-    pul = robot.pulleys
-    return R, p_WA, cables.geometry(p_WA, pul.p_WD, pul.R_WD, pul.radius, check=check)
+    a_rel = ik.p_WA - zetas[:, None, :3]
+    R = ik.R_WP
+    return PoseTerms(zetas, R, g.lengths, jac.lengths, jac.xi_lengths, jac.D, a_rel, g.t, G,
+                     weight_wrench(robot, R))  # fmt: skip
 
 
 def residual_at(robot, zetas, tensions, external=None) -> np.ndarray:
     """Equilibrium residual W (N, 6) at poses (N, 6) without Jacobians (cheaper)."""
     zetas = as_pose(zetas, "zeta").reshape(-1, 6)
-    R, p_WA, g = _anchors_and_geometry(robot, zetas, False)
-    xi = np.concatenate([g.t, _cross(p_WA - zetas[:, None, :3], g.t)], axis=-1)
-    W = weight_wrench(robot, R) - np.einsum("Nni,Nn->Ni", xi, tensions)
+    ik = robot.inverse_kinematics_batch(zetas, check=False, angles=False)
+    xi = twist_row(ik.geometry.t, ik.p_WA - zetas[:, None, :3])
+    W = weight_wrench(robot, ik.R_WP) - np.einsum("Nni,Nn->Ni", xi, tensions)
     return W if external is None else W + external
-
-
-def _cross(a, b):
-    """a x b over the last axis (cheaper than numpy.cross for small arrays)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
-
-
-def _skew(v):
-    out = np.zeros((*v.shape, 3))
-    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
-    return out
 
 
 def _skew_skew(a, b):
@@ -118,7 +95,7 @@ def weight_wrench(robot, R_WP) -> np.ndarray:
     p_G = np.asarray(R_WP) @ robot.platform.p_PG
     out = np.empty((*p_G.shape[:-1], 6))
     out[..., :3] = weight
-    out[..., 3:] = _cross(p_G, weight)
+    out[..., 3:] = cross(p_G, weight)
     return out
 
 
@@ -141,7 +118,7 @@ def wrench_derivative(robot, terms: PoseTerms, tensions) -> np.ndarray:
     N, n = terms.t.shape[:2]
     B = np.zeros((N, n, 3, 6))
     B[..., :3] = np.eye(3)
-    B[..., 3:] = -_skew(terms.a_rel)
+    B[..., 3:] = -skew(terms.a_rel)
     per_cable = np.swapaxes(B, -1, -2) @ terms.G @ B
     per_cable[..., 3:, 3:] += _skew_skew(terms.t, terms.a_rel)
     K = -np.einsum("Nn,Nnij->Nij", tensions, per_cable)
