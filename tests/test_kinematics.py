@@ -4,6 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import random_poses
+from fd import directional, second_directional
 
 from cdpr_pin.kinematics import cables, closed_forms, orientation
 
@@ -24,31 +25,33 @@ def trajectory(robot, rng):
 
 
 def test_first_order_matches_finite_differences(any_robot, rng):
-    h = 1e-6
     for _ in range(5):
         zeta, zd, _ = trajectory(any_robot, rng)
         jac = any_robot.jacobians(zeta)
-        plus, minus = ik_values(any_robot, zeta + h * zd), ik_values(any_robot, zeta - h * zd)
         for f in FIELDS:
-            fd = (plus[f] - minus[f]) / (2 * h)
+            value = lambda z, f=f: ik_values(any_robot, z)[f]  # noqa: E731
+            fd = directional(value, zeta, zd, wrap=f != "lengths")
             np.testing.assert_allclose(getattr(jac, f) @ zd, fd, atol=1e-7, err_msg=f)
 
 
 def test_second_order_matches_finite_differences(any_robot, rng):
-    h = 1e-4
     for _ in range(5):
         zeta, zd, zdd = trajectory(any_robot, rng)
-        vals = [ik_values(any_robot, zeta + zd * t + 0.5 * zdd * t**2) for t in (-h, 0.0, h)]
         sd = any_robot.second_derivatives(zeta, zd, zdd)
         jac = any_robot.jacobians(zeta)
         for f in FIELDS:
-            fd2 = (vals[2][f] - 2 * vals[1][f] + vals[0][f]) / h**2
+            fd2 = second_directional(
+                lambda z, f=f: ik_values(any_robot, z)[f],
+                lambda t, zeta=zeta, zd=zd, zdd=zdd: zeta + zd * t + 0.5 * zdd * t**2,
+            )
             np.testing.assert_allclose(getattr(sd, f), fd2, atol=2e-5, err_msg=f)
             np.testing.assert_allclose(getattr(sd, f + "_dot"), getattr(jac, f) @ zd, atol=1e-10)
 
 
 def test_kinematic_jacobians_equal_thesis_closed_forms(robot_rpy, rng):
-    """Pinocchio-composed Xi rows equal Eqs. (2.34), (2.41), (2.46)."""
+    """Xi rows of the kernel equal Eqs. (2.34), (2.41), (2.46) and Pinocchio's anchor
+    Jacobians composed with the rate rows ``w / (u . varrho)``, ``n / |rho|``, ``t``."""
+    plat = robot_rpy.platform
     for zeta in random_poses(robot_rpy, rng, 5):
         ik, jac = robot_rpy.kinematics(zeta)
         a_rel = ik.p_WA - zeta[:3]
@@ -56,6 +59,16 @@ def test_kinematic_jacobians_equal_thesis_closed_forms(robot_rpy, rng):
         np.testing.assert_allclose(jac.xi_swivel, xs, atol=1e-12)
         np.testing.assert_allclose(jac.xi_tangency, xp, atol=1e-12)
         np.testing.assert_allclose(jac.xi_lengths, xl, atol=1e-12)
+        R = robot_rpy.orientation.matrix(zeta[3:])
+        plat.update(robot_rpy.configuration(zeta))
+        np.testing.assert_allclose(ik.p_WA, plat.anchor_positions(), atol=1e-14)
+        np.testing.assert_allclose(ik.R_WP, R, atol=1e-15)
+        g = ik.geometry
+        rates = np.stack([g.w / g.varrho_u[:, None], g.n / g.rho_norm[:, None], g.t], axis=1)
+        xi_pin = rates @ plat.anchor_jacobians(R)  # (n, 3, 6): sigma, psi, l
+        np.testing.assert_allclose(jac.xi_swivel, xi_pin[:, 0], atol=1e-12)
+        np.testing.assert_allclose(jac.xi_tangency, xi_pin[:, 1], atol=1e-12)
+        np.testing.assert_allclose(jac.xi_lengths, xi_pin[:, 2], atol=1e-12)
 
 
 def test_xi_prime_matrices_give_second_derivatives(robot_rpy, rng):

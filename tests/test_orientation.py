@@ -3,6 +3,7 @@
 import numpy as np
 import pinocchio as pin
 import pytest
+from fd import directional, jacobian
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -72,26 +73,24 @@ def test_matrix_is_rotation_and_composition(name):
 
 def test_H_matches_finite_differences_of_R(name):
     """skew(H eps_dot) = R_dot R^T (WORLD angular velocity), central differences."""
-    p, rng, h = ori.get(name), np.random.default_rng(2), 1e-6
+    p, rng = ori.get(name), np.random.default_rng(2)
     for e in sample(name, 30, seed=3):
         ed = rng.normal(size=3)
         R = p.matrix(e)
-        Omega = (p.matrix(e + h * ed) - p.matrix(e - h * ed)) / (2 * h) @ R.T
+        Omega = directional(p.matrix, e, ed) @ R.T
         assert np.allclose(Omega, -Omega.T, atol=1e-8)
         assert np.allclose(Omega, ori.skew(p.H(e) @ ed), atol=1e-7)
 
 
 def test_dH_and_H_dot_match_finite_differences(name):
-    p, rng, h = ori.get(name), np.random.default_rng(4), 1e-6
+    p, rng = ori.get(name), np.random.default_rng(4)
     for e in sample(name, 30, seed=5):
         dH = p.dH(e)
-        for k in range(3):
-            step = h * np.eye(3)[k]
-            assert np.allclose(dH[k], (p.H(e + step) - p.H(e - step)) / (2 * h), atol=1e-7)
+        assert np.allclose(dH, np.moveaxis(jacobian(p.H, e), -1, 0), atol=1e-7)
         ed = rng.normal(size=3)
         Hd = p.H_dot(e, ed)
         assert np.allclose(Hd, np.einsum("k,kij->ij", ed, dH), atol=1e-14)  # Eq. 2.54
-        assert np.allclose(Hd, (p.H(e + h * ed) - p.H(e - h * ed)) / (2 * h), atol=1e-7)
+        assert np.allclose(Hd, directional(p.H, e, ed), atol=1e-7)
 
 
 def test_determinant_and_singularity(name):

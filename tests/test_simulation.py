@@ -2,8 +2,8 @@
 constraint holding, natural frequencies and slack detection, on both embedded robots."""
 
 import numpy as np
-import pinocchio as pin
 import pytest
+from fd import se3_directional
 
 from cdpr_pin import simulation, statics
 from cdpr_pin.exceptions import ConfigurationError, SlackCableError
@@ -49,13 +49,8 @@ def test_cable_terms_match_kinematics_and_finite_differences(robot_rpy, rng):
         ik, jac = robot_rpy.kinematics(zeta)
         np.testing.assert_allclose(cs.lengths, ik.lengths, atol=1e-14)
         np.testing.assert_allclose(cs.J, jac.xi_lengths @ _blockdiag(R), atol=1e-13)
-        h = 1e-5
         model = robot_rpy.platform.model
-
-        def rate(s, q=q, v_b=v_b, dyn=dyn, model=model):
-            return dyn.cables(pin.integrate(model, q, s * v_b)).J @ v_b
-
-        fd = (rate(h) - rate(-h)) / (2 * h)
+        fd = se3_directional(lambda q, v_b=v_b, dyn=dyn: dyn.cables(q).J @ v_b, model, q, v_b, 1e-5)
         np.testing.assert_allclose(cs.drift, fd, atol=1e-8)
 
 

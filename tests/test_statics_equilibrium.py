@@ -3,6 +3,7 @@ inverse consistency and clear failures, on both embedded robots."""
 
 import numpy as np
 import pytest
+from fd import jacobian
 
 import cdpr_pin
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SlackCableError
@@ -68,25 +69,11 @@ def test_wrench_jacobian_matches_finite_differences(name, orientation, rng):
         zeta = np.concatenate([sample_controlled(robot, rng, 1)[0][:3], rng.uniform(-0.3, 0.3, 3)])
         tau = rng.uniform(1.0, 8.0, (1, robot.n_cables))
         J = wrench.residual_jacobian(robot, wrench.pose_terms(robot, zeta), tau)[0]
-        h, J_fd = 1e-6, np.empty((6, 6))
-        for k in range(6):
-            e = np.zeros(6)
-            e[k] = h
-            plus = wrench.residual(wrench.pose_terms(robot, zeta + e), tau)
-            minus = wrench.residual(wrench.pose_terms(robot, zeta - e), tau)
-            J_fd[:, k] = (plus - minus)[0] / (2 * h)
+        W_of = lambda z, tau=tau: wrench.residual(wrench.pose_terms(robot, z), tau)[0]  # noqa: E731
+        J_fd = jacobian(W_of, zeta)
         assert np.allclose(J, J_fd, atol=1e-7, rtol=1e-6)
         W = wrench.residual(wrench.pose_terms(robot, zeta), tau)[0]
         assert np.allclose(W, independent_wrench(robot, zeta, tau[0]), atol=1e-12)
-
-
-def fd_jacobian(f, x, h=1e-6):
-    cols = []
-    for k in range(len(x)):
-        e = np.zeros(len(x))
-        e[k] = h
-        cols.append((f(x + e) - f(x - e)) / (2 * h))
-    return np.stack(cols, axis=-1)
 
 
 def test_inverse_newton_jacobian_matches_finite_differences(robot, rng):
@@ -99,14 +86,14 @@ def test_inverse_newton_jacobian_matches_finite_differences(robot, rng):
 
     zeta = inverse.assemble_poses(robot, controlled, x[None, :2])
     _, J = inverse.equations(robot, zeta, x[None, 2:], None, True)
-    assert np.allclose(J[0], fd_jacobian(F, x), atol=1e-7)
+    assert np.allclose(J[0], jacobian(F, x), atol=1e-7)
 
 
 def test_direct_newton_jacobian_matches_finite_differences(robot, rng):
     L = robot.inverse_kinematics(robot.home_pose).lengths
     x = np.concatenate([robot.home_pose + rng.uniform(-0.1, 0.1, 6), rng.uniform(1, 8, 4)])
     _, J = direct.equations(robot, x[None], L)
-    J_fd = fd_jacobian(lambda y: direct.equations(robot, y[None], L, jacobian=False)[0], x)
+    J_fd = jacobian(lambda y: direct.equations(robot, y[None], L, jacobian=False)[0], x)
     assert np.allclose(J[0], J_fd, atol=1e-6)
 
 

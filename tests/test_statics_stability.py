@@ -3,6 +3,7 @@ manifold; natural frequencies vs a finite-difference linearization of the KKT dy
 
 import numpy as np
 import pytest
+from fd import jacobian
 
 import cdpr_pin
 from cdpr_pin.exceptions import NotAnEquilibriumError, SlackCableError, UnstableEquilibriumError
@@ -94,13 +95,10 @@ def test_reduced_stiffness_is_energy_hessian_on_manifold(robot):
 
 def test_energy_gradient_vanishes_on_manifold_at_equilibrium(robot):
     eq = inverse_geometrico_static(robot, POINTS[robot.name][1])
-    f0, h = eq.zeta[list(robot.free)], 1e-5
-    for k in range(robot.n_free):
-        e = np.zeros(robot.n_free)
-        e[k] = h
-        plus = potential(robot, on_manifold(robot, eq.lengths, eq.zeta, f0 + e))
-        minus = potential(robot, on_manifold(robot, eq.lengths, eq.zeta, f0 - e))
-        assert abs(plus - minus) / (2 * h) < 1e-7
+    f0 = eq.zeta[list(robot.free)]
+    energy = lambda f: potential(robot, on_manifold(robot, eq.lengths, eq.zeta, f))  # noqa: E731
+    grad = jacobian(energy, f0, 1e-5)
+    assert np.all(np.abs(grad) < 1e-7)
 
 
 def test_saddle_with_pushing_cables_is_unstable():
@@ -134,15 +132,15 @@ def kkt_free_acceleration(robot, zeta):
 def test_frequencies_match_kkt_linearization(robot):
     for c in POINTS[robot.name]:
         eq = inverse_geometrico_static(robot, c)
-        f0, h = eq.zeta[list(robot.free)], 1e-5
+        f0 = eq.zeta[list(robot.free)]
         assert np.allclose(kkt_free_acceleration(robot, eq.zeta), 0, atol=1e-8)
-        A = np.empty((robot.n_free, robot.n_free))
-        for k in range(robot.n_free):
-            e = np.zeros(robot.n_free)
-            e[k] = h
-            plus = kkt_free_acceleration(robot, on_manifold(robot, eq.lengths, eq.zeta, f0 + e))
-            minus = kkt_free_acceleration(robot, on_manifold(robot, eq.lengths, eq.zeta, f0 - e))
-            A[:, k] = (plus - minus) / (2 * h)
+        A = jacobian(
+            lambda f, eq=eq: kkt_free_acceleration(
+                robot, on_manifold(robot, eq.lengths, eq.zeta, f)
+            ),
+            f0,
+            1e-5,
+        )
         omega2 = np.sort(np.linalg.eigvals(-A).real)
         f = natural_frequencies(robot, eq.zeta)
         assert f.shape == (robot.n_free,)

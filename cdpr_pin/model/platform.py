@@ -94,6 +94,8 @@ class Platform:
         self.mass = float(inertia.mass)  # [kg]
         self.p_PG = np.array(inertia.lever)  # COG in P [m]
         self.I_G = np.array(inertia.inertia)  # about the COG, P axes [kg m^2]
+        for arr in (self.p_PA, self.p_PG, self.I_G):  # constants of the rigid platform
+            arr.flags.writeable = False
         if self.mass <= 0:
             raise RobotDescriptionError("the platform has no mass (check the URDF inertials)")
 

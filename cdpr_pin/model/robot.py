@@ -125,6 +125,22 @@ class Robot:
         return len(self.free)
 
     @property
+    def under_actuated(self) -> bool:
+        """Fewer than 6 cables: some pose coordinates are free (Sec. 2.4)."""
+        return self.n_cables < 6
+
+    def require_under_actuated(self, what: str) -> None:
+        """Raise :class:`ConfigurationError` naming ``what`` when the robot has n >= 6 cables
+        (methods built on free coordinates are not defined there)."""
+        if not self.under_actuated:
+            raise ConfigurationError(
+                f"{what} needs an under-actuated robot (n < 6 cables, some free coordinates); "
+                f"robot {self.name!r} has {self.n_cables} cables, so all six coordinates are "
+                "controlled and none is free (statics as tension distribution is not "
+                "implemented yet)"
+            )
+
+    @property
     def coordinate_names(self) -> tuple[str, ...]:
         return coordinates.coordinate_names(self.orientation.name)
 

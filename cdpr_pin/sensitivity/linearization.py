@@ -22,13 +22,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
+from cdpr_pin.kinematics.orientation import convert_pose
 from cdpr_pin.kinematics.orientation import get as get_parametrization
-from cdpr_pin.model.robot import as_pose
+from cdpr_pin.kinematics.spatial import as_pose
+from cdpr_pin.model.coordinates import CONTROLLED_RPY, TILT_RPY
 
 MEASURED = ("lengths", "swivel")
-#: Indices into the RPY pose of the unknowns [x, y, z, yaw] and of the measured [roll, pitch].
-CONTROLLED_RPY = (0, 1, 2, 5)
-TILT_RPY = (3, 4)
 #: Condition number of J_c above which the pose is treated as singular.
 SINGULAR_CONDITION = 1e10
 
@@ -69,20 +68,12 @@ def check_robot(robot) -> None:
 
 def rpy_poses(robot, zetas) -> np.ndarray:
     """Poses (.., 6) of the robot's parametrization converted to RPY angles."""
-    zetas = as_pose(zetas, "zeta")
-    if robot.orientation.name == "rpy":
-        return zetas.copy()
-    out = zetas.copy()
-    out[..., 3:] = _RPY.from_matrix(robot.orientation.matrix(zetas[..., 3:]))
-    return out
+    return convert_pose(as_pose(zetas, "zeta"), robot.orientation, "rpy")
 
 
 def _rpy_D(zeta_rpy) -> np.ndarray:
     """D = blockdiag(I, H_rpy) (.., 6, 6), Eq. 2.27 in RPY angles."""
-    D = np.zeros((*zeta_rpy.shape[:-1], 6, 6))
-    D[..., :3, :3] = np.eye(3)
-    D[..., 3:, 3:] = _RPY.H(zeta_rpy[..., 3:])
-    return D
+    return _RPY.D(zeta_rpy[..., 3:])
 
 
 def _twist_jacobian(jac, measured: str) -> np.ndarray:

@@ -79,6 +79,7 @@ class LockedCableDynamics:
     """
 
     def __init__(self, robot, locked_lengths, damping=0.0):
+        robot.require_under_actuated("locked-winch dynamics (n >= 6 locked cables hold it)")
         self.robot = robot
         self.platform = robot.platform
         L = np.asarray(locked_lengths, dtype=float)

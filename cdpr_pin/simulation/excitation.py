@@ -69,6 +69,7 @@ def initial_state(
 
     The velocity contributions of ``free_velocity``, ``twist`` and ``impulse`` add up.
     """
+    robot.require_under_actuated("a swing")
     zeta_center = np.asarray(zeta_center, dtype=float)
     zf_dot = _free_vector(robot, free_velocity, "free_velocity")
     zf_off = _free_vector(robot, free_offset, "free_offset")

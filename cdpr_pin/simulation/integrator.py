@@ -68,7 +68,20 @@ class Trajectory:
 
     @property
     def completed(self) -> bool:
+        """The whole duration was integrated (no slack cable)."""
         return self.slack is None
+
+    @property
+    def ok(self) -> bool:
+        """Same as :attr:`completed`."""
+        return self.completed
+
+    @property
+    def status(self) -> str:
+        """``"completed"`` or why the motion stopped."""
+        if self.slack is None:
+            return "completed"
+        return f"stopped: cable {self.slack[1] + 1} went slack at t = {self.slack[0]:.4f} s"
 
 
 def _rk4_step(dyn, q, v, a1, dt, model):

@@ -83,6 +83,7 @@ def direct_geometrico_static(
     -------
     :class:`Equilibrium` with ``length_residual`` = ``max abs(l(zeta) - L)`` [m].
     """
+    robot.require_under_actuated("the direct geometrico-static problem")
     L = validate_lengths(robot, lengths)
     limits = equilibrium.resolve_tension_limits(robot, tension_limits)
     ext = None if external_wrench is None else wrench.external_wrench_array(external_wrench, 1)

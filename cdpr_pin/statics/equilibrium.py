@@ -50,7 +50,8 @@ class Equilibrium:
 
     ``residual`` is the norm of the six equilibrium equations [N, N m]; ``stable`` means a
     positive-definite reduced stiffness; ``slack`` a tension <= 0 or below ``tau_min``;
-    ``over_limit`` a tension above ``tau_max``.
+    ``over_limit`` a tension above ``tau_max``; ``status`` says why (``"converged"`` and the
+    reasons it is not ``ok``, "; "-separated); ``ok``: converged, stable, tensions in limits.
     """
 
     zeta: np.ndarray  # (6,) [m, rad]
@@ -59,7 +60,7 @@ class Equilibrium:
     converged: bool
     iterations: int
     residual: float
-    message: str
+    status: str
     lengths: np.ndarray = field(repr=False)  # (n,) [m]
     slack: bool = False
     over_limit: bool = False
@@ -68,9 +69,19 @@ class Equilibrium:
     length_residual: float = 0.0  # direct problem: max |l - L| [m]
 
     @property
-    def feasible(self) -> bool:
+    def ok(self) -> bool:
         """Converged, stable and all tensions within the limits."""
         return self.converged and self.stable and not self.slack and not self.over_limit
+
+    @property
+    def feasible(self) -> bool:
+        """Old name of :attr:`ok`."""
+        return self.ok
+
+    @property
+    def message(self) -> str:
+        """Old name of :attr:`status`."""
+        return self.status
 
 
 @dataclass(frozen=True)
@@ -121,7 +132,7 @@ def build(robot, zeta, tensions, result: newton.NewtonResult, limits, external=N
                 converged=converged,
                 iterations=int(result.iterations[k]),
                 residual=float(c.residual[k]),
-                message="; ".join(parts),
+                status="; ".join(parts),
                 lengths=c.lengths[k].copy(),
                 slack=bool(c.slack[k]),
                 over_limit=bool(c.over_limit[k]),
@@ -142,11 +153,11 @@ def enforce(eq: Equilibrium, raise_on_failure: bool) -> Equilibrium:
     if not raise_on_failure:
         return eq
     if not eq.converged:
-        raise ConvergenceError(f"geometrico-static problem: {eq.message}", diagnostics=eq)
+        raise ConvergenceError(f"geometrico-static problem: {eq.status}", diagnostics=eq)
     if eq.slack:
         raise SlackCableError(
             f"equilibrium needs tensions {np.round(eq.tensions, 6).tolist()} N below "
-            f"tau_min = {eq.tension_limits[0]:g} N: {eq.message}",
+            f"tau_min = {eq.tension_limits[0]:g} N: {eq.status}",
             tensions=eq.tensions,
         )
     return eq

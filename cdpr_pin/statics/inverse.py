@@ -72,6 +72,7 @@ def solve_batch(robot, controlled, guess=None, external_wrench=None, tol=None, m
     -------
     zeta (N, 6), tensions (N, n), :class:`~cdpr_pin.statics.newton.NewtonResult`.
     """
+    robot.require_under_actuated("the inverse geometrico-static problem")
     controlled = validate_controlled(robot, controlled)
     ext = wrench.external_wrench_array(external_wrench, len(controlled))
     ext = None if external_wrench is None else ext
@@ -139,6 +140,7 @@ def inverse_geometrico_static(
     -------
     :class:`Equilibrium` (``.converged`` False with a message when Newton fails).
     """
+    robot.require_under_actuated("the inverse geometrico-static problem")
     controlled = validate_controlled(robot, controlled)
     if len(controlled) != 1:
         raise ConfigurationError("inverse_geometrico_static solves one point; see static_workspace")

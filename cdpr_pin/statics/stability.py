@@ -45,6 +45,7 @@ def nullspace_batch(J_lengths, controlled, free) -> tuple[np.ndarray, np.ndarray
 
 def reduced_stiffness_batch(robot, terms, tensions, external=None):
     """Reduced stiffness K_f (N, n_free, n_free) [N m / unit^2] and the nullspaces N."""
+    robot.require_under_actuated("the reduced stiffness")
     N, regular = nullspace_batch(terms.J_lengths, robot.controlled, robot.free)
     hess = wrench.lagrangian_hessian(robot, terms, tensions, external)
     K = np.swapaxes(N, -1, -2) @ hess @ N

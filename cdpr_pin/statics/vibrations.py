@@ -54,6 +54,7 @@ def normal_modes(robot, zeta, tolerance: float = 1e-6):
     tensions exceeds ``tolerance`` [N, N m], :class:`SlackCableError` when a tension is
     not positive and :class:`UnstableEquilibriumError` when K_f is not positive definite.
     """
+    robot.require_under_actuated("natural frequencies")
     terms = wrench.pose_terms(robot, zeta, check=True)
     tau = _equilibrium_tensions(robot, terms, tolerance)
     K, N, regular = stability.reduced_stiffness_batch(robot, terms, tau)

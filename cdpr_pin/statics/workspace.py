@@ -43,6 +43,11 @@ class Workspace:
     def __len__(self) -> int:
         return len(self.controlled)
 
+    @property
+    def ok(self) -> np.ndarray:
+        """(M,) bool: feasible points (converged, stable, tensions in limits)."""
+        return self.feasible
+
     def feasible_points(self) -> np.ndarray:
         """Equilibrium poses (K, 6) of the feasible points."""
         return self.zeta[self.feasible]
@@ -58,6 +63,7 @@ class Workspace:
 
 def default_box(robot) -> np.ndarray:
     """Box (n, 2) [low, high] of the controlled coordinates [m, rad] (see module doc)."""
+    robot.require_under_actuated("the static workspace box")
     p_WD = robot.pulleys.p_WD
     centre = 0.5 * (p_WD.max(axis=0) + p_WD.min(axis=0))
     half = 0.5 * (p_WD.max(axis=0) - p_WD.min(axis=0))
@@ -183,6 +189,7 @@ def static_workspace(
         solution of a converged grid neighbour (within 1.5 grid steps), wave after wave.
     max_iter : Newton iterations per point and solve.
     """
+    robot.require_under_actuated("the static workspace")
     grid = inverse.validate_controlled(robot, grid)
     limits = equilibrium.resolve_tension_limits(robot, tension_limits)
     kw = {"external_wrench": external_wrench}
