@@ -50,6 +50,14 @@ class CableGeometry:
         return p_WD + np.asarray(radius)[..., None] * (self.u + self.n)
 
 
+def frozen(cls, *values):
+    """``cls(*values)`` for a frozen dataclass without its per-field ``object.__setattr__``
+    calls (the single-pose hot paths build several per call); no ``__post_init__``."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(zip(cls.__dataclass_fields__, values))
+    return obj
+
+
 def tangency_angles(varrho_u, varrho_k, radius, dist_C=None):
     """psi = ``atan2(varrho_k, varrho_u - r) + acos(r / |C A|)`` [rad] (Eq. 2.18).
 

@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from cdpr_pin.exceptions import SingularPoseError
-from cdpr_pin.kinematics.cables import SINGULAR_TOL, CableGeometry
+from cdpr_pin.kinematics.cables import SINGULAR_TOL, CableGeometry, frozen
 
 _PI, _TWO_PI = math.pi, 2.0 * math.pi
 atan2, hypot, acos = math.atan2, math.hypot, math.acos
@@ -77,34 +77,23 @@ class FastKinematics:
     def pose(self, zeta: list, jacobians: bool = True) -> tuple:
         """Cable kinematics of one pose ``zeta`` (6 floats, the robot's parametrization).
 
-        Returns ``(geometry, p_WA, R, xi, J, H)``: the :class:`CableGeometry` (n,) / (n, 3),
+        Returns ``(geometry, p_WA, R, xi, J, D)``: the :class:`CableGeometry` (n,) / (n, 3),
         anchors (n, 3), R(eps) (3, 3), and with ``jacobians`` the twist rows ``xi`` (n, 3, 6)
         and proper rows ``J = xi D`` (n, 3, 6) of (sigma, psi, l) (Eqs. 2.34, 2.41, 2.46,
-        2.51-2.53) and H (3, 3) (else None). Same formulas as the reference; the local
+        2.51-2.53) and D (6, 6) (Eq. 2.27) (else None). Same formulas as the reference; the local
         (pulley-frame) coordinates of the vectors and rows are computed per cable, then rotated
         to world by one batched product.
         """
         x, y, z, e0, e1, e2 = zeta
         R, H = self.orientation.rows_scalar(e0, e1, e2)
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
         flat: list = []
-        tail: list = []
-        for ax, ay, az, dx, dy, dz, ix, iy, iz, jx, jy, jz, kx, ky, kz, r in self.cables:
-            wx = r00 * ax + r01 * ay + r02 * az  # a' = R a'_P
-            wy = r10 * ax + r11 * ay + r12 * az
-            wz = r20 * ax + r21 * ay + r22 * az
-            vx, vy, vz = wx + x - dx, wy + y - dy, wz + z - dz  # varrho = a - d
-            vi, vj = ix * vx + iy * vy + iz * vz, jx * vx + jy * vy + jz * vz
-            vk = kx * vx + ky * vy + kz * vz
-            vu = hypot(vi, vj)
-            if vu < SINGULAR_TOL:
-                raise SingularPoseError(f"anchor on a swivel axis at pose {list(zeta)}")
-            cs, ss = vi / vu, vj / vu
+        for c, wx, wy, wz, vi, vj, vk, vu in self._frames(R, x, y, z, zeta):
+            r, cs, ss = c[15], vi / vu, vj / vu
             psi, length, cp, sp, rho = tangent(vu, vk, r)
             t0, t1 = sp * cs, sp * ss
             flat += (cs, ss, 0.0, -ss, cs, 0.0, cp * cs, cp * ss, sp, t0, t1, -cp)  # u w n t
-            tail += (atan2(vj, vi), psi, length, vu, rho, cp, sp, wx + x, wy + y, wz + z)
             if jacobians:
+                ix, iy, iz, jx, jy, jz, kx, ky, kz = c[6:15]
                 li, lj = ix * wx + iy * wy + iz * wz, jx * wx + jy * wy + jz * wz  # a', local
                 lk = kx * wx + ky * wy + kz * wz
                 s0, s1 = -ss / vu, cs / vu  # w / (u . varrho)
@@ -113,21 +102,40 @@ class FastKinematics:
                          -lk * s1, lk * s0, li * s1 - lj * s0,  # a' x rows
                          lj * n2 - lk * n1, lk * n0 - li * n2, li * n1 - lj * n0,
                          -lj * cp - lk * t1, lk * t0 + li * cp, li * t1 - lj * t0)  # fmt: skip
-        n = self.n
-        W = np.array(flat).reshape(n, -1, 3) @ self._R_WD_T  # world: u, w, n, t [, rows]
-        sc = np.array(tail).reshape(n, 10)
-        p_WA = sc[:, 7:]
-        g = CableGeometry(sc[:, 0], sc[:, 1], sc[:, 2], p_WA - self._p_WD, W[:, 0], W[:, 1],
-                          W[:, 2], W[:, 3], sc[:, 3], sc[:, 4], sc[:, 5], sc[:, 6])  # fmt: skip
-        R = np.array(R)
+            flat += (atan2(vj, vi), psi, length, vu, rho, cp, sp, wx + x, wy + y, wz + z)
+        n, m = self.n, 30 if jacobians else 12
+        flat += R[0] + R[1] + R[2] + H[0] + H[1] + H[2]
+        arr = np.fromiter(flat, float, len(flat))
+        per_cable = arr[: n * (m + 10)].reshape(n, m + 10)
+        W = per_cable[:, :m].reshape(n, -1, 3) @ self._R_WD_T  # world: u, w, n, t [, rows]
+        sigma, psi, length, vu, rho, cp, sp = per_cable[:, m : m + 7].T
+        p_WA = per_cable[:, m + 7 :]
+        u, w, nn, t = W.transpose(1, 0, 2)[:4]
+        g = frozen(CableGeometry, sigma, psi, length, p_WA - self._p_WD, u, w, nn, t, vu, rho,
+                   cp, sp)  # fmt: skip
+        R = arr[-18:-9].reshape(3, 3)
         if not jacobians:
             return g, p_WA, R, None, None, None
-        H = np.array(H)
-        rows = np.empty((2, n, 3, 6))  # xi, J
-        rows[:, :, :, :3] = W[:, 4:7]
-        rows[0, :, :, 3:] = W[:, 7:]
-        rows[1, :, :, 3:] = W[:, 7:] @ H
-        return g, p_WA, R, rows[0], rows[1], H
+        D = _EYE6.copy()
+        D[3:, 3:] = arr[-9:].reshape(3, 3)
+        xi = W[:, 4:].reshape(n, 2, 3, 3).transpose(0, 2, 1, 3).reshape(n, 3, 6)  # [lin, ang]
+        return g, p_WA, R, xi, xi @ D, D
+
+    def _frames(self, R, x, y, z, where):
+        """Per cable ``(constants, a' (3), pulley-frame components of varrho = a - d (3),
+        u . varrho)`` at the pose ``(R, p)``: the common head of the scalar loops."""
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+        for c in self.cables:
+            ax, ay, az, dx, dy, dz, ix, iy, iz, jx, jy, jz, kx, ky, kz, _ = c
+            wx = r00 * ax + r01 * ay + r02 * az  # a' = R a'_P
+            wy = r10 * ax + r11 * ay + r12 * az
+            wz = r20 * ax + r21 * ay + r22 * az
+            vx, vy, vz = wx + x - dx, wy + y - dy, wz + z - dz  # varrho = a - d
+            vi, vj = ix * vx + iy * vy + iz * vz, jx * vx + jy * vy + jz * vz
+            vu = hypot(vi, vj)
+            if vu < SINGULAR_TOL:
+                raise SingularPoseError(f"anchor on a swivel axis at pose {list(where)}")
+            yield c, wx, wy, wz, vi, vj, kx * vx + ky * vy + kz * vz, vu
 
     def locked_cables(self, R: list, p: list, v_b: list | None = None) -> tuple:
         """Lengths, body-twist Jacobian rows and drift of the locked-winch dynamics at the
@@ -140,27 +148,17 @@ class FastKinematics:
         (``drift`` None without ``v_b``).
         """
         (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
-        x, y, z = p
         if v_b is not None:
             bx, by, bz, ox, oy, oz = v_b
         L, J, drift = [], [], []
-        for ax, ay, az, dx, dy, dz, ix, iy, iz, jx, jy, jz, kx, ky, kz, r in self.cables:
-            vx = r00 * ax + r01 * ay + r02 * az + x - dx  # varrho = R a'_P + p - d
-            vy = r10 * ax + r11 * ay + r12 * az + y - dy
-            vz = r20 * ax + r21 * ay + r22 * az + z - dz
-            vi, vj = ix * vx + iy * vy + iz * vz, jx * vx + jy * vy + jz * vz
-            vk = kx * vx + ky * vy + kz * vz
-            vu = hypot(vi, vj)
-            if vu < SINGULAR_TOL:
-                raise SingularPoseError("anchor on a swivel axis")
+        for c, _, _, _, vi, vj, vk, vu in self._frames(R, *p, p):
+            ax, ay, az, _, _, _, ix, iy, iz, jx, jy, jz, kx, ky, kz, r = c
             cs, ss = vi / vu, vj / vu
             _, length, cp, sp, rho = tangent(vu, vk, r)
             t0, t1 = sp * cs, sp * ss  # t in pulley axes: (t0, t1, -cp), Eq. (2.6)
-            tx, ty, tz = (
-                t0 * ix + t1 * jx - cp * kx,
-                t0 * iy + t1 * jy - cp * ky,
-                t0 * iz + t1 * jz - cp * kz,
-            )
+            tx = t0 * ix + t1 * jx - cp * kx
+            ty = t0 * iy + t1 * jy - cp * ky
+            tz = t0 * iz + t1 * jz - cp * kz
             px = r00 * tx + r10 * ty + r20 * tz  # t_P = R^T t
             py = r01 * tx + r11 * ty + r21 * tz
             pz = r02 * tx + r12 * ty + r22 * tz
@@ -199,8 +197,9 @@ class FastKinematics:
         r00, r01, r02 = cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf  # Eq. (2.1)
         r10, r11, r12 = sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf
         r20, r21, r22 = -st, ct * sf, ct * cf
-        h0x, h0y = cp * ct, sp * ct  # h_0 = (cp ct, sp ct, -st), h_1 = (-sp, cp, 0), h_2 = e_z
+        h0x, h0y, h0z, h1x, h1y = cp * ct, sp * ct, -st, -sp, cp  # columns of H (RPY), h_2 = e_z
         L, S, JL, JS = [], [], [], []
+        # the loop head of _frames, inline: a generator costs ~1 us per call here (DK hot path)
         for ax, ay, az, dx, dy, dz, ix, iy, iz, jx, jy, jz, kx, ky, kz, r in self.cables:
             wx = r00 * ax + r01 * ay + r02 * az  # a' = R a'_P
             wy = r10 * ax + r11 * ay + r12 * az
@@ -218,8 +217,8 @@ class FastKinematics:
                 if swivel:
                     S.append(atan2(vj, vi))
                 continue
-            d0x, d0y, d0z = h0y * wz + st * wy, -st * wx - h0x * wz, h0x * wy - h0y * wx
-            d1x, d1y, d1z = cp * wz, sp * wz, -sp * wy - cp * wx
+            d0x, d0y, d0z = h0y * wz - h0z * wy, h0z * wx - h0x * wz, h0x * wy - h0y * wx
+            d1x, d1y, d1z = h1y * wz, -h1x * wz, h1x * wy - h1y * wx  # d_k = h_k x a'
             if lengths:
                 _, length, c_p, s_p, _ = tangent(vu, vk, r)
                 L.append(length)

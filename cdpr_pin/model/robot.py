@@ -8,6 +8,7 @@ orientation parametrization. Twist ``v = [p_dot; omega]`` (omega in world axes) 
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -15,6 +16,7 @@ import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.kinematics import cables, closed_forms, orientation
+from cdpr_pin.kinematics.cables import frozen
 from cdpr_pin.kinematics.closed_forms import VARIABLES
 from cdpr_pin.kinematics.fast import FastKinematics
 from cdpr_pin.kinematics.spatial import as_pose
@@ -179,8 +181,8 @@ class Robot:
     # -- single pose: the scalar kernel ---------------------------------------------------
     def inverse_kinematics(self, zeta) -> InverseKinematics:
         """Lengths (Eq. 2.23), swivel (Eq. 2.10) and tangency (Eq. 2.18) angles at zeta."""
-        g, p_WA, R, *_ = self.fast_kinematics.pose(as_pose(zeta).tolist(), False)
-        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g, R)
+        g, p_WA, R, *_ = self.fast_kinematics.pose(_pose_list(zeta), False)
+        return frozen(InverseKinematics, g.lengths, g.swivel, g.tangency, p_WA, g, R)
 
     def kinematics(self, zeta) -> tuple[InverseKinematics, Jacobians]:
         """Inverse kinematics and Jacobians (Eqs. 2.48-2.53) at one pose zeta (6,).
@@ -188,14 +190,9 @@ class Robot:
         The scalar kernel :meth:`FastKinematics.pose` on the constant anchors ``a'_P``
         (tested against the numpy reference and against Pinocchio's frame Jacobians).
         """
-        zeta = as_pose(zeta)
-        if zeta.shape != (6,):
-            raise ConfigurationError(f"zeta: expected (6,), got {zeta.shape}")
-        g, p_WA, R, xi, J, H = self.fast_kinematics.pose(zeta.tolist(), True)
-        D = _EYE6.copy()
-        D[3:, 3:] = H
-        jac = Jacobians(J[:, 2], J[:, 0], J[:, 1], xi[:, 2], xi[:, 0], xi[:, 1], D)
-        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g, R), jac
+        g, p_WA, R, xi, J, D = self.fast_kinematics.pose(_pose_list(zeta), True)
+        jac = frozen(Jacobians, J[:, 2], J[:, 0], J[:, 1], xi[:, 2], xi[:, 0], xi[:, 1], D)
+        return frozen(InverseKinematics, g.lengths, g.swivel, g.tangency, p_WA, g, R), jac
 
     def jacobians(self, zeta) -> Jacobians:
         """Proper and kinematic Jacobians (Eqs. 2.48-2.53) at zeta."""
@@ -290,7 +287,14 @@ class Robot:
         )
 
 
-_EYE6 = np.eye(6)
+def _pose_list(zeta) -> list:
+    """One pose (6,) as a list of 6 floats (validated as :func:`as_pose`, cheap when valid)."""
+    z = np.asarray(zeta, dtype=float)
+    values = z.tolist() if z.shape == (6,) else None
+    if values is None or not math.isfinite(sum(values)):
+        as_pose(z)  # raises the usual error
+        raise ConfigurationError(f"zeta: expected one pose (6,), got shape {z.shape}")
+    return values
 
 
 def _stack_rows(rows, count: int) -> np.ndarray:
