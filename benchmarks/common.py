@@ -23,12 +23,25 @@ def time_call(fn, repeat: int = 7, number: int = 1) -> dict:
     return {"median_s": statistics.median(samples), "min_s": min(samples), "runs": repeat}
 
 
+def cpu_time(fn, repeat: int = 7, number: int = 1) -> float:
+    """Min CPU time [s] (``time.process_time``) per call of ``fn`` over ``repeat`` runs of
+    ``number`` calls: less sensitive than wall time to other processes on a shared machine."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.process_time()
+        for _ in range(number):
+            fn()
+        best = min(best, (time.process_time() - t0) / number)
+    return best
+
+
 def machine() -> dict:
     return {
         "python": platform.python_version(),
         "machine": platform.machine(),
         "cpus": os.cpu_count(),
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "load_average": os.getloadavg(),
     }
 
 

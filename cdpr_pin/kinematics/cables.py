@@ -81,13 +81,14 @@ def tangency_eq_2_18(varrho_u, varrho_k, radius):
     return 2.0 * np.arctan(q + np.sqrt(q**2 + 1.0 - 2.0 * radius / varrho_u))
 
 
-def local_coordinates(p_WA, p_WD, R_WD):
-    """``varrho = a - d`` (..., n, 3) and its pulley-frame components ``i, j, k . varrho``
-    (three (..., n) arrays)."""
-    varrho = p_WA - p_WD
-    vx, vy, vz = varrho[..., 0], varrho[..., 1], varrho[..., 2]
-    comps = [vx * R_WD[:, 0, c] + vy * R_WD[:, 1, c] + vz * R_WD[:, 2, c] for c in range(3)]
-    return varrho, comps
+def components(points) -> np.ndarray:
+    """Component-major copy (3, ..., n) of points (..., n, 3) (contiguous components)."""
+    return np.ascontiguousarray(np.moveaxis(np.asarray(points, dtype=float), -1, 0))
+
+
+def points(comps) -> np.ndarray:
+    """The (..., n, 3) view of component-major vectors (3, ..., n) (no copy)."""
+    return np.moveaxis(comps, 0, -1)
 
 
 def geometry(p_WA, p_WD, R_WD, radius, check: bool = True, angles: bool = True) -> CableGeometry:
@@ -108,9 +109,27 @@ def geometry(p_WA, p_WD, R_WD, radius, check: bool = True, angles: bool = True) 
     (u.varrho - r) |rho|) / |CA|^2`` follow from the two angles of :func:`tangency_angles`
     without trigonometry; psi itself is needed for the lengths only where ``r > 0``.
     """
-    varrho, (vi, vj, vk), vu, dist, rho, radius = _radial(p_WA, p_WD, R_WD, radius, check)
+    return geometry_components(components(p_WA), p_WD, R_WD, radius, check, angles)[0]
+
+
+def geometry_components(a, p_WD, R_WD, radius, check: bool = True, angles: bool = True):
+    """:func:`geometry` from component-major anchors ``a`` (3, ..., n); returns the geometry
+    and its unit vectors component-major, (4, 3, ..., n) for u, w, n, t (the geometry's
+    vector fields are (..., n, 3) views of it)."""
+    varrho = np.stack([a[c] - p_WD[:, c] for c in range(3)])  # (3, ..., n)
+    vi, vj, vk = (
+        varrho[0] * R_WD[:, 0, c] + varrho[1] * R_WD[:, 1, c] + varrho[2] * R_WD[:, 2, c]
+        for c in range(3)
+    )
+    radius = np.asarray(radius, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
-        e, dist2 = vu - radius, dist * dist
+        vu = np.hypot(vi, vj)  # u . varrho >= 0
+        e = vu - radius
+        dist2 = e * e + vk * vk  # |A - C|^2, C the pulley centre
+        dist = np.sqrt(dist2)
+        if check:
+            _check_regular(vu, dist, radius)
+        rho = np.sqrt(dist2 - radius * radius)
         inv_vu, inv_d2 = 1.0 / vu, 1.0 / dist2
         c_s, s_s = vi * inv_vu, vj * inv_vu
         c_p = (e * radius - vk * rho) * inv_d2
@@ -119,40 +138,24 @@ def geometry(p_WA, p_WD, R_WD, radius, check: bool = True, angles: bool = True) 
         psi = tangency_angles(vu, vk, radius, dist) if angles or wrapped else None
         length = cable_lengths(psi, rho, radius) if wrapped else rho
         sigma = np.arctan2(vj, vi) if angles else None
-    vectors = np.empty((4, *varrho.shape))
+    vec = np.empty((4, *a.shape))
     for c in range(3):
         ex, ey, ez = R_WD[:, c, 0], R_WD[:, c, 1], R_WD[:, c, 2]
-        u = c_s * ex + s_s * ey  # Eq. (2.4)
-        vectors[0, ..., c] = u
-        vectors[1, ..., c] = c_s * ey - s_s * ex  # w, Eq. (2.3)
-        vectors[2, ..., c] = c_p * u + s_p * ez  # n, Eq. (2.5)
-        vectors[3, ..., c] = s_p * u - c_p * ez  # t, Eq. (2.6)
-    u, w, n, t = vectors
-    return CableGeometry(
-        sigma, psi if angles else None, length, varrho, u, w, n, t, vu, rho, c_p, s_p
+        u = vec[0, c]
+        np.add(c_s * ex, s_s * ey, out=u)  # Eq. (2.4)
+        np.subtract(c_s * ey, s_s * ex, out=vec[1, c])  # w, Eq. (2.3)
+        np.add(c_p * u, s_p * ez, out=vec[2, c])  # n, Eq. (2.5)
+        np.subtract(s_p * u, c_p * ez, out=vec[3, c])  # t, Eq. (2.6)
+    u, w, n, t = (points(v) for v in vec)
+    g = CableGeometry(
+        sigma, psi if angles else None, length, points(varrho), u, w, n, t, vu, rho, c_p, s_p
     )
+    return g, vec
 
 
 def lengths(p_WA, p_WD, R_WD, radius, check: bool = True) -> np.ndarray:
-    """Cable lengths (..., n) [m] only (Eq. 2.23), as :func:`geometry` (cheaper)."""
-    _, (_, _, vk), vu, dist, rho, radius = _radial(p_WA, p_WD, R_WD, radius, check)
-    if not np.any(radius != 0.0):
-        return rho
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return cable_lengths(tangency_angles(vu, vk, radius, dist), rho, radius)
-
-
-def _radial(p_WA, p_WD, R_WD, radius, check: bool):
-    """varrho, its local components, ``u . varrho``, ``|CA|``, ``|rho|`` and the radii."""
-    varrho, local = local_coordinates(np.asarray(p_WA, dtype=float), p_WD, R_WD)
-    radius = np.asarray(radius, dtype=float)
-    with np.errstate(invalid="ignore"):
-        vu = np.hypot(local[0], local[1])  # u . varrho >= 0
-        dist = np.hypot(vu - radius, local[2])  # |A - C|, C the pulley centre
-        if check:
-            _check_regular(vu, dist, radius)
-        rho = np.sqrt(dist * dist - radius * radius)
-    return varrho, local, vu, dist, rho, radius
+    """Cable lengths (..., n) [m] only (Eq. 2.23), as :func:`geometry`."""
+    return geometry(p_WA, p_WD, R_WD, radius, check, angles=False).lengths
 
 
 def _check_regular(varrho_u, dist_C, radius) -> None:

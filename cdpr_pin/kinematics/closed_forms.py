@@ -12,39 +12,33 @@ from __future__ import annotations
 
 import numpy as np
 
-from cdpr_pin.kinematics.cables import CableGeometry
-from cdpr_pin.kinematics.spatial import cross, skew
+from cdpr_pin.kinematics.cables import CableGeometry, components, points
+from cdpr_pin.kinematics.spatial import skew
 
 #: Cable variables with Jacobians, in the order of :class:`~cdpr_pin.model.robot.Jacobians`.
 VARIABLES = ("lengths", "swivel", "tangency")
 
 
-def twist_row(vec, a_rel, scale=None) -> np.ndarray:
-    """``[vec, a' x vec] / scale`` (..., n, 6) for unit vectors ``vec`` (..., n, 3)."""
-    v = vec if scale is None else vec / scale[..., None]
-    out = np.empty((*np.broadcast_shapes(v.shape, a_rel.shape)[:-1], 6))
-    out[..., :3] = v
-    out[..., 3:] = cross(a_rel, v)
-    return out
+def rows_components(vec, a_rel, scale=None, H_rows=None, lead=None):
+    """Twist rows ``xi = [v, a' x v]`` and, given the entries ``H_rows`` of
+    :meth:`~cdpr_pin.kinematics.orientation.Parametrization.H_entries` (lead shape ``lead``),
+    proper rows ``J = xi D`` (Eqs. 2.51-2.53), for ``v = vec / scale``: component-major in
+    and out, ``vec``, ``a_rel`` (3, ..., n) -> xi, J (6, ..., n) (J None without H).
 
-
-def twist_rows(g: CableGeometry, a_rel, variables=VARIABLES) -> dict:
-    """``{name: xi}`` (..., n, 6) for the requested ``variables`` (names of :data:`VARIABLES`)."""
-    vectors = {"lengths": (g.t, None), "swivel": (g.w, g.varrho_u), "tangency": (g.n, g.rho_norm)}
-    out = {}
-    for name in variables:
-        vec, scale = vectors[name]
-        out[name] = twist_row(vec, a_rel, scale)
-    return out
-
-
-def times_D(xi, H_rows, lead=None) -> np.ndarray:
-    """Proper rows ``xi D(eps)`` (..., n, 6) from twist rows ``xi`` (..., n, 6) and the entries
-    ``H_rows`` of :meth:`~cdpr_pin.kinematics.orientation.Parametrization.H_entries` (lead
-    shape ``lead``, broadcast over the cable axis); exact 0.0 / 1.0 entries are skipped."""
-    out = np.empty(xi.shape)
-    out[..., :3] = xi[..., :3]
-    ang = [xi[..., 3 + r] for r in range(3)]
+    ``J[3 + k] = sum_r xi[3 + r] H[r, k]``; exact 0.0 / 1.0 entries of H are skipped.
+    """
+    xi = np.empty((6, *vec.shape[1:]))
+    xi[:3] = vec
+    np.subtract(a_rel[1] * vec[2], a_rel[2] * vec[1], out=xi[3])
+    np.subtract(a_rel[2] * vec[0], a_rel[0] * vec[2], out=xi[4])
+    np.subtract(a_rel[0] * vec[1], a_rel[1] * vec[0], out=xi[5])
+    if scale is not None:
+        xi /= scale
+    v = xi[:3]
+    if H_rows is None:
+        return xi, None
+    J = np.empty(xi.shape)
+    J[:3] = v
     for k in range(3):
         acc = None
         for r in range(3):
@@ -52,12 +46,43 @@ def times_D(xi, H_rows, lead=None) -> np.ndarray:
             if isinstance(h, float):
                 if h == 0.0:
                     continue
-                term = ang[r] if h == 1.0 else ang[r] * h
+                term = xi[3 + r] if h == 1.0 else xi[3 + r] * h
             else:
-                term = ang[r] * (h[..., None] if lead is not None else h)
+                term = xi[3 + r] * (h[..., None] if lead is not None else h)
             acc = term if acc is None else acc + term
-        out[..., 3 + k] = 0.0 if acc is None else acc
+        J[3 + k] = 0.0 if acc is None else acc
+    return xi, J
+
+
+def twist_row(vec, a_rel, scale=None) -> np.ndarray:
+    """``[vec, a' x vec] / scale`` (..., n, 6) for unit vectors ``vec`` (..., n, 3)."""
+    xi, _ = rows_components(components(vec), components(a_rel), scale)
+    return points(xi)
+
+
+def twist_rows(g: CableGeometry, a_rel, variables=VARIABLES) -> dict:
+    """``{name: xi}`` (..., n, 6) for the requested ``variables`` (names of :data:`VARIABLES`)."""
+    a = components(a_rel)
+    out = {}
+    for name in variables:
+        vec, scale = {"lengths": (g.t, None), "swivel": (g.w, g.varrho_u),
+                      "tangency": (g.n, g.rho_norm)}[name]  # fmt: skip
+        out[name] = points(rows_components(components(vec), a, scale)[0])
     return out
+
+
+def times_D(xi, H_rows, lead=None) -> np.ndarray:
+    """Proper rows ``xi D(eps)`` (..., n, 6) from twist rows ``xi`` (..., n, 6) and the entries
+    ``H_rows`` of :meth:`~cdpr_pin.kinematics.orientation.Parametrization.H_entries`."""
+    comps = np.ascontiguousarray(np.moveaxis(xi, -1, 0))
+    out = np.empty(comps.shape)
+    out[:3] = comps[:3]
+    for k in range(3):
+        out[3 + k] = sum(
+            comps[3 + r] * (H_rows[r][k][..., None] if lead is not None else H_rows[r][k])
+            for r in range(3)
+        )
+    return points(out)
 
 
 def xi_vectors(g: CableGeometry, a_rel):

@@ -269,14 +269,32 @@ class Robot:
         bad = sorted(set(jacobians) - set(VARIABLES))
         if bad:
             raise ConfigurationError(f"jacobians: unknown {bad}; use {VARIABLES}")
+        if len(zetas) <= BATCH_CHUNK:
+            return self._kinematics_chunk(zetas, check, jacobians, angles)
+        parts = [
+            self._kinematics_chunk(zetas[k : k + BATCH_CHUNK], check, jacobians, angles)
+            for k in range(0, len(zetas), BATCH_CHUNK)
+        ]  # chunks: the intermediate arrays stay in cache
+        return _merge([p[0] for p in parts]), _merge([p[1] for p in parts])
+
+    def _kinematics_chunk(self, zetas, check, jacobians, angles):
         lead, R_rows, H_rows = self.orientation.entries(zetas[:, 3:])
-        p_WA = _anchor_points(R_rows, zetas[:, :3], self.p_PA)
-        g = self._geometry(p_WA, check, angles)
-        xi = closed_forms.twist_rows(g, p_WA - zetas[:, None, :3], jacobians)
-        J = {k: closed_forms.times_D(v, H_rows, lead) for k, v in xi.items()}
+        p = zetas[:, :3].T[:, :, None]
+        p_WA = _anchor_offsets(R_rows, self.p_PA) + p  # (3, N, n)
+        a_rel = p_WA - p  # a' = a - p (rounded as the anchors)
+        pul = self.pulleys
+        g, vec = cables.geometry_components(p_WA, pul.p_WD, pul.R_WD, pul.radius, check, angles)
+        rows = {"lengths": (vec[3], None), "swivel": (vec[1], g.varrho_u),
+                "tangency": (vec[2], g.rho_norm)}  # fmt: skip
+        xi, J = {}, {}
+        for name in jacobians:
+            vec, scale = rows[name]
+            x, j = closed_forms.rows_components(vec, a_rel, scale, H_rows, lead)
+            xi[name], J[name] = cables.points(x), cables.points(j)
         D = orientation.block_D(lead, H_rows)
         jac = Jacobians(*(J.get(k) for k in VARIABLES), *(xi.get(k) for k in VARIABLES), D)
         R = _stack_rows(R_rows, len(zetas))
+        p_WA = cables.points(p_WA)
         return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g, R), jac
 
     def __repr__(self) -> str:
@@ -285,6 +303,20 @@ class Robot:
             f"Robot({self.name!r}, n_cables={self.n_cables}, "
             f"orientation={self.orientation.name!r}, controlled={controlled})"
         )
+
+
+#: Poses per chunk of :meth:`Robot.kinematics_batch` (bounds the intermediate arrays; smaller
+#: chunks are slower: merging the results costs more than the cache saves).
+BATCH_CHUNK = 1 << 18
+
+
+def _merge(parts):
+    """Concatenate the arrays (first axis) of a list of same-type result dataclasses."""
+    first = parts[0]
+    if dataclasses.is_dataclass(first):
+        fields = [f.name for f in dataclasses.fields(first)]
+        return type(first)(*(_merge([getattr(p, f) for p in parts]) for f in fields))
+    return None if first is None else np.concatenate(parts)
 
 
 def _pose_list(zeta) -> list:
@@ -306,13 +338,16 @@ def _stack_rows(rows, count: int) -> np.ndarray:
     return out
 
 
+def _anchor_offsets(R_rows, p_PA) -> np.ndarray:
+    """``a' = R a'_P`` component-major (3, N, n) from the entries of R (rows of (N,) arrays
+    or floats)."""
+    ax, ay, az = p_PA[:, 0], p_PA[:, 1], p_PA[:, 2]
+    return np.stack([_col(r0) * ax + _col(r1) * ay + _col(r2) * az for r0, r1, r2 in R_rows])
+
+
 def _anchor_points(R_rows, p, p_PA) -> np.ndarray:
     """``p + R a'_P`` (N, n, 3) from the entries of R (nested rows of (N,) arrays)."""
-    out = np.empty((len(p), len(p_PA), 3))
-    ax, ay, az = p_PA[:, 0], p_PA[:, 1], p_PA[:, 2]
-    for i, (r0, r1, r2) in enumerate(R_rows):
-        out[..., i] = _col(r0) * ax + _col(r1) * ay + _col(r2) * az + p[:, i, None]
-    return out
+    return cables.points(_anchor_offsets(R_rows, p_PA) + p.T[:, :, None])
 
 
 def _col(entry):
