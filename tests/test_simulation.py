@@ -160,7 +160,9 @@ def test_rkmk4_is_fourth_order(robot_rpy):
     start = initial_state(robot_rpy, eq.zeta, free_velocity=[0.05, -0.04])
 
     def final(dt):
-        tr = simulation.simulate(robot_rpy, start.q, start.v_body, start.locked_lengths, 0.8, dt)
+        tr = simulation.simulate(
+            robot_rpy, start.q, start.v_body, start.locked_lengths, 0.8, dt, method="rkmk4"
+        )
         return tr.zeta[-1]
 
     ref = final(0.0005)
@@ -246,9 +248,29 @@ def test_projection_keeps_lengths_with_a_coarse_step(robot_rpy):
     """With dt = 20 ms RK4 alone drifts; the projection still holds the lengths."""
     eq = equilibrium(robot_rpy)
     start = initial_state(robot_rpy, eq.zeta, free_velocity=[0.05, -0.04])
-    traj = simulation.simulate(robot_rpy, start.q, start.v_body, start.locked_lengths, 2.0, dt=0.02)
+    traj = simulation.simulate(
+        robot_rpy, start.q, start.v_body, start.locked_lengths, 2.0, dt=0.02, method="rkmk4"
+    )
     assert traj.projections > 0
     assert np.abs(traj.lengths - traj.locked_lengths).max() <= 1e-9
+
+
+def test_dop853_equals_rkmk4_and_holds_the_constraints(robot_rpy):
+    """The adaptive DOP853 (default) and the 1 ms RKMK4 integrate the same motion; DOP853's
+    samples lie on the constraints to rounding and its energy drift is smaller."""
+    eq = equilibrium(robot_rpy)
+    start = initial_state(robot_rpy, eq.zeta, free_velocity=[0.05, -0.04])
+    args = (robot_rpy, start.q, start.v_body, start.locked_lengths, 3.0)
+    fast = simulation.simulate(*args, progress=lambda k, n: None)
+    ref = simulation.simulate(*args, method="rkmk4")
+    assert fast.ok and fast.status == "completed" and len(fast.t) == len(ref.t) == 3001
+    np.testing.assert_allclose(fast.zeta, ref.zeta, atol=5e-9)  # RKMK4 1 ms: ~1e-9 error
+    np.testing.assert_allclose(fast.tensions, ref.tensions, atol=1e-6)
+    np.testing.assert_allclose(fast.v_body_dot, ref.v_body_dot, atol=1e-6)
+    assert np.abs(fast.lengths - fast.locked_lengths).max() <= 1e-14
+    assert np.ptp(fast.energy) <= np.ptp(ref.energy) * 1.5
+    with pytest.raises(ConfigurationError):
+        simulation.simulate(*args, method="euler")
 
 
 def test_twist_and_impulse_excitations(robot_rpy, rng):

@@ -33,6 +33,22 @@ CONTROLLED_RPY = (0, 1, 2, 5)
 TILT_RPY = (3, 4)
 
 
+def condition_number(J) -> np.ndarray:
+    """2-norm condition numbers of matrices J (..., m, k) from their singular values; inf
+    where J is not finite or numerically rank deficient (smallest singular value below
+    ``max(m, k) eps`` times the largest, the rank tolerance of :func:`numpy.linalg.matrix_rank`:
+    beyond it the ratio is rounding noise)."""
+    J = np.asarray(J, dtype=float)
+    out = np.full(J.shape[:-2], np.inf)
+    finite = np.isfinite(J).all(axis=(-2, -1))
+    if np.any(finite):
+        s = np.linalg.svd(J[finite], compute_uv=False)
+        tol = max(J.shape[-2:]) * np.finfo(float).eps * s[..., 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[finite] = np.where(s[..., -1] > tol, s[..., 0] / s[..., -1], np.inf)
+    return out
+
+
 def coordinate_names(orientation: str) -> tuple[str, ...]:
     """Names of the six pose coordinates for a parametrization."""
     return POSITION_NAMES + ANGLE_NAMES.get(orientation, ("e1", "e2", "e3"))
@@ -105,7 +121,7 @@ def split(J_lengths: np.ndarray, D: np.ndarray, controlled: tuple[int, ...]) -> 
     m = len(controlled)
     J_P = J_lengths @ P.T
     J_c, J_f = J_P[:, :m], J_P[:, m:]
-    cond = float(np.linalg.cond(J_c))
+    cond = float(condition_number(J_c))
     if not np.isfinite(cond) or cond > SINGULAR_COND:
         raise SingularPoseError(f"J_c is singular (condition number {cond:.3g}) at this pose")
     if m == 6:  # n >= 6 cables: no free coordinates

@@ -15,6 +15,7 @@ import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SingularPoseError
 from cdpr_pin.kinematics.spatial import as_pose
+from cdpr_pin.model.coordinates import condition_number
 
 #: ``status`` strings of :class:`LengthFit`.
 CONVERGED = "converged"
@@ -130,7 +131,7 @@ def fit_controlled(
     err = np.abs(res).max(axis=1)
     status[(status == MAX_ITER) & (err <= tol)] = CONVERGED
     fit = LengthFit(zeta, np.where(np.isfinite(err), err, np.inf), iterations,
-                    _condition(J_c), tuple(status))  # fmt: skip
+                    condition_number(J_c), tuple(status))  # fmt: skip
     if raise_on_failure and not fit.ok:
         worst = int(np.argmax(fit.residual))
         raise ConvergenceError(
@@ -163,11 +164,3 @@ def _line_search(robot, zeta, res, J_c, L, cols, active, step, max_halvings, sta
         pending = pending[~better]
         scale *= 0.5
     status[active[pending]] = STALLED
-
-
-def _condition(J_c) -> np.ndarray:
-    out = np.full(len(J_c), np.inf)
-    finite = np.isfinite(J_c).all(axis=(1, 2))
-    if finite.any():
-        out[finite] = np.linalg.cond(J_c[finite])
-    return out

@@ -25,7 +25,7 @@ from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
 from cdpr_pin.kinematics.orientation import convert_pose
 from cdpr_pin.kinematics.orientation import get as get_parametrization
 from cdpr_pin.kinematics.spatial import as_pose
-from cdpr_pin.model.coordinates import CONTROLLED_RPY, TILT_RPY
+from cdpr_pin.model.coordinates import CONTROLLED_RPY, TILT_RPY, condition_number
 
 MEASURED = ("lengths", "swivel")
 #: Condition number of J_c above which the pose is treated as singular.
@@ -99,21 +99,12 @@ def measurement_jacobian_batch(robot, zetas, measured: str = "lengths") -> np.nd
     return _twist_jacobian(jac, measured) @ _rpy_D(rpy_poses(robot, zetas))
 
 
-def _condition(J_c) -> np.ndarray:
-    s = np.linalg.svd(J_c, compute_uv=False)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cond = s[..., 0] / s[..., -1]
-    return np.where(np.isfinite(cond), cond, np.inf)
-
-
 def linearize(J, measured: str, zeta_rpy) -> Linearization:
     """Split J (.., 4, 6) into J_c, J_f (Eq. 4.4) and solve Eqs. 4.8 and 4.19."""
     J = np.asarray(J, dtype=float)
     J_c = J[..., list(CONTROLLED_RPY)]
     J_f = J[..., list(TILT_RPY)]
-    finite = np.all(np.isfinite(J), axis=(-2, -1))
-    cond = np.full(J.shape[:-2], np.inf)
-    cond[finite] = _condition(J_c[finite])
+    cond = condition_number(J_c)
     singular = ~(cond <= SINGULAR_CONDITION)
     M = np.full(J_c.shape, np.nan)
     N = np.full(J_f.shape, np.nan)

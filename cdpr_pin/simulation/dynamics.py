@@ -33,6 +33,7 @@ taken from Pinocchio once (and tested to be constant).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -40,6 +41,8 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
+from cdpr_pin.kinematics import cables
+from cdpr_pin.kinematics.spatial import cross
 
 
 def quaternion_matrix(q) -> np.ndarray:
@@ -102,7 +105,9 @@ class LockedCableDynamics:
     def cables(self, q, v_b=None) -> CableState:
         """Lengths, body-twist Jacobian and (if ``v_b`` is given) drift ``J_dot v_b``, from
         the scalar kernel :meth:`~cdpr_pin.kinematics.fast.FastKinematics.locked_cables`."""
-        R = pin.XYZQUATToSE3(q).rotation.tolist()
+        return self._cable_state(pin.XYZQUATToSE3(q).rotation.tolist(), q, v_b)
+
+    def _cable_state(self, R: list, q, v_b) -> CableState:
         p = [float(q[0]), float(q[1]), float(q[2])]
         vb = None if v_b is None else np.asarray(v_b, dtype=float).tolist()
         L, J, drift = self._kernel.locked_cables(R, p, vb)
@@ -112,13 +117,14 @@ class LockedCableDynamics:
         )
 
     # -- KKT solve ---------------------------------------------------------------------
-    def accelerations(self, q, v_b, baumgarte=None):
+    def accelerations(self, q, v_b, baumgarte=None, R=None):
         """Body acceleration ``v_b_dot`` (6,), tensions ``tau`` (n,) [N] and the cable state.
 
         ``baumgarte = (alpha, beta)`` [1/s] adds ``2 alpha l_dot + beta^2 (l - L)`` to the
-        constraint acceleration (None by default: the integrator projects instead).
+        constraint acceleration (None by default: the integrator projects instead). ``R``:
+        the rotation of ``q`` as a nested list, if known.
         """
-        cs = self.cables(q, v_b)
+        cs = self.cables(q, v_b) if R is None else self._cable_state(R, q, v_b)
         f = -self.platform.nonlinear_effects(q, v_b)
         if self._damped:
             f -= self.damping * v_b
@@ -157,6 +163,85 @@ class LockedCableDynamics:
             res = cs.lengths - self.locked_lengths
         v_b = v_b - MiJt @ np.linalg.solve(cs.J @ MiJt, cs.J @ v_b)
         return q, v_b, float(np.abs(res).max())
+
+    # -- many states at once (the samples of a trajectory) ---------------------------
+    def cables_batch(self, Q, V=None) -> CableState:
+        """:meth:`cables` of N states ``Q`` (N, 7), ``V`` (N, 6), from the numpy reference
+        (:func:`~cdpr_pin.kinematics.cables.geometry`, ``first_derivatives``,
+        ``length_accelerations``): lengths (N, n), J (N, n, 6), drift (N, n)."""
+        R = quaternion_matrix(Q)
+        a_P = self.robot.p_PA
+        a_rel = np.einsum("Nij,nj->Nni", R, a_P)
+        pul = self.robot.pulleys
+        p_WA = Q[:, None, :3] + a_rel
+        g = cables.geometry(p_WA, pul.p_WD, pul.R_WD, pul.radius, check=False, angles=False)
+        t_P = np.einsum("Nji,Nnj->Nni", R, g.t)  # R^T t
+        J = np.concatenate([t_P, cross(a_P, t_P)], axis=-1)
+        if V is None:
+            return CableState(g.lengths, J, None)
+        omega = V[:, None, 3:]
+        a_dot_P = V[:, None, :3] + cross(omega, a_P)
+        a_dot = np.einsum("Nij,Nnj->Nni", R, a_dot_P)
+        a_ddot = np.einsum("Nij,Nnj->Nni", R, cross(omega, a_dot_P))  # v_dot-free part
+        sigma_d, psi_d, _ = cables.first_derivatives(g, a_dot)
+        return CableState(g.lengths, J, cables.length_accelerations(g, (sigma_d, psi_d), a_ddot))
+
+    def accelerations_batch(self, Q, V):
+        """:meth:`accelerations` of N states: body accelerations (N, 6), tensions (N, n) and
+        the cable state (Pinocchio's bias forces state by state)."""
+        cs = self.cables_batch(Q, V)
+        f = -np.array([self.platform.nonlinear_effects(q, v) for q, v in zip(Q, V)])
+        if self._damped:
+            f -= self.damping * V
+        MiJt = self.M_inv @ np.swapaxes(cs.J, 1, 2)  # (N, 6, n)
+        a_free = f @ self.M_inv.T
+        rhs = np.einsum("Nni,Ni->Nn", cs.J, a_free) + cs.drift
+        tau = np.linalg.solve(cs.J @ MiJt, rhs[..., None])[..., 0]
+        return a_free - np.einsum("Nin,Nn->Ni", MiJt, tau), tau, cs
+
+    def project_batch(self, Q, V, tol=1e-12, max_iter=4):
+        """:meth:`project` of N states (Gauss-Newton steps for all at once); returns
+        (Q, V, residual (N,) [m])."""
+        model = self.platform.model
+        Q, V = np.array(Q, dtype=float), np.array(V, dtype=float)
+        for _ in range(max_iter):
+            cs = self.cables_batch(Q)
+            res = cs.lengths - self.locked_lengths
+            todo = np.flatnonzero(np.abs(res).max(axis=1) > tol)
+            if todo.size == 0:
+                break
+            MiJt = self.M_inv @ np.swapaxes(cs.J[todo], 1, 2)
+            dq = -np.einsum(
+                "Nin,Nn->Ni", MiJt, np.linalg.solve(cs.J[todo] @ MiJt, res[todo][..., None])[..., 0]
+            )
+            for k, d in zip(todo, dq):
+                Q[k] = pin.integrate(model, Q[k], d)
+        cs = self.cables_batch(Q)
+        res = np.abs(cs.lengths - self.locked_lengths).max(axis=1)
+        MiJt = self.M_inv @ np.swapaxes(cs.J, 1, 2)
+        lv = np.einsum("Nni,Ni->Nn", cs.J, V)
+        V = V - np.einsum("Nin,Nn->Ni", MiJt, np.linalg.solve(cs.J @ MiJt, lv[..., None])[..., 0])
+        return Q, V, res
+
+    def state_derivative(self, y) -> np.ndarray:
+        """d/dt of ``y = [p (3), quaternion xyzw (4), v_b (6)]`` (13,) (quaternion normalized
+        first): ``p_dot = R v``, ``quat_dot = q (0, omega) / 2``, ``v_b_dot`` of
+        :meth:`accelerations` (the right-hand side for SciPy's integrators)."""
+        q = y[:7].copy()
+        q[3:] /= math.sqrt(q[3:] @ q[3:])
+        v = y[7:]
+        R = pin.XYZQUATToSE3(q).rotation.tolist()
+        a = self.accelerations(q, v, R=R)[0]
+        x, yq, z, w = q[3:].tolist()
+        vx, vy, vz, wx, wy, wz = v.tolist()
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+        return np.array([
+            r00 * vx + r01 * vy + r02 * vz, r10 * vx + r11 * vy + r12 * vz,
+            r20 * vx + r21 * vy + r22 * vz,
+            0.5 * (w * wx + yq * wz - z * wy), 0.5 * (w * wy + z * wx - x * wz),
+            0.5 * (w * wz + x * wy - yq * wx), -0.5 * (x * wx + yq * wy + z * wz),
+            *a.tolist(),
+        ])  # fmt: skip
 
     # -- energy ------------------------------------------------------------------------
     def energy(self, q, v_b) -> np.ndarray:

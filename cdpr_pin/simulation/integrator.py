@@ -1,4 +1,6 @@
-"""Free-motion integration on SE(3): Runge-Kutta-Munthe-Kaas of order 4 with projection.
+"""Free-motion integration: :func:`simulate` (adaptive DOP853 by default, see
+:mod:`cdpr_pin.simulation.adaptive`) and the fixed-step Runge-Kutta-Munthe-Kaas method of
+order 4 on SE(3) with projection (``method="rkmk4"``).
 
 Each step integrates the body twist in the Lie algebra about the current configuration,
 ``q(t) = q_n * exp(xi(t))`` (``pinocchio.integrate``), with
@@ -16,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SlackCableError
+from cdpr_pin.simulation import adaptive
 from cdpr_pin.simulation.dynamics import LockedCableDynamics, quaternion_matrix
 
 
@@ -115,6 +118,9 @@ def simulate(
     tol_length=1e-11,
     tol_rate=1e-10,
     progress=None,
+    method: str = "dop853",
+    rtol: float = 1e-10,
+    atol: float = 1e-14,
 ):
     """Integrate the locked-winch free motion from (q0, v_body0) for ``duration`` [s].
 
@@ -122,18 +128,25 @@ def simulate(
     ----------
     q0, v_body0 : Pinocchio configuration (7,) and body twist (6,); they must satisfy the
         constraints (see :func:`~cdpr_pin.simulation.excitation.initial_state`).
-    locked_lengths : (n,) [m]; dt : step [s]; damping : see :class:`LockedCableDynamics`.
+    locked_lengths : (n,) [m]; dt : sample period (and RKMK4 step) [s]; damping : see
+        :class:`LockedCableDynamics`.
     min_tension : a tension below this [N] means a slack cable: ``on_slack="raise"``
         raises :class:`SlackCableError`, ``"stop"`` returns the motion so far with
         ``trajectory.slack = (t, cable)``.
     progress : optional callable ``progress(step, total)``.
+    method : ``"dop853"`` (default: SciPy's adaptive order-8 method with dense output at the
+        sample times ``k dt``, the samples projected onto the constraints to ``tol_length``;
+        tolerances ``rtol``, ``atol``; :mod:`cdpr_pin.simulation.adaptive`) or ``"rkmk4"``
+        (fixed step ``dt`` Runge-Kutta-Munthe-Kaas 4, projected when the lengths drift by
+        more than ``tol_length`` or their rates by ``tol_rate``).
     """
     if on_slack not in ("raise", "stop"):
         raise ConfigurationError(f"on_slack must be 'raise' or 'stop', got {on_slack!r}")
+    if method not in ("dop853", "rkmk4"):
+        raise ConfigurationError(f"method must be 'dop853' or 'rkmk4', got {method!r}")
     if not (dt > 0 and duration >= 0 and np.isfinite(duration)):
         raise ConfigurationError(f"need dt > 0 and duration >= 0, got dt={dt}, {duration}")
     dyn = LockedCableDynamics(robot, locked_lengths, damping)
-    model = robot.platform.model
     n_steps = round(duration / dt)
     q = np.array(q0, dtype=float)
     v = np.array(v_body0, dtype=float)
@@ -142,11 +155,35 @@ def simulate(
         raise ConfigurationError(
             f"initial state is {res:.3g} m off the locked lengths: start on the manifold"
         )
+    if method == "dop853":
+        Q, V, A, tau, lengths, slack, projections, _ = adaptive.integrate(
+            dyn, q, v, n_steps, dt, min_tension, tol_length, progress, rtol, atol
+        )
+    else:
+        Q, V, A, tau, lengths, slack, projections = _rkmk4(
+            dyn, q, v, n_steps, dt, min_tension, tol_length, tol_rate, progress
+        )
+    traj = replace(
+        _trajectory(robot, dyn, dt, Q, V, A, tau, lengths, slack), projections=projections
+    )
+    if slack is not None and on_slack == "raise":
+        t_s, i = slack
+        raise SlackCableError(
+            f"cable {i + 1} went slack at t = {t_s:.4f} s (tension {tau[-1, i]:.4g} N "
+            f"< {min_tension:g} N); excitation too strong?",
+            tensions=tau[-1].copy(),
+        )
+    return traj
+
+
+def _rkmk4(dyn, q, v, n_steps, dt, min_tension, tol_length, tol_rate, progress):
+    """The fixed-step RKMK4 loop: the sample arrays up to the last step, slack, projections."""
+    model, n = dyn.platform.model, len(dyn.locked_lengths)
     Q = np.empty((n_steps + 1, 7))
     V = np.empty((n_steps + 1, 6))
     A = np.empty((n_steps + 1, 6))
-    tau = np.empty((n_steps + 1, robot.n_cables))
-    lengths = np.empty((n_steps + 1, robot.n_cables))
+    tau = np.empty((n_steps + 1, n))
+    lengths = np.empty((n_steps + 1, n))
     slack, projections, last = None, 0, n_steps
     for k in range(n_steps + 1):
         a1, tau_k, cs = dyn.accelerations(q, v)
@@ -175,16 +212,7 @@ def simulate(
     if progress is not None:
         progress(n_steps, n_steps)
     sl = slice(0, last + 1)
-    traj = _trajectory(robot, dyn, dt, Q[sl], V[sl], A[sl], tau[sl], lengths[sl], slack)
-    traj = replace(traj, projections=projections)
-    if slack is not None and on_slack == "raise":
-        t_s, i = slack
-        raise SlackCableError(
-            f"cable {i + 1} went slack at t = {t_s:.4f} s (tension {tau[last, i]:.4g} N "
-            f"< {min_tension:g} N); excitation too strong?",
-            tensions=tau[last].copy(),
-        )
-    return traj
+    return Q[sl], V[sl], A[sl], tau[sl], lengths[sl], slack, projections
 
 
 def _trajectory(robot, dyn, dt, Q, V, A, tau, lengths, slack) -> Trajectory:

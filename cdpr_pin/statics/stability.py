@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from cdpr_pin.exceptions import SingularPoseError
+from cdpr_pin.model.coordinates import condition_number
 from cdpr_pin.statics import wrench
 
 #: J_c with a larger condition number has no usable free/controlled split.
@@ -29,10 +30,7 @@ def nullspace_batch(J_lengths, controlled, free) -> tuple[np.ndarray, np.ndarray
     the poses where J_c is regular (elsewhere N is NaN)."""
     J_c = J_lengths[:, :, list(controlled)]
     J_f = J_lengths[:, :, list(free)]
-    finite = np.isfinite(J_lengths).all(axis=(1, 2))
-    cond = np.full(len(J_lengths), np.inf)
-    if finite.any():
-        cond[finite] = np.linalg.cond(J_c[finite])
+    cond = condition_number(J_c)
     regular = np.isfinite(cond) & (cond < SINGULAR_COND)
     out = np.full((len(J_lengths), 6, len(free)), np.nan)
     if regular.any():

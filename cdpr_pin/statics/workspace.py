@@ -138,7 +138,36 @@ def _grid_steps(grid) -> np.ndarray:
     return steps
 
 
-def _retry_from_neighbours(robot, grid, zeta, tau, result, kw, max_iter) -> int:
+def _solve_chunked(robot, grid, guess, kw, max_iter, chunk, progress=None):
+    """:func:`inverse.solve_batch` of the points ``grid`` (K, n) chunk by chunk (bounded
+    memory): zeta (K, 6), tensions (K, n), status, iterations, residual (K,)."""
+    K = len(grid)
+    zeta, tau = np.empty((K, 6)), np.empty((K, robot.n_cables))
+    status, iters, res = np.empty(K, int), np.zeros(K, int), np.empty(K)
+    for start in range(0, K, chunk):
+        sl = slice(start, min(start + chunk, K))
+        g = None if guess is None else guess[sl]
+        zeta[sl], tau[sl], r = inverse.solve_batch(robot, grid[sl], g, max_iter=max_iter, **kw)
+        status[sl], iters[sl], res[sl] = r.status, r.iterations, r.residual
+        if progress is not None:
+            progress(sl.stop, K, "static workspace")
+    return zeta, tau, inverse.newton.NewtonResult(None, res, status, iters)
+
+
+def _classify_chunked(robot, zeta, tau, limits, external, chunk) -> equilibrium.Classification:
+    """:func:`equilibrium.classify` chunk by chunk (its pose terms are ~4 KB per point)."""
+    parts = []
+    for start in range(0, len(zeta), chunk):
+        sl = slice(start, start + chunk)
+        ext = None if external is None else np.broadcast_to(external, (len(zeta[sl]), 6))
+        parts.append(equilibrium.classify(robot, zeta[sl], tau[sl], limits, ext))
+    fields = [f for f in equilibrium.Classification.__dataclass_fields__]
+    return equilibrium.Classification(
+        *(np.concatenate([getattr(p, f) for p in parts]) for f in fields)
+    )
+
+
+def _retry_from_neighbours(robot, grid, zeta, tau, result, kw, max_iter, chunk) -> int:
     """One continuation wave: re-solve the failed points that lie within 1.5 grid steps of
     a converged point, from that point's solution. Returns the number newly converged."""
     from scipy.spatial import cKDTree
@@ -155,7 +184,7 @@ def _retry_from_neighbours(robot, grid, zeta, tau, result, kw, max_iter) -> int:
         return 0
     src = np.flatnonzero(ok)[nearest]
     guess = np.concatenate([zeta[src][:, list(robot.free)], tau[src]], axis=1)
-    z2, t2, r2 = inverse.solve_batch(robot, grid[failed], guess, max_iter=max_iter, **kw)
+    z2, t2, r2 = _solve_chunked(robot, grid[failed], guess, kw, max_iter, chunk)
     better = r2.converged
     idx = failed[better]
     zeta[idx], tau[idx] = z2[better], t2[better]
@@ -184,7 +213,8 @@ def static_workspace(
         :func:`~cdpr_pin.statics.resolve_tension_limits`.
     progress : callable ``progress(done, total, label)`` (e.g.
         :func:`cdpr_pin.app.commands.progress`), called after each chunk.
-    chunk : points per batched Newton solve (bounds memory).
+    chunk : points per batched Newton solve and classification (bounds memory: the
+        intermediates take ~4 KB per point of a chunk; the result ~150 B per point).
     retries : continuation waves: points that did not converge are re-solved from the
         solution of a converged grid neighbour (within 1.5 grid steps), wave after wave.
     max_iter : Newton iterations per point and solve.
@@ -193,21 +223,12 @@ def static_workspace(
     grid = inverse.validate_controlled(robot, grid)
     limits = equilibrium.resolve_tension_limits(robot, tension_limits)
     kw = {"external_wrench": external_wrench}
-    M = len(grid)
-    zeta, tau = np.empty((M, 6)), np.empty((M, robot.n_cables))
-    status, iters, res = np.empty(M, int), np.zeros(M, int), np.empty(M)
-    for start in range(0, M, chunk):
-        sl = slice(start, min(start + chunk, M))
-        zeta[sl], tau[sl], r = inverse.solve_batch(robot, grid[sl], max_iter=max_iter, **kw)
-        status[sl], iters[sl], res[sl] = r.status, r.iterations, r.residual
-        if progress is not None:
-            progress(sl.stop, M, "static workspace")
-    result = inverse.newton.NewtonResult(None, res, status, iters)
+    zeta, tau, result = _solve_chunked(robot, grid, None, kw, max_iter, chunk, progress)
     for _ in range(retries):
-        if _retry_from_neighbours(robot, grid, zeta, tau, result, kw, max_iter) == 0:
+        if _retry_from_neighbours(robot, grid, zeta, tau, result, kw, max_iter, chunk) == 0:
             break
-    ext = None if external_wrench is None else np.broadcast_to(external_wrench, (M, 6))
-    c = equilibrium.classify(robot, zeta, tau, limits, ext)
+    c = _classify_chunked(robot, zeta, tau, limits, external_wrench, chunk)
+    iters = result.iterations
     converged = result.converged
     feasible = converged & c.stable & ~c.slack & ~c.over_limit
     return Workspace(grid, zeta, tau, converged, c.stable & converged, feasible, c.residual,

@@ -10,7 +10,8 @@ wrench about P in world axes is, with the length Jacobian row ``xi_l = [t; a' x 
 Its derivative with respect to a small displacement ``dx = [dp; dtheta]`` (rotation in world
 axes, ``dx = D d zeta``, Eq. 2.27) uses ``dt = G da`` with
 ``G = n n^T / |rho| + sin(psi) w w^T / (u . varrho)`` (from Eqs. 2.34, 2.41) and
-``da = dp + dtheta x a'``:
+``da = dp + dtheta x a'``; since ``B^T n = [n, a' x n]``, ``B^T G B = |rho| xi_psi xi_psi^T +
+sin(psi) (u . varrho) xi_sigma xi_sigma^T`` with the twist rows of Eqs. (2.41), (2.34):
 
 .. math:: \\frac{\\partial W}{\\partial x} = -\\sum_i \\tau_i \\left(B_i^T G_i B_i +
    \\begin{bmatrix}0&0\\\\0&[t_i]_\\times[a'_i]_\\times\\end{bmatrix}\\right)
@@ -33,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdpr_pin.kinematics.closed_forms import twist_row
-from cdpr_pin.kinematics.spatial import as_pose, cross, skew
+from cdpr_pin.kinematics.spatial import as_pose, cross
 
 
 @dataclass(frozen=True)
@@ -48,23 +49,23 @@ class PoseTerms:
     D: np.ndarray  # (N, 6, 6) (Eq. 2.27)
     a_rel: np.ndarray  # (N, n, 3) a'_i = a_i - p, world axes [m]
     t: np.ndarray  # (N, n, 3)
-    G: np.ndarray  # (N, n, 3, 3) dt/da
+    bend_rows: np.ndarray  # (N, 2n, 6) xi_psi, xi_sigma rows (Eqs. 2.41, 2.34)
+    bend_weights: np.ndarray  # (N, 2n) |rho|, sin(psi) (u . varrho)
     weight_wrench: np.ndarray  # (N, 6) [m g; p'_G x m g]
 
 
 def pose_terms(robot, zetas, check: bool = False) -> PoseTerms:
     """Batch kinematics for statics at poses (N, 6) (or (6,), treated as N = 1)."""
     zetas = as_pose(zetas, "zeta").reshape(-1, 6)
-    ik, jac = robot.kinematics_batch(zetas, check, jacobians=("lengths",), angles=False)
+    variables = ("lengths", "tangency", "swivel")
+    ik, jac = robot.kinematics_batch(zetas, check, jacobians=variables, angles=False)
     g = ik.geometry
-    with np.errstate(divide="ignore", invalid="ignore"):
-        G = _outer(g.n, g.n) / g.rho_norm[..., None, None] + (g.sin_tangency / g.varrho_u)[
-            ..., None, None
-        ] * _outer(g.w, g.w)
+    rows = np.concatenate([jac.xi_tangency, jac.xi_swivel], axis=1)
+    weights = np.concatenate([g.rho_norm, g.sin_tangency * g.varrho_u], axis=1)
     a_rel = ik.p_WA - zetas[:, None, :3]
     R = ik.R_WP
-    return PoseTerms(zetas, R, g.lengths, jac.lengths, jac.xi_lengths, jac.D, a_rel, g.t, G,
-                     weight_wrench(robot, R))  # fmt: skip
+    return PoseTerms(zetas, R, g.lengths, jac.lengths, jac.xi_lengths, jac.D, a_rel, g.t, rows,
+                     weights, weight_wrench(robot, R))  # fmt: skip
 
 
 def residual_at(robot, zetas, tensions, external=None) -> np.ndarray:
@@ -115,13 +116,14 @@ def residual(terms: PoseTerms, tensions, external=None) -> np.ndarray:
 
 def wrench_derivative(robot, terms: PoseTerms, tensions) -> np.ndarray:
     """dW/dx (N, 6, 6) w.r.t. ``dx = [dp; dtheta_world]`` at fixed tensions (module doc)."""
-    N, n = terms.t.shape[:2]
-    B = np.zeros((N, n, 3, 6))
-    B[..., :3] = np.eye(3)
-    B[..., 3:] = -skew(terms.a_rel)
-    per_cable = np.swapaxes(B, -1, -2) @ terms.G @ B
-    per_cable[..., 3:, 3:] += _skew_skew(terms.t, terms.a_rel)
-    K = -np.einsum("Nn,Nnij->Nij", tensions, per_cable)
+    tau2 = np.concatenate([tensions, tensions], axis=1)
+    X = terms.bend_rows
+    K = -(np.swapaxes(X, -1, -2) @ (X * (tau2 * terms.bend_weights)[..., None]))
+    ta = terms.a_rel * tensions[..., None]  # sum_i tau_i [t_i]x [a'_i]x = sum a t^T - (a.t) I
+    K[:, 3:, 3:] -= np.swapaxes(ta, -1, -2) @ terms.t
+    trace = np.einsum("Nni,Nni->N", ta, terms.t)
+    for k in range(3):
+        K[:, 3 + k, 3 + k] += trace
     weight = robot.platform.mass * robot.platform.gravity
     p_G = terms.R @ robot.platform.p_PG
     K[:, 3:, 3:] += _skew_skew(np.broadcast_to(weight, p_G.shape), p_G)
