@@ -1,14 +1,16 @@
-"""Free-motion simulation: 10 s of locked-winch swing at 1 kHz (target: < 2 s wall time).
+"""Free-motion simulation: 10 s of locked-winch swing sampled at 1 kHz (target: <= 0.5 s).
 
-Wall and CPU time are reported (the machine may be shared: see the load average in the
-JSON). Measured in the same run against two baselines on the same equations of motion:
+``simulate`` (default: adaptive DOP853 with dense output at the 1 kHz samples, projected on
+the constraints) next to, measured in the same run on the same equations of motion:
 
+- the fixed-step RKMK4 integrator at 1 ms (``method="rkmk4"``, the previous default);
 - SciPy ``solve_ivp`` (RK45, rtol 1e-10, atol 1e-12) on the state (p, quaternion, body twist)
   with our right-hand side and dense output at 1 kHz, no constraint stabilization: adaptive
-  steps, and with ``max_step = 1 ms`` (the same step as ours);
-- a "naive" right-hand side built from the general single-pose API (Pinocchio frame
-  Jacobians via ``robot.kinematics`` and the drift via ``robot.second_derivatives``) in the
-  same RKMK4 integrator, timed over 1 s and scaled to 10 s.
+  steps, and with ``max_step = 1 ms``;
+- a "naive" right-hand side built from the general single-pose API (``robot.kinematics``
+  and ``robot.second_derivatives``) in the RKMK4 integrator, timed over 1 s, scaled to 10 s.
+
+Wall and CPU times are reported (the machine may be shared: see the load average).
 
 Run: ``python benchmarks/bench_simulation.py`` (writes results/simulation.{json,md}).
 """
@@ -40,16 +42,26 @@ def start(robot):
     return simulation.initial_state(robot, eq.zeta, free_velocity=[0.02, -0.016])
 
 
-def run_ours(robot, s0, repeat=3):
-    """Median wall and CPU time [s] of ``repeat`` runs (CPU time is less sensitive to other
-    processes on a shared machine)."""
+def run_ours(robot, s0, repeat=3, method="dop853"):
+    """Median wall and min CPU time [s] of ``repeat`` runs (CPU time is less sensitive to
+    other processes on a shared machine)."""
     walls, cpus, traj = [], [], None
     for _ in range(repeat):
         t0, c0 = time.perf_counter(), time.process_time()
-        traj = simulation.simulate(robot, s0.q, s0.v_body, s0.locked_lengths, DURATION, DT)
+        traj = simulation.simulate(
+            robot, s0.q, s0.v_body, s0.locked_lengths, DURATION, DT, method=method
+        )
         walls.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
-    return float(np.median(walls)), float(np.median(cpus)), traj
+    return float(np.median(walls)), float(min(cpus)), traj
+
+
+def accuracy(traj, M):
+    kinetic = 0.5 * np.einsum("Ni,ij,Nj->N", traj.v_body, M, traj.v_body)
+    return (
+        float(np.ptp(traj.energy) / kinetic.max()),
+        float(np.abs(traj.lengths - traj.locked_lengths).max()),
+    )
 
 
 def _quat_rhs(dyn):
@@ -137,9 +149,12 @@ def run_naive(robot, s0, duration=1.0):
 def bench(name):
     robot = cdpr_pin.embedded_robot(name)
     s0 = start(robot)
+    M = LockedCableDynamics(robot, s0.locked_lengths).M
     wall, cpu, traj = run_ours(robot, s0)
-    kinetic = 0.5 * np.einsum("Ni,ij,Nj->N", traj.v_body, LockedCableDynamics(
-        robot, s0.locked_lengths).M, traj.v_body)  # fmt: skip
+    rk_wall, rk_cpu, rk_traj = run_ours(robot, s0, method="rkmk4")
+    drift, length_error = accuracy(traj, M)
+    rk_drift, rk_length_error = accuracy(rk_traj, M)
+    kinetic = 0.5 * np.einsum("Ni,ij,Nj->N", traj.v_body, M, traj.v_body)
     sp_wall, nfev, sp_lengths, sp_energy = run_scipy(robot, s0)
     sp1_wall, sp1_nfev, sp1_lengths, _ = run_scipy(robot, s0, max_step=DT)
     naive_wall, q_naive = run_naive(robot, s0)
@@ -150,11 +165,16 @@ def bench(name):
         "steps": len(traj.t) - 1,
         "wall_s": wall,
         "cpu_s": cpu,
-        "steps_per_s": (len(traj.t) - 1) / wall,
-        "us_per_step": wall / (len(traj.t) - 1) * 1e6,
-        "energy_drift_rel_kinetic": float(np.ptp(traj.energy) / kinetic.max()),
-        "length_error_m": float(np.abs(traj.lengths - traj.locked_lengths).max()),
+        "us_per_sample": cpu / (len(traj.t) - 1) * 1e6,
+        "energy_drift_rel_kinetic": drift,
+        "length_error_m": length_error,
         "projections": traj.projections,
+        "rkmk4_wall_s": rk_wall,
+        "rkmk4_cpu_s": rk_cpu,
+        "rkmk4_energy_drift_rel_kinetic": rk_drift,
+        "rkmk4_length_error_m": rk_length_error,
+        "speedup_vs_rkmk4": rk_cpu / cpu,
+        "dop853_vs_rkmk4_max_zeta_difference": float(np.abs(traj.zeta - rk_traj.zeta).max()),
         "scipy_wall_s": sp_wall,
         "scipy_nfev": int(nfev),
         "scipy_energy_drift_rel_kinetic": float(np.ptp(sp_energy) / kinetic.max()),
@@ -176,9 +196,9 @@ def main():
         (
             r["robot"],
             f"{r['wall_s']:.2f} / {r['cpu_s']:.2f}",
-            f"{r['us_per_step']:.0f}",
-            f"{r['energy_drift_rel_kinetic']:.1e}",
-            f"{r['length_error_m']:.1e}",
+            f"{r['rkmk4_wall_s']:.2f} / {r['rkmk4_cpu_s']:.2f} ({r['speedup_vs_rkmk4']:.1f}x)",
+            f"{r['energy_drift_rel_kinetic']:.1e} / {r['rkmk4_energy_drift_rel_kinetic']:.1e}",
+            f"{r['length_error_m']:.1e} / {r['rkmk4_length_error_m']:.1e}",
             f"{r['scipy_wall_s']:.2f} ({r['ratio_vs_scipy']:.1f}x)",
             f"{r['scipy_length_error_m']:.1e}",
             f"{r['scipy_1khz_wall_s']:.2f} ({r['ratio_vs_scipy_1khz']:.1f}x)",
@@ -188,10 +208,10 @@ def main():
     ]
     header = (
         "robot",
-        "10 s at 1 kHz, wall / CPU [s]",
-        "per step [us]",
-        "energy drift / max kinetic",
-        "max |l - L| [m]",
+        "10 s at 1 kHz (DOP853), wall / CPU [s]",
+        "RKMK4 1 ms, wall / CPU [s] (CPU ratio)",
+        "energy drift / max kinetic: DOP853 / RKMK4",
+        "max |l - L| [m]: DOP853 / RKMK4",
         "SciPy RK45 [s] (ratio)",
         "SciPy max |l - L| [m]",
         "SciPy RK45 max_step 1 ms [s] (ratio)",
@@ -201,7 +221,7 @@ def main():
         "simulation",
         {
             "results": results,
-            "targets": {"wall_s": 2.0},
+            "targets": {"cpu_s": 0.5},
             "duration_s": DURATION,
             "dt_s": DT,
             "load_average": os.getloadavg(),

@@ -1,7 +1,9 @@
 """Static workspace of the thesis robot (10,000 points): vectorized Newton (analytic
 Jacobians, all points at once) against SciPy solving the same points one by one with
 finite-difference Jacobians (``scipy.optimize.fsolve``, measured on a subsample and
-extrapolated), plus the per-point :func:`inverse_geometrico_static` time.
+extrapolated), plus the per-point :func:`inverse_geometrico_static` time, and a 1e6-point
+workspace (100 x 100 x 100 x 1) with its CPU time and peak traced memory (numpy arrays,
+``tracemalloc``; targets 30 s and 300 MB).
 
 Run: ``python benchmarks/bench_statics.py`` (writes results/statics.{json,md}).
 """
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import sys
 import time
+import tracemalloc
 
 import numpy as np
 from common import time_call, write_report
@@ -34,6 +37,19 @@ def scipy_point(robot, controlled):
     return x, ier == 1, np.linalg.norm(info["fvec"])
 
 
+def large_workspace(robot, side: int = 100) -> dict:
+    """CPU / wall time and peak traced memory of a side^3-point static workspace."""
+    grid = workspace_grid(robot, shape=(side, side, side, 1))
+    tracemalloc.start()
+    c0, t0 = time.process_time(), time.perf_counter()
+    ws = static_workspace(robot, grid)
+    cpu, wall = time.process_time() - c0, time.perf_counter() - t0
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return {"points": len(grid), "cpu_s": cpu, "wall_s": wall, "peak_mb": peak / 1e6,
+            "feasible": int(ws.feasible.sum())}  # fmt: skip
+
+
 def main(n_baseline: int = 300) -> None:
     robot = cdpr_pin.thesis_robot()
     grid = workspace_grid(robot)  # default box, 25 x 20 x 20 x 1 = 10,000 points
@@ -53,6 +69,7 @@ def main(n_baseline: int = 300) -> None:
     it = iter(np.tile(grid[sub], (10, 1)))
     single = time_call(lambda: inverse_geometrico_static(robot, next(it)), repeat=3, number=100)
 
+    big = large_workspace(robot)
     t_vec = vec["median_s"]
     t_base_total = t_base * len(grid)
     payload = {
@@ -69,6 +86,7 @@ def main(n_baseline: int = 300) -> None:
         "max_free_coordinate_difference_rad": float(diff),
         "per_point_inverse_geometrico_static_s": single["median_s"],
         "per_point_speedup_vs_baseline": t_base / single["median_s"],
+        "workspace_1e6": big,
     }
     rows = [
         ("static_workspace, 10,000 points (vectorized Newton)", f"{t_vec:.3f} s", "1"),
@@ -81,6 +99,11 @@ def main(n_baseline: int = 300) -> None:
         ("fsolve + FD Jacobian, one point", f"{t_base * 1e3:.2f} ms", "-"),
         ("feasible points (tau in [1 N, inf), stable)", f"{int(ws.feasible.sum())}", "-"),
         ("max |zeta_f difference| vectorized vs fsolve", f"{diff:.1e} rad", "-"),
+        (
+            f"static_workspace, {big['points']:,} points: CPU / wall, peak traced memory",
+            f"{big['cpu_s']:.1f} s / {big['wall_s']:.1f} s, {big['peak_mb']:.0f} MB",
+            "-",
+        ),
     ]
     write_report("statics", payload, rows, ("case", "time / value", "baseline / vectorized"))
 

@@ -100,15 +100,15 @@ class Robot:
         urdf_path=None,
     ):
         self.urdf_path = urdf_path  # platform URDF (viewer visuals); None when unknown
-        self.platform = platform
-        self.pulleys = dataclasses.replace(
+        self._platform = platform
+        self._pulleys = dataclasses.replace(
             pulleys,
             p_WD=read_only(pulleys.p_WD),
             R_WD=read_only(pulleys.R_WD),
             radius=read_only(pulleys.radius),
         )
         self.name = name
-        self.orientation = orientation.get(orientation_name)
+        self._orientation = orientation.get(orientation_name)
         self.controlled = coordinates.resolve_controlled(
             controlled, pulleys.n_cables, self.orientation.name
         )
@@ -117,6 +117,21 @@ class Robot:
         self.tension_limits = tuple(tension_limits) if tension_limits else (0.0, np.inf)
 
     # -- basic properties ---------------------------------------------------------------
+    @property
+    def platform(self) -> Platform:
+        """The Pinocchio platform (read-only attribute)."""
+        return self._platform
+
+    @property
+    def pulleys(self) -> PulleySpec:
+        """Pulley set with read-only arrays (read-only attribute)."""
+        return self._pulleys
+
+    @property
+    def orientation(self) -> orientation.Parametrization:
+        """The orientation parametrization of the poses (read-only attribute)."""
+        return self._orientation
+
     @property
     def n_cables(self) -> int:
         return self.pulleys.n_cables
