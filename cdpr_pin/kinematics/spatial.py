@@ -80,17 +80,19 @@ def skew(v) -> np.ndarray:
 def rpy_entries(c, s) -> list:
     """Rows of ``R = Rz(psi) Ry(theta) Rx(phi)`` (Eq. 2.1, corrected) from the cosines
     ``c = (c_phi, c_theta, c_psi)`` and sines ``s`` (floats or arrays): a nested 3 x 3 list."""
-    (cf, ct, cp), (sf, st, sp) = c, s
-    return [[cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
-            [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
-            [-st, ct * sf, ct * cf]]  # fmt: skip
+    e = _rpy_row_major(*c, *s)
+    return [list(e[0:3]), list(e[3:6]), list(e[6:9])]
 
 
-def _rpy_flat(phi: float, theta: float, psi: float) -> list:
-    (a, b, c), (d, e, f), (g, h, i) = rpy_entries(
-        (cos(phi), cos(theta), cos(psi)), (sin(phi), sin(theta), sin(psi))
-    )
-    return [a, b, c, d, e, f, g, h, i]
+def _rpy_row_major(cf, ct, cp, sf, st, sp) -> tuple:
+    """The 9 entries of the RPY rotation, row-major (the one home of Eq. 2.1)."""
+    return (cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf,
+            sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf,
+            -st, ct * sf, ct * cf)  # fmt: skip
+
+
+def _rpy_flat(phi: float, theta: float, psi: float) -> tuple:
+    return _rpy_row_major(cos(phi), cos(theta), cos(psi), sin(phi), sin(theta), sin(psi))
 
 
 def rpy_matrix(eps) -> np.ndarray:
