@@ -1,5 +1,15 @@
-"""The fast single-pose kernel: lengths, swivel angles and their proper Jacobians w.r.t. RPY
-pose rates as a scalar loop over the cables (tested against :mod:`cdpr_pin.kinematics.cables`).
+"""The fast single-pose kernel: per-cable scalar code for the hot paths, tested against the
+numpy reference :mod:`cdpr_pin.kinematics.cables` / :mod:`cdpr_pin.kinematics.closed_forms`.
+
+One object per robot (:class:`FastKinematics`, also ``robot.fast_kinematics``) serves
+
+* :meth:`FastKinematics.pose`: cable variables, geometry and twist / proper Jacobian rows of
+  one pose in the robot's parametrization (``robot.kinematics``);
+* :meth:`FastKinematics.rows`, :meth:`FastKinematics.yaw_rows`: lengths, swivel angles and
+  their proper Jacobians w.r.t. RPY pose rates as Python lists (direct kinematics).
+
+All share :func:`tangent` (Eqs. 2.18-2.23 of one cable). A scalar loop over the cables: for a
+few cables, numpy calls on (n,) arrays cost more than the arithmetic.
 """
 
 from __future__ import annotations
@@ -9,34 +19,164 @@ import math
 import numpy as np
 
 from cdpr_pin.exceptions import SingularPoseError
-from cdpr_pin.kinematics.cables import SINGULAR_TOL
+from cdpr_pin.kinematics.cables import SINGULAR_TOL, CableGeometry, frozen
 
 _PI, _TWO_PI = math.pi, 2.0 * math.pi
 atan2, hypot, acos = math.atan2, math.hypot, math.acos
 sqrt, sin, cos = math.sqrt, math.sin, math.cos
+_EYE6 = np.eye(6)
 
 
-class LeanKinematics:
-    """Lengths, swivel angles and their proper Jacobians (w.r.t. RPY pose rates) at one pose.
+def tangent(vu: float, vk: float, r: float) -> tuple:
+    """One cable's ``(psi, l, cos psi, sin psi, |rho|)`` from ``u . varrho``, ``k . varrho`` and
+    the pulley radius: Eq. (2.18) as in :func:`cdpr_pin.kinematics.cables.tangency_angles`,
+    Eq. (2.23) and the cosine/sine of :func:`cdpr_pin.kinematics.cables.geometry`.
 
-    A scalar loop over the cables (n <= 5): for 4 cables it is about 3x faster than the same
-    closed forms written with small numpy arrays, and equal to ``robot.kinematics`` of the
-    robot in RPY to rounding (tested). Per cable, with ``a' = R a'_P`` and the RPY columns
-    ``h_k`` of H (Eq. 2.27), ``d a / d eps_k = h_k x a'``; the Jacobian rows are
-    ``J_l = t^T [I, h_k x a']`` and ``J_sigma = w^T [I, h_k x a'] / (u . varrho)``.
+    Raises :class:`SingularPoseError` when the anchor is inside the pulley circle.
+    """
+    e = vu - r
+    dist = hypot(e, vk)
+    if dist - r < SINGULAR_TOL:
+        raise SingularPoseError("anchor inside a pulley circle (no tangent cable)")
+    d2 = dist * dist
+    rho = sqrt(d2 - r * r)
+    psi = atan2(vk, e) + acos(r / dist)
+    return psi, r * (_PI - psi) + rho, (e * r - vk * rho) / d2, (vk * r + e * rho) / d2, rho
+
+
+class FastKinematics:
+    """The single-pose kernel of one robot (its constant anchors ``a'_P``, pulleys, radii and
+    parametrization, copied at construction).
+
+    Attributes
+    ----------
+    n : number of cables.
+    cables : per cable ``(a'_P (3), d (3), x_i (3), y_i (3), z_i (3), r)`` as Python floats.
+    templates : dict, free for callers to keep prepared objects of this kernel (the DK keeps
+        its problem templates by sensor set there).
+
+    Per cable, with ``a' = R a'_P`` and the columns ``h_k`` of H (Eq. 2.27),
+    ``d a / d eps_k = h_k x a'``; the proper rows are ``J_l = t^T [I, h_k x a']`` and
+    ``J_sigma = w^T [I, h_k x a'] / (u . varrho)`` (Eqs. 2.51, 2.53).
     """
 
     def __init__(self, robot):
         pul = robot.pulleys
         self.n = robot.n_cables
+        self.orientation = robot.orientation
         self.cables = [
-            (*robot.p_PA[i], *pul.p_WD[i], *pul.R_WD[i].T.ravel(), float(pul.radius[i]))
-            for i in range(self.n)
+            tuple(float(v) for v in (*a, *d, *R.T.ravel(), r))
+            for a, d, R, r in zip(robot.p_PA, pul.p_WD, pul.R_WD, pul.radius)
         ]
-        self.cables = [tuple(float(v) for v in c) for c in self.cables]
         self._anchors = [c[:3] for c in self.cables]  # a'_P
-        self.templates: dict = {}  # DKProblem templates by sensor set (dk.direct_kinematics)
+        self.templates: dict = {}
         self._pulleys = [c[3:] for c in self.cables]  # d, x_i, y_i, z_i, r
+        self._p_WD = np.array(pul.p_WD, dtype=float)
+        self._R_WD_T = np.ascontiguousarray(np.swapaxes(pul.R_WD, 1, 2))  # rows x_i, y_i, z_i
+
+    def pose(self, zeta: list, jacobians: bool = True) -> tuple:
+        """Cable kinematics of one pose ``zeta`` (6 floats, the robot's parametrization).
+
+        Returns ``(geometry, p_WA, R, xi, J, D)``: the :class:`CableGeometry` (n,) / (n, 3),
+        anchors (n, 3), R(eps) (3, 3), and with ``jacobians`` the twist rows ``xi`` (n, 3, 6)
+        and proper rows ``J = xi D`` (n, 3, 6) of (sigma, psi, l) (Eqs. 2.34, 2.41, 2.46,
+        2.51-2.53) and D (6, 6) (Eq. 2.27) (else None). Same formulas as the reference; the local
+        (pulley-frame) coordinates of the vectors and rows are computed per cable, then rotated
+        to world by one batched product.
+        """
+        x, y, z, e0, e1, e2 = zeta
+        R, H = self.orientation.rows_scalar(e0, e1, e2)
+        flat: list = []
+        for c, wx, wy, wz, vi, vj, vk, vu in self._frames(R, x, y, z, zeta):
+            r, cs, ss = c[15], vi / vu, vj / vu
+            psi, length, cp, sp, rho = tangent(vu, vk, r)
+            t0, t1 = sp * cs, sp * ss
+            flat += (cs, ss, 0.0, -ss, cs, 0.0, cp * cs, cp * ss, sp, t0, t1, -cp)  # u w n t
+            if jacobians:
+                ix, iy, iz, jx, jy, jz, kx, ky, kz = c[6:15]
+                li, lj = ix * wx + iy * wy + iz * wz, jx * wx + jy * wy + jz * wz  # a', local
+                lk = kx * wx + ky * wy + kz * wz
+                s0, s1 = -ss / vu, cs / vu  # w / (u . varrho)
+                n0, n1, n2 = cp * cs / rho, cp * ss / rho, sp / rho  # n / |rho|
+                flat += (s0, s1, 0.0, n0, n1, n2, t0, t1, -cp,
+                         -lk * s1, lk * s0, li * s1 - lj * s0,  # a' x rows
+                         lj * n2 - lk * n1, lk * n0 - li * n2, li * n1 - lj * n0,
+                         -lj * cp - lk * t1, lk * t0 + li * cp, li * t1 - lj * t0)  # fmt: skip
+            flat += (atan2(vj, vi), psi, length, vu, rho, cp, sp, wx + x, wy + y, wz + z)
+        n, m = self.n, 30 if jacobians else 12
+        flat += R[0] + R[1] + R[2] + H[0] + H[1] + H[2]
+        arr = np.fromiter(flat, float, len(flat))
+        per_cable = arr[: n * (m + 10)].reshape(n, m + 10)
+        W = per_cable[:, :m].reshape(n, -1, 3) @ self._R_WD_T  # world: u, w, n, t [, rows]
+        sigma, psi, length, vu, rho, cp, sp = per_cable[:, m : m + 7].T
+        p_WA = per_cable[:, m + 7 :]
+        u, w, nn, t = W.transpose(1, 0, 2)[:4]
+        g = frozen(CableGeometry, sigma, psi, length, p_WA - self._p_WD, u, w, nn, t, vu, rho,
+                   cp, sp)  # fmt: skip
+        R = arr[-18:-9].reshape(3, 3)
+        if not jacobians:
+            return g, p_WA, R, None, None, None
+        D = _EYE6.copy()
+        D[3:, 3:] = arr[-9:].reshape(3, 3)
+        xi = W[:, 4:].reshape(n, 2, 3, 3).transpose(0, 2, 1, 3).reshape(n, 3, 6)  # [lin, ang]
+        return g, p_WA, R, xi, xi @ D, D
+
+    def _frames(self, R, x, y, z, where):
+        """Per cable ``(constants, a' (3), pulley-frame components of varrho = a - d (3),
+        u . varrho)`` at the pose ``(R, p)``: the common head of the scalar loops."""
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+        for c in self.cables:
+            ax, ay, az, dx, dy, dz, ix, iy, iz, jx, jy, jz, kx, ky, kz, _ = c
+            wx = r00 * ax + r01 * ay + r02 * az  # a' = R a'_P
+            wy = r10 * ax + r11 * ay + r12 * az
+            wz = r20 * ax + r21 * ay + r22 * az
+            vx, vy, vz = wx + x - dx, wy + y - dy, wz + z - dz  # varrho = a - d
+            vi, vj = ix * vx + iy * vy + iz * vz, jx * vx + jy * vy + jz * vz
+            vu = hypot(vi, vj)
+            if vu < SINGULAR_TOL:
+                raise SingularPoseError(f"anchor on a swivel axis at pose {list(where)}")
+            yield c, wx, wy, wz, vi, vj, kx * vx + ky * vy + kz * vz, vu
+
+    def locked_cables(self, R: list, p: list, v_b: list | None = None) -> tuple:
+        """Lengths, body-twist Jacobian rows and drift of the locked-winch dynamics at the
+        platform pose ``(R, p)`` (nested 3 x 3 list, 3 floats), as Python lists.
+
+        With ``t_P = R^T t``, ``l_dot = [t_P, a'_P x t_P] . v_b`` (Eq. 2.46 in body axes) and,
+        given the body twist ``v_b = [v; omega]``, the drift ``J_dot v_b = t_P . (omega x
+        a_dot_P) + sin(psi) (u . varrho) sigma_dot^2 + |rho| psi_dot^2`` (Eq. 2.78 without its
+        ``v_dot`` term), ``a_dot_P = v + omega x a'_P``. Returns ``(l, J rows, drift)``
+        (``drift`` None without ``v_b``).
+        """
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
+        if v_b is not None:
+            bx, by, bz, ox, oy, oz = v_b
+        L, J, drift = [], [], []
+        for c, _, _, _, vi, vj, vk, vu in self._frames(R, *p, p):
+            ax, ay, az, _, _, _, ix, iy, iz, jx, jy, jz, kx, ky, kz, r = c
+            cs, ss = vi / vu, vj / vu
+            _, length, cp, sp, rho = tangent(vu, vk, r)
+            t0, t1 = sp * cs, sp * ss  # t in pulley axes: (t0, t1, -cp), Eq. (2.6)
+            tx = t0 * ix + t1 * jx - cp * kx
+            ty = t0 * iy + t1 * jy - cp * ky
+            tz = t0 * iz + t1 * jz - cp * kz
+            px = r00 * tx + r10 * ty + r20 * tz  # t_P = R^T t
+            py = r01 * tx + r11 * ty + r21 * tz
+            pz = r02 * tx + r12 * ty + r22 * tz
+            L.append(length)
+            J += (px, py, pz, ay * pz - az * py, az * px - ax * pz, ax * py - ay * px)
+            if v_b is None:
+                continue
+            ux, uy, uz = bx + oy * az - oz * ay, by + oz * ax - ox * az, bz + ox * ay - oy * ax
+            wx = r00 * ux + r01 * uy + r02 * uz  # a_dot = R a_dot_P
+            wy = r10 * ux + r11 * uy + r12 * uz
+            wz = r20 * ux + r21 * uy + r22 * uz
+            di, dj = ix * wx + iy * wy + iz * wz, jx * wx + jy * wy + jz * wz
+            dk = kx * wx + ky * wy + kz * wz
+            sigma_d = (cs * dj - ss * di) / vu  # w . a_dot / (u . varrho), Eq. (2.34)
+            psi_d = (cp * (cs * di + ss * dj) + sp * dk) / rho  # n . a_dot / |rho|, Eq. (2.41)
+            t_omega = px * (oy * uz - oz * uy) + py * (oz * ux - ox * uz) + pz * (ox * uy - oy * ux)
+            drift.append(t_omega + sp * vu * sigma_d * sigma_d + rho * psi_d * psi_d)
+        return L, J, (drift if v_b is not None else None)
 
     def rows(
         self,
@@ -57,8 +197,9 @@ class LeanKinematics:
         r00, r01, r02 = cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf  # Eq. (2.1)
         r10, r11, r12 = sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf
         r20, r21, r22 = -st, ct * sf, ct * cf
-        h0x, h0y = cp * ct, sp * ct  # h_0 = (cp ct, sp ct, -st), h_1 = (-sp, cp, 0), h_2 = e_z
+        h0x, h0y, h0z, h1x, h1y = cp * ct, sp * ct, -st, -sp, cp  # columns of H (RPY), h_2 = e_z
         L, S, JL, JS = [], [], [], []
+        # the loop head of _frames, inline: a generator costs ~1 us per call here (DK hot path)
         for ax, ay, az, dx, dy, dz, ix, iy, iz, jx, jy, jz, kx, ky, kz, r in self.cables:
             wx = r00 * ax + r01 * ay + r02 * az  # a' = R a'_P
             wy = r10 * ax + r11 * ay + r12 * az
@@ -72,16 +213,16 @@ class LeanKinematics:
             cs, ss = vi / vu, vj / vu
             if not jacobian:
                 if lengths:
-                    L.append(self._length(vu, vk, r))
+                    L.append(tangent(vu, vk, r)[1])
                 if swivel:
                     S.append(atan2(vj, vi))
                 continue
-            d0x, d0y, d0z = h0y * wz + st * wy, -st * wx - h0x * wz, h0x * wy - h0y * wx
-            d1x, d1y, d1z = cp * wz, sp * wz, -sp * wy - cp * wx
+            d0x, d0y, d0z = h0y * wz - h0z * wy, h0z * wx - h0x * wz, h0x * wy - h0y * wx
+            d1x, d1y, d1z = h1y * wz, -h1x * wz, h1x * wy - h1y * wx  # d_k = h_k x a'
             if lengths:
-                length, tang = self._length_tangency(vu, vk, r)
+                _, length, c_p, s_p, _ = tangent(vu, vk, r)
                 L.append(length)
-                t0, t1, t2 = sin(tang) * cs, sin(tang) * ss, -cos(tang)  # Eq. (2.6)
+                t0, t1, t2 = s_p * cs, s_p * ss, -c_p  # Eq. (2.6)
                 tx, ty = t0 * ix + t1 * jx + t2 * kx, t0 * iy + t1 * jy + t2 * ky
                 tz = t0 * iz + t1 * jz + t2 * kz
                 j0, j1 = tx * d0x + ty * d0y + tz * d0z, tx * d1x + ty * d1y + tz * d1z
@@ -140,14 +281,9 @@ class LeanKinematics:
             if vu < SINGULAR_TOL:
                 raise SingularPoseError(f"anchor on a swivel axis at pose {list(x)} (x, y, z, yaw)")
             if lengths is not None:
-                e, vk = vu - r, kx * vx + ky * vy + kz * vz
-                dist_c = hypot(e, vk)
-                if dist_c - r < SINGULAR_TOL:
-                    raise SingularPoseError("anchor inside a pulley circle (no tangent cable)")
-                tang = atan2(vk, e) + acos(r / dist_c)  # Eq. (2.18), see cables.geometry
-                length = r * (_PI - tang) + sqrt(dist_c * dist_c - r * r)  # Eq. (2.23)
-                s_t = sin(tang) * w_l / vu
-                t0, t1, t2 = s_t * vi, s_t * vj, -cos(tang) * w_l  # Eq. (2.6), weighted
+                _, length, c_p, s_p, _ = tangent(vu, kx * vx + ky * vy + kz * vz, r)
+                s_t = s_p * w_l / vu
+                t0, t1, t2 = s_t * vi, s_t * vj, -c_p * w_l  # Eq. (2.6), weighted
                 tx, ty = t0 * ix + t1 * jx + t2 * kx, t0 * iy + t1 * jy + t2 * ky
                 res = (length - lengths[k]) * w_l
                 FL += (tx, ty, t0 * iz + t1 * jz + t2 * kz, ty * wx - tx * wy, res)
@@ -160,21 +296,11 @@ class LeanKinematics:
             k += 1
         return FL + FS
 
-    @staticmethod
-    def _length_tangency(vu, vk, r):
-        """Length (Eq. 2.23) and tangency angle (Eq. 2.18, see cables.geometry)."""
-        e = vu - r
-        dist_c = hypot(e, vk)
-        if dist_c - r < SINGULAR_TOL:
-            raise SingularPoseError("anchor inside a pulley circle (no tangent cable)")
-        tang = atan2(vk, e) + acos(r / dist_c)
-        return r * (_PI - tang) + sqrt(dist_c * dist_c - r * r), tang
-
-    @staticmethod
-    def _length(vu, vk, r):
-        return LeanKinematics._length_tangency(vu, vk, r)[0]
-
     def evaluate(self, zeta_rpy):
         """Arrays ``(l, sigma, J_l, J_sigma)``: (n,), (n,), (n, 6), (n, 6) at ``zeta_rpy``."""
         L, S, JL, JS = self.rows(np.asarray(zeta_rpy, dtype=float).tolist())
         return np.array(L), np.array(S), np.array(JL), np.array(JS)
+
+
+#: The DK's name for the kernel (same class).
+LeanKinematics = FastKinematics

@@ -7,63 +7,63 @@ orientation parametrization. Twist ``v = [p_dot; omega]`` (omega in world axes) 
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.kinematics import cables, closed_forms, orientation
+from cdpr_pin.kinematics.cables import frozen
+from cdpr_pin.kinematics.closed_forms import VARIABLES
+from cdpr_pin.kinematics.fast import FastKinematics
+from cdpr_pin.kinematics.spatial import as_pose
 from cdpr_pin.model import coordinates
 from cdpr_pin.model.description import PulleySpec
 from cdpr_pin.model.platform import Platform
 
-_EYE6 = np.eye(6)
+__all__ = ["InverseKinematics", "Jacobians", "Robot", "SecondDerivatives", "as_pose"]
 
 
-def _rotation_and_D(orientation, eps) -> tuple[np.ndarray, np.ndarray]:
-    """R(eps) (3, 3) and D(eps) = blockdiag(I, H(eps)) (6, 6) (Eq. 2.27) of one pose, from one
-    evaluation of the sines and cosines."""
-    R, H = orientation.matrix_and_H(eps)
-    D = _EYE6.copy()
-    D[3:, 3:] = H
-    return R, D
-
-
-def as_pose(zeta, name: str = "zeta") -> np.ndarray:
-    """Validate a pose (6,) or a batch of poses (..., 6): shape and finite values."""
-    arr = np.asarray(zeta, dtype=float)
-    if arr.shape[-1:] != (6,):
-        raise ConfigurationError(f"{name}: expected shape (..., 6), got {arr.shape}")
-    total = float(arr.sum())  # NaN or inf anywhere makes the sum non-finite
-    if total - total != 0.0:
-        raise ConfigurationError(f"{name}: contains NaN or inf: {arr}")
-    return arr
+def read_only(array) -> np.ndarray:
+    """A read-only float copy of ``array``."""
+    out = np.array(array, dtype=float)
+    out.flags.writeable = False
+    return out
 
 
 @dataclass(frozen=True)
 class InverseKinematics:
-    """Cable variables at a pose (each (n,) or (N, n) in batch mode) and the full geometry."""
+    """Cable variables at a pose (each (n,) or (N, n) in batch mode) and the full geometry.
+
+    ``swivel`` and ``tangency`` are None in batches computed with ``angles=False``.
+    """
 
     lengths: np.ndarray  # [m]
-    swivel: np.ndarray  # [rad]
-    tangency: np.ndarray  # [rad]
+    swivel: np.ndarray | None  # [rad]
+    tangency: np.ndarray | None  # [rad]
     p_WA: np.ndarray  # anchors in world [m]
     geometry: cables.CableGeometry
+    R_WP: np.ndarray | None = None  # platform rotation(s) (3, 3) / (N, 3, 3)
 
 
 @dataclass(frozen=True)
 class Jacobians:
     """Proper Jacobians ``J = Xi D`` (Eqs. 2.51-2.53): ``l_dot = lengths @ zeta_dot``.
 
-    ``xi_*`` are the kinematic Jacobians w.r.t. the twist v (Eqs. 2.48-2.50); D (6, 6).
+    ``xi_*`` are the kinematic Jacobians w.r.t. the twist v (Eqs. 2.48-2.50); D (6, 6)
+    (batches: (N, n, 6) and (N, 6, 6)). In batches computed for some variables only
+    (``kinematics_batch(..., jacobians=("lengths",))``) the others are None.
     """
 
-    lengths: np.ndarray  # (n, 6)
-    swivel: np.ndarray
-    tangency: np.ndarray
-    xi_lengths: np.ndarray  # (n, 6)
-    xi_swivel: np.ndarray
-    xi_tangency: np.ndarray
+    lengths: np.ndarray | None  # (n, 6)
+    swivel: np.ndarray | None
+    tangency: np.ndarray | None
+    xi_lengths: np.ndarray | None  # (n, 6)
+    xi_swivel: np.ndarray | None
+    xi_tangency: np.ndarray | None
     D: np.ndarray
 
 
@@ -80,7 +80,13 @@ class SecondDerivatives:
 
 
 class Robot:
-    """An under-actuated cable-driven parallel robot (n < 6 cables)."""
+    """A cable-driven parallel robot with n >= 1 cables: platform, pulleys and parametrization.
+
+    Under-actuated (n < 6): ``controlled`` are n pose coordinates, the 6 - n others are free
+    (Sec. 2.4). Fully constrained or redundant (n >= 6): all six are controlled, none free.
+    The geometry (``p_PA``, ``pulleys.p_WD``, ``R_WD``, ``radius``) is read-only, so that
+    prepared kernels (:attr:`fast_kinematics`) stay valid.
+    """
 
     def __init__(
         self,
@@ -94,25 +100,62 @@ class Robot:
         urdf_path=None,
     ):
         self.urdf_path = urdf_path  # platform URDF (viewer visuals); None when unknown
-        self.platform = platform
-        self.pulleys = pulleys
+        self._platform = platform
+        self._pulleys = dataclasses.replace(
+            pulleys,
+            p_WD=read_only(pulleys.p_WD),
+            R_WD=read_only(pulleys.R_WD),
+            radius=read_only(pulleys.radius),
+        )
         self.name = name
-        self.orientation = orientation.get(orientation_name)
+        self._orientation = orientation.get(orientation_name)
         self.controlled = coordinates.resolve_controlled(
             controlled, pulleys.n_cables, self.orientation.name
         )
-        self.free = tuple(i for i in range(6) if i not in self.controlled)
+        self.free = coordinates.free_coordinates(self.controlled)
         self.home_pose = as_pose(home_pose if home_pose is not None else [0, 0, -1.0, 0, 0, 0])
         self.tension_limits = tuple(tension_limits) if tension_limits else (0.0, np.inf)
 
     # -- basic properties ---------------------------------------------------------------
+    @property
+    def platform(self) -> Platform:
+        """The Pinocchio platform (read-only attribute)."""
+        return self._platform
+
+    @property
+    def pulleys(self) -> PulleySpec:
+        """Pulley set with read-only arrays (read-only attribute)."""
+        return self._pulleys
+
+    @property
+    def orientation(self) -> orientation.Parametrization:
+        """The orientation parametrization of the poses (read-only attribute)."""
+        return self._orientation
+
     @property
     def n_cables(self) -> int:
         return self.pulleys.n_cables
 
     @property
     def n_free(self) -> int:
-        return 6 - self.n_cables
+        """Number of free pose coordinates, ``max(0, 6 - n)``."""
+        return len(self.free)
+
+    @property
+    def under_actuated(self) -> bool:
+        """Fewer than 6 cables: some pose coordinates are free (Sec. 2.4)."""
+        return self.n_cables < 6
+
+    def require_under_actuated(self, what: str) -> None:
+        """Raise :class:`ConfigurationError` naming ``what`` when the robot has n >= 6 cables
+        (methods built on free coordinates are not defined there)."""
+        if not self.under_actuated:
+            raise ConfigurationError(
+                f"{what} needs an under-actuated robot (n < 6 cables, some free coordinates); "
+                f"robot {self.name!r} has {self.n_cables} cables, so all six coordinates are "
+                "controlled and none is free (statics as tension distribution is not "
+                "implemented yet)"
+            )
 
     @property
     def coordinate_names(self) -> tuple[str, ...]:
@@ -120,8 +163,14 @@ class Robot:
 
     @property
     def p_PA(self) -> np.ndarray:
-        """Anchor points in the platform frame (n, 3) [m] (from Pinocchio)."""
+        """Anchor points in the platform frame (n, 3) [m] (from Pinocchio, read-only)."""
         return self.platform.p_PA
+
+    @cached_property
+    def fast_kinematics(self) -> FastKinematics:
+        """The single-pose scalar kernel of this robot (built once; the geometry it copies is
+        read-only). Also the kernel of the direct kinematics (``LeanKinematics``)."""
+        return FastKinematics(self)
 
     def configuration(self, zeta) -> np.ndarray:
         """Pinocchio free-flyer configuration q (7,) of the pose zeta."""
@@ -137,36 +186,28 @@ class Robot:
         return np.concatenate([q[:3], self.orientation.from_matrix(R)])
 
     def D(self, zeta) -> np.ndarray:
-        """D(eps) = blockdiag(I, H(eps)) (6, 6), ``v = D zeta_dot`` (Eq. 2.27)."""
-        D = _EYE6.copy()
-        D[3:, 3:] = self.orientation.H(np.asarray(zeta)[3:])
-        return D
+        """D(eps) = blockdiag(I, H(eps)) (6, 6) or (..., 6, 6), ``v = D zeta_dot`` (Eq. 2.27)."""
+        return self.orientation.D(np.asarray(zeta, dtype=float)[..., 3:])
 
-    def _geometry(self, p_WA, check=True) -> cables.CableGeometry:
+    def _geometry(self, p_WA, check=True, angles=True) -> cables.CableGeometry:
         pul = self.pulleys
-        return cables.geometry(p_WA, pul.p_WD, pul.R_WD, pul.radius, check=check)
+        return cables.geometry(p_WA, pul.p_WD, pul.R_WD, pul.radius, check, angles)
 
-    # -- single pose: Pinocchio -----------------------------------------------------------
+    # -- single pose: the scalar kernel ---------------------------------------------------
     def inverse_kinematics(self, zeta) -> InverseKinematics:
         """Lengths (Eq. 2.23), swivel (Eq. 2.10) and tangency (Eq. 2.18) angles at zeta."""
-        self.platform.update(self.configuration(zeta))
-        p_WA = self.platform.anchor_positions()
-        g = self._geometry(p_WA)
-        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g)
+        g, p_WA, R, *_ = self.fast_kinematics.pose(_pose_list(zeta), False)
+        return frozen(InverseKinematics, g.lengths, g.swivel, g.tangency, p_WA, g, R)
 
     def kinematics(self, zeta) -> tuple[InverseKinematics, Jacobians]:
-        """Inverse kinematics and Jacobians with one Pinocchio update."""
-        zeta = as_pose(zeta)
-        R, D = _rotation_and_D(self.orientation, zeta[3:])
-        platform, pul = self.platform, self.pulleys
-        platform.update(Platform.configuration(zeta[:3], R))
-        p_WA = platform.anchor_positions()
-        g, rates = cables.pose_geometry(p_WA, pul.p_WD, pul.R_WD, pul.radius)
-        # Xi rows (n, 3, 6): sigma, psi, l, composed with the anchor Jacobians (n, 3, 6) w.r.t. v
-        xi = rates @ platform.anchor_jacobians(R)
-        J = xi @ D
-        jac = Jacobians(J[:, 2], J[:, 0], J[:, 1], xi[:, 2], xi[:, 0], xi[:, 1], D)
-        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g), jac
+        """Inverse kinematics and Jacobians (Eqs. 2.48-2.53) at one pose zeta (6,).
+
+        The scalar kernel :meth:`FastKinematics.pose` on the constant anchors ``a'_P``
+        (tested against the numpy reference and against Pinocchio's frame Jacobians).
+        """
+        g, p_WA, R, xi, J, D = self.fast_kinematics.pose(_pose_list(zeta), True)
+        jac = frozen(Jacobians, J[:, 2], J[:, 0], J[:, 1], xi[:, 2], xi[:, 0], xi[:, 1], D)
+        return frozen(InverseKinematics, g.lengths, g.swivel, g.tangency, p_WA, g, R), jac
 
     def jacobians(self, zeta) -> Jacobians:
         """Proper and kinematic Jacobians (Eqs. 2.48-2.53) at zeta."""
@@ -175,8 +216,9 @@ class Robot:
     def second_derivatives(self, zeta, zeta_dot, zeta_ddot) -> SecondDerivatives:
         """sigma_ddot, psi_ddot, l_ddot from (zeta, zeta_dot, zeta_ddot) (Eqs. 2.61-2.82).
 
-        The anchor velocity and classical acceleration come from Pinocchio (Eqs. 2.29,
-        2.60) with ``v = D zeta_dot`` and ``v_dot = D zeta_ddot + D_dot zeta_dot`` (Eq. 2.56).
+        The anchor positions, velocities and classical accelerations come from Pinocchio
+        (Eqs. 2.29, 2.60) with ``v = D zeta_dot`` and ``v_dot = D zeta_ddot + D_dot zeta_dot``
+        (Eq. 2.56).
         """
         zeta, zd, zdd = (
             as_pose(x, n)
@@ -212,29 +254,63 @@ class Robot:
 
     # -- batches: closed forms, no per-pose Pinocchio call --------------------------------
     def anchors_batch(self, zetas) -> tuple[np.ndarray, np.ndarray]:
-        """Rotations (N, 3, 3) and anchors ``p_WA`` (N, n, 3) of many poses."""
+        """Rotations (N, 3, 3) and anchors ``p_WA = p + R a'_P`` (N, n, 3) of poses (N, 6)."""
         zetas = as_pose(zetas, "zetas").reshape(-1, 6)
-        R = self.orientation.matrix(zetas[:, 3:])
-        a_rel = np.einsum("Nij,nj->Nni", R, self.p_PA)
-        return R, zetas[:, None, :3] + a_rel
+        _, R_rows, _ = self.orientation.entries(zetas[:, 3:])
+        return _stack_rows(R_rows, len(zetas)), _anchor_points(R_rows, zetas[:, :3], self.p_PA)
 
-    def inverse_kinematics_batch(self, zetas, check: bool = True) -> InverseKinematics:
-        """Inverse kinematics of N poses (N, 6): arrays (N, n)."""
-        _, p_WA = self.anchors_batch(zetas)
-        g = self._geometry(p_WA, check=check)
-        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g)
+    def inverse_kinematics_batch(self, zetas, check: bool = True, angles: bool = True):
+        """Inverse kinematics of N poses (N, 6): arrays (N, n) (angles None without
+        ``angles``)."""
+        R, p_WA = self.anchors_batch(zetas)
+        g = self._geometry(p_WA, check, angles)
+        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g, R)
 
-    def kinematics_batch(self, zetas, check: bool = True):
-        """Inverse kinematics and Jacobians (N, n, 6) of N poses (closed forms, Eq. 2.34...)."""
+    def kinematics_batch(
+        self, zetas, check: bool = True, jacobians=VARIABLES, angles: bool = True
+    ) -> tuple[InverseKinematics, Jacobians]:
+        """Inverse kinematics and Jacobians (N, n, 6) of N poses (closed forms, Eqs. 2.34,
+        2.41, 2.46, 2.51-2.53), computed component-wise.
+
+        Parameters
+        ----------
+        zetas : (N, 6) poses [m, rad].
+        check : raise :class:`SingularPoseError` at a singular pose (else NaN there).
+        jacobians : the variables whose Jacobians are computed (subset of ``("lengths",
+            "swivel", "tangency")``); the others are None.
+        angles : compute the swivel and tangency angles (else None).
+        """
         zetas = as_pose(zetas, "zetas").reshape(-1, 6)
-        _, p_WA = self.anchors_batch(zetas)
-        g = self._geometry(p_WA, check=check)
-        xs, xp, xl, _ = closed_forms.xi_vectors(g, p_WA - zetas[:, None, :3])
-        D = np.zeros((len(zetas), 6, 6))
-        D[:, :3, :3] = np.eye(3)
-        D[:, 3:, 3:] = self.orientation.H(zetas[:, 3:])
-        jac = Jacobians(xl @ D, xs @ D, xp @ D, xl, xs, xp, D)
-        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g), jac
+        bad = sorted(set(jacobians) - set(VARIABLES))
+        if bad:
+            raise ConfigurationError(f"jacobians: unknown {bad}; use {VARIABLES}")
+        if len(zetas) <= BATCH_CHUNK:
+            return self._kinematics_chunk(zetas, check, jacobians, angles)
+        parts = [
+            self._kinematics_chunk(zetas[k : k + BATCH_CHUNK], check, jacobians, angles)
+            for k in range(0, len(zetas), BATCH_CHUNK)
+        ]  # chunks: the intermediate arrays stay in cache
+        return _merge([p[0] for p in parts]), _merge([p[1] for p in parts])
+
+    def _kinematics_chunk(self, zetas, check, jacobians, angles):
+        lead, R_rows, H_rows = self.orientation.entries(zetas[:, 3:])
+        p = zetas[:, :3].T[:, :, None]
+        p_WA = _anchor_offsets(R_rows, self.p_PA) + p  # (3, N, n)
+        a_rel = p_WA - p  # a' = a - p (rounded as the anchors)
+        pul = self.pulleys
+        g, vec = cables.geometry_components(p_WA, pul.p_WD, pul.R_WD, pul.radius, check, angles)
+        rows = {"lengths": (vec[3], None), "swivel": (vec[1], g.varrho_u),
+                "tangency": (vec[2], g.rho_norm)}  # fmt: skip
+        xi, J = {}, {}
+        for name in jacobians:
+            vec, scale = rows[name]
+            x, j = closed_forms.rows_components(vec, a_rel, scale, H_rows, lead)
+            xi[name], J[name] = cables.points(x), cables.points(j)
+        D = orientation.block_D(lead, H_rows)
+        jac = Jacobians(*(J.get(k) for k in VARIABLES), *(xi.get(k) for k in VARIABLES), D)
+        R = _stack_rows(R_rows, len(zetas))
+        p_WA = cables.points(p_WA)
+        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g, R), jac
 
     def __repr__(self) -> str:
         controlled = [self.coordinate_names[i] for i in self.controlled]
@@ -242,3 +318,52 @@ class Robot:
             f"Robot({self.name!r}, n_cables={self.n_cables}, "
             f"orientation={self.orientation.name!r}, controlled={controlled})"
         )
+
+
+#: Poses per chunk of :meth:`Robot.kinematics_batch` (bounds the intermediate arrays; smaller
+#: chunks are slower: merging the results costs more than the cache saves).
+BATCH_CHUNK = 1 << 18
+
+
+def _merge(parts):
+    """Concatenate the arrays (first axis) of a list of same-type result dataclasses."""
+    first = parts[0]
+    if dataclasses.is_dataclass(first):
+        fields = [f.name for f in dataclasses.fields(first)]
+        return type(first)(*(_merge([getattr(p, f) for p in parts]) for f in fields))
+    return None if first is None else np.concatenate(parts)
+
+
+def _pose_list(zeta) -> list:
+    """One pose (6,) as a list of 6 floats (validated as :func:`as_pose`, cheap when valid)."""
+    z = np.asarray(zeta, dtype=float)
+    values = z.tolist() if z.shape == (6,) else None
+    if values is None or not math.isfinite(sum(values)):
+        as_pose(z)  # raises the usual error
+        raise ConfigurationError(f"zeta: expected one pose (6,), got shape {z.shape}")
+    return values
+
+
+def _stack_rows(rows, count: int) -> np.ndarray:
+    """(count, 3, 3) array of nested 3 x 3 rows of (count,) arrays or floats."""
+    out = np.empty((count, 3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[:, i, j] = rows[i][j]
+    return out
+
+
+def _anchor_offsets(R_rows, p_PA) -> np.ndarray:
+    """``a' = R a'_P`` component-major (3, N, n) from the entries of R (rows of (N,) arrays
+    or floats)."""
+    ax, ay, az = p_PA[:, 0], p_PA[:, 1], p_PA[:, 2]
+    return np.stack([_col(r0) * ax + _col(r1) * ay + _col(r2) * az for r0, r1, r2 in R_rows])
+
+
+def _anchor_points(R_rows, p, p_PA) -> np.ndarray:
+    """``p + R a'_P`` (N, n, 3) from the entries of R (nested rows of (N,) arrays)."""
+    return cables.points(_anchor_offsets(R_rows, p_PA) + p.T[:, :, None])
+
+
+def _col(entry):
+    return entry[:, None] if isinstance(entry, np.ndarray) else entry

@@ -29,13 +29,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
+from cdpr_pin.kinematics.orientation import convert_pose
 from cdpr_pin.kinematics.orientation import get as get_parametrization
-from cdpr_pin.model.robot import as_pose
+from cdpr_pin.kinematics.spatial import as_pose
+from cdpr_pin.model.coordinates import CONTROLLED_RPY, TILT_RPY, condition_number
 
 MEASURED = ("lengths", "swivel")
-#: Indices into the RPY pose of the unknowns [x, y, z, yaw] and of the measured [roll, pitch].
-CONTROLLED_RPY = (0, 1, 2, 5)
-TILT_RPY = (3, 4)
 #: Condition number of J_c above which the pose is treated as singular.
 SINGULAR_CONDITION = 1e10
 
@@ -94,20 +93,12 @@ def check_robot(robot, measured_angles=None) -> tuple[int, ...]:
 
 def rpy_poses(robot, zetas) -> np.ndarray:
     """Poses (.., 6) of the robot's parametrization converted to RPY angles."""
-    zetas = as_pose(zetas, "zeta")
-    if robot.orientation.name == "rpy":
-        return zetas.copy()
-    out = zetas.copy()
-    out[..., 3:] = _RPY.from_matrix(robot.orientation.matrix(zetas[..., 3:]))
-    return out
+    return convert_pose(as_pose(zetas, "zeta"), robot.orientation, "rpy")
 
 
 def _rpy_D(zeta_rpy) -> np.ndarray:
     """D = blockdiag(I, H_rpy) (.., 6, 6), Eq. 2.27 in RPY angles."""
-    D = np.zeros((*zeta_rpy.shape[:-1], 6, 6))
-    D[..., :3, :3] = np.eye(3)
-    D[..., 3:, 3:] = _RPY.H(zeta_rpy[..., 3:])
-    return D
+    return _RPY.D(zeta_rpy[..., 3:])
 
 
 def _twist_jacobian(jac, measured: str) -> np.ndarray:
@@ -133,13 +124,6 @@ def measurement_jacobian_batch(robot, zetas, measured: str = "lengths") -> np.nd
     return _twist_jacobian(jac, measured) @ _rpy_D(rpy_poses(robot, zetas))
 
 
-def _condition(J_c) -> np.ndarray:
-    s = np.linalg.svd(J_c, compute_uv=False)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cond = s[..., 0] / s[..., -1]
-    return np.where(np.isfinite(cond), cond, np.inf)
-
-
 def linearize(J, measured: str, zeta_rpy, measured_angles=TILT_RPY) -> Linearization:
     """Split J (.., n, 6) into J_c, J_f (Eq. 4.4) and solve Eqs. 4.8 and 4.19.
 
@@ -155,9 +139,7 @@ def linearize(J, measured: str, zeta_rpy, measured_angles=TILT_RPY) -> Lineariza
         )
     J_c = J[..., list(unknown)]
     J_f = J[..., list(angles)]
-    finite = np.all(np.isfinite(J), axis=(-2, -1))
-    cond = np.full(J.shape[:-2], np.inf)
-    cond[finite] = _condition(J_c[finite])
+    cond = condition_number(J_c)
     singular = ~(cond <= SINGULAR_CONDITION)
     M = np.full(np.swapaxes(J_c, -1, -2).shape, np.nan)
     N = np.full((*J_c.shape[:-2], len(unknown), len(angles)), np.nan)
