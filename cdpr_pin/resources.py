@@ -3,6 +3,7 @@
 - the embedded robots (URDF + pulley YAML): the repository's top-level ``urdf/``, shipped
   inside the wheel as ``cdpr_pin/urdf``;
 - the experiment configurations (``cdpr_pin/experiments/configs/*.yaml``);
+- the study specs (``cdpr_pin/studies/specs/*.yaml``);
 - the ``robots`` folder of the installed ``example-robot-data`` (URDF files only).
 """
 
@@ -28,6 +29,11 @@ def robots_dir() -> Path:
 def experiment_configs_dir() -> Path:
     """Folder of the shipped experiment configurations (P0, A-D)."""
     return _PACKAGE / "experiments" / "configs"
+
+
+def study_specs_dir() -> Path:
+    """Folder of the shipped study specs (e.g. ``calibration_study.yaml``)."""
+    return _PACKAGE / "studies" / "specs"
 
 
 def example_robot_data_dir() -> Path:

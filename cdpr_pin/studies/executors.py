@@ -1,0 +1,153 @@
+"""Executors: where the tasks run. Serial in-process, or Dask's distributed engine.
+
+Every executor is a context manager whose ``run(tasks)`` yields ``(task, result)`` pairs as
+tasks finish (any order); ``result`` is the dict of :func:`cdpr_pin.studies.tasks.run_task`.
+The results do not depend on the executor: a task is a pure function of its parameters.
+
+- :class:`SerialExecutor`: one task after the other in this process.
+- :class:`DaskExecutor`: a ``dask.distributed`` cluster, either a ``LocalCluster`` of
+  ``workers`` processes with one thread each (BLAS pinned to one thread) started and closed
+  here, or an existing cluster at ``scheduler`` (``tcp://host:8786``, a dask-jobqueue or
+  Kubernetes deployment). At most ``window`` tasks are submitted at a time, so results do
+  not pile up in worker memory; the parent writes every checkpoint, so the workers need no
+  shared file system (but they need cdpr_pin, and the robot and config files a spec names).
+"""
+
+from __future__ import annotations
+
+import logging
+
+from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.studies.tasks import failure_columns, input_columns, run_task, worker_name
+
+#: Environment of local workers: one BLAS/OpenMP thread per process.
+SINGLE_THREAD_ENV = {
+    name: "1"
+    for name in (
+        "OMP_NUM_THREADS",
+        "OPENBLAS_NUM_THREADS",
+        "MKL_NUM_THREADS",
+        "VECLIB_MAXIMUM_THREADS",
+        "NUMEXPR_NUM_THREADS",
+    )
+}
+
+
+class SerialExecutor:
+    """Run the tasks one after the other in this process."""
+
+    workers = 1
+    description = "serial (in-process)"
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def run(self, tasks):
+        for task in tasks:
+            yield task, run_task(task.kind, task.params, task.id)
+
+
+class DaskExecutor:
+    """Run the tasks on a Dask distributed cluster (local, or an existing one).
+
+    ``workers``: start a LocalCluster of that many processes; or ``scheduler``: address of
+    an existing one (``timeout`` [s] to connect). ``window``: tasks in flight (default twice
+    the cluster's threads).
+    """
+
+    def __init__(self, workers=None, scheduler=None, window=None, timeout: float = 20.0):
+        if (workers is None) == (scheduler is None):
+            raise ConfigurationError("give either a number of workers or a scheduler address")
+        if workers is not None and int(workers) < 1:
+            raise ConfigurationError(f"workers must be >= 1, got {workers}")
+        self.n_workers = None if workers is None else int(workers)
+        self.scheduler = scheduler
+        self.window = window
+        self.timeout = timeout  # [s] to connect to an existing scheduler
+        self.cluster = self.client = None
+
+    @property
+    def description(self) -> str:
+        if self.scheduler:
+            return f"Dask cluster at {self.scheduler}"
+        return f"Dask LocalCluster, {self.n_workers} worker processes x 1 thread"
+
+    @property
+    def workers(self) -> int:
+        """Threads of the cluster (all workers) when connected."""
+        if self.client is None:
+            return self.n_workers or 1
+        info = self.client.scheduler_info()["workers"]
+        return max(1, sum(w.get("nthreads", 1) for w in info.values()))
+
+    def __enter__(self):
+        from distributed import Client, LocalCluster
+
+        if self.scheduler is None:
+            self.cluster = LocalCluster(
+                n_workers=self.n_workers,
+                threads_per_worker=1,
+                processes=True,
+                env=SINGLE_THREAD_ENV,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
+            self.client = Client(self.cluster)
+        else:
+            try:
+                self.client = Client(self.scheduler, timeout=f"{self.timeout}s")
+            except (OSError, TimeoutError) as exc:
+                raise ConfigurationError(
+                    f"cannot connect to the Dask scheduler at {self.scheduler!r}: {exc}"
+                ) from exc
+        return self
+
+    def __exit__(self, *exc):
+        if self.client is not None:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+        self.client = self.cluster = None
+        return False
+
+    def run(self, tasks):
+        """Submit at most ``window`` tasks at a time; yield them as they finish."""
+        from distributed import as_completed
+
+        pending = iter(tasks)
+        window = self.window or 2 * self.workers
+        futures = {}
+
+        def submit():
+            task = next(pending, None)
+            if task is None:
+                return None
+            future = self.client.submit(
+                run_task, task.kind, task.params, task.id, key=f"cdpr-study-{task.id}", pure=False
+            )
+            futures[future] = task
+            return future
+
+        first = [f for f in (submit() for _ in range(window)) if f is not None]
+        queue = as_completed(first)
+        for future in queue:
+            task = futures.pop(future)
+            yield task, _result_of(future, task)
+            future.release()
+            nxt = submit()
+            if nxt is not None:
+                queue.add(nxt)
+
+
+def _result_of(future, task) -> dict:
+    """The future's result, or a failure row when the task could not run (worker lost)."""
+    try:
+        return future.result()
+    except Exception as exc:  # e.g. KilledWorker: recorded like a failing task
+        row = {"task_id": task.id, **input_columns(task.kind, task.params)}
+        row.update(failure_columns(exc, trace=""))
+        row.update(elapsed_s=float("nan"), worker=worker_name())
+        return {"row": row, "points": None}

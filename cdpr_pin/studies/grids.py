@@ -1,0 +1,51 @@
+"""Pose grids of map studies, generated chunk by chunk (memory bounded by the chunk size).
+
+The grid is that of :func:`cdpr_pin.statics.workspace_grid` (same axes, 'ij' order); a chunk
+is the index range ``[start, stop)`` of its flattened points, built from the per-axis values
+without forming the whole grid.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cdpr_pin.studies.inputs import robot_from_param
+
+
+def grid_box_shape(params: dict):
+    """(box (n, 2), shape) of a map task: its own, or the statics defaults for the robot."""
+    from cdpr_pin.statics.workspace import default_box, default_shape
+
+    robot = robot_from_param(params["robot"])
+    box = default_box(robot) if params.get("box") is None else np.asarray(params["box"], float)
+    if box.shape != (robot.n_cables, 2):
+        raise_shape("box", (robot.n_cables, 2), box.shape)
+    shape = default_shape(robot, box) if params.get("shape") is None else params["shape"]
+    shape = tuple(int(s) for s in shape)
+    if len(shape) != robot.n_cables or min(shape) < 1:
+        raise_shape("shape", robot.n_cables, shape)
+    return box, shape
+
+
+def raise_shape(name, expected, got):
+    from cdpr_pin.exceptions import ConfigurationError
+
+    raise ConfigurationError(f"map study: {name} must have {expected} entries, got {got}")
+
+
+def grid_size(params: dict) -> int:
+    return int(np.prod(grid_box_shape(params)[1]))
+
+
+def grid_axes(box, shape) -> list[np.ndarray]:
+    """Values of each controlled coordinate on the grid (as in ``workspace_grid``)."""
+    return [np.linspace(lo, hi, s) if s > 1 else np.array([0.5 * (lo + hi)])
+            for (lo, hi), s in zip(box, shape)]  # fmt: skip
+
+
+def grid_chunk(params: dict) -> np.ndarray:
+    """Controlled coordinates (stop - start, n) of the chunk's grid points."""
+    box, shape = grid_box_shape(params)
+    axes = grid_axes(box, shape)
+    index = np.unravel_index(np.arange(params["start"], params["stop"]), shape)
+    return np.stack([axis[i] for axis, i in zip(axes, index)], axis=1)
