@@ -9,7 +9,7 @@ import pytest
 from cdpr_pin.app.cli import main
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.studies import (
-    TIMING_COLUMNS,
+    RUN_COLUMNS,
     load_spec,
     pending_tasks,
     read_points,
@@ -49,7 +49,7 @@ def tiny_spec(extra_variants=(), seeds=2):
 
 
 def without_timing(table):
-    return table.drop(columns=[c for c in TIMING_COLUMNS if c in table])
+    return table.drop(columns=[c for c in RUN_COLUMNS if c in table])
 
 
 def test_shipped_calibration_study_is_the_docs_grid():

@@ -29,7 +29,7 @@ def cluster():
     from distributed import LocalCluster
 
     with LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
         env=SINGLE_THREAD_ENV,
     ) as cluster:  # fmt: skip
         yield cluster

@@ -12,11 +12,11 @@ from cdpr_pin.studies.executors import DaskExecutor, SerialExecutor
 from cdpr_pin.studies.runner import StudyResult, pending_tasks, run_study
 from cdpr_pin.studies.spec import KINDS, StudySpec, Task, expand, load_spec, spec_from_dict
 from cdpr_pin.studies.store import read_points, read_table
-from cdpr_pin.studies.tasks import TIMING_COLUMNS, run_task
+from cdpr_pin.studies.tasks import RUN_COLUMNS, run_task
 
 __all__ = [
     "KINDS",
-    "TIMING_COLUMNS",
+    "RUN_COLUMNS",
     "DaskExecutor",
     "SerialExecutor",
     "StudyResult",

@@ -15,10 +15,19 @@ The results do not depend on the executor: a task is a pure function of its para
 
 from __future__ import annotations
 
+import hashlib
 import logging
+from collections import Counter
 
 from cdpr_pin.exceptions import ConfigurationError
-from cdpr_pin.studies.tasks import failure_columns, input_columns, run_task, worker_name
+from cdpr_pin.studies.inputs import experiment_key
+from cdpr_pin.studies.tasks import (
+    failure_columns,
+    input_columns,
+    prepare_experiment,
+    run_task,
+    worker_name,
+)
 
 #: Environment of local workers: one BLAS/OpenMP thread per process.
 SINGLE_THREAD_ENV = {
@@ -92,7 +101,7 @@ class DaskExecutor:
                 threads_per_worker=1,
                 processes=True,
                 env=SINGLE_THREAD_ENV,
-                dashboard_address=None,
+                dashboard_address=":0",
                 silence_logs=logging.ERROR,
             )
             self.client = Client(self.cluster)
@@ -114,20 +123,26 @@ class DaskExecutor:
         return False
 
     def run(self, tasks):
-        """Submit at most ``window`` tasks at a time; yield them as they finish."""
+        """Submit at most ``window`` tasks at a time; yield them as they finish.
+
+        Calibration tasks that share an experiment depend on one shared simulation task
+        (its log moves to the workers that need it), released after its last user.
+        """
         from distributed import as_completed
 
+        tasks = list(tasks)
         pending = iter(tasks)
         window = self.window or 2 * self.workers
-        futures = {}
+        futures, shared = {}, SharedExperiments(self.client, tasks)
 
         def submit():
             task = next(pending, None)
             if task is None:
                 return None
-            future = self.client.submit(
-                run_task, task.kind, task.params, task.id, key=f"cdpr-study-{task.id}", pure=False
-            )
+            key = f"cdpr-study-{task.id}"
+            extra = shared.acquire(task)
+            future = self.client.submit(run_task, task.kind, task.params, task.id, key=key,
+                                        pure=False, **extra)  # fmt: skip
             futures[future] = task
             return future
 
@@ -135,11 +150,42 @@ class DaskExecutor:
         queue = as_completed(first)
         for future in queue:
             task = futures.pop(future)
-            yield task, _result_of(future, task)
+            result = _result_of(future, task)
             future.release()
+            shared.release(task)
+            yield task, result
             nxt = submit()
             if nxt is not None:
                 queue.add(nxt)
+
+
+class SharedExperiments:
+    """One Dask task per distinct simulated experiment of the calibration tasks."""
+
+    def __init__(self, client, tasks):
+        self.client = client
+        self.users = Counter(experiment_key(t.params) for t in tasks if t.kind == "calibration")
+        self.futures = {}
+
+    def acquire(self, task) -> dict:
+        """``{"experiment": future}`` for a calibration task, else ``{}``."""
+        if task.kind != "calibration":
+            return {}
+        key = experiment_key(task.params)
+        if key not in self.futures:
+            digest = hashlib.sha1(key.encode()).hexdigest()[:16]
+            self.futures[key] = self.client.submit(
+                prepare_experiment, task.params, key=f"cdpr-experiment-{digest}", pure=False
+            )
+        return {"experiment": self.futures[key]}
+
+    def release(self, task) -> None:
+        if task.kind != "calibration":
+            return
+        key = experiment_key(task.params)
+        self.users[key] -= 1
+        if self.users[key] == 0 and key in self.futures:
+            self.futures.pop(key).release()
 
 
 def _result_of(future, task) -> dict:

@@ -105,10 +105,17 @@ def noise_model(suite):
     )
 
 
+EXPERIMENT_KEYS = ("robot", "config", "sensors", "encoders", "noise_scale", "seed", "source")
+
+
+def experiment_key(params: dict) -> str:
+    """What a calibration task's log depends on (tasks with equal keys share the log)."""
+    return _key({k: params.get(k) for k in EXPERIMENT_KEYS})
+
+
 def simulated_log(params: dict):
     """(log, true l0, sensor suite) of a calibration task's experiment (memoized)."""
-    keys = ("robot", "config", "sensors", "encoders", "noise_scale", "seed", "source")
-    return _simulated(_key({k: params.get(k) for k in keys}))
+    return _simulated(experiment_key(params))
 
 
 @lru_cache(maxsize=4)

@@ -3,9 +3,10 @@
 :func:`run_task` never raises for a failure of the task itself: the row then has
 ``status = "error"`` and the exception in ``error`` (type and message) and ``traceback``,
 and the study goes on. Every row has the task's inputs, ``status``, ``error`` and the
-timing columns :data:`TIMING_COLUMNS` (``elapsed_s`` wall time of the task [s], ``worker``
-host:pid), the only columns that depend on where and when the task ran. BLAS runs on one
-thread inside a task (threadpoolctl), so results do not depend on the executor either.
+columns :data:`RUN_COLUMNS` (``elapsed_s`` wall time of the task [s], ``calibrate_s`` of
+the solver, ``worker`` host:pid, ``traceback``), the only ones that depend on where and
+when the task ran. BLAS runs on one thread inside a task (threadpoolctl), so the results do
+not depend on the executor either.
 """
 
 from __future__ import annotations
@@ -15,34 +16,60 @@ import os
 import socket
 import time
 import traceback
+from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from cdpr_pin.studies import inputs
 
-TIMING_COLUMNS = ("elapsed_s", "calibrate_s", "worker")
+RUN_COLUMNS = ("elapsed_s", "calibrate_s", "worker", "traceback")
 MAP_STATS = ("position_error", "yaw_error", "condition")
 
 
-def run_task(kind: str, params: dict, task_id: str) -> dict:
-    """Run one task; returns ``{"row": dict, "points": dict of arrays or None}``."""
-    from threadpoolctl import threadpool_limits
+@dataclass(frozen=True)
+class Failure:
+    """A step that raised: ``error`` (type: message) and ``traceback`` text."""
 
+    error: str
+    traceback: str
+
+
+def run_task(kind: str, params: dict, task_id: str, experiment=None) -> dict:
+    """Run one task; returns ``{"row": dict, "points": dict of arrays or None}``.
+
+    ``experiment``: the result of :func:`prepare_experiment` for a calibration task when an
+    executor computed it as a shared step (None: simulated here, memoized per process).
+    """
     start = time.perf_counter()
     row = {"task_id": task_id, **input_columns(kind, params)}
     points = None
     try:
-        with threadpool_limits(limits=1):
-            if kind == "calibration":
-                row.update(calibration_outputs(params))
-            else:
-                outputs, points = map_outputs(kind, params)
-                row.update(outputs)
-        row.update(status="ok", error="", traceback="")
+        if isinstance(experiment, Failure):
+            row.update(status="error", error=experiment.error, traceback=experiment.traceback)
+        else:
+            with threadpool_limits(limits=1):
+                if kind == "calibration":
+                    row.update(calibration_outputs(params, experiment))
+                else:
+                    outputs, points = map_outputs(kind, params)
+                    row.update(outputs)
+            row.update(status="ok", error="", traceback="")
     except Exception as exc:  # recorded in the table; the study goes on
         row.update(failure_columns(exc))
     row.update(elapsed_s=time.perf_counter() - start, worker=worker_name())
     return {"row": row, "points": points}
+
+
+def prepare_experiment(params: dict):
+    """The simulated log of a calibration task (shared by the tasks of equal
+    :func:`~cdpr_pin.studies.inputs.experiment_key`), or a :class:`Failure`."""
+    try:
+        with threadpool_limits(limits=1):
+            return inputs.simulated_log(params)
+    except Exception as exc:
+        cols = failure_columns(exc)
+        return Failure(cols["error"], cols["traceback"])
 
 
 def failure_columns(exc: BaseException, trace: str | None = None) -> dict:
@@ -74,12 +101,13 @@ def input_columns(kind: str, params: dict) -> dict:
     return cols
 
 
-def calibration_outputs(params: dict) -> dict:
-    """Simulate the experiment (memoized), calibrate, compare with the true l0 [m]."""
+def calibration_outputs(params: dict, experiment=None) -> dict:
+    """Simulate the experiment (unless given; memoized), calibrate, compare with the true
+    l0 [m]."""
     from cdpr_pin.calibration import calibrate
 
     robot = inputs.robot_from_param(params["robot"])
-    log, l0_true, suite = inputs.simulated_log(params)
+    log, l0_true, suite = experiment or inputs.simulated_log(params)
     guess = None if params["guess_scale"] is None else params["guess_scale"] * l0_true
     res = calibrate(
         robot,
