@@ -92,6 +92,13 @@ def test_task_ids_are_stable_and_depend_on_every_parameter():
         ),
         ({"kind": "calibration", "axes": {"seed": []}}, "non-empty list"),
         ({"kind": "sensitivity_map", "fixed": {"chunk": 0}}, "chunk must be"),
+        ({"kind": "workspace", "fixed": {"shape": [2, 2]}}, "shape: expected 4 positive"),
+        ({"kind": "workspace", "fixed": {"box": [[0, -1]] * 4}}, "low <= high"),
+        ({"kind": "workspace", "fixed": {"robot": "nope"}}, "unknown embedded robot"),
+        (
+            {"kind": "workspace", "fixed": {"robot": {"pulleys": "p.yaml", "mass": 2}}},
+            "robot: unknown keys",
+        ),
     ],
 )
 def test_bad_specs_are_rejected_with_the_reason(bad, message):

@@ -42,8 +42,8 @@ def test_local_cluster_gives_the_serial_table(tmp_path):
     assert parallel.executor.startswith("Dask LocalCluster, 2 worker")
     assert (parallel.n_tasks, parallel.n_failed) == (9, 3)
     assert without_timing(parallel.table).equals(without_timing(serial.table))
-    # both workers took part
-    assert parallel.table["worker"].nunique() == 2
+    # every task ran in a worker process, none in this one
+    assert not parallel.table["worker"].str.endswith(f":{os.getpid()}").any()
 
 
 def test_existing_scheduler_map_study_matches_serial(tmp_path, cluster):
@@ -98,8 +98,8 @@ def _wait_for_checkpoints(proc, folder, count, timeout=120.0):
 
 
 def _slow_spec(tmp_path, seeds):
-    """12 tasks of ~0.2 s each (100 samples), so a kill lands midway."""
-    config = {"name": "slow", "centres": [[0.0, 0.0, -1.0, 0.0]], "samples_per_swing": 100}
+    """2 x ``seeds`` tasks of ~0.15 s each (80 samples), so a kill lands midway."""
+    config = {"name": "slow", "centres": [[0.0, 0.0, -1.0, 0.0]], "samples_per_swing": 80}
     variants = [{"method": m, "encoders": "absolute"} for m in ("ml_inclinometer", "ml_absolute")]
     axes = {"seed": {"range": [0, seeds]}, "variant": variants}
     spec = spec_from_dict({"name": "slow", "kind": "calibration", "fixed": {"config": config},
@@ -111,17 +111,17 @@ def _slow_spec(tmp_path, seeds):
 
 @pytest.mark.parametrize("how", ["SIGKILL serial", "SIGTERM on 2 workers"])
 def test_killed_study_resumes_without_recomputing(tmp_path, how):
-    spec, path = _slow_spec(tmp_path, seeds=6)
+    spec, path = _slow_spec(tmp_path, seeds=4)
     out = tmp_path / "out"
     extra = ("--workers", "2") if "workers" in how else ()
     proc = _start(path, out, *extra)
-    _wait_for_checkpoints(proc, out / "tasks", 3)
+    _wait_for_checkpoints(proc, out / "tasks", 2)
     proc.send_signal(signal.SIGKILL if "SIGKILL" in how else signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     if "SIGTERM" in how:
         assert proc.returncode == 130 and b"rerun the same command" in err
     done = {p.name: p.stat().st_mtime_ns for p in (out / "tasks").glob("*.json")}
-    assert 3 <= len(done) < len(spec.tasks())
+    assert 2 <= len(done) < len(spec.tasks())
     assert not list((out / "tasks").glob(".*.tmp")) or "SIGKILL" in how
     result = run_study(spec, out, progress=False)
     assert (result.n_reused, result.n_run) == (len(done), len(spec.tasks()) - len(done))

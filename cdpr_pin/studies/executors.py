@@ -123,40 +123,41 @@ class DaskExecutor:
         return False
 
     def run(self, tasks):
-        """Submit at most ``window`` tasks at a time; yield them as they finish.
+        """Keep at most ``window`` tasks in flight; yield them as they finish.
 
-        Calibration tasks that share an experiment depend on one shared simulation task
-        (its log moves to the workers that need it), released after its last user.
+        The default window, twice the cluster's threads, is re-read after every task, so
+        workers that join later (dask-jobqueue) get work. Calibration tasks that share an
+        experiment depend on one shared simulation task (its log moves to the workers that
+        need it), released after its last user.
         """
         from distributed import as_completed
 
         tasks = list(tasks)
         pending = iter(tasks)
-        window = self.window or 2 * self.workers
         futures, shared = {}, SharedExperiments(self.client, tasks)
+        queue = as_completed()
 
-        def submit():
-            task = next(pending, None)
-            if task is None:
-                return None
-            key = f"cdpr-study-{task.id}"
-            extra = shared.acquire(task)
-            future = self.client.submit(run_task, task.kind, task.params, task.id, key=key,
-                                        pure=False, **extra)  # fmt: skip
-            futures[future] = task
-            return future
+        def top_up():
+            window = self.window or 2 * self.workers
+            while len(futures) < window:
+                task = next(pending, None)
+                if task is None:
+                    return
+                future = self.client.submit(
+                    run_task, task.kind, task.params, task.id, key=f"cdpr-study-{task.id}",
+                    pure=False, **shared.acquire(task),
+                )  # fmt: skip
+                futures[future] = task
+                queue.add(future)
 
-        first = [f for f in (submit() for _ in range(window)) if f is not None]
-        queue = as_completed(first)
+        top_up()
         for future in queue:
             task = futures.pop(future)
             result = _result_of(future, task)
             future.release()
             shared.release(task)
             yield task, result
-            nxt = submit()
-            if nxt is not None:
-                queue.add(nxt)
+            top_up()
 
 
 class SharedExperiments:

@@ -19,18 +19,20 @@ def grid_box_shape(params: dict):
     robot = robot_from_param(params["robot"])
     box = default_box(robot) if params.get("box") is None else np.asarray(params["box"], float)
     if box.shape != (robot.n_cables, 2):
-        raise_shape("box", (robot.n_cables, 2), box.shape)
+        raise_shape("box", f"shape ({robot.n_cables}, 2)", box.shape)
+    if not np.isfinite(box).all() or (box[:, 1] < box[:, 0]).any():
+        raise_shape("box", "finite [low, high] pairs with low <= high", box.tolist())
     shape = default_shape(robot, box) if params.get("shape") is None else params["shape"]
     shape = tuple(int(s) for s in shape)
     if len(shape) != robot.n_cables or min(shape) < 1:
-        raise_shape("shape", robot.n_cables, shape)
+        raise_shape("shape", f"{robot.n_cables} positive counts", shape)
     return box, shape
 
 
 def raise_shape(name, expected, got):
     from cdpr_pin.exceptions import ConfigurationError
 
-    raise ConfigurationError(f"map study: {name} must have {expected} entries, got {got}")
+    raise ConfigurationError(f"{name}: expected {expected}, got {got}")
 
 
 def grid_size(params: dict) -> int:

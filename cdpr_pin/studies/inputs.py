@@ -31,16 +31,9 @@ def robot_from_param(robot):
 def _robot(key: str):
     from cdpr_pin.model.loader import embedded_robot, load_robot
 
-    robot = json.loads(key)
+    robot = json.loads(key)  # checked by the spec (spec._check_robot)
     if isinstance(robot, str):
         return embedded_robot(robot)
-    if not isinstance(robot, dict) or "pulleys" not in robot:
-        raise ConfigurationError(
-            f"robot must be an embedded name or a mapping with 'pulleys', got {robot!r}"
-        )
-    unknown = sorted(set(robot) - {"pulleys", "urdf", "orientation", "name"})
-    if unknown:
-        raise ConfigurationError(f"robot: unknown keys {unknown}")
     return load_robot(robot.get("urdf"), robot["pulleys"], orientation=robot.get("orientation"))
 
 

@@ -57,6 +57,7 @@ PARAMETERS["sensitivity_map"] = {
     "measurement_bound": 0.02,  # [m] (lengths) or [rad] (swivel)
     "tilt_bound": 0.0,  # [rad]
 }
+ROBOT_KEYS = {"pulleys", "urdf", "orientation", "name"}  # a robot variant's mapping
 CHUNK_KEYS = ("start", "stop")  # added to every map task: grid indices [start, stop)
 ID_KEYS = {  # parameters that make the readable prefix of a task id
     "calibration": ("config", "label", "method", "seed"),
@@ -210,8 +211,28 @@ def _check_parameters(spec: StudySpec, where: str) -> None:
         _check_values(spec.kind, task_params, where)
 
 
+def _check_robot(robot, where: str) -> None:
+    from cdpr_pin.model.loader import embedded_names
+
+    if isinstance(robot, str):
+        if robot not in embedded_names():
+            raise ConfigurationError(
+                f"{where}: unknown embedded robot {robot!r}; have {embedded_names()}"
+            )
+    elif not isinstance(robot, dict) or "pulleys" not in robot:
+        raise ConfigurationError(
+            f"{where}: robot must be an embedded name or a mapping with 'pulleys', got {robot!r}"
+        )
+    elif set(robot) - ROBOT_KEYS:
+        raise ConfigurationError(
+            f"{where}: robot: unknown keys {sorted(set(robot) - ROBOT_KEYS)}; "
+            f"allowed {sorted(ROBOT_KEYS)}"
+        )
+
+
 def _check_values(kind: str, params: dict, where: str) -> None:
     """Reject what would make every task of a parameter set fail (typos in names)."""
+    _check_robot(params["robot"], where)
     if kind == "calibration":
         from cdpr_pin.calibration import METHODS
 
@@ -231,6 +252,12 @@ def _check_values(kind: str, params: dict, where: str) -> None:
             raise ConfigurationError(f"{where}: chunk must be a positive integer, got {chunk!r}")
         if kind == "sensitivity_map" and params["measured"] not in ("lengths", "swivel"):
             raise ConfigurationError(f"{where}: measured must be 'lengths' or 'swivel'")
+        from cdpr_pin.studies.grids import grid_box_shape
+
+        try:
+            grid_box_shape(params)  # box and shape fit the robot
+        except ConfigurationError as exc:
+            raise ConfigurationError(f"{where}: {exc}") from exc
 
 
 def _combinations(spec: StudySpec):
