@@ -10,7 +10,7 @@ rerun with the same options only regenerates the documents.
 
 Usage: python analysis/calibration_study.py [--workers 2 | --scheduler ADDRESS]
        [--seeds 10] [--configs P0 A B C D] [--methods ...] [--source synthetic]
-       [--work DIR] [--out docs]
+       [--thesis-iterations 30] [--work DIR] [--out docs]
 """
 
 from __future__ import annotations
@@ -63,6 +63,9 @@ def reduced_spec(args):
     if not axes["variant"]:
         raise SystemExit(f"no method variant among {args.methods}")
     data["fixed"]["source"] = args.source
+    for variant in axes["variant"]:
+        if variant.get("guess_scale") is not None:  # the thesis methods (TRF)
+            variant["max_iterations"] = args.thesis_iterations
     return spec_from_dict(data, source="calibration_study (reduced)")
 
 
@@ -84,6 +87,7 @@ def records(table) -> list[dict]:
 
 
 def write_outputs(table, out: Path) -> str:
+    out.mkdir(parents=True, exist_ok=True)
     text = HEADER + calibration_summary(table, reference=THESIS_REPORTED)
     (out / "calibration_results.md").write_text(text)
     (out / "calibration_results.json").write_text(json.dumps(records(table), indent=1))
@@ -99,6 +103,7 @@ def main(argv=None):
     ap.add_argument("--configs", nargs="+", default=["P0", "A", "B", "C", "D"])
     ap.add_argument("--methods", nargs="+", default=spec_labels, choices=spec_labels)
     ap.add_argument("--source", choices=("simulator", "synthetic"), default="simulator")
+    ap.add_argument("--thesis-iterations", type=int, default=30, help="TRF max_nfev")
     where = ap.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=None, help="local Dask cluster size")
     where.add_argument("--scheduler", default=None, help="existing Dask scheduler address")
