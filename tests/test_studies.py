@@ -200,6 +200,21 @@ def test_map_study_matches_the_whole_map(tmp_path):
     assert totals["position_error"][1] == pytest.approx(smap.ranges()["position_error"][1])
 
 
+def test_robot_variant_from_a_pulley_file_relative_to_the_spec(tmp_path):
+    import os
+
+    from cdpr_pin.resources import robots_dir
+
+    pulleys = os.path.relpath(robots_dir() / "offset" / "pulleys.yaml", tmp_path)
+    spec = tmp_path / "variant.yaml"
+    fixed = {"robot": {"pulleys": pulleys, "name": "offset-copy"}, "shape": [3, 3, 2, 1]}
+    spec.write_text(json.dumps({"kind": "workspace", "fixed": fixed}))
+    result = run_study(load_spec(spec), tmp_path / "out", progress=False)
+    assert result.ok and list(result.table["robot"]) == ["offset-copy"]
+    points = read_points(tmp_path / "out")
+    assert len(points) == 18 and points["feasible"].any()
+
+
 def test_cli_study_human_json_and_dry_run(tmp_path, capsys):
     spec = tmp_path / "tiny.yaml"
     spec.write_text(json.dumps(tiny_spec().to_dict()))  # JSON is YAML

@@ -57,6 +57,20 @@ def test_existing_scheduler_map_study_matches_serial(tmp_path, cluster):
     assert read_points(tmp_path / "dask").equals(read_points(tmp_path / "serial"))
 
 
+def test_cli_on_an_existing_scheduler(tmp_path, cluster, capsys):
+    from cdpr_pin.app.cli import main
+
+    spec = tmp_path / "map.yaml"
+    spec.write_text(json.dumps(map_spec().to_dict()))
+    out = tmp_path / "out"
+    args = ["study", str(spec), "--out", str(out), "--scheduler", cluster.scheduler_address]
+    assert main([*args, "--json", "--no-progress", "--format", "csv"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    assert payload["executor"] == f"Dask cluster at {cluster.scheduler_address}"
+    assert payload["run"] == 8 and (out / "results.csv").is_file()
+    assert [m["measured"] for m in payload["map"]] == ["lengths", "swivel"]
+
+
 def test_workers_run_blas_on_one_thread(cluster):
     from distributed import Client
 
