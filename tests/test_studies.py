@@ -200,19 +200,27 @@ def test_map_study_matches_the_whole_map(tmp_path):
     assert totals["position_error"][1] == pytest.approx(smap.ranges()["position_error"][1])
 
 
-def test_robot_variant_from_a_pulley_file_relative_to_the_spec(tmp_path):
+def test_robot_variants_and_config_files_relative_to_the_spec(tmp_path):
     import os
 
     from cdpr_pin.resources import robots_dir
 
     pulleys = os.path.relpath(robots_dir() / "offset" / "pulleys.yaml", tmp_path)
     spec = tmp_path / "variant.yaml"
-    fixed = {"robot": {"pulleys": pulleys, "name": "offset-copy"}, "shape": [3, 3, 2, 1]}
-    spec.write_text(json.dumps({"kind": "workspace", "fixed": fixed}))
+    variant = {"pulleys": pulleys, "name": "offset-copy"}
+    axes = {"robot": ["thesis", variant]}  # a mapping in a parameter's axis is its value
+    spec.write_text(json.dumps({"kind": "workspace", "fixed": {"shape": [3, 3, 2, 1]},
+                                "axes": axes}))  # fmt: skip
     result = run_study(load_spec(spec), tmp_path / "out", progress=False)
-    assert result.ok and list(result.table["robot"]) == ["offset-copy"]
+    assert result.ok and list(result.table["robot"]) == ["thesis", "offset-copy"]
     points = read_points(tmp_path / "out")
-    assert len(points) == 18 and points["feasible"].any()
+    assert len(points) == 36 and points["feasible"].any()
+    (tmp_path / "plans").mkdir()
+    (tmp_path / "plans" / "p.yaml").write_text(json.dumps(TINY))
+    spec.write_text(json.dumps({"kind": "calibration", "fixed": {"method": "ml_absolute"},
+                                "axes": {"config": ["B", "plans/p.yaml", TINY]}}))  # fmt: skip
+    configs = [t.params["config"] for t in load_spec(spec).tasks()]
+    assert configs == ["B", str(tmp_path / "plans" / "p.yaml"), TINY]
 
 
 def test_cli_study_human_json_and_dry_run(tmp_path, capsys):

@@ -2,8 +2,9 @@
 
 A spec (YAML, see docs/studies.md) names a ``kind`` of task, the parameters ``fixed`` for
 every task and the ``axes`` of the grid. The tasks are the Cartesian product of the axes in
-the order written (the last axis varies fastest). An axis value that is a mapping sets
-several parameters at once (a "zipped" axis, e.g. a method with its encoders and guess).
+the order written (the last axis varies fastest). An axis named after a parameter lists
+values of that parameter; the values of any other axis are mappings that set several
+parameters at once (a "zipped" axis, e.g. a method with its encoders and guess).
 Map kinds (``workspace``, ``sensitivity_map``) split the pose grid of every parameter set
 into chunks of ``chunk`` points, one task each.
 
@@ -28,7 +29,7 @@ from cdpr_pin.resources import study_specs_dir
 
 KINDS = ("calibration", "workspace", "sensitivity_map")
 TOP_KEYS = {"name", "kind", "description", "fixed", "axes"}
-#: Parameters of each kind and their defaults (None: no default, must be given).
+#: Parameters of each kind and their defaults; :data:`REQUIRED` ones have none.
 PARAMETERS = {
     "calibration": {
         "robot": "thesis",
@@ -58,7 +59,7 @@ PARAMETERS["sensitivity_map"] = {
     "tilt_bound": 0.0,  # [rad]
 }
 ROBOT_KEYS = {"pulleys", "urdf", "orientation", "name"}  # a robot variant's mapping
-CHUNK_KEYS = ("start", "stop")  # added to every map task: grid indices [start, stop)
+REQUIRED = {"calibration": ("config", "method")}
 ID_KEYS = {  # parameters that make the readable prefix of a task id
     "calibration": ("config", "label", "method", "seed"),
     "workspace": ("start",),
@@ -147,10 +148,7 @@ def spec_from_dict(data, source=None, base=None) -> StudySpec:
         name=str(data.get("name", Path(source).stem if source else "study")),
         kind=kind,
         fixed=_resolve_paths(dict(fixed), base),
-        axes={
-            k: [_resolve_paths(v, base) if isinstance(v, dict) else v for v in vs]
-            for k, vs in axes.items()
-        },
+        axes={k: [_resolve_axis_value(kind, k, v, base) for v in vs] for k, vs in axes.items()},
         description=str(data.get("description", "")),
         source=source,
     )
@@ -172,6 +170,20 @@ def _axis_values(name, values, where) -> list:
     if not isinstance(values, list) or not values:
         raise ConfigurationError(f"{where}: axis {name!r} must be a non-empty list (or range)")
     return values
+
+
+def _as_params(kind: str, axis: str, value) -> dict:
+    """The parameters an axis value sets: ``{axis: value}`` for an axis named after a
+    parameter (even a mapping: an inline config, a robot variant), else the mapping."""
+    if axis in PARAMETERS[kind] or not isinstance(value, dict):
+        return {axis: value}
+    return dict(value)
+
+
+def _resolve_axis_value(kind: str, axis: str, value, base):
+    """An axis value with its file paths made relative to the spec file."""
+    params = _resolve_paths(_as_params(kind, axis, value), base)
+    return params[axis] if axis in PARAMETERS[kind] else params
 
 
 def _resolve_paths(params: dict, base) -> dict:
@@ -196,7 +208,7 @@ def _check_parameters(spec: StudySpec, where: str) -> None:
     names = set(spec.fixed)
     for axis, values in spec.axes.items():
         for value in values:
-            names |= set(value) if isinstance(value, dict) else {axis}
+            names |= set(_as_params(spec.kind, axis, value))
     unknown = sorted(names - set(allowed))
     if unknown:
         raise ConfigurationError(
@@ -204,8 +216,7 @@ def _check_parameters(spec: StudySpec, where: str) -> None:
             f"allowed {sorted(allowed)}"
         )
     for task_params in _combinations(spec):
-        missing = [k for k, v in allowed.items() if v is None and task_params.get(k) is None]
-        missing = [k for k in missing if k in ("config", "method")]
+        missing = [k for k in REQUIRED.get(spec.kind, ()) if task_params.get(k) is None]
         if missing:
             raise ConfigurationError(f"{where}: no value for {missing} in some task")
         _check_values(spec.kind, task_params, where)
@@ -266,7 +277,7 @@ def _combinations(spec: StudySpec):
     for combo in itertools.product(*(spec.axes[n] for n in names)):
         params = {**PARAMETERS[spec.kind], **spec.fixed}
         for name, value in zip(names, combo):
-            params.update(value if isinstance(value, dict) else {name: value})
+            params.update(_as_params(spec.kind, name, value))
         if spec.kind == "calibration" and params["label"] is None:
             params["label"] = params["method"]
         yield params
