@@ -92,7 +92,7 @@ def calibration_part(args, work: Path) -> dict:
         "speedup": t_serial / t_cluster,
         "speedup_without_startup": t_serial / (t_cluster - executor.startup_s),
         "identical_tables": bool(core(serial.table).equals(core(cluster.table))),
-        "task_cpu_s": float(serial.table["elapsed_s"].sum()),
+        "task_cpu_s": [float(serial.table["cpu_s"].sum()), float(cluster.table["cpu_s"].sum())],
         "load_serial": [l0, l1],
         "load_cluster": [l2, l3],
     }
@@ -135,6 +135,7 @@ def map_part(args, work: Path) -> dict:
         "chunks": result.n_tasks,
         "failed": result.n_failed,
         "feasible": int(result.table["feasible"].sum()),
+        "task_cpu_s": float(result.table["cpu_s"].sum()),
         "cluster_s": seconds,
         "cluster_startup_s": executor.startup_s,
         "worker_peak_rss_mb": executor.peak_rss_mb,
@@ -165,19 +166,22 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         calib = calibration_part(args, Path(tmp))
         smap = None if args.skip_map else map_part(args, Path(tmp))
+    cpu = calib["task_cpu_s"]
     rows = [
         ("calibration study, serial", f"{calib['tasks']} tasks", f"{calib['serial_s']:.1f} s",
-         "1.00x (baseline)", calib["load_serial"]),
+         f"1.00x (baseline); task CPU {cpu[0]:.0f} s", calib["load_serial"]),
         (f"calibration study, LocalCluster {args.workers} workers", f"{calib['tasks']} tasks",
          f"{calib['cluster_s']:.1f} s (start-up {calib['cluster_startup_s']:.1f} s)",
-         f"{calib['speedup']:.2f}x ({calib['speedup_without_startup']:.2f}x without start-up)",
+         f"{calib['speedup']:.2f}x ({calib['speedup_without_startup']:.2f}x without start-up);"
+         f" task CPU {cpu[1]:.0f} s",
          calib["load_cluster"]),
     ]  # fmt: skip
     if smap:
         peak = max(smap["worker_peak_rss_mb"].values())
         rows.append((f"sensitivity map, LocalCluster {args.workers} workers",
                      f"{smap['points']} points / {smap['chunks']} chunks",
-                     f"{smap['cluster_s']:.1f} s", f"peak RSS per worker <= {peak:.0f} MB",
+                     f"{smap['cluster_s']:.1f} s",
+                     f"peak RSS per worker <= {peak:.0f} MB; task CPU {smap['task_cpu_s']:.0f} s",
                      smap["load"]))  # fmt: skip
         if "baseline" in smap:
             b = smap["baseline"]

@@ -196,5 +196,5 @@ def _result_of(future, task) -> dict:
     except Exception as exc:  # e.g. KilledWorker: recorded like a failing task
         row = {"task_id": task.id, **input_columns(task.kind, task.params)}
         row.update(failure_columns(exc, trace=""))
-        row.update(elapsed_s=float("nan"), worker=worker_name())
+        row.update(elapsed_s=float("nan"), cpu_s=float("nan"), worker=worker_name())
         return {"row": row, "points": None}

@@ -3,10 +3,10 @@
 :func:`run_task` never raises for a failure of the task itself: the row then has
 ``status = "error"`` and the exception in ``error`` (type and message) and ``traceback``,
 and the study goes on. Every row has the task's inputs, ``status``, ``error`` and the
-columns :data:`RUN_COLUMNS` (``elapsed_s`` wall time of the task [s], ``calibrate_s`` of
-the solver, ``worker`` host:pid, ``traceback``), the only ones that depend on where and
-when the task ran. BLAS runs on one thread inside a task (threadpoolctl), so the results do
-not depend on the executor either.
+columns :data:`RUN_COLUMNS` (``elapsed_s`` wall and ``cpu_s`` CPU time of the task [s],
+``calibrate_s`` of the solver, ``worker`` host:pid, ``traceback``), the only ones that
+depend on where and when the task ran. BLAS runs on one thread inside a task
+(threadpoolctl), so the results do not depend on the executor either.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from threadpoolctl import threadpool_limits
 
 from cdpr_pin.studies import inputs
 
-RUN_COLUMNS = ("elapsed_s", "calibrate_s", "worker", "traceback")
+RUN_COLUMNS = ("elapsed_s", "cpu_s", "calibrate_s", "worker", "traceback")
 MAP_STATS = ("position_error", "yaw_error", "condition")
 
 
@@ -41,7 +41,7 @@ def run_task(kind: str, params: dict, task_id: str, experiment=None) -> dict:
     ``experiment``: the result of :func:`prepare_experiment` for a calibration task when an
     executor computed it as a shared step (None: simulated here, memoized per process).
     """
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     row = {"task_id": task_id, **input_columns(kind, params)}
     points = None
     try:
@@ -57,7 +57,8 @@ def run_task(kind: str, params: dict, task_id: str, experiment=None) -> dict:
             row.update(status="ok", error="", traceback="")
     except Exception as exc:  # recorded in the table; the study goes on
         row.update(failure_columns(exc))
-    row.update(elapsed_s=time.perf_counter() - start, worker=worker_name())
+    row.update(elapsed_s=time.perf_counter() - start, cpu_s=time.process_time() - cpu)
+    row.update(worker=worker_name())
     return {"row": row, "points": points}
 
 
