@@ -89,8 +89,7 @@ class DaskExecutor:
         """Threads of the cluster (all workers) when connected."""
         if self.client is None:
             return self.n_workers or 1
-        info = self.client.scheduler_info()["workers"]
-        return max(1, sum(w.get("nthreads", 1) for w in info.values()))
+        return max(1, sum(self.client.nthreads().values()))
 
     def __enter__(self):
         from distributed import Client, LocalCluster

@@ -22,13 +22,21 @@ HELP = "run a study spec (calibration grid or chunked map), serially or on a Das
 
 def add_arguments(parser) -> None:
     parser.add_argument("spec", help="study spec YAML, or a shipped spec (calibration_study)")
-    parser.add_argument("--out", required=True, help="output directory (checkpoints, table)")
+    parser.add_argument("--out", required=True, metavar="DIR",
+                        help="output directory (checkpoints, table)")  # fmt: skip
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
-        "--workers", type=int, default=None, help="start a local Dask cluster of N processes"
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="start a local Dask cluster of N processes",
     )
     where.add_argument(
-        "--scheduler", default=None, help="address of an existing Dask scheduler (tcp://...)"
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="address of an existing Dask scheduler (tcp://...)",
     )
     parser.add_argument("--format", choices=("parquet", "csv"), default="parquet",
                         help="result table format (default parquet)")  # fmt: skip
