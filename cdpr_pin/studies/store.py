@@ -29,8 +29,12 @@ TABLE_FORMATS = ("parquet", "csv")
 def _atomic_write(path: Path, write) -> None:
     """Write through a temporary file in the same folder, then rename (atomic on POSIX)."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    write(tmp)
-    os.replace(tmp, path)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:  # e.g. the KeyboardInterrupt of SIGTERM: leave no partial file
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 class TaskStore:
