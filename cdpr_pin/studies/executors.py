@@ -19,7 +19,7 @@ import hashlib
 import logging
 from collections import Counter
 
-from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.exceptions import CdprError, ConfigurationError
 from cdpr_pin.studies.inputs import experiment_key
 from cdpr_pin.studies.tasks import (
     failure_columns,
@@ -95,14 +95,20 @@ class DaskExecutor:
         from distributed import Client, LocalCluster
 
         if self.scheduler is None:
-            self.cluster = LocalCluster(
-                n_workers=self.n_workers,
-                threads_per_worker=1,
-                processes=True,
-                env=SINGLE_THREAD_ENV,
-                dashboard_address=":0",
-                silence_logs=logging.ERROR,
-            )
+            try:
+                self.cluster = LocalCluster(
+                    n_workers=self.n_workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    env=SINGLE_THREAD_ENV,
+                    dashboard_address=":0",
+                    silence_logs=logging.ERROR,
+                )
+            except RuntimeError as exc:  # the worker processes did not start
+                raise CdprError(
+                    f"could not start a local Dask cluster of {self.n_workers} workers: {exc} "
+                    "(a script that starts one needs `if __name__ == '__main__':`)"
+                ) from exc
             self.client = Client(self.cluster)
         else:
             try:
