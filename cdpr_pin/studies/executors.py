@@ -92,18 +92,21 @@ class DaskExecutor:
         return max(1, sum(self.client.nthreads().values()))
 
     def __enter__(self):
+        import dask
         from distributed import Client, LocalCluster
 
         if self.scheduler is None:
             try:
-                self.cluster = LocalCluster(
-                    n_workers=self.n_workers,
-                    threads_per_worker=1,
-                    processes=True,
-                    env=SINGLE_THREAD_ENV,
-                    dashboard_address=":0",
-                    silence_logs=logging.ERROR,
-                )
+                # one task per worker at a time: no short task waits behind a long one
+                with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}):
+                    self.cluster = LocalCluster(
+                        n_workers=self.n_workers,
+                        threads_per_worker=1,
+                        processes=True,
+                        env=SINGLE_THREAD_ENV,
+                        dashboard_address=":0",
+                        silence_logs=logging.ERROR,
+                    )
             except RuntimeError as exc:  # the worker processes did not start
                 raise CdprError(
                     f"could not start a local Dask cluster of {self.n_workers} workers: {exc} "
