@@ -91,6 +91,13 @@ def test_task_ids_are_stable_and_depend_on_every_parameter():
             "unknown parameters",
         ),
         ({"kind": "calibration", "axes": {"seed": []}}, "non-empty list"),
+        (
+            {
+                "kind": "calibration",
+                "fixed": {"config": TINY, "method": "ml_absolute", "source": "synthetic"},
+            },
+            "synthetic logs exist",
+        ),
         ({"kind": "sensitivity_map", "fixed": {"chunk": 0}}, "chunk must be"),
         ({"kind": "workspace", "fixed": {"shape": [2, 2]}}, "shape: expected 4 positive"),
         ({"kind": "workspace", "fixed": {"box": [[0, -1]] * 4}}, "low <= high"),

@@ -241,6 +241,19 @@ def _check_robot(robot, where: str) -> None:
         )
 
 
+def _check_synthetic(params: dict, where: str) -> None:
+    from cdpr_pin.calibration.synthetic import CONFIG_CENTRES
+
+    config = params["config"]
+    if params["source"] == "synthetic" and (
+        not isinstance(config, str) or config not in CONFIG_CENTRES
+    ):
+        raise ConfigurationError(
+            f"{where}: synthetic logs exist for configs {sorted(CONFIG_CENTRES)} only, "
+            f"not {config!r}"
+        )
+
+
 def _check_values(kind: str, params: dict, where: str) -> None:
     """Reject what would make every task of a parameter set fail (typos in names)."""
     _check_robot(params["robot"], where)
@@ -253,6 +266,7 @@ def _check_values(kind: str, params: dict, where: str) -> None:
             )
         if params["source"] not in ("simulator", "synthetic"):
             raise ConfigurationError(f"{where}: source must be 'simulator' or 'synthetic'")
+        _check_synthetic(params, where)
         if params["encoders"] not in (None, "incremental", "absolute"):
             raise ConfigurationError(f"{where}: encoders must be 'incremental' or 'absolute'")
         if not isinstance(params["seed"], int):
