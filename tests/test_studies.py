@@ -253,3 +253,11 @@ def test_cli_study_exit_code_and_errors(tmp_path, capsys):
     assert "failed outside-ml_absolute-0-" in capsys.readouterr().out
     assert main(["study", str(tmp_path / "missing.yaml"), "--out", str(tmp_path)]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_synthetic_source_runs_the_kinematic_swings(tmp_path):
+    fixed = {"config": "P0", "source": "synthetic", "method": "ml_inclinometer",
+             "encoders": "absolute"}  # fmt: skip
+    spec = spec_from_dict({"kind": "calibration", "fixed": fixed})
+    table = run_study(spec, tmp_path, progress=False).table
+    assert table["status"].tolist() == ["ok"] and table["max_abs_error_m"].iloc[0] < 0.02
