@@ -25,6 +25,8 @@ _LAZY_MODULES = (
     "dk",
     "kinematics",
     "model",
+    "importers",
+    "studies",
 )
 # Module paths of release 0.1, kept one release as aliases of their new homes.
 _LEGACY_MODULES = {
