@@ -8,6 +8,7 @@ too (they are imports all the same).
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "cdpr_pin"
@@ -97,3 +98,15 @@ def _violations():
 def test_layers_and_private_names():
     problems = _violations()
     assert not problems, "\n".join(problems)
+
+
+def test_cable_length_formula_has_two_homes():
+    """Eq. (2.23), ``l = r (pi - psi) + |rho|``, is written in the numpy reference and in the
+    fast kernel tested against it, and nowhere else (one home per formula)."""
+    pattern = re.compile(r"\((?:np\.|math\.|_)?(?:pi|PI) - \w+\) \+")
+    homes = sorted(
+        str(path.relative_to(PACKAGE.parent))
+        for path in PACKAGE.rglob("*.py")
+        if pattern.search(path.read_text(encoding="utf-8"))
+    )
+    assert homes == ["cdpr_pin/kinematics/cables.py", "cdpr_pin/kinematics/fast.py"], homes

@@ -158,12 +158,12 @@ def map_markdown(summaries: list[dict]) -> str:
     names = list(dict.fromkeys(k for s in summaries for k in s))
     lines = ["| " + " | ".join(names) + " |", "|" + "---|" * len(names)]
     for s in summaries:
-        cells = [_cell(s.get(k, "")) for k in names]
+        cells = [format_cell(s.get(k, "")) for k in names]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
-def _cell(value) -> str:
+def format_cell(value) -> str:
     if isinstance(value, list):
         return " .. ".join(f"{v:.4g}" for v in value)
     return str(value)

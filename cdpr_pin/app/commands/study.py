@@ -150,10 +150,10 @@ def _print_human(p: dict) -> None:
           f"{p['executor']}")  # fmt: skip
     for f in p["failures"]:
         print(f"  failed {f['task_id']}: {f['error']}")
-    from cdpr_pin.studies.summary import _cell
+    from cdpr_pin.studies.summary import format_cell
 
     for group in p.get("map", []):
-        print("  " + ", ".join(f"{k} {_cell(v)}" for k, v in group.items()))
+        print("  " + ", ".join(f"{k} {format_cell(v)}" for k, v in group.items()))
     print(f"  table: {p['table']}")
     print(f"  summary: {p['files']['summary']}")
     if p["files"].get("figures"):
