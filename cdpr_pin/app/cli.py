@@ -74,7 +74,7 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
     args.argv = argv
-    set_quiet(args.quiet)
+    set_quiet(getattr(args, "quiet", False))
     previous = _install_sigterm()
     try:
         return int(args.handler(args) or 0)

@@ -45,6 +45,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--dry-run", action="store_true",
                         help="list the task counts (total, checkpointed) and exit")  # fmt: skip
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--quiet", action="store_true", help="no progress or step messages on stderr"
+    )
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
 
 
@@ -128,7 +131,7 @@ def run(args) -> int:
                 executor=_executor(args),
                 table_format=args.format,
                 retry_failed=args.retry_failed,
-                progress=not args.no_progress,
+                progress=not (args.no_progress or args.quiet),
             )
     except KeyboardInterrupt:
         done = len(list((Path(args.out) / "tasks").glob("*.json")))
