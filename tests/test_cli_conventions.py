@@ -50,6 +50,10 @@ def test_every_option_has_help_and_the_exit_table():
             assert f"  {code:>3}  " in text
 
 
+#: commands whose robots are axes of a spec file (no single-robot selection)
+SPEC_COMMANDS = ("study",)
+
+
 def test_same_concept_same_option():
     _, commands = _subparsers()
     options = {n: {o for a in p._actions for o in a.option_strings} for n, p in commands.items()}
@@ -57,7 +61,9 @@ def test_same_concept_same_option():
         assert {"--grid", "--box", "--tau-min", "--tau-max", "--max-points"} <= options[name]
     assert {"--tau-min", "--tau-max"} <= options["demo"] & options["simulate"]
     for name, opts in options.items():
-        assert {"--robot", "--robot-json", "--urdf", "--pulleys", "--json", "--quiet"} <= opts
+        assert {"--json", "--quiet"} <= opts, name
+        if name not in SPEC_COMMANDS:
+            assert {"--robot", "--robot-json", "--urdf", "--pulleys"} <= opts, name
         if "--out" in opts and name != "dk":
             assert "--force" in opts, name
     assert "--initial-lengths" in options["calibrate"] and "--initial-lengths" in options["dk"]
@@ -196,6 +202,8 @@ def test_robot_json_is_accepted_by_every_command(tmp_path, capsys, json_file):
     assert ws["feasible"] > 0
     _, commands = _subparsers()
     for name, parser in commands.items():
+        if name in SPEC_COMMANDS:
+            continue
         args = parser.parse_args([*_required(parser), "--robot-json", path])
         assert args.robot_json == path, name
 
