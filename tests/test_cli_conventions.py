@@ -64,7 +64,7 @@ def test_same_concept_same_option():
         assert {"--json", "--quiet"} <= opts, name
         if name not in SPEC_COMMANDS:
             assert {"--robot", "--robot-json", "--urdf", "--pulleys"} <= opts, name
-        if "--out" in opts and name != "dk":
+        if "--out" in opts and name not in ("dk", *SPEC_COMMANDS):  # a study resumes in --out
             assert "--force" in opts, name
     assert "--initial-lengths" in options["calibrate"] and "--initial-lengths" in options["dk"]
 
