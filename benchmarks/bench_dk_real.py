@@ -36,7 +36,7 @@ CASES = [
 def load(folder: Path):
     data = np.loadtxt(folder / "freemotion02.csv", delimiter=",", comments="#", skiprows=9)
     truth = np.load(folder / "freemotion02_vicon.npz")["zeta"]
-    robot = cdpr_pin.load_grab_json(folder / "robot.json")
+    robot = cdpr_pin.load_grab_json(folder / "robot.json", far_side_wrap=True)  # as calibrated
     meas = {"swivel": data[:, 2:6], "lengths": data[:, 6:10], "roll_pitch": data[:, 10:12]}
     return robot, data[:, 1].astype(int), meas, truth
 

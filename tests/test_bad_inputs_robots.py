@@ -121,11 +121,15 @@ YAML_CASES = {
     "duplicate_names": (_cable("name", "cable_2"), r"duplicated cable names"),
     "pulleys_in_mm": (_scale_pulleys(1000.0), r"span .* m .*millimetres"),
     "urdf_missing": (_top("urdf", "missing.urdf"), r"URDF file not found.*missing\.urdf"),
-    "six_cables": (
+    "six_cables_four_controlled": (
         lambda d: d["cables"].extend(
             [dict(d["cables"][0], name=f"c{k}", pulley_point=[k, 3.0, 0.0]) for k in (5, 6)]
         ),
-        r"1 to 5 cables",
+        r"controlled: need 6 distinct coordinates \(all six with 6 cables\)",
+    ),
+    "far_side_wrap_not_bool": (
+        _cable("far_side_wrap", "yes"),
+        r"cables\[0\]\.far_side_wrap: expected true or false",
     ),
 }
 

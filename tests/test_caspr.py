@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from any_robots import NEEDS_CORE, load_yaml_robot
+from any_robots import load_yaml_robot
 
 from cdpr_pin.exceptions import CdprError, RobotDescriptionError
 from cdpr_pin.importers import caspr
@@ -210,7 +210,6 @@ def test_load_caspr_returns_a_robot(tmp_path):
     assert report.urdf.is_file() and report.yaml.is_file()
 
 
-@NEEDS_CORE
 def test_load_caspr_with_eight_cables(tmp_path):
     bodies, cables = caspr.find_model(LIST, "IPAnema 1")
     robot, _ = caspr.load_caspr(bodies, cables, tmp_path)

@@ -5,6 +5,7 @@ key style, --robot-json, exit codes."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 from pathlib import Path
 
@@ -15,6 +16,7 @@ import pytest
 from cdpr_pin.app import exit_codes
 from cdpr_pin.app.cli import build_parser, main
 from cdpr_pin.tables import column_name, sidecar_path
+from cdpr_pin.warnings import PulleyFrameWarning
 
 DATA = Path(__file__).parent / "data"
 UNIT_SUFFIXES = ("_m", "_rad", "_N", "_s", "_m_per_m", "_rad_per_m", "_m_per_rad",
@@ -188,10 +190,13 @@ def test_workspace_npz_and_bad_out(tmp_path, capsys):
 @pytest.mark.parametrize("json_file", ["thesis_grab.json", "offset_grab.json", "irma4u_robot.json"])
 def test_robot_json_is_accepted_by_every_command(tmp_path, capsys, json_file):
     path = str(DATA / json_file)
-    assert main(["ik", "--robot-json", path, "--json"]) == 0
+    far_side = json_file == "irma4u_robot.json"  # its calibrated frames wrap the far side
+    with pytest.warns(PulleyFrameWarning) if far_side else contextlib.nullcontext():
+        assert main(["ik", "--robot-json", path, "--json"]) == 0
     ik = json.loads(capsys.readouterr().out)
     assert ik["robot"] == Path(json_file).stem and len(ik["lengths"]) == 4
-    assert main(["workspace", "--robot-json", path, "--grid", "3x3x2x1", "--json"]) == 0
+    with pytest.warns(PulleyFrameWarning) if far_side else contextlib.nullcontext():
+        assert main(["workspace", "--robot-json", path, "--grid", "3x3x2x1", "--json"]) == 0
     ws = json.loads(capsys.readouterr().out)
     assert ws["feasible"] > 0
     _, commands = _subparsers()
@@ -214,7 +219,7 @@ def test_irma4u_home_pose_is_inside_the_workspace():
     import cdpr_pin
     from cdpr_pin import statics
 
-    robot = cdpr_pin.load_grab_json(DATA / "irma4u_robot.json")
+    robot = cdpr_pin.load_grab_json(DATA / "irma4u_robot.json", far_side_wrap=True)
     eq = statics.inverse_geometrico_static(robot, robot.home_pose[list(robot.controlled)])
     assert eq.feasible and np.allclose(eq.zeta, robot.home_pose, atol=1e-6)
     lengths = robot.inverse_kinematics(robot.home_pose).lengths

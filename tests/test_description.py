@@ -154,8 +154,8 @@ def test_example_robot_data_platform_with_locked_joints(tmp_path):
             anchor: {{parent_frame: base_link, position: [{x}, {y}, 0.05]}}
             pulley_point: [{8 * x}, {12 * y}, 0.0]
             radius: 0.02
-            axes: {{x: [1, 0, 0], y: [0, 1, 0], z: [0, 0, 1]}}
-        """)
+            axes: {{x: [1, 0, 0], y: [0, -1, 0], z: [0, 0, -1]}}
+        """)  # z_i down: the cables arrive travelling down to the platform below
     robot = cdpr_pin.load_robot(urdf, write(tmp_path, text))
     assert robot.platform.model.nv == 6
     assert robot.platform.mass > 1.0  # the whole robot's mass, from its URDF

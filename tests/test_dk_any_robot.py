@@ -111,10 +111,6 @@ def test_attitude_in_other_parametrizations(tmp_path):
         np.testing.assert_allclose(res.zeta, zeta, atol=1e-9)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the model core (kinematics/model, owned by kcore) still refuses n >= 6 cables",
-)
 def test_eight_cables_lengths_alone(tmp_path):
     """n = 8 (fully constrained): lengths alone determine the pose; recovered to 1e-9."""
     robot = eight_cable_robot(tmp_path)

@@ -19,7 +19,7 @@ MEASURED = {"lengths": 0.7e-3, "swivel": np.radians(0.16), "roll_pitch": np.radi
 @pytest.fixture(scope="module")
 def freemotion():
     data = np.loadtxt(DATA / "freemotion02_reduced.csv", delimiter=",", comments="#", skiprows=12)
-    robot = cdpr_pin.load_grab_json(DATA / "irma4u_robot.json")
+    robot = cdpr_pin.load_grab_json(DATA / "irma4u_robot.json", far_side_wrap=True)
     return robot, {
         "t": data[:, 0],
         "segment": data[:, 1].astype(int),

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from any_robots import NEEDS_CORE, NEW_ROBOTS, load, yaml_path
+from any_robots import NEW_ROBOTS, load, yaml_path
 
 from cdpr_pin import statics
 from cdpr_pin.model.loader import load_robot
@@ -89,7 +89,6 @@ def test_fully_constrained_robots(name):
     assert np.linalg.matrix_rank(jac.lengths) == 6
 
 
-@NEEDS_CORE
 @pytest.mark.parametrize("name", ["robocrane6", "ipanema8"])
 def test_the_package_loader_builds_them(name):
     robot = load_robot(None, yaml_path(name))

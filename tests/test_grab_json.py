@@ -171,6 +171,30 @@ def test_bad_descriptions_are_reported(tmp_path, edit, message):
         cdpr_pin.load_grab_json(_edited(tmp_path, edit))
 
 
+def test_gravity_axis_key_of_cdpr_matlab(tmp_path):
+    """cdpr_matlab's PlatformParameters.m reads ``gravity_axis``: gravity = -g gravity_axis."""
+    axis = [[0.0], [np.sin(0.01)], [np.cos(0.01)]]
+
+    def renamed(value):
+        def edit(data):
+            del data["platform"]["grav_ax"]
+            data["platform"]["gravity_axis"] = value
+
+        return edit
+
+    robot = cdpr_pin.load_grab_json(_edited(tmp_path, renamed(axis)))
+    np.testing.assert_allclose(robot.platform.gravity, -9.80665 * np.ravel(axis), atol=1e-15)
+    with pytest.raises(RobotDescriptionError, match="gravity_axis must be a unit"):
+        cdpr_pin.load_grab_json(_edited(tmp_path, renamed([[0.0], [0.0], [2.0]])))
+
+    def both(data):
+        data["platform"]["gravity_axis"] = axis
+        data["platform"]["grav_ax"] = [[0.0], [0.0], [1.0]]
+
+    with pytest.raises(RobotDescriptionError, match="differ"):
+        cdpr_pin.load_grab_json(_edited(tmp_path, both))
+
+
 def test_no_active_actuator_and_unreadable_files(tmp_path):
     def deactivate(data):
         for act in data["actuator"]:
@@ -183,3 +207,22 @@ def test_no_active_actuator_and_unreadable_files(tmp_path):
         cdpr_pin.load_grab_json(tmp_path / "broken.json")
     with pytest.raises(RobotDescriptionError, match="cannot read"):
         cdpr_pin.load_grab_json(tmp_path / "missing.json")
+
+
+def test_far_side_wrap_of_a_calibrated_source():
+    """IRMA4U's calibrated frames (swivel axes along world x) wrap the far side at home: the
+    import warns unless the cables are acknowledged (``far_side_wrap``)."""
+    import warnings
+
+    from cdpr_pin.warnings import PulleyFrameWarning
+
+    path = DATA / "irma4u_robot.json"
+    with pytest.warns(PulleyFrameWarning, match="far_side_wrap: true"):
+        cdpr_pin.load_grab_json(path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        robot = cdpr_pin.load_grab_json(path, far_side_wrap=True)
+        cdpr_pin.load_grab_json(path, far_side_wrap=robot.pulleys.names)
+    assert robot.pulleys.far_side_wrap == ("cable_1", "cable_2", "cable_3", "cable_4")
+    with pytest.raises(RobotDescriptionError, match=r"far_side_wrap: unknown cables \['cable_9'\]"):
+        cdpr_pin.load_grab_json(path, far_side_wrap=["cable_9"])

@@ -10,10 +10,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from any_robots import ALL_ROBOTS, load
+from any_robots import ALL_ROBOTS, load, yaml_path
 
 from cdpr_pin.exceptions import CdprError, ConfigurationError
 from cdpr_pin.kinematics import cables
+from cdpr_pin.model.loader import embedded_names, embedded_robot
 from cdpr_pin.model.pulley_check import check_pulleys, default_axes, flipped_axis
 from cdpr_pin.warnings import CdprWarning, PulleyFrameWarning
 
@@ -181,3 +182,42 @@ def test_the_convention_figure_and_the_check_agree():
         assert report.wrap_deg[0] == pytest.approx(shown["wrap_deg"], abs=1e-9)
         warned = {f.cable for f in report.warnings}
         assert warned == ({"cable_1"} if case == "flipped" else set()), case
+
+
+def test_load_robot_warns_on_a_flipped_axis(tmp_path):
+    """The loader runs the check: the offset robot with z_1 and y_1 flipped in its YAML;
+    ``far_side_wrap: true`` acknowledges it."""
+    import yaml
+
+    from cdpr_pin.model.loader import load_robot
+
+    data = yaml.safe_load(yaml_path("offset").read_text())
+    axes = data["cables"][0]["axes"]
+    axes["y"], axes["z"] = [-v for v in axes["y"]], [-v for v in axes["z"]]
+    data["urdf"] = str(yaml_path("offset").parent / "platform.urdf")
+    path = tmp_path / "flipped.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.warns(PulleyFrameWarning, match="cable_1: wraps"):
+        load_robot(None, path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_robot(None, path, check_frames=False)
+    data["cables"][0]["far_side_wrap"] = True
+    path.write_text(yaml.safe_dump(data))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        robot = load_robot(None, path)
+    assert robot.pulleys.far_side_wrap == ("cable_1",)
+    data["cables"][0]["far_side_wrap"] = "yes"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(CdprError, match=r"cables\[0\]\.far_side_wrap: expected true or false"):
+        load_robot(None, path)
+
+
+@pytest.mark.parametrize("name", embedded_names())
+def test_embedded_robots_load_without_warnings(name):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        robot = embedded_robot(name)
+    assert robot.name == name
+    assert robot.pulleys.far_side_wrap == ACKNOWLEDGED.get(name, ())

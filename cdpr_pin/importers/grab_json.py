@@ -2,15 +2,16 @@
 
 Format (docs/bologna_json.md): top-level ``rotation_parametrization``; ``actuator``: list of
 ``{active, pulley: {radius, pos_OD_glob, vers_i, vers_j, vers_k, ...}, winch: {pos_PA_loc,
-l0, ...}}``; ``platform: {mass, inertia_mat_G_loc, pos_PG_loc, grav_ax, ext_force_loc,
+l0, ...}}``; ``platform: {mass, inertia_mat_G_loc, pos_PG_loc, gravity_axis, ext_force_loc,
 ext_torque_loc}``. Vectors are nested single-element lists ``[[x], [y], [z]]`` (flat lists
 are accepted too); matrices are lists of rows. Extra keys (transmission ratios, encoder
 resolutions, drum data) are ignored.
 
 Mapping to cdpr_pin: ``pos_OD_glob`` -> pulley point D_i, ``vers_i, vers_j, vers_k`` -> pulley
 axes x_i, y_i, z_i (z_i the swivel axis), ``pos_PA_loc`` -> anchor in P; only ``active``
-actuators become cables. Gravity is ``-g grav_ax`` with g = 9.80665 m/s^2, as in cdpr_matlab
-(``grav_ax`` defaults to [0, 0, 1] when absent). Parametrizations: ``TAYT_BRYAN`` (sic) =
+actuators become cables. Gravity is ``-g gravity_axis`` with g = 9.80665 m/s^2, as in
+cdpr_matlab's ``PlatformParameters.m`` (default [0, 0, 1]; the older key ``grav_ax`` is read
+too, and both must agree when both are given). Parametrizations: ``TAYT_BRYAN`` (sic) =
 Rx Ry Rz -> ``tait_bryan``; ``TILT_TORSION`` -> ``tilt_torsion``; ``EULER_ZYZ`` ->
 ``euler_zyz``; ``RPY`` -> ``rpy``, but cdpr_matlab orders the RPY angles ``[yaw, pitch,
 roll]`` while our ``eps = [roll, pitch, yaw]`` (same matrix Rz Ry Rx): convert poses with
@@ -95,6 +96,19 @@ def _number(value, where, minimum=None) -> float:
     return real_number(value, where, minimum=minimum)
 
 
+def _gravity_axis(p, where) -> tuple[str, np.ndarray]:
+    """(key, axis): ``gravity_axis`` (cdpr_matlab's PlatformParameters.m) or ``grav_ax``."""
+    given = {k: _vector(p[k], f"{where}.{k}") for k in ("gravity_axis", "grav_ax") if k in p}
+    if len(given) == 2 and np.abs(given["gravity_axis"] - given["grav_ax"]).max() > 1e-12:
+        raise RobotDescriptionError(
+            f"{where}: gravity_axis {given['gravity_axis'].tolist()} and grav_ax "
+            f"{given['grav_ax'].tolist()} differ; give one of them"
+        )
+    if not given:
+        return "gravity_axis", np.array([0.0, 0.0, 1.0])
+    return next(iter(given.items()))
+
+
 def _platform(p) -> dict:
     where = "platform"
     mass = _number(_get(p, "mass", where), f"{where}.mass")
@@ -107,10 +121,10 @@ def _platform(p) -> dict:
     check_inertia(mass, I_G, f"{where}.inertia_mat_G_loc")
     if np.linalg.eigvalsh(0.5 * (I_G + I_G.T)).min() <= 0:
         raise RobotDescriptionError(f"{where}.inertia_mat_G_loc is not positive definite")
-    grav_ax = _vector(p.get("grav_ax", [[0.0], [0.0], [1.0]]), f"{where}.grav_ax")
+    key, grav_ax = _gravity_axis(p, where)
     norm = np.linalg.norm(grav_ax)
     if abs(norm - 1.0) > 1e-3:
-        raise RobotDescriptionError(f"{where}.grav_ax must be a unit vector, |grav_ax| = {norm}")
+        raise RobotDescriptionError(f"{where}.{key} must be a unit vector, |{key}| = {norm}")
     zero = [[0.0], [0.0], [0.0]]
     return {
         "mass": mass,
@@ -228,8 +242,9 @@ def platform_urdf(desc: GrabDescription) -> str:
     return "\n".join([*lines, "</robot>", ""])
 
 
-def pulley_yaml(desc: GrabDescription, urdf_name: str = "platform.urdf") -> dict:
-    """The pulley YAML mapping (docs/yaml_schema.md) of the description."""
+def pulley_yaml(desc: GrabDescription, urdf_name: str = "platform.urdf", far_side_wrap=()) -> dict:
+    """The pulley YAML mapping (docs/yaml_schema.md) of the description; ``far_side_wrap``:
+    names of the cables marked ``far_side_wrap: true``."""
     cables = [
         {
             "name": f"cable_{i + 1}",
@@ -240,6 +255,9 @@ def pulley_yaml(desc: GrabDescription, urdf_name: str = "platform.urdf") -> dict
         }
         for i in range(desc.n_cables)
     ]
+    for cable in cables:
+        if cable["name"] in far_side_wrap:
+            cable["far_side_wrap"] = True
     return {
         "name": desc.name,
         "urdf": urdf_name,
@@ -249,38 +267,49 @@ def pulley_yaml(desc: GrabDescription, urdf_name: str = "platform.urdf") -> dict
     }
 
 
-def load_grab_json(path, out_dir=None, orientation=None, controlled=None, home_pose=None):
+def load_grab_json(
+    path, out_dir=None, orientation=None, controlled=None, home_pose=None, far_side_wrap=()
+):
     """Build a :class:`~cdpr_pin.model.robot.Robot` from a cdpr_matlab robot JSON.
 
     ``out_dir``: keep the generated ``platform.urdf`` and ``pulleys.yaml`` there (default: a
     temporary folder, removed after loading). ``home_pose`` (6,): default from the JSON (see
     :func:`default_home_pose`), written into the YAML. Non-zero ``ext_force_loc``/
     ``ext_torque_loc`` cannot be carried by a Robot (gravity only): they raise; read them
-    with :func:`read_grab_json` and pass them to the statics solvers.
+    with :func:`read_grab_json` and pass them to the statics solvers. ``far_side_wrap``:
+    the cables (names ``cable_i``, or True for all) whose far-side wrap at the home pose is
+    by design (the load-time pulley check then notes it instead of warning; the frames of a
+    calibrated cdpr_matlab robot are what its own length model used).
     """
     from cdpr_pin.model.loader import load_robot
 
     desc = read_grab_json(path)
+    names = tuple(f"cable_{i + 1}" for i in range(desc.n_cables))
+    far_side_wrap = names if far_side_wrap is True else tuple(far_side_wrap or ())
+    unknown = sorted(set(far_side_wrap) - set(names))
+    if unknown:
+        raise RobotDescriptionError(
+            f"far_side_wrap: unknown cables {unknown}; {path} has {list(names)}"
+        )
     if np.any(desc.external_wrench_local != 0):
         raise RobotDescriptionError(
             f"{path}: non-zero ext_force_loc/ext_torque_loc {desc.external_wrench_local} is not "
             "part of a Robot; use read_grab_json(path).external_wrench_local with the statics"
         )
 
-    def build(folder: Path, home=None):
-        spec = pulley_yaml(desc)
+    def build(folder: Path, home=None, check_frames=True):
+        spec = pulley_yaml(desc, far_side_wrap=far_side_wrap)
         if home is not None:
             spec["home_pose"] = real_array(home, "home_pose", 6, " [m, rad]").tolist()
         (folder / "platform.urdf").write_text(platform_urdf(desc), encoding="utf-8")
         (folder / "pulleys.yaml").write_text(yaml.safe_dump(spec, sort_keys=False))
-        return load_robot(
-            None, folder / "pulleys.yaml", orientation=orientation, controlled=controlled
-        )
+        return load_robot(None, folder / "pulleys.yaml", orientation=orientation,
+                          controlled=controlled, check_frames=check_frames)  # fmt: skip
 
     def build_with_home(folder: Path):
         home = home_pose
-        if home is None:
-            home = default_home_pose(build(folder), desc.l0, str(path))
+        if home is None:  # the provisional robot's home is arbitrary: no frame check there
+            home = default_home_pose(build(folder, check_frames=False), desc.l0, str(path))
         return build(folder, home)
 
     try:

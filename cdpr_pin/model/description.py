@@ -31,7 +31,16 @@ TOP_KEYS = {
     "cables",
     "tension_limits",
 }
-CABLE_KEYS = {"name", "anchor_frame", "anchor", "pulley_point", "axes", "rotation", "radius"}
+CABLE_KEYS = {
+    "name",
+    "anchor_frame",
+    "anchor",
+    "pulley_point",
+    "axes",
+    "rotation",
+    "radius",
+    "far_side_wrap",
+}
 ANCHOR_KEYS = {"parent_frame", "position"}
 DEFAULT_AXES_TOLERANCE = 0.01
 ERD_SCHEME = "example-robot-data://"  # `urdf:` prefix for files of example-robot-data
@@ -61,6 +70,7 @@ class PulleySpec:
     p_WD: np.ndarray  # (n, 3) pulley points D_i in world [m]
     R_WD: np.ndarray  # (n, 3, 3) columns = x_i, y_i, z_i in world
     radius: np.ndarray  # (n,) [m]
+    far_side_wrap: tuple[str, ...] = ()  # cables that wrap the far side of their pulley by design
 
     @property
     def n_cables(self) -> int:
@@ -161,7 +171,7 @@ def parse_pulleys(cables, tolerance: float = DEFAULT_AXES_TOLERANCE) -> PulleySp
     """Validate the ``cables`` list of the YAML into a :class:`PulleySpec`."""
     if not isinstance(cables, list) or not cables:
         raise RobotDescriptionError(f"cables: expected a non-empty list, got {cables!r}")
-    names, anchors, points, rotations, radii = [], [], [], [], []
+    names, anchors, points, rotations, radii, far_side = [], [], [], [], [], []
     for i, cable in enumerate(cables):
         where = f"cables[{i}]"
         _check_keys(cable, CABLE_KEYS, where)
@@ -170,6 +180,13 @@ def parse_pulleys(cables, tolerance: float = DEFAULT_AXES_TOLERANCE) -> PulleySp
                 raise RobotDescriptionError(f"{where}: missing {key!r}")
         name = _string(cable.get("name", f"cable_{i + 1}"), f"{where}.name")
         radius = real_number(cable["radius"], f"{where}.radius [m]", minimum=0.0)
+        far = cable.get("far_side_wrap", False)
+        if not isinstance(far, bool):
+            raise RobotDescriptionError(
+                f"{where}.far_side_wrap: expected true or false, got {far!r}"
+            )
+        if far:
+            far_side.append(name)
         names.append(name)
         anchors.append(_parse_anchor(cable, where))
         points.append(_vector(cable["pulley_point"], f"{where}.pulley_point"))
@@ -177,7 +194,12 @@ def parse_pulleys(cables, tolerance: float = DEFAULT_AXES_TOLERANCE) -> PulleySp
         radii.append(float(radius))
     _check_duplicates(names, anchors, points)
     return PulleySpec(
-        tuple(names), tuple(anchors), np.array(points), np.array(rotations), np.array(radii)
+        tuple(names),
+        tuple(anchors),
+        np.array(points),
+        np.array(rotations),
+        np.array(radii),
+        tuple(far_side),
     )
 
 

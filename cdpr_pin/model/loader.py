@@ -8,6 +8,7 @@ from cdpr_pin.exceptions import RobotDescriptionError
 from cdpr_pin.model import coordinates
 from cdpr_pin.model.description import name_source, read_robot_spec
 from cdpr_pin.model.platform import Platform
+from cdpr_pin.model.pulley_check import check_pulleys
 from cdpr_pin.model.robot import Robot
 from cdpr_pin.model.validation import (
     check_platform_inertia,
@@ -21,6 +22,9 @@ EMBEDDED = {
     "offset": "offset/pulleys.yaml",  # pulley radii > 0, anchors off the COG
     "solo12": "solo12/pulleys.yaml",  # example-robot-data quadruped, legs locked
     "go1": "go1/pulleys.yaml",  # example-robot-data Unitree Go1, legs locked
+    "grab3": "grab3/pulleys.yaml",  # Bologna GRAB, 3 cables, r > 0 (cdpr_matlab numbers)
+    "robocrane6": "robocrane6/pulleys.yaml",  # CASPR NIST RoboCrane, 6 cables, suspended
+    "ipanema8": "ipanema8/pulleys.yaml",  # CASPR IPAnema 1, 8 cables, fully constrained
 }
 
 
@@ -37,14 +41,25 @@ def embedded_paths(name: str) -> tuple[Path, Path]:
 
 
 def load_robot(
-    urdf_path=None, pulleys_yaml_path=None, orientation=None, controlled=None, home_pose=None
+    urdf_path=None,
+    pulleys_yaml_path=None,
+    orientation=None,
+    controlled=None,
+    home_pose=None,
+    *,
+    check_frames: bool = True,
 ):
     """Build a :class:`Robot` from a platform URDF and a pulley YAML.
 
     ``urdf_path`` may be None when the YAML names its URDF (``urdf:``, relative to the
     YAML file). ``orientation``, ``controlled`` and ``home_pose`` override the YAML settings.
     The URDF inertials are checked (physical inertias) and so is the scale of the robot
-    (metres, see :func:`cdpr_pin.model.validation.check_scale`).
+    (metres, see :func:`cdpr_pin.model.validation.check_scale`). With ``check_frames`` the
+    pulley frames are checked at the home pose (:func:`~cdpr_pin.model.pulley_check.
+    check_pulleys`): a :class:`~cdpr_pin.warnings.PulleyFrameWarning` for a frame that is
+    probably entered with a wrong sign; cables with ``far_side_wrap: true`` in the YAML wrap
+    the far side by design (a note, no warning). Importers pass ``check_frames=False`` for
+    the provisional robot they build to compute a home pose.
     """
     if pulleys_yaml_path is None:
         raise RobotDescriptionError("a pulley YAML file is required")
@@ -82,6 +97,8 @@ def load_robot(
         raise
     check_platform_inertia(robot.platform, str(urdf))
     check_scale(robot, str(yaml_path))
+    if check_frames:
+        check_pulleys(robot, far_side_wrap=spec.pulleys.far_side_wrap)
     return robot
 
 

@@ -126,7 +126,10 @@ def _cable_findings(name, r, psi, sigma, values, limits, by_design):
     why = ""
     if side_severity == "note":
         why = " (r = 0: no length depends on the side)" if r == 0.0 else " (far_side_wrap)"
-    flip = "if the cable really arrives travelling along -z_i, negate z_i and y_i"
+    flip = (
+        "if the cable really arrives travelling along -z_i, negate z_i and y_i (if it wraps "
+        "the far side by design: far_side_wrap: true)"
+    )
     out = []
     if not np.isfinite(psi):
         return [Finding(name, "singular", "warning", f"{name}: geometry undefined at the pose")]

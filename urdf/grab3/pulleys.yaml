@@ -12,7 +12,7 @@
 # Pulley frames as in the source: cables 1 and 3 have z_i along -x, away from the workspace,
 # and wrap 112.8 and 113.3 deg at home (cable 2: 90.4 deg). cdpr_matlab computes the lengths
 # with the same Eqs. 2.10, 2.18, 2.23, so its calibration identified them with these wraps:
-# the far-side wrap is by design (cdpr_pin.model.pulley_check: far_side_wrap cable_1, cable_3).
+# the far-side wrap is by design: far_side_wrap on cables 1 and 3 (cdpr_pin.model.pulley_check).
 # home_pose: the equilibrium (inverse geometrico-static, tension limits (1 N, inf)) for the
 # controlled x, y, z = [-0.26, 1.18, -0.5] m (above the centroid of the pulley triangle):
 # tensions [37.86, 39.62, 39.51] N, stable.
@@ -25,6 +25,7 @@ cables:
   anchor_frame: anchor_1
   pulley_point: [-0.964543778946725, 0.024177559390549, 0.780077688536437]
   radius: 0.017042763371291
+  far_side_wrap: true
   axes:
     x: [0.001923143015411, 0.999998150755849, -2.413611216760391e-06]
     y: [0.001255033711257, 0.0, -0.999999212444882]
@@ -41,6 +42,7 @@ cables:
   anchor_frame: anchor_3
   pulley_point: [-0.966924861743611, 2.33710556337799, 0.74320132249081]
   radius: 0.015270180375675
+  far_side_wrap: true
   axes:
     x: [-0.00316439625174137, -0.999994993263112, -6.71352503727247e-06]
     y: [-0.00212157688041628, 0.0, 0.999997749453238]

@@ -62,9 +62,13 @@ def finite_float(text: str) -> float:
 
 def add_robot_arguments(parser) -> None:
     """Robot selection, ``--orientation``, ``--json`` and ``--quiet``."""
+    from cdpr_pin.model.loader import embedded_names
+
     group = parser.add_argument_group("robot selection (one of --robot, --robot-json, --urdf)")
     group.add_argument(
-        "--robot", default=None, help="embedded robot: thesis (default), offset or solo12"
+        "--robot",
+        default=None,
+        help=f"embedded robot: {', '.join(embedded_names())} (default thesis)",
     )
     group.add_argument(
         "--robot-json",
