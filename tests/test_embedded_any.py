@@ -11,6 +11,7 @@ import pytest
 from any_robots import NEW_ROBOTS, load, yaml_path
 
 from cdpr_pin import statics
+from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.model.loader import load_robot
 from cdpr_pin.resources import robots_dir
 
@@ -125,3 +126,18 @@ def test_ik_and_jacobians_against_finite_differences(name, rng):
         B = g.exit_points(robot.pulleys.p_WD, r)
         straight = np.linalg.norm(ik.p_WA - B, axis=1)
         np.testing.assert_allclose(ik.lengths, straight + r * (np.pi - ik.tangency), atol=1e-12)
+
+
+def test_inverse_problem_of_a_fully_constrained_robot():
+    """With n >= 6 the whole pose is given: the inverse problem is a tension distribution."""
+    from cdpr_pin.statics.tensions import pose_equilibrium
+
+    robot = load_robot(None, yaml_path("ipanema8"))
+    eq = statics.inverse_geometrico_static(robot, robot.home_pose, tension_limits=(10.0, 720.0))
+    ref = pose_equilibrium(robot, robot.home_pose, tension_limits=(10.0, 720.0))
+    assert eq.converged and eq.stable and eq.feasible
+    np.testing.assert_allclose(eq.tensions, ref.tensions, rtol=1e-12)
+    with pytest.raises(ConfigurationError, match="whole pose"):
+        statics.inverse_geometrico_static(robot, robot.home_pose[:3])
+    with pytest.raises(ConfigurationError, match="whole pose"):
+        statics.inverse_geometrico_static(robot, ["a"] * 6)

@@ -252,7 +252,6 @@ def test_methods_on_free_coordinates_refuse_six_or_more_cables(robot8):
 
     lengths = robot8.inverse_kinematics(robot8.home_pose).lengths
     calls = [
-        lambda: statics.inverse_geometrico_static(robot8, robot8.home_pose),
         lambda: statics.direct_geometrico_static(robot8, lengths),
         lambda: statics.default_box(robot8),
         lambda: statics.natural_frequencies(robot8, robot8.home_pose),

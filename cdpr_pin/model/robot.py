@@ -153,8 +153,8 @@ class Robot:
             raise ConfigurationError(
                 f"{what} needs an under-actuated robot (n < 6 cables, some free coordinates); "
                 f"robot {self.name!r} has {self.n_cables} cables, so all six coordinates are "
-                "controlled and none is free (statics as tension distribution is not "
-                "implemented yet)"
+                "controlled and none is free (its statics: cdpr_pin.statics.tensions, "
+                "its workspace: cdpr_pin.statics.wrench_workspace)"
             )
 
     @property

@@ -17,6 +17,7 @@ import numpy as np
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.statics import equilibrium, newton, wrench
 from cdpr_pin.statics.equilibrium import Equilibrium
+from cdpr_pin.statics.tensions import pose_equilibrium
 
 
 def validate_controlled(robot, controlled) -> np.ndarray:
@@ -139,7 +140,17 @@ def inverse_geometrico_static(
     Returns
     -------
     :class:`Equilibrium` (``.converged`` False with a message when Newton fails).
+
+    With n >= 6 cables ``controlled`` is the whole pose (6,): the tensions are the
+    minimum-norm distribution within the limits
+    (:func:`~cdpr_pin.statics.tensions.pose_equilibrium`); ``guess``, ``tol`` and
+    ``max_iter`` are not used.
     """
+    if robot.n_cables >= 6:
+        zeta = _whole_pose(robot, controlled)
+        return pose_equilibrium(
+            robot, zeta, external_wrench, tension_limits, raise_on_failure=raise_on_failure
+        )
     robot.require_under_actuated("the inverse geometrico-static problem")
     controlled = validate_controlled(robot, controlled)
     if len(controlled) != 1:
@@ -150,3 +161,18 @@ def inverse_geometrico_static(
     zeta, tau, result = solve_batch(robot, controlled, x0, external_wrench, tol, max_iter)
     eq = equilibrium.build(robot, zeta, tau, result, limits, ext)[0]
     return equilibrium.enforce(eq, raise_on_failure)
+
+
+def _whole_pose(robot, controlled) -> np.ndarray:
+    """The pose (6,) a robot with n >= 6 cables controls, validated."""
+    try:
+        zeta = np.asarray(controlled, dtype=float)
+    except (TypeError, ValueError):
+        zeta = None
+    if zeta is None or zeta.shape != (6,) or not np.isfinite(zeta).all():
+        shown = np.shape(controlled) if zeta is None else zeta.tolist()
+        raise ConfigurationError(
+            f"controlled: a robot with {robot.n_cables} cables controls the whole pose, "
+            f"6 finite numbers [m, rad]; got {shown}"
+        )
+    return zeta
