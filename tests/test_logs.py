@@ -144,7 +144,7 @@ def test_the_real_freemotion02_log_reads(robot):
     assert log.sample_period == pytest.approx(0.01) and log.timing()["gaps"] == 0
     assert np.ptp(log.lengths, axis=0).max() < 1e-4  # held by the winches (a few um)
     assert log.comments[0].startswith("IRMA4U")
-    irma = cdpr_pin.load_grab_json(DATA / "irma4u_robot.json")
+    irma = cdpr_pin.load_grab_json(DATA / "irma4u_robot.json", far_side_wrap=True)
     check_log_for_robot(log, irma)
     with pytest.raises(LogFormatError, match=r"3 cables|has 4"):
         check_log_for_robot(replace(log, swivel=log.swivel[:, :3], lengths=None), irma)

@@ -99,7 +99,8 @@ def fields_figure(smap: SensitivityMap, fields, titles, suptitle: str = ""):
 
 
 def sensitivity_figures(smap: SensitivityMap, out_dir, names=None) -> dict[str, Path]:
-    """Indices to the measured variables and to roll/pitch (Figs. 4.1, 4.2 for lengths).
+    """Indices to the measured variables and to the measured angles (Figs. 4.1, 4.2 for
+    lengths); no angle figure (no ``"tilt"`` entry) when no angle is measured (n >= 6).
 
     ``names``: file names ``(measured, tilt)``; default ``sensitivity_<measured>[_roll_pitch]``.
     """
@@ -107,22 +108,28 @@ def sensitivity_figures(smap: SensitivityMap, out_dir, names=None) -> dict[str, 
     m = smap.measured
     names = names or (f"sensitivity_{m}.png", f"sensitivity_{m}_roll_pitch.png")
     what = "cable-length" if smap.measured == "lengths" else "swivel-angle"
-    return {
+    rotation = "yaw sensitivity" if 5 not in smap.measured_angles else "(yaw measured)"
+    if not smap.measured_angles:
+        rotation = "orientation sensitivity"
+    figures = {
         "measured": plot_fields(
             smap,
             ("position", "yaw"),
-            ("point-displacement sensitivity", "yaw sensitivity"),
+            ("point-displacement sensitivity", rotation),
             out / names[0],
             f"Sensitivities to errors in {what} measurements",
-        ),
-        "tilt": plot_fields(
+        )
+    }
+    if smap.measured_angles:
+        angles = "-and-".join(("roll", "pitch", "yaw")[i - 3] for i in smap.measured_angles)
+        figures["tilt"] = plot_fields(
             smap,
             ("position_tilt", "yaw_tilt"),
-            ("point-displacement sensitivity", "yaw sensitivity"),
+            ("point-displacement sensitivity", rotation),
             out / names[1],
-            f"Sensitivities to errors in roll-and-pitch measurements ({smap.measured} measured)",
-        ),
-    }
+            f"Sensitivities to errors in {angles} measurements ({smap.measured} measured)",
+        )
+    return figures
 
 
 def accuracy_title(smap: SensitivityMap) -> str:

@@ -160,11 +160,13 @@ def add_grid_arguments(parser) -> None:
         nargs="+",
         type=finite_float,
         metavar="LOW HIGH",
-        help="2 n values [m, rad]: low high per controlled coordinate (default: default_box)",
+        help="2 n values [m, rad]: low high per controlled coordinate (default: default_box); "
+        "n >= 6 cables: 12 values, low high per pose coordinate (default: default_pose_box)",
     )
     grid_help = (
         "grid counts per controlled coordinate, e.g. 25 20 20 1 or 25x20x20x1 "
-        "(default: the statics default, 10,000 points for the thesis robot)"
+        "(default: the statics default, 10,000 points for the thesis robot); n >= 6 cables: "
+        "6 counts per pose coordinate (default 9 per open interval)"
     )
     parser.add_argument("--grid", nargs="+", default=None, metavar="COUNT", help=grid_help)
     parser.add_argument("--shape", nargs="+", dest="grid", help=argparse.SUPPRESS)
@@ -192,19 +194,33 @@ def parse_grid(tokens, n: int):
 
 
 def grid_from_args(robot, args):
-    """(box (n, 2), shape, grid (M, n)) from ``--box``/``--grid``, size-checked first."""
-    from cdpr_pin.statics import default_box, workspace_grid
+    """(box (k, 2), shape, grid (M, k)) from ``--box``/``--grid``, size-checked first.
 
-    n = robot.n_cables
-    box = default_box(robot)
+    Under-actuated robots: a grid of the k = n controlled coordinates (the static workspace).
+    n >= 6 cables: a grid of whole poses, k = 6 (the wrench-feasible workspace; default box
+    :func:`~cdpr_pin.statics.wrench_workspace.default_pose_box`, 9 counts per open interval).
+    """
+    k = min(robot.n_cables, 6)
+    box = None
     if args.box is not None:
-        if len(args.box) != 2 * n:
-            raise ConfigurationError(f"--box needs {2 * n} values (low high each), got "
+        if len(args.box) != 2 * k:
+            raise ConfigurationError(f"--box needs {2 * k} values (low high each), got "
                                      f"{len(args.box)}")  # fmt: skip
-        box = np.reshape(args.box, (n, 2))
+        box = np.reshape(args.box, (k, 2))
         if np.any(box[:, 0] > box[:, 1]):
             raise ConfigurationError(f"--box: need low <= high per coordinate, got {box.tolist()}")
-    shape = parse_grid(args.grid, n)
+    shape = parse_grid(args.grid, k)
+    if not robot.under_actuated:
+        from cdpr_pin.statics import wrench_workspace as W
+
+        box = W.default_pose_box(robot) if box is None else box
+        if shape is None:  # odd counts about the home pose: the grid holds it
+            shape = tuple(1 if lo == hi else W.DEFAULT_COUNT for lo, hi in box)
+        check_grid_size(shape, args.max_points)
+        return box, shape, W.pose_grid(box, shape)
+    from cdpr_pin.statics import default_box, workspace_grid
+
+    box = default_box(robot) if box is None else box
     if shape is None:  # the default counts, nudged so that the grid holds the home pose
         from cdpr_pin.statics.figures import shape_through
 

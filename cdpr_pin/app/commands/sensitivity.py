@@ -1,4 +1,7 @@
-"""``cdpr sensitivity``: sensitivity and accuracy map over the static workspace (thesis Ch. 4).
+"""``cdpr sensitivity``: sensitivity and accuracy map over the static workspace (thesis Ch. 4);
+with n >= 6 cables over the wrench-feasible poses of a pose grid, lengths (or swivel angles)
+alone; ``--angles`` names the RPY angles measured besides (default: roll and pitch for 4-5
+cables, roll, pitch and yaw for 3, none for 6 or more).
 
 Writes ``DIR/sensitivity_map.csv`` (the table convention of :mod:`cdpr_pin.tables`, with
 ``sensitivity_map.meta.json``) and ``.npz`` (SI units), ``summary.json``, the figures (PNG)
@@ -36,7 +39,10 @@ from cdpr_pin.sensitivity.maps import FIELDS
 __all__ = ["parse_grid"]  # kept here for callers of release 0.1
 
 NAME = "sensitivity"
-HELP = "sensitivity indices and accuracy bounds over the static workspace (thesis Ch. 4)"
+HELP = (
+    "sensitivity indices and accuracy bounds over the static workspace (thesis Ch. 4; n >= 6 "
+    "cables: over the wrench-feasible poses)"
+)
 SI_UNITS = {"position_error": "m", "yaw_error": "rad", "condition": "-"}
 DEFAULT_BOUNDS = {"lengths": 0.02, "swivel": float(np.radians(0.5))}  # thesis Secs. 3.1, 4.2
 
@@ -50,6 +56,14 @@ def add_arguments(parser) -> None:
         choices=("lengths", "swivel"),
         default="lengths",
         help="measured cable quantity of the indices: lengths (default) or swivel angles",
+    )
+    parser.add_argument(
+        "--angles",
+        nargs="*",
+        choices=("roll", "pitch", "yaw"),
+        default=None,
+        help="RPY angles measured by attitude sensors (default: roll pitch for 4-5 cables, "
+        "roll pitch yaw for 3, none for 6 or more; --angles alone: none)",
     )
     parser.add_argument(
         "--measurement-bound", type=finite_float, default=None,
@@ -75,12 +89,31 @@ def add_arguments(parser) -> None:
     )  # fmt: skip
 
 
-def _workspace(robot, args):
-    from cdpr_pin.statics import static_workspace
+def measured_angles(robot, args) -> tuple[int, ...]:
+    """RPY indices of the measured angles: ``--angles``, else the fewest that make the 6
+    measurements of a pose (roll, pitch, yaw for 3 cables); checked before any work."""
+    from cdpr_pin.sensitivity.linearization import check_robot
 
+    angles = args.angles
+    if angles is None and robot.n_cables == 3:
+        angles = ("roll", "pitch", "yaw")
+    return check_robot(robot, None if angles is None else tuple(angles))
+
+
+def _workspace(robot, args):
+    """The mapped poses: the static workspace (n < 6) or the wrench-feasible poses of a pose
+    grid (n >= 6: the weight alone, the tension limits)."""
     box, shape, grid = grid_from_args(robot, args)
     limits = tension_limits_from_args(robot, args)
-    ws = static_workspace(robot, grid, limits, progress=progress)
+    if robot.under_actuated:
+        from cdpr_pin.statics import static_workspace
+
+        ws = static_workspace(robot, grid, limits, progress=progress)
+    else:
+        from cdpr_pin.statics.wrench_workspace import wrench_feasible
+
+        ws = wrench_feasible(robot, grid, None, limits,
+                             progress=labelled("wrench-feasible workspace"))  # fmt: skip
     return box, shape, grid, ws
 
 
@@ -89,11 +122,17 @@ def _centre_pose(robot, grid, smap):
     from cdpr_pin.statics import inverse_geometrico_static
 
     centre = 0.5 * (grid.min(axis=0) + grid.max(axis=0))
-    eq = inverse_geometrico_static(robot, centre)
+    eq = inverse_geometrico_static(robot, centre)  # n >= 6: the grid is of whole poses
     if getattr(eq, "converged", False):
         return np.asarray(eq.zeta)
     k = np.argmin(np.linalg.norm(smap.zeta[:, list(robot.controlled)] - centre, axis=1))
     return smap.zeta[k]
+
+
+def _angle_names(indices) -> list[str]:
+    from cdpr_pin.sensitivity.linearization import ANGLE_NAMES
+
+    return [ANGLE_NAMES[i - 3] for i in indices]
 
 
 def _summary(robot, smap, ws, centre, seconds) -> dict:
@@ -119,12 +158,14 @@ def _summary(robot, smap, ws, centre, seconds) -> dict:
             smap.measured,
             measurement_bound=smap.measurement_bound,
             tilt_bound=smap.tilt_bound,
+            measured_angles=smap.measured_angles,
         )
     except SingularPoseError:
         pos = yaw = float("nan")
     return {
         "robot": robot.name,
         "measured": smap.measured,
+        "measured_angles": _angle_names(smap.measured_angles),
         "grid_points": len(ws),
         "feasible_points": len(smap),
         "singular_points": int(smap.singular.sum()),
@@ -192,7 +233,9 @@ def _write(smap, out: Path, figures: bool, robot, centre, color, meta) -> dict:
              "npz": smap.to_npz(out / "sensitivity_map.npz")}  # fmt: skip
     if figures and np.any(~smap.singular):
         figs = sensitivity_figures(smap, out)
-        files.update(figure_measured=figs["measured"], figure_tilt=figs["tilt"])
+        files["figure_measured"] = figs["measured"]
+        if "tilt" in figs:
+            files["figure_tilt"] = figs["tilt"]
         files["figure_accuracy"] = accuracy_figure(smap, out / f"accuracy_{smap.measured}.png")
     values = to_report(smap.measured, color, smap.values(color))
     if np.isfinite(values).any():
@@ -221,14 +264,16 @@ def run(args) -> int:
     robot = robot_from_args(args)
     bound = args.measurement_bound
     bound = DEFAULT_BOUNDS[args.measured] if bound is None else bound
+    angles = measured_angles(robot, args)
     meta = run_metadata(args, robot, measured=args.measured, measurement_bound=bound,
-                        tilt_bound=args.tilt_bound)  # fmt: skip
+                        tilt_bound=args.tilt_bound,
+                        measured_angles=_angle_names(angles))  # fmt: skip
     run_folder = RunFolder(args.out, force=args.force, command=meta["command"], metadata=meta)
     t0 = time.perf_counter()
     box, shape, grid, ws = _workspace(robot, args)
     meta.update(box=box, grid=list(shape), tension_limits=list(ws.tension_limits))
     smap = sensitivity_map(robot, ws, args.measured, measurement_bound=bound,
-                           tilt_bound=args.tilt_bound,
+                           tilt_bound=args.tilt_bound, measured_angles=angles,
                            progress=labelled("sensitivity map"))  # fmt: skip
     centre = _centre_pose(robot, grid, smap)
     summary = _summary(robot, smap, ws, centre, time.perf_counter() - t0)

@@ -1,4 +1,5 @@
-"""``cdpr workspace``: static workspace of a robot over a grid of controlled coordinates."""
+"""``cdpr workspace``: static workspace of a robot over a grid of controlled coordinates, or
+(n >= 6 cables) its wrench-feasible workspace over a grid of poses (``--wrench``)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from cdpr_pin.app.commands import (
     add_output_arguments,
     add_robot_arguments,
     add_tension_arguments,
+    finite_float,
     grid_from_args,
     print_json,
     robot_from_args,
@@ -19,16 +21,35 @@ from cdpr_pin.app.commands import (
     tension_limits_from_args,
 )
 from cdpr_pin.exceptions import ConfigurationError
-from cdpr_pin.reporting import progress
+from cdpr_pin.reporting import labelled, progress
 
 NAME = "workspace"
-HELP = "static workspace: feasible equilibria over a grid of controlled coordinates"
+HELP = (
+    "static workspace: feasible equilibria over a grid of controlled coordinates "
+    "(n >= 6 cables: the wrench-feasible poses, --wrench)"
+)
 
 
 def add_arguments(parser) -> None:
     add_robot_arguments(parser)
     add_grid_arguments(parser)
     add_tension_arguments(parser)
+    parser.add_argument(
+        "--wrench",
+        nargs=6,
+        type=finite_float,
+        metavar=("FX", "FY", "FZ", "MX", "MY", "MZ"),
+        default=None,
+        help="n >= 6 cables: half-widths [N, N m] of the box of external wrenches (world "
+        "axes, about P) the tensions must balance with the weight (default: none)",
+    )
+    parser.add_argument(
+        "--length-scale",
+        type=finite_float,
+        default=1.0,
+        metavar="M",
+        help="n >= 6 cables: reference length [m] dividing moments in the margin (default 1)",
+    )
     add_output_arguments(parser, "file", help="write all points to a .csv table (with a "
                          ".meta.json sidecar) or a .npz file")  # fmt: skip
     parser.add_argument(
@@ -53,6 +74,13 @@ def run(args) -> int:
 
     t0 = time.perf_counter()
     robot = robot_from_args(args)
+    if not robot.under_actuated:
+        return _run_wrench(robot, args, t0)
+    if args.wrench is not None:
+        raise ConfigurationError(
+            f"--wrench: a robot with {robot.n_cables} < 6 cables balances only the "
+            "equilibrium wrench of each pose (its static workspace); --wrench needs n >= 6"
+        )
     out = _check_out(args)
     limits = tension_limits_from_args(robot, args)
     box, shape, grid = grid_from_args(robot, args)
@@ -67,11 +95,53 @@ def run(args) -> int:
         from cdpr_pin.statics.figures import workspace_figure
 
         summary["plot"] = str(workspace_figure(robot, ws, args.plot))
+    return _finish(args, summary, _print_human)
+
+
+def _finish(args, summary: dict, show) -> int:
     if args.json:
         print_json(summary)
     else:
-        _print_human(summary)
+        show(summary)
     return 0
+
+
+def _run_wrench(robot, args, t0) -> int:
+    """n >= 6 cables: the wrench-feasible workspace over a grid of poses."""
+    from cdpr_pin.statics.wrench_workspace import box_wrenches, wrench_feasible
+
+    if args.plot:
+        raise ConfigurationError(
+            "--plot draws the tensions of a static workspace (n < 6 cables); for the "
+            f"{robot.n_cables}-cable robot {robot.name!r} write the poses with --out"
+        )
+    out = _check_out(args)
+    limits = tension_limits_from_args(robot, args)
+    box, shape, grid = grid_from_args(robot, args)
+    half = [0.0] * 6 if args.wrench is None else list(args.wrench)
+    ws = wrench_feasible(robot, grid, box_wrenches(half[:3], half[3:]), limits,
+                         length_scale=args.length_scale,
+                         progress=labelled("wrench-feasible workspace"))  # fmt: skip
+    f = ws.feasible
+    summary = {
+        "robot": robot.name,
+        "points": len(ws),
+        "feasible": int(f.sum()),
+        "tension_limits": list(ws.tension_limits),
+        "wrench_half_widths": half,
+        "length_scale": ws.length_scale,
+        "pose_ranges": _ranges(ws.zeta[f], robot.coordinate_names, [i >= 3 for i in range(6)]),
+        "margin_range": [float(ws.margin[f].min()), float(ws.margin[f].max())] if f.any() else None,
+        "box": box,
+        "grid": list(shape),
+        "elapsed_s": time.perf_counter() - t0,
+    }
+    if out is not None:
+        meta = run_metadata(args, robot, box=box, grid=list(shape), tension_limits=limits,
+                            wrench_half_widths=half, length_scale=ws.length_scale)  # fmt: skip
+        _write_wrench(out, robot, ws, meta)
+        summary["out"] = str(out)
+    return _finish(args, summary, _print_wrench)
 
 
 def _ranges(values, names, angle_mask):
@@ -100,6 +170,14 @@ def _summary(robot, ws) -> dict:
     }
 
 
+def _print_ranges(pose_ranges: dict) -> None:
+    for name, r in pose_ranges.items():
+        if r["unit"] == "m":
+            print(f"  {name:>6}: {r['min'] * 1e3:9.1f} .. {r['max'] * 1e3:9.1f} mm")
+        else:
+            print(f"  {name:>6}: {np.degrees(r['min']):9.2f} .. {np.degrees(r['max']):9.2f} deg")
+
+
 def _print_human(s: dict) -> None:
     print(f"robot {s['robot']!r}: {s['points']} grid points, {s['converged']} converged, "
           f"{s['stable']} stable, {s['feasible']} feasible")  # fmt: skip
@@ -109,16 +187,29 @@ def _print_human(s: dict) -> None:
         print("no feasible point")
         return
     print("ranges over the feasible points:")
-    for name, r in s["pose_ranges"].items():
-        if r["unit"] == "m":
-            print(f"  {name:>6}: {r['min'] * 1e3:9.1f} .. {r['max'] * 1e3:9.1f} mm")
-        else:
-            print(f"  {name:>6}: {np.degrees(r['min']):9.2f} .. {np.degrees(r['max']):9.2f} deg")
+    _print_ranges(s["pose_ranges"])
     print(f"  tension: {s['tension_range'][0]:.3f} .. {s['tension_range'][1]:.3f} N")
+    for key in ("out", "plot"):
+        if key in s:
+            print(f"wrote {s[key]}")
+
+
+def _print_wrench(s: dict) -> None:
+    low, high = s["tension_limits"]
+    print(
+        f"robot {s['robot']!r}: {s['points']} poses, {s['feasible']} wrench-feasible "
+        f"(external wrench half-widths {s['wrench_half_widths']} N, N m; tension limits "
+        f"{low:g} N to {high:g} N)"
+    )
+    if not s["feasible"]:
+        print("no feasible pose")
+    else:
+        print("ranges over the feasible poses:")
+        _print_ranges(s["pose_ranges"])
+        lo, hi = s["margin_range"]
+        print(f"  margin: {lo:.3f} .. {hi:.3f} N (moments / {s['length_scale']:g} m)")
     if "out" in s:
         print(f"wrote {s['out']}")
-    if "plot" in s:
-        print(f"wrote {s['plot']}")
 
 
 def coordinate_unit(index: int) -> str:
@@ -150,20 +241,50 @@ def table_columns(robot, ws) -> tuple[dict, dict]:
     return cols, units
 
 
+def wrench_table_columns(robot, ws) -> tuple[dict, dict]:
+    """Columns and units of the wrench-feasible workspace table (docs/log_format.md)."""
+    from cdpr_pin.tables import column_name
+
+    names = robot.coordinate_names
+    cols, units = {}, {}
+    for i in range(6):
+        name = column_name(names[i], coordinate_unit(i))
+        cols[name], units[name] = ws.zeta[:, i], coordinate_unit(i)
+    cols["feasible"], cols["margin_N"], cols["rank"] = ws.feasible, ws.margin, ws.rank
+    units.update(margin_N="N (moments divided by length_scale)")
+    return cols, units
+
+
 def _write(path: Path, robot, ws, meta) -> None:
+    cols, units = table_columns(robot, ws)
+    arrays = dict(controlled=ws.controlled, zeta=ws.zeta, tensions=ws.tensions,
+                  converged=ws.converged, stable=ws.stable, feasible=ws.feasible,
+                  residual=ws.residual)  # fmt: skip
+    array_units = {"controlled": "m, rad", "zeta": "m, rad", "tensions": "N",
+                   "residual": "N, N m"}  # fmt: skip
+    _write_arrays(path, robot, ws, meta, (cols, units), (arrays, array_units))
+
+
+def _write_wrench(path: Path, robot, ws, meta) -> None:
+    arrays = dict(zeta=ws.zeta, feasible=ws.feasible, margin=ws.margin, rank=ws.rank,
+                  wrenches=ws.wrenches)  # fmt: skip
+    array_units = {"zeta": "m, rad", "margin": "N", "wrenches": "N, N m"}
+    _write_arrays(path, robot, ws, meta, wrench_table_columns(robot, ws), (arrays, array_units))
+
+
+def _write_arrays(path: Path, robot, ws, meta, table, arrays) -> None:
+    """``path`` as a .csv table (columns, units) with its sidecar, or as an .npz of
+    ``arrays`` (name -> array, name -> unit) with a JSON sidecar of the units."""
     from cdpr_pin.outputs import atomic_path, write_json
     from cdpr_pin.tables import sidecar_path, write_table
 
-    cols, units = table_columns(robot, ws)
     if path.suffix == ".csv":
-        write_table(path, cols, units, meta)
+        write_table(path, *table, meta)
         return
+    values, units = arrays
     with atomic_path(path) as tmp:
-        np.savez(tmp, controlled=ws.controlled, zeta=ws.zeta, tensions=ws.tensions,
-                 converged=ws.converged, stable=ws.stable, feasible=ws.feasible,
-                 residual=ws.residual, tension_limits=np.array(ws.tension_limits),
+        np.savez(tmp, **values, tension_limits=np.array(ws.tension_limits),
                  coordinate_names=np.array(robot.coordinate_names))  # fmt: skip
-    units = {"controlled": "m, rad", "zeta": "m, rad", "tensions": "N", "residual": "N, N m",
-             "tension_limits": "N"}  # fmt: skip
+    units = {**units, "tension_limits": "N"}
     write_json(sidecar_path(path), {"format": "cdpr_pin.arrays/1", "file": path.name,
                                     "units": units, "metadata": meta})  # fmt: skip
