@@ -169,3 +169,26 @@ def test_scoring(run_a):
     np.testing.assert_allclose(poses["angle"], 0.02, atol=1e-9)
     with pytest.raises(LogFormatError):
         score_initial_lengths(truth, [1.0, 2.0])
+
+
+@pytest.mark.parametrize("name", ["offset", "grab3"])
+def test_workspace_config_of_any_under_actuated_robot(name):
+    """Swing centres chosen in the static workspace: distinct, stable, feasible equilibria,
+    the first nearest the home pose, the excitation reduced until the swings stay taut
+    ("offset": its anchors off the COG slacken a cable at 0.5 rad/s)."""
+    robot = cdpr_pin.embedded_robot(name)
+    config = experiments.workspace_config(robot, swings=4, samples_per_swing=50)
+    assert config.centres.shape == (4, robot.n_cables) and config.robot == name
+    assert len(np.unique(np.round(config.centres, 9), axis=0)) == 4
+    assert config.free_velocity.shape == (robot.n_free,)
+    assert np.abs(config.free_velocity).max() <= 0.5
+    for c in config.centres:
+        eq = statics.inverse_geometrico_static(robot, c)
+        assert eq.ok
+    home = robot.home_pose[list(robot.controlled)]
+    dist = np.linalg.norm(config.centres - home, axis=1)
+    assert dist[0] == dist.min()
+    log, _ = experiments.run_experiment(robot, config, seed=2)
+    assert log.n_samples == 200 and len(log.segments) == 4
+    with pytest.raises(ConfigurationError, match="under-actuated"):
+        experiments.workspace_config(cdpr_pin.embedded_robot("ipanema8"))

@@ -268,3 +268,21 @@ def test_directional_helper_matches_the_jacobian(robot3, rng):
     zeta, v = robot3.home_pose, rng.normal(size=6)
     fd = directional(lambda z: robot3.inverse_kinematics(z).lengths, zeta, v)
     np.testing.assert_allclose(robot3.jacobians(zeta).lengths @ v, fd, atol=1e-8)
+
+
+def test_robot_in_another_parametrization():
+    """with_orientation: same geometry, home pose converted (same rotation), same indices."""
+    grab = cdpr_pin.embedded_robot("grab3")
+    twin = grab.with_orientation("rpy")
+    assert twin.orientation.name == "rpy" and grab.with_orientation("tait_bryan") is grab
+    assert twin.controlled == grab.controlled and twin.tension_limits == grab.tension_limits
+    np.testing.assert_allclose(
+        twin.orientation.matrix(twin.home_pose[3:]),
+        grab.orientation.matrix(grab.home_pose[3:]),
+        atol=1e-15,
+    )
+    np.testing.assert_allclose(
+        twin.inverse_kinematics(twin.home_pose).lengths,
+        grab.inverse_kinematics(grab.home_pose).lengths,
+        atol=1e-12,
+    )

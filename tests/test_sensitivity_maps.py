@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 from types import SimpleNamespace
 
 import numpy as np
@@ -85,9 +86,11 @@ def test_csv_and_npz_round_trip(robot_rpy, rng, tmp_path):
     assert str(data["measured"]) == "lengths"
     with smap.to_csv(tmp_path / "map.csv").open() as fh:
         rows = list(csv.reader(fh))
-    assert "position [m/m]" in rows[0] and "position_error [m]" in rows[0]
+    assert "position_m_per_m" in rows[0] and "position_error_m" in rows[0]
     assert len(rows) == 6
-    col = rows[0].index("position [m/m]")
+    meta = json.loads((tmp_path / "map.meta.json").read_text())
+    assert meta["metadata"]["measured"] == "lengths" and meta["rows"] == 5
+    col = rows[0].index("position_m_per_m")
     np.testing.assert_allclose([float(r[col]) for r in rows[1:]], smap.position, rtol=1e-15)
 
 

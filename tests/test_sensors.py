@@ -154,3 +154,16 @@ def test_suite_accelerometer_model_needs_motion():
     np.testing.assert_allclose(log.roll_pitch, 0.0, atol=1e-12)
     with pytest.raises(ConfigurationError):
         sensors.SensorSuite(inclinometer_model="magic")
+
+
+def test_imu_attitude_reads_rpy_angles_with_noise():
+    from cdpr_pin.experiments.sensors import imu_attitude
+    from cdpr_pin.kinematics.orientation import get
+
+    rpy = np.array([[0.1, -0.2, 3.1], [0.0, 0.05, -3.1]])
+    R = get("rpy").matrix(rpy)
+    np.testing.assert_allclose(imu_attitude(R, 0.0, np.random.default_rng(0)), rpy, atol=1e-12)
+    noisy = imu_attitude(R, 0.01, np.random.default_rng(0))
+    assert np.all(np.abs(noisy) <= np.pi) and 0 < np.abs(noisy[:, :2] - rpy[:, :2]).max() < 0.05
+    with pytest.raises(ConfigurationError, match="IMU"):
+        imu_attitude(R, -1.0, np.random.default_rng(0))

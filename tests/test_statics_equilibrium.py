@@ -192,3 +192,17 @@ def test_cable_wrench_derivative_agrees_with_xi_prime_eq_2_81(robot, rng):
         P_i = wrench.wrench_derivative(robot, terms, tau)[0] - base
         for v in rng.normal(size=(3, 6)):
             assert v @ P_i @ v == pytest.approx(v @ xi_p[i] @ v, rel=1e-9, abs=1e-12)
+
+
+def test_direct_problem_of_a_strongly_tilted_equilibrium():
+    """solo12 at a corner of its workspace (roll 0.22, pitch -0.33 rad): Newton from the home
+    pose's free coordinates fails; the restarts (module doc of statics.direct) find the
+    stable equilibrium, also for lengths a few mm off (a calibrated l0)."""
+    solo = cdpr_pin.embedded_robot("solo12")
+    true = inverse_geometrico_static(solo, [0.8, 0.54, -0.4, 0.0])
+    assert true.ok and abs(true.zeta[3]) > 0.2 and abs(true.zeta[4]) > 0.3
+    for dl in (np.zeros(4), np.array([-1.5e-3, -3.7e-3, 1.3e-3, -2.5e-3])):
+        eq = direct_geometrico_static(solo, true.lengths + dl)
+        assert eq.converged and eq.stable and np.all(eq.tensions > 0), eq.status
+        assert np.abs(eq.zeta - true.zeta).max() < (1e-8 if not dl.any() else 0.05)
+        assert np.all(np.abs(eq.zeta[3:]) <= np.pi)

@@ -4,14 +4,21 @@
 embedded thesis robot) with no other input:
 
 1. static workspace over the default grid (``cdpr_pin.statics``);
-2. a simulated free-motion experiment (thesis Config C by default) under the thesis noise
-   model (``cdpr_pin.experiments``);
+2. a simulated free-motion experiment under the thesis noise model
+   (``cdpr_pin.experiments``): thesis Config C on the thesis robot, else swing centres chosen
+   in the robot's static workspace (:func:`cdpr_pin.experiments.runner.workspace_config`);
 3. self-calibration of the initial cable lengths (``cdpr_pin.calibration``, the most
-   accurate formulation for the log's columns);
-4. direct kinematics of every sample with the calibrated lengths and the measured roll and
-   pitch (``cdpr_pin.dk.batch``), scored against the ground truth;
+   accurate formulation for the log's columns, in RPY angles where the robot uses another
+   parametrization); a calibration the package refuses for the robot is reported as skipped,
+   with the reason, and the DK then uses the nominal initial lengths;
+4. direct kinematics of every sample with the calibrated lengths and swivel angles and the
+   measured roll and pitch (``cdpr_pin.dk``; 3 cables: a simulated IMU attitude, roll, pitch
+   and yaw, instead), scored against the ground truth;
 5. sensitivity indices and accuracy bounds over the workspace (``cdpr_pin.sensitivity``),
-   next to the thesis's published ranges.
+   next to the thesis's published ranges for the thesis robot.
+
+A robot with n >= 6 cables has no free motion to self-calibrate from: :func:`run_demo` runs
+:func:`cdpr_pin.app.demo_constrained.run_demo_fully_constrained` instead.
 
 Each step's results go into a JSON-able dict; :mod:`cdpr_pin.app.demo_figures` draws them.
 Timings: ``elapsed_s`` (total) and ``step_elapsed_s`` (per step) [s].
@@ -25,10 +32,12 @@ from pathlib import Path
 import numpy as np
 
 from cdpr_pin import calibration, experiments, sensitivity, statics
-from cdpr_pin.dk.batch import direct_kinematics_log
+from cdpr_pin.dk.problem import DEFAULT_STD
+from cdpr_pin.dk.series import direct_kinematics_log
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.experiments.logs import write_log
-from cdpr_pin.experiments.runner import check_seed
+from cdpr_pin.experiments.runner import check_seed, workspace_config
+from cdpr_pin.experiments.sensors import imu_attitude
 from cdpr_pin.experiments.truth import score_initial_lengths, score_poses, write_truth
 from cdpr_pin.outputs import RunFolder, write_json
 
@@ -85,8 +94,17 @@ def workspace_step(robot, shape=None, tension_limits=None):
 
 
 def calibration_step(robot, log, truth):
-    """Self-calibration of l0 with the best formulation for the log, scored."""
-    result = calibration.calibrate(robot, log)
+    """Self-calibration of l0 with the best formulation for the log, scored; ``(None,
+    {"skipped": True, "reason": ...})`` when the package refuses it for this robot.
+
+    The inclinometer formulations are written in RPY angles: a robot of another
+    parametrization is calibrated as its RPY twin (:meth:`Robot.with_orientation`; l0 does
+    not depend on the parametrization).
+    """
+    try:
+        result = calibration.calibrate(robot.with_orientation("rpy"), log)
+    except ConfigurationError as exc:
+        return None, {"skipped": True, "reason": str(exc), "converged": False}
     score = score_initial_lengths(truth, result.initial_lengths)
     summary = {
         "method": result.method,
@@ -103,30 +121,48 @@ def calibration_step(robot, log, truth):
     return result, summary
 
 
-def dk_step(robot, log, truth, cal):
-    """Direct kinematics of every sample from calibrated lengths + roll/pitch, scored.
+def dk_sensors(robot, swivel: bool = True) -> tuple[str, ...]:
+    """The demo's DK sensors: lengths and the fewest angles that make 6 measurements with
+    them: the inclinometers' roll and pitch for 4-5 cables, plus the swivel angles when
+    available (``swivel``: absolute in the log or from a calibrated sigma0; they fix the yaw
+    that lengths and roll/pitch leave ill-determined on some robots, e.g. "offset"); an IMU
+    attitude for 3 cables."""
+    if robot.n_cables >= 4:
+        return ("lengths", "swivel", "roll_pitch") if swivel else ("lengths", "roll_pitch")
+    if robot.n_cables == 3:
+        return ("lengths", "attitude")
+    raise ConfigurationError(
+        f"robot {robot.name!r}: {robot.n_cables} cable lengths and an IMU make "
+        f"{robot.n_cables + 3} < 6 measurements; the direct kinematics needs 3 cables or more"
+    )
+
+
+def dk_step(robot, log, truth, cal, seed=0):
+    """Direct kinematics of every sample from the calibrated lengths and swivel angles (the
+    calibrated sigma0 plus the increments) and roll/pitch (3 cables: an IMU attitude,
+    simulated from the truth with sd 0.5 deg), scored.
 
     Each segment (swing) starts from the geometrico-static equilibrium of its lengths
     ``l0 + dl`` (the centre the platform swings about; never the ground truth); the other
-    samples are warm-started from the previous one.
+    samples are warm-started from the previous one. Without a calibration (skipped) the
+    nominal initial lengths of the simulation are used, and no incremental swivel angles.
     """
-    parts = []
-    for rows in log.segments:
-        lengths = cal.initial_lengths + log.length_changes[rows[0]]
-        guess = statics.direct_geometrico_static(robot, lengths).zeta
-        parts.append(
-            direct_kinematics_log(
-                robot,
-                log.subset(rows),
-                cal.initial_lengths,
-                guess=guess,
-                sensors=("lengths", "roll_pitch"),
-            )
-        )
-    series = _concatenate(parts)
+    sigma0 = None if cal is None else cal.sigma0
+    sensors = dk_sensors(robot, log.swivel is not None or sigma0 is not None)
+    l0 = truth.initial_lengths if cal is None else cal.initial_lengths
+    extra = {}
+    if "attitude" in sensors:
+        rng = np.random.default_rng([int(seed), 1])  # independent of the experiment's noise
+        R = robot.orientation.matrix(truth.zeta[:, 3:])
+        extra["attitude"] = imu_attitude(R, DEFAULT_STD["attitude"], rng)
+    log_sensors = tuple(name for name in sensors if name != "attitude")
+    series = direct_kinematics_log(robot, log, l0, sensors=log_sensors, initial_swivel=sigma0,
+                                   **extra)  # fmt: skip
     ok = series.ok
     score = score_poses(truth, series.zeta[ok], rows=np.flatnonzero(ok)) if ok.any() else None
     summary = {
+        "sensors": list(sensors),
+        "initial_lengths": "calibrated" if cal is not None else "nominal (calibration skipped)",
         "samples": len(series.zeta),
         "failed": int(series.n_failed),
         "max_position_error": None if score is None else score["max_position"],
@@ -137,28 +173,27 @@ def dk_step(robot, log, truth, cal):
     return series, score, summary
 
 
-def _concatenate(parts):
-    from dataclasses import fields, replace
-
-    merged = {}
-    for f in fields(parts[0]):
-        values = [getattr(p, f.name) for p in parts]
-        merged[f.name] = np.concatenate(values) if isinstance(values[0], np.ndarray) else values[0]
-    return replace(parts[0], **merged)
-
-
 def sensitivity_step(robot, ws):
-    """Indices and accuracy bounds (dl_max = 10 mm, 0.2 deg) over the feasible workspace."""
-    smap = sensitivity.sensitivity_map(robot, ws, "lengths", DL_MAX, TILT_MAX)
+    """Indices and accuracy bounds (dl_max = 10 mm, 0.2 deg) over the feasible workspace
+    (3 cables: roll, pitch and yaw measured); the thesis's ranges for the thesis robot only."""
+    angles = ("roll", "pitch", "yaw") if robot.n_cables == 3 else None
+    smap = sensitivity.sensitivity_map(
+        robot, ws, "lengths", DL_MAX, TILT_MAX, measured_angles=angles
+    )
     ranges = {}
     for name, (lo, hi, unit) in THESIS_RANGES.items():
         vmin, vmax = smap.ranges()[name]
         k = REPORT_SCALE[name]
-        ranges[name] = {"ours": [vmin * k, vmax * k], "thesis": [lo, hi], "unit": unit}
+        ranges[name] = {"ours": [vmin * k, vmax * k], "unit": unit}
+        if robot.name == "thesis":
+            ranges[name]["thesis"] = [lo, hi]
     centre = statics.inverse_geometrico_static(robot, statics.default_box(robot).mean(axis=1))
-    pos, yaw = sensitivity.max_errors(robot, centre.zeta, "lengths", DL_MAX, TILT_MAX)
+    pos, yaw = sensitivity.max_errors(
+        robot, centre.zeta, "lengths", DL_MAX, TILT_MAX, measured_angles=angles
+    )
     summary = {
         "points": len(smap),
+        "measured_angles": list(angles or ("roll", "pitch")),
         "ranges": ranges,
         "centre_accuracy": {"dl_max": DL_MAX, "tilt_max": TILT_MAX, "position": pos, "yaw": yaw},
     }
@@ -167,7 +202,7 @@ def sensitivity_step(robot, ws):
 
 def run_demo(
     robot,
-    config="C",
+    config=None,
     seed=0,
     out=None,
     log_step=None,
@@ -179,6 +214,12 @@ def run_demo(
 ) -> dict:
     """Run the pipeline; write log.csv, truth.json, results.json and figures to ``out``.
 
+    ``config``: an experiment (shipped name, YAML path or
+    :class:`~cdpr_pin.experiments.runner.ExperimentConfig`); default Config C for the thesis
+    robot, else :func:`~cdpr_pin.experiments.runner.workspace_config` of the robot's static
+    workspace. A robot with n >= 6 cables runs
+    :func:`~cdpr_pin.app.demo_constrained.run_demo_fully_constrained` (no experiment).
+
     ``out`` (a folder) is checked before anything is computed and written at the end in one
     step (:class:`cdpr_pin.outputs.RunFolder`: another run's files are replaced only with
     ``force``; an interrupted run leaves the previous files). Returns the results dict (SI
@@ -188,28 +229,38 @@ def run_demo(
     run = None
     if out is not None:
         run = RunFolder(out, force=force, command="cdpr demo", metadata=metadata)
-    results, timings = {"robot": robot.name, "config": str(config), "seed": int(seed)}, {}
+    if not robot.under_actuated:
+        from cdpr_pin.app.demo_constrained import run_demo_fully_constrained
+
+        return run_demo_fully_constrained(robot, seed, run, log_step, tension_limits)
+    results, timings = {"robot": robot.name, "seed": int(seed)}, {}
     (ws, results["workspace"]), timings["workspace"] = _step(
         "static workspace", log_step, workspace_step, robot, workspace_shape, tension_limits
     )
+    if config is None:
+        config = "C" if robot.name == "thesis" else workspace_config(robot, ws)
+    name = config.name if isinstance(config, experiments.ExperimentConfig) else str(config)
+    results["config"] = name
     (log, truth), timings["experiment"] = _step(
-        f"free-motion experiment {config}",
+        f"free-motion experiment {name}",
         log_step,
         experiments.run_experiment,
         robot,
         config,
         seed,
+        tension_limits=tension_limits,
     )
     results["experiment"] = {
         "samples": log.n_samples,
         "segments": len(log.segments),
         "sample_period": log.sample_period,
+        "centres": truth.centres,
     }
     (cal, results["calibration"]), timings["calibration"] = _step(
         "self-calibration", log_step, calibration_step, robot, log, truth
     )
     (series, dk_score, results["direct_kinematics"]), timings["direct_kinematics"] = _step(
-        "direct kinematics of the log", log_step, dk_step, robot, log, truth, cal
+        "direct kinematics of the log", log_step, dk_step, robot, log, truth, cal, seed
     )
     (smap, results["sensitivity"]), timings["sensitivity"] = _step(
         "sensitivity map", log_step, sensitivity_step, robot, ws

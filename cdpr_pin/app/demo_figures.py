@@ -57,7 +57,8 @@ def dk_error_figure(truth, series, score, path) -> Path:
         start = truth.t[np.argmax(truth.segment == k)]
         for ax in axes:
             ax.axvline(start, color="0.7", lw=0.8)
-    axes[0].set_title("Direct kinematics from calibrated lengths + roll/pitch (segments: lines)")
+    sensors = " + ".join(series.sensors).replace("_", "/")
+    axes[0].set_title(f"Direct kinematics from {sensors} (segments: lines)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -89,12 +90,14 @@ def draw_all(out: Path, truth, cal, series, dk_score, smap, robot=None, ws=None)
     figures = {}
     if robot is not None and ws is not None:
         figures["workspace_figure"] = workspace_figure(robot, ws, out / "workspace.png")
-    figures["calibration_figure"] = calibration_figure(truth, cal, out / "calibration.png")
+    if cal is not None:  # None: the calibration was skipped
+        figures["calibration_figure"] = calibration_figure(truth, cal, out / "calibration.png")
     if dk_score is not None:
         figures["dk_figure"] = dk_error_figure(truth, series, dk_score, out / "dk_errors.png")
         figures["trajectory_figure"] = trajectory_figure(truth, series, out / "trajectory.png")
     sens = sensitivity_figures(smap, out)
     figures["sensitivity_figure"] = sens["measured"]
-    figures["sensitivity_tilt_figure"] = sens["tilt"]
+    if "tilt" in sens:
+        figures["sensitivity_tilt_figure"] = sens["tilt"]
     figures["accuracy_figure"] = accuracy_figure(smap, out / "accuracy.png")
     return figures

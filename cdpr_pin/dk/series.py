@@ -215,8 +215,9 @@ def log_measurements(log, initial_lengths=None, initial_swivel=None, sensors=Non
 
 def segment_guesses(robot, log, lengths=None, guess=None) -> np.ndarray:
     """One guess per segment (S, 6): the geometrico-static equilibrium of the segment's first
-    lengths (the centre the platform swings about) when lengths are measured, else NaN (the
-    series then continues from the last good pose); ``guess`` (if given) for segment 0."""
+    lengths (the centre the platform swings about: a stable equilibrium) when lengths are
+    measured, else NaN (the series then continues from the last good pose); ``guess``
+    (if given) for segment 0."""
     rows = [r[0] for r in log.segments]
     out = np.full((len(rows), 6), np.nan)
     if lengths is not None:
@@ -227,7 +228,7 @@ def segment_guesses(robot, log, lengths=None, guess=None) -> np.ndarray:
                 eq = direct_geometrico_static(robot, lengths[row])
             except CdprError:  # no equilibrium found: continue from the last good pose
                 continue
-            if eq.converged:
+            if eq.converged and eq.stable:  # a swing centre (a cable may push: noisy l0)
                 out[j] = eq.zeta
     if guess is not None:
         out[0] = guess

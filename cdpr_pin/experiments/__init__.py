@@ -10,6 +10,7 @@ from cdpr_pin.experiments.runner import (
     run_experiment,
     summarize,
     swing_centre,
+    workspace_config,
 )
 
 __all__ = [
@@ -21,4 +22,5 @@ __all__ = [
     "run_experiment",
     "summarize",
     "swing_centre",
+    "workspace_config",
 ]

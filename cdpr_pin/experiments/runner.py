@@ -19,7 +19,7 @@ import numpy as np
 import yaml
 
 from cdpr_pin import simulation, statics
-from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.exceptions import CdprError, ConfigurationError
 from cdpr_pin.experiments.logs import MeasurementLog
 from cdpr_pin.experiments.sensors import SensorSuite, sample_indices
 from cdpr_pin.experiments.truth import GroundTruth
@@ -174,6 +174,86 @@ def _check_config(robot, config: ExperimentConfig) -> None:
         raise ConfigurationError("1 / sampling_rate must be a multiple of time_step")
 
 
+#: Initial rates of the free coordinates [rad/s or m/s] of a generated experiment (the first
+#: ``n_free``; the thesis configs use 0.5 and -0.4 rad/s, about 2 deg swings).
+GENERATED_FREE_VELOCITY = (0.5, -0.4, 0.3, -0.2, 0.1)
+GENERATED_COUNT = 7  # grid counts per open interval of the workspace a config is chosen from
+
+
+def workspace_config(
+    robot, ws=None, swings: int = 6, samples_per_swing: int = 200, *, tension_margin=0.5
+) -> ExperimentConfig:
+    """A free-motion experiment for any under-actuated robot: ``swings`` swing centres chosen
+    in its static workspace ``ws`` (default: :func:`cdpr_pin.statics.static_workspace` of
+    :func:`cdpr_pin.statics.default_box` with :data:`GENERATED_COUNT` counts per open
+    interval).
+
+    The first centre is the feasible, stable point nearest to the home pose's controlled
+    coordinates; the others are spread over the well-tensioned part of the workspace (points
+    whose smallest tension is at least the ``tension_margin`` quantile of the feasible ones)
+    by farthest-point sampling in box-normalized coordinates, so that the swings differ in
+    geometry as a self-calibration needs (thesis Sec. 3.1.2). Every centre is checked by
+    simulating its swing: the free rates :data:`GENERATED_FREE_VELOCITY` (first n_free) are
+    halved until the first centre swings with taut cables, and a candidate whose swing
+    slackens a cable is skipped. Sampling 100 Hz, the thesis sensors.
+    """
+    robot.require_under_actuated("a free-motion experiment")
+    if ws is None:
+        box = statics.default_box(robot)
+        shape = tuple(1 if lo == hi else GENERATED_COUNT for lo, hi in box)
+        ws = statics.static_workspace(robot, statics.workspace_grid(robot, box, shape))
+    ok = np.asarray(ws.feasible & ws.stable, bool)
+    if not ok.any():
+        raise ConfigurationError(
+            f"robot {robot.name!r}: no feasible, stable point in the workspace to swing about"
+        )
+    points, tau_min = ws.controlled[ok], ws.tensions[ok].min(axis=1)
+    scale = np.ptp(points, axis=0)
+    scale = np.where(scale > 0, scale, 1.0)
+    home = robot.home_pose[list(robot.controlled)]
+    first = int(np.argmin(np.linalg.norm((points - home) / scale, axis=1)))
+    inner = tau_min >= np.quantile(tau_min, tension_margin)
+    inner[first] = True
+    points = points[inner]
+    duration = (samples_per_swing - 1) / 100.0
+    velocity = np.array(GENERATED_FREE_VELOCITY[: robot.n_free])
+    start = int(np.count_nonzero(inner[: first + 1])) - 1
+    while not _swings_taut(robot, points[start], velocity, duration):
+        velocity = 0.5 * velocity
+        if np.abs(velocity).max() < 0.01:
+            raise ConfigurationError(
+                f"robot {robot.name!r}: no swing about {points[start].tolist()} keeps the "
+                "cables taut, even with free rates below 0.01 rad/s"
+            )
+    chosen, candidates = [start], points / scale
+    distance = np.linalg.norm(candidates - candidates[start], axis=1)
+    while len(chosen) < swings and distance.max() > 0:
+        k = int(np.argmax(distance))
+        distance[k] = 0.0
+        if _swings_taut(robot, points[k], velocity, duration):
+            chosen.append(k)
+            distance = np.minimum(distance, np.linalg.norm(candidates - candidates[k], axis=1))
+    return ExperimentConfig(
+        name=f"{robot.name}-workspace",
+        centres=points[chosen],
+        samples_per_swing=np.full(len(chosen), int(samples_per_swing)),
+        free_velocity=velocity,
+        description=f"{len(chosen)} swing centres chosen in the static workspace of robot "
+        f"{robot.name!r} (cdpr_pin.experiments.runner.workspace_config)",
+        robot=robot.name,
+    )
+
+
+def _swings_taut(robot, controlled, free_velocity, duration) -> bool:
+    """Whether the swing about the equilibrium of ``controlled`` keeps every cable taut."""
+    try:
+        eq = swing_centre(robot, controlled)
+        simulation.swing(robot, eq.zeta, duration, free_velocity=free_velocity)
+    except CdprError:
+        return False
+    return True
+
+
 def check_seed(seed) -> int:
     """A noise seed: an integer >= 0 (numpy's ``default_rng`` rejects negative seeds)."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -200,7 +280,12 @@ def run_experiment(robot, config, seed=0, encoders=None, progress=None, tension_
     rows = {"t": [], "segment": [], "zeta": [], "tensions": [], "v": [], "v_dot": []}
     centres, lengths, guess, t0 = [], [], None, 0.0
     for k, (controlled, count) in enumerate(zip(config.centres, config.samples_per_swing)):
-        eq = swing_centre(robot, controlled, guess, tension_limits)
+        try:
+            eq = swing_centre(robot, controlled, guess, tension_limits)
+        except ConfigurationError:
+            if guess is None:
+                raise
+            eq = swing_centre(robot, controlled, None, tension_limits)  # not from the last one
         guess = eq.zeta
         duration = (count - 1) / config.sampling_rate
         traj = simulation.swing(

@@ -32,6 +32,7 @@ import numpy as np
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.experiments.logs import MeasurementLog
 from cdpr_pin.kinematics.orientation import get as get_orientation
+from cdpr_pin.kinematics.spatial import wrap_angle
 from cdpr_pin.model.validation import is_real
 
 DEG = np.pi / 180.0
@@ -78,6 +79,17 @@ def inclinometers(R_WP, sd, rng) -> np.ndarray:
         raise ConfigurationError(f"inclinometer standard deviation must be >= 0, got {sd!r}")
     rp = roll_pitch(R_WP)
     return rp + (rng.normal(0.0, sd, rp.shape) if sd > 0 else 0.0)
+
+
+def imu_attitude(R_WP, sd, rng) -> np.ndarray:
+    """IMU (AHRS) readings (N, 3) [rad]: the RPY roll, pitch and yaw of platform rotations
+    (N, 3, 3) plus N(0, sd^2) noise per angle (the ``attitude`` sensor of the DK), yaw wrapped
+    to (-pi, pi]."""
+    if not is_real(sd) or sd < 0 or not np.isfinite(sd):
+        raise ConfigurationError(f"IMU standard deviation must be >= 0, got {sd!r}")
+    rpy = get_orientation("rpy").from_matrix(np.asarray(R_WP))
+    noisy = rpy + (rng.normal(0.0, sd, rpy.shape) if sd > 0 else 0.0)
+    return wrap_angle(noisy)
 
 
 def specific_force_tilt(R_WP, v_body, v_body_dot, p_PS, gravity) -> np.ndarray:

@@ -172,6 +172,17 @@ class Robot:
         read-only). Also the kernel of the direct kinematics (``LeanKinematics``)."""
         return FastKinematics(self)
 
+    def with_orientation(self, name: str) -> Robot:
+        """The same robot (platform, pulleys, limits) with poses in the parametrization
+        ``name``: the home pose converted (same rotation), ``controlled`` kept as indices
+        (as :func:`~cdpr_pin.model.loader.load_robot`'s ``orientation`` override)."""
+        if orientation.get(name) is self.orientation:
+            return self
+        home = orientation.convert_pose(self.home_pose, self.orientation.name, name)
+        return Robot(self.platform, self.pulleys, name, controlled=self.controlled,
+                     name=self.name, home_pose=home, tension_limits=self.tension_limits,
+                     urdf_path=self.urdf_path)  # fmt: skip
+
     def configuration(self, zeta) -> np.ndarray:
         """Pinocchio free-flyer configuration q (7,) of the pose zeta."""
         zeta = as_pose(zeta)

@@ -11,7 +11,6 @@ a wrench-feasible workspace, or any array), or lengths with an IMU on 3 cables.
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -97,6 +96,31 @@ class SensitivityMap:
             cols["stable"] = np.asarray(self.stable).astype(int)
         return cols
 
+    def table(self, coordinate_names=None) -> tuple[dict, dict]:
+        """Columns (name -> (M,)) and units of the map as a table of the
+        :mod:`cdpr_pin.tables` convention (``x_m``, ..., ``position_m_per_m``, ...);
+        ``coordinate_names``: the robot's six names (default x, y, z, e1, e2, e3)."""
+        from cdpr_pin.tables import column_name
+
+        units = {**self.units, "position_error": "m", "yaw_error": "rad", "condition": None}
+        names = coordinate_names or ("x", "y", "z", "e1", "e2", "e3")
+        cols, col_units = {}, {}
+
+        def add(quantity, unit, values):
+            name = column_name(quantity, unit)
+            cols[name], col_units[name] = values, unit
+
+        for i in range(6):
+            add(names[i], "m" if i < 3 else "rad", self.zeta[:, i])
+        for k, angle in enumerate(("roll", "pitch", "yaw")):
+            add(f"rpy_{angle}", "rad", self.zeta_rpy[:, 3 + k])
+        for name in FIELDS:
+            add(name, units.get(name), self.values(name))
+        add("singular", None, self.singular)
+        if self.stable is not None:
+            add("stable", None, np.asarray(self.stable, dtype=bool))
+        return cols, col_units
+
     def to_npz(self, path) -> Path:
         path = Path(path)
         np.savez(
@@ -112,17 +136,14 @@ class SensitivityMap:
         )
         return path
 
-    def to_csv(self, path) -> Path:
-        """CSV, one row per pose, SI units (header names the units)."""
-        path = Path(path)
-        cols = self.columns()
-        units = {**UNITS[self.measured], "position_error": "m", "yaw_error": "rad"}
-        header = [f"{k} [{units[k]}]" if k in units else k for k in cols]
-        with path.open("w", newline="") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(header)
-            writer.writerows(np.column_stack(list(cols.values())).tolist())
-        return path
+    def to_csv(self, path, coordinate_names=None, metadata=None) -> Path:
+        """The :meth:`table` as CSV with its ``.meta.json`` sidecar (``metadata``), written
+        atomically (:func:`cdpr_pin.tables.write_table`); returns the CSV path."""
+        from cdpr_pin.tables import write_table
+
+        meta = {"measured": self.measured, "measurement_bound": self.measurement_bound,
+                "tilt_bound": self.tilt_bound, **dict(metadata or {})}  # fmt: skip
+        return write_table(path, *self.table(coordinate_names), meta)[0]
 
 
 def _replace(smap, measurement_bound, tilt_bound, pos, yaw) -> SensitivityMap:

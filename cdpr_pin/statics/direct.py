@@ -6,7 +6,12 @@ per metre so that one tolerance [N] applies. Analytic Jacobian
 ``[[dW/dzeta, -Xi_l^T], [m|g| J_l, 0]]`` (J_l of Eq. 2.53).
 
 Default guess: the free coordinates of the home pose, the controlled ones from the length
-constraints alone (Newton on ``l(zeta_c, zeta_f) = L``), least-squares tensions.
+constraints alone (Newton on ``l(zeta_c, zeta_f) = L``), least-squares tensions. When Newton
+from it fails or ends on an unstable or pushing-cable solution (lengths far from the home
+ones, strongly tilted equilibria: the free coordinates of the home pose are then a poor
+guess), Newton is restarted from several free coordinates at once (:data:`START_TILTS`
+combinations, the controlled ones fitted to the lengths) and the stable, all-pulling
+solution nearest the home pose is kept.
 """
 
 from __future__ import annotations
@@ -14,10 +19,12 @@ from __future__ import annotations
 import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError
-from cdpr_pin.kinematics.spatial import as_pose
+from cdpr_pin.kinematics.spatial import as_pose, wrap_angle
 from cdpr_pin.model.length_fit import fit_controlled
 from cdpr_pin.statics import equilibrium, newton, wrench
 from cdpr_pin.statics.equilibrium import Equilibrium
+
+START_TILTS = (-0.4, 0.0, 0.4)  # [rad or m] free coordinates of the fallback's start poses
 
 
 def _length_scale(robot) -> float:
@@ -101,7 +108,51 @@ def direct_geometrico_static(
 
     tol = equilibrium.default_tolerance(robot) if tol is None else float(tol)
     result = newton.damped_newton(fun, x0, tol, max_iter)
+    if guess is None and not _physical(robot, result, limits, ext):
+        result = _multistart(robot, L, ext, k, tol, max_iter) or result
     zeta, tau = result.x[:, :6], result.x[:, 6:]
     length_res = np.abs(wrench.pose_terms(robot, zeta).lengths - L).max(axis=1)
     eq = equilibrium.build(robot, zeta, tau, result, limits, ext, length_residual=length_res)[0]
     return equilibrium.enforce(eq, raise_on_failure)
+
+
+def _physical(robot, result, limits, ext) -> bool:
+    """Converged to a stable equilibrium with every cable pulling."""
+    if not result.converged[0]:
+        return False
+    x = result.x
+    c = equilibrium.classify(robot, x[:, :6], x[:, 6:], limits, ext)
+    return bool(c.stable[0] and np.all(x[0, 6:] > 0.0))
+
+
+def _multistart(robot, L, ext, scale, tol, max_iter):
+    """The direct Newton from :data:`START_TILTS`-combinations of the free coordinates (one
+    batch), controlled coordinates fitted to the lengths: the result of the stable,
+    all-pulling solution nearest the home pose, or None."""
+    import itertools
+
+    free = list(robot.free)
+    starts = np.array(list(itertools.product(START_TILTS, repeat=len(free))))
+    zeta0 = np.tile(np.asarray(robot.home_pose, dtype=float), (len(starts), 1))
+    zeta0[:, free] = starts
+    fit = fit_controlled(robot, zeta0, L, tol=1e-12, max_iter=50, max_step=0.2)
+    keep = np.isfinite(fit.residual) & np.isfinite(fit.zeta).all(axis=1)
+    if not keep.any():
+        return None
+    zeta0 = fit.zeta[keep]
+    ext0 = None if ext is None else np.repeat(ext, len(zeta0), axis=0)
+    tau0, _ = wrench.least_squares_tensions(wrench.pose_terms(robot, zeta0), ext0)
+
+    def fun(rows, x, jacobian):
+        return equations(robot, x, L, None if ext0 is None else ext0[rows], jacobian, scale)
+
+    result = newton.damped_newton(fun, np.concatenate([zeta0, tau0], axis=1), tol, max_iter)
+    x = result.x
+    c = equilibrium.classify(robot, x[:, :6], x[:, 6:], (0.0, np.inf), ext0)
+    good = result.converged & c.stable & np.all(x[:, 6:] > 0.0, axis=1)
+    if not good.any():
+        return None
+    x[:, 3:6] = wrap_angle(x[:, 3:6])  # the fitted angles may have turned several times
+    k = np.flatnonzero(good)[np.argmin(np.linalg.norm(x[good, :6] - robot.home_pose, axis=1))]
+    return newton.NewtonResult(x[k : k + 1], result.residual[k : k + 1],
+                               result.status[k : k + 1], result.iterations[k : k + 1])  # fmt: skip

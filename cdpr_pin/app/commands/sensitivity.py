@@ -197,39 +197,14 @@ def _print_human(summary) -> None:
         print(f"  wrote {name}: {path}")
 
 
-def map_table(robot, smap) -> tuple[dict, dict]:
-    """Columns and units of ``sensitivity_map.csv`` (the :mod:`cdpr_pin.tables` convention)."""
-    from cdpr_pin.tables import column_name
-
-    units = {**smap.units, "position_error": "m", "yaw_error": "rad", "condition": None}
-    names = robot.coordinate_names
-    cols, col_units = {}, {}
-
-    def add(quantity, unit, values):
-        name = column_name(quantity, unit)
-        cols[name], col_units[name] = values, unit
-
-    for i in range(6):
-        add(names[i], "m" if i < 3 else "rad", smap.zeta[:, i])
-    for k, angle in enumerate(("roll", "pitch", "yaw")):
-        add(f"rpy_{angle}", "rad", smap.zeta_rpy[:, 3 + k])
-    for name in FIELDS:
-        add(name, units.get(name), smap.values(name))
-    add("singular", None, smap.singular)
-    if smap.stable is not None:
-        add("stable", None, np.asarray(smap.stable, dtype=bool))
-    return cols, col_units
-
-
 def _write(smap, out: Path, figures: bool, robot, centre, color, meta) -> dict:
     from cdpr_pin.sensitivity.figures import accuracy_figure, sensitivity_figures
     from cdpr_pin.sensitivity.units import label, to_report
-    from cdpr_pin.tables import write_table
+    from cdpr_pin.tables import sidecar_path
     from cdpr_pin.viewer import export_html
 
-    cols, units = map_table(robot, smap)
-    csv_path, meta_path = write_table(out / "sensitivity_map.csv", cols, units, meta)
-    files = {"csv": csv_path, "csv_metadata": meta_path,
+    csv_path = smap.to_csv(out / "sensitivity_map.csv", robot.coordinate_names, meta)
+    files = {"csv": csv_path, "csv_metadata": sidecar_path(csv_path),
              "npz": smap.to_npz(out / "sensitivity_map.npz")}  # fmt: skip
     if figures and np.any(~smap.singular):
         figs = sensitivity_figures(smap, out)
