@@ -23,6 +23,7 @@ from cdpr_pin.exceptions import (
 from cdpr_pin.experiments.logs import write_log
 from cdpr_pin.experiments.sensors import SensorSuite
 from cdpr_pin.experiments.truth import read_truth, score_initial_lengths, score_poses
+from cdpr_pin.kinematics.spatial import as_pose
 from cdpr_pin.model.loader import embedded_paths, load_robot
 from cdpr_pin.outputs import RunFolder, check_output_file, write_text
 
@@ -166,22 +167,12 @@ def test_dk_rejects_negative_max_iterations(robot):
            ConfigurationError, "max_iterations")  # fmt: skip
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="model/robot.py as_pose: np.asarray(zeta, dtype=float) lets ValueError escape for "
-    "strings; fix: catch (TypeError, ValueError) and raise ConfigurationError naming zeta",
-)
 def test_pose_of_strings(robot):
     expect(lambda: robot.kinematics(["a"] * 6), ConfigurationError, "zeta")
+    expect(lambda: robot.inverse_kinematics_batch([["a"] * 6]), ConfigurationError, "zetas")
+    expect(lambda: as_pose("x" * 6), ConfigurationError, "zeta: expected numbers")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="statics/direct.py validate_lengths: np.asarray(lengths, dtype=float) lets "
-    "ValueError escape; fix: catch it and raise ConfigurationError naming lengths",
-)
 def test_lengths_of_strings(robot):
     from cdpr_pin import statics
 

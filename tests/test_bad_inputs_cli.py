@@ -168,12 +168,6 @@ def test_dk_initial_swivel_of_the_wrong_length(capsys, files):
             r"initial.swivel: expected 4 values")  # fmt: skip
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="app/commands/dk.py: a log/robot cable-count mismatch is reported as "
-    "'initial_lengths: expected 3 values'; fix: call "
-    "cdpr_pin.experiments.log_checks.check_log_for_robot(log, robot) after read_log",
-)
 def test_dk_cable_count_mismatch(capsys, files):
     run_cli(capsys, ["dk", str(files / "three.csv"), "--initial-lengths", *["1.8"] * 4],
             r"3 cables .* robot 'thesis' has 4")  # fmt: skip

@@ -22,7 +22,7 @@ DATA = Path(__file__).parent / "data"
 UNIT_SUFFIXES = ("_m", "_rad", "_N", "_s", "_m_per_m", "_rad_per_m", "_m_per_rad",
                  "_rad_per_rad")  # fmt: skip
 UNITLESS = {"converged", "stable", "feasible", "singular", "iterations", "condition",
-            "residual_norm", "segment"}  # fmt: skip
+            "residual_norm", "segment", "ok"}  # fmt: skip
 
 
 def _subparsers():
@@ -60,17 +60,11 @@ def test_same_concept_same_option():
     assert {"--tau-min", "--tau-max"} <= options["demo"] & options["simulate"]
     for name, opts in options.items():
         assert {"--robot", "--robot-json", "--urdf", "--pulleys", "--json", "--quiet"} <= opts
-        if "--out" in opts and name != "dk":
+        if "--out" in opts:
             assert "--force" in opts, name
     assert "--initial-lengths" in options["calibrate"] and "--initial-lengths" in options["dk"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="app/commands/dk.py (dkpkg): --out writes in place with Path.write_text, no "
-    "--force; fix: add_output_arguments(parser, 'file', ...), check_output_file before "
-    "solving, write_table for the poses",
-)
 def test_dk_out_refuses_to_overwrite():
     _, commands = _subparsers()
     assert "--force" in {o for a in commands["dk"]._actions for o in a.option_strings}
@@ -122,22 +116,21 @@ def test_every_output_table_reads_with_pandas_and_numpy(outputs):
     assert names[:3] == ["t", "segment", "dsigma_1"]  # the log format keeps its names
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="app/commands/dk.py (dkpkg): poses.csv has a comment line before the header and "
-    "names without units (x, e1, ...); fix: write it with cdpr_pin.tables.write_table "
-    "(t_s, x_m, ..., roll_rad, ..., converged, residual_norm, iterations, condition) and "
-    "put the comment into the sidecar",
-)
 def test_dk_poses_table_follows_the_convention(outputs):
     truth = json.loads((outputs / "sim" / "truth.json").read_text())
     out = outputs / "poses.csv"
     lengths = [str(v) for v in truth["initial_lengths"]]
     argv = ["dk", str(outputs / "sim" / "log.csv"), "--initial-lengths", *lengths, "--quiet"]
     assert main([*argv, "--out", str(out)]) == 0
-    names, _ = _read_both(out)
-    assert names[:2] == ["t_s", "x_m"]
+    names, frame = _read_both(out)
+    assert names == ["t_s", "x_m", "y_m", "z_m", "roll_rad", "pitch_rad", "yaw_rad",
+                     "converged", "residual_norm", "iterations", "condition", "ok"]  # fmt: skip
     _check_names(names)
+    np.testing.assert_allclose(frame["x_m"], np.array(truth["zeta"])[:, 0], atol=0.05)
+    meta = json.loads(sidecar_path(out).read_text())["metadata"]
+    assert meta["command"] == "cdpr dk" and meta["sensors"][0] == "lengths"
+    assert main([*argv, "--out", str(out)]) == 2  # exists: refused before solving
+    assert main([*argv, "--out", str(outputs / "poses.npz")]) == 2
 
 
 def test_sidecars_record_the_inputs(outputs):

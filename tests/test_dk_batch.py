@@ -161,15 +161,16 @@ def test_cli_writes_poses(tmp_path, capsys):
     assert main([*args, "--out", str(out), "--guess", *map(str, zetas[0].tolist())]) == 0
     text = capsys.readouterr().out
     assert "failed samples: 0" in text and "poses written" in text
-    table = np.loadtxt(out, delimiter=",", comments="#", skiprows=2)
-    header = out.read_text().splitlines()[1].split(",")
-    assert header[:9] == ["t", "x", "y", "z", "e1", "e2", "e3", "converged", "residual_norm"]
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
+    header = out.read_text().splitlines()[0].split(",")
+    assert header[:9] == ["t_s", "x_m", "y_m", "z_m", "roll_rad", "pitch_rad", "yaw_rad",
+                          "converged", "residual_norm"]  # fmt: skip
     np.testing.assert_allclose(table[:, 1:7], zetas, atol=1e-9)
     assert np.all(table[:, 7] == 1)
     assert main([*args, "--json", "--sensors", "lengths", "roll_pitch"]) == 0
     payload = json.loads(capsys.readouterr().out)
     assert payload["n_failed"] == 0 and payload["sensors"] == ["lengths", "roll_pitch"]
-    np.testing.assert_allclose(payload["poses"]["x"], zetas[:, 0], atol=1e-9)
+    np.testing.assert_allclose(payload["poses"]["x_m"], zetas[:, 0], atol=1e-9)
 
 
 def test_cli_reports_failures(tmp_path, capsys):

@@ -38,7 +38,7 @@ def test_docs_cli_session_has_no_failed_sample(simulated, tmp_path, capsys, conf
     payload = json.loads(capsys.readouterr().out)
     assert code == 0 and payload["n_failed"] == 0, payload["failures"][:3]
     assert payload["n_restarts"] == len(np.unique(truth.segment))  # one per segment
-    table = np.loadtxt(out, delimiter=",", comments="#", skiprows=2)
+    table = np.loadtxt(out, delimiter=",", skiprows=1)
     err = np.linalg.norm(table[:, 1:4] - truth.zeta[:, :3], axis=1)
     angle = [
         rotation_angle(rpy_matrix(a), rpy_matrix(b))

@@ -30,9 +30,14 @@ def as_pose(zeta, name: str = "zeta") -> np.ndarray:
     Raises
     ------
     ConfigurationError
-        Wrong trailing shape, or NaN / inf anywhere (the message names ``name``).
+        Not numbers, wrong trailing shape, or NaN / inf anywhere (the message names ``name``).
     """
-    arr = np.asarray(zeta, dtype=float)
+    try:
+        arr = np.asarray(zeta, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigurationError(
+            f"{name}: expected numbers [m, rad] of shape (..., 6), got {zeta!r}"
+        ) from None
     if arr.shape[-1:] != (6,):
         raise ConfigurationError(f"{name}: expected shape (..., 6), got {arr.shape}")
     total = float(arr.sum())  # NaN or inf anywhere makes the sum non-finite

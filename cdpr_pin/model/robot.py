@@ -347,7 +347,10 @@ def _merge(parts):
 
 def _pose_list(zeta) -> list:
     """One pose (6,) as a list of 6 floats (validated as :func:`as_pose`, cheap when valid)."""
-    z = np.asarray(zeta, dtype=float)
+    try:
+        z = np.asarray(zeta, dtype=float)
+    except (TypeError, ValueError):
+        z = as_pose(zeta)  # raises the usual error, naming zeta
     values = z.tolist() if z.shape == (6,) else None
     if values is None or not math.isfinite(sum(values)):
         as_pose(z)  # raises the usual error

@@ -32,7 +32,13 @@ def _length_scale(robot) -> float:
 
 
 def validate_lengths(robot, lengths) -> np.ndarray:
-    arr = np.asarray(lengths, dtype=float).reshape(-1)
+    """Cable lengths (n,) [m]: numbers, finite, positive; else :class:`ConfigurationError`."""
+    try:
+        arr = np.asarray(lengths, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ConfigurationError(
+            f"lengths: expected {robot.n_cables} numbers [m], got {lengths!r}"
+        ) from None
     if arr.shape != (robot.n_cables,):
         raise ConfigurationError(f"lengths: expected {robot.n_cables} values, got {arr.shape}")
     if not np.isfinite(arr).all() or (arr <= 0).any():

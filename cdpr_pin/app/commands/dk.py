@@ -1,35 +1,32 @@
 """``cdpr dk LOG``: platform poses of every sample of a measurement log (direct kinematics).
 
+``--out FILE.csv`` writes the poses as a table of the :mod:`cdpr_pin.tables` convention
+(``t_s``, ``x_m``, ``y_m``, ``z_m``, the robot's angles in rad, ``converged``,
+``residual_norm``, ``iterations``, ``condition``, ``ok``) with its ``.meta.json`` sidecar
+(robot, orientation, sensors, command); the file is checked before solving and replaced only
+with ``--force``.
+
 Exit status: 0 every sample ok; 1 some sample did not converge (or is near-singular);
 3 all converged but some are flagged (inconsistent measurements or not locally unique).
 """
 
 from __future__ import annotations
 
-import io
-from pathlib import Path
-
 import numpy as np
 
-from cdpr_pin.app.commands import add_robot_arguments, print_json, robot_from_args
+from cdpr_pin.app.commands import (
+    add_output_arguments,
+    add_robot_arguments,
+    print_json,
+    robot_from_args,
+    run_metadata,
+)
+from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.reporting import progress
 
 NAME = "dk"
 HELP = "direct kinematics of a measurement log: poses from lengths, swivel and roll/pitch"
-COLUMNS = (
-    "t",
-    "x",
-    "y",
-    "z",
-    "e1",
-    "e2",
-    "e3",
-    "converged",
-    "residual_norm",
-    "iterations",
-    "condition",
-    "ok",
-)
+FLAGS = ("converged", "residual_norm", "iterations", "condition", "ok")
 EXIT_FAILED, EXIT_FLAGGED = 1, 3
 
 
@@ -94,7 +91,8 @@ def add_arguments(parser) -> None:
         help="largest yaw change from a segment's first guess [rad] (default 1.5708; 0 "
         "disables the branch check)",
     )
-    parser.add_argument("--out", help="write the poses to this CSV file")
+    add_output_arguments(parser, "file", help="write the poses to this .csv table (with a "
+                         ".meta.json sidecar)")  # fmt: skip
 
 
 def _weights(args):
@@ -103,12 +101,26 @@ def _weights(args):
     return dict(zip(("lengths", "swivel", "roll_pitch"), args.std))
 
 
+def _check_out(args):
+    from cdpr_pin.outputs import check_output_file
+
+    if not args.out:
+        return None
+    path = check_output_file(args.out, args.force)
+    if path.suffix != ".csv":
+        raise ConfigurationError(f"--out: the poses are written as a .csv table, got {path}")
+    return path
+
+
 def run(args) -> int:
-    from cdpr_pin.dk.batch import direct_kinematics_log
+    from cdpr_pin.dk.series import direct_kinematics_log
+    from cdpr_pin.experiments.log_checks import check_log_for_robot
     from cdpr_pin.experiments.logs import read_log
 
     robot = robot_from_args(args)
+    out = _check_out(args)
     log = read_log(args.log)
+    check_log_for_robot(log, robot)
     res = direct_kinematics_log(
         robot,
         log,
@@ -121,11 +133,16 @@ def run(args) -> int:
         **_options(args),
         progress=(lambda k, n, label: progress(k, n, label)) if log.n_samples > 100 else None,
     )
-    if args.out:
-        Path(args.out).write_text(poses_csv(robot, res))
-    summary = _summary(robot, args.log, log, res, args.out)
+    columns, units = poses_table(robot, res)
+    if out is not None:
+        from cdpr_pin.tables import write_table
+
+        meta = run_metadata(args, robot, log=str(args.log), sensors=list(res.sensors),
+                            angles=list(robot.coordinate_names[3:]))  # fmt: skip
+        write_table(out, columns, units, meta)
+    summary = _summary(robot, args.log, log, res, None if out is None else str(out))
     if args.json:
-        summary["poses"] = {name: col for name, col in zip(COLUMNS, _table(res).T)}
+        summary["poses"] = columns
         print_json(summary)
     else:
         _print_human(summary)
@@ -143,33 +160,20 @@ def _options(args) -> dict:
     return out
 
 
-def _table(res) -> np.ndarray:
-    return np.column_stack(
-        [
-            res.t,
-            res.zeta,
-            res.converged.astype(float),
-            res.residual_norm,
-            res.iterations,
-            res.condition,
-            res.ok.astype(float),
-        ]
-    )
+def poses_table(robot, res) -> tuple[dict, dict]:
+    """Columns (name -> (N,)) and units of the poses table (module doc)."""
+    from cdpr_pin.tables import column_name
 
-
-def poses_csv(robot, res) -> str:
-    """CSV text: one row per sample, columns :data:`COLUMNS` (SI units)."""
-    out = io.StringIO()
-    names = ", ".join(robot.coordinate_names[3:])
-    out.write(
-        f"# cdpr dk: robot {robot.name}, orientation {robot.orientation.name} "
-        f"(e1, e2, e3 = {names}), sensors {', '.join(res.sensors)}; m, rad\n"
-    )
-    out.write(",".join(COLUMNS) + "\n")
-    for row in _table(res):
-        out.write(f"{row[0]:.6f}," + ",".join(f"{v:.12g}" for v in row[1:7]))
-        out.write(f",{int(row[7])},{row[8]:.6g},{int(row[9])},{row[10]:.6g},{int(row[11])}\n")
-    return out.getvalue()
+    cols, units = {}, {}
+    names = ("t", *robot.coordinate_names)
+    values = (res.t if res.t is not None else np.full(len(res.zeta), np.nan), *res.zeta.T)
+    for k, (quantity, v) in enumerate(zip(names, values)):
+        unit = "s" if k == 0 else ("m" if k <= 3 else "rad")
+        cols[column_name(quantity, unit)], units[column_name(quantity, unit)] = v, unit
+    flags = (res.converged, res.residual_norm, res.iterations, res.condition, res.ok)
+    cols.update(zip(FLAGS, flags))
+    units["residual_norm"] = "sd (norm of the weighted residual)"
+    return cols, units
 
 
 def _summary(robot, path, log, res, out) -> dict:
