@@ -13,6 +13,7 @@ import itertools
 import numpy as np
 import pytest
 from conftest import random_poses
+from fd import directional, jacobian
 
 import cdpr_pin
 from cdpr_pin import sensitivity
@@ -37,18 +38,17 @@ def solve_dk(robot, target, tilt, guess, measured, tol=1e-15):
     """Newton on zeta_c = [x, y, z, yaw] with roll/pitch fixed; FD Jacobian (no closed form)."""
     zeta = guess.copy()
     zeta[TILT] = tilt
+
+    def of_controlled(zc):
+        pose = zeta.copy()
+        pose[CONTROLLED] = zc
+        return measure(robot, pose, measured)
+
     for _ in range(30):
         residual = measure(robot, zeta, measured) - target
         if np.max(np.abs(residual)) < tol:
             return zeta
-        J = np.empty((4, 4))
-        h = 1e-7
-        for k, c in enumerate(CONTROLLED):
-            dz = np.zeros(6)
-            dz[c] = h
-            J[:, k] = (
-                measure(robot, zeta + dz, measured) - measure(robot, zeta - dz, measured)
-            ) / (2 * h)
+        J = jacobian(of_controlled, zeta[CONTROLLED], h=1e-7)
         zeta[CONTROLLED] -= np.linalg.solve(J, residual)
     raise AssertionError(f"test Newton did not converge, residual {residual}")
 
@@ -60,10 +60,10 @@ def fd_indices(robot, zeta_rpy, measured, h):
 
     def ratios(perturb, vertices):
         dp, dpsi = [], []
-        for s in vertices:
-            plus = solve_dk(robot, *perturb(h * s), zeta_rpy, measured)
-            minus = solve_dk(robot, *perturb(-h * s), zeta_rpy, measured)
-            delta = (plus - minus) / (2 * h)
+        for s in vertices:  # the derivative of the exact DK along the error vertex s
+            delta = directional(
+                lambda e: solve_dk(robot, *perturb(e), zeta_rpy, measured), np.zeros(len(s)), s, h
+            )
             dp.append(np.linalg.norm(delta[:3]))
             dpsi.append(abs(delta[5]))
         return max(dp), max(dpsi)
@@ -110,14 +110,7 @@ def test_linearization_is_eq_4_6(robot_rpy, rng):
     lin = sensitivity.linearization(robot_rpy, zeta)
     np.testing.assert_allclose(lin.J_c @ lin.M, np.eye(4), atol=1e-10)
     np.testing.assert_allclose(lin.J_c @ lin.N, -lin.J_f, atol=1e-10)
-    h = 1e-7
-    J = np.empty((4, 6))
-    for k in range(6):
-        dz = np.zeros(6)
-        dz[k] = h
-        J[:, k] = (
-            measure(robot_rpy, zeta + dz, "lengths") - measure(robot_rpy, zeta - dz, "lengths")
-        ) / (2 * h)
+    J = jacobian(lambda z: measure(robot_rpy, z, "lengths"), zeta, h=1e-7)
     np.testing.assert_allclose(lin.J_c, J[:, CONTROLLED], atol=1e-7)
     np.testing.assert_allclose(lin.J_f, J[:, TILT], atol=1e-7)
 

@@ -58,7 +58,8 @@ DL_MAX = 0.010  # [m] length error bound of the accuracy map (thesis Fig. 4.5)
 TILT_MAX = np.radians(0.2)  # [rad] roll/pitch error bound (thesis)
 
 
-def _step(name, log_step, fn, *args, **kwargs):
+def timed_step(name, log_step, fn, *args, **kwargs):
+    """``(fn(*args, **kwargs), elapsed [s])``, the start and end reported to ``log_step``."""
     t0 = time.perf_counter()
     if log_step:
         log_step(f"{name} ...")
@@ -234,14 +235,14 @@ def run_demo(
 
         return run_demo_fully_constrained(robot, seed, run, log_step, tension_limits)
     results, timings = {"robot": robot.name, "seed": int(seed)}, {}
-    (ws, results["workspace"]), timings["workspace"] = _step(
+    (ws, results["workspace"]), timings["workspace"] = timed_step(
         "static workspace", log_step, workspace_step, robot, workspace_shape, tension_limits
     )
     if config is None:
         config = "C" if robot.name == "thesis" else workspace_config(robot, ws)
     name = config.name if isinstance(config, experiments.ExperimentConfig) else str(config)
     results["config"] = name
-    (log, truth), timings["experiment"] = _step(
+    (log, truth), timings["experiment"] = timed_step(
         f"free-motion experiment {name}",
         log_step,
         experiments.run_experiment,
@@ -256,13 +257,13 @@ def run_demo(
         "sample_period": log.sample_period,
         "centres": truth.centres,
     }
-    (cal, results["calibration"]), timings["calibration"] = _step(
+    (cal, results["calibration"]), timings["calibration"] = timed_step(
         "self-calibration", log_step, calibration_step, robot, log, truth
     )
-    (series, dk_score, results["direct_kinematics"]), timings["direct_kinematics"] = _step(
+    (series, dk_score, results["direct_kinematics"]), timings["direct_kinematics"] = timed_step(
         "direct kinematics of the log", log_step, dk_step, robot, log, truth, cal, seed
     )
-    (smap, results["sensitivity"]), timings["sensitivity"] = _step(
+    (smap, results["sensitivity"]), timings["sensitivity"] = timed_step(
         "sensitivity map", log_step, sensitivity_step, robot, ws
     )
     results["step_elapsed_s"] = timings

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from cdpr_pin import sensitivity
-from cdpr_pin.app.demo import DL_MAX, _step
+from cdpr_pin.app.demo import DL_MAX, timed_step
 from cdpr_pin.dk.batch import direct_kinematics_batch
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.outputs import write_json
@@ -103,13 +103,13 @@ def run_demo_fully_constrained(robot, seed=0, run=None, log_step=None, tension_l
     :class:`~cdpr_pin.outputs.RunFolder` to write results.json, the sensitivity map and its
     figures into (None: nothing written)."""
     results, timings = {"robot": robot.name, "config": None, "seed": int(seed)}, {}
-    (ws, results["workspace"]), timings["workspace"] = _step(
+    (ws, results["workspace"]), timings["workspace"] = timed_step(
         "wrench-feasible workspace", log_step, workspace_step, robot, tension_limits
     )
-    results["direct_kinematics"], timings["direct_kinematics"] = _step(
+    results["direct_kinematics"], timings["direct_kinematics"] = timed_step(
         "direct kinematics from lengths", log_step, lengths_dk_step, robot, ws, seed
     )
-    (smap, results["sensitivity"]), timings["sensitivity"] = _step(
+    (smap, results["sensitivity"]), timings["sensitivity"] = timed_step(
         "sensitivity map", log_step, sensitivity_step, robot, ws
     )
     results["step_elapsed_s"] = timings

@@ -19,10 +19,12 @@ import numpy as np
 from cdpr_pin.dk import checks
 from cdpr_pin.dk.iteration import iterate
 from cdpr_pin.dk.options import SolverOptions
-from cdpr_pin.dk.problem import RPY_NAMES, SENSORS, DKProblem, from_rpy
+from cdpr_pin.dk.problem import RPY_NAMES, SENSORS, DKProblem
 from cdpr_pin.dk.result import DKResult
 from cdpr_pin.exceptions import SingularPoseError
+from cdpr_pin.kinematics.orientation import convert_pose
 from cdpr_pin.kinematics.spatial import rpy_rotation_angle
+from cdpr_pin.model.coordinates import condition_number
 
 __all__ = ["bounds_reason", "confirm", "finish", "isolate_fault", "offset", "offset_reason"]
 
@@ -95,7 +97,7 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKRes
                 converged = False
                 reasons.append(reason)
     if singular:
-        reasons.append(f"near-singular system (condition number {_cond(sv.tolist()):.3g})")
+        reasons.append(f"near-singular system (condition number {condition_number(J):.3g})")
         std = np.full(len(x), math.inf)
     consistent, ambiguous, distance = True, False, math.inf
     dof = problem.n_measurements - len(x)
@@ -124,7 +126,9 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKRes
     ok = not reasons
     zeta_arr = np.array(zeta)
     return DKResult.build(
-        zeta=zeta_arr if robot.orientation.name == "rpy" else from_rpy(robot, zeta_arr, guess),
+        zeta=zeta_arr
+        if robot.orientation.name == "rpy"
+        else convert_pose(zeta_arr, "rpy", robot.orientation, guess),
         zeta_rpy=zeta_arr,
         ok=ok,
         status="converged" if ok else "; ".join(reasons),
@@ -144,10 +148,6 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKRes
         consistent=consistent,
         root_distance=distance,
     )
-
-
-def _cond(sv) -> float:
-    return float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
 
 
 def confirm(problem: DKProblem, x: list, g: list, opts: SolverOptions) -> str | None:

@@ -4,9 +4,10 @@ region, bounds, Levenberg-Marquardt after a failed step) and the checks of
 :func:`cdpr_pin.dk.solver.finish`, vectorized over the samples (no per-sample Python work);
 each sample has its own damping, flags and status.
 
-The rows are those of the single-pose kernel, component-wise vectorized
-(:class:`cdpr_pin.dk.kernel.BatchRows`): ``xi_l = [t, a' x t]``, ``xi_sigma = [w, a' x w] /
-(u . varrho)`` (Eqs. 2.34, 2.46) times the RPY columns ``h_k`` of H (Eq. 2.27).
+The rows come from the vectorized numpy reference of the cable model, evaluated in RPY angles
+for the unknown columns only (:func:`cdpr_pin.kinematics.closed_forms.pose_rows`):
+``xi_l = [t, a' x t]``, ``xi_sigma = [w, a' x w] / (u . varrho)`` (Eqs. 2.34, 2.46) times the
+RPY columns of ``D = blockdiag(I, H)`` (Eq. 2.27).
 Conditioning: ``std``, the standardized residuals and the weakest direction (the ambiguity
 probe, by power iteration) come from ``(J^T J)^-1``; eigenvalues (the condition number) are
 computed only for samples flagged by the bound ``cond <= sqrt(tr(A) tr(A^-1))`` or when asked.
@@ -21,21 +22,24 @@ import numpy as np
 
 from cdpr_pin.dk import checks
 from cdpr_pin.dk.assess import confirm, isolate_fault
-from cdpr_pin.dk.kernel import BatchRows
 from cdpr_pin.dk.options import SolverOptions
 from cdpr_pin.dk.problem import (
     RPY_NAMES,
     SENSORS,
     DKProblem,
-    from_rpy,
     measurement_arrays,
-    to_rpy,
 )
 from cdpr_pin.dk.result import DKSeriesResult
 from cdpr_pin.exceptions import SingularPoseError
+from cdpr_pin.kinematics import cables
+from cdpr_pin.kinematics.closed_forms import pose_rows
+from cdpr_pin.kinematics.orientation import convert_pose
+from cdpr_pin.kinematics.orientation import get as get_orientation
 from cdpr_pin.kinematics.spatial import wrap_angle
+from cdpr_pin.model.coordinates import condition_number
 
 __all__ = ["BatchProblem", "direct_kinematics_batch", "finish_batch"]
+_RPY = get_orientation("rpy")
 _MOVED = ("direct_kinematics_log", "direct_kinematics_series", "log_measurements")
 
 
@@ -55,7 +59,9 @@ class BatchProblem:
         self.template, self.data = template, data
         self.cols = list(template.unknowns)
         self.inv_std = template.inv_std
-        self.rows = BatchRows(robot)
+        pul = robot.pulleys
+        self.p_PA, self.pulleys = robot.p_PA, (pul.p_WD, pul.R_WD, pul.radius)
+        self.variables = tuple(name for name in SENSORS[:2] if name in data)
         self.fixed = template.fixed
         self.soft = [(b.name, b.rows) for b in template.blocks if b.name not in SENSORS[:2]]
 
@@ -77,15 +83,16 @@ class BatchProblem:
         """``(M, cost)``: ``M = [J_w | r_w]`` (Na, m, k + 1) (or ``r_w`` (Na, m) without
         ``jacobian``) and the cost (Na,), inf at singular poses."""
         Z = self.pose(X, index)
-        use_l, use_s = "lengths" in self.data, "swivel" in self.data
-        L, S, JL, JS, singular = self.rows.evaluate(Z, use_l, use_s, jacobian, self.cols)
-        res, rows = [], []
-        if use_l:
-            res.append(L - self.data["lengths"][index])
-            rows.append(JL)
-        if use_s:
-            res.append(wrap_angle(S - self.data["swivel"][index]))
-            rows.append(JS)
+        with np.errstate(divide="ignore", invalid="ignore"):  # singular poses: flagged below
+            g, *_, J = pose_rows(Z, self.p_PA, self.pulleys, _RPY, False,
+                                 self.variables if jacobian else (), "swivel" in self.data,
+                                 self.cols)  # fmt: skip
+        singular = cables.singular(g, self.pulleys[2]).any(axis=1)
+        res, rows = [], [J[name] for name in self.variables if jacobian]
+        if "lengths" in self.data:
+            res.append(g.lengths - self.data["lengths"][index])
+        if "swivel" in self.data:
+            res.append(wrap_angle(g.swivel - self.data["swivel"][index]))
         for name, _ in self.soft:
             idx = [3, 4, 5][: self.data[name].shape[1]]
             res.append(wrap_angle(Z[:, idx] - self.data[name][index]))
@@ -94,17 +101,18 @@ class BatchProblem:
         cost = np.where(np.isfinite(cost) & ~singular, cost, np.inf)
         if not jacobian:
             return rw, cost
-        M = np.zeros((len(Z), len(self.inv_std), len(self.cols) + 1))
-        M[:, :, -1] = rw
+        k, m = len(self.cols), len(self.inv_std)
+        Mt = np.zeros((k + 1, len(Z), m))  # component-major [J_w | r_w], then one transpose
         start = 0
-        for block in rows:
-            M[:, start : start + block.shape[1], :-1] = block
-            start += block.shape[1]
+        for block in rows:  # (k, Na, n)
+            Mt[:k, :, start : start + block.shape[2]] = block
+            start += block.shape[2]
         for name, rows_slice in self.soft:
             for j, i in enumerate([3, 4, 5][: self.data[name].shape[1]]):
-                M[:, rows_slice.start + j, self.cols.index(i)] = 1.0
-        M[:, :, :-1] *= self.inv_std[:, None]
-        return M, cost
+                Mt[self.cols.index(i), :, rows_slice.start + j] = 1.0
+        Mt[:k] *= self.inv_std
+        Mt[k] = rw
+        return np.ascontiguousarray(Mt.transpose(1, 2, 0)), cost
 
 
 def _solve(A, b):
@@ -282,7 +290,7 @@ def direct_kinematics_batch(
     first = {k: v[0] for k, v in data.items()}
     template = DKProblem(robot, **first, weights=weights, roll_pitch_mode=roll_pitch_mode)
     guesses = np.broadcast_to(np.asarray(guesses, dtype=float), (n_samples, 6))
-    guess_rpy = to_rpy(robot, guesses)
+    guess_rpy = convert_pose(guesses, robot.orientation, "rpy")
     bp = BatchProblem(robot, template, data)
     X, M, iterations, code = _iterate(bp, guess_rpy[:, bp.cols].copy(), opts, n_samples)
     return finish_batch(robot, bp, X, M, iterations, code, guesses, guess_rpy, opts, condition)
@@ -306,9 +314,7 @@ def finish_batch(
     cond = np.full(n_samples, np.nan)
     flagged = np.flatnonzero(~(bound <= opts.near_singular) | condition)
     if flagged.size:
-        lam = np.maximum(np.linalg.eigvalsh(A[flagged]), 0.0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cond[flagged] = np.where(lam[:, 0] > 0, np.sqrt(lam[:, -1] / lam[:, 0]), np.inf)
+        cond[flagged] = condition_number(J[flagged])
     singular = cond > opts.near_singular
     std = np.sqrt(np.maximum(np.einsum("nkk->nk", cov), 0.0))
     Z = bp.pose(X, idx)
@@ -356,7 +362,7 @@ def finish_batch(
                     unconfirmed[i] = reason
                     ambiguous[i] = True
     ok = live & ~rejected & ~ambiguous
-    zeta = from_rpy(robot, Z, guesses)
+    zeta = convert_pose(Z, "rpy", robot.orientation, guesses)
     notes = {"messages": messages or {}, "culprits": culprits, "unconfirmed": unconfirmed}
     failures = Reasons(
         ok, code, far, out_of_bounds, singular, rejected, ill, distance, cond,

@@ -9,7 +9,8 @@ Sensors (any combination giving at least as many equations as unknowns):
 
 Inclinometers and IMUs give angles *in the roll-pitch-yaw sense* (``R = Rz(psi) Ry(theta)
 Rx(phi)``), so the problem is posed in RPY coordinates ``zeta = [x, y, z, phi, theta, psi]``
-whatever the robot's own parametrization (:func:`to_rpy`, :func:`from_rpy` convert).
+whatever the robot's own parametrization
+(:func:`cdpr_pin.kinematics.orientation.convert_pose` converts).
 
 Residuals, one block per sensor, each divided by the sensor's standard deviation:
 
@@ -20,9 +21,10 @@ roll/pitch the unknowns are ``zeta_c = [x, y, z, psi]`` (Jacobian block ``J_c`` 
 4.48), with a full attitude ``[x, y, z]``. ``"weighted"`` keeps all six coordinates unknown and
 the angles are soft measurements (general weighted least squares).
 
-The single-pose rows come from the scalar kernel :class:`~cdpr_pin.kinematics.fast.
-LeanKinematics` (no Pinocchio call): ``xi_l = [t, a' x t]``, ``xi_sigma = [w, a' x w] /
-(u . varrho)`` (Eqs. 2.34, 2.46) composed with ``D = blockdiag(I, H_rpy)`` (Eq. 2.27).
+The single-pose rows come from the robot's scalar kernel
+:class:`~cdpr_pin.kinematics.fast.FastKinematics` (``robot.fast_kinematics``, no Pinocchio
+call): ``xi_l = [t, a' x t]``, ``xi_sigma = [w, a' x w] / (u . varrho)`` (Eqs. 2.34, 2.46)
+composed with ``D = blockdiag(I, H_rpy)`` (Eq. 2.27).
 """
 
 from __future__ import annotations
@@ -33,8 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError
-from cdpr_pin.kinematics.fast import LeanKinematics
-from cdpr_pin.kinematics.orientation import get as get_orientation
+from cdpr_pin.kinematics.fast import FastKinematics
 from cdpr_pin.kinematics.spatial import wrap_angle
 
 __all__ = [
@@ -42,15 +43,12 @@ __all__ = [
     "RPY_NAMES",
     "SENSORS",
     "DKProblem",
-    "from_rpy",
     "kernel",
     "measurement_arrays",
     "standard_deviations",
-    "to_rpy",
 ]
 
 _PI, _TWO_PI = math.pi, 2.0 * math.pi
-_RPY = get_orientation("rpy")
 
 SENSORS = ("lengths", "swivel", "roll_pitch", "attitude")
 SIZES = {"roll_pitch": 2, "attitude": 3}  # angle sensors; lengths, swivel: one per cable
@@ -71,34 +69,10 @@ _ANGLE_ROWS = {"roll_pitch": (3, 4), "attitude": (3, 4, 5)}
 _DEFAULT_ARRAYS: dict = {}
 
 
-def kernel(robot) -> LeanKinematics:
-    """The scalar kinematics kernel of ``robot``: the robot's own read-only one when it offers
-    it (``robot.fast_kinematics``), else a new :class:`LeanKinematics` (about 15 us; keep a
-    :class:`~cdpr_pin.dk.DKSolver` to build it once)."""
-    cached = getattr(robot, "fast_kinematics", None)
-    return cached if cached is not None else LeanKinematics(robot)
-
-
-def to_rpy(robot, zeta) -> np.ndarray:
-    """Pose(s) (6,) or (N, 6) of the robot's parametrization as RPY pose(s) (same rotation)."""
-    zeta = np.asarray(zeta, dtype=float)
-    if robot.orientation.name == "rpy":
-        return zeta
-    eps = _RPY.from_matrix(robot.orientation.matrix(zeta[..., 3:]))
-    return np.concatenate([zeta[..., :3], eps], axis=-1)
-
-
-def from_rpy(robot, zeta_rpy, reference) -> np.ndarray:
-    """RPY pose(s) in the robot's parametrization, angles shifted by 2 pi k to the nearest of
-    ``reference`` (same shape; keeps angles continuous along a log)."""
-    zeta_rpy = np.asarray(zeta_rpy, dtype=float)
-    if robot.orientation.name == "rpy":
-        eps = zeta_rpy[..., 3:]
-    else:
-        eps = robot.orientation.from_matrix(_RPY.matrix(zeta_rpy[..., 3:]))
-    ref = np.asarray(reference, dtype=float)[..., 3:]
-    eps = eps - _TWO_PI * np.round((eps - ref) / _TWO_PI)
-    return np.concatenate([zeta_rpy[..., :3], eps], axis=-1)
+def kernel(robot) -> FastKinematics:
+    """The scalar kinematics kernel of ``robot``: its cached, read-only
+    :attr:`~cdpr_pin.model.robot.Robot.fast_kinematics` (built once per robot)."""
+    return robot.fast_kinematics
 
 
 def _sensor_list(values, size: int, name: str):
@@ -188,7 +162,7 @@ class DKProblem:
         roll_pitch=None,
         weights=None,
         roll_pitch_mode: str = "fixed",
-        kinematics: LeanKinematics | None = None,
+        kinematics: FastKinematics | None = None,
         attitude=None,
     ):
         if roll_pitch_mode not in MODES:
@@ -246,7 +220,7 @@ class DKProblem:
 
     def _set_lists(self) -> None:
         """Measurements as Python lists for the scalar loops, and the fixed-angle constants of
-        :meth:`LeanKinematics.yaw_rows`."""
+        :meth:`FastKinematics.yaw_rows`."""
         self._meas_l = [] if self.lengths is None else self.lengths.tolist()
         self._meas_s = [] if self.swivel is None else self.swivel.tolist()
         self._meas = {k: getattr(self, k).tolist() for k in SIZES if getattr(self, k) is not None}

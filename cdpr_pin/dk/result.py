@@ -20,6 +20,7 @@ import numpy as np
 
 from cdpr_pin.exceptions import ConvergenceError, SingularPoseError
 from cdpr_pin.kinematics.spatial import rpy_rotation_angle
+from cdpr_pin.model.coordinates import condition_number
 
 __all__ = ["DKError", "DKResult", "DKSeriesResult", "raise_if_failed"]
 
@@ -130,9 +131,9 @@ class DKResult:
 
     @property
     def condition(self) -> float:
-        """2-norm condition number of ``jacobian`` (inf when rank deficient)."""
-        sv = self.singular_values
-        return float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+        """2-norm condition number of ``jacobian`` (inf when numerically rank deficient;
+        :func:`cdpr_pin.model.coordinates.condition_number`)."""
+        return float(condition_number(self.jacobian))
 
     @property
     def estimate_std(self) -> np.ndarray:

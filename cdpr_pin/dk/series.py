@@ -34,10 +34,11 @@ from cdpr_pin.dk.assess import bounds_reason, offset, offset_reason
 from cdpr_pin.dk.batch import BatchProblem, finish_batch
 from cdpr_pin.dk.iteration import iterate
 from cdpr_pin.dk.options import with_bounds
-from cdpr_pin.dk.problem import SENSORS, from_rpy, measurement_arrays, to_rpy
+from cdpr_pin.dk.problem import SENSORS, measurement_arrays
 from cdpr_pin.dk.result import DKSeriesResult
 from cdpr_pin.dk.solver import DKSolver, rpy_guess
 from cdpr_pin.exceptions import CdprError, ConfigurationError
+from cdpr_pin.kinematics.orientation import convert_pose
 
 __all__ = [
     "direct_kinematics_log",
@@ -134,7 +135,9 @@ def direct_kinematics_series(
         if progress is not None and ((k + 1) % step == 0 or k + 1 == n_samples):
             progress(k + 1, n_samples, "direct kinematics")
     bp = BatchProblem(robot, template, data)
-    guesses_robot = from_rpy(robot, G_rpy, G_rpy) if robot.orientation.name != "rpy" else G_rpy
+    guesses_robot = G_rpy
+    if robot.orientation.name != "rpy":
+        guesses_robot = convert_pose(G_rpy, "rpy", robot.orientation, G_rpy)
     result = finish_batch(
         robot, bp, X, M, iterations, code, guesses_robot, G_rpy, solver.opts,
         messages=messages, t=t, restarts=restarts,
@@ -161,7 +164,7 @@ def _solve(robot, problem, guess, opts) -> tuple:
         reason = offset_reason(dp, da, opts.max_offset) or bounds_reason(zeta_rpy, opts)
     zeta = np.array(zeta_rpy)
     if robot.orientation.name != "rpy":
-        zeta = from_rpy(robot, zeta, guess)
+        zeta = convert_pose(zeta, "rpy", robot.orientation, guess)
     return x, M, it, g, zeta, reason
 
 
@@ -169,7 +172,7 @@ def _branch_bounds(robot, reference, window):
     """``{"yaw": (psi_ref - window, psi_ref + window)}`` around the RPY yaw of the reference."""
     if window is None or reference is None:
         return None
-    psi = float(to_rpy(robot, reference)[5])
+    psi = float(convert_pose(reference, robot.orientation, "rpy")[5])
     return {"yaw": (psi - window, psi + window)}
 
 

@@ -46,10 +46,11 @@ import numpy as np
 from cdpr_pin.dk.assess import finish
 from cdpr_pin.dk.iteration import converged_step, iterate
 from cdpr_pin.dk.options import DEFAULTS, SolverOptions, with_bounds
-from cdpr_pin.dk.problem import SENSORS, DKProblem, from_rpy, kernel, to_rpy
+from cdpr_pin.dk.problem import SENSORS, DKProblem, kernel
 from cdpr_pin.dk.result import DKResult, raise_if_failed
 from cdpr_pin.exceptions import ConfigurationError
-from cdpr_pin.kinematics.fast import LeanKinematics
+from cdpr_pin.kinematics.fast import FastKinematics
+from cdpr_pin.kinematics.orientation import convert_pose
 from cdpr_pin.model.robot import as_pose
 
 __all__ = [
@@ -59,10 +60,8 @@ __all__ = [
     "converged_step",
     "direct_kinematics",
     "finish",
-    "guess_to_rpy",
     "iterate",
     "rpy_guess",
-    "rpy_to_robot",
     "solve_problem",
 ]
 
@@ -75,7 +74,7 @@ def rpy_guess(robot, guess) -> tuple[np.ndarray, list]:
         as_pose(guess, "guess")
         raise ConfigurationError(f"guess: expected shape (6,), got {guess.shape}")
     if robot.orientation.name != "rpy":
-        g = to_rpy(robot, guess).tolist()
+        g = convert_pose(guess, robot.orientation, "rpy").tolist()
     return guess, g
 
 
@@ -85,16 +84,6 @@ def solve_problem(robot, problem: DKProblem, guess, opts=DEFAULTS, bounds=None) 
     guess, g = rpy_guess(robot, guess)
     out = iterate(problem, [g[i] for i in problem.unknowns], opts, bounds)
     return finish(robot, problem, out, g, guess, opts)
-
-
-def guess_to_rpy(robot, guess) -> np.ndarray:
-    """A pose of the robot's parametrization as an RPY pose (6,)."""
-    return np.array(to_rpy(robot, as_pose(guess, "guess")), dtype=float)
-
-
-def rpy_to_robot(robot, zeta_rpy, reference) -> np.ndarray:
-    """An RPY pose in the robot's parametrization, angles nearest to ``reference`` (6,)."""
-    return from_rpy(robot, zeta_rpy, reference)
 
 
 class DKSolver:
@@ -112,7 +101,7 @@ class DKSolver:
         weights=None,
         roll_pitch_mode: str = "fixed",
         raise_on_failure: bool = False,
-        kinematics: LeanKinematics | None = None,
+        kinematics: FastKinematics | None = None,
         **options,
     ):
         unknown = sorted(set(sensors) - set(SENSORS))
@@ -160,7 +149,7 @@ def direct_kinematics(
     attitude=None,
     roll_pitch_mode: str = "fixed",
     raise_on_failure: bool = False,
-    kinematics: LeanKinematics | None = None,
+    kinematics: FastKinematics | None = None,
     **options,
 ) -> DKResult:
     """Pose from cable lengths, swivel angles, roll-pitch and/or attitude, nearest to ``guess``.
@@ -178,8 +167,7 @@ def direct_kinematics(
         "weighted" treats them as soft measurements (6 unknowns).
     raise_on_failure : raise :class:`~cdpr_pin.dk.result.DKError` (a ConvergenceError with the
         result as ``diagnostics``) instead of returning a result with ``ok=False``.
-    kinematics : a reusable kernel of ``robot`` (default: ``robot.fast_kinematics`` if the
-        robot has one, else built for this call; a :class:`DKSolver` keeps one).
+    kinematics : the scalar kernel of ``robot`` (default its cached ``robot.fast_kinematics``).
     **options : fields of :class:`SolverOptions`.
     """
     opts = SolverOptions(**options) if options else DEFAULTS

@@ -116,14 +116,14 @@ def geometry_components(a, p_WD, R_WD, radius, check: bool = True, angles: bool 
     """:func:`geometry` from component-major anchors ``a`` (3, ..., n); returns the geometry
     and its unit vectors component-major, (4, 3, ..., n) for u, w, n, t (the geometry's
     vector fields are (..., n, 3) views of it)."""
-    varrho = np.stack([a[c] - p_WD[:, c] for c in range(3)])  # (3, ..., n)
+    varrho = a - np.asarray(p_WD, dtype=float).T.reshape(3, *(1,) * (a.ndim - 2), -1)
     vi, vj, vk = (
         varrho[0] * R_WD[:, 0, c] + varrho[1] * R_WD[:, 1, c] + varrho[2] * R_WD[:, 2, c]
         for c in range(3)
-    )
+    )  # pulley-frame components of varrho (3, ..., n)
     radius = np.asarray(radius, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
-        vu = np.hypot(vi, vj)  # u . varrho >= 0
+        vu = np.sqrt(vi * vi + vj * vj)  # u . varrho >= 0 (faster than np.hypot)
         e = vu - radius
         dist2 = e * e + vk * vk  # |A - C|^2, C the pulley centre
         dist = np.sqrt(dist2)
@@ -138,14 +138,15 @@ def geometry_components(a, p_WD, R_WD, radius, check: bool = True, angles: bool 
         psi = tangency_angles(vu, vk, radius, dist) if angles or wrapped else None
         length = cable_lengths(psi, rho, radius) if wrapped else rho
         sigma = np.arctan2(vj, vi) if angles else None
-    vec = np.empty((4, *a.shape))
-    for c in range(3):
+    vec, tmp = np.empty((4, *a.shape)), np.empty(a.shape[1:])
+    mul = np.multiply
+    for c in range(3):  # in place: no temporaries (the hot loop of every batch)
         ex, ey, ez = R_WD[:, c, 0], R_WD[:, c, 1], R_WD[:, c, 2]
-        u = vec[0, c]
-        np.add(c_s * ex, s_s * ey, out=u)  # Eq. (2.4)
-        np.subtract(c_s * ey, s_s * ex, out=vec[1, c])  # w, Eq. (2.3)
-        np.add(c_p * u, s_p * ez, out=vec[2, c])  # n, Eq. (2.5)
-        np.subtract(s_p * u, c_p * ez, out=vec[3, c])  # t, Eq. (2.6)
+        u, w, nn, t = vec[0, c], vec[1, c], vec[2, c], vec[3, c]
+        mul(c_s, ex, out=u), mul(s_s, ey, out=tmp), np.add(u, tmp, out=u)  # Eq. (2.4)
+        mul(c_s, ey, out=w), mul(s_s, ex, out=tmp), np.subtract(w, tmp, out=w)  # w, Eq. (2.3)
+        mul(c_p, u, out=nn), mul(s_p, ez, out=tmp), np.add(nn, tmp, out=nn)  # n, Eq. (2.5)
+        mul(s_p, u, out=t), mul(c_p, ez, out=tmp), np.subtract(t, tmp, out=t)  # t, Eq. (2.6)
     u, w, n, t = (points(v) for v in vec)
     g = CableGeometry(
         sigma, psi if angles else None, length, points(varrho), u, w, n, t, vu, rho, c_p, s_p
@@ -158,9 +159,24 @@ def lengths(p_WA, p_WD, R_WD, radius, check: bool = True) -> np.ndarray:
     return geometry(p_WA, p_WD, R_WD, radius, check, angles=False).lengths
 
 
+def singular_parts(varrho_u, dist_C, radius):
+    """Masks (..., n) of the anchors on a swivel axis (``u . varrho`` below
+    :data:`SINGULAR_TOL`: sigma undefined) and inside a pulley circle (``|C A| - r`` below it:
+    no tangent cable); NaN counts as singular. ``dist_C`` = ``|C A|``."""
+    return ~(varrho_u >= SINGULAR_TOL), ~(dist_C - radius >= SINGULAR_TOL)
+
+
+def singular(g: CableGeometry, radius) -> np.ndarray:
+    """Mask (..., n) of the cables of a geometry (computed with ``check=False``) at a singular
+    pose (:func:`singular_parts`)."""
+    radius = np.asarray(radius, dtype=float)
+    dist_C = np.sqrt(g.rho_norm * g.rho_norm + radius * radius)
+    on_axis, inside = singular_parts(g.varrho_u, dist_C, radius)
+    return on_axis | inside
+
+
 def _check_regular(varrho_u, dist_C, radius) -> None:
-    on_axis = ~(varrho_u >= SINGULAR_TOL)  # NaN counts as singular
-    inside = ~(dist_C - radius >= SINGULAR_TOL)
+    on_axis, inside = singular_parts(varrho_u, dist_C, radius)
     if np.any(on_axis):
         idx = np.argwhere(on_axis)
         raise SingularPoseError(

@@ -12,35 +12,40 @@ from __future__ import annotations
 
 import numpy as np
 
-from cdpr_pin.kinematics.cables import CableGeometry, components, points
-from cdpr_pin.kinematics.spatial import skew
+from cdpr_pin.kinematics.cables import CableGeometry, components, geometry_components, points
+from cdpr_pin.kinematics.spatial import rotate_components, skew
 
 #: Cable variables with Jacobians, in the order of :class:`~cdpr_pin.model.robot.Jacobians`.
 VARIABLES = ("lengths", "swivel", "tangency")
 
 
-def rows_components(vec, a_rel, scale=None, H_rows=None, lead=None):
+def rows_components(vec, a_rel, scale=None, H_rows=None, lead=None, columns=None):
     """Twist rows ``xi = [v, a' x v]`` and, given the entries ``H_rows`` of
     :meth:`~cdpr_pin.kinematics.orientation.Parametrization.H_entries` (lead shape ``lead``),
     proper rows ``J = xi D`` (Eqs. 2.51-2.53), for ``v = vec / scale``: component-major in
-    and out, ``vec``, ``a_rel`` (3, ..., n) -> xi, J (6, ..., n) (J None without H).
+    and out, ``vec``, ``a_rel`` (3, ..., n) -> xi, J (6, ..., n) (J None without H);
+    ``columns`` (pose-rate indices 0-5): J holds only those, in that order.
 
     ``J[3 + k] = sum_r xi[3 + r] H[r, k]``; exact 0.0 / 1.0 entries of H are skipped.
     """
     xi = np.empty((6, *vec.shape[1:]))
-    xi[:3] = vec
-    np.subtract(a_rel[1] * vec[2], a_rel[2] * vec[1], out=xi[3])
-    np.subtract(a_rel[2] * vec[0], a_rel[0] * vec[2], out=xi[4])
-    np.subtract(a_rel[0] * vec[1], a_rel[1] * vec[0], out=xi[5])
-    if scale is not None:
-        xi /= scale
+    if scale is None:
+        xi[:3] = vec
+    else:
+        np.divide(vec, scale, out=xi[:3])
     v = xi[:3]
+    np.subtract(a_rel[1] * v[2], a_rel[2] * v[1], out=xi[3])
+    np.subtract(a_rel[2] * v[0], a_rel[0] * v[2], out=xi[4])
+    np.subtract(a_rel[0] * v[1], a_rel[1] * v[0], out=xi[5])
     if H_rows is None:
         return xi, None
-    J = np.empty(xi.shape)
-    J[:3] = v
-    for k in range(3):
-        acc = None
+    columns = range(6) if columns is None else columns
+    J = np.empty((len(columns), *xi.shape[1:]))
+    for c, col in enumerate(columns):
+        if col < 3:
+            J[c] = xi[col]
+            continue
+        k, acc = col - 3, None
         for r in range(3):
             h = H_rows[r][k]
             if isinstance(h, float):
@@ -50,8 +55,48 @@ def rows_components(vec, a_rel, scale=None, H_rows=None, lead=None):
             else:
                 term = xi[3 + r] * (h[..., None] if lead is not None else h)
             acc = term if acc is None else acc + term
-        J[3 + k] = 0.0 if acc is None else acc
+        J[c] = 0.0 if acc is None else acc
     return xi, J
+
+
+#: Unit vector and divisor of each variable's rows: t, w / (u . varrho), n / |rho|.
+_ROW_VECTORS = {"lengths": (3, None), "swivel": (1, "varrho_u"), "tangency": (2, "rho_norm")}
+
+
+def pose_rows(zetas, p_PA, pulleys, parametrization, check=True, variables=VARIABLES,
+              angles=True, columns=None):  # fmt: skip
+    """Cable geometry and Jacobian rows of N poses (N, 6) of ``parametrization`` from the
+    constant anchors ``a'_P`` (n, 3): ``a = p + R(eps) a'_P`` (Eq. 2.1), the geometry of
+    :func:`~cdpr_pin.kinematics.cables.geometry_components` and the rows of
+    :func:`rows_components`, component-wise (no (N, n, 3) stacks, no (N, 6, 6) products):
+    the vectorized reference of :class:`~cdpr_pin.kinematics.fast.FastKinematics`.
+
+    Parameters
+    ----------
+    pulleys : ``(p_WD (n, 3), R_WD (n, 3, 3), radius (n,))``.
+    check : raise :class:`SingularPoseError` at a singular pose (else NaN/inf there).
+    variables : names of :data:`VARIABLES` whose rows are computed.
+    angles : compute the swivel and tangency angles.
+    columns : pose-rate indices of the proper rows (default all six).
+
+    Returns
+    -------
+    ``(g, p_WA, R_rows, lead, H_rows, xi, J)``: the :class:`CableGeometry` (N, n), anchors and
+    the entries of R and H as :meth:`Parametrization.entries`, and ``{name: rows}``
+    component-major, xi (6, N, n), J (len(columns), N, n).
+    """
+    lead, R_rows, H_rows = parametrization.entries(zetas[:, 3:])
+    p = zetas[:, :3].T[:, :, None]
+    p_WA = rotate_components(R_rows, p_PA) + p  # (3, N, n)
+    a_rel = p_WA - p  # a' = a - p (rounded as the anchors)
+    p_WD, R_WD, radius = pulleys
+    g, vec = geometry_components(p_WA, p_WD, R_WD, radius, check, angles)
+    xi, J = {}, {}
+    for name in variables:
+        k, divisor = _ROW_VECTORS[name]
+        scale = None if divisor is None else getattr(g, divisor)
+        xi[name], J[name] = rows_components(vec[k], a_rel, scale, H_rows, lead, columns)
+    return g, p_WA, R_rows, lead, H_rows, xi, J
 
 
 def twist_row(vec, a_rel, scale=None) -> np.ndarray:

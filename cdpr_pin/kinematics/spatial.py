@@ -15,6 +15,7 @@ sin, cos = math.sin, math.cos
 __all__ = [
     "as_pose",
     "cross",
+    "rotate_components",
     "rotation_angle",
     "rpy_entries",
     "rpy_matrix",
@@ -80,6 +81,17 @@ def skew(v) -> np.ndarray:
     out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
     out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
     return out
+
+
+def rotate_components(R_rows, p_P) -> np.ndarray:
+    """``R p_P`` component-major (3, N, n) from the entries of R (nested 3 x 3 rows of (N,)
+    arrays or floats, :meth:`Parametrization.entries`) and points ``p_P`` (n, 3)."""
+    x, y, z = p_P[:, 0], p_P[:, 1], p_P[:, 2]
+    return np.stack([_column(r0) * x + _column(r1) * y + _column(r2) * z for r0, r1, r2 in R_rows])
+
+
+def _column(entry):
+    return entry[:, None] if isinstance(entry, np.ndarray) else entry
 
 
 def rpy_entries(c, s) -> list:

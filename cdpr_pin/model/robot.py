@@ -19,7 +19,7 @@ from cdpr_pin.kinematics import cables, closed_forms, orientation
 from cdpr_pin.kinematics.cables import frozen
 from cdpr_pin.kinematics.closed_forms import VARIABLES
 from cdpr_pin.kinematics.fast import FastKinematics
-from cdpr_pin.kinematics.spatial import as_pose
+from cdpr_pin.kinematics.spatial import as_pose, rotate_components
 from cdpr_pin.model import coordinates
 from cdpr_pin.model.description import PulleySpec
 from cdpr_pin.model.platform import Platform
@@ -304,24 +304,17 @@ class Robot:
         return _merge([p[0] for p in parts]), _merge([p[1] for p in parts])
 
     def _kinematics_chunk(self, zetas, check, jacobians, angles):
-        lead, R_rows, H_rows = self.orientation.entries(zetas[:, 3:])
-        p = zetas[:, :3].T[:, :, None]
-        p_WA = _anchor_offsets(R_rows, self.p_PA) + p  # (3, N, n)
-        a_rel = p_WA - p  # a' = a - p (rounded as the anchors)
         pul = self.pulleys
-        g, vec = cables.geometry_components(p_WA, pul.p_WD, pul.R_WD, pul.radius, check, angles)
-        rows = {"lengths": (vec[3], None), "swivel": (vec[1], g.varrho_u),
-                "tangency": (vec[2], g.rho_norm)}  # fmt: skip
-        xi, J = {}, {}
-        for name in jacobians:
-            vec, scale = rows[name]
-            x, j = closed_forms.rows_components(vec, a_rel, scale, H_rows, lead)
-            xi[name], J[name] = cables.points(x), cables.points(j)
+        g, p_WA, R_rows, lead, H_rows, xi, J = closed_forms.pose_rows(
+            zetas, self.p_PA, (pul.p_WD, pul.R_WD, pul.radius), self.orientation, check,
+            jacobians, angles,
+        )  # fmt: skip
+        xi = {k: cables.points(v) for k, v in xi.items()}
+        J = {k: cables.points(v) for k, v in J.items()}
         D = orientation.block_D(lead, H_rows)
         jac = Jacobians(*(J.get(k) for k in VARIABLES), *(xi.get(k) for k in VARIABLES), D)
         R = _stack_rows(R_rows, len(zetas))
-        p_WA = cables.points(p_WA)
-        return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g, R), jac
+        return InverseKinematics(g.lengths, g.swivel, g.tangency, cables.points(p_WA), g, R), jac
 
     def __repr__(self) -> str:
         controlled = [self.coordinate_names[i] for i in self.controlled]
@@ -367,17 +360,6 @@ def _stack_rows(rows, count: int) -> np.ndarray:
     return out
 
 
-def _anchor_offsets(R_rows, p_PA) -> np.ndarray:
-    """``a' = R a'_P`` component-major (3, N, n) from the entries of R (rows of (N,) arrays
-    or floats)."""
-    ax, ay, az = p_PA[:, 0], p_PA[:, 1], p_PA[:, 2]
-    return np.stack([_col(r0) * ax + _col(r1) * ay + _col(r2) * az for r0, r1, r2 in R_rows])
-
-
 def _anchor_points(R_rows, p, p_PA) -> np.ndarray:
     """``p + R a'_P`` (N, n, 3) from the entries of R (nested rows of (N,) arrays)."""
-    return cables.points(_anchor_offsets(R_rows, p_PA) + p.T[:, :, None])
-
-
-def _col(entry):
-    return entry[:, None] if isinstance(entry, np.ndarray) else entry
+    return cables.points(rotate_components(R_rows, p_PA) + p.T[:, :, None])
