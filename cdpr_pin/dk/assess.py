@@ -31,7 +31,7 @@ __all__ = ["bounds_reason", "confirm", "finish", "isolate_fault", "offset", "off
 
 def offset(g: list, zeta: list, limit) -> tuple[float, float]:
     """Position distance [m] and a rotation angle [rad] between guess and solution; the angle
-    is the cheap upper bound sum |d angles| unless that exceeds ``limit`` (then exact)."""
+    is the cheap upper bound ``sum |d angles|`` unless that exceeds ``limit`` (then exact)."""
     dp = math.dist(g[:3], zeta[:3])
     da = sum(abs(a - b) for a, b in zip(g[3:], zeta[3:]))
     if da > limit:

@@ -83,7 +83,7 @@ def _into_bounds(x: list, dx: list, bounds: list) -> list:
 
 def converged_step(dec2, cost, step, prev_step, opts: SolverOptions) -> bool:
     """The stopping rule (step 2 of the module doc) on the Gauss-Newton step of size ``step``
-    (max |dx|) and ``dec2 = ||J_w dx||^2``: the step is below ``tolerance`` sd, and, if the
+    (``max |dx|``) and ``dec2 = ||J_w dx||^2``: the step is below ``tolerance`` sd, and, if the
     residual itself is below that (a zero-residual problem: square systems, noise-free data,
     where Newton converges quadratically), the error left after it is below ``step_tol``:
     ``step <= step_tol`` or ``C step^2 <= step_tol`` with ``C = step / prev_step^2`` from the

@@ -144,7 +144,7 @@ class Parametrization(ABC):
 
     def H_entries(self, eps) -> tuple:
         """``(lead, rows)``: H(eps) as a nested 3 x 3 list of floats (eps (3,), lead None) or of
-        arrays of shape lead (eps (*lead, 3)); structural zeros and ones are the floats 0.0 and
+        arrays of shape lead (eps ``(*lead, 3)``); structural zeros and ones are the floats 0.0 and
         1.0, so component-wise products can skip them (no (..., 3, 3) array is built)."""
         lead, c, s = self._trig(eps)
         return lead, self._H(c, s)
@@ -339,7 +339,7 @@ class TiltTorsion(EulerZYZ):
 
 
 def block_D(lead, H_rows) -> np.ndarray:
-    """``D = blockdiag(I, H)`` (*lead, 6, 6) (Eq. 2.27) from the entries of
+    """``D = blockdiag(I, H)`` ``(*lead, 6, 6)`` (Eq. 2.27) from the entries of
     :meth:`Parametrization.H_entries` (lead None: one pose)."""
     out = np.zeros((6, 6) if lead is None else (*lead, 6, 6))
     out[..., 0, 0] = out[..., 1, 1] = out[..., 2, 2] = 1.0

@@ -32,7 +32,7 @@ it), for cable i with pulley frame ``D_i x_i y_i z_i`` (the columns of ``R_WD``)
 
 Notes only (never warned): ``perpendicular_axis`` (a wrap between 90 deg and the limit: z_i
 is nearly perpendicular to the cable and the side cannot be judged), ``swivel_near_pi``
-(|sigma| > 170 deg: the workspace straddles the atan2 cut), and the side findings of an
+(``|sigma|`` > 170 deg: the workspace straddles the atan2 cut), and the side findings of an
 r = 0 pulley (the side changes no length, tension or length Jacobian, only sigma and psi;
 the thesis's own Table 3.2 has two such axes). Cables listed in ``far_side_wrap`` wrap the
 far side by design: their side findings are notes too.

@@ -287,8 +287,8 @@ class Robot:
         ----------
         zetas : (N, 6) poses [m, rad].
         check : raise :class:`SingularPoseError` at a singular pose (else NaN there).
-        jacobians : the variables whose Jacobians are computed (subset of ``("lengths",
-            "swivel", "tangency")``); the others are None.
+        jacobians : the variables whose Jacobians are computed (a subset of
+            :data:`~cdpr_pin.kinematics.closed_forms.VARIABLES`); the others are None.
         angles : compute the swivel and tangency angles (else None).
         """
         zetas = as_pose(zetas, "zetas").reshape(-1, 6)

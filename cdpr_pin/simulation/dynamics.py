@@ -11,7 +11,8 @@ lengths are constant, ``l_i(q) = L_i``, and the equations of motion are the KKT 
 with ``M`` (``crba``) and ``h`` (``nonLinearEffects``) from Pinocchio (via
 :class:`~cdpr_pin.model.platform.Platform`), ``J`` (n, 6) the length Jacobian w.r.t. the body twist
 and ``gamma = J_dot v_b`` the drift. The cable force on the platform is ``-tau_i t_i``
-(NOTES.md), whose generalized force is ``-J^T tau``: the multipliers are the tensions.
+(docs/conventions.md, signs of forces and tensions), whose generalized force is ``-J^T tau``:
+the multipliers are the tensions.
 
 Body-frame Jacobian: ``l_dot = t . a_dot`` (Eq. 2.46) and ``a_dot = R (v + omega x a'_P)``
 give ``J_i = [t_P, a'_P x t_P]`` with ``t_P = R^T t`` (computed by the shared scalar kernel
@@ -21,7 +22,7 @@ classical anchor acceleration ``a_ddot = R (v_dot + alpha x a'_P + omega x v + o
 (omega x a'_P))``, so that ``gamma_i = t_P . (omega x a_dot_P) + sin(psi) varrho_u
 sigma_dot^2 + |rho| psi_dot^2``, ``a_dot_P = v + omega x a'_P`` (the terms of Eq. 2.78
 without ``v_dot``; the thesis writes them as ``v^T xi'_l v``, Eq. 2.81, which needs the
-erratum on ``A_t``, NOTES.md).
+erratum on ``A_t``, docs/errata.md).
 
 Pinocchio: ``M`` and ``h`` come from :class:`~cdpr_pin.model.platform.Platform`; only the
 stateless Lie-group helpers ``pinocchio.XYZQUATToSE3`` / ``pinocchio.integrate`` are called

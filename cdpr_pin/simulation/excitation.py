@@ -10,7 +10,7 @@ impulsive wrench, whose velocity jump is the mass-weighted (KKT) projection.
 An initial offset on the free coordinates is the other option; the pose is then brought
 back onto ``l(zeta) = L`` by moving the controlled coordinates (continuation along the
 nullspace, then Newton with ``J_c``). Where ``J_c`` is ill-conditioned (yaw poorly held by
-the lengths, NOTES.md) the free coordinates reach a fold after a small offset:
+the lengths, docs/dynamics.md) the free coordinates reach a fold after a small offset:
 :class:`ConvergenceError` says so; a velocity excitation always works.
 """
 

@@ -22,7 +22,7 @@ The thesis has no statics equations of its own (it cites them); these follow fro
 kinematics of Ch. 2 and are checked against finite differences in ``tests/test_statics*.py``.
 The per-cable matrix ``d xi_l / dx`` has the quadratic form of ``xi'_l`` of Eq. (2.81) only
 with that equation's erratum (lower block of ``A_t`` is ``[a']x [t]x``, not ``[a']x t``; see
-NOTES.md); a test checks the agreement.
+docs/errata.md); a test checks the agreement.
 Everything here uses the closed forms of :meth:`Robot.kinematics_batch` (no Pinocchio call),
 with only the length Jacobians and no angles computed.
 """
