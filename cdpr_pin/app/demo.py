@@ -266,13 +266,18 @@ def run_demo(
     (smap, results["sensitivity"]), timings["sensitivity"] = timed_step(
         "sensitivity map", log_step, sensitivity_step, robot, ws
     )
+    return finish_run(results, timings, run, lambda folder: _write(
+        folder, results, log, truth, ws, cal, series, dk_score, smap, robot))  # fmt: skip
+
+
+def finish_run(results: dict, timings: dict, run, write) -> dict:
+    """``results`` with the step timings and, given a :class:`~cdpr_pin.outputs.RunFolder`
+    ``run``, the files ``write(folder)`` puts into it (``results["files"]``)."""
     results["step_elapsed_s"] = timings
     results["elapsed_s"] = float(sum(timings.values()))
     if run is not None:
         with run.writing() as folder:
-            results["files"] = _write(
-                folder, results, log, truth, ws, cal, series, dk_score, smap, robot
-            )
+            results["files"] = write(folder)
     return results
 
 

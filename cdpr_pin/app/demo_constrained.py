@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from cdpr_pin import sensitivity
-from cdpr_pin.app.demo import DL_MAX, timed_step
+from cdpr_pin.app.demo import DL_MAX, finish_run, timed_step
 from cdpr_pin.dk.batch import direct_kinematics_batch
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.outputs import write_json
@@ -112,12 +112,7 @@ def run_demo_fully_constrained(robot, seed=0, run=None, log_step=None, tension_l
     (smap, results["sensitivity"]), timings["sensitivity"] = timed_step(
         "sensitivity map", log_step, sensitivity_step, robot, ws
     )
-    results["step_elapsed_s"] = timings
-    results["elapsed_s"] = float(sum(timings.values()))
-    if run is not None:
-        with run.writing() as folder:
-            results["files"] = _write(folder, results, smap, robot)
-    return results
+    return finish_run(results, timings, run, lambda folder: _write(folder, results, smap, robot))
 
 
 def _write(out, results, smap, robot) -> dict:
