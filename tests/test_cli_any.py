@@ -57,6 +57,8 @@ def test_workspace_wrench_needs_six_cables(capsys):
     assert "--wrench" in capsys.readouterr().err
     assert main(["workspace", "--robot", "ipanema8", "--box", "0", "1"]) == 2
     assert "--box needs 12 values" in capsys.readouterr().err
+    assert main(["workspace", "--robot", "ipanema8", "--plot", "ws.png"]) == 2
+    assert "--plot" in capsys.readouterr().err
 
 
 def test_sensitivity_of_three_cables_with_an_imu(capsys, tmp_path):
