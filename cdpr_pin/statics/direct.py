@@ -16,6 +16,8 @@ solution nearest the home pose is kept.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError
@@ -135,8 +137,6 @@ def _multistart(robot, L, ext, scale, tol, max_iter):
     """The direct Newton from :data:`START_TILTS`-combinations of the free coordinates (one
     batch), controlled coordinates fitted to the lengths: the result of the stable,
     all-pulling solution nearest the home pose, or None."""
-    import itertools
-
     free = list(robot.free)
     starts = np.array(list(itertools.product(START_TILTS, repeat=len(free))))
     zeta0 = np.tile(np.asarray(robot.home_pose, dtype=float), (len(starts), 1))
