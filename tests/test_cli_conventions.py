@@ -5,6 +5,7 @@ key style, --robot-json, exit codes."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 from pathlib import Path
 
@@ -15,12 +16,13 @@ import pytest
 from cdpr_pin.app import exit_codes
 from cdpr_pin.app.cli import build_parser, main
 from cdpr_pin.tables import column_name, sidecar_path
+from cdpr_pin.warnings import PulleyFrameWarning
 
 DATA = Path(__file__).parent / "data"
 UNIT_SUFFIXES = ("_m", "_rad", "_N", "_s", "_m_per_m", "_rad_per_m", "_m_per_rad",
                  "_rad_per_rad")  # fmt: skip
 UNITLESS = {"converged", "stable", "feasible", "singular", "iterations", "condition",
-            "residual_norm", "segment"}  # fmt: skip
+            "residual_norm", "segment", "ok"}  # fmt: skip
 
 
 def _subparsers():
@@ -64,17 +66,11 @@ def test_same_concept_same_option():
         assert {"--json", "--quiet"} <= opts, name
         if name not in SPEC_COMMANDS:
             assert {"--robot", "--robot-json", "--urdf", "--pulleys"} <= opts, name
-        if "--out" in opts and name not in ("dk", *SPEC_COMMANDS):  # a study resumes in --out
+        if "--out" in opts and name not in SPEC_COMMANDS:  # a study resumes in --out
             assert "--force" in opts, name
     assert "--initial-lengths" in options["calibrate"] and "--initial-lengths" in options["dk"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="app/commands/dk.py (dkpkg): --out writes in place with Path.write_text, no "
-    "--force; fix: add_output_arguments(parser, 'file', ...), check_output_file before "
-    "solving, write_table for the poses",
-)
 def test_dk_out_refuses_to_overwrite():
     _, commands = _subparsers()
     assert "--force" in {o for a in commands["dk"]._actions for o in a.option_strings}
@@ -126,22 +122,21 @@ def test_every_output_table_reads_with_pandas_and_numpy(outputs):
     assert names[:3] == ["t", "segment", "dsigma_1"]  # the log format keeps its names
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="app/commands/dk.py (dkpkg): poses.csv has a comment line before the header and "
-    "names without units (x, e1, ...); fix: write it with cdpr_pin.tables.write_table "
-    "(t_s, x_m, ..., roll_rad, ..., converged, residual_norm, iterations, condition) and "
-    "put the comment into the sidecar",
-)
 def test_dk_poses_table_follows_the_convention(outputs):
     truth = json.loads((outputs / "sim" / "truth.json").read_text())
     out = outputs / "poses.csv"
     lengths = [str(v) for v in truth["initial_lengths"]]
     argv = ["dk", str(outputs / "sim" / "log.csv"), "--initial-lengths", *lengths, "--quiet"]
     assert main([*argv, "--out", str(out)]) == 0
-    names, _ = _read_both(out)
-    assert names[:2] == ["t_s", "x_m"]
+    names, frame = _read_both(out)
+    assert names == ["t_s", "x_m", "y_m", "z_m", "roll_rad", "pitch_rad", "yaw_rad",
+                     "converged", "residual_norm", "iterations", "condition", "ok"]  # fmt: skip
     _check_names(names)
+    np.testing.assert_allclose(frame["x_m"], np.array(truth["zeta"])[:, 0], atol=0.05)
+    meta = json.loads(sidecar_path(out).read_text())["metadata"]
+    assert meta["command"] == "cdpr dk" and meta["sensors"][0] == "lengths"
+    assert main([*argv, "--out", str(out)]) == 2  # exists: refused before solving
+    assert main([*argv, "--out", str(outputs / "poses.npz")]) == 2
 
 
 def test_sidecars_record_the_inputs(outputs):
@@ -194,10 +189,13 @@ def test_workspace_npz_and_bad_out(tmp_path, capsys):
 @pytest.mark.parametrize("json_file", ["thesis_grab.json", "offset_grab.json", "irma4u_robot.json"])
 def test_robot_json_is_accepted_by_every_command(tmp_path, capsys, json_file):
     path = str(DATA / json_file)
-    assert main(["ik", "--robot-json", path, "--json"]) == 0
+    far_side = json_file == "irma4u_robot.json"  # its calibrated frames wrap the far side
+    with pytest.warns(PulleyFrameWarning) if far_side else contextlib.nullcontext():
+        assert main(["ik", "--robot-json", path, "--json"]) == 0
     ik = json.loads(capsys.readouterr().out)
     assert ik["robot"] == Path(json_file).stem and len(ik["lengths"]) == 4
-    assert main(["workspace", "--robot-json", path, "--grid", "3x3x2x1", "--json"]) == 0
+    with pytest.warns(PulleyFrameWarning) if far_side else contextlib.nullcontext():
+        assert main(["workspace", "--robot-json", path, "--grid", "3x3x2x1", "--json"]) == 0
     ws = json.loads(capsys.readouterr().out)
     assert ws["feasible"] > 0
     _, commands = _subparsers()
@@ -222,7 +220,7 @@ def test_irma4u_home_pose_is_inside_the_workspace():
     import cdpr_pin
     from cdpr_pin import statics
 
-    robot = cdpr_pin.load_grab_json(DATA / "irma4u_robot.json")
+    robot = cdpr_pin.load_grab_json(DATA / "irma4u_robot.json", far_side_wrap=True)
     eq = statics.inverse_geometrico_static(robot, robot.home_pose[list(robot.controlled)])
     assert eq.feasible and np.allclose(eq.zeta, robot.home_pose, atol=1e-6)
     lengths = robot.inverse_kinematics(robot.home_pose).lengths
