@@ -11,8 +11,14 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
+from typing import TypeAlias
 
 import numpy as np
+
+#: the ``progress(done, total)`` (or ``progress(done, total, label)``) callback type taken by
+#: the long-running functions (statics, DK, sensitivity, simulation)
+ProgressCallback: TypeAlias = Callable[..., object]
 
 LINE_INTERVAL_S = 5.0  # [s] between plain progress lines when stderr is not a terminal
 _STATE = {"quiet": False}
