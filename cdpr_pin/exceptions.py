@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from typing import Any
+
+from numpy.typing import ArrayLike
+
 
 class CdprError(Exception):
     """Root of all cdpr_pin errors."""
@@ -14,7 +18,7 @@ class RobotDescriptionError(CdprError, ValueError):
 class FrameNotFound(RobotDescriptionError):
     """A frame named in the pulley description does not exist in the URDF model."""
 
-    def __init__(self, name: str, frames: list[str]):
+    def __init__(self, name: str, frames: list[str]) -> None:
         self.name = name
         self.frames = list(frames)
         super().__init__(f"frame {name!r} not found in the model; available frames: {self.frames}")
@@ -31,7 +35,7 @@ class SingularPoseError(CdprError):
 class SlackCableError(CdprError):
     """A cable would need a non-positive tension (it is slack)."""
 
-    def __init__(self, message: str, tensions=None):
+    def __init__(self, message: str, tensions: ArrayLike | None = None) -> None:
         self.tensions = tensions
         super().__init__(message)
 
@@ -39,7 +43,7 @@ class SlackCableError(CdprError):
 class ConvergenceError(CdprError):
     """An iterative solver did not converge; `diagnostics` holds what it reached."""
 
-    def __init__(self, message: str, diagnostics=None):
+    def __init__(self, message: str, diagnostics: Any = None) -> None:
         self.diagnostics = diagnostics
         super().__init__(message)
 
@@ -55,7 +59,7 @@ class ConfigurationError(CdprError, ValueError):
 class NotAnEquilibriumError(CdprError, ValueError):
     """A pose given as an equilibrium is not one (``residual`` [N, N m] above tolerance)."""
 
-    def __init__(self, message: str, residual=None):
+    def __init__(self, message: str, residual: ArrayLike | float | None = None) -> None:
         self.residual = residual
         super().__init__(message)
 
@@ -63,7 +67,7 @@ class NotAnEquilibriumError(CdprError, ValueError):
 class UnstableEquilibriumError(CdprError):
     """The equilibrium is not stable (reduced stiffness not positive definite)."""
 
-    def __init__(self, message: str, eigenvalues=None):
+    def __init__(self, message: str, eigenvalues: ArrayLike | None = None) -> None:
         self.eigenvalues = eigenvalues
         super().__init__(message)
 

@@ -24,7 +24,9 @@ import shutil
 import signal
 import time
 import uuid
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from cdpr_pin.exceptions import OutputError
 from cdpr_pin.reporting import to_jsonable
@@ -50,7 +52,7 @@ def _check_parent(path: Path, what: str) -> None:
 
 
 @contextlib.contextmanager
-def atomic_path(path):
+def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; on success it is renamed to ``path``.
 
     On an exception (or a signal turned into one) the temporary file is removed and
@@ -71,7 +73,7 @@ def atomic_path(path):
             tmp.unlink()
 
 
-def write_bytes(path, data: bytes) -> Path:
+def write_bytes(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (temporary file + rename, fsynced)."""
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
@@ -81,18 +83,18 @@ def write_bytes(path, data: bytes) -> Path:
     return Path(path)
 
 
-def write_text(path, text: str) -> Path:
+def write_text(path: str | Path, text: str) -> Path:
     """Write UTF-8 ``text`` to ``path`` atomically."""
     return write_bytes(path, text.encode("utf-8"))
 
 
-def write_json(path, payload) -> Path:
+def write_json(path: str | Path, payload: Any) -> Path:
     """Write ``payload`` (numpy values allowed; NaN -> null) as indented JSON, atomically."""
     text = json.dumps(to_jsonable(payload), indent=2, allow_nan=False)
     return write_text(path, text + "\n")
 
 
-def check_output_file(path, force: bool = False, what: str = "--out") -> Path:
+def check_output_file(path: str | Path, force: bool = False, what: str = "--out") -> Path:
     """Validate an output file name before a computation: its folder exists and is writable,
     it is not a folder, and it does not exist unless ``force``."""
     path = Path(path)
@@ -116,7 +118,7 @@ def _restore_signals(mask) -> None:
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
 
-def read_manifest(folder) -> dict | None:
+def read_manifest(folder: str | Path) -> dict | None:
     """The manifest of a finished run folder, or None when there is none (or unreadable)."""
     try:
         data = json.loads((Path(folder) / MANIFEST).read_text(encoding="utf-8"))
@@ -134,7 +136,13 @@ class RunFolder:
     ...     write_text(folder / "a.txt", "...")
     """
 
-    def __init__(self, path, force: bool = False, command: str = "", metadata=None):
+    def __init__(
+        self,
+        path: str | Path,
+        force: bool = False,
+        command: str = "",
+        metadata: dict[str, Any] | None = None,
+    ) -> None:
         self.path = Path(os.path.abspath(path))
         self.force = bool(force)
         self.command = command
@@ -189,7 +197,7 @@ class RunFolder:
             )
 
     @contextlib.contextmanager
-    def writing(self):
+    def writing(self) -> Iterator[Path]:
         """Yield the staging folder; on success it replaces :attr:`path` with a manifest."""
         self.check()
         staging = self.path.with_name(f"{self.path.name}.incomplete-{os.getpid()}")

@@ -12,9 +12,13 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable
-from typing import TypeAlias
+from typing import TYPE_CHECKING, Any, TextIO, TypeAlias
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from cdpr_pin.reporting import ProgressCallback
+
 
 #: the ``progress(done, total)`` (or ``progress(done, total, label)``) callback type taken by
 #: the long-running functions (statics, DK, sensitivity, simulation)
@@ -24,7 +28,7 @@ LINE_INTERVAL_S = 5.0  # [s] between plain progress lines when stderr is not a t
 _STATE = {"quiet": False}
 
 
-def to_jsonable(value):
+def to_jsonable(value: Any) -> Any:
     """numpy arrays and scalars to plain Python for json.dumps (NaN and inf -> None)."""
     if isinstance(value, dict):
         return {k: to_jsonable(v) for k, v in value.items()}
@@ -60,7 +64,13 @@ class Progress:
     tqdm bar, anything else plain lines ``label: done/total (p %), elapsed s``.
     """
 
-    def __init__(self, label: str, total: int | None = None, stream=None, interval=None):
+    def __init__(
+        self,
+        label: str,
+        total: int | None = None,
+        stream: TextIO | None = None,
+        interval: float | None = None,
+    ) -> None:
         self.label, self.total = label, total
         self.stream = sys.stderr if stream is None else stream
         self.interval = LINE_INTERVAL_S if interval is None else float(interval)
@@ -109,7 +119,7 @@ class Progress:
 _OPEN: dict[str, Progress] = {}
 
 
-def progress(step: int, total: int, label: str = "", stream=None) -> None:
+def progress(step: int, total: int, label: str = "", stream: TextIO | None = None) -> None:
     """Report ``step`` of ``total`` for the task ``label`` (the ``progress(done, total,
     label)`` callback of the statics, DK and sensitivity functions); one indicator per
     label, closed when ``step >= total``. Tasks of a single step show nothing."""
@@ -124,6 +134,6 @@ def progress(step: int, total: int, label: str = "", stream=None) -> None:
         _OPEN.pop(label, None)
 
 
-def labelled(label: str):
+def labelled(label: str) -> ProgressCallback:
     """A ``progress(done, total)`` callback (two arguments) reporting under ``label``."""
     return lambda done, total, *_: progress(done, total, label)

@@ -42,7 +42,7 @@ def column_name(quantity: str, unit: str | None = None) -> str:
     return f"{quantity}_{token}" if token else quantity
 
 
-def sidecar_path(path) -> Path:
+def sidecar_path(path: Path) -> Path:
     """``poses.csv`` -> ``poses.meta.json``."""
     path = Path(path)
     return path.with_name(f"{path.stem}.meta.json")
@@ -74,7 +74,9 @@ def table_text(columns: dict) -> str:
     return out.getvalue()
 
 
-def write_table(path, columns: dict, units: dict | None = None, metadata: dict | None = None):
+def write_table(
+    path: str | Path, columns: dict, units: dict | None = None, metadata: dict | None = None
+) -> tuple[Path, Path]:
     """Write a table and its sidecar; returns (table path, sidecar path).
 
     ``columns`` maps final column names (with unit suffix) to (M,) arrays; ``units`` maps

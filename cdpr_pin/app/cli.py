@@ -14,6 +14,7 @@ import pkgutil
 import signal
 import sys
 import threading
+from collections.abc import Sequence
 
 from cdpr_pin.app import exit_codes
 from cdpr_pin.exceptions import CdprError, DataInconsistentError
@@ -70,7 +71,7 @@ def _install_sigterm():
     return signal.signal(signal.SIGTERM, _on_sigterm)
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
     args.argv = argv

@@ -27,7 +27,9 @@ Timings: ``elapsed_s`` (total) and ``step_elapsed_s`` (per step) [s].
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -40,6 +42,15 @@ from cdpr_pin.experiments.runner import check_seed, workspace_config
 from cdpr_pin.experiments.sensors import imu_attitude
 from cdpr_pin.experiments.truth import score_initial_lengths, score_poses, write_truth
 from cdpr_pin.outputs import RunFolder, write_json
+
+if TYPE_CHECKING:
+    from cdpr_pin.dk.result import DKSeriesResult
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.experiments.truth import GroundTruth
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.sensitivity.maps import SensitivityMap
+    from cdpr_pin.statics.workspace import Workspace
+
 
 #: Chapter 4 ranges published in the thesis (report units), for the summary.
 THESIS_RANGES = {
@@ -58,7 +69,13 @@ DL_MAX = 0.010  # [m] length error bound of the accuracy map (thesis Fig. 4.5)
 TILT_MAX = np.radians(0.2)  # [rad] roll/pitch error bound (thesis)
 
 
-def timed_step(name, log_step, fn, *args, **kwargs):
+def timed_step(
+    name: str,
+    log_step: Callable[[str], object] | None,
+    fn: Callable[..., Any],
+    *args: Any,
+    **kwargs: Any,
+) -> tuple[Any, float]:
     """``(fn(*args, **kwargs), elapsed [s])``, the start and end reported to ``log_step``."""
     t0 = time.perf_counter()
     if log_step:
@@ -70,7 +87,11 @@ def timed_step(name, log_step, fn, *args, **kwargs):
     return out, elapsed
 
 
-def workspace_step(robot, shape=None, tension_limits=None):
+def workspace_step(
+    robot: Robot,
+    shape: Sequence[int] | None = None,
+    tension_limits: tuple[float, float] | None = None,
+) -> tuple[Workspace, dict[str, Any]]:
     """Static workspace on the default box (``statics.default_box``), on a grid through the
     home pose (``statics.figures.shape_through``) unless ``shape`` is given."""
     from cdpr_pin.statics.figures import shape_through
@@ -94,7 +115,9 @@ def workspace_step(robot, shape=None, tension_limits=None):
     return ws, summary
 
 
-def calibration_step(robot, log, truth):
+def calibration_step(
+    robot: Robot, log: MeasurementLog, truth: GroundTruth
+) -> tuple[Any, dict[str, Any]]:
     """Self-calibration of l0 with the best formulation for the log, scored; ``(None,
     {"skipped": True, "reason": ...})`` when the package refuses it for this robot.
 
@@ -122,7 +145,7 @@ def calibration_step(robot, log, truth):
     return result, summary
 
 
-def dk_sensors(robot, swivel: bool = True) -> tuple[str, ...]:
+def dk_sensors(robot: Robot, swivel: bool = True) -> tuple[str, ...]:
     """The demo's DK sensors: lengths and the fewest angles that make 6 measurements with
     them: the inclinometers' roll and pitch for 4-5 cables, plus the swivel angles when
     available (``swivel``: absolute in the log or from a calibrated sigma0; they fix the yaw
@@ -138,7 +161,9 @@ def dk_sensors(robot, swivel: bool = True) -> tuple[str, ...]:
     )
 
 
-def dk_step(robot, log, truth, cal, seed=0):
+def dk_step(
+    robot: Robot, log: MeasurementLog, truth: GroundTruth, cal: Any, seed: int = 0
+) -> tuple[DKSeriesResult, dict[str, Any], dict[str, Any]]:
     """Direct kinematics of every sample from the calibrated lengths and swivel angles (the
     calibrated sigma0 plus the increments) and roll/pitch (3 cables: an IMU attitude,
     simulated from the truth with sd 0.5 deg), scored.
@@ -174,7 +199,7 @@ def dk_step(robot, log, truth, cal, seed=0):
     return series, score, summary
 
 
-def sensitivity_step(robot, ws):
+def sensitivity_step(robot: Robot, ws: Workspace) -> tuple[SensitivityMap, dict[str, Any]]:
     """Indices and accuracy bounds (dl_max = 10 mm, 0.2 deg) over the feasible workspace
     (3 cables: roll, pitch and yaw measured); the thesis's ranges for the thesis robot only."""
     angles = ("roll", "pitch", "yaw") if robot.n_cables == 3 else None
@@ -202,16 +227,16 @@ def sensitivity_step(robot, ws):
 
 
 def run_demo(
-    robot,
-    config=None,
-    seed=0,
-    out=None,
-    log_step=None,
-    workspace_shape=None,
+    robot: Robot,
+    config: Any = None,
+    seed: int = 0,
+    out: str | Path | None = None,
+    log_step: Callable[[str], object] | None = None,
+    workspace_shape: Sequence[int] | None = None,
     *,
-    force=False,
-    tension_limits=None,
-    metadata=None,
+    force: bool = False,
+    tension_limits: tuple[float, float] | None = None,
+    metadata: dict[str, Any] | None = None,
 ) -> dict:
     """Run the pipeline; write log.csv, truth.json, results.json and figures to ``out``.
 
@@ -270,7 +295,9 @@ def run_demo(
         folder, results, log, truth, ws, cal, series, dk_score, smap, robot))  # fmt: skip
 
 
-def finish_run(results: dict, timings: dict, run, write) -> dict:
+def finish_run(
+    results: dict, timings: dict, run: RunFolder | None, write: Callable[[Path], dict[str, Path]]
+) -> dict:
     """``results`` with the step timings and, given a :class:`~cdpr_pin.outputs.RunFolder`
     ``run``, the files ``write(folder)`` puts into it (``results["files"]``)."""
     results["step_elapsed_s"] = timings

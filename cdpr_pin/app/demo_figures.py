@@ -5,11 +5,20 @@ accuracy maps."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from cdpr_pin.sensitivity.figures import accuracy_figure, sensitivity_figures
 from cdpr_pin.statics.figures import workspace_figure
+
+if TYPE_CHECKING:
+    from cdpr_pin.dk.result import DKSeriesResult
+    from cdpr_pin.experiments.truth import GroundTruth
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.sensitivity.maps import SensitivityMap
+    from cdpr_pin.statics.workspace import Workspace
+
 
 MM = 1e3
 
@@ -23,7 +32,7 @@ def _pyplot():
     return plt
 
 
-def calibration_figure(truth, cal, path) -> Path:
+def calibration_figure(truth: GroundTruth, cal: Any, path: str | Path) -> Path:
     """Error of the estimated initial lengths per cable [mm], with 2-sigma bars."""
     plt = _pyplot()
     error = (cal.initial_lengths - truth.initial_lengths) * MM
@@ -42,7 +51,9 @@ def calibration_figure(truth, cal, path) -> Path:
     return Path(path)
 
 
-def dk_error_figure(truth, series, score, path) -> Path:
+def dk_error_figure(
+    truth: GroundTruth, series: DKSeriesResult, score: dict[str, Any], path: str | Path
+) -> Path:
     """Position [mm] and rotation [deg] errors of the direct kinematics along the log."""
     plt = _pyplot()
     ok = np.flatnonzero(series.ok)
@@ -65,7 +76,9 @@ def dk_error_figure(truth, series, score, path) -> Path:
     return Path(path)
 
 
-def trajectory_figure(truth, series, path, segment: int = 0) -> Path:
+def trajectory_figure(
+    truth: GroundTruth, series: DKSeriesResult, path: str | Path, segment: int = 0
+) -> Path:
     """x, y, z of P along one swing: true and estimated by the direct kinematics [m]."""
     plt = _pyplot()
     rows = np.flatnonzero(truth.segment == segment)
@@ -84,7 +97,16 @@ def trajectory_figure(truth, series, path, segment: int = 0) -> Path:
     return Path(path)
 
 
-def draw_all(out: Path, truth, cal, series, dk_score, smap, robot=None, ws=None) -> dict[str, Path]:
+def draw_all(
+    out: Path,
+    truth: GroundTruth,
+    cal: Any,
+    series: DKSeriesResult,
+    dk_score: dict[str, Any],
+    smap: SensitivityMap,
+    robot: Robot | None = None,
+    ws: Workspace | None = None,
+) -> dict[str, Path]:
     """All demo figures into ``out``; returns {name: path}. With ``robot`` and its static
     workspace ``ws`` also ``workspace.png`` (:func:`~cdpr_pin.statics.figures.workspace_figure`)."""
     figures = {}

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 OK = 0
 FAILED = 1  # a solver did not converge, or some samples failed
 USAGE = 2  # bad option, bad input file (robot description, log, config), bad output path
@@ -24,7 +26,7 @@ def epilog() -> str:
     return "exit status:\n" + "\n".join(f"  {code:>3}  {text}" for code, text in TABLE)
 
 
-def for_result(result) -> int:
+def for_result(result: Any) -> int:
     """Exit status of an estimator result: :data:`INCONSISTENT` when it reports data
     inconsistent with the model (``consistent`` False), :data:`FAILED` when it is not
     ``ok``/``converged`` (arrays: any sample), else :data:`OK`."""

@@ -13,9 +13,18 @@ Plausibility limits (SI; a log in degrees or millimetres exceeds them at once):
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import NDArray
 
 from cdpr_pin.exceptions import LogFormatError
+
+if TYPE_CHECKING:
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.model.robot import Robot
+
 
 ANGLE_LIMIT = 2.0 * np.pi  # [rad]
 TILT_LIMIT = 0.5 * np.pi  # [rad]
@@ -51,7 +60,12 @@ def _name(array: str, col: int) -> str:
     return f"{base}_{col + 1}" if col >= 0 and array not in ("t", "segment", "yaw") else base
 
 
-def check_values(arrays: dict, segments, at, dl_relative_to_first: bool = True) -> None:
+def check_values(
+    arrays: dict,
+    segments: NDArray[np.intp],
+    at: Callable[[int], str],
+    dl_relative_to_first: bool = True,
+) -> None:
     """Validate the float arrays of a log (name -> array); ``at(row)`` locates a row;
     ``dl_relative_to_first``: the ``dl_i`` of the first segment must be 0."""
     for name, arr in arrays.items():
@@ -115,7 +129,9 @@ def _check_time_and_segments(arrays, segments, at, dl_relative_to_first) -> None
         )
 
 
-def timing_runs(t: np.ndarray, segments, gap_factor: float) -> tuple[np.ndarray, ...]:
+def timing_runs(
+    t: np.ndarray, segments: NDArray[np.intp], gap_factor: float
+) -> tuple[np.ndarray, ...]:
     """Cut each segment's rows where a step exceeds ``gap_factor`` x its median step."""
     runs = []
     for rows in segments:
@@ -128,14 +144,14 @@ def timing_runs(t: np.ndarray, segments, gap_factor: float) -> tuple[np.ndarray,
     return tuple(runs)
 
 
-def robot_size(robot) -> float:
+def robot_size(robot: Robot) -> float:
     """Pulley span + twice the largest anchor distance from P [m]: a bound on cable lengths."""
     p_WD = robot.pulleys.p_WD
     span = float(np.max(np.linalg.norm(p_WD[:, None] - p_WD[None], axis=-1)))
     return span + 2.0 * float(np.max(np.linalg.norm(robot.p_PA, axis=1)))
 
 
-def check_log_for_robot(log, robot) -> None:
+def check_log_for_robot(log: MeasurementLog, robot: Robot) -> None:
     """Checks of a log against a robot, before any estimation (fast: no solver).
 
     The cable counts agree; ``l_i`` and ``|dl_i|`` are below :data:`LENGTH_FACTOR` times

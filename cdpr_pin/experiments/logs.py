@@ -28,6 +28,7 @@ from os import PathLike
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import LogFormatError
 from cdpr_pin.experiments.log_checks import check_values, timing_runs
@@ -101,7 +102,7 @@ class MeasurementLog:
             raise LogFormatError(f"{self._where()}the log has no dl_i columns")
         return np.array([self.length_changes[rows[0]] for rows in self.segments])
 
-    def subset(self, rows) -> MeasurementLog:
+    def subset(self, rows: ArrayLike | slice) -> MeasurementLog:
         """The log restricted to sample indices ``rows`` (e.g. one segment)."""
         changes = {}
         for f in fields(self):
@@ -304,7 +305,7 @@ def _sidecar_comments(path: Path) -> list[str]:
     return [str(c) for c in comments]
 
 
-def read_log(path) -> MeasurementLog:
+def read_log(path: str | Path) -> MeasurementLog:
     """Read a CSV log; raise :class:`LogFormatError` naming the file, line and column."""
     path = Path(path)
     comments, rows, header, header_line = _sidecar_comments(path), [], None, 0
@@ -355,7 +356,7 @@ def read_log(path) -> MeasurementLog:
     )
 
 
-def as_log(value, where: str = "log") -> MeasurementLog:
+def as_log(value: MeasurementLog | str | Path, where: str = "log") -> MeasurementLog:
     """A :class:`MeasurementLog` from a log or the path of a CSV log (else LogFormatError)."""
     if isinstance(value, MeasurementLog):
         return value
@@ -385,7 +386,7 @@ def _log_columns(log: MeasurementLog) -> tuple[list[str], list[np.ndarray]]:
     return names, blocks
 
 
-def write_log(path, log: MeasurementLog) -> Path:
+def write_log(path: str | Path, log: MeasurementLog) -> Path:
     """Write ``log`` in the format read by :func:`read_log`, atomically, at full precision.
 
     The header is the first line (pandas and numpy read the file as is); the comments go

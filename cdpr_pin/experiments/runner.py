@@ -14,9 +14,11 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
+from numpy.typing import ArrayLike
 
 from cdpr_pin import simulation, statics
 from cdpr_pin.exceptions import CdprError, ConfigurationError
@@ -25,6 +27,13 @@ from cdpr_pin.experiments.sensors import SensorSuite, sample_indices
 from cdpr_pin.experiments.truth import GroundTruth
 from cdpr_pin.model.validation import real_array, real_number
 from cdpr_pin.resources import experiment_configs_dir
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.reporting import ProgressCallback
+    from cdpr_pin.statics.equilibrium import Equilibrium
+    from cdpr_pin.statics.workspace import Workspace
+
 
 SHIPPED = ("P0", "A", "B", "C", "D")
 KEYS = {
@@ -128,7 +137,7 @@ def config_from_dict(data: dict, where: str = "experiment config") -> Experiment
     )
 
 
-def load_config(name_or_path) -> ExperimentConfig:
+def load_config(name_or_path: str | Path) -> ExperimentConfig:
     """A shipped configuration (``"P0"``, ``"A"`` ... ``"D"``) or a YAML file."""
     path = Path(name_or_path)
     if str(name_or_path) in SHIPPED:
@@ -146,7 +155,12 @@ def load_config(name_or_path) -> ExperimentConfig:
     return config_from_dict(data, str(path))
 
 
-def swing_centre(robot, controlled, guess=None, tension_limits=None):
+def swing_centre(
+    robot: Robot,
+    controlled: ArrayLike,
+    guess: ArrayLike | None = None,
+    tension_limits: tuple[float, float] | None = None,
+) -> Equilibrium:
     """Equilibrium of a swing centre; :class:`ConfigurationError` outside the workspace
     (``tension_limits`` (tau_min, tau_max) [N], default the robot's)."""
     eq = statics.inverse_geometrico_static(
@@ -181,7 +195,12 @@ GENERATED_COUNT = 7  # grid counts per open interval of the workspace a config i
 
 
 def workspace_config(
-    robot, ws=None, swings: int = 6, samples_per_swing: int = 200, *, tension_margin=0.5
+    robot: Robot,
+    ws: Workspace | None = None,
+    swings: int = 6,
+    samples_per_swing: int = 200,
+    *,
+    tension_margin: float = 0.5,
 ) -> ExperimentConfig:
     """A free-motion experiment for any under-actuated robot: ``swings`` swing centres chosen
     in its static workspace ``ws`` (default: :func:`cdpr_pin.statics.static_workspace` of
@@ -254,14 +273,21 @@ def _swings_taut(robot, controlled, free_velocity, duration) -> bool:
     return True
 
 
-def check_seed(seed) -> int:
+def check_seed(seed: Any) -> int:
     """A noise seed: an integer >= 0 (numpy's ``default_rng`` rejects negative seeds)."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ConfigurationError(f"seed: expected an integer >= 0, got {seed!r}")
     return int(seed)
 
 
-def run_experiment(robot, config, seed=0, encoders=None, progress=None, tension_limits=None):
+def run_experiment(
+    robot: Robot,
+    config: ExperimentConfig | str | Path,
+    seed: int = 0,
+    encoders: str | None = None,
+    progress: ProgressCallback | None = None,
+    tension_limits: tuple[float, float] | None = None,
+) -> tuple[MeasurementLog, GroundTruth]:
     """Simulate ``config`` (name, path or :class:`ExperimentConfig`) on ``robot``.
 
     Returns ``(MeasurementLog, GroundTruth)``. ``encoders`` ("absolute"/"incremental")
@@ -334,7 +360,7 @@ def run_experiment(robot, config, seed=0, encoders=None, progress=None, tension_
     return log, truth
 
 
-def summarize(robot, log: MeasurementLog, truth: GroundTruth) -> dict:
+def summarize(robot: Robot, log: MeasurementLog, truth: GroundTruth) -> dict:
     """Per-segment summary: centre, samples, natural frequencies [Hz], tension range [N]."""
     segments = []
     for k, rows in enumerate(log.segments):

@@ -25,15 +25,22 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.experiments.logs import MeasurementLog
 from cdpr_pin.kinematics.orientation import get as get_orientation
 from cdpr_pin.kinematics.spatial import wrap_angle
 from cdpr_pin.model.validation import is_real
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 DEG = np.pi / 180.0
 ENCODER_TYPES = ("absolute", "incremental")
@@ -46,13 +53,17 @@ def _uniform(rng, amplitude, shape):
     return rng.uniform(-amplitude, amplitude, shape) if amplitude > 0 else np.zeros(shape)
 
 
-def absolute_swivel(sigma, amplitude, rng) -> np.ndarray:
+def absolute_swivel(
+    sigma: NDArray[np.float64], amplitude: float, rng: np.random.Generator
+) -> np.ndarray:
     """Absolute encoder readings (N, n) [rad] of true swivel angles ``sigma`` (N, n)."""
     sigma = np.asarray(sigma, dtype=float)
     return sigma + _uniform(rng, amplitude, sigma.shape)
 
 
-def incremental_swivel(sigma, amplitude, rng) -> np.ndarray:
+def incremental_swivel(
+    sigma: NDArray[np.float64], amplitude: float, rng: np.random.Generator
+) -> np.ndarray:
     """Increments since the first sample (N, n) [rad] (Eq. 3.1), unwrapped in time."""
     sigma = np.unwrap(np.asarray(sigma, dtype=float), axis=0)
     noise = _uniform(rng, amplitude, sigma.shape)
@@ -60,7 +71,9 @@ def incremental_swivel(sigma, amplitude, rng) -> np.ndarray:
     return sigma - sigma[0] + noise
 
 
-def winch_length_changes(segment_lengths, amplitude, rng) -> np.ndarray:
+def winch_length_changes(
+    segment_lengths: NDArray[np.float64], amplitude: float, rng: np.random.Generator
+) -> np.ndarray:
     """Measured length changes (K, n) [m] of K segments relative to segment 0."""
     L = np.asarray(segment_lengths, dtype=float)
     noise = _uniform(rng, amplitude, L.shape)
@@ -68,12 +81,12 @@ def winch_length_changes(segment_lengths, amplitude, rng) -> np.ndarray:
     return L - L[0] + noise
 
 
-def roll_pitch(R_WP) -> np.ndarray:
+def roll_pitch(R_WP: ArrayLike) -> np.ndarray:
     """True roll and pitch (N, 2) [rad] (RPY sense) of platform rotations (N, 3, 3)."""
     return get_orientation("rpy").from_matrix(np.asarray(R_WP))[..., :2]
 
 
-def inclinometers(R_WP, sd, rng) -> np.ndarray:
+def inclinometers(R_WP: ArrayLike, sd: float, rng: np.random.Generator) -> np.ndarray:
     """Inclinometer readings (N, 2) [rad]: roll and pitch plus N(0, sd^2) noise."""
     if not is_real(sd) or sd < 0 or not np.isfinite(sd):
         raise ConfigurationError(f"inclinometer standard deviation must be >= 0, got {sd!r}")
@@ -81,7 +94,7 @@ def inclinometers(R_WP, sd, rng) -> np.ndarray:
     return rp + (rng.normal(0.0, sd, rp.shape) if sd > 0 else 0.0)
 
 
-def imu_attitude(R_WP, sd, rng) -> np.ndarray:
+def imu_attitude(R_WP: ArrayLike, sd: float, rng: np.random.Generator) -> np.ndarray:
     """IMU (AHRS) readings (N, 3) [rad]: the RPY roll, pitch and yaw of platform rotations
     (N, 3, 3) plus N(0, sd^2) noise per angle (the ``attitude`` sensor of the DK), yaw wrapped
     to (-pi, pi]."""
@@ -92,7 +105,13 @@ def imu_attitude(R_WP, sd, rng) -> np.ndarray:
     return wrap_angle(noisy)
 
 
-def specific_force_tilt(R_WP, v_body, v_body_dot, p_PS, gravity) -> np.ndarray:
+def specific_force_tilt(
+    R_WP: NDArray[np.float64],
+    v_body: NDArray[np.float64],
+    v_body_dot: NDArray[np.float64],
+    p_PS: ArrayLike,
+    gravity: ArrayLike,
+) -> np.ndarray:
     """Roll and pitch (N, 2) [rad] an accelerometer at ``p_PS`` (3,) [m] (platform frame)
     takes for the tilt: from the specific force ``f_P = R^T (a_S - g)``.
 
@@ -110,7 +129,9 @@ def specific_force_tilt(R_WP, v_body, v_body_dot, p_PS, gravity) -> np.ndarray:
     )
 
 
-def sample_indices(t, rate, count, start=0.0) -> np.ndarray:
+def sample_indices(
+    t: NDArray[np.float64], rate: float, count: int, start: float = 0.0
+) -> np.ndarray:
     """Indices of ``count`` samples at ``rate`` [Hz] from ``start`` in a uniform time grid ``t``.
 
     The sampling period must be a multiple of the grid step (no interpolation).
@@ -197,9 +218,17 @@ class SensorSuite:
         return cls(**data)
 
     def measure(
-        self, robot, t, segment, zeta, segment_lengths, rng, comments=(), motion=None,
-        tensions=None,
-    ):  # fmt: skip
+        self,
+        robot: Robot,
+        t: ArrayLike,
+        segment: ArrayLike,
+        zeta: NDArray[np.float64],
+        segment_lengths: NDArray[np.float64],
+        rng: np.random.Generator,
+        comments: Sequence[str] = (),
+        motion: Any = None,
+        tensions: NDArray[np.float64] | None = None,
+    ) -> MeasurementLog:
         """A :class:`MeasurementLog` of true poses ``zeta`` (N, 6) sampled at times ``t``.
 
         ``segment`` (N,) indexes the rows of ``segment_lengths`` (K, n) [m]. ``motion`` =

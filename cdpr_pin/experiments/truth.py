@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import LogFormatError
 from cdpr_pin.outputs import write_text
@@ -72,7 +73,7 @@ def _floats(value, name) -> np.ndarray:
         raise LogFormatError(f"{name}: expected numbers, got {value!r:.80}") from None
 
 
-def score_initial_lengths(truth: GroundTruth, estimate) -> dict:
+def score_initial_lengths(truth: GroundTruth, estimate: ArrayLike) -> dict:
     """Errors of an estimate of ``l^0`` (n,) [m], as in the thesis's Figs. 3.2-3.18:
     ``error`` = estimate - true [m], ``percent`` = 100 error / true, and their max moduli."""
     estimate = _floats(estimate, "estimate")
@@ -88,7 +89,7 @@ def score_initial_lengths(truth: GroundTruth, estimate) -> dict:
     }
 
 
-def score_poses(truth: GroundTruth, zeta, rows=None) -> dict:
+def score_poses(truth: GroundTruth, zeta: ArrayLike, rows: ArrayLike | None = None) -> dict:
     """Position error norms [m] and rotation angles of ``R_true^T R_est`` [rad] per sample.
 
     ``zeta`` (M, 6) estimated poses of the samples ``rows`` (default: all), in the truth's
@@ -116,7 +117,7 @@ def score_poses(truth: GroundTruth, zeta, rows=None) -> dict:
     }
 
 
-def write_truth(path, truth: GroundTruth) -> None:
+def write_truth(path: str | Path, truth: GroundTruth) -> None:
     """Write ``truth`` as JSON (full float precision)."""
     payload = {"format": FORMAT, "orientation": truth.orientation, "metadata": truth.metadata}
     for name in ARRAYS:
@@ -125,7 +126,7 @@ def write_truth(path, truth: GroundTruth) -> None:
     write_text(path, json.dumps(payload, indent=1))
 
 
-def read_truth(path) -> GroundTruth:
+def read_truth(path: str | Path) -> GroundTruth:
     """Read a ground-truth JSON written by :func:`write_truth`."""
     path = Path(path)
     try:

@@ -37,6 +37,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
@@ -45,6 +46,10 @@ from cdpr_pin.exceptions import RobotDescriptionError
 from cdpr_pin.importers.grab_json import platform_urdf
 from cdpr_pin.kinematics.orientation import get as get_parametrization
 from cdpr_pin.model.pulley_check import default_axes
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 __all__ = [
     "CasprImport",
@@ -188,7 +193,7 @@ def _body(link, where: str) -> CasprBody:
     )
 
 
-def read_bodies(path) -> tuple[CasprBody, ...]:
+def read_bodies(path: str | Path) -> tuple[CasprBody, ...]:
     """Rigid links of a ``*_bodies.xml`` (``<bodies_system><links>`` or ``<links>`` root)."""
     path = Path(path)
     root = _parse(path)
@@ -222,7 +227,9 @@ def _cable(elem, where: str) -> CasprCable:
     )
 
 
-def read_cables(path, cable_set: str | None = None) -> tuple[str, tuple[CasprCable, ...]]:
+def read_cables(
+    path: str | Path, cable_set: str | None = None
+) -> tuple[str, tuple[CasprCable, ...]]:
     """``(set id, cables)`` of a ``*_cables.xml`` (default: its ``default_cable_set``)."""
     path = Path(path)
     root = _parse(path)
@@ -236,14 +243,18 @@ def read_cables(path, cable_set: str | None = None) -> tuple[str, tuple[CasprCab
     return wanted, tuple(_cable(e, f"{where} cable {k + 1}") for k, e in enumerate(sets[wanted]))
 
 
-def read_model(bodies_xml, cables_xml, cable_set: str | None = None) -> CasprModel:
+def read_model(
+    bodies_xml: str | Path, cables_xml: str | Path, cable_set: str | None = None
+) -> CasprModel:
     """A CASPR model from its bodies and cables XML files."""
     set_id, cables = read_cables(cables_xml, cable_set)
     name = Path(bodies_xml).name.removesuffix(".xml").removesuffix("_bodies")
     return CasprModel(name, read_bodies(bodies_xml), set_id, cables)
 
 
-def find_model(models_list_csv, name: str, root=None) -> tuple[Path, Path]:
+def find_model(
+    models_list_csv: str | Path, name: str, root: str | Path | None = None
+) -> tuple[Path, Path]:
     """(bodies XML, cables XML) of model ``name`` listed in CASPR's ``models_list.csv``.
 
     ``root``: folder the CSV's paths are relative to (default: the CSV's folder). Model,
@@ -381,7 +392,11 @@ def _yaml_text(name: str, D, axes, home, limits, header: str) -> str:
 
 
 def convert(
-    model: CasprModel, out_dir, name: str | None = None, source: str = "", allow_elastic=False
+    model: CasprModel,
+    out_dir: str | Path,
+    name: str | None = None,
+    source: str = "",
+    allow_elastic: bool = False,
 ) -> CasprImport:
     """Write ``platform.urdf`` and ``pulleys.yaml`` of ``model`` into ``out_dir``.
 
@@ -416,7 +431,13 @@ def convert(
     return CasprImport(urdf, yaml_path, home, limits, force_limits, offsets, tuple(notes))
 
 
-def load_caspr(bodies_xml, cables_xml, out_dir, cable_set=None, **options):
+def load_caspr(
+    bodies_xml: str | Path,
+    cables_xml: str | Path,
+    out_dir: str | Path,
+    cable_set: str | None = None,
+    **options: Any,
+) -> tuple[Robot, CasprImport]:
     """Convert a CASPR model into ``out_dir`` and load it: ``(Robot, CasprImport)``.
 
     ``options``: ``name``, ``source``, ``allow_elastic`` of :func:`convert`.

@@ -33,15 +33,22 @@ import json
 import re
 import tempfile
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import yaml
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import CdprError, RobotDescriptionError
 from cdpr_pin.model.description import name_source
 from cdpr_pin.model.validation import check_inertia, real_array, real_number
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 GRAVITY = 9.80665  # [m/s^2], cdpr_matlab's g
 PARAMETRIZATIONS = {
@@ -176,7 +183,7 @@ def _actuators(actuators) -> dict:
     return rows
 
 
-def read_grab_json(path) -> GrabDescription:
+def read_grab_json(path: str | Path) -> GrabDescription:
     """Parse and validate a cdpr_matlab robot JSON file."""
     path = Path(path)
     try:
@@ -242,7 +249,9 @@ def platform_urdf(desc: GrabDescription) -> str:
     return "\n".join([*lines, "</robot>", ""])
 
 
-def pulley_yaml(desc: GrabDescription, urdf_name: str = "platform.urdf", far_side_wrap=()) -> dict:
+def pulley_yaml(
+    desc: GrabDescription, urdf_name: str = "platform.urdf", far_side_wrap: Sequence[str] = ()
+) -> dict:
     """The pulley YAML mapping (docs/yaml_schema.md) of the description; ``far_side_wrap``:
     names of the cables marked ``far_side_wrap: true``."""
     cables = [
@@ -268,8 +277,13 @@ def pulley_yaml(desc: GrabDescription, urdf_name: str = "platform.urdf", far_sid
 
 
 def load_grab_json(
-    path, out_dir=None, orientation=None, controlled=None, home_pose=None, far_side_wrap=()
-):
+    path: str | Path,
+    out_dir: str | Path | None = None,
+    orientation: str | None = None,
+    controlled: Sequence[int | str] | None = None,
+    home_pose: ArrayLike | None = None,
+    far_side_wrap: Sequence[str] = (),
+) -> Robot:
     """Build a :class:`~cdpr_pin.model.robot.Robot` from a cdpr_matlab robot JSON.
 
     ``out_dir``: keep the generated ``platform.urdf`` and ``pulleys.yaml`` there (default: a
@@ -327,7 +341,7 @@ def load_grab_json(
         raise
 
 
-def default_home_pose(robot, l0, where: str = "robot JSON") -> np.ndarray:
+def default_home_pose(robot: Robot, l0: ArrayLike | None, where: str = "robot JSON") -> np.ndarray:
     """Home pose inside the static workspace (see the module docstring).
 
     The equilibrium at the centre of ``statics.default_box``; when the winch lengths ``l0``
@@ -362,13 +376,13 @@ def default_home_pose(robot, l0, where: str = "robot JSON") -> np.ndarray:
     return centre.zeta
 
 
-def grab_angles_to_eps(parametrization: str, angles) -> np.ndarray:
+def grab_angles_to_eps(parametrization: str, angles: ArrayLike) -> np.ndarray:
     """cdpr_matlab orientation angles (..., 3) -> our ``eps`` (RPY: [yaw, pitch, roll] reversed)."""
     angles = np.asarray(angles, dtype=float)
     return angles[..., ::-1].copy() if _mapped(parametrization) == "rpy" else angles.copy()
 
 
-def eps_to_grab_angles(parametrization: str, eps) -> np.ndarray:
+def eps_to_grab_angles(parametrization: str, eps: ArrayLike) -> np.ndarray:
     """Our ``eps`` (..., 3) -> cdpr_matlab angles (inverse of :func:`grab_angles_to_eps`)."""
     return grab_angles_to_eps(parametrization, eps)
 

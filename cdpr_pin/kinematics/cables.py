@@ -17,10 +17,14 @@ and is tested against this module.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, TypeVar
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import SingularPoseError
+
+T = TypeVar("T")
 
 SINGULAR_TOL = 1e-9  # [m] distance of an anchor to the swivel axis / pulley circle
 
@@ -45,12 +49,12 @@ class CableGeometry:
     cos_tangency: np.ndarray  # cos(psi)
     sin_tangency: np.ndarray  # sin(psi)
 
-    def exit_points(self, p_WD, radius) -> np.ndarray:
+    def exit_points(self, p_WD: NDArray[np.float64], radius: ArrayLike) -> np.ndarray:
         """Points B where the cables leave the pulleys, ``d + r (u + n)`` (Eq. 2.12) [m]."""
         return p_WD + np.asarray(radius)[..., None] * (self.u + self.n)
 
 
-def frozen(cls, *values):
+def frozen(cls: type[T], *values: Any) -> T:
     """``cls(*values)`` for a frozen dataclass without its per-field ``object.__setattr__``
     calls (the single-pose hot paths build several per call); no ``__post_init__``."""
     obj = object.__new__(cls)
@@ -58,7 +62,12 @@ def frozen(cls, *values):
     return obj
 
 
-def tangency_angles(varrho_u, varrho_k, radius, dist_C=None):
+def tangency_angles(
+    varrho_u: NDArray[np.float64],
+    varrho_k: NDArray[np.float64],
+    radius: ArrayLike,
+    dist_C: NDArray[np.float64] | None = None,
+) -> NDArray[np.float64]:
     """psi = ``atan2(varrho_k, varrho_u - r) + acos(r / |C A|)`` [rad] (Eq. 2.18).
 
     The branch of Eq. (2.18) with the positive root (cable wound clockwise); both agree
@@ -70,28 +79,39 @@ def tangency_angles(varrho_u, varrho_k, radius, dist_C=None):
     return np.arctan2(varrho_k, e) + np.arccos(radius / dist_C)
 
 
-def cable_lengths(tangency, rho_norm, radius):
+def cable_lengths(
+    tangency: NDArray[np.float64], rho_norm: NDArray[np.float64], radius: ArrayLike
+) -> NDArray[np.float64]:
     """l = ``r (pi - psi) + |rho|`` [m] (Eq. 2.23: wrapped arc plus straight part)."""
     return radius * (np.pi - tangency) + rho_norm
 
 
-def tangency_eq_2_18(varrho_u, varrho_k, radius):
+def tangency_eq_2_18(
+    varrho_u: NDArray[np.float64], varrho_k: NDArray[np.float64], radius: ArrayLike
+) -> NDArray[np.float64]:
     """Tangency angle exactly as printed in Eq. (2.18), for tests (needs varrho_u > 0)."""
     q = varrho_k / varrho_u
     return 2.0 * np.arctan(q + np.sqrt(q**2 + 1.0 - 2.0 * radius / varrho_u))
 
 
-def components(points) -> np.ndarray:
+def components(points: ArrayLike) -> np.ndarray:
     """Component-major copy (3, ..., n) of points (..., n, 3) (contiguous components)."""
     return np.ascontiguousarray(np.moveaxis(np.asarray(points, dtype=float), -1, 0))
 
 
-def points(comps) -> np.ndarray:
+def points(comps: NDArray[np.float64]) -> np.ndarray:
     """The (..., n, 3) view of component-major vectors (3, ..., n) (no copy)."""
     return np.moveaxis(comps, 0, -1)
 
 
-def geometry(p_WA, p_WD, R_WD, radius, check: bool = True, angles: bool = True) -> CableGeometry:
+def geometry(
+    p_WA: ArrayLike,
+    p_WD: ArrayLike,
+    R_WD: ArrayLike,
+    radius: ArrayLike,
+    check: bool = True,
+    angles: bool = True,
+) -> CableGeometry:
     """Swivel, tangency angles, lengths and unit vectors from anchor points.
 
     Parameters
@@ -112,7 +132,14 @@ def geometry(p_WA, p_WD, R_WD, radius, check: bool = True, angles: bool = True) 
     return geometry_components(components(p_WA), p_WD, R_WD, radius, check, angles)[0]
 
 
-def geometry_components(a, p_WD, R_WD, radius, check: bool = True, angles: bool = True):
+def geometry_components(
+    a: NDArray[np.float64],
+    p_WD: ArrayLike,
+    R_WD: ArrayLike,
+    radius: ArrayLike,
+    check: bool = True,
+    angles: bool = True,
+) -> tuple[CableGeometry, NDArray[np.float64]]:
     """:func:`geometry` from component-major anchors ``a`` (3, ..., n); returns the geometry
     and its unit vectors component-major, (4, 3, ..., n) for u, w, n, t (the geometry's
     vector fields are (..., n, 3) views of it)."""
@@ -154,19 +181,23 @@ def geometry_components(a, p_WD, R_WD, radius, check: bool = True, angles: bool 
     return g, vec
 
 
-def lengths(p_WA, p_WD, R_WD, radius, check: bool = True) -> np.ndarray:
+def lengths(
+    p_WA: ArrayLike, p_WD: ArrayLike, R_WD: ArrayLike, radius: ArrayLike, check: bool = True
+) -> np.ndarray:
     """Cable lengths (..., n) [m] only (Eq. 2.23), as :func:`geometry`."""
     return geometry(p_WA, p_WD, R_WD, radius, check, angles=False).lengths
 
 
-def singular_parts(varrho_u, dist_C, radius):
+def singular_parts(
+    varrho_u: NDArray[np.float64], dist_C: NDArray[np.float64], radius: ArrayLike
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
     """Masks (..., n) of the anchors on a swivel axis (``u . varrho`` below
     :data:`SINGULAR_TOL`: sigma undefined) and inside a pulley circle (``|C A| - r`` below it:
     no tangent cable); NaN counts as singular. ``dist_C`` = ``|C A|``."""
     return ~(varrho_u >= SINGULAR_TOL), ~(dist_C - radius >= SINGULAR_TOL)
 
 
-def singular(g: CableGeometry, radius) -> np.ndarray:
+def singular(g: CableGeometry, radius: ArrayLike) -> np.ndarray:
     """Mask (..., n) of the cables of a geometry (computed with ``check=False``) at a singular
     pose (:func:`singular_parts`)."""
     radius = np.asarray(radius, dtype=float)
@@ -193,14 +224,20 @@ def _dot(x, y):
     return np.einsum("...j,...j->...", x, y)
 
 
-def first_derivatives(g: CableGeometry, a_dot):
+def first_derivatives(
+    g: CableGeometry, a_dot: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """sigma_dot, psi_dot, l_dot (..., n) from the anchor velocities ``a_dot`` (..., n, 3):
     ``w . a_dot / (u . varrho)``, ``n . a_dot / |rho|``, ``t . a_dot`` (Eqs. 2.34, 2.41,
     2.46)."""
     return _dot(g.w, a_dot) / g.varrho_u, _dot(g.n, a_dot) / g.rho_norm, _dot(g.t, a_dot)
 
 
-def length_accelerations(g: CableGeometry, rates, a_ddot):
+def length_accelerations(
+    g: CableGeometry,
+    rates: tuple[NDArray[np.float64], NDArray[np.float64]],
+    a_ddot: NDArray[np.float64],
+) -> NDArray[np.float64]:
     """l_ddot (..., n) of Eq. (2.78) from ``rates = (sigma_dot, psi_dot)`` and the classical
     anchor acceleration ``a_ddot``: ``sin(psi) (u . varrho) sigma_dot^2 + |rho| psi_dot^2 +
     t . a_ddot``."""
@@ -208,7 +245,12 @@ def length_accelerations(g: CableGeometry, rates, a_ddot):
     return g.sin_tangency * g.varrho_u * sigma_d**2 + g.rho_norm * psi_d**2 + _dot(g.t, a_ddot)
 
 
-def second_derivatives(g: CableGeometry, radius, a_dot, a_ddot):
+def second_derivatives(
+    g: CableGeometry, radius: ArrayLike, a_dot: NDArray[np.float64], a_ddot: NDArray[np.float64]
+) -> tuple[
+    tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+]:
     """sigma_ddot, psi_ddot, l_ddot (..., n) from anchor velocity and acceleration.
 
     Eqs. (2.61), (2.69), (2.78), with ``a_ddot`` the classical acceleration of Eq. (2.60)

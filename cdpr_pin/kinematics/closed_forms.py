@@ -10,16 +10,31 @@ component-wise, ``J[3 + k] = sum_r xi[3 + r] H[r, k]``, with no (..., 6, 6) D pr
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.kinematics.cables import CableGeometry, components, geometry_components, points
 from cdpr_pin.kinematics.spatial import rotate_components, skew
+
+if TYPE_CHECKING:
+    from cdpr_pin.kinematics.orientation import Parametrization
+
 
 #: Cable variables with Jacobians, in the order of :class:`~cdpr_pin.model.robot.Jacobians`.
 VARIABLES = ("lengths", "swivel", "tangency")
 
 
-def rows_components(vec, a_rel, scale=None, H_rows=None, lead=None, columns=None):
+def rows_components(
+    vec: NDArray[np.float64],
+    a_rel: NDArray[np.float64],
+    scale: NDArray[np.float64] | None = None,
+    H_rows: Any = None,
+    lead: tuple[int, ...] | None = None,
+    columns: Sequence[int] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
     """Twist rows ``xi = [v, a' x v]`` and, given the entries ``H_rows`` of
     :meth:`~cdpr_pin.kinematics.orientation.Parametrization.H_entries` (lead shape ``lead``),
     proper rows ``J = xi D`` (Eqs. 2.51-2.53), for ``v = vec / scale``: component-major in
@@ -63,8 +78,16 @@ def rows_components(vec, a_rel, scale=None, H_rows=None, lead=None, columns=None
 _ROW_VECTORS = {"lengths": (3, None), "swivel": (1, "varrho_u"), "tangency": (2, "rho_norm")}
 
 
-def pose_rows(zetas, p_PA, pulleys, parametrization, check=True, variables=VARIABLES,
-              angles=True, columns=None):  # fmt: skip
+def pose_rows(
+    zetas: ArrayLike,
+    p_PA: ArrayLike,
+    pulleys: Any,
+    parametrization: Parametrization,
+    check: bool = True,
+    variables: Sequence[str] = VARIABLES,
+    angles: bool = True,
+    columns: Sequence[int] | None = None,
+) -> tuple[Any, ...]:
     """Cable geometry and Jacobian rows of N poses (N, 6) of ``parametrization`` from the
     constant anchors ``a'_P`` (n, 3): ``a = p + R(eps) a'_P`` (Eq. 2.1), the geometry of
     :func:`~cdpr_pin.kinematics.cables.geometry_components` and the rows of
@@ -99,13 +122,17 @@ def pose_rows(zetas, p_PA, pulleys, parametrization, check=True, variables=VARIA
     return g, p_WA, R_rows, lead, H_rows, xi, J
 
 
-def twist_row(vec, a_rel, scale=None) -> np.ndarray:
+def twist_row(
+    vec: NDArray[np.float64], a_rel: NDArray[np.float64], scale: NDArray[np.float64] | None = None
+) -> np.ndarray:
     """``[vec, a' x vec] / scale`` (..., n, 6) for unit vectors ``vec`` (..., n, 3)."""
     xi, _ = rows_components(components(vec), components(a_rel), scale)
     return points(xi)
 
 
-def twist_rows(g: CableGeometry, a_rel, variables=VARIABLES) -> dict:
+def twist_rows(
+    g: CableGeometry, a_rel: NDArray[np.float64], variables: Sequence[str] = VARIABLES
+) -> dict:
     """``{name: xi}`` (..., n, 6) for the requested ``variables`` (names of :data:`VARIABLES`)."""
     a = components(a_rel)
     out = {}
@@ -116,7 +143,9 @@ def twist_rows(g: CableGeometry, a_rel, variables=VARIABLES) -> dict:
     return out
 
 
-def times_D(xi, H_rows, lead=None) -> np.ndarray:
+def times_D(
+    xi: NDArray[np.float64], H_rows: Any, lead: tuple[int, ...] | None = None
+) -> np.ndarray:
     """Proper rows ``xi D(eps)`` (..., n, 6) from twist rows ``xi`` (..., n, 6) and the entries
     ``H_rows`` of :meth:`~cdpr_pin.kinematics.orientation.Parametrization.H_entries`."""
     comps = np.ascontiguousarray(np.moveaxis(xi, -1, 0))
@@ -130,7 +159,9 @@ def times_D(xi, H_rows, lead=None) -> np.ndarray:
     return points(out)
 
 
-def xi_vectors(g: CableGeometry, a_rel):
+def xi_vectors(
+    g: CableGeometry, a_rel: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """xi_sigma, xi_psi, xi_l, xi_u (..., n, 6) of Eqs. (2.34), (2.41), (2.46), (2.61).
 
     ``a_rel`` (..., n, 3) is ``a'_i = a_i - p`` in world axes.
@@ -146,11 +177,13 @@ def _A_block(a_rel, vec):
     return out
 
 
-def outer(x, y):
+def outer(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
     return x[..., :, None] * y[..., None, :]
 
 
-def xi_prime(g: CableGeometry, a_rel, radius):
+def xi_prime(
+    g: CableGeometry, a_rel: NDArray[np.float64], radius: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """xi'_sigma, xi'_psi, xi'_l (..., n, 6, 6): ``x_ddot = v^T xi' v + xi . v_dot``.
 
     Eq. (2.64), Eq. (2.72) and Eq. (2.81) with the erratum ``A_t = [[0,0],[0, skew(a')

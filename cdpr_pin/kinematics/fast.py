@@ -15,8 +15,11 @@ few cables, numpy calls on (n,) arrays cost more than the arithmetic.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cdpr_pin.exceptions import SingularPoseError
 from cdpr_pin.kinematics.cables import SINGULAR_TOL, CableGeometry, frozen
@@ -60,7 +63,7 @@ class FastKinematics:
     ``J_sigma = w^T [I, h_k x a'] / (u . varrho)`` (Eqs. 2.51, 2.53).
     """
 
-    def __init__(self, robot):
+    def __init__(self, robot: Any) -> None:
         pul = robot.pulleys
         self.n = robot.n_cables
         self.orientation = robot.orientation
@@ -180,12 +183,12 @@ class FastKinematics:
 
     def rows(
         self,
-        zeta_rpy,
+        zeta_rpy: Sequence[float],
         lengths: bool = True,
         swivel: bool = True,
         jacobian: bool = True,
         yaw_only: bool = False,
-    ):
+    ) -> tuple[list[float], list[float], list[list[float]], list[list[float]]]:
         """Lists ``(l, sigma, J_l rows, J_sigma rows)`` (Python floats) at ``zeta_rpy`` (6,);
         the Jacobian lists are empty with ``jacobian=False``; with ``yaw_only`` the rows hold
         the columns x, y, z, yaw only (fixed roll/pitch; see also :meth:`yaw_rows`).
@@ -237,14 +240,16 @@ class FastKinematics:
             JL, JS = ([(a, b, c, f) for a, b, c, _, _, f in rows] for rows in (JL, JS))
         return L, S, JL, JS
 
-    def tilt(self, phi: float, theta: float, weights=None) -> list[tuple]:
+    def tilt(
+        self, phi: float, theta: float, weights: Sequence[tuple[float, float]] | None = None
+    ) -> list[tuple]:
         """Per cable, the anchor rotated by ``Ry(theta) Rx(phi)``, ``b = R(phi, theta, 0) a'_P``
         (Eq. 2.1), as ``(b_x, b_y, b_z - d_z)`` followed by the pulley constants ``d_x, d_y``,
         the axes ``i, j, k``, the radius and the row weights ``(w_l, w_s)`` (``weights``, per
         cable; default 1): the constants of :meth:`yaw_rows` at fixed roll/pitch."""
         return self.tilt_with(phi, theta, self.tilt_constants(weights))
 
-    def tilt_constants(self, weights=None) -> list[tuple]:
+    def tilt_constants(self, weights: Sequence[tuple[float, float]] | None = None) -> list[tuple]:
         """The pose-independent part of :meth:`tilt`: per cable ``(a'_P, d_z, rest)``."""
         weights = weights or [(1.0, 1.0)] * self.n
         return [
@@ -263,7 +268,13 @@ class FastKinematics:
             out.append(b + rest)  # tuple concatenation: faster than unpacking
         return out
 
-    def yaw_rows(self, x, tilted, lengths=None, swivel=None) -> list:
+    def yaw_rows(
+        self,
+        x: Sequence[float],
+        tilted: list[tuple[Any, ...]],
+        lengths: Sequence[float] | None = None,
+        swivel: Sequence[float] | None = None,
+    ) -> list:
         """Rows ``(J row, h - y)`` of the fixed-tilt residual at the unknowns ``x = (x, y, z,
         psi)``, ``a' = Rz(psi) b`` with ``b`` of :meth:`tilt`: a flat list, the rows of the
         measured ``lengths`` then of ``swivel`` (lists; None: not measured; wrapped to
@@ -296,7 +307,9 @@ class FastKinematics:
             k += 1
         return FL + FS
 
-    def evaluate(self, zeta_rpy):
+    def evaluate(
+        self, zeta_rpy: Sequence[float]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Arrays ``(l, sigma, J_l, J_sigma)``: (n,), (n,), (n, 6), (n, 6) at ``zeta_rpy``."""
         L, S, JL, JS = self.rows(np.asarray(zeta_rpy, dtype=float).tolist())
         return np.array(L), np.array(S), np.array(JL), np.array(JS)

@@ -22,8 +22,10 @@ import math
 from abc import ABC, abstractmethod
 from functools import reduce
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ParametrizationError
 from cdpr_pin.kinematics.spatial import rpy_entries, skew
@@ -64,7 +66,7 @@ def _assemble(lead, rows, shape: tuple) -> np.ndarray:
 def _elementary(axis: int):
     i, j = (axis + 1) % 3, (axis + 2) % 3  # rotation plane
 
-    def rot(angle) -> np.ndarray:
+    def rot(angle: ArrayLike) -> np.ndarray:
         a = np.asarray(angle, dtype=float)
         out = np.tile(np.eye(3), (*a.shape, 1, 1))
         out[..., i, i] = out[..., j, j] = np.cos(a)
@@ -119,17 +121,17 @@ class Parametrization(ABC):
     @abstractmethod
     def _inv(self, r, m): ...
 
-    def matrix(self, eps) -> np.ndarray:
+    def matrix(self, eps: ArrayLike) -> np.ndarray:
         """Rotation matrix R(eps), shape (..., 3, 3)."""
         lead, c, s = self._trig(eps)
         return _assemble(lead, self._R(c, s), (3, 3))
 
-    def H(self, eps) -> np.ndarray:
+    def H(self, eps: ArrayLike) -> np.ndarray:
         """H(eps) with omega_world = H eps_dot (Eq. 2.26 for tilt-and-torsion), (..., 3, 3)."""
         lead, c, s = self._trig(eps)
         return _assemble(lead, self._H(c, s), (3, 3))
 
-    def matrix_and_H(self, eps) -> tuple[np.ndarray, np.ndarray]:
+    def matrix_and_H(self, eps: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """``(matrix(eps), H(eps))`` from one evaluation of the sines and cosines."""
         lead, c, s = self._trig(eps)
         return _assemble(lead, self._R(c, s), (3, 3)), _assemble(lead, self._H(c, s), (3, 3))
@@ -142,29 +144,29 @@ class Parametrization(ABC):
         s = (math.sin(e0), math.sin(e1), math.sin(c2))
         return self._R(c, s), self._H(c, s)
 
-    def H_entries(self, eps) -> tuple:
+    def H_entries(self, eps: ArrayLike) -> tuple:
         """``(lead, rows)``: H(eps) as a nested 3 x 3 list of floats (eps (3,), lead None) or of
         arrays of shape lead (eps ``(*lead, 3)``); structural zeros and ones are the floats 0.0 and
         1.0, so component-wise products can skip them (no (..., 3, 3) array is built)."""
         lead, c, s = self._trig(eps)
         return lead, self._H(c, s)
 
-    def entries(self, eps) -> tuple:
+    def entries(self, eps: ArrayLike) -> tuple:
         """``(lead, R rows, H rows)``: :meth:`H_entries` and the same for R(eps), from one
         evaluation of the sines and cosines."""
         lead, c, s = self._trig(eps)
         return lead, self._R(c, s), self._H(c, s)
 
-    def D(self, eps) -> np.ndarray:
+    def D(self, eps: ArrayLike) -> np.ndarray:
         """``D(eps) = blockdiag(I, H(eps))`` (..., 6, 6), ``v = D zeta_dot`` (Eq. 2.27)."""
         return block_D(*self.H_entries(eps))
 
-    def dH(self, eps) -> np.ndarray:
+    def dH(self, eps: ArrayLike) -> np.ndarray:
         """Partial derivatives, ``dH[..., k, :, :] = dH/deps_k`` (Eq. 2.55), (..., 3, 3, 3)."""
         lead, c, s = self._trig(eps)
         return _assemble(lead, self._dH(c, s), (3, 3, 3))
 
-    def H_dot(self, eps, eps_dot) -> np.ndarray:
+    def H_dot(self, eps: ArrayLike, eps_dot: ArrayLike) -> np.ndarray:
         """H_dot = sum_k dH/deps_k eps_dot_k (thesis Eq. 2.54), shape (..., 3, 3).
 
         Parameters
@@ -178,12 +180,12 @@ class Parametrization(ABC):
             return (ed @ dH.reshape(3, 9)).reshape(3, 3)
         return np.einsum("...k,...kij->...ij", ed, dH)
 
-    def is_singular(self, eps, tol: float = 1e-9):
+    def is_singular(self, eps: ArrayLike, tol: float = 1e-9) -> NDArray[np.bool_]:
         """Bool (...) array: ``abs(det H(eps)) < tol`` (det H = +-cos or +-sin of eps_1)."""
         _, c, s = self._trig(eps)
         return np.abs(self._det(c, s)) < tol
 
-    def from_matrix(self, R) -> np.ndarray:
+    def from_matrix(self, R: ArrayLike) -> np.ndarray:
         """Inverse map: angles eps with matrix(eps) = R (branch documented per class).
 
         Parameters
@@ -338,7 +340,7 @@ class TiltTorsion(EulerZYZ):
         return phi, th, m.atan2(m.sin(phi + g), m.cos(phi + g))
 
 
-def block_D(lead, H_rows) -> np.ndarray:
+def block_D(lead: tuple[int, ...] | None, H_rows: Any) -> np.ndarray:
     """``D = blockdiag(I, H)`` ``(*lead, 6, 6)`` (Eq. 2.27) from the entries of
     :meth:`Parametrization.H_entries` (lead None: one pose)."""
     out = np.zeros((6, 6) if lead is None else (*lead, 6, 6))
@@ -358,7 +360,7 @@ def names() -> tuple:
     return tuple(_REGISTRY)
 
 
-def get(name) -> Parametrization:
+def get(name: str | Parametrization) -> Parametrization:
     """Look up a parametrization.
 
     Parameters
@@ -381,7 +383,12 @@ def get(name) -> Parametrization:
     return _REGISTRY[key]
 
 
-def convert(eps, from_name, to_name, reference=None) -> np.ndarray:
+def convert(
+    eps: ArrayLike,
+    from_name: str | Parametrization,
+    to_name: str | Parametrization,
+    reference: ArrayLike | None = None,
+) -> np.ndarray:
     """Angles (..., 3) of the parametrization ``from_name`` as angles of ``to_name`` (same
     rotation, through the matrix; the branch of ``to_name``'s ``from_matrix``).
 
@@ -397,7 +404,12 @@ def convert(eps, from_name, to_name, reference=None) -> np.ndarray:
     return out
 
 
-def convert_pose(zeta, from_name, to_name, reference=None) -> np.ndarray:
+def convert_pose(
+    zeta: ArrayLike,
+    from_name: str | Parametrization,
+    to_name: str | Parametrization,
+    reference: ArrayLike | None = None,
+) -> np.ndarray:
     """Poses (..., 6) with the angles converted by :func:`convert` (positions copied)."""
     zeta = _as_array(zeta, (6,), "zeta")
     out = zeta.copy()
@@ -406,11 +418,13 @@ def convert_pose(zeta, from_name, to_name, reference=None) -> np.ndarray:
     return out
 
 
-def to_rpy(eps, name) -> np.ndarray:
+def to_rpy(eps: ArrayLike, name: str | Parametrization) -> np.ndarray:
     """Angles (..., 3) of parametrization ``name`` as roll-pitch-yaw angles."""
     return convert(eps, name, "rpy")
 
 
-def from_rpy(eps_rpy, name, reference=None) -> np.ndarray:
+def from_rpy(
+    eps_rpy: ArrayLike, name: str | Parametrization, reference: ArrayLike | None = None
+) -> np.ndarray:
     """Roll-pitch-yaw angles (..., 3) as angles of ``name`` (nearest to ``reference``)."""
     return convert(eps_rpy, "rpy", name, reference)

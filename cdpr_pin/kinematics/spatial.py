@@ -5,8 +5,11 @@ rotations (scalar arithmetic for the single-pose hot paths)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
 
@@ -25,7 +28,7 @@ __all__ = [
 ]
 
 
-def as_pose(zeta, name: str = "zeta") -> np.ndarray:
+def as_pose(zeta: ArrayLike, name: str = "zeta") -> np.ndarray:
     """Validate a pose (6,) or a batch of poses (..., 6): shape and finite values.
 
     Raises
@@ -47,12 +50,12 @@ def as_pose(zeta, name: str = "zeta") -> np.ndarray:
     return arr
 
 
-def wrap_angle(angle):
+def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
     """Angle(s) wrapped to (-pi, pi] [rad]."""
     return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)
 
 
-def cross(a, b) -> np.ndarray:
+def cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> np.ndarray:
     """``a x b`` over the last axis, (..., 3) broadcast (cheaper than numpy.cross)."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))
@@ -62,7 +65,7 @@ def cross(a, b) -> np.ndarray:
     return out
 
 
-def skew(v) -> np.ndarray:
+def skew(v: ArrayLike) -> np.ndarray:
     """Skew-symmetric matrix ``[v]_x`` with ``[v]_x w = v x w``; (..., 3) -> (..., 3, 3).
 
     Raises
@@ -83,7 +86,7 @@ def skew(v) -> np.ndarray:
     return out
 
 
-def rotate_components(R_rows, p_P) -> np.ndarray:
+def rotate_components(R_rows: Any, p_P: NDArray[np.float64]) -> np.ndarray:
     """``R p_P`` component-major (3, N, n) from the entries of R (nested 3 x 3 rows of (N,)
     arrays or floats, :meth:`Parametrization.entries`) and points ``p_P`` (n, 3)."""
     x, y, z = p_P[:, 0], p_P[:, 1], p_P[:, 2]
@@ -94,7 +97,7 @@ def _column(entry):
     return entry[:, None] if isinstance(entry, np.ndarray) else entry
 
 
-def rpy_entries(c, s) -> list:
+def rpy_entries(c: Any, s: Any) -> list:
     """Rows of ``R = Rz(psi) Ry(theta) Rx(phi)`` (Eq. 2.1, corrected) from the cosines
     ``c = (c_phi, c_theta, c_psi)`` and sines ``s`` (floats or arrays): a nested 3 x 3 list."""
     e = _rpy_row_major(*c, *s)
@@ -112,12 +115,12 @@ def _rpy_flat(phi: float, theta: float, psi: float) -> tuple:
     return _rpy_row_major(cos(phi), cos(theta), cos(psi), sin(phi), sin(theta), sin(psi))
 
 
-def rpy_matrix(eps) -> np.ndarray:
+def rpy_matrix(eps: Sequence[float] | NDArray[np.float64]) -> np.ndarray:
     """``R = Rz(psi) Ry(theta) Rx(phi)`` (3, 3) of one RPY triple (Eq. 2.1, corrected)."""
     return np.array(_rpy_flat(*(float(e) for e in eps))).reshape(3, 3)
 
 
-def rotation_angle(R_a, R_b) -> float:
+def rotation_angle(R_a: ArrayLike, R_b: ArrayLike) -> float:
     """Geodesic angle between two rotations (3, 3) [rad], accurate near 0 (atan2 form)."""
     M = R_a.T @ R_b
     s = 0.5 * math.sqrt(
@@ -126,7 +129,9 @@ def rotation_angle(R_a, R_b) -> float:
     return math.atan2(s, 0.5 * (M[0, 0] + M[1, 1] + M[2, 2] - 1.0))
 
 
-def rpy_rotation_angle(eps_a, eps_b) -> float:
+def rpy_rotation_angle(
+    eps_a: Sequence[float] | NDArray[np.float64], eps_b: Sequence[float] | NDArray[np.float64]
+) -> float:
     """:func:`rotation_angle` of two RPY triples, in scalar arithmetic (a few us): with the rows
     a_k, b_k of R_a, R_b, ``trace(R_a^T R_b) = sum_k a_k . b_k`` and the axis part of
     ``R_a^T R_b`` is ``-sum_k a_k x b_k``."""

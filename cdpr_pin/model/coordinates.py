@@ -11,9 +11,11 @@ controlled and none is free: ``J_c = J_l`` (n, 6), ``J_f`` and the nullspace are
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import RobotDescriptionError, SingularPoseError
 
@@ -33,7 +35,7 @@ CONTROLLED_RPY = (0, 1, 2, 5)
 TILT_RPY = (3, 4)
 
 
-def condition_number(J) -> np.ndarray:
+def condition_number(J: ArrayLike) -> np.ndarray:
     """2-norm condition numbers of matrices J (..., m, k) from their singular values; inf
     where J is not finite or numerically rank deficient (smallest singular value below
     ``max(m, k) eps`` times the largest, the rank tolerance of :func:`numpy.linalg.matrix_rank`:
@@ -59,12 +61,14 @@ def n_controlled(n_cables: int) -> int:
     return min(int(n_cables), 6)
 
 
-def free_coordinates(controlled) -> tuple[int, ...]:
+def free_coordinates(controlled: Sequence[int]) -> tuple[int, ...]:
     """Indices of the free coordinates (those not in ``controlled``), ascending."""
     return tuple(i for i in range(6) if i not in controlled)
 
 
-def resolve_controlled(controlled, n_cables: int, orientation: str) -> tuple[int, ...]:
+def resolve_controlled(
+    controlled: Sequence[int | str] | None, n_cables: int, orientation: str
+) -> tuple[int, ...]:
     """Indices of the controlled coordinates from names/indices (default by cable count).
 
     ``min(n, 6)`` distinct coordinates: with n >= 6 cables all six (the default).

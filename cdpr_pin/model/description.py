@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -167,7 +168,7 @@ def _parse_anchor(cable: dict, where: str) -> AnchorSpec:
     )
 
 
-def parse_pulleys(cables, tolerance: float = DEFAULT_AXES_TOLERANCE) -> PulleySpec:
+def parse_pulleys(cables: Any, tolerance: float = DEFAULT_AXES_TOLERANCE) -> PulleySpec:
     """Validate the ``cables`` list of the YAML into a :class:`PulleySpec`."""
     if not isinstance(cables, list) or not cables:
         raise RobotDescriptionError(f"cables: expected a non-empty list, got {cables!r}")
@@ -216,7 +217,7 @@ def _check_duplicates(names, anchors, points) -> None:
         seen[key] = name
 
 
-def load_yaml(path) -> dict:
+def load_yaml(path: str | Path) -> dict:
     """Read a UTF-8 YAML mapping with a clear error on I/O, encoding or syntax problems."""
     path = Path(path)
     try:
@@ -236,7 +237,7 @@ def load_yaml(path) -> dict:
     return data
 
 
-def read_robot_spec(path) -> RobotSpec:
+def read_robot_spec(path: str | Path) -> RobotSpec:
     """Load and validate a pulley YAML file; errors name the file."""
     path = Path(path)
     data = load_yaml(path)

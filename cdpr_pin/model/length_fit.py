@@ -10,12 +10,18 @@ cables ``J_c`` (n, 6) is not square and the step is the least-squares (Gauss-New
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SingularPoseError
 from cdpr_pin.kinematics.spatial import as_pose
 from cdpr_pin.model.coordinates import condition_number
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 #: ``status`` strings of :class:`LengthFit`.
 CONVERGED = "converged"
@@ -84,9 +90,9 @@ def _steps(J_c, res) -> np.ndarray:
 
 
 def fit_controlled(
-    robot,
-    zeta,
-    lengths,
+    robot: Robot,
+    zeta: ArrayLike,
+    lengths: ArrayLike,
     *,
     tol: float = 1e-12,
     max_iter: int = 50,

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import RobotDescriptionError
 from cdpr_pin.model import coordinates
@@ -41,14 +44,14 @@ def embedded_paths(name: str) -> tuple[Path, Path]:
 
 
 def load_robot(
-    urdf_path=None,
-    pulleys_yaml_path=None,
-    orientation=None,
-    controlled=None,
-    home_pose=None,
+    urdf_path: str | Path | None = None,
+    pulleys_yaml_path: str | Path | None = None,
+    orientation: str | None = None,
+    controlled: Sequence[int | str] | None = None,
+    home_pose: ArrayLike | None = None,
     *,
     check_frames: bool = True,
-):
+) -> Robot:
     """Build a :class:`Robot` from a platform URDF and a pulley YAML.
 
     ``urdf_path`` may be None when the YAML names its URDF (``urdf:``, relative to the
@@ -102,7 +105,7 @@ def load_robot(
     return robot
 
 
-def embedded_robot(name: str = "thesis", orientation=None) -> Robot:
+def embedded_robot(name: str = "thesis", orientation: str | None = None) -> Robot:
     """One of the robots shipped with the package (see :func:`embedded_names`)."""
     urdf, yaml_path = embedded_paths(name)
     return load_robot(urdf, yaml_path, orientation=orientation)

@@ -11,10 +11,13 @@ Pinocchio's free-flyer velocity is the body twist, ``v_local = blockdiag(R^T, R^
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import FrameNotFound, RobotDescriptionError
 from cdpr_pin.model.description import AnchorSpec
@@ -78,7 +81,7 @@ class Platform:
     caller sees stale kinematics.
     """
 
-    def __init__(self, model: pin.Model, anchor_ids: list[int], gravity: np.ndarray):
+    def __init__(self, model: pin.Model, anchor_ids: list[int], gravity: np.ndarray) -> None:
         self.model = model
         self.model.gravity.linear = np.asarray(gravity, dtype=float)
         self.data = model.createData()
@@ -100,7 +103,13 @@ class Platform:
             raise RobotDescriptionError("the platform has no mass (check the URDF inertials)")
 
     @classmethod
-    def from_urdf(cls, urdf_path, anchors, gravity, locked_joints=None) -> Platform:
+    def from_urdf(
+        cls,
+        urdf_path: str | Path,
+        anchors: Any,
+        gravity: ArrayLike,
+        locked_joints: Sequence[str] | None = None,
+    ) -> Platform:
         model = _lock_internal_joints(_build_model(urdf_path), dict(locked_joints or {}))
         return cls(model, _add_anchor_frames(model, anchors), gravity)
 
@@ -114,17 +123,24 @@ class Platform:
         return pin.SE3ToXYZQUAT(pin.SE3(R_WP, p_WP))  # [p; qx, qy, qz, qw]
 
     @staticmethod
-    def body_velocity(R_WP, v):
+    def body_velocity(R_WP: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
         """Body twist (Pinocchio free-flyer velocity) from ``v = [p_dot; omega_W]``."""
         return np.concatenate([R_WP.T @ v[:3], R_WP.T @ v[3:]])
 
     @staticmethod
-    def body_acceleration(R_WP, v, v_dot):
+    def body_acceleration(
+        R_WP: NDArray[np.float64], v: NDArray[np.float64], v_dot: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         """Time derivative of the body twist from ``v`` and ``v_dot = [p_ddot; alpha_W]``."""
         lin_b, ang_b = R_WP.T @ v[:3], R_WP.T @ v[3:]
         return np.concatenate([R_WP.T @ v_dot[:3] - np.cross(ang_b, lin_b), R_WP.T @ v_dot[3:]])
 
-    def update(self, q, v=None, a=None) -> None:
+    def update(
+        self,
+        q: NDArray[np.float64],
+        v: NDArray[np.float64] | None = None,
+        a: NDArray[np.float64] | None = None,
+    ) -> None:
         """Run forward kinematics (and joint Jacobians) at ``q``; the only Pinocchio update."""
         if v is None:
             pin.computeJointJacobians(self.model, self.data, q)
@@ -168,11 +184,11 @@ class Platform:
             ]
         )
 
-    def mass_matrix(self, q) -> np.ndarray:
+    def mass_matrix(self, q: NDArray[np.float64]) -> np.ndarray:
         """Joint-space mass matrix M(q) (6, 6) for the body twist (Pinocchio CRBA)."""
         M = pin.crba(self.model, self.data, q)
         return np.triu(M) + np.triu(M, 1).T
 
-    def nonlinear_effects(self, q, v_body) -> np.ndarray:
+    def nonlinear_effects(self, q: NDArray[np.float64], v_body: NDArray[np.float64]) -> np.ndarray:
         """Bias forces ``C(q, v) v + g(q)`` (6,) in body coordinates (Pinocchio RNEA)."""
         return pin.nonLinearEffects(self.model, self.data, q, v_body).copy()

@@ -43,13 +43,20 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.kinematics import cables
 from cdpr_pin.warnings import PulleyFrameWarning
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 __all__ = ["Finding", "PulleyFrameReport", "check_pulleys", "default_axes", "flipped_axis"]
 
@@ -167,10 +174,10 @@ def _cable_findings(name, r, psi, sigma, values, limits, by_design):
 
 
 def check_pulleys(
-    robot,
-    pose=None,
+    robot: Robot,
+    pose: ArrayLike | None = None,
     *,
-    far_side_wrap=(),
+    far_side_wrap: Sequence[str] = (),
     wrap_limit_deg: float = WRAP_LIMIT_DEG,
     axis_angle_deg: float = AXIS_ANGLE_DEG,
     warn: bool = True,
@@ -245,7 +252,7 @@ def check_pulleys(
     return report
 
 
-def flipped_axis(robot, cable: int):
+def flipped_axis(robot: Robot, cable: int) -> Robot:
     """A copy of ``robot`` with z_i and y_i of ``cable`` (0-based) negated: the typical sign
     mistake (the frame stays right-handed), for checks, tests and figures."""
     if not 0 <= cable < robot.n_cables:
@@ -265,7 +272,7 @@ def flipped_axis(robot, cable: int):
     )
 
 
-def default_axes(p_WD, p_WA_home, centre) -> np.ndarray:
+def default_axes(p_WD: ArrayLike, p_WA_home: ArrayLike, centre: ArrayLike) -> np.ndarray:
     """Pulley frames that follow the convention, for sources that give only points.
 
     ``z_i`` horizontal from D_i towards the workspace ``centre`` (its projection on the

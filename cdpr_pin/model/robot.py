@@ -9,10 +9,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.kinematics import cables, closed_forms, orientation
@@ -27,7 +30,7 @@ from cdpr_pin.model.platform import Platform
 __all__ = ["InverseKinematics", "Jacobians", "Robot", "SecondDerivatives", "as_pose"]
 
 
-def read_only(array) -> np.ndarray:
+def read_only(array: ArrayLike) -> np.ndarray:
     """A read-only float copy of ``array``."""
     out = np.array(array, dtype=float)
     out.flags.writeable = False
@@ -93,12 +96,12 @@ class Robot:
         platform: Platform,
         pulleys: PulleySpec,
         orientation_name: str = "rpy",
-        controlled=None,
+        controlled: Sequence[int | str] | None = None,
         name: str = "robot",
-        home_pose=None,
-        tension_limits=None,
-        urdf_path=None,
-    ):
+        home_pose: ArrayLike | None = None,
+        tension_limits: tuple[float, float] | None = None,
+        urdf_path: str | Path | None = None,
+    ) -> None:
         self.urdf_path = urdf_path  # platform URDF (viewer visuals); None when unknown
         self._platform = platform
         self._pulleys = dataclasses.replace(
@@ -183,12 +186,12 @@ class Robot:
                      name=self.name, home_pose=home, tension_limits=self.tension_limits,
                      urdf_path=self.urdf_path)  # fmt: skip
 
-    def configuration(self, zeta) -> np.ndarray:
+    def configuration(self, zeta: ArrayLike) -> np.ndarray:
         """Pinocchio free-flyer configuration q (7,) of the pose zeta."""
         zeta = as_pose(zeta)
         return Platform.configuration(zeta[:3], self.orientation.matrix(zeta[3:]))
 
-    def pose_from_configuration(self, q) -> np.ndarray:
+    def pose_from_configuration(self, q: ArrayLike) -> np.ndarray:
         """Pose zeta (6,) of a free-flyer configuration q (7,)."""
         import pinocchio as pin
 
@@ -196,7 +199,7 @@ class Robot:
         R = pin.Quaternion(q[6], q[3], q[4], q[5]).normalized().toRotationMatrix()
         return np.concatenate([q[:3], self.orientation.from_matrix(R)])
 
-    def D(self, zeta) -> np.ndarray:
+    def D(self, zeta: ArrayLike) -> np.ndarray:
         """D(eps) = blockdiag(I, H(eps)) (6, 6) or (..., 6, 6), ``v = D zeta_dot`` (Eq. 2.27)."""
         return self.orientation.D(np.asarray(zeta, dtype=float)[..., 3:])
 
@@ -205,12 +208,12 @@ class Robot:
         return cables.geometry(p_WA, pul.p_WD, pul.R_WD, pul.radius, check, angles)
 
     # -- single pose: the scalar kernel ---------------------------------------------------
-    def inverse_kinematics(self, zeta) -> InverseKinematics:
+    def inverse_kinematics(self, zeta: ArrayLike) -> InverseKinematics:
         """Lengths (Eq. 2.23), swivel (Eq. 2.10) and tangency (Eq. 2.18) angles at zeta."""
         g, p_WA, R, *_ = self.fast_kinematics.pose(_pose_list(zeta), False)
         return frozen(InverseKinematics, g.lengths, g.swivel, g.tangency, p_WA, g, R)
 
-    def kinematics(self, zeta) -> tuple[InverseKinematics, Jacobians]:
+    def kinematics(self, zeta: ArrayLike) -> tuple[InverseKinematics, Jacobians]:
         """Inverse kinematics and Jacobians (Eqs. 2.48-2.53) at one pose zeta (6,).
 
         The scalar kernel :meth:`FastKinematics.pose` on the constant anchors ``a'_P``
@@ -220,11 +223,13 @@ class Robot:
         jac = frozen(Jacobians, J[:, 2], J[:, 0], J[:, 1], xi[:, 2], xi[:, 0], xi[:, 1], D)
         return frozen(InverseKinematics, g.lengths, g.swivel, g.tangency, p_WA, g, R), jac
 
-    def jacobians(self, zeta) -> Jacobians:
+    def jacobians(self, zeta: ArrayLike) -> Jacobians:
         """Proper and kinematic Jacobians (Eqs. 2.48-2.53) at zeta."""
         return self.kinematics(zeta)[1]
 
-    def second_derivatives(self, zeta, zeta_dot, zeta_ddot) -> SecondDerivatives:
+    def second_derivatives(
+        self, zeta: ArrayLike, zeta_dot: ArrayLike, zeta_ddot: ArrayLike
+    ) -> SecondDerivatives:
         """sigma_ddot, psi_ddot, l_ddot from (zeta, zeta_dot, zeta_ddot) (Eqs. 2.61-2.82).
 
         The anchor positions, velocities and classical accelerations come from Pinocchio
@@ -247,7 +252,9 @@ class Robot:
         first, second = cables.second_derivatives(g, self.pulleys.radius, a_dot, a_ddot)
         return SecondDerivatives(second[2], second[0], second[1], first[2], first[0], first[1])
 
-    def twist(self, zeta, zeta_dot, zeta_ddot=None):
+    def twist(
+        self, zeta: ArrayLike, zeta_dot: ArrayLike, zeta_ddot: ArrayLike | None = None
+    ) -> NDArray[np.float64] | tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Twist v (6,) and its derivative v_dot (Eqs. 2.27, 2.56) from pose derivatives."""
         eps, eps_d = np.asarray(zeta)[3:], np.asarray(zeta_dot)[3:]
         H = self.orientation.H(eps)
@@ -258,19 +265,21 @@ class Robot:
         v_dot = np.concatenate([zeta_ddot[:3], H @ zeta_ddot[3:] + H_dot @ eps_d])
         return v, v_dot
 
-    def free_controlled(self, zeta) -> coordinates.FreeControlledSplit:
+    def free_controlled(self, zeta: ArrayLike) -> coordinates.FreeControlledSplit:
         """Permutation, J_c, J_f, nullspace and free-twist basis (Eqs. 2.83-2.99)."""
         jac = self.jacobians(zeta)
         return coordinates.split(jac.lengths, jac.D, self.controlled)
 
     # -- batches: closed forms, no per-pose Pinocchio call --------------------------------
-    def anchors_batch(self, zetas) -> tuple[np.ndarray, np.ndarray]:
+    def anchors_batch(self, zetas: NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
         """Rotations (N, 3, 3) and anchors ``p_WA = p + R a'_P`` (N, n, 3) of poses (N, 6)."""
         zetas = as_pose(zetas, "zetas").reshape(-1, 6)
         _, R_rows, _ = self.orientation.entries(zetas[:, 3:])
         return _stack_rows(R_rows, len(zetas)), _anchor_points(R_rows, zetas[:, :3], self.p_PA)
 
-    def inverse_kinematics_batch(self, zetas, check: bool = True, angles: bool = True):
+    def inverse_kinematics_batch(
+        self, zetas: ArrayLike, check: bool = True, angles: bool = True
+    ) -> InverseKinematics:
         """Inverse kinematics of N poses (N, 6): arrays (N, n) (angles None without
         ``angles``)."""
         R, p_WA = self.anchors_batch(zetas)
@@ -278,7 +287,11 @@ class Robot:
         return InverseKinematics(g.lengths, g.swivel, g.tangency, p_WA, g, R)
 
     def kinematics_batch(
-        self, zetas, check: bool = True, jacobians=VARIABLES, angles: bool = True
+        self,
+        zetas: ArrayLike,
+        check: bool = True,
+        jacobians: Sequence[str] = VARIABLES,
+        angles: bool = True,
     ) -> tuple[InverseKinematics, Jacobians]:
         """Inverse kinematics and Jacobians (N, n, 6) of N poses (closed forms, Eqs. 2.34,
         2.41, 2.46, 2.51-2.53), computed component-wise.

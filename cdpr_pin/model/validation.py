@@ -10,17 +10,24 @@ caught). Every error is a :class:`RobotDescriptionError` naming the file and the
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import RobotDescriptionError
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.platform import Platform
+    from cdpr_pin.model.robot import Robot
+
 
 GRAVITY_RANGE = (0.1, 100.0)  # [m/s^2] plausible |g| (the Moon to 10 g)
 SCALE_RATIO_MAX = 1000.0  # pulley span / platform size above which metres are implausible
 INERTIA_RTOL = 1e-9
 
 
-def is_real(value) -> bool:
+def is_real(value: object) -> bool:
     """A real number (int or float, numpy scalars included), not a bool or a string."""
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
         value, (bool, np.bool_)
@@ -28,7 +35,11 @@ def is_real(value) -> bool:
 
 
 def real_number(
-    value, where: str, minimum=None, positive: bool = False, error=RobotDescriptionError
+    value: object,
+    where: str,
+    minimum: float | None = None,
+    positive: bool = False,
+    error: type[Exception] = RobotDescriptionError,
 ) -> float:
     """A finite real number (``minimum`` inclusive, ``positive``: > 0); ``error`` is the
     exception class raised."""
@@ -50,7 +61,11 @@ def _flatten(value, where: str) -> list:
 
 
 def real_array(
-    value, where: str, size: int | None, hint: str = "", error=RobotDescriptionError
+    value: object,
+    where: str,
+    size: int | None,
+    hint: str = "",
+    error: type[Exception] = RobotDescriptionError,
 ) -> np.ndarray:
     """``size`` (None: any number of) finite real numbers from a (possibly nested) list, as
     a flat array; ``error`` is the exception class raised."""
@@ -69,7 +84,7 @@ def real_array(
     return arr
 
 
-def check_gravity(g, where: str = "gravity") -> np.ndarray:
+def check_gravity(g: ArrayLike, where: str = "gravity") -> np.ndarray:
     """A gravity vector [m/s^2] with ``GRAVITY_RANGE[0] <= |g| <= GRAVITY_RANGE[1]``."""
     g = np.asarray(g, dtype=float)
     norm = float(np.linalg.norm(g))
@@ -82,7 +97,7 @@ def check_gravity(g, where: str = "gravity") -> np.ndarray:
     return g
 
 
-def check_inertia(mass: float, inertia, where: str, triangle: bool = True) -> None:
+def check_inertia(mass: float, inertia: ArrayLike, where: str, triangle: bool = True) -> None:
     """Mass >= 0, finite symmetric inertia whose principal moments are >= 0 and (with
     ``triangle``) satisfy the triangle inequality (each <= the sum of the two others)."""
     I = np.asarray(inertia, dtype=float)
@@ -124,7 +139,7 @@ def _inertial(link, where: str) -> tuple[float, np.ndarray] | None:
     return m, np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
 
 
-def check_urdf_inertials(urdf_path) -> None:
+def check_urdf_inertials(urdf_path: str | Path) -> None:
     """Check the ``<inertial>`` of every link of a URDF (mass, inertia), naming the link.
 
     Per link: masses and principal moments >= 0; the triangle inequality is checked on the
@@ -150,13 +165,13 @@ def check_urdf_inertials(urdf_path) -> None:
             check_inertia(*found, where, triangle=False)
 
 
-def check_platform_inertia(platform, where: str) -> None:
+def check_platform_inertia(platform: Platform, where: str) -> None:
     """The locked platform is a physical rigid body: mass > 0, inertia about its COG with
     principal moments >= 0 that satisfy the triangle inequality."""
     check_inertia(platform.mass, platform.I_G, f"{where}: platform (joints locked)")
 
 
-def check_scale(robot, where: str) -> None:
+def check_scale(robot: Robot, where: str) -> None:
     """Reject a robot whose pulley span is implausibly large for its platform (a robot
     written in millimetres: 1.8 km cables) or whose platform is far larger than its mass
     distribution (anchors in millimetres)."""

@@ -20,11 +20,19 @@ errors of the measured angles and the "yaw" error is the 2-norm of the unknown a
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.sensitivity.kinematic_indices import SensitivityIndices, indices
 from cdpr_pin.sensitivity.norms import norm_inf_2
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 COMBINED = ("thesis", "exact")
 
@@ -39,7 +47,11 @@ def _bound(value, name: str) -> float:
     return out
 
 
-def accuracy(idx: SensitivityIndices, measurement_bound, tilt_bound=0.0):
+def accuracy(
+    idx: SensitivityIndices,
+    measurement_bound: float | NDArray[np.float64],
+    tilt_bound: float | NDArray[np.float64] = 0.0,
+) -> tuple[Any, Any]:
     """Eqs. 4.46-4.47 / 4.61-4.62 from computed indices (floats or arrays).
 
     Parameters
@@ -61,7 +73,11 @@ def accuracy(idx: SensitivityIndices, measurement_bound, tilt_bound=0.0):
     return position, yaw
 
 
-def exact_accuracy(idx: SensitivityIndices, measurement_bound, tilt_bound=0.0):
+def exact_accuracy(
+    idx: SensitivityIndices,
+    measurement_bound: float | NDArray[np.float64],
+    tilt_bound: float | NDArray[np.float64] = 0.0,
+) -> tuple[Any, Any]:
     """Exact worst-case ``(||dp||_2, |dpsi|)`` over the box of all errors (see module notes)."""
     d_theta = _bound(measurement_bound, "measurement_bound")
     d_tilt = _bound(tilt_bound, "tilt_bound")
@@ -80,14 +96,14 @@ def exact_accuracy(idx: SensitivityIndices, measurement_bound, tilt_bound=0.0):
 
 
 def max_errors(
-    robot,
-    zeta,
+    robot: Robot,
+    zeta: ArrayLike,
     measured: str = "lengths",
-    measurement_bound=None,
-    tilt_bound=0.0,
+    measurement_bound: float | None = None,
+    tilt_bound: float = 0.0,
     combined: str = "thesis",
-    measured_angles=None,
-):
+    measured_angles: Sequence[int | str] | None = None,
+) -> tuple[float, float]:
     """Maximum position [m] and yaw [rad] errors at a pose (Eqs. 4.46-4.47, 4.61-4.62).
 
     Parameters

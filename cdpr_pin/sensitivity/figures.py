@@ -8,9 +8,12 @@ object API with the Agg canvas (no pyplot, no display needed).
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.sensitivity.maps import SensitivityMap
@@ -21,7 +24,9 @@ THESIS_TILT_BOUND = np.radians(0.2)  # d zeta_f,max [rad]
 AXIS_LABELS = ("$x$ [m]", "$y$ [m]", "$z$ [m]")
 
 
-def slice_mask(points, axis: int = 1, value=None) -> np.ndarray:
+def slice_mask(
+    points: NDArray[np.float64], axis: int = 1, value: float | None = None
+) -> np.ndarray:
     """Points on the grid plane ``points[:, axis] = v`` with v the grid value nearest ``value``
     (default: the middle of the range)."""
     coords = points[:, axis]
@@ -31,7 +36,14 @@ def slice_mask(points, axis: int = 1, value=None) -> np.ndarray:
     return np.abs(coords - level) < 1e-8
 
 
-def scatter3d(ax3, points, values, norm, cmap: str = "viridis", size: float = 3):
+def scatter3d(
+    ax3: Any,
+    points: NDArray[np.float64],
+    values: NDArray[np.float64],
+    norm: Any,
+    cmap: str = "viridis",
+    size: float = 3,
+) -> Any:
     """3-D scatter of points (N, 3) [m] with readable axes: 4 ticks per axis, the tick labels
     pushed off the axis and the axis labels beyond them (no overlap)."""
     from matplotlib.ticker import MaxNLocator
@@ -73,14 +85,22 @@ def _row(fig, gs_row, smap: SensitivityMap, field: str, title: str) -> None:
     fig.colorbar(art, ax=[ax3, ax2], label=label(smap.measured, field), shrink=0.9)
 
 
-def plot_fields(smap: SensitivityMap, fields, titles, path, suptitle: str = "") -> Path:
+def plot_fields(
+    smap: SensitivityMap,
+    fields: Sequence[str],
+    titles: Sequence[str],
+    path: str | Path,
+    suptitle: str = "",
+) -> Path:
     """One row per field (3-D scatter + slice), written as PNG to ``path``."""
     path = Path(path)
     fields_figure(smap, fields, titles, suptitle).savefig(path, dpi=110)
     return path
 
 
-def fields_figure(smap: SensitivityMap, fields, titles, suptitle: str = ""):
+def fields_figure(
+    smap: SensitivityMap, fields: Sequence[str], titles: Sequence[str], suptitle: str = ""
+) -> Any:
     """The matplotlib Figure of :func:`plot_fields` (Agg canvas attached)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -98,7 +118,9 @@ def fields_figure(smap: SensitivityMap, fields, titles, suptitle: str = ""):
     return fig
 
 
-def sensitivity_figures(smap: SensitivityMap, out_dir, names=None) -> dict[str, Path]:
+def sensitivity_figures(
+    smap: SensitivityMap, out_dir: str | Path, names: Mapping[str, str] | None = None
+) -> dict[str, Path]:
     """Indices to the measured variables and to the measured angles (Figs. 4.1, 4.2 for
     lengths); no angle figure (no ``"tilt"`` entry) when no angle is measured (n >= 6).
 
@@ -143,7 +165,7 @@ def accuracy_title(smap: SensitivityMap) -> str:
     )
 
 
-def accuracy_figure(smap: SensitivityMap, path) -> Path:
+def accuracy_figure(smap: SensitivityMap, path: str | Path) -> Path:
     """Position and yaw accuracy bounds of the map (Eqs. 4.46-4.47; Figs. 4.3-4.5)."""
     return plot_fields(
         smap,
@@ -156,9 +178,9 @@ def accuracy_figure(smap: SensitivityMap, path) -> Path:
 
 def thesis_figures(
     smap: SensitivityMap,
-    out_dir,
-    length_bounds=THESIS_LENGTH_BOUNDS,
-    tilt_bound=THESIS_TILT_BOUND,
+    out_dir: str | Path,
+    length_bounds: Sequence[float] = THESIS_LENGTH_BOUNDS,
+    tilt_bound: float = THESIS_TILT_BOUND,
 ) -> dict[str, Path]:
     """Figures 4.1-4.5 of the thesis from a lengths map: ``{"4.1": path, ...}``."""
     if smap.measured != "lengths":

@@ -26,9 +26,12 @@ respect to the measured angles (0 when none is measured). ``orientation`` and th
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cdpr_pin.sensitivity.linearization import (
     COORDINATES,
@@ -37,6 +40,10 @@ from cdpr_pin.sensitivity.linearization import (
     linearization_batch,
 )
 from cdpr_pin.sensitivity.norms import norm_inf_2
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 #: SI unit of each index, by measured variable.
 _TILT_UNITS = {"position_tilt": "m/rad", "yaw_tilt": "rad/rad"}
@@ -118,7 +125,7 @@ class SensitivityIndices:
         return self.N[..., 3:, :]
 
     @property
-    def condition(self):
+    def condition(self) -> Any:
         return self.linearization.condition
 
     @property
@@ -159,7 +166,12 @@ def from_linearization(lin: Linearization) -> SensitivityIndices:
     return SensitivityIndices(lin.measured, *values, lin)
 
 
-def indices(robot, zeta, measured: str = "lengths", measured_angles=None) -> SensitivityIndices:
+def indices(
+    robot: Robot,
+    zeta: ArrayLike,
+    measured: str = "lengths",
+    measured_angles: Sequence[int | str] | None = None,
+) -> SensitivityIndices:
     """Sensitivity indices at one pose ``zeta`` (6,) of the robot's parametrization.
 
     Parameters
@@ -193,7 +205,10 @@ def indices(robot, zeta, measured: str = "lengths", measured_angles=None) -> Sen
 
 
 def indices_batch(
-    robot, zetas, measured: str = "lengths", measured_angles=None
+    robot: Robot,
+    zetas: ArrayLike,
+    measured: str = "lengths",
+    measured_angles: Sequence[int | str] | None = None,
 ) -> SensitivityIndices:
     """Indices at N poses (N, 6) (closed-form Jacobians); NaN and ``singular`` flags."""
     return from_linearization(linearization_batch(robot, zetas, measured, measured_angles))

@@ -24,15 +24,22 @@ Eq. 2.83 for the sensor set (not ``robot.controlled``, which is a modelling choi
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
 from cdpr_pin.kinematics.orientation import convert_pose
 from cdpr_pin.kinematics.orientation import get as get_parametrization
 from cdpr_pin.kinematics.spatial import as_pose
 from cdpr_pin.model.coordinates import CONTROLLED_RPY, TILT_RPY, condition_number
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 MEASURED = ("lengths", "swivel")
 #: Condition number of J_c above which the pose is treated as singular.
@@ -75,7 +82,9 @@ def check_measured(measured: str) -> str:
     return measured
 
 
-def check_robot(robot, measured_angles=None) -> tuple[int, ...]:
+def check_robot(
+    robot: Robot, measured_angles: Sequence[int | str] | None = None
+) -> tuple[int, ...]:
     """The RPY indices of the measured angles (:func:`resolve_angles`) once checked that the
     n cable variables and these angles make at least the 6 measurements of a pose."""
     angles = resolve_angles(robot.n_cables, measured_angles)
@@ -91,7 +100,7 @@ def check_robot(robot, measured_angles=None) -> tuple[int, ...]:
     return angles
 
 
-def rpy_poses(robot, zetas) -> np.ndarray:
+def rpy_poses(robot: Robot, zetas: ArrayLike) -> np.ndarray:
     """Poses (.., 6) of the robot's parametrization converted to RPY angles."""
     return convert_pose(as_pose(zetas, "zeta"), robot.orientation, "rpy")
 
@@ -105,7 +114,7 @@ def _twist_jacobian(jac, measured: str) -> np.ndarray:
     return jac.xi_lengths if measured == "lengths" else jac.xi_swivel
 
 
-def measurement_jacobian(robot, zeta, measured: str = "lengths") -> np.ndarray:
+def measurement_jacobian(robot: Robot, zeta: ArrayLike, measured: str = "lengths") -> np.ndarray:
     """Proper Jacobian (4, 6) of the measured variables w.r.t. the RPY pose rates.
 
     ``J = Xi D_rpy`` with the twist Jacobian Xi from ``robot.jacobians`` (Pinocchio; Eqs.
@@ -116,7 +125,9 @@ def measurement_jacobian(robot, zeta, measured: str = "lengths") -> np.ndarray:
     return _twist_jacobian(robot.jacobians(zeta), measured) @ _rpy_D(rpy_poses(robot, zeta))
 
 
-def measurement_jacobian_batch(robot, zetas, measured: str = "lengths") -> np.ndarray:
+def measurement_jacobian_batch(
+    robot: Robot, zetas: ArrayLike, measured: str = "lengths"
+) -> np.ndarray:
     """Batch of :func:`measurement_jacobian` (N, 4, 6) from the closed forms (no Pinocchio)."""
     check_measured(measured)
     zetas = as_pose(zetas, "zetas").reshape(-1, 6)
@@ -124,7 +135,12 @@ def measurement_jacobian_batch(robot, zetas, measured: str = "lengths") -> np.nd
     return _twist_jacobian(jac, measured) @ _rpy_D(rpy_poses(robot, zetas))
 
 
-def linearize(J, measured: str, zeta_rpy, measured_angles=TILT_RPY) -> Linearization:
+def linearize(
+    J: NDArray[np.float64],
+    measured: str,
+    zeta_rpy: NDArray[np.float64],
+    measured_angles: Sequence[int] = TILT_RPY,
+) -> Linearization:
     """Split J (.., n, 6) into J_c, J_f (Eq. 4.4) and solve Eqs. 4.8 and 4.19.
 
     ``measured_angles``: RPY indices (3, 4, 5) of the measured angles; the unknowns are the
@@ -151,7 +167,12 @@ def linearize(J, measured: str, zeta_rpy, measured_angles=TILT_RPY) -> Lineariza
     return Linearization(measured, zeta_rpy, J_c, J_f, M, N, cond, singular, unknown, angles)
 
 
-def linearization(robot, zeta, measured: str = "lengths", measured_angles=None) -> Linearization:
+def linearization(
+    robot: Robot,
+    zeta: ArrayLike,
+    measured: str = "lengths",
+    measured_angles: Sequence[int | str] | None = None,
+) -> Linearization:
     """Eq. 4.6 at one pose; raises :class:`SingularPoseError` where J_c is singular.
 
     ``measured_angles``: the measured RPY angles, names (``"roll"``, ``"pitch"``, ``"yaw"``)
@@ -176,7 +197,10 @@ def linearization(robot, zeta, measured: str = "lengths", measured_angles=None) 
 
 
 def linearization_batch(
-    robot, zetas, measured: str = "lengths", measured_angles=None
+    robot: Robot,
+    zetas: ArrayLike,
+    measured: str = "lengths",
+    measured_angles: Sequence[int | str] | None = None,
 ) -> Linearization:
     """Eq. 4.6 at N poses (N, 6); singular poses are flagged and get NaN matrices."""
     angles = check_robot(robot, measured_angles)
@@ -185,7 +209,9 @@ def linearization_batch(
     return linearize(J, measured, rpy_poses(robot, zetas), angles)
 
 
-def resolve_angles(n_cables: int, measured_angles=None) -> tuple[int, ...]:
+def resolve_angles(
+    n_cables: int, measured_angles: Sequence[int | str] | None = None
+) -> tuple[int, ...]:
     """RPY indices (ascending) of the measured angles from names or indices 3-5.
 
     None: the thesis's inclinometers (roll, pitch) for n < 6 cables, no angle for n >= 6.
@@ -209,6 +235,6 @@ def resolve_angles(n_cables: int, measured_angles=None) -> tuple[int, ...]:
     return tuple(sorted(out))
 
 
-def unknown_coordinates(measured_angles) -> tuple[int, ...]:
+def unknown_coordinates(measured_angles: Sequence[int]) -> tuple[int, ...]:
     """RPY indices of the unknown coordinates: all but the measured angles (positions first)."""
     return tuple(i for i in range(6) if i not in measured_angles)

@@ -11,10 +11,13 @@ a wrench-feasible workspace, or any array), or lengths with an IMU on 3 cables.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.model.robot import as_pose
@@ -26,6 +29,12 @@ from cdpr_pin.sensitivity.linearization import (
     check_robot,
     linearization_batch,
 )
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.reporting import ProgressCallback
+    from cdpr_pin.statics.workspace import Workspace
+
 
 #: Poses per vectorized chunk (bounds the memory of the (chunk, 3, 2^3) norm products).
 CHUNK = 4096
@@ -82,7 +91,7 @@ class SensitivityMap:
             for name in FIELDS
         }
 
-    def with_bounds(self, measurement_bound, tilt_bound=0.0) -> SensitivityMap:
+    def with_bounds(self, measurement_bound: float, tilt_bound: float = 0.0) -> SensitivityMap:
         """The same map with accuracy bounds for other error bounds (Eqs. 4.46-4.47)."""
         pos, yaw = accuracy(self, measurement_bound, tilt_bound)
         return _replace(self, measurement_bound, tilt_bound, pos, yaw)
@@ -96,7 +105,7 @@ class SensitivityMap:
             cols["stable"] = np.asarray(self.stable).astype(int)
         return cols
 
-    def table(self, coordinate_names=None) -> tuple[dict, dict]:
+    def table(self, coordinate_names: Sequence[str] | None = None) -> tuple[dict, dict]:
         """Columns (name -> (M,)) and units of the map as a table of the
         :mod:`cdpr_pin.tables` convention (``x_m``, ..., ``position_m_per_m``, ...);
         ``coordinate_names``: the robot's six names (default x, y, z, e1, e2, e3)."""
@@ -106,7 +115,7 @@ class SensitivityMap:
         names = coordinate_names or ("x", "y", "z", "e1", "e2", "e3")
         cols, col_units = {}, {}
 
-        def add(quantity, unit, values):
+        def add(quantity, unit, values) -> None:
             name = column_name(quantity, unit)
             cols[name], col_units[name] = values, unit
 
@@ -121,7 +130,7 @@ class SensitivityMap:
             add("stable", None, np.asarray(self.stable, dtype=bool))
         return cols, col_units
 
-    def to_npz(self, path) -> Path:
+    def to_npz(self, path: str | Path) -> Path:
         path = Path(path)
         np.savez(
             path,
@@ -136,7 +145,12 @@ class SensitivityMap:
         )
         return path
 
-    def to_csv(self, path, coordinate_names=None, metadata=None) -> Path:
+    def to_csv(
+        self,
+        path: str | Path,
+        coordinate_names: Sequence[str] | None = None,
+        metadata: dict[str, Any] | None = None,
+    ) -> Path:
         """The :meth:`table` as CSV with its ``.meta.json`` sidecar (``metadata``), written
         atomically (:func:`cdpr_pin.tables.write_table`); returns the CSV path."""
         from cdpr_pin.tables import write_table
@@ -176,14 +190,14 @@ def _poses(workspace_or_poses, require_stable: bool):
 
 
 def sensitivity_map(
-    robot,
-    workspace_or_poses,
+    robot: Robot,
+    workspace_or_poses: Workspace | ArrayLike,
     measured: str = "lengths",
-    measurement_bound=0.0,
-    tilt_bound=0.0,
+    measurement_bound: float = 0.0,
+    tilt_bound: float = 0.0,
     require_stable: bool = False,
-    progress=None,
-    measured_angles=None,
+    progress: ProgressCallback | None = None,
+    measured_angles: Sequence[int | str] | None = None,
 ) -> SensitivityMap:
     """Every index and accuracy bound at every feasible pose, vectorized.
 

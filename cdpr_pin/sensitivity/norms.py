@@ -14,8 +14,10 @@ enumeration is refused for m > 20.
 from __future__ import annotations
 
 from functools import cache
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import ConfigurationError
 
@@ -84,7 +86,7 @@ def _validate(M) -> np.ndarray:
     return arr
 
 
-def norm_inf_2(M, return_vertex: bool = False):
+def norm_inf_2(M: ArrayLike, return_vertex: bool = False) -> Any:
     """Exact induced norm ``||M||_{inf,2} = max_{||x||_inf <= 1} ||M x||_2``.
 
     Used by the thesis in Ch. 4 (Eqs. 4.38-4.45; its reference [28]) to bound the image of a

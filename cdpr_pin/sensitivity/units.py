@@ -7,6 +7,7 @@ The API is SI; only printed reports and figures use these. ``REPORT[measured][fi
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 MM = 1000.0  # mm per m
 DEG = 180.0 / np.pi  # deg per rad
@@ -51,7 +52,7 @@ def report_unit(measured: str, field: str) -> str:
     return REPORT[measured][field][0]
 
 
-def to_report(measured: str, field: str, values):
+def to_report(measured: str, field: str, values: ArrayLike) -> NDArray[np.float64]:
     """SI values of ``field`` in report units."""
     return np.asarray(values, dtype=float) * REPORT[measured][field][1]
 

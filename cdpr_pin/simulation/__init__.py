@@ -6,13 +6,29 @@
 - :mod:`.frequencies`: dominant frequencies of the simulated swing.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from numpy.typing import ArrayLike
+
 from cdpr_pin.simulation.dynamics import LockedCableDynamics
 from cdpr_pin.simulation.excitation import InitialState, initial_state
 from cdpr_pin.simulation.frequencies import dominant_frequencies
 from cdpr_pin.simulation.integrator import Trajectory, simulate
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
 
-def swing(robot, zeta_center, duration, free_velocity=None, free_offset=None, **options):
+
+def swing(
+    robot: Robot,
+    zeta_center: ArrayLike,
+    duration: float,
+    free_velocity: ArrayLike | None = None,
+    free_offset: ArrayLike | None = None,
+    **options: Any,
+) -> Trajectory:
     """Simulate a swing about ``zeta_center`` with its lengths locked (see :func:`simulate`)."""
     start = initial_state(robot, zeta_center, free_velocity, free_offset)
     return simulate(robot, start.q, start.v_body, start.locked_lengths, duration, **options)

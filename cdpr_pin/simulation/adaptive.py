@@ -12,18 +12,37 @@ RKMK4 step at a smaller energy drift (see benchmarks/bench_simulation.py).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
 from cdpr_pin.exceptions import ConvergenceError
+
+if TYPE_CHECKING:
+    from cdpr_pin.reporting import ProgressCallback
+    from cdpr_pin.simulation.dynamics import LockedCableDynamics
+
 
 #: Samples are projected onto the constraints to this length residual [m] (one Gauss-Newton
 #: step from the integrator's ~1e-13 m drift reaches rounding).
 PROJECTION_TOL = 1e-15
 
 
-def integrate(dyn, q, v, n_steps, dt, min_tension, tol_length, progress=None, rtol=1e-10,
-              atol=1e-14, window: int = 1000):  # fmt: skip
+def integrate(
+    dyn: LockedCableDynamics,
+    q: NDArray[np.float64],
+    v: NDArray[np.float64],
+    n_steps: int,
+    dt: float,
+    min_tension: float,
+    tol_length: float,
+    progress: ProgressCallback | None = None,
+    rtol: float = 1e-10,
+    atol: float = 1e-14,
+    window: int = 1000,
+) -> tuple[Any, ...]:
     """Samples ``k = 0 .. n_steps`` at ``t = k dt`` of the motion from (q, v) (on the
     constraint manifold): ``(Q, V, A, tau, lengths, slack, projections, nfev)``; the arrays
     stop at the first sample with a tension below ``min_tension`` (``slack = (t, cable)``)."""

@@ -35,18 +35,22 @@ taken from Pinocchio once (and tested to be constant).
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import lapack
 
 from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
 from cdpr_pin.kinematics import cables
 from cdpr_pin.kinematics.spatial import cross
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
 
-def quaternion_matrix(q) -> np.ndarray:
+
+def quaternion_matrix(q: ArrayLike) -> np.ndarray:
     """Rotation matrices (..., 3, 3) from free-flyer configurations (..., 7) (xyzw)."""
     x, y, z, w = (q[..., k] for k in range(3, 7))
     s = 2.0 / (x * x + y * y + z * z + w * w)
@@ -82,7 +86,7 @@ class LockedCableDynamics:
         (generalized force ``-damping * v_b``); 0 conserves energy.
     """
 
-    def __init__(self, robot, locked_lengths, damping=0.0):
+    def __init__(self, robot: Robot, locked_lengths: ArrayLike, damping: float = 0.0) -> None:
         robot.require_under_actuated("locked-winch dynamics (n >= 6 locked cables hold it)")
         self.robot = robot
         self.platform = robot.platform
@@ -103,7 +107,7 @@ class LockedCableDynamics:
         self._kernel = robot.fast_kinematics
 
     # -- cable constraints -------------------------------------------------------------
-    def cables(self, q, v_b=None) -> CableState:
+    def cables(self, q: NDArray[np.float64], v_b: NDArray[np.float64] | None = None) -> CableState:
         """Lengths, body-twist Jacobian and (if ``v_b`` is given) drift ``J_dot v_b``, from
         the scalar kernel :meth:`~cdpr_pin.kinematics.fast.FastKinematics.locked_cables`."""
         return self._cable_state(pin.XYZQUATToSE3(q).rotation.tolist(), q, v_b)
@@ -118,7 +122,13 @@ class LockedCableDynamics:
         )
 
     # -- KKT solve ---------------------------------------------------------------------
-    def accelerations(self, q, v_b, baumgarte=None, R=None):
+    def accelerations(
+        self,
+        q: NDArray[np.float64],
+        v_b: NDArray[np.float64],
+        baumgarte: tuple[float, float] | None = None,
+        R: NDArray[np.float64] | None = None,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], CableState]:
         """Body acceleration ``v_b_dot`` (6,), tensions ``tau`` (n,) [N] and the cable state.
 
         ``baumgarte = (alpha, beta)`` [1/s] adds ``2 alpha l_dot + beta^2 (l - L)`` to the
@@ -144,7 +154,13 @@ class LockedCableDynamics:
             )
         return a_free - MiJt @ tau, tau, cs
 
-    def project(self, q, v_b, tol=1e-12, max_iter=5):
+    def project(
+        self,
+        q: NDArray[np.float64],
+        v_b: NDArray[np.float64],
+        tol: float = 1e-12,
+        max_iter: int = 5,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
         """Mass-weighted projection of (q, v_b) onto ``l(q) = L`` and ``J v_b = 0``.
 
         Gauss-Newton steps ``dq = -M^-1 J^T (J M^-1 J^T)^-1 (l - L)`` on SE(3)
@@ -166,7 +182,9 @@ class LockedCableDynamics:
         return q, v_b, float(np.abs(res).max())
 
     # -- many states at once (the samples of a trajectory) ---------------------------
-    def cables_batch(self, Q, V=None) -> CableState:
+    def cables_batch(
+        self, Q: NDArray[np.float64], V: NDArray[np.float64] | None = None
+    ) -> CableState:
         """:meth:`cables` of N states ``Q`` (N, 7), ``V`` (N, 6), from the numpy reference
         (:func:`~cdpr_pin.kinematics.cables.geometry`, ``first_derivatives``,
         ``length_accelerations``): lengths (N, n), J (N, n, 6), drift (N, n)."""
@@ -187,7 +205,9 @@ class LockedCableDynamics:
         sigma_d, psi_d, _ = cables.first_derivatives(g, a_dot)
         return CableState(g.lengths, J, cables.length_accelerations(g, (sigma_d, psi_d), a_ddot))
 
-    def accelerations_batch(self, Q, V):
+    def accelerations_batch(
+        self, Q: NDArray[np.float64], V: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], CableState]:
         """:meth:`accelerations` of N states: body accelerations (N, 6), tensions (N, n) and
         the cable state (Pinocchio's bias forces state by state)."""
         cs = self.cables_batch(Q, V)
@@ -200,7 +220,9 @@ class LockedCableDynamics:
         tau = np.linalg.solve(cs.J @ MiJt, rhs[..., None])[..., 0]
         return a_free - np.einsum("Nin,Nn->Ni", MiJt, tau), tau, cs
 
-    def project_batch(self, Q, V, tol=1e-12, max_iter=4):
+    def project_batch(
+        self, Q: NDArray[np.float64], V: NDArray[np.float64], tol: float = 1e-12, max_iter: int = 4
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """:meth:`project` of N states (Gauss-Newton steps for all at once); returns
         (Q, V, residual (N,) [m])."""
         model = self.platform.model
@@ -224,7 +246,7 @@ class LockedCableDynamics:
         V = V - np.einsum("Nin,Nn->Ni", MiJt, np.linalg.solve(cs.J @ MiJt, lv[..., None])[..., 0])
         return Q, V, res
 
-    def state_derivative(self, y) -> np.ndarray:
+    def state_derivative(self, y: NDArray[np.float64]) -> np.ndarray:
         """d/dt of ``y = [p (3), quaternion xyzw (4), v_b (6)]`` (13,) (quaternion normalized
         first): ``p_dot = R v``, ``quat_dot = q (0, omega) / 2``, ``v_b_dot`` of
         :meth:`accelerations` (the right-hand side for SciPy's integrators)."""
@@ -245,7 +267,7 @@ class LockedCableDynamics:
         ])  # fmt: skip
 
     # -- energy ------------------------------------------------------------------------
-    def energy(self, q, v_b) -> np.ndarray:
+    def energy(self, q: NDArray[np.float64], v_b: NDArray[np.float64]) -> np.ndarray:
         """Kinetic + gravitational energy [J] of states (..., 7), (..., 6) (vectorized)."""
         q, v_b = np.asarray(q), np.asarray(v_b)
         kinetic = 0.5 * np.einsum("...i,ij,...j->...", v_b, self.M, v_b)

@@ -17,13 +17,18 @@ the lengths, docs/dynamics.md) the free coordinates reach a fold after a small o
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError
 from cdpr_pin.model.length_fit import fit_controlled
 from cdpr_pin.model.platform import Platform
 from cdpr_pin.simulation.dynamics import LockedCableDynamics
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
 
 
 @dataclass(frozen=True)
@@ -47,14 +52,14 @@ def _free_vector(robot, value, name):
 
 
 def initial_state(
-    robot,
-    zeta_center,
-    free_velocity=None,
-    free_offset=None,
-    locked_lengths=None,
-    twist=None,
-    impulse=None,
-):
+    robot: Robot,
+    zeta_center: ArrayLike,
+    free_velocity: ArrayLike | None = None,
+    free_offset: ArrayLike | None = None,
+    locked_lengths: ArrayLike | None = None,
+    twist: ArrayLike | None = None,
+    impulse: ArrayLike | None = None,
+) -> InitialState:
     """Initial state of a swing about ``zeta_center`` (usually an equilibrium pose).
 
     Parameters

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError
@@ -29,7 +30,7 @@ def _residual(params, t, signals, count):
     return (basis @ coef - signals).ravel()
 
 
-def dominant_frequencies(t, signals, count):
+def dominant_frequencies(t: ArrayLike, signals: ArrayLike, count: int) -> NDArray[np.float64]:
     """The ``count`` strongest frequencies [Hz] of ``signals`` (N,) or (N, k), ascending.
 
     Peaks of a zero-padded, Hann-windowed FFT (summed over channels) start a variable

@@ -13,13 +13,19 @@ constraint manifold (mass-weighted, :meth:`LockedCableDynamics.project`).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SlackCableError
 from cdpr_pin.simulation import adaptive
 from cdpr_pin.simulation.dynamics import LockedCableDynamics, quaternion_matrix
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.reporting import ProgressCallback
 
 
 def _ad(x, y):
@@ -106,22 +112,22 @@ def _rk4_step(dyn, q, v, a1, dt, model):
 
 
 def simulate(
-    robot,
-    q0,
-    v_body0,
-    locked_lengths,
-    duration,
-    dt=1e-3,
-    damping=0.0,
-    min_tension=0.0,
-    on_slack="raise",
-    tol_length=1e-11,
-    tol_rate=1e-10,
-    progress=None,
+    robot: Robot,
+    q0: ArrayLike,
+    v_body0: ArrayLike,
+    locked_lengths: ArrayLike,
+    duration: float,
+    dt: float = 1e-3,
+    damping: float = 0.0,
+    min_tension: float = 0.0,
+    on_slack: str = "raise",
+    tol_length: float = 1e-11,
+    tol_rate: float = 1e-10,
+    progress: ProgressCallback | None = None,
     method: str = "dop853",
     rtol: float = 1e-10,
     atol: float = 1e-14,
-):
+) -> Trajectory:
     """Integrate the locked-winch free motion from (q0, v_body0) for ``duration`` [s].
 
     Parameters

@@ -17,14 +17,20 @@ solution nearest the home pose is kept.
 from __future__ import annotations
 
 import itertools
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.kinematics.spatial import as_pose, wrap_angle
 from cdpr_pin.model.length_fit import fit_controlled
 from cdpr_pin.statics import equilibrium, newton, wrench
 from cdpr_pin.statics.equilibrium import Equilibrium
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 START_TILTS = (-0.4, 0.0, 0.4)  # [rad or m] free coordinates of the fallback's start poses
 
@@ -33,7 +39,7 @@ def _length_scale(robot) -> float:
     return max(1.0, robot.platform.mass * float(np.linalg.norm(robot.platform.gravity)))
 
 
-def validate_lengths(robot, lengths) -> np.ndarray:
+def validate_lengths(robot: Robot, lengths: ArrayLike) -> np.ndarray:
     """Cable lengths (n,) [m]: numbers, finite, positive; else :class:`ConfigurationError`."""
     try:
         arr = np.asarray(lengths, dtype=float).reshape(-1)
@@ -48,14 +54,21 @@ def validate_lengths(robot, lengths) -> np.ndarray:
     return arr
 
 
-def geometric_guess(robot, lengths, zeta0) -> np.ndarray:
+def geometric_guess(robot: Robot, lengths: ArrayLike, zeta0: ArrayLike) -> np.ndarray:
     """Pose with the free coordinates of ``zeta0`` and controlled ones fitting the lengths
     (:func:`~cdpr_pin.model.length_fit.fit_controlled`; its last iterate if not converged)."""
     fit = fit_controlled(robot, zeta0, lengths, tol=1e-12, max_iter=50)
     return fit.zeta[0] if np.isfinite(fit.residual[0]) else np.array(zeta0, dtype=float)
 
 
-def equations(robot, x, lengths, external=None, jacobian=True, scale=None):
+def equations(
+    robot: Robot,
+    x: NDArray[np.float64],
+    lengths: NDArray[np.float64],
+    external: NDArray[np.float64] | None = None,
+    jacobian: bool = True,
+    scale: float | None = None,
+) -> NDArray[np.float64] | tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Residuals (N, 6 + n) ``[W; s (l - L)]`` and their Jacobian w.r.t. ``x = [zeta, tau]``.
 
     ``s`` = ``scale`` [N/m] (default ``m |g|`` per metre).
@@ -75,11 +88,11 @@ def equations(robot, x, lengths, external=None, jacobian=True, scale=None):
 
 
 def direct_geometrico_static(
-    robot,
-    lengths,
-    guess=None,
-    external_wrench=None,
-    tension_limits=None,
+    robot: Robot,
+    lengths: ArrayLike,
+    guess: ArrayLike | None = None,
+    external_wrench: ArrayLike | None = None,
+    tension_limits: tuple[float, float] | None = None,
     *,
     raise_on_failure: bool = False,
     tol: float | None = None,

@@ -13,17 +13,25 @@ a real cable that carries (almost) nothing is not taut enough to be modelled as 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SlackCableError
 from cdpr_pin.statics import newton, stability, wrench
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 DEFAULT_TENSION_LIMITS = (1.0, np.inf)  # [N]
 PACKAGE_DEFAULT_LIMITS = (0.0, np.inf)  # what Robot uses when the YAML sets none
 
 
-def resolve_tension_limits(robot, tension_limits=None) -> tuple[float, float]:
+def resolve_tension_limits(
+    robot: Robot, tension_limits: tuple[float, float] | None = None
+) -> tuple[float, float]:
     """``(tau_min, tau_max)`` [N]: explicit, else the robot's if set, else the default."""
     if tension_limits is None:
         limits = tuple(float(x) for x in robot.tension_limits)
@@ -39,7 +47,7 @@ def resolve_tension_limits(robot, tension_limits=None) -> tuple[float, float]:
     return low, high
 
 
-def default_tolerance(robot) -> float:
+def default_tolerance(robot: Robot) -> float:
     """Newton tolerance on the equilibrium residual [N, N m]: 1e-10 of the weight."""
     return 1e-10 * max(1.0, robot.platform.mass * float(np.linalg.norm(robot.platform.gravity)))
 
@@ -96,7 +104,13 @@ class Classification:
     lengths: np.ndarray
 
 
-def classify(robot, zeta, tensions, limits, external=None) -> Classification:
+def classify(
+    robot: Robot,
+    zeta: NDArray[np.float64],
+    tensions: NDArray[np.float64],
+    limits: tuple[float, float],
+    external: NDArray[np.float64] | None = None,
+) -> Classification:
     """Residual, slack/overload flags and stability of poses (N, 6) with tensions (N, n)."""
     terms = wrench.pose_terms(robot, zeta)
     res = np.linalg.norm(wrench.residual(terms, tensions, external), axis=-1)
@@ -109,7 +123,15 @@ def classify(robot, zeta, tensions, limits, external=None) -> Classification:
     return Classification(res, slack, over, stable, eig, terms.lengths)
 
 
-def build(robot, zeta, tensions, result: newton.NewtonResult, limits, external=None, **extra):
+def build(
+    robot: Robot,
+    zeta: NDArray[np.float64],
+    tensions: NDArray[np.float64],
+    result: newton.NewtonResult,
+    limits: tuple[float, float],
+    external: NDArray[np.float64] | None = None,
+    **extra: Any,
+) -> list[Equilibrium]:
     """Equilibrium objects (list) from a batch solution."""
     c = classify(robot, zeta, tensions, limits, external)
     out = []

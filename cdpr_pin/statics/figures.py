@@ -11,11 +11,19 @@ with the Agg canvas (no pyplot, no display needed).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import ConfigurationError
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.statics.workspace import Workspace
+
 
 MM = 1000.0
 
@@ -25,7 +33,13 @@ def _on_grid(value: float, lo: float, hi: float, count: int) -> bool:
     return abs(step - round(step)) < 1e-9 and 0 <= round(step) <= count - 1
 
 
-def shape_through(robot, box=None, shape=None, pose=None, max_extra: int = 10) -> tuple:
+def shape_through(
+    robot: Robot,
+    box: ArrayLike | None = None,
+    shape: Sequence[int] | None = None,
+    pose: ArrayLike | None = None,
+    max_extra: int = 10,
+) -> tuple:
     """Grid counts (n,) for ``workspace_grid(robot, box, counts)`` whose grid holds ``pose``.
 
     For every controlled coordinate with a count > 1 whose range contains the pose's value,
@@ -86,7 +100,14 @@ def _lowest_frequencies(robot, ws, mask) -> np.ndarray:
     return out
 
 
-def workspace_figure(robot, ws, path, levels=None, frequency: bool = False, title=None) -> Path:
+def workspace_figure(
+    robot: Robot,
+    ws: Workspace,
+    path: str | Path,
+    levels: Sequence[float] | None = None,
+    frequency: bool = False,
+    title: str | None = None,
+) -> Path:
     """Minimum tension [N] (and lowest natural frequency [Hz]) on sections z = const.
 
     Parameters

@@ -12,15 +12,22 @@ parametrizations singular at zero tilt (tilt-and-torsion, Euler ZYZ) give a gues
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.statics import equilibrium, newton, wrench
 from cdpr_pin.statics.equilibrium import Equilibrium
 from cdpr_pin.statics.tensions import pose_equilibrium
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.statics.newton import NewtonResult
 
-def validate_controlled(robot, controlled) -> np.ndarray:
+
+def validate_controlled(robot: Robot, controlled: ArrayLike) -> np.ndarray:
     """Controlled coordinates as an (N, n) finite array [m, rad]."""
     arr = np.asarray(controlled, dtype=float)
     if arr.ndim == 1:
@@ -34,7 +41,9 @@ def validate_controlled(robot, controlled) -> np.ndarray:
     return arr
 
 
-def assemble_poses(robot, controlled, free) -> np.ndarray:
+def assemble_poses(
+    robot: Robot, controlled: NDArray[np.float64], free: NDArray[np.float64]
+) -> np.ndarray:
     """Poses (N, 6) from controlled (N, n) and free (N, n_free) coordinates."""
     zeta = np.empty((len(controlled), 6))
     zeta[:, list(robot.controlled)] = controlled
@@ -42,7 +51,13 @@ def assemble_poses(robot, controlled, free) -> np.ndarray:
     return zeta
 
 
-def equations(robot, zeta, tau, external, jacobian: bool):
+def equations(
+    robot: Robot,
+    zeta: NDArray[np.float64],
+    tau: NDArray[np.float64],
+    external: NDArray[np.float64] | None,
+    jacobian: bool,
+) -> NDArray[np.float64] | tuple[NDArray[np.float64], NDArray[np.float64]]:
     """W (N, 6) and, if asked, its Jacobian (N, 6, 6) w.r.t. ``[zeta_f, tau]``."""
     if not jacobian:
         return wrench.residual_at(robot, zeta, tau, external)
@@ -53,7 +68,9 @@ def equations(robot, zeta, tau, external, jacobian: bool):
     return F, J
 
 
-def default_guess(robot, controlled, external=None) -> np.ndarray:
+def default_guess(
+    robot: Robot, controlled: NDArray[np.float64], external: NDArray[np.float64] | None = None
+) -> np.ndarray:
     """Unknowns (N, n_free + n): free coordinates 0, least-squares tensions."""
     free = np.zeros((len(controlled), robot.n_free))
     terms = wrench.pose_terms(robot, assemble_poses(robot, controlled, free))
@@ -61,7 +78,14 @@ def default_guess(robot, controlled, external=None) -> np.ndarray:
     return np.concatenate([free, tau], axis=1)
 
 
-def solve_batch(robot, controlled, guess=None, external_wrench=None, tol=None, max_iter=50):
+def solve_batch(
+    robot: Robot,
+    controlled: ArrayLike,
+    guess: ArrayLike | None = None,
+    external_wrench: ArrayLike | None = None,
+    tol: float | None = None,
+    max_iter: int = 50,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NewtonResult]:
     """Solve N inverse problems at once.
 
     Parameters
@@ -115,11 +139,11 @@ def _guess_vector(robot, controlled, guess, external):
 
 
 def inverse_geometrico_static(
-    robot,
-    controlled,
-    guess=None,
-    external_wrench=None,
-    tension_limits=None,
+    robot: Robot,
+    controlled: ArrayLike,
+    guess: ArrayLike | None = None,
+    external_wrench: ArrayLike | None = None,
+    tension_limits: tuple[float, float] | None = None,
     *,
     raise_on_failure: bool = False,
     tol: float | None = None,

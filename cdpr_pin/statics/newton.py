@@ -7,9 +7,12 @@ all Newton systems with one batched :func:`numpy.linalg.solve` and backtracks (A
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 CONVERGED, MAX_ITER, STALLED, NON_FINITE = 0, 1, 2, 3
 STATUS_MESSAGES = {
@@ -48,7 +51,9 @@ def _newton_steps(J, F) -> np.ndarray:
         return -np.einsum("Nij,Nj->Ni", np.linalg.pinv(J), F)
 
 
-def damped_newton(fun, x0, tol: float, max_iter: int = 50, max_halvings: int = 12):
+def damped_newton(
+    fun: Callable[..., Any], x0: ArrayLike, tol: float, max_iter: int = 50, max_halvings: int = 12
+) -> NewtonResult:
     """Solve ``F(x) = 0`` for a batch of N points.
 
     ``fun(rows, x, jacobian)`` evaluates the points ``rows`` (indices into the batch) at

@@ -15,17 +15,28 @@ the weight's curvature plus the tensions times the curvature of the lengths (the
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import SingularPoseError
 from cdpr_pin.model.coordinates import condition_number
 from cdpr_pin.statics import wrench
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.statics.wrench import PoseTerms
+
+
 #: J_c with a larger condition number has no usable free/controlled split.
 SINGULAR_COND = 1e10
 
 
-def nullspace_batch(J_lengths, controlled, free) -> tuple[np.ndarray, np.ndarray]:
+def nullspace_batch(
+    J_lengths: NDArray[np.float64], controlled: Sequence[int], free: Sequence[int]
+) -> tuple[np.ndarray, np.ndarray]:
     """``N`` (N, 6, n_free) of Eq. 2.95 for proper length Jacobians (N, n, 6), and a mask of
     the poses where J_c is regular (elsewhere N is NaN)."""
     J_c = J_lengths[:, :, list(controlled)]
@@ -41,7 +52,12 @@ def nullspace_batch(J_lengths, controlled, free) -> tuple[np.ndarray, np.ndarray
     return out, regular
 
 
-def reduced_stiffness_batch(robot, terms, tensions, external=None):
+def reduced_stiffness_batch(
+    robot: Robot,
+    terms: PoseTerms,
+    tensions: NDArray[np.float64],
+    external: NDArray[np.float64] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
     """Reduced stiffness K_f (N, n_free, n_free) [N m / unit^2] and the nullspaces N."""
     robot.require_under_actuated("the reduced stiffness")
     N, regular = nullspace_batch(terms.J_lengths, robot.controlled, robot.free)
@@ -50,7 +66,7 @@ def reduced_stiffness_batch(robot, terms, tensions, external=None):
     return 0.5 * (K + np.swapaxes(K, -1, -2)), N, regular
 
 
-def stiffness_eigenvalues_batch(K) -> np.ndarray:
+def stiffness_eigenvalues_batch(K: NDArray[np.float64]) -> np.ndarray:
     """Ascending eigenvalues (N, n_free) of reduced stiffness matrices (NaN where K is NaN)."""
     out = np.full(K.shape[:2], np.nan)
     finite = np.isfinite(K).all(axis=(1, 2))
@@ -70,7 +86,9 @@ def _tensions_at(robot, terms, tensions):
     return tau
 
 
-def reduced_stiffness(robot, zeta, tensions=None) -> np.ndarray:
+def reduced_stiffness(
+    robot: Robot, zeta: ArrayLike, tensions: ArrayLike | None = None
+) -> np.ndarray:
     """Reduced stiffness K_f (n_free, n_free) on the locked-cable manifold at ``zeta``.
 
     Parameters
@@ -90,6 +108,6 @@ def reduced_stiffness(robot, zeta, tensions=None) -> np.ndarray:
     return K[0]
 
 
-def is_stable(robot, zeta, tensions=None) -> bool:
+def is_stable(robot: Robot, zeta: ArrayLike, tensions: ArrayLike | None = None) -> bool:
     """True when the reduced stiffness at ``zeta`` is positive definite."""
     return bool(np.linalg.eigvalsh(reduced_stiffness(robot, zeta, tensions))[0] > 0.0)

@@ -30,12 +30,18 @@ least-squares tensions ``min ||A tau - w||, tau_min <= tau <= tau_max``
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linprog, lsq_linear, nnls
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.statics import equilibrium, wrench
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 __all__ = [
     "OBJECTIVES",
@@ -68,12 +74,14 @@ class TensionDistribution:
     rank: np.ndarray
 
 
-def structure_matrix(robot, zetas) -> np.ndarray:
+def structure_matrix(robot: Robot, zetas: ArrayLike) -> np.ndarray:
     """``A = Xi_l^T`` (N, 6, n) at poses (N, 6) (or (6,)): ``A tau = w`` is the equilibrium."""
     return np.swapaxes(wrench.pose_terms(robot, zetas).xi, -1, -2)
 
 
-def applied_wrench(robot, zetas, external_wrench=None) -> np.ndarray:
+def applied_wrench(
+    robot: Robot, zetas: ArrayLike, external_wrench: ArrayLike | None = None
+) -> np.ndarray:
     """``w`` (N, 6) [N, N m]: the weight wrench about P plus a constant external wrench
     ``[f; m_P]`` (world axes)."""
     zetas = np.asarray(zetas, dtype=float).reshape(-1, 6)
@@ -83,7 +91,7 @@ def applied_wrench(robot, zetas, external_wrench=None) -> np.ndarray:
     )
 
 
-def min_norm_tensions(A, w) -> tuple[np.ndarray, np.ndarray]:
+def min_norm_tensions(A: ArrayLike, w: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Unbounded minimum-norm tensions ``A^+ w`` (N, n) and residuals ``|A tau - w|`` (N,)."""
     A = np.asarray(A, dtype=float)
     w = np.asarray(w, dtype=float)
@@ -91,7 +99,7 @@ def min_norm_tensions(A, w) -> tuple[np.ndarray, np.ndarray]:
     return tau, np.linalg.norm(np.einsum("...kn,...n->...k", A, tau) - w, axis=-1)
 
 
-def least_distance(G, h) -> np.ndarray | None:
+def least_distance(G: NDArray[np.float64], h: NDArray[np.float64]) -> np.ndarray | None:
     """``min ||x||_2 s.t. G x >= h`` (Lawson-Hanson LDP via NNLS); None when infeasible.
 
     The dual ``min ||E u - f||, u >= 0`` with ``E = [G^T; h^T]``, ``f = e_{k+1}`` has residual
@@ -189,7 +197,12 @@ def _distribute_one(A, w, lo, hi, objective, ref):
 
 
 def distribute(
-    A, w, tau_min=0.0, tau_max=np.inf, objective: str = "2-norm", reference=None
+    A: ArrayLike,
+    w: ArrayLike,
+    tau_min: float = 0.0,
+    tau_max: float = np.inf,
+    objective: str = "2-norm",
+    reference: ArrayLike | None = None,
 ) -> TensionDistribution:
     """Tensions within bounds that balance the wrenches ``w`` (N, 6) with A (N, 6, n).
 
@@ -231,7 +244,12 @@ def distribute(
 
 
 def tension_distribution(
-    robot, zetas, external_wrench=None, tension_limits=None, objective="2-norm", reference=None
+    robot: Robot,
+    zetas: ArrayLike,
+    external_wrench: ArrayLike | None = None,
+    tension_limits: tuple[float, float] | None = None,
+    objective: str = "2-norm",
+    reference: ArrayLike | None = None,
 ) -> TensionDistribution:
     """:func:`distribute` at robot poses (N, 6); bounds from
     :func:`~cdpr_pin.statics.equilibrium.resolve_tension_limits` (the robot's or (1 N, inf))."""
@@ -243,7 +261,12 @@ def tension_distribution(
 
 
 def pose_equilibrium(
-    robot, zeta, external_wrench=None, tension_limits=None, *, raise_on_failure=False
+    robot: Robot,
+    zeta: ArrayLike,
+    external_wrench: ArrayLike | None = None,
+    tension_limits: tuple[float, float] | None = None,
+    *,
+    raise_on_failure: bool = False,
 ) -> equilibrium.Equilibrium:
     """Statics of a robot with n >= 6 cables at a given pose, as an
     :class:`~cdpr_pin.statics.equilibrium.Equilibrium`.

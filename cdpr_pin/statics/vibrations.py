@@ -13,15 +13,23 @@ the URDF), ``D`` of Eq. 2.27 and ``N`` the nullspace of Eq. 2.95. Then
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import NotAnEquilibriumError, SlackCableError, UnstableEquilibriumError
 from cdpr_pin.model.robot import as_pose
 from cdpr_pin.statics import stability, wrench
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
 
-def reduced_mass_matrix(robot, zeta, nullspace) -> np.ndarray:
+
+def reduced_mass_matrix(
+    robot: Robot, zeta: ArrayLike, nullspace: NDArray[np.float64]
+) -> np.ndarray:
     """``M_f = N^T M_zeta N`` (n_free, n_free), ``M_zeta`` the mass matrix in zeta_dot."""
     zeta = as_pose(zeta)
     R = robot.orientation.matrix(zeta[3:])
@@ -46,7 +54,9 @@ def _equilibrium_tensions(robot, terms, tolerance):
     return tau
 
 
-def normal_modes(robot, zeta, tolerance: float = 1e-6):
+def normal_modes(
+    robot: Robot, zeta: ArrayLike, tolerance: float = 1e-6
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Natural frequencies [Hz] (n_free,) ascending and mode shapes (6, n_free).
 
     Mode shapes are ``zeta_dot`` directions ``N phi`` with ``phi`` M_f-orthonormal.
@@ -71,6 +81,6 @@ def normal_modes(robot, zeta, tolerance: float = 1e-6):
     return np.sqrt(omega2) / (2.0 * np.pi), N[0] @ phi
 
 
-def natural_frequencies(robot, zeta, tolerance: float = 1e-6) -> np.ndarray:
+def natural_frequencies(robot: Robot, zeta: ArrayLike, tolerance: float = 1e-6) -> np.ndarray:
     """Natural frequencies [Hz] (6 - n,) ascending at a stable equilibrium ``zeta``."""
     return normal_modes(robot, zeta, tolerance)[0]

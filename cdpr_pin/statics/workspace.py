@@ -17,12 +17,19 @@ yaw is 0 unless the box centre is infeasible at yaw 0 (then :func:`natural_yaw`)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
 from cdpr_pin.statics import equilibrium, inverse
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.reporting import ProgressCallback
 
 
 @dataclass(frozen=True)
@@ -52,7 +59,7 @@ class Workspace:
         """Equilibrium poses (K, 6) of the feasible points."""
         return self.zeta[self.feasible]
 
-    def subset(self, mask) -> Workspace:
+    def subset(self, mask: ArrayLike) -> Workspace:
         """The workspace restricted to the points selected by ``mask`` (bool or indices)."""
         fields = ("controlled", "zeta", "tensions", "converged", "stable", "feasible",
                   "residual", "iterations", "stiffness_eigenvalues")  # fmt: skip
@@ -61,7 +68,7 @@ class Workspace:
         )
 
 
-def default_box(robot) -> np.ndarray:
+def default_box(robot: Robot) -> np.ndarray:
     """Box (n, 2) [low, high] of the controlled coordinates [m, rad] (see module doc)."""
     robot.require_under_actuated("the static workspace box")
     p_WD = robot.pulleys.p_WD
@@ -85,7 +92,9 @@ def default_box(robot) -> np.ndarray:
     return box
 
 
-def natural_yaw(robot, controlled, index, span: float = 0.5, count: int = 201) -> float:
+def natural_yaw(
+    robot: Robot, controlled: ArrayLike, index: int, span: float = 0.5, count: int = 201
+) -> float:
     """Yaw [rad] for the box: 0 if the equilibrium at ``controlled`` with yaw 0 is feasible,
     else the yaw in [-span, span] that maximizes the smallest tension (stable points only).
 
@@ -106,14 +115,16 @@ def natural_yaw(robot, controlled, index, span: float = 0.5, count: int = 201) -
     return float(yaws[best]) if score[best] > 0 else 0.0
 
 
-def default_shape(robot, box) -> tuple[int, ...]:
+def default_shape(robot: Robot, box: ArrayLike) -> tuple[int, ...]:
     """10,000 points for the thesis robot: (25, 20, 20, 1); 11 per open interval otherwise."""
     if robot.controlled == (0, 1, 2, 5):
         return tuple(1 if lo == hi else s for (lo, hi), s in zip(box, (25, 20, 20, 11)))
     return tuple(1 if lo == hi else 11 for lo, hi in box)
 
 
-def workspace_grid(robot, box=None, shape=None) -> np.ndarray:
+def workspace_grid(
+    robot: Robot, box: ArrayLike | None = None, shape: Sequence[int] | None = None
+) -> np.ndarray:
     """Regular grid (M, n) of controlled coordinates in ``box`` (n, 2), 'ij' order."""
     box = default_box(robot) if box is None else np.asarray(box, dtype=float)
     if box.shape != (robot.n_cables, 2) or not np.isfinite(box).all():
@@ -195,13 +206,13 @@ def _retry_from_neighbours(robot, grid, zeta, tau, result, kw, max_iter, chunk) 
 
 
 def static_workspace(
-    robot,
-    grid,
-    tension_limits=None,
-    progress=None,
+    robot: Robot,
+    grid: ArrayLike,
+    tension_limits: tuple[float, float] | None = None,
+    progress: ProgressCallback | None = None,
     chunk: int = 2500,
     retries: int = 10,
-    external_wrench=None,
+    external_wrench: ArrayLike | None = None,
     max_iter: int = 30,
 ) -> Workspace:
     """Solve the inverse geometrico-static problem on every grid point (M, n).
@@ -235,7 +246,14 @@ def static_workspace(
                      iters, c.eigenvalues, limits)  # fmt: skip
 
 
-def random_equilibria(robot, count, rng, yaw_spread=0.3, inner=0.6, max_tries=None):
+def random_equilibria(
+    robot: Robot,
+    count: int,
+    rng: np.random.Generator,
+    yaw_spread: float = 0.3,
+    inner: float = 0.6,
+    max_tries: int | None = None,
+) -> NDArray[np.float64]:
     """``count`` equilibrium poses (count, 6) with all tensions > 0, at random controlled
     coordinates in the central ``inner`` fraction of :func:`default_box` (yaw within
     ``+-yaw_spread`` [rad] of the box's yaw). Raises ConfigurationError after ``max_tries``

@@ -30,11 +30,16 @@ with only the length Jacobians and no angles computed.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.kinematics.closed_forms import twist_row
 from cdpr_pin.kinematics.spatial import as_pose, cross
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
 
 
 @dataclass(frozen=True)
@@ -54,7 +59,7 @@ class PoseTerms:
     weight_wrench: np.ndarray  # (N, 6) [m g; p'_G x m g]
 
 
-def pose_terms(robot, zetas, check: bool = False) -> PoseTerms:
+def pose_terms(robot: Robot, zetas: ArrayLike, check: bool = False) -> PoseTerms:
     """Batch kinematics for statics at poses (N, 6) (or (6,), treated as N = 1)."""
     zetas = as_pose(zetas, "zeta").reshape(-1, 6)
     variables = ("lengths", "tangency", "swivel")
@@ -68,7 +73,9 @@ def pose_terms(robot, zetas, check: bool = False) -> PoseTerms:
                      weights, weight_wrench(robot, R))  # fmt: skip
 
 
-def residual_at(robot, zetas, tensions, external=None) -> np.ndarray:
+def residual_at(
+    robot: Robot, zetas: ArrayLike, tensions: ArrayLike, external: NDArray[np.float64] | None = None
+) -> np.ndarray:
     """Equilibrium residual W (N, 6) at poses (N, 6) without Jacobians (cheaper)."""
     zetas = as_pose(zetas, "zeta").reshape(-1, 6)
     ik = robot.inverse_kinematics_batch(zetas, check=False, angles=False)
@@ -90,7 +97,7 @@ def _outer(x, y):
     return x[..., :, None] * y[..., None, :]
 
 
-def weight_wrench(robot, R_WP) -> np.ndarray:
+def weight_wrench(robot: Robot, R_WP: NDArray[np.float64]) -> np.ndarray:
     """Gravity wrench about P, world axes, (N, 6) [N, N m]: ``[m g; (R p_PG) x m g]``."""
     weight = robot.platform.mass * robot.platform.gravity
     p_G = np.asarray(R_WP) @ robot.platform.p_PG
@@ -100,7 +107,7 @@ def weight_wrench(robot, R_WP) -> np.ndarray:
     return out
 
 
-def external_wrench_array(external_wrench, count: int) -> np.ndarray:
+def external_wrench_array(external_wrench: ArrayLike | None, count: int) -> np.ndarray:
     """External wrench ``[f; m_P]`` (world axes, constant) broadcast to (count, 6)."""
     if external_wrench is None:
         return np.zeros((count, 6))
@@ -108,13 +115,15 @@ def external_wrench_array(external_wrench, count: int) -> np.ndarray:
     return np.broadcast_to(w, (count, 6))
 
 
-def residual(terms: PoseTerms, tensions, external=None) -> np.ndarray:
+def residual(
+    terms: PoseTerms, tensions: NDArray[np.float64], external: NDArray[np.float64] | None = None
+) -> np.ndarray:
     """Equilibrium residual W (N, 6) [N, N m] for tensions (N, n) [N]."""
     W = terms.weight_wrench - np.einsum("Nni,Nn->Ni", terms.xi, tensions)
     return W if external is None else W + external
 
 
-def wrench_derivative(robot, terms: PoseTerms, tensions) -> np.ndarray:
+def wrench_derivative(robot: Robot, terms: PoseTerms, tensions: NDArray[np.float64]) -> np.ndarray:
     """dW/dx (N, 6, 6) w.r.t. ``dx = [dp; dtheta_world]`` at fixed tensions (module doc)."""
     tau2 = np.concatenate([tensions, tensions], axis=1)
     X = terms.bend_rows
@@ -130,12 +139,17 @@ def wrench_derivative(robot, terms: PoseTerms, tensions) -> np.ndarray:
     return K
 
 
-def residual_jacobian(robot, terms: PoseTerms, tensions) -> np.ndarray:
+def residual_jacobian(robot: Robot, terms: PoseTerms, tensions: NDArray[np.float64]) -> np.ndarray:
     """dW/dzeta (N, 6, 6) at fixed tensions; dW/dtau is ``-Xi_l^T``."""
     return wrench_derivative(robot, terms, tensions) @ terms.D
 
 
-def lagrangian_hessian(robot, terms: PoseTerms, tensions, external=None) -> np.ndarray:
+def lagrangian_hessian(
+    robot: Robot,
+    terms: PoseTerms,
+    tensions: NDArray[np.float64],
+    external: NDArray[np.float64] | None = None,
+) -> np.ndarray:
     """Hessian (N, 6, 6) of ``U(zeta) + tau . l(zeta)`` in pose coordinates.
 
     ``U = -m g . p_G`` is the potential energy; its gradient is ``-D^T W`` so the Hessian is
@@ -148,7 +162,9 @@ def lagrangian_hessian(robot, terms: PoseTerms, tensions, external=None) -> np.n
     return Hess
 
 
-def least_squares_tensions(terms: PoseTerms, external=None) -> tuple[np.ndarray, np.ndarray]:
+def least_squares_tensions(
+    terms: PoseTerms, external: NDArray[np.float64] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Tensions (N, n) minimising |W| at fixed poses, and the remaining |W| (N,)."""
     target = terms.weight_wrench if external is None else terms.weight_wrench + external
     A = terms.xi  # (N, n, 6): W = target - A^T tau

@@ -27,15 +27,23 @@ vertex.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import combinations, product
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linprog
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.statics import equilibrium
 from cdpr_pin.statics.tensions import applied_wrench, structure_matrix
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.reporting import ProgressCallback
+
 
 __all__ = [
     "WrenchWorkspace",
@@ -75,7 +83,9 @@ class WrenchWorkspace:
         return self.zeta[self.feasible]
 
 
-def box_wrenches(force=(0.0, 0.0, 0.0), moment=(0.0, 0.0, 0.0)) -> np.ndarray:
+def box_wrenches(
+    force: Sequence[float] = (0.0, 0.0, 0.0), moment: Sequence[float] = (0.0, 0.0, 0.0)
+) -> np.ndarray:
     """Vertices (M, 6) of the box ``|f_k| <= force[k]`` [N], ``|m_k| <= moment[k]`` [N m]
     (zero half-widths collapse: ``box_wrenches()`` is the zero wrench alone)."""
     half = np.concatenate([np.ravel(force), np.ravel(moment)]).astype(float)
@@ -86,7 +96,7 @@ def box_wrenches(force=(0.0, 0.0, 0.0), moment=(0.0, 0.0, 0.0)) -> np.ndarray:
     return np.array(list(product(*[(-h, h) if h > 0 else (0.0,) for h in half])), dtype=float)
 
 
-def pose_grid(box, shape) -> np.ndarray:
+def pose_grid(box: ArrayLike, shape: Sequence[int]) -> np.ndarray:
     """Regular grid (M, 6) of poses in ``box`` (6, 2) [m, rad], ``shape`` (6,) counts, 'ij'."""
     box = np.asarray(box, dtype=float)
     shape = tuple(int(s) for s in shape)
@@ -101,7 +111,7 @@ def pose_grid(box, shape) -> np.ndarray:
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 6)
 
 
-def default_pose_box(robot) -> np.ndarray:
+def default_pose_box(robot: Robot) -> np.ndarray:
     """Box (6, 2) around the home pose: +-45 % of the pulleys' half-span in x and y (and in z
     when the pulleys span a height, else +-30 % of the larger horizontal half-span); the
     orientation fixed at home."""
@@ -125,7 +135,7 @@ def _wrench_vertices(wrenches) -> np.ndarray:
     return V
 
 
-def facet_normals(A) -> np.ndarray:
+def facet_normals(A: NDArray[np.float64]) -> np.ndarray:
     """Unit normals (N, K, 6) of the K = C(n, 5) column subsets of A (N, 6, n); zero rows
     where the five columns are linearly dependent."""
     subsets = np.array(list(combinations(range(A.shape[2]), 5)))
@@ -158,14 +168,14 @@ def _feasible_chunk(A, w_g, V, lo, hi, tol):
 
 
 def wrench_feasible(
-    robot,
-    zetas,
-    wrenches=None,
-    tension_limits=None,
+    robot: Robot,
+    zetas: ArrayLike,
+    wrenches: ArrayLike | None = None,
+    tension_limits: tuple[float, float] | None = None,
     *,
     include_weight: bool = True,
     length_scale: float = 1.0,
-    progress=None,
+    progress: ProgressCallback | None = None,
 ) -> WrenchWorkspace:
     """Wrench feasibility and margin of poses (N, 6) for the wrench set with vertices
     ``wrenches`` (M, 6) [N, N m] (world axes, about P; default the zero wrench).
@@ -205,7 +215,12 @@ def wrench_feasible(
 
 
 def wrench_feasible_workspace(
-    robot, box=None, shape=None, wrenches=None, tension_limits=None, **options
+    robot: Robot,
+    box: ArrayLike | None = None,
+    shape: Sequence[int] | None = None,
+    wrenches: ArrayLike | None = None,
+    tension_limits: tuple[float, float] | None = None,
+    **options: Any,
 ) -> WrenchWorkspace:
     """:func:`wrench_feasible` over the grid :func:`pose_grid` of ``box`` (6, 2) [m, rad]
     (default :func:`default_pose_box`) with ``shape`` (6,) counts (default
@@ -218,7 +233,12 @@ def wrench_feasible_workspace(
 
 
 def wrench_feasible_bruteforce(
-    robot, zetas, wrenches=None, tension_limits=None, *, include_weight: bool = True
+    robot: Robot,
+    zetas: ArrayLike,
+    wrenches: ArrayLike | None = None,
+    tension_limits: tuple[float, float] | None = None,
+    *,
+    include_weight: bool = True,
 ) -> np.ndarray:
     """Reference for tests: rank(A) = 6 and one HiGHS LP ``find lo <= tau <= hi with
     A tau = w_g + v`` per pose and vertex v; feasible (N,) when all vertices are."""

@@ -18,6 +18,8 @@ from __future__ import annotations
 import hashlib
 import logging
 from collections import Counter
+from collections.abc import Iterable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any
 
 from cdpr_pin.exceptions import CdprError, ConfigurationError
 from cdpr_pin.studies.inputs import experiment_key
@@ -28,6 +30,10 @@ from cdpr_pin.studies.tasks import (
     run_task,
     worker_name,
 )
+
+if TYPE_CHECKING:
+    from cdpr_pin.studies.spec import Task
+
 
 #: Environment of local workers: one BLAS/OpenMP thread per process.
 SINGLE_THREAD_ENV = {
@@ -54,7 +60,7 @@ class SerialExecutor:
     def __exit__(self, *exc):
         return False
 
-    def run(self, tasks):
+    def run(self, tasks: Iterable[Task]) -> Iterator[tuple[Task, dict[str, Any]]]:
         for task in tasks:
             yield task, run_task(task.kind, task.params, task.id)
 
@@ -67,7 +73,13 @@ class DaskExecutor:
     the cluster's threads).
     """
 
-    def __init__(self, workers=None, scheduler=None, window=None, timeout: float = 20.0):
+    def __init__(
+        self,
+        workers: int | None = None,
+        scheduler: str | None = None,
+        window: int | None = None,
+        timeout: float = 20.0,
+    ) -> None:
         if (workers is None) == (scheduler is None):
             raise ConfigurationError("give either a number of workers or a scheduler address")
         if workers is not None and int(workers) < 1:
@@ -130,7 +142,7 @@ class DaskExecutor:
         self.client = self.cluster = None
         return False
 
-    def run(self, tasks):
+    def run(self, tasks: Iterable[Task]) -> Iterator[tuple[Task, dict[str, Any]]]:
         """Keep at most ``window`` tasks in flight; yield them as they finish.
 
         The default window, twice the cluster's threads, is re-read after every task, so
@@ -145,7 +157,7 @@ class DaskExecutor:
         futures, shared = {}, SharedExperiments(self.client, tasks)
         queue = as_completed()
 
-        def top_up():
+        def top_up() -> None:
             window = self.window or 2 * self.workers
             while len(futures) < window:
                 task = next(pending, None)
@@ -171,12 +183,12 @@ class DaskExecutor:
 class SharedExperiments:
     """One Dask task per distinct simulated experiment of the calibration tasks."""
 
-    def __init__(self, client, tasks):
+    def __init__(self, client: Any, tasks: Sequence[Task]) -> None:
         self.client = client
         self.users = Counter(experiment_key(t.params) for t in tasks if t.kind == "calibration")
         self.futures = {}
 
-    def acquire(self, task) -> dict:
+    def acquire(self, task: Task) -> dict:
         """``{"experiment": future}`` for a calibration task, else ``{}``."""
         if task.kind != "calibration":
             return {}
@@ -188,7 +200,7 @@ class SharedExperiments:
             )
         return {"experiment": self.futures[key]}
 
-    def release(self, task) -> None:
+    def release(self, task: Task) -> None:
         if task.kind != "calibration":
             return
         key = experiment_key(task.params)

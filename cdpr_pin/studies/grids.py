@@ -7,12 +7,16 @@ without forming the whole grid.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import NoReturn
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.studies.inputs import robot_from_param
 
 
-def grid_box_shape(params: dict):
+def grid_box_shape(params: dict) -> tuple[NDArray[np.float64], tuple[int, ...]]:
     """(box (n, 2), shape) of a map task: its own, or the statics defaults for the robot."""
     from cdpr_pin.statics.workspace import default_box, default_shape
 
@@ -29,7 +33,7 @@ def grid_box_shape(params: dict):
     return box, shape
 
 
-def raise_shape(name, expected, got):
+def raise_shape(name: str, expected: object, got: object) -> NoReturn:
     from cdpr_pin.exceptions import ConfigurationError
 
     raise ConfigurationError(f"{name}: expected {expected}, got {got}")
@@ -39,7 +43,7 @@ def grid_size(params: dict) -> int:
     return int(np.prod(grid_box_shape(params)[1]))
 
 
-def grid_axes(box, shape) -> list[np.ndarray]:
+def grid_axes(box: ArrayLike, shape: Sequence[int]) -> list[np.ndarray]:
     """Values of each controlled coordinate on the grid (as in ``workspace_grid``)."""
     return [np.linspace(lo, hi, s) if s > 1 else np.array([0.5 * (lo + hi)])
             for (lo, hi), s in zip(box, shape)]  # fmt: skip

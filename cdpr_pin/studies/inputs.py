@@ -10,10 +10,22 @@ change a result.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import replace
 from functools import lru_cache
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
+
+if TYPE_CHECKING:
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.experiments.runner import ExperimentConfig
+    from cdpr_pin.experiments.sensors import SensorSuite
+    from cdpr_pin.model.robot import Robot
+
 
 NOISE_FIELDS = ("swivel_error", "length_error", "inclinometer_sd")
 
@@ -22,7 +34,7 @@ def _key(value) -> str:
     return json.dumps(value, sort_keys=True)
 
 
-def robot_from_param(robot):
+def robot_from_param(robot: str | Mapping[str, Any]) -> Robot:
     """An embedded robot name, or ``{pulleys: PATH, urdf: PATH (optional), orientation}``."""
     return _robot(_key(robot))
 
@@ -37,14 +49,14 @@ def _robot(key: str):
     return load_robot(robot.get("urdf"), robot["pulleys"], orientation=robot.get("orientation"))
 
 
-def robot_label(robot) -> str:
+def robot_label(robot: str | Mapping[str, Any]) -> str:
     """Short name of a robot parameter for the result table."""
     if isinstance(robot, dict):
         return str(robot.get("name") or robot["pulleys"])
     return str(robot)
 
 
-def config_from_param(config):
+def config_from_param(config: str | Mapping[str, Any]) -> ExperimentConfig:
     """A shipped config name, a YAML path, or an inline mapping (docs/dynamics.md schema)."""
     return _config(_key(config))
 
@@ -59,13 +71,13 @@ def _config(key: str):
     return load_config(config)
 
 
-def config_label(config) -> str:
+def config_label(config: str | Mapping[str, Any]) -> str:
     if isinstance(config, dict):
         return str(config.get("name", "inline"))
     return str(config)
 
 
-def experiment_config(params: dict):
+def experiment_config(params: dict) -> ExperimentConfig:
     """The experiment config of a calibration task with its sensors and noise scale."""
     from cdpr_pin.experiments.sensors import SensorSuite
 
@@ -86,7 +98,7 @@ def experiment_config(params: dict):
     return replace(config, sensors=suite)
 
 
-def noise_model(suite):
+def noise_model(suite: SensorSuite) -> Any:
     """Calibration weights matched to the sensors that made the log."""
     from cdpr_pin.calibration import NoiseModel
 
@@ -106,7 +118,7 @@ def experiment_key(params: dict) -> str:
     return _key({k: params.get(k) for k in EXPERIMENT_KEYS})
 
 
-def simulated_log(params: dict):
+def simulated_log(params: dict) -> tuple[MeasurementLog, NDArray[np.float64], SensorSuite]:
     """(log, true l0, sensor suite) of a calibration task's experiment (memoized)."""
     return _simulated(experiment_key(params))
 

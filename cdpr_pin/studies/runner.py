@@ -6,12 +6,16 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from cdpr_pin.studies.executors import SerialExecutor
 from cdpr_pin.studies.spec import StudySpec, load_spec
 from cdpr_pin.studies.store import TaskStore
+
+if TYPE_CHECKING:
+    from cdpr_pin.studies.spec import Task
 
 
 @dataclass(frozen=True)
@@ -59,7 +63,9 @@ class StudyResult:
         }
 
 
-def pending_tasks(spec: StudySpec, out, retry_failed: bool = False):
+def pending_tasks(
+    spec: StudySpec, out: str | Path, retry_failed: bool = False
+) -> tuple[list[Task], list[str]]:
     """(tasks to run, ids of the tasks reused from checkpoints) of ``spec`` in ``out``."""
     tasks = spec.tasks()
     done = TaskStore(out).finished()
@@ -70,9 +76,9 @@ def pending_tasks(spec: StudySpec, out, retry_failed: bool = False):
 
 
 def run_study(
-    spec,
-    out,
-    executor=None,
+    spec: StudySpec | str | Path,
+    out: str | Path,
+    executor: Any = None,
     table_format: str = "parquet",
     retry_failed: bool = False,
     progress: bool = True,

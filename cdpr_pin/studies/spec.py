@@ -19,8 +19,10 @@ import hashlib
 import itertools
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -106,7 +108,7 @@ def _where(source) -> str:
     return f"study spec {source}" if source else "study spec"
 
 
-def resolve_spec_path(name_or_path) -> Path:
+def resolve_spec_path(name_or_path: str | Path) -> Path:
     """A spec file, or the name of a shipped spec (``calibration_study``)."""
     path = Path(name_or_path)
     if path.is_file():
@@ -118,7 +120,7 @@ def resolve_spec_path(name_or_path) -> Path:
     raise ConfigurationError(f"study spec {name_or_path!r}: no such file; shipped specs: {names}")
 
 
-def load_spec(name_or_path) -> StudySpec:
+def load_spec(name_or_path: str | Path) -> StudySpec:
     """Read and validate a study spec (a YAML file or the name of a shipped spec)."""
     path = resolve_spec_path(name_or_path)
     try:
@@ -128,7 +130,9 @@ def load_spec(name_or_path) -> StudySpec:
     return spec_from_dict(data, source=str(path), base=path.parent)
 
 
-def spec_from_dict(data, source=None, base=None) -> StudySpec:
+def spec_from_dict(
+    data: Mapping[str, Any], source: str | None = None, base: str | Path | None = None
+) -> StudySpec:
     """Validate a spec mapping; relative file paths are resolved against ``base``."""
     where = _where(source)
     if not isinstance(data, dict):

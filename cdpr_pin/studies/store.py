@@ -17,11 +17,19 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from cdpr_pin.studies.spec import Task
+
 
 TABLE_FORMATS = ("parquet", "csv")
 
@@ -40,7 +48,7 @@ def _atomic_write(path: Path, write) -> None:
 class TaskStore:
     """The checkpoint folder of one study output directory."""
 
-    def __init__(self, out):
+    def __init__(self, out: str | Path) -> None:
         self.out = Path(out)
         self.tasks_dir = self.out / "tasks"
         self.points_dir = self.out / "points"
@@ -74,7 +82,7 @@ class TaskStore:
         text = json.dumps(row)  # keeps the column order
         _atomic_write(self.tasks_dir / f"{row['task_id']}.json", lambda p: p.write_text(text))
 
-    def table(self, tasks):
+    def table(self, tasks: Iterable[Task]) -> pd.DataFrame:
         """DataFrame of the rows of ``tasks`` (grid order); tasks not finished are skipped."""
         import pandas as pd
 
@@ -83,7 +91,7 @@ class TaskStore:
         columns = _column_order(rows)
         return pd.DataFrame(rows, columns=columns)
 
-    def write_table(self, table, fmt: str = "parquet") -> Path:
+    def write_table(self, table: pd.DataFrame, fmt: str = "parquet") -> Path:
         if fmt not in TABLE_FORMATS:
             raise ConfigurationError(f"table format must be one of {TABLE_FORMATS}, not {fmt!r}")
         path = self.out / f"results.{fmt}"
@@ -103,7 +111,7 @@ def _column_order(rows) -> list[str]:
     return list(seen)
 
 
-def read_table(path):
+def read_table(path: str | Path) -> pd.DataFrame:
     """The result table of a study: a ``results.parquet``/``.csv`` file or its folder."""
     import pandas as pd
 
@@ -120,7 +128,7 @@ def read_table(path):
     return pd.read_parquet(path)
 
 
-def read_points(out, task_ids=None):
+def read_points(out: str | Path, task_ids: Iterable[str] | None = None) -> pd.DataFrame:
     """The points of a map study (all its chunks, or those of ``task_ids``), ordered by grid
     index, with a ``task_id`` column (the chunk they come from)."""
     import pandas as pd

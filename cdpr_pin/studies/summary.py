@@ -9,9 +9,16 @@ median and max over seeds in mm (reports use mm; the table itself is SI).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    import pandas as pd
+
 
 GROUP_INPUTS = ("robot", "noise_scale", "sensors", "source")
 COLUMNS = (
@@ -20,7 +27,7 @@ COLUMNS = (
 )  # fmt: skip
 
 
-def group_columns(table) -> list[str]:
+def group_columns(table: pd.DataFrame) -> list[str]:
     """``label``, ``config`` and the other inputs that vary over the table."""
     extra = [c for c in GROUP_INPUTS if c in table and table[c].astype(str).nunique() > 1]
     return ["label", "config", *extra]
@@ -37,7 +44,9 @@ def _ordered_groups(table, keys):
     return [(g, table.iloc[positions[g]]) for g in order]
 
 
-def calibration_summary(table, reference=None) -> str:
+def calibration_summary(
+    table: pd.DataFrame, reference: Mapping[tuple[str, str], str] | None = None
+) -> str:
     """Markdown table: one line per group (method variant x config x ...), over seeds.
 
     ``reference``: optional mapping ``(label, config) -> text`` shown in a last column
@@ -72,18 +81,20 @@ def _stats(ok) -> list[str]:
     ]
 
 
-def cable_errors(rows, n_cables: int):
+def cable_errors(
+    rows: pd.DataFrame, n_cables: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(errors [mm], errors [%]) arrays (runs, cables) of calibration rows."""
     err = np.column_stack([rows[f"l0_error_m_{i + 1}"] for i in range(n_cables)])
     true = np.column_stack([rows[f"l0_true_m_{i + 1}"] for i in range(n_cables)])
     return 1e3 * err, 100 * err / true
 
 
-def n_cables(table) -> int:
+def n_cables(table: pd.DataFrame) -> int:
     return sum(1 for c in table.columns if c.startswith("l0_error_m_"))
 
 
-def calibration_figures(table, out) -> list[Path]:
+def calibration_figures(table: pd.DataFrame, out: str | Path) -> list[Path]:
     """One figure per config (and per other varying input): |l0 error| per cable, median
     over seeds with a bar to the max, one bar per method variant (like thesis Figs.
     3.2-3.18). Files ``out/calibration_<config>[_<input>...].png``."""
@@ -129,7 +140,7 @@ def _bars(axes, rows, cables: int) -> None:
 MAP_COUNTS = ("points", "converged", "stable", "feasible", "singular")
 
 
-def map_summary(table) -> list[dict]:
+def map_summary(table: pd.DataFrame) -> list[dict]:
     """Totals of a map study, one dict per parameter set (the inputs that vary, chunks
     apart): chunks, failed chunks, points, converged, stable, feasible, singular, and the
     [min, max] of the accuracy bounds [m, rad] and the condition over the regular points."""
@@ -163,7 +174,7 @@ def map_markdown(summaries: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def format_cell(value) -> str:
+def format_cell(value: object) -> str:
     if isinstance(value, list):
         return " .. ".join(f"{v:.4g}" for v in value)
     return str(value)

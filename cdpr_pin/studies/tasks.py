@@ -17,6 +17,7 @@ import socket
 import time
 import traceback
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -35,7 +36,7 @@ class Failure:
     traceback: str
 
 
-def run_task(kind: str, params: dict, task_id: str, experiment=None) -> dict:
+def run_task(kind: str, params: dict, task_id: str, experiment: Any = None) -> dict:
     """Run one task; returns ``{"row": dict, "points": dict of arrays or None}``.
 
     ``experiment``: the result of :func:`prepare_experiment` for a calibration task when an
@@ -62,7 +63,7 @@ def run_task(kind: str, params: dict, task_id: str, experiment=None) -> dict:
     return {"row": row, "points": points}
 
 
-def prepare_experiment(params: dict):
+def prepare_experiment(params: dict) -> Any:
     """The simulated log of a calibration task (shared by the tasks of equal
     :func:`~cdpr_pin.studies.inputs.experiment_key`), or a :class:`Failure`."""
     try:
@@ -102,7 +103,7 @@ def input_columns(kind: str, params: dict) -> dict:
     return cols
 
 
-def calibration_outputs(params: dict, experiment=None) -> dict:
+def calibration_outputs(params: dict, experiment: Any = None) -> dict:
     """Simulate the experiment (unless given; memoized), calibrate, compare with the true
     l0 [m]."""
     from cdpr_pin.calibration import calibrate
@@ -145,7 +146,7 @@ def calibration_outputs(params: dict, experiment=None) -> dict:
     return out
 
 
-def map_outputs(kind: str, params: dict):
+def map_outputs(kind: str, params: dict) -> tuple[dict[str, Any], dict[str, Any] | None]:
     """Static workspace (and sensitivity map) of one grid chunk: summary and points."""
     from cdpr_pin.statics import static_workspace
     from cdpr_pin.studies.grids import grid_chunk

@@ -11,8 +11,10 @@ test can find the pixel of any world point in a screenshot.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 FOV_Y = np.radians(75.0)  # meshcat's default PerspectiveCamera
 ASPECT = 4.0 / 3.0  # width / height the view is fitted for (1024 x 768)
@@ -34,7 +36,7 @@ class CameraView:
     target: np.ndarray  # (3,) orbit centre, drawn at meshcat's origin
     fov_y: float = FOV_Y  # [rad]
 
-    def basis(self):
+    def basis(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """(right, up, forward) unit vectors of the camera in world axes."""
         forward = self.target - self.position
         forward = forward / np.linalg.norm(forward)
@@ -42,7 +44,7 @@ class CameraView:
         right = right / np.linalg.norm(right)
         return right, np.cross(right, forward), forward
 
-    def ndc(self, points, aspect: float = ASPECT) -> np.ndarray:
+    def ndc(self, points: ArrayLike, aspect: float = ASPECT) -> np.ndarray:
         """(N, 2) normalized device coordinates ([-1, 1], y up) of world points (N, 3)."""
         right, up, forward = self.basis()
         rel = np.atleast_2d(np.asarray(points, dtype=float)) - self.position
@@ -51,7 +53,7 @@ class CameraView:
         return np.column_stack([(rel @ right) / (depth * t * aspect), (rel @ up) / (depth * t)])
 
 
-def project(view: CameraView, points, width: int, height: int) -> np.ndarray:
+def project(view: CameraView, points: ArrayLike, width: int, height: int) -> np.ndarray:
     """(N, 2) pixel coordinates (column, row; row 0 at the top) of world points (N, 3)."""
     ndc = view.ndc(points, width / height)
     return np.column_stack([(ndc[:, 0] + 1) * 0.5 * width, (1 - ndc[:, 1]) * 0.5 * height])
@@ -94,13 +96,18 @@ def _fits(view, points, box, aspect) -> bool:
     )
 
 
-def bounding_radius(points) -> float:
+def bounding_radius(points: ArrayLike) -> float:
     """Radius [m] of the sphere about the bounding-box centre holding every point (>= 0.1)."""
     centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
     return max(float(np.max(np.linalg.norm(points - centre, axis=1))), 0.1)
 
 
-def fit(points, legend: bool = False, direction=DIRECTION, aspect: float = ASPECT) -> CameraView:
+def fit(
+    points: ArrayLike,
+    legend: bool = False,
+    direction: ArrayLike = DIRECTION,
+    aspect: float = ASPECT,
+) -> CameraView:
     """The closest view along ``direction`` whose image holds every point (N, 3) [m].
 
     The image is fitted into :data:`NDC_BOX` (or :data:`NDC_BOX_LEGEND`, leaving the right
@@ -122,7 +129,7 @@ def fit(points, legend: bool = False, direction=DIRECTION, aspect: float = ASPEC
     return _centred(points, centre, far, direction, box, aspect)
 
 
-def apply(vis, view: CameraView) -> None:
+def apply(vis: Any, view: CameraView) -> None:
     """Set Meshcat's camera to ``view`` (shifts ``/cdpr`` by minus the target)."""
     from cdpr_pin.viewer.scene import ROOT, homogeneous
 

@@ -6,6 +6,7 @@ import io
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import ConfigurationError
 
@@ -21,7 +22,7 @@ class ColorScale:
     nan_rgb: tuple = (0.6, 0.6, 0.6)
 
     @classmethod
-    def of(cls, values, label: str = "", cmap: str = "viridis") -> ColorScale:
+    def of(cls, values: ArrayLike, label: str = "", cmap: str = "viridis") -> ColorScale:
         """Scale spanning the finite values (a constant field gets a unit-wide range)."""
         finite = np.asarray(values, dtype=float)
         finite = finite[np.isfinite(finite)]
@@ -32,12 +33,12 @@ class ColorScale:
             lo, hi = lo - 0.5, hi + 0.5
         return cls(lo, hi, cmap, label)
 
-    def normalized(self, values) -> np.ndarray:
+    def normalized(self, values: ArrayLike) -> np.ndarray:
         return np.clip(
             (np.asarray(values, dtype=float) - self.vmin) / (self.vmax - self.vmin), 0, 1
         )
 
-    def rgb(self, values) -> np.ndarray:
+    def rgb(self, values: ArrayLike) -> np.ndarray:
         """(N, 3) RGB in [0, 1]."""
         from matplotlib import colormaps
 

@@ -8,6 +8,11 @@ from __future__ import annotations
 
 import base64
 import html
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from cdpr_pin.viewer.colors import ColorScale
+
 
 PANEL_STYLE = (
     "position: absolute; top: 34px; right: 10px; z-index: 10; padding: 8px 10px;"
@@ -23,7 +28,7 @@ def _swatch(rgb: int, text: str) -> str:
     )
 
 
-def overlay_html(title: str, scale=None) -> str:
+def overlay_html(title: str, scale: ColorScale | None = None) -> str:
     """HTML of the panel: ``title``, the colour bar of ``scale`` (a ColorScale) if given,
     and the colour key of the cables and the pulley frames (x_i, y_i, z_i)."""
     from cdpr_pin.viewer.scene import AXIS_RGB, CABLE_RGB

@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import warnings
 from pathlib import Path
+from typing import Any
 
 HTML_PAGE = """<!DOCTYPE html>
 <html>
@@ -39,7 +40,7 @@ COMMAND = """fetch("data:application/octet-binary;base64,{}")
 """
 
 
-def import_meshcat():
+def import_meshcat() -> Any:
     """meshcat and its server module, without pyzmq's ``zmq.eventloop.ioloop`` warning."""
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", "zmq.eventloop.ioloop is deprecated", DeprecationWarning)
@@ -71,7 +72,7 @@ class SceneRecorder:
     the 3-D pane (position it with CSS, e.g. ``position: absolute``).
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         import_meshcat()
         from meshcat.servers.tree import SceneTree
 
@@ -79,7 +80,7 @@ class SceneRecorder:
         self.overlay = ""
         self.title = "cdpr_pin scene"
 
-    def send(self, command) -> None:
+    def send(self, command: Any) -> None:
         """Apply a meshcat command object."""
         import umsgpack
 

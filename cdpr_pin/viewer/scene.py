@@ -11,12 +11,18 @@ inside the cloud stays visible.
 from __future__ import annotations
 
 import logging
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.model.robot import as_pose
 from cdpr_pin.viewer.colors import ColorScale
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 log = logging.getLogger(__name__)
 
@@ -40,7 +46,7 @@ def _g():
     return g
 
 
-def homogeneous(R=None, p=None) -> np.ndarray:
+def homogeneous(R: ArrayLike | None = None, p: ArrayLike | None = None) -> np.ndarray:
     """4x4 transform of rotation R (default identity) and translation p [m] (default 0)."""
     T = np.eye(4)
     if R is not None:
@@ -50,7 +56,7 @@ def homogeneous(R=None, p=None) -> np.ndarray:
     return T
 
 
-def platform_box(robot) -> tuple[np.ndarray, np.ndarray]:
+def platform_box(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """(centre in P, size) [m] of a box through the anchors and their mirror about the COG."""
     pts = np.vstack([robot.p_PA, 2.0 * robot.platform.p_PG - robot.p_PA])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -85,7 +91,7 @@ def _draw_visuals(body, robot) -> bool:
     return True
 
 
-def draw_platform(vis, robot, zeta) -> None:
+def draw_platform(vis: Any, robot: Robot, zeta: ArrayLike) -> None:
     """The platform's URDF visuals (else a box through the anchors) at pose zeta, and anchors."""
     g = _g()
     zeta = as_pose(zeta)
@@ -108,7 +114,7 @@ def _segments(starts, ends) -> np.ndarray:
     return np.stack([starts, ends], axis=1).reshape(-1, 3).T.astype(np.float32)
 
 
-def draw_cables(vis, robot, zeta) -> None:
+def draw_cables(vis: Any, robot: Robot, zeta: ArrayLike) -> None:
     """Straight cable parts from the exit points B_i to the anchors A_i (Eq. 2.12)."""
     g = _g()
     ik = robot.inverse_kinematics(as_pose(zeta))
@@ -134,12 +140,12 @@ def _ring(centre, e1, e2, radius, width, count=48):
     return vertices.astype(np.float32), faces.astype(np.uint32)
 
 
-def pulley_span(robot) -> float:
+def pulley_span(robot: Robot) -> float:
     """Largest extent of the pulley points [m] (sets the size of markers and axes)."""
     return max(float(np.max(np.ptp(robot.pulleys.p_WD, axis=0))), 0.2)
 
 
-def draw_pulleys(vis, robot, zeta) -> None:
+def draw_pulleys(vis: Any, robot: Robot, zeta: ArrayLike) -> None:
     """Each pulley as a ring in its plane (spanned by u_i and z_i) and a sphere at D_i."""
     g = _g()
     pul = robot.pulleys
@@ -170,12 +176,12 @@ def _axis_transform(origin, direction, length) -> np.ndarray:
     return homogeneous(np.column_stack([x, y, np.cross(x, y)]), origin + 0.5 * length * y)
 
 
-def frame_axis_length(robot) -> float:
+def frame_axis_length(robot: Robot) -> float:
     """Drawn length of the pulley frame axes [m]: 8 % of the pulley span."""
     return 0.08 * pulley_span(robot)
 
 
-def draw_pulley_frames(vis, robot) -> None:
+def draw_pulley_frames(vis: Any, robot: Robot) -> None:
     """The pulley frames: x_i, y_i, z_i (columns of ``R_WD``) from D_i, red, green, blue."""
     g = _g()
     pul = robot.pulleys
@@ -214,7 +220,9 @@ class _TransparentPoints:
         }
 
 
-def draw_points(vis, points, values, scale: ColorScale, size: float = 0.03) -> None:
+def draw_points(
+    vis: Any, points: ArrayLike, values: ArrayLike, scale: ColorScale, size: float = 0.03
+) -> None:
     """Workspace points (N, 3) [m] coloured by ``values`` (N,) on ``scale``, semi-transparent."""
     g = _g()
     points = np.asarray(points, dtype=float)
@@ -227,7 +235,7 @@ def draw_points(vis, points, values, scale: ColorScale, size: float = 0.03) -> N
     vis[f"{ROOT}/points"].set_object(g.Points(geometry, _TransparentPoints(size, POINT_OPACITY)))
 
 
-def key_points(robot, zeta, points=None) -> np.ndarray:
+def key_points(robot: Robot, zeta: ArrayLike, points: ArrayLike | None = None) -> np.ndarray:
     """World points [m] the camera must see: pulleys with their frames, platform, points."""
     zeta = as_pose(zeta)
     pul = robot.pulleys

@@ -35,7 +35,9 @@ def chromium_path() -> str | None:
     return shutil.which("chromium") or shutil.which("chromium-browser")
 
 
-def screenshot(html_path, png_path, width: int = WIDTH, height: int = HEIGHT) -> Path:
+def screenshot(
+    html_path: str | Path, png_path: str | Path, width: int = WIDTH, height: int = HEIGHT
+) -> Path:
     """Render ``html_path`` at ``width`` x ``height`` pixels into ``png_path``."""
     chromium = chromium_path()
     if chromium is None:

@@ -21,6 +21,9 @@ import os
 import socket
 import sys
 import threading
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
 
 OVERLAY_COMMAND = b"cdpr_overlay"
 WILDCARD_HOSTS = ("", "0.0.0.0", "::")
@@ -35,14 +38,14 @@ def _watch_parent() -> None:
         os._exit(0)
 
 
-def live_index_html(viewer_root, overlay: str) -> str:
+def live_index_html(viewer_root: str | Path, overlay: str) -> str:
     """Meshcat's served ``index.html`` with ``overlay`` inserted before ``</body>``."""
     with open(os.path.join(viewer_root, "index.html"), encoding="utf-8") as f:
         page = f.read()
     return page.replace("</body>", f"{overlay}\n</body>", 1)
 
 
-def make_bridge(host: str, port: int | None):
+def make_bridge(host: str, port: int | None) -> Any:
     """Meshcat's ZMQWebSocketBridge listening on ``host`` (web) and 127.0.0.1 (ZMQ)."""
     import warnings
 
@@ -58,14 +61,14 @@ def make_bridge(host: str, port: int | None):
         )
 
     class App(tornado.web.Application):
-        def listen(self, port, address=None, **kwargs):
+        def listen(self, port, address=None, **kwargs: Any):
             return super().listen(port, address=host, **kwargs)
 
     class IndexHandler(tornado.web.RequestHandler):
-        def initialize(self, bridge):
+        def initialize(self, bridge) -> None:
             self.bridge = bridge
 
-        def get(self):
+        def get(self) -> None:
             self.set_header("Cache-Control", "no-store, no-cache, must-revalidate, max-age=0")
             self.write(live_index_html(VIEWER_ROOT, self.bridge.overlay))
 
@@ -82,7 +85,7 @@ def make_bridge(host: str, port: int | None):
                 ]
             )
 
-        def handle_zmq(self, frames):
+        def handle_zmq(self, frames) -> None:
             if frames[0] == OVERLAY_COMMAND:
                 self.overlay = frames[-1].decode("utf-8")
                 self.zmq_socket.send(b"ok")
@@ -95,7 +98,7 @@ def make_bridge(host: str, port: int | None):
     return bridge
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--host", default="127.0.0.1", help="web server address")
     parser.add_argument("--port", type=int, default=None, help="web port (default: 7000 or next)")

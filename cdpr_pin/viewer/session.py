@@ -23,12 +23,19 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import CdprError, ConfigurationError
 from cdpr_pin.viewer import camera, overlay, scene
 from cdpr_pin.viewer.colors import ColorScale
 from cdpr_pin.viewer.recorder import SceneRecorder, import_meshcat
 from cdpr_pin.viewer.server import OVERLAY_COMMAND
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 DEFAULT_HOST = "127.0.0.1"
 START_TIMEOUT = 60.0  # [s] for the server process to report its URLs (loaded machines)
@@ -121,7 +128,9 @@ def _read_urls(fd: int, deadline: float) -> dict:
     return urls
 
 
-def start_server(host: str = DEFAULT_HOST, port: int | None = None):
+def start_server(
+    host: str = DEFAULT_HOST, port: int | None = None
+) -> tuple[subprocess.Popen[bytes], str, str]:
     """Start the server process; returns ``(process, zmq_url, web_url)``.
 
     The server file runs in an isolated interpreter (``-I``: no current directory, user site
@@ -164,7 +173,9 @@ class Viewer:
         stderr (once, here).
     """
 
-    def __init__(self, host: str = DEFAULT_HOST, port: int | None = None, announce: bool = True):
+    def __init__(
+        self, host: str = DEFAULT_HOST, port: int | None = None, announce: bool = True
+    ) -> None:
         self.recorder = SceneRecorder()
         self._proc, zmq_url, self._url = start_server(host, port)
         self._closed = False
@@ -201,7 +212,7 @@ class Viewer:
     def wait(self, seconds: float | None = None) -> None:
         """Block until Ctrl-C, SIGTERM or ``seconds`` [s], then close the viewer."""
 
-        def stop(signum, frame):
+        def stop(signum, frame) -> None:
             raise _Stop
 
         deadline = None if seconds is None else time.monotonic() + seconds
@@ -220,7 +231,7 @@ class Viewer:
         """The scene as one standalone HTML page (three.js, scene and overlay inlined)."""
         return self.recorder.html()
 
-    def save_html(self, path) -> Path:
+    def save_html(self, path: str | Path) -> Path:
         path = Path(path)
         path.write_text(self.static_html(), encoding="utf-8")
         return path
@@ -255,17 +266,17 @@ class Viewer:
 
 
 def draw(
-    robot,
-    zeta,
-    points=None,
-    values=None,
+    robot: Robot,
+    zeta: ArrayLike,
+    points: ArrayLike | None = None,
+    values: ArrayLike | None = None,
     label: str = "",
     cmap: str = "viridis",
     scale: ColorScale | None = None,
-    target=None,
+    target: Viewer | SceneRecorder | None = None,
     point_size: float = 0.03,
     title: str | None = None,
-):
+) -> Viewer | SceneRecorder:
     """Draw the robot at pose ``zeta`` and optional points coloured by ``values``.
 
     Parameters
@@ -312,14 +323,14 @@ def draw(
 
 
 def show(
-    robot,
-    zeta,
-    points=None,
-    values=None,
+    robot: Robot,
+    zeta: ArrayLike,
+    points: ArrayLike | None = None,
+    values: ArrayLike | None = None,
     label: str = "",
     viewer: Viewer | None = None,
     host: str = DEFAULT_HOST,
-    **kwargs,
+    **kwargs: Any,
 ) -> Viewer:
     """:func:`draw` into a served :class:`Viewer` (a new one on ``host`` if none is given)."""
     viewer = viewer if viewer is not None else Viewer(host)
@@ -327,7 +338,15 @@ def show(
     return viewer
 
 
-def export_html(robot, zeta, path, points=None, values=None, label: str = "", **kwargs) -> Path:
+def export_html(
+    robot: Robot,
+    zeta: ArrayLike,
+    path: str | Path,
+    points: ArrayLike | None = None,
+    values: ArrayLike | None = None,
+    label: str = "",
+    **kwargs: Any,
+) -> Path:
     """Standalone HTML of :func:`draw` written to ``path`` (no server is started)."""
     recorder = draw(robot, zeta, points, values, label, **kwargs)
     path = Path(path)

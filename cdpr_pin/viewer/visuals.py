@@ -14,10 +14,14 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from cdpr_pin.exceptions import CdprError
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
 
 
 class VisualsUnavailable(CdprError):
@@ -122,7 +126,7 @@ def urdf_visuals(urdf_path: str) -> tuple[VisualMesh, ...]:
     return tuple(out)
 
 
-def link_placements(model) -> dict[str, np.ndarray]:
+def link_placements(model: Any) -> dict[str, np.ndarray]:
     """``{link: T_P,link}`` (4, 4) of the BODY frames of the locked model (P = root joint)."""
     import pinocchio as pin
 
@@ -133,7 +137,7 @@ def link_placements(model) -> dict[str, np.ndarray]:
     return out
 
 
-def platform_visuals(robot) -> list[tuple[VisualMesh, np.ndarray]]:
+def platform_visuals(robot: Robot) -> list[tuple[VisualMesh, np.ndarray]]:
     """``[(visual, T_P,visual)]`` of the robot's URDF; raises :class:`VisualsUnavailable`."""
     urdf_path = getattr(robot, "urdf_path", None)
     if urdf_path is None:

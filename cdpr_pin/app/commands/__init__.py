@@ -17,11 +17,18 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.reporting import to_jsonable
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 #: Cost model of a workspace + sensitivity grid point (thesis robot, measured with
 #: ``benchmarks/bench_statics.py`` on a shared 2-core machine; used for the size check).
@@ -60,7 +67,7 @@ def finite_float(text: str) -> float:
     return value
 
 
-def add_robot_arguments(parser) -> None:
+def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     """Robot selection, ``--orientation``, ``--json`` and ``--quiet``."""
     from cdpr_pin.model.loader import embedded_names
 
@@ -89,7 +96,7 @@ def add_robot_arguments(parser) -> None:
     )
 
 
-def robot_from_args(args):
+def robot_from_args(args: argparse.Namespace) -> Robot:
     """The robot selected by :func:`add_robot_arguments`."""
     from cdpr_pin.importers.grab_json import load_grab_json
     from cdpr_pin.model.loader import embedded_robot, load_robot
@@ -114,7 +121,13 @@ def robot_from_args(args):
     return embedded_robot(args.robot or "thesis", orientation=args.orientation)
 
 
-def add_output_arguments(parser, kind: str, required=False, default=None, help="") -> None:
+def add_output_arguments(
+    parser: argparse.ArgumentParser,
+    kind: str,
+    required: bool = False,
+    default: str | None = None,
+    help: str = "",
+) -> None:
     """``--out`` (a ``kind`` = "folder" or "file") and ``--force``."""
     parser.add_argument("--out", required=required, default=default, help=help)
     replaced = "another run's files in the folder" if kind == "folder" else "an existing file"
@@ -123,7 +136,7 @@ def add_output_arguments(parser, kind: str, required=False, default=None, help="
     )
 
 
-def add_tension_arguments(parser) -> None:
+def add_tension_arguments(parser: argparse.ArgumentParser) -> None:
     """``--tau-min``, ``--tau-max`` [N]."""
     parser.add_argument(
         "--tau-min",
@@ -141,7 +154,7 @@ def add_tension_arguments(parser) -> None:
     )
 
 
-def tension_limits_from_args(robot, args) -> tuple[float, float]:
+def tension_limits_from_args(robot: Robot, args: argparse.Namespace) -> tuple[float, float]:
     """(tau_min, tau_max) [N] from ``--tau-min/--tau-max`` and the robot's defaults."""
     from cdpr_pin.statics import resolve_tension_limits
 
@@ -153,7 +166,7 @@ def tension_limits_from_args(robot, args) -> tuple[float, float]:
     return float(low), float(high)
 
 
-def add_grid_arguments(parser) -> None:
+def add_grid_arguments(parser: argparse.ArgumentParser) -> None:
     """``--box``, ``--grid`` (hidden alias ``--shape``) and ``--max-points``."""
     parser.add_argument(
         "--box",
@@ -179,7 +192,7 @@ def add_grid_arguments(parser) -> None:
     )
 
 
-def parse_grid(tokens, n: int):
+def parse_grid(tokens: Sequence[str] | None, n: int) -> tuple[int, ...] | None:
     """``["25", "20", "20", "1"]`` or ``["25x20x20x1"]`` -> tuple of n positive ints."""
     if tokens is None:
         return None
@@ -193,7 +206,9 @@ def parse_grid(tokens, n: int):
     return shape
 
 
-def grid_from_args(robot, args):
+def grid_from_args(
+    robot: Robot, args: argparse.Namespace
+) -> tuple[NDArray[np.float64], tuple[int, ...], NDArray[np.float64]]:
     """(box (k, 2), shape, grid (M, k)) from ``--box``/``--grid``, size-checked first.
 
     Under-actuated robots: a grid of the k = n controlled coordinates (the static workspace).
@@ -230,7 +245,7 @@ def grid_from_args(robot, args):
     return box, shape, grid
 
 
-def check_grid_size(shape, max_points: int = DEFAULT_MAX_POINTS) -> None:
+def check_grid_size(shape: Sequence[int], max_points: int = DEFAULT_MAX_POINTS) -> None:
     """Refuse a grid of more than ``max_points`` points, with an estimate of its cost."""
     points = int(np.prod(np.asarray(shape, dtype=float)))
     if points <= max_points:
@@ -243,7 +258,7 @@ def check_grid_size(shape, max_points: int = DEFAULT_MAX_POINTS) -> None:
     )
 
 
-def run_metadata(args, robot=None, **extra) -> dict:
+def run_metadata(args: argparse.Namespace, robot: Robot | None = None, **extra: Any) -> dict:
     """What a run records beside its outputs: command, arguments, version, robot."""
     import cdpr_pin
 
@@ -259,6 +274,6 @@ def run_metadata(args, robot=None, **extra) -> dict:
     return meta
 
 
-def print_json(payload) -> None:
+def print_json(payload: Any) -> None:
     json.dump(to_jsonable(payload), sys.stdout, indent=2)
     sys.stdout.write("\n")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 
 from cdpr_pin.app import exit_codes
@@ -19,7 +21,7 @@ NAME = "calibrate"
 HELP = "self-calibration of the initial cable lengths from a free-motion log (thesis Ch. 3)"
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     from cdpr_pin.calibration import METHODS
 
     parser.add_argument("log", help="measurement log (CSV, docs/log_format.md)")
@@ -69,7 +71,7 @@ def _initial_lengths(robot, values, log):
     return np.array(values)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from cdpr_pin.calibration import calibrate
     from cdpr_pin.experiments.log_checks import check_log_for_robot
     from cdpr_pin.experiments.logs import read_log

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 
@@ -26,7 +27,7 @@ HELP = (
 )
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_robot_arguments(parser)
     add_output_arguments(parser, "folder", default="cdpr_demo",
                          help="output folder (default: cdpr_demo)")  # fmt: skip
@@ -42,13 +43,13 @@ def add_arguments(parser) -> None:
     add_tension_arguments(parser)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from cdpr_pin.app.demo import run_demo
 
     robot = robot_from_args(args)
     t0 = time.perf_counter()
 
-    def say(msg):
+    def say(msg) -> None:
         print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
     results = run_demo(

@@ -12,6 +12,9 @@ Exit status: 0 every sample ok; 1 some sample did not converge (or is near-singu
 
 from __future__ import annotations
 
+import argparse
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from cdpr_pin.app.commands import (
@@ -24,13 +27,18 @@ from cdpr_pin.app.commands import (
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.reporting import progress
 
+if TYPE_CHECKING:
+    from cdpr_pin.dk.result import DKSeriesResult
+    from cdpr_pin.model.robot import Robot
+
+
 NAME = "dk"
 HELP = "direct kinematics of a measurement log: poses from lengths, swivel and roll/pitch"
 FLAGS = ("converged", "residual_norm", "iterations", "condition", "ok")
 EXIT_FAILED, EXIT_FLAGGED = 1, 3
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("log", help="measurement log (CSV, see docs/log_format.md)")
     add_robot_arguments(parser)
     parser.add_argument(
@@ -112,7 +120,7 @@ def _check_out(args):
     return path
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from cdpr_pin.dk.series import direct_kinematics_log
     from cdpr_pin.experiments.log_checks import check_log_for_robot
     from cdpr_pin.experiments.logs import read_log
@@ -160,7 +168,7 @@ def _options(args) -> dict:
     return out
 
 
-def poses_table(robot, res) -> tuple[dict, dict]:
+def poses_table(robot: Robot, res: DKSeriesResult) -> tuple[dict, dict]:
     """Columns (name -> (N,)) and units of the poses table (module doc)."""
     from cdpr_pin.tables import column_name
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 
 from cdpr_pin.app.commands import add_robot_arguments, print_json, robot_from_args
@@ -10,7 +12,7 @@ NAME = "ik"
 HELP = "inverse kinematics: lengths, swivel/tangency angles and Jacobians at a pose"
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_robot_arguments(parser)
     parser.add_argument(
         "--pose",
@@ -21,7 +23,7 @@ def add_arguments(parser) -> None:
     )
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     robot = robot_from_args(args)
     zeta = np.array(args.pose) if args.pose is not None else robot.home_pose
     ik, jac = robot.kinematics(zeta)

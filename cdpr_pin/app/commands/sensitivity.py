@@ -13,9 +13,11 @@ prints its URL. Bounds are SI: ``--measurement-bound`` in m (lengths) or rad (sw
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -36,6 +38,10 @@ from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
 from cdpr_pin.reporting import labelled, progress
 from cdpr_pin.sensitivity.maps import FIELDS
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
+
 __all__ = ["parse_grid"]  # kept here for callers of release 0.1
 
 NAME = "sensitivity"
@@ -47,7 +53,7 @@ SI_UNITS = {"position_error": "m", "yaw_error": "rad", "condition": "-"}
 DEFAULT_BOUNDS = {"lengths": 0.02, "swivel": float(np.radians(0.5))}  # thesis Secs. 3.1, 4.2
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_robot_arguments(parser)
     add_grid_arguments(parser)
     add_tension_arguments(parser)
@@ -89,7 +95,7 @@ def add_arguments(parser) -> None:
     )  # fmt: skip
 
 
-def measured_angles(robot, args) -> tuple[int, ...]:
+def measured_angles(robot: Robot, args: argparse.Namespace) -> tuple[int, ...]:
     """RPY indices of the measured angles: ``--angles``, else the fewest that make the 6
     measurements of a pose (roll, pitch, yaw for 3 cables); checked before any work."""
     from cdpr_pin.sensitivity.linearization import check_robot
@@ -230,7 +236,7 @@ def _start_viewer(robot, centre, smap, color, host):
     return show(robot, centre, smap.points, values, label(smap.measured, color), host=host)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from cdpr_pin.outputs import RunFolder, write_json
     from cdpr_pin.sensitivity import sensitivity_map
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import numpy as np
@@ -22,7 +23,7 @@ NAME = "simulate"
 HELP = "simulate a free-motion experiment (P0, A-D or a YAML): writes log.csv and truth.json"
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("config", help="shipped configuration (P0, A, B, C, D) or a YAML path")
     add_output_arguments(parser, "folder", required=True,
                          help="output folder (created if needed)")  # fmt: skip
@@ -39,7 +40,7 @@ def add_arguments(parser) -> None:
     add_robot_arguments(parser)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from cdpr_pin.experiments.logs import write_log
     from cdpr_pin.experiments.runner import load_config, run_experiment, summarize
     from cdpr_pin.experiments.truth import write_truth

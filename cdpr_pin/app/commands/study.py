@@ -8,19 +8,25 @@ tasks are checkpointed in ``DIR/tasks/``: rerunning an interrupted study complet
 
 from __future__ import annotations
 
+import argparse
 import signal
 import sys
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cdpr_pin.app.commands import print_json
 from cdpr_pin.exceptions import ConfigurationError
+
+if TYPE_CHECKING:
+    from cdpr_pin.studies.runner import StudyResult
+
 
 NAME = "study"
 HELP = "run a study spec (calibration grid or chunked map), serially or on a Dask cluster"
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("spec", help="study spec YAML, or a shipped spec (calibration_study)")
     parser.add_argument("--out", required=True, metavar="DIR",
                         help="output directory (checkpoints, table)")  # fmt: skip
@@ -73,7 +79,7 @@ def _sigterm_interrupts():
         signal.signal(signal.SIGTERM, previous)
 
 
-def write_summary(result, figures: bool = True) -> dict:
+def write_summary(result: StudyResult, figures: bool = True) -> dict:
     """``summary.md`` (and figures) of a finished study; returns what it wrote."""
     from cdpr_pin.studies import summary
 
@@ -115,7 +121,7 @@ def _dry_run(args) -> int:
     return 0
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from cdpr_pin.studies import load_spec, run_study
 
     if args.workers is not None and args.workers < 1:

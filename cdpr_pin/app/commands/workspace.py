@@ -3,8 +3,10 @@
 
 from __future__ import annotations
 
+import argparse
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,6 +25,12 @@ from cdpr_pin.app.commands import (
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.reporting import labelled, progress
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.statics.workspace import Workspace
+    from cdpr_pin.statics.wrench_workspace import WrenchWorkspace
+
+
 NAME = "workspace"
 HELP = (
     "static workspace: feasible equilibria over a grid of controlled coordinates "
@@ -30,7 +38,7 @@ HELP = (
 )
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_robot_arguments(parser)
     add_grid_arguments(parser)
     add_tension_arguments(parser)
@@ -69,7 +77,7 @@ def _check_out(args):
     return path
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from cdpr_pin.statics import static_workspace
 
     t0 = time.perf_counter()
@@ -216,14 +224,14 @@ def coordinate_unit(index: int) -> str:
     return "m" if index < 3 else "rad"
 
 
-def table_columns(robot, ws) -> tuple[dict, dict]:
+def table_columns(robot: Robot, ws: Workspace) -> tuple[dict, dict]:
     """Columns (name -> values) and units of the workspace table (docs/log_format.md)."""
     from cdpr_pin.tables import column_name
 
     names = robot.coordinate_names
     cols, units = {}, {}
 
-    def add(quantity, unit, values):
+    def add(quantity, unit, values) -> None:
         name = column_name(quantity, unit)
         cols[name], units[name] = values, unit
 
@@ -241,7 +249,7 @@ def table_columns(robot, ws) -> tuple[dict, dict]:
     return cols, units
 
 
-def wrench_table_columns(robot, ws) -> tuple[dict, dict]:
+def wrench_table_columns(robot: Robot, ws: WrenchWorkspace) -> tuple[dict, dict]:
     """Columns and units of the wrench-feasible workspace table (docs/log_format.md)."""
     from cdpr_pin.tables import column_name
 
