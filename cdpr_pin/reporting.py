@@ -12,13 +12,9 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, TextIO, TypeAlias
+from typing import Any, TextIO, TypeAlias
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from cdpr_pin.reporting import ProgressCallback
-
 
 #: the ``progress(done, total)`` (or ``progress(done, total, label)``) callback type taken by
 #: the long-running functions (statics, DK, sensitivity, simulation)

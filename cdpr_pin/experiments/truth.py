@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import LogFormatError
 from cdpr_pin.outputs import write_text
@@ -89,7 +89,9 @@ def score_initial_lengths(truth: GroundTruth, estimate: ArrayLike) -> dict:
     }
 
 
-def score_poses(truth: GroundTruth, zeta: ArrayLike, rows: ArrayLike | None = None) -> dict:
+def score_poses(
+    truth: GroundTruth, zeta: ArrayLike, rows: NDArray[np.float64] | None = None
+) -> dict:
     """Position error norms [m] and rotation angles of ``R_true^T R_est`` [rad] per sample.
 
     ``zeta`` (M, 6) estimated poses of the samples ``rows`` (default: all), in the truth's

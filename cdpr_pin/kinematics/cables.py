@@ -17,14 +17,12 @@ and is tested against this module.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import SingularPoseError
-
-T = TypeVar("T")
 
 SINGULAR_TOL = 1e-9  # [m] distance of an anchor to the swivel axis / pulley circle
 
@@ -54,7 +52,7 @@ class CableGeometry:
         return p_WD + np.asarray(radius)[..., None] * (self.u + self.n)
 
 
-def frozen(cls: type[T], *values: Any) -> T:
+def frozen(cls: Any, *values: Any) -> Any:
     """``cls(*values)`` for a frozen dataclass without its per-field ``object.__setattr__``
     calls (the single-pose hot paths build several per call); no ``__post_init__``."""
     obj = object.__new__(cls)
@@ -65,7 +63,7 @@ def frozen(cls: type[T], *values: Any) -> T:
 def tangency_angles(
     varrho_u: NDArray[np.float64],
     varrho_k: NDArray[np.float64],
-    radius: ArrayLike,
+    radius: NDArray[np.float64],
     dist_C: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64]:
     """psi = ``atan2(varrho_k, varrho_u - r) + acos(r / |C A|)`` [rad] (Eq. 2.18).
@@ -80,14 +78,14 @@ def tangency_angles(
 
 
 def cable_lengths(
-    tangency: NDArray[np.float64], rho_norm: NDArray[np.float64], radius: ArrayLike
+    tangency: NDArray[np.float64], rho_norm: NDArray[np.float64], radius: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """l = ``r (pi - psi) + |rho|`` [m] (Eq. 2.23: wrapped arc plus straight part)."""
     return radius * (np.pi - tangency) + rho_norm
 
 
 def tangency_eq_2_18(
-    varrho_u: NDArray[np.float64], varrho_k: NDArray[np.float64], radius: ArrayLike
+    varrho_u: NDArray[np.float64], varrho_k: NDArray[np.float64], radius: NDArray[np.float64]
 ) -> NDArray[np.float64]:
     """Tangency angle exactly as printed in Eq. (2.18), for tests (needs varrho_u > 0)."""
     q = varrho_k / varrho_u
@@ -106,9 +104,9 @@ def points(comps: NDArray[np.float64]) -> np.ndarray:
 
 def geometry(
     p_WA: ArrayLike,
-    p_WD: ArrayLike,
-    R_WD: ArrayLike,
-    radius: ArrayLike,
+    p_WD: NDArray[np.float64],
+    R_WD: NDArray[np.float64],
+    radius: NDArray[np.float64],
     check: bool = True,
     angles: bool = True,
 ) -> CableGeometry:
@@ -135,7 +133,7 @@ def geometry(
 def geometry_components(
     a: NDArray[np.float64],
     p_WD: ArrayLike,
-    R_WD: ArrayLike,
+    R_WD: NDArray[np.float64],
     radius: ArrayLike,
     check: bool = True,
     angles: bool = True,
@@ -163,7 +161,7 @@ def geometry_components(
         s_p = (vk * radius + e * rho) * inv_d2
         wrapped = np.any(radius != 0.0)
         psi = tangency_angles(vu, vk, radius, dist) if angles or wrapped else None
-        length = cable_lengths(psi, rho, radius) if wrapped else rho
+        length = cable_lengths(psi, rho, radius) if wrapped else rho  # type: ignore[arg-type]
         sigma = np.arctan2(vj, vi) if angles else None
     vec, tmp = np.empty((4, *a.shape)), np.empty(a.shape[1:])
     mul = np.multiply
@@ -182,14 +180,14 @@ def geometry_components(
 
 
 def lengths(
-    p_WA: ArrayLike, p_WD: ArrayLike, R_WD: ArrayLike, radius: ArrayLike, check: bool = True
+    p_WA: ArrayLike, p_WD: NDArray[np.float64], R_WD: NDArray[np.float64], radius: NDArray[np.float64], check: bool = True
 ) -> np.ndarray:
     """Cable lengths (..., n) [m] only (Eq. 2.23), as :func:`geometry`."""
     return geometry(p_WA, p_WD, R_WD, radius, check, angles=False).lengths
 
 
 def singular_parts(
-    varrho_u: NDArray[np.float64], dist_C: NDArray[np.float64], radius: ArrayLike
+    varrho_u: NDArray[np.float64], dist_C: NDArray[np.float64], radius: NDArray[np.float64]
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
     """Masks (..., n) of the anchors on a swivel axis (``u . varrho`` below
     :data:`SINGULAR_TOL`: sigma undefined) and inside a pulley circle (``|C A| - r`` below it:
@@ -246,7 +244,10 @@ def length_accelerations(
 
 
 def second_derivatives(
-    g: CableGeometry, radius: ArrayLike, a_dot: NDArray[np.float64], a_ddot: NDArray[np.float64]
+    g: CableGeometry,
+    radius: NDArray[np.float64],
+    a_dot: NDArray[np.float64],
+    a_ddot: NDArray[np.float64],
 ) -> tuple[
     tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
     tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],

@@ -79,8 +79,8 @@ _ROW_VECTORS = {"lengths": (3, None), "swivel": (1, "varrho_u"), "tangency": (2,
 
 
 def pose_rows(
-    zetas: ArrayLike,
-    p_PA: ArrayLike,
+    zetas: NDArray[np.float64],
+    p_PA: NDArray[np.float64],
     pulleys: Any,
     parametrization: Parametrization,
     check: bool = True,

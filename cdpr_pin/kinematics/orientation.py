@@ -387,7 +387,7 @@ def convert(
     eps: ArrayLike,
     from_name: str | Parametrization,
     to_name: str | Parametrization,
-    reference: ArrayLike | None = None,
+    reference: NDArray[np.float64] | None = None,
 ) -> np.ndarray:
     """Angles (..., 3) of the parametrization ``from_name`` as angles of ``to_name`` (same
     rotation, through the matrix; the branch of ``to_name``'s ``from_matrix``).
@@ -408,7 +408,7 @@ def convert_pose(
     zeta: ArrayLike,
     from_name: str | Parametrization,
     to_name: str | Parametrization,
-    reference: ArrayLike | None = None,
+    reference: NDArray[np.float64] | None = None,
 ) -> np.ndarray:
     """Poses (..., 6) with the angles converted by :func:`convert` (positions copied)."""
     zeta = _as_array(zeta, (6,), "zeta")
@@ -424,7 +424,7 @@ def to_rpy(eps: ArrayLike, name: str | Parametrization) -> np.ndarray:
 
 
 def from_rpy(
-    eps_rpy: ArrayLike, name: str | Parametrization, reference: ArrayLike | None = None
+    eps_rpy: ArrayLike, name: str | Parametrization, reference: NDArray[np.float64] | None = None
 ) -> np.ndarray:
     """Roll-pitch-yaw angles (..., 3) as angles of ``name`` (nearest to ``reference``)."""
     return convert(eps_rpy, "rpy", name, reference)

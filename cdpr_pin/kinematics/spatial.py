@@ -120,7 +120,7 @@ def rpy_matrix(eps: Sequence[float] | NDArray[np.float64]) -> np.ndarray:
     return np.array(_rpy_flat(*(float(e) for e in eps))).reshape(3, 3)
 
 
-def rotation_angle(R_a: ArrayLike, R_b: ArrayLike) -> float:
+def rotation_angle(R_a: NDArray[np.float64], R_b: NDArray[np.float64]) -> float:
     """Geodesic angle between two rotations (3, 3) [rad], accurate near 0 (atan2 form)."""
     M = R_a.T @ R_b
     s = 0.5 * math.sqrt(

@@ -5,7 +5,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from numpy.typing import ArrayLike
+import numpy as np
+from numpy.typing import NDArray
 
 from cdpr_pin.exceptions import RobotDescriptionError
 from cdpr_pin.model import coordinates
@@ -48,7 +49,7 @@ def load_robot(
     pulleys_yaml_path: str | Path | None = None,
     orientation: str | None = None,
     controlled: Sequence[int | str] | None = None,
-    home_pose: ArrayLike | None = None,
+    home_pose: NDArray[np.float64] | None = None,
     *,
     check_frames: bool = True,
 ) -> Robot:

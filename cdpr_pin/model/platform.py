@@ -107,7 +107,7 @@ class Platform:
         cls,
         urdf_path: str | Path,
         anchors: Any,
-        gravity: ArrayLike,
+        gravity: NDArray[np.float64],
         locked_joints: Sequence[str] | None = None,
     ) -> Platform:
         model = _lock_internal_joints(_build_model(urdf_path), dict(locked_joints or {}))

@@ -98,7 +98,7 @@ class Robot:
         orientation_name: str = "rpy",
         controlled: Sequence[int | str] | None = None,
         name: str = "robot",
-        home_pose: ArrayLike | None = None,
+        home_pose: NDArray[np.float64] | None = None,
         tension_limits: tuple[float, float] | None = None,
         urdf_path: str | Path | None = None,
     ) -> None:
@@ -253,7 +253,10 @@ class Robot:
         return SecondDerivatives(second[2], second[0], second[1], first[2], first[0], first[1])
 
     def twist(
-        self, zeta: ArrayLike, zeta_dot: ArrayLike, zeta_ddot: ArrayLike | None = None
+        self,
+        zeta: ArrayLike,
+        zeta_dot: NDArray[np.float64],
+        zeta_ddot: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64] | tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Twist v (6,) and its derivative v_dot (Eqs. 2.27, 2.56) from pose derivatives."""
         eps, eps_d = np.asarray(zeta)[3:], np.asarray(zeta_dot)[3:]
@@ -278,7 +281,7 @@ class Robot:
         return _stack_rows(R_rows, len(zetas)), _anchor_points(R_rows, zetas[:, :3], self.p_PA)
 
     def inverse_kinematics_batch(
-        self, zetas: ArrayLike, check: bool = True, angles: bool = True
+        self, zetas: NDArray[np.float64], check: bool = True, angles: bool = True
     ) -> InverseKinematics:
         """Inverse kinematics of N poses (N, 6): arrays (N, n) (angles None without
         ``angles``)."""

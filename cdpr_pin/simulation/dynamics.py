@@ -50,7 +50,7 @@ if TYPE_CHECKING:
     from cdpr_pin.model.robot import Robot
 
 
-def quaternion_matrix(q: ArrayLike) -> np.ndarray:
+def quaternion_matrix(q: NDArray[np.float64]) -> np.ndarray:
     """Rotation matrices (..., 3, 3) from free-flyer configurations (..., 7) (xyzw)."""
     x, y, z, w = (q[..., k] for k in range(3, 7))
     s = 2.0 / (x * x + y * y + z * z + w * w)

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError
 from cdpr_pin.model.length_fit import fit_controlled
@@ -57,8 +57,8 @@ def initial_state(
     free_velocity: ArrayLike | None = None,
     free_offset: ArrayLike | None = None,
     locked_lengths: ArrayLike | None = None,
-    twist: ArrayLike | None = None,
-    impulse: ArrayLike | None = None,
+    twist: NDArray[np.float64] | None = None,
+    impulse: NDArray[np.float64] | None = None,
 ) -> InitialState:
     """Initial state of a swing about ``zeta_center`` (usually an equilibrium pose).
 

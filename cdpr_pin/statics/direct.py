@@ -90,8 +90,8 @@ def equations(
 def direct_geometrico_static(
     robot: Robot,
     lengths: ArrayLike,
-    guess: ArrayLike | None = None,
-    external_wrench: ArrayLike | None = None,
+    guess: NDArray[np.float64] | None = None,
+    external_wrench: NDArray[np.float64] | None = None,
     tension_limits: tuple[float, float] | None = None,
     *,
     raise_on_failure: bool = False,

@@ -81,8 +81,8 @@ def default_guess(
 def solve_batch(
     robot: Robot,
     controlled: ArrayLike,
-    guess: ArrayLike | None = None,
-    external_wrench: ArrayLike | None = None,
+    guess: NDArray[np.float64] | None = None,
+    external_wrench: NDArray[np.float64] | None = None,
     tol: float | None = None,
     max_iter: int = 50,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NewtonResult]:
@@ -142,7 +142,7 @@ def inverse_geometrico_static(
     robot: Robot,
     controlled: ArrayLike,
     guess: ArrayLike | None = None,
-    external_wrench: ArrayLike | None = None,
+    external_wrench: NDArray[np.float64] | None = None,
     tension_limits: tuple[float, float] | None = None,
     *,
     raise_on_failure: bool = False,

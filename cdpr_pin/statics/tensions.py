@@ -80,7 +80,7 @@ def structure_matrix(robot: Robot, zetas: ArrayLike) -> np.ndarray:
 
 
 def applied_wrench(
-    robot: Robot, zetas: ArrayLike, external_wrench: ArrayLike | None = None
+    robot: Robot, zetas: NDArray[np.float64], external_wrench: NDArray[np.float64] | None = None
 ) -> np.ndarray:
     """``w`` (N, 6) [N, N m]: the weight wrench about P plus a constant external wrench
     ``[f; m_P]`` (world axes)."""
@@ -202,7 +202,7 @@ def distribute(
     tau_min: float = 0.0,
     tau_max: float = np.inf,
     objective: str = "2-norm",
-    reference: ArrayLike | None = None,
+    reference: NDArray[np.float64] | None = None,
 ) -> TensionDistribution:
     """Tensions within bounds that balance the wrenches ``w`` (N, 6) with A (N, 6, n).
 
@@ -246,10 +246,10 @@ def distribute(
 def tension_distribution(
     robot: Robot,
     zetas: ArrayLike,
-    external_wrench: ArrayLike | None = None,
+    external_wrench: NDArray[np.float64] | None = None,
     tension_limits: tuple[float, float] | None = None,
     objective: str = "2-norm",
-    reference: ArrayLike | None = None,
+    reference: NDArray[np.float64] | None = None,
 ) -> TensionDistribution:
     """:func:`distribute` at robot poses (N, 6); bounds from
     :func:`~cdpr_pin.statics.equilibrium.resolve_tension_limits` (the robot's or (1 N, inf))."""
@@ -263,7 +263,7 @@ def tension_distribution(
 def pose_equilibrium(
     robot: Robot,
     zeta: ArrayLike,
-    external_wrench: ArrayLike | None = None,
+    external_wrench: NDArray[np.float64] | None = None,
     tension_limits: tuple[float, float] | None = None,
     *,
     raise_on_failure: bool = False,

@@ -115,7 +115,7 @@ def natural_yaw(
     return float(yaws[best]) if score[best] > 0 else 0.0
 
 
-def default_shape(robot: Robot, box: ArrayLike) -> tuple[int, ...]:
+def default_shape(robot: Robot, box: NDArray[np.float64]) -> tuple[int, ...]:
     """10,000 points for the thesis robot: (25, 20, 20, 1); 11 per open interval otherwise."""
     if robot.controlled == (0, 1, 2, 5):
         return tuple(1 if lo == hi else s for (lo, hi), s in zip(box, (25, 20, 20, 11)))

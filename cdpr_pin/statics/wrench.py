@@ -107,7 +107,7 @@ def weight_wrench(robot: Robot, R_WP: NDArray[np.float64]) -> np.ndarray:
     return out
 
 
-def external_wrench_array(external_wrench: ArrayLike | None, count: int) -> np.ndarray:
+def external_wrench_array(external_wrench: NDArray[np.float64] | None, count: int) -> np.ndarray:
     """External wrench ``[f; m_P]`` (world axes, constant) broadcast to (count, 6)."""
     if external_wrench is None:
         return np.zeros((count, 6))

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from cdpr_pin.studies.inputs import robot_from_param
 
@@ -43,7 +43,7 @@ def grid_size(params: dict) -> int:
     return int(np.prod(grid_box_shape(params)[1]))
 
 
-def grid_axes(box: ArrayLike, shape: Sequence[int]) -> list[np.ndarray]:
+def grid_axes(box: NDArray[np.float64], shape: Sequence[int]) -> list[np.ndarray]:
     """Values of each controlled coordinate on the grid (as in ``workspace_grid``)."""
     return [np.linspace(lo, hi, s) if s > 1 else np.array([0.5 * (lo + hi)])
             for (lo, hi), s in zip(box, shape)]  # fmt: skip

@@ -96,7 +96,7 @@ def _fits(view, points, box, aspect) -> bool:
     )
 
 
-def bounding_radius(points: ArrayLike) -> float:
+def bounding_radius(points: NDArray[np.float64]) -> float:
     """Radius [m] of the sphere about the bounding-box centre holding every point (>= 0.1)."""
     centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
     return max(float(np.max(np.linalg.norm(points - centre, axis=1))), 0.1)

@@ -14,7 +14,7 @@ import logging
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.model.robot import as_pose
@@ -46,7 +46,9 @@ def _g():
     return g
 
 
-def homogeneous(R: ArrayLike | None = None, p: ArrayLike | None = None) -> np.ndarray:
+def homogeneous(
+    R: NDArray[np.float64] | None = None, p: NDArray[np.float64] | None = None
+) -> np.ndarray:
     """4x4 transform of rotation R (default identity) and translation p [m] (default 0)."""
     T = np.eye(4)
     if R is not None:
@@ -235,7 +237,9 @@ def draw_points(
     vis[f"{ROOT}/points"].set_object(g.Points(geometry, _TransparentPoints(size, POINT_OPACITY)))
 
 
-def key_points(robot: Robot, zeta: ArrayLike, points: ArrayLike | None = None) -> np.ndarray:
+def key_points(
+    robot: Robot, zeta: ArrayLike, points: NDArray[np.float64] | None = None
+) -> np.ndarray:
     """World points [m] the camera must see: pulleys with their frames, platform, points."""
     zeta = as_pose(zeta)
     pul = robot.pulleys

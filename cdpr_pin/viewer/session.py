@@ -25,7 +25,8 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from numpy.typing import ArrayLike
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import CdprError, ConfigurationError
 from cdpr_pin.viewer import camera, overlay, scene
@@ -268,8 +269,8 @@ class Viewer:
 def draw(
     robot: Robot,
     zeta: ArrayLike,
-    points: ArrayLike | None = None,
-    values: ArrayLike | None = None,
+    points: NDArray[np.float64] | None = None,
+    values: NDArray[np.float64] | None = None,
     label: str = "",
     cmap: str = "viridis",
     scale: ColorScale | None = None,
@@ -325,8 +326,8 @@ def draw(
 def show(
     robot: Robot,
     zeta: ArrayLike,
-    points: ArrayLike | None = None,
-    values: ArrayLike | None = None,
+    points: NDArray[np.float64] | None = None,
+    values: NDArray[np.float64] | None = None,
     label: str = "",
     viewer: Viewer | None = None,
     host: str = DEFAULT_HOST,
@@ -342,8 +343,8 @@ def export_html(
     robot: Robot,
     zeta: ArrayLike,
     path: str | Path,
-    points: ArrayLike | None = None,
-    values: ArrayLike | None = None,
+    points: NDArray[np.float64] | None = None,
+    values: NDArray[np.float64] | None = None,
     label: str = "",
     **kwargs: Any,
 ) -> Path:
