@@ -90,7 +90,7 @@ def timed_step(
 def workspace_step(
     robot: Robot,
     shape: Sequence[int] | None = None,
-    tension_limits: tuple[float, float] | None = None,
+    tension_limits: Sequence[float] | None = None,
 ) -> tuple[Workspace, dict[str, Any]]:
     """Static workspace on the default box (``statics.default_box``), on a grid through the
     home pose (``statics.figures.shape_through``) unless ``shape`` is given."""
@@ -163,7 +163,7 @@ def dk_sensors(robot: Robot, swivel: bool = True) -> tuple[str, ...]:
 
 def dk_step(
     robot: Robot, log: MeasurementLog, truth: GroundTruth, cal: Any, seed: int = 0
-) -> tuple[DKSeriesResult, dict[str, Any], dict[str, Any]]:
+) -> tuple[DKSeriesResult, dict[str, Any] | None, dict[str, Any]]:
     """Direct kinematics of every sample from the calibrated lengths and swivel angles (the
     calibrated sigma0 plus the increments) and roll/pitch (3 cables: an IMU attitude,
     simulated from the truth with sd 0.5 deg), scored.
@@ -235,7 +235,7 @@ def run_demo(
     workspace_shape: Sequence[int] | None = None,
     *,
     force: bool = False,
-    tension_limits: tuple[float, float] | None = None,
+    tension_limits: Sequence[float] | None = None,
     metadata: dict[str, Any] | None = None,
 ) -> dict:
     """Run the pipeline; write log.csv, truth.json, results.json and figures to ``out``.

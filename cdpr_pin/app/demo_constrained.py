@@ -17,7 +17,7 @@ No comparison with the thesis (whose robot has 4 cables). Timings as :mod:`cdpr_
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from cdpr_pin.model.robot import Robot
     from cdpr_pin.outputs import RunFolder
     from cdpr_pin.sensitivity.maps import SensitivityMap
-    from cdpr_pin.statics.workspace import Workspace
+    from cdpr_pin.statics.wrench_workspace import WrenchWorkspace
 
 
 #: Feasible poses whose lengths the demo perturbs.
@@ -42,8 +42,8 @@ DK_OPTIONS = {"max_offset": None, "max_iterations": 100}
 
 
 def workspace_step(
-    robot: Robot, tension_limits: tuple[float, float] | None = None
-) -> tuple[Workspace, dict[str, Any]]:
+    robot: Robot, tension_limits: Sequence[float] | None = None
+) -> tuple[WrenchWorkspace, dict[str, Any]]:
     from cdpr_pin.statics.wrench_workspace import wrench_feasible_workspace
 
     ws = wrench_feasible_workspace(robot, tension_limits=tension_limits)
@@ -63,7 +63,7 @@ def workspace_step(
     return ws, summary
 
 
-def lengths_dk_step(robot: Robot, ws: Workspace, seed: int = 0) -> dict[str, Any]:
+def lengths_dk_step(robot: Robot, ws: WrenchWorkspace, seed: int = 0) -> dict[str, Any]:
     """DK from exact and from perturbed lengths (uniform, +-DL_MAX) at feasible poses, batched,
     cold-started from the home pose; the position errors of the perturbed ones (those that
     converged) against the first-order bound ``S^{p,l} DL_MAX``. ``failed``: samples of the
@@ -95,7 +95,7 @@ def lengths_dk_step(robot: Robot, ws: Workspace, seed: int = 0) -> dict[str, Any
     }
 
 
-def sensitivity_step(robot: Robot, ws: Workspace) -> tuple[SensitivityMap, dict[str, Any]]:
+def sensitivity_step(robot: Robot, ws: WrenchWorkspace) -> tuple[SensitivityMap, dict[str, Any]]:
     smap = sensitivity.sensitivity_map(robot, ws, "lengths", DL_MAX)
     ranges = smap.ranges()
     pos, rot = sensitivity.max_errors(robot, robot.home_pose, "lengths", DL_MAX)
@@ -115,7 +115,7 @@ def run_demo_fully_constrained(
     seed: int = 0,
     run: RunFolder | None = None,
     log_step: Callable[[str], object] | None = None,
-    tension_limits: tuple[float, float] | None = None,
+    tension_limits: Sequence[float] | None = None,
 ) -> dict[str, Any]:
     """The demo for n >= 6 cables (module doc); ``run``: a
     :class:`~cdpr_pin.outputs.RunFolder` to write results.json, the sensitivity map and its

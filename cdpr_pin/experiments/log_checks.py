@@ -13,11 +13,10 @@ Plausibility limits (SI; a log in degrees or millimetres exceeds them at once):
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
 
 from cdpr_pin.exceptions import LogFormatError
 
@@ -62,7 +61,7 @@ def _name(array: str, col: int) -> str:
 
 def check_values(
     arrays: dict,
-    segments: NDArray[np.intp],
+    segments: Sequence[np.ndarray],
     at: Callable[[int], str],
     dl_relative_to_first: bool = True,
 ) -> None:
@@ -130,7 +129,7 @@ def _check_time_and_segments(arrays, segments, at, dl_relative_to_first) -> None
 
 
 def timing_runs(
-    t: np.ndarray, segments: NDArray[np.intp], gap_factor: float
+    t: np.ndarray, segments: Sequence[np.ndarray], gap_factor: float
 ) -> tuple[np.ndarray, ...]:
     """Cut each segment's rows where a step exceeds ``gap_factor`` x its median step."""
     runs = []

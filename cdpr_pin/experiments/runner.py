@@ -12,6 +12,7 @@ documented in docs/dynamics.md.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -159,7 +160,7 @@ def swing_centre(
     robot: Robot,
     controlled: ArrayLike,
     guess: ArrayLike | None = None,
-    tension_limits: tuple[float, float] | None = None,
+    tension_limits: Sequence[float] | None = None,
 ) -> Equilibrium:
     """Equilibrium of a swing centre; :class:`ConfigurationError` outside the workspace
     (``tension_limits`` (tau_min, tau_max) [N], default the robot's)."""
@@ -286,7 +287,7 @@ def run_experiment(
     seed: int = 0,
     encoders: str | None = None,
     progress: ProgressCallback | None = None,
-    tension_limits: tuple[float, float] | None = None,
+    tension_limits: Sequence[float] | None = None,
 ) -> tuple[MeasurementLog, GroundTruth]:
     """Simulate ``config`` (name, path or :class:`ExperimentConfig`) on ``robot``.
 
@@ -303,7 +304,14 @@ def run_experiment(
     if encoders is not None:
         suite = replace(suite, encoders=encoders)
     rng = np.random.default_rng(seed)
-    rows = {"t": [], "segment": [], "zeta": [], "tensions": [], "v": [], "v_dot": []}
+    rows: dict[str, list[Any]] = {
+        "t": [],
+        "segment": [],
+        "zeta": [],
+        "tensions": [],
+        "v": [],
+        "v_dot": [],
+    }
     centres, lengths, guess, t0 = [], [], None, 0.0
     for k, (controlled, count) in enumerate(zip(config.centres, config.samples_per_swing)):
         try:

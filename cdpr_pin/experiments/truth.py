@@ -89,9 +89,7 @@ def score_initial_lengths(truth: GroundTruth, estimate: ArrayLike) -> dict:
     }
 
 
-def score_poses(
-    truth: GroundTruth, zeta: ArrayLike, rows: NDArray[np.float64] | None = None
-) -> dict:
+def score_poses(truth: GroundTruth, zeta: ArrayLike, rows: NDArray[np.intp] | None = None) -> dict:
     """Position error norms [m] and rotation angles of ``R_true^T R_est`` [rad] per sample.
 
     ``zeta`` (M, 6) estimated poses of the samples ``rows`` (default: all), in the truth's

@@ -36,7 +36,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
@@ -150,7 +150,14 @@ def _platform(p) -> dict:
 def _actuators(actuators) -> dict:
     if not isinstance(actuators, list) or not actuators:
         raise RobotDescriptionError("'actuator' must be a non-empty list")
-    rows = {"p_WD": [], "axes": [], "radius": [], "p_PA": [], "l0": [], "idx": []}
+    rows: dict[str, list[Any]] = {
+        "p_WD": [],
+        "axes": [],
+        "radius": [],
+        "p_PA": [],
+        "l0": [],
+        "idx": [],
+    }
     for k, act in enumerate(actuators):
         where = f"actuator[{k}]"
         active = _get(act, "active", where)
@@ -282,7 +289,7 @@ def load_grab_json(
     orientation: str | None = None,
     controlled: Sequence[int | str] | None = None,
     home_pose: ArrayLike | None = None,
-    far_side_wrap: Sequence[str] = (),
+    far_side_wrap: Sequence[str] | bool = (),
 ) -> Robot:
     """Build a :class:`~cdpr_pin.model.robot.Robot` from a cdpr_matlab robot JSON.
 

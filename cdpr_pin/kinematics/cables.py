@@ -180,7 +180,11 @@ def geometry_components(
 
 
 def lengths(
-    p_WA: ArrayLike, p_WD: NDArray[np.float64], R_WD: NDArray[np.float64], radius: NDArray[np.float64], check: bool = True
+    p_WA: ArrayLike,
+    p_WD: NDArray[np.float64],
+    R_WD: NDArray[np.float64],
+    radius: NDArray[np.float64],
+    check: bool = True,
 ) -> np.ndarray:
     """Cable lengths (..., n) [m] only (Eq. 2.23), as :func:`geometry`."""
     return geometry(p_WA, p_WD, R_WD, radius, check, angles=False).lengths

@@ -8,6 +8,7 @@ frame ``A_i`` on the platform, the pulley point ``D_i`` (world), the pulley axes
 from __future__ import annotations
 
 import contextlib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -90,7 +91,7 @@ class RobotSpec:
     controlled: tuple | None = None
     home_pose: np.ndarray | None = None
     locked_joints: dict = field(default_factory=dict)
-    tension_limits: tuple[float, float] | None = None
+    tension_limits: Sequence[float] | None = None
 
 
 def _vector(value, where: str, size: int = 3, unit: str = "m") -> np.ndarray:
@@ -207,7 +208,7 @@ def parse_pulleys(cables: Any, tolerance: float = DEFAULT_AXES_TOLERANCE) -> Pul
 def _check_duplicates(names, anchors, points) -> None:
     if len(set(names)) != len(names):
         raise RobotDescriptionError(f"duplicated cable names: {names}")
-    seen = {}
+    seen: dict[Any, Any] = {}
     for name, anchor, point in zip(names, anchors, points):
         key = (anchor.frame, tuple(np.round(point, 9)))
         if key in seen:

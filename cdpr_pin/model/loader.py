@@ -36,7 +36,7 @@ def embedded_names() -> tuple[str, ...]:
     return tuple(EMBEDDED)
 
 
-def embedded_paths(name: str) -> tuple[Path, Path]:
+def embedded_paths(name: str) -> tuple[Path | None, Path]:
     """(URDF, pulley YAML) paths of an embedded robot."""
     if name not in EMBEDDED:
         raise RobotDescriptionError(f"unknown embedded robot {name!r}; have {embedded_names()}")

@@ -11,13 +11,13 @@ Pinocchio's free-flyer velocity is the body twist, ``v_local = blockdiag(R^T, R^
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from cdpr_pin.exceptions import FrameNotFound, RobotDescriptionError
 from cdpr_pin.model.description import AnchorSpec
@@ -105,10 +105,10 @@ class Platform:
     @classmethod
     def from_urdf(
         cls,
-        urdf_path: str | Path,
+        urdf_path: Path,
         anchors: Any,
         gravity: NDArray[np.float64],
-        locked_joints: Sequence[str] | None = None,
+        locked_joints: Mapping[str, float] | None = None,
     ) -> Platform:
         model = _lock_internal_joints(_build_model(urdf_path), dict(locked_joints or {}))
         return cls(model, _add_anchor_frames(model, anchors), gravity)

@@ -99,7 +99,7 @@ class Robot:
         controlled: Sequence[int | str] | None = None,
         name: str = "robot",
         home_pose: NDArray[np.float64] | None = None,
-        tension_limits: tuple[float, float] | None = None,
+        tension_limits: Sequence[float] | None = None,
         urdf_path: str | Path | None = None,
     ) -> None:
         self.urdf_path = urdf_path  # platform URDF (viewer visuals); None when unknown

@@ -8,7 +8,7 @@ object API with the Agg canvas (no pyplot, no display needed).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -119,7 +119,7 @@ def fields_figure(
 
 
 def sensitivity_figures(
-    smap: SensitivityMap, out_dir: str | Path, names: Mapping[str, str] | None = None
+    smap: SensitivityMap, out_dir: str | Path, names: Sequence[str] | None = None
 ) -> dict[str, Path]:
     """Indices to the measured variables and to the measured angles (Figs. 4.1, 4.2 for
     lengths); no angle figure (no ``"tilt"`` entry) when no angle is measured (n >= 6).

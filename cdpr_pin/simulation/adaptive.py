@@ -47,7 +47,7 @@ def integrate(
     constraint manifold): ``(Q, V, A, tau, lengths, slack, projections, nfev)``; the arrays
     stop at the first sample with a tension below ``min_tension`` (``slack = (t, cable)``)."""
     y = np.concatenate([q, v])
-    kept = {"Q": [], "V": [], "A": [], "tau": [], "lengths": []}
+    kept: dict[str, list[Any]] = {"Q": [], "V": [], "A": [], "tau": [], "lengths": []}
     slack, projections, nfev, k0 = None, 0, 0, 0
     while True:
         k1 = min(k0 + window, n_steps)

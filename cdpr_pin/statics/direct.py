@@ -17,6 +17,7 @@ solution nearest the home pose is kept.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -92,7 +93,7 @@ def direct_geometrico_static(
     lengths: ArrayLike,
     guess: NDArray[np.float64] | None = None,
     external_wrench: NDArray[np.float64] | None = None,
-    tension_limits: tuple[float, float] | None = None,
+    tension_limits: Sequence[float] | None = None,
     *,
     raise_on_failure: bool = False,
     tol: float | None = None,

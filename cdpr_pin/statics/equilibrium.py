@@ -12,6 +12,7 @@ a real cable that carries (almost) nothing is not taut enough to be modelled as 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -30,7 +31,7 @@ PACKAGE_DEFAULT_LIMITS = (0.0, np.inf)  # what Robot uses when the YAML sets non
 
 
 def resolve_tension_limits(
-    robot: Robot, tension_limits: tuple[float, float] | None = None
+    robot: Robot, tension_limits: Sequence[float] | None = None
 ) -> tuple[float, float]:
     """``(tau_min, tau_max)`` [N]: explicit, else the robot's if set, else the default."""
     if tension_limits is None:

@@ -12,6 +12,7 @@ parametrizations singular at zero tilt (tilt-and-torsion, Euler ZYZ) give a gues
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -143,7 +144,7 @@ def inverse_geometrico_static(
     controlled: ArrayLike,
     guess: ArrayLike | None = None,
     external_wrench: NDArray[np.float64] | None = None,
-    tension_limits: tuple[float, float] | None = None,
+    tension_limits: Sequence[float] | None = None,
     *,
     raise_on_failure: bool = False,
     tol: float | None = None,

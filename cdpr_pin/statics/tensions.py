@@ -29,6 +29,7 @@ least-squares tensions ``min ||A tau - w||, tau_min <= tau <= tau_max``
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -247,7 +248,7 @@ def tension_distribution(
     robot: Robot,
     zetas: ArrayLike,
     external_wrench: NDArray[np.float64] | None = None,
-    tension_limits: tuple[float, float] | None = None,
+    tension_limits: Sequence[float] | None = None,
     objective: str = "2-norm",
     reference: NDArray[np.float64] | None = None,
 ) -> TensionDistribution:
@@ -264,7 +265,7 @@ def pose_equilibrium(
     robot: Robot,
     zeta: ArrayLike,
     external_wrench: NDArray[np.float64] | None = None,
-    tension_limits: tuple[float, float] | None = None,
+    tension_limits: Sequence[float] | None = None,
     *,
     raise_on_failure: bool = False,
 ) -> equilibrium.Equilibrium:

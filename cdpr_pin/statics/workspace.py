@@ -208,7 +208,7 @@ def _retry_from_neighbours(robot, grid, zeta, tau, result, kw, max_iter, chunk) 
 def static_workspace(
     robot: Robot,
     grid: ArrayLike,
-    tension_limits: tuple[float, float] | None = None,
+    tension_limits: Sequence[float] | None = None,
     progress: ProgressCallback | None = None,
     chunk: int = 2500,
     retries: int = 10,

@@ -171,7 +171,7 @@ def wrench_feasible(
     robot: Robot,
     zetas: ArrayLike,
     wrenches: ArrayLike | None = None,
-    tension_limits: tuple[float, float] | None = None,
+    tension_limits: Sequence[float] | None = None,
     *,
     include_weight: bool = True,
     length_scale: float = 1.0,
@@ -219,7 +219,7 @@ def wrench_feasible_workspace(
     box: ArrayLike | None = None,
     shape: Sequence[int] | None = None,
     wrenches: ArrayLike | None = None,
-    tension_limits: tuple[float, float] | None = None,
+    tension_limits: Sequence[float] | None = None,
     **options: Any,
 ) -> WrenchWorkspace:
     """:func:`wrench_feasible` over the grid :func:`pose_grid` of ``box`` (6, 2) [m, rad]
@@ -236,7 +236,7 @@ def wrench_feasible_bruteforce(
     robot: Robot,
     zetas: ArrayLike,
     wrenches: ArrayLike | None = None,
-    tension_limits: tuple[float, float] | None = None,
+    tension_limits: Sequence[float] | None = None,
     *,
     include_weight: bool = True,
 ) -> np.ndarray:

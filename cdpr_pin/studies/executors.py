@@ -154,7 +154,8 @@ class DaskExecutor:
 
         tasks = list(tasks)
         pending = iter(tasks)
-        futures, shared = {}, SharedExperiments(self.client, tasks)
+        futures: dict[Any, Any] = {}
+        shared = SharedExperiments(self.client, tasks)
         queue = as_completed()
 
         def top_up() -> None:
@@ -186,7 +187,7 @@ class SharedExperiments:
     def __init__(self, client: Any, tasks: Sequence[Task]) -> None:
         self.client = client
         self.users = Counter(experiment_key(t.params) for t in tasks if t.kind == "calibration")
-        self.futures = {}
+        self.futures: dict[Any, Any] = {}
 
     def acquire(self, task: Task) -> dict:
         """``{"experiment": future}`` for a calibration task, else ``{}``."""

@@ -319,7 +319,8 @@ def _id_part(value) -> str:
 
 def expand(spec: StudySpec) -> list[Task]:
     """Every task of the study, in grid order; map kinds split each grid into chunks."""
-    tasks, seen = [], set()
+    tasks: list[Task] = []
+    seen: set[Any] = set()
     for params in _combinations(spec):
         for p in _chunks(spec.kind, params) if spec.kind != "calibration" else [params]:
             tid = task_id(spec.kind, p)

@@ -19,7 +19,7 @@ import json
 import os
 from collections.abc import Iterable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -104,7 +104,7 @@ class TaskStore:
 
 def _column_order(rows) -> list[str]:
     """Columns in order of first appearance (inputs first, as the task rows list them)."""
-    seen = {}
+    seen: dict[Any, Any] = {}
     for row in rows:
         for key in row:
             seen.setdefault(key, None)

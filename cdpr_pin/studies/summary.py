@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -37,7 +37,7 @@ def _ordered_groups(table, keys):
     """(key tuple, rows) in the order of first appearance of each key's values, label first."""
     columns = [table[k].astype(str).tolist() for k in keys]
     ranks = [{v: i for i, v in enumerate(dict.fromkeys(col))} for col in columns]
-    positions = {}
+    positions: dict[Any, Any] = {}
     for i, key in enumerate(zip(*columns)):
         positions.setdefault(key, []).append(i)
     order = sorted(positions, key=lambda g: tuple(r[v] for r, v in zip(ranks, g)))

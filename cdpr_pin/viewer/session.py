@@ -111,7 +111,8 @@ def _kill(proc, *files) -> None:
 def _read_urls(fd: int, deadline: float) -> dict:
     """``{"zmq_url": ..., "web_url": ...}`` from the server's first stdout lines (unbuffered
     reads, so that no line waits in a buffer while ``select`` waits on the pipe)."""
-    urls, buffer = {}, b""
+    urls: dict[str, str] = {}
+    buffer = b""
     while len(urls) < 2:
         if b"\n" in buffer:
             line, buffer = buffer.split(b"\n", 1)

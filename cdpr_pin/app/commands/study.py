@@ -13,7 +13,7 @@ import signal
 import sys
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from cdpr_pin.app.commands import print_json
 from cdpr_pin.exceptions import ConfigurationError
@@ -84,7 +84,8 @@ def write_summary(result: StudyResult, figures: bool = True) -> dict:
     from cdpr_pin.studies import summary
 
     out = Path(result.out)
-    files, extra = {}, {}
+    files: dict[str, Any] = {}
+    extra: Any = {}
     table = result.table
     if result.kind == "calibration":
         ok = table[table["status"] == "ok"] if len(table) else table
