@@ -13,8 +13,10 @@ run when needed:
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cdpr_pin.dk import checks
 from cdpr_pin.dk.iteration import iterate
@@ -26,10 +28,14 @@ from cdpr_pin.kinematics.orientation import convert_pose
 from cdpr_pin.kinematics.spatial import rpy_rotation_angle
 from cdpr_pin.model.coordinates import condition_number
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
+
 __all__ = ["bounds_reason", "confirm", "finish", "isolate_fault", "offset", "offset_reason"]
 
 
-def offset(g: list, zeta: list, limit) -> tuple[float, float]:
+def offset(g: list, zeta: list, limit: float) -> tuple[float, float]:
     """Position distance [m] and a rotation angle [rad] between guess and solution; the angle
     is the cheap upper bound ``sum |d angles|`` unless that exceeds ``limit`` (then exact)."""
     dp = math.dist(g[:3], zeta[:3])
@@ -39,7 +45,7 @@ def offset(g: list, zeta: list, limit) -> tuple[float, float]:
     return dp, da
 
 
-def offset_reason(dp: float, da: float, max_offset) -> str | None:
+def offset_reason(dp: float, da: float, max_offset: tuple[float, float] | None) -> str | None:
     """Why the solution is too far from the guess, or None."""
     if max_offset is None or (dp <= max_offset[0] and da <= max_offset[1]):
         return None
@@ -75,7 +81,14 @@ def _probe(problem, x: list, M, V, lam, opts) -> float:
     return checks.root_distance(s, curvature, delta, opts.root_sd)
 
 
-def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKResult:
+def finish(
+    robot: Robot,
+    problem: DKProblem,
+    out: tuple,
+    g: list,
+    guess: NDArray[np.float64],
+    opts: SolverOptions,
+) -> DKResult:
     """:class:`DKResult` of :func:`iterate`'s output ``out`` from the RPY guess ``g`` (list;
     ``guess``: the robot-parametrization guess, for angle continuity): residuals, spectral
     diagnostics and the checks of :mod:`cdpr_pin.dk.checks`."""

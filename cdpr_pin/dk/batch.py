@@ -16,9 +16,11 @@ computed only for samples flagged by the bound ``cond <= sqrt(tr(A) tr(A^-1))`` 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.dk import checks
 from cdpr_pin.dk.assess import confirm, isolate_fault
@@ -38,6 +40,10 @@ from cdpr_pin.kinematics.orientation import get as get_orientation
 from cdpr_pin.kinematics.spatial import wrap_angle
 from cdpr_pin.model.coordinates import condition_number
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
+
 __all__ = ["BatchProblem", "direct_kinematics_batch", "finish_batch"]
 _RPY = get_orientation("rpy")
 _MOVED = ("direct_kinematics_log", "direct_kinematics_series", "log_measurements")
@@ -55,7 +61,7 @@ def __getattr__(name: str):
 class BatchProblem:
     """Stacked weighted ``[J_w | r_w]`` of N samples of one sensor set (RPY unknowns)."""
 
-    def __init__(self, robot, template: DKProblem, data: dict):
+    def __init__(self, robot: Robot, template: DKProblem, data: dict) -> None:
         self.template, self.data = template, data
         self.cols = list(template.unknowns)
         self.inv_std = template.inv_std
@@ -69,7 +75,7 @@ class BatchProblem:
         """Measurements of sample i in :data:`SENSORS` order (None where not measured)."""
         return [None if name not in self.data else self.data[name][i] for name in SENSORS]
 
-    def pose(self, X, index):
+    def pose(self, X: NDArray[np.float64], index: NDArray[np.intp]) -> NDArray[np.float64]:
         """Full RPY poses (Na, 6) of the unknowns X (Na, k) of samples ``index``."""
         if self.fixed is None:
             return X
@@ -79,7 +85,9 @@ class BatchProblem:
         Z[:, 3 : 3 + angles.shape[1]] = angles
         return Z
 
-    def evaluate(self, X, index, jacobian: bool = True):
+    def evaluate(
+        self, X: NDArray[np.float64], index: NDArray[np.intp], jacobian: bool = True
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(M, cost)``: ``M = [J_w | r_w]`` (Na, m, k + 1) (or ``r_w`` (Na, m) without
         ``jacobian``) and the cost (Na,), inf at singular poses."""
         Z = self.pose(X, index)
@@ -263,17 +271,17 @@ def _offset_ok(guess_rpy, Z, max_offset):
 
 
 def direct_kinematics_batch(
-    robot,
-    guesses,
-    lengths=None,
-    swivel=None,
-    roll_pitch=None,
-    weights=None,
+    robot: Robot,
+    guesses: ArrayLike,
+    lengths: ArrayLike | None = None,
+    swivel: ArrayLike | None = None,
+    roll_pitch: ArrayLike | None = None,
+    weights: Mapping[str, Any] | None = None,
     *,
-    attitude=None,
-    roll_pitch_mode="fixed",
+    attitude: ArrayLike | None = None,
+    roll_pitch_mode: str = "fixed",
     condition: bool = False,
-    **options,
+    **options: Any,
 ) -> DKSeriesResult:
     """Solve N independent samples at once (all iterations vectorized over the samples).
 
@@ -297,9 +305,20 @@ def direct_kinematics_batch(
 
 
 def finish_batch(
-    robot, bp, X, M, iterations, code, guesses, guess_rpy, opts, condition=False,
-    messages=None, t=None, restarts=(),
-) -> DKSeriesResult:  # fmt: skip
+    robot: Robot,
+    bp: BatchProblem,
+    X: NDArray[np.float64],
+    M: NDArray[np.float64],
+    iterations: NDArray[np.intp],
+    code: NDArray[np.intp],
+    guesses: NDArray[np.float64],
+    guess_rpy: NDArray[np.float64],
+    opts: SolverOptions,
+    condition: bool = False,
+    messages: Mapping[int, str] | None = None,
+    t: NDArray[np.float64] | None = None,
+    restarts: Sequence[int] = (),
+) -> DKSeriesResult:
     """The checks of :func:`cdpr_pin.dk.assess.finish`, vectorized over the samples (also
     used by the series after its sequential loop): ``X`` (N, k) the solutions, ``M`` (N, m,
     k + 1) the last ``[J_w | r_w]`` with the final step applied to ``r_w``, ``code`` (N,) 0
@@ -395,8 +414,28 @@ class Reasons(Mapping):
     """``{sample: reason}`` of the samples that are not ok, each reason formatted on access
     (no per-sample Python work for samples nobody asks about)."""
 
-    def __init__(self, ok, code, far, oob, singular, rejected, ill, distance, cond, chi2, dof,
-                 worst, z, channels, opts, notes, std, names, limits):  # fmt: skip
+    def __init__(
+        self,
+        ok: NDArray[np.bool_],
+        code: NDArray[np.intp],
+        far: NDArray[np.bool_],
+        oob: NDArray[np.bool_],
+        singular: NDArray[np.bool_],
+        rejected: Any,
+        ill: Any,
+        distance: NDArray[np.float64],
+        cond: NDArray[np.float64],
+        chi2: NDArray[np.float64],
+        dof: int,
+        worst: Any,
+        z: NDArray[np.float64],
+        channels: Any,
+        opts: SolverOptions,
+        notes: Any,
+        std: NDArray[np.float64],
+        names: Sequence[str],
+        limits: Any,
+    ) -> None:
         self._failed = np.flatnonzero(~ok).tolist()
         self._set = set(self._failed)
         self._a = (code, far, oob, singular, rejected, ill, distance, cond, chi2, dof, worst, z,

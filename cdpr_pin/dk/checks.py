@@ -28,11 +28,18 @@ values of ``J``):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from functools import lru_cache
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.linalg.lapack import dsyev as _syev
 from scipy.stats import chi2 as _chi2
+
+if TYPE_CHECKING:
+    from cdpr_pin.dk.options import SolverOptions
+
 
 __all__ = [
     "ambiguity_reason",
@@ -55,7 +62,9 @@ def chi2_threshold(dof: int, alpha: float) -> float:
     return float(_chi2.isf(alpha, dof)) if dof > 0 else math.inf
 
 
-def spectral(A):
+def spectral(
+    A: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Eigen-decomposition of the Gram matrix ``A = J^T J`` (..., k, k): ``(lam, V, std)``
     with ``lam`` ascending (clipped at 0), ``V`` the eigenvectors (columns) and ``std`` the
     first-order standard deviations ``sqrt(diag(A^-1))`` (inf where singular)."""
@@ -67,7 +76,7 @@ def spectral(A):
     return lam, V, std
 
 
-def covariance(A):
+def covariance(A: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """``(A^-1, bound)`` for Gram matrices A (N, k, k): the inverse (inf where singular) and the
     upper bound ``sqrt(tr(A) tr(A^-1)) >= cond(J)`` of the condition number."""
     try:
@@ -83,7 +92,9 @@ def covariance(A):
     return inv, np.where(np.isfinite(bound), bound, np.inf)
 
 
-def weakest(cov, iterations: int = 6):
+def weakest(
+    cov: NDArray[np.float64], iterations: int = 6
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """``(s_min, v)``: smallest singular value of J and its right singular vector (N,), (N, k),
     by power iteration on ``cov = (J^T J)^-1`` (largest eigenvalue ``1 / s_min^2``)."""
     v = np.ones(cov.shape[:-1]) / math.sqrt(cov.shape[-1])
@@ -96,14 +107,21 @@ def weakest(cov, iterations: int = 6):
         return 1.0 / np.sqrt(rayleigh), v
 
 
-def standardized_cov(J, rw, cov):
+def standardized_cov(
+    J: NDArray[np.float64], rw: NDArray[np.float64], cov: NDArray[np.float64]
+) -> NDArray[np.float64]:
     """:func:`standardized` from ``cov = (J^T J)^-1``: ``h_ii = J_i cov J_i^T``."""
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # singular: inf cov
         one_minus_h = 1.0 - ((J @ cov) * J).sum(-1)
         return np.where(one_minus_h > 1e-10, rw / np.sqrt(np.abs(one_minus_h)), 0.0)
 
 
-def standardized(J, rw, V=None, lam=None):
+def standardized(
+    J: NDArray[np.float64],
+    rw: NDArray[np.float64],
+    V: NDArray[np.float64] | None = None,
+    lam: NDArray[np.float64] | None = None,
+) -> NDArray[np.float64]:
     """Standardized residuals ``r_w,i / sqrt(1 - h_ii)`` (..., m); 0 where ``h_ii`` ~ 1."""
     if V is None:
         lam, V, _ = spectral(np.swapaxes(J, -1, -2) @ J)
@@ -117,7 +135,9 @@ def standardized(J, rw, V=None, lam=None):
         return np.where(one_minus_h > 1e-10, rw / np.sqrt(np.abs(one_minus_h)), 0.0)
 
 
-def consistency_reason(chi2: float, dof: int, z, channels, alpha: float, channel_sd: float):
+def consistency_reason(
+    chi2: float, dof: int, z: NDArray[np.float64], channels: Any, alpha: float, channel_sd: float
+) -> str | None:
     """The rejection reason (str) of one sample, or None when consistent (see module doc)."""
     if dof <= 0:
         return None
@@ -131,7 +151,7 @@ def consistency_reason(chi2: float, dof: int, z, channels, alpha: float, channel
     )
 
 
-def probe_step(v, unknowns, max_step):
+def probe_step(v: Any, unknowns: Sequence[int], max_step: tuple[float, float]) -> Any:
     """``delta`` (...,) such that ``delta v`` lies on the trust-region boundary
     (position part ``max_step[0]`` [m], angle part ``max_step[1]`` [rad])."""
     pos = [i for i, u in enumerate(unknowns) if u in ("x", "y", "z")]
@@ -148,7 +168,7 @@ def probe_step(v, unknowns, max_step):
         return np.minimum(max_step[0] / dp, np.where(da > 0, max_step[1] / da, np.inf))
 
 
-def root_distance(s_min, curvature, delta, root_sd: float):
+def root_distance(s_min: Any, curvature: Any, delta: Any, root_sd: float) -> Any:
     """Predicted distance (in sd of the estimate, ``t* s_min``) to another solution along the
     weakest direction (module doc); inf if none is predicted within the trust region
     (``delta``) or within ``root_sd`` sd."""
@@ -162,7 +182,9 @@ def root_distance(s_min, curvature, delta, root_sd: float):
     return np.where(near, t_star * s_min, np.inf)
 
 
-def spectral_one(A):
+def spectral_one(
+    A: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """:func:`spectral` of one (k, k) Gram matrix (LAPACK dsyev, a few us)."""
     lam, V, info = _syev(A)
     if info != 0:
@@ -173,7 +195,9 @@ def spectral_one(A):
     return lam, V, std
 
 
-def ambiguity_reason(std, unknowns, distance: float, opts):
+def ambiguity_reason(
+    std: NDArray[np.float64], unknowns: Sequence[int], distance: float, opts: SolverOptions
+) -> str | None:
     """The reason (str) why one solution is not locally unique, or None (see module doc)."""
     for name, sd in zip(unknowns, std.tolist()):
         angle = name not in ("x", "y", "z")

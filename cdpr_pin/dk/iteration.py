@@ -7,8 +7,11 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.linalg.lapack import dgesv as _gesv
 
 from cdpr_pin.dk.options import SolverOptions
@@ -28,7 +31,7 @@ def _clip(dx: list, max_step) -> list:
     return [v * scale for v in dx] if scale < 1.0 else dx
 
 
-def linear_solve(A, b, negate: bool = False):
+def linear_solve(A: Any, b: Any, negate: bool = False) -> list[float] | None:
     """Solution of A x = b (LAPACK gesv) as a list (of -x with ``negate``), None if singular."""
     x, info = _gesv(A, b)[2:]
     x = x.tolist()
@@ -51,7 +54,9 @@ def _evaluate(problem, x: list, square: bool):
     return M, 0.5 * G.item(-1), G
 
 
-def gauss_newton(M, G):
+def gauss_newton(
+    M: NDArray[np.float64], G: NDArray[np.float64] | None
+) -> tuple[list[float] | None, float]:
     """Undamped step and its squared size in sd, ``||J_w dx||^2``; (None, inf) if singular."""
     if G is None:  # square: J_w dx = -r_w, so ||J_w dx|| = ||r_w||
         dx = linear_solve(M[:, :-1], M[:, -1], True)
@@ -81,7 +86,9 @@ def _into_bounds(x: list, dx: list, bounds: list) -> list:
     return out
 
 
-def converged_step(dec2, cost, step, prev_step, opts: SolverOptions) -> bool:
+def converged_step(
+    dec2: float, cost: float, step: float, prev_step: float, opts: SolverOptions
+) -> bool:
     """The stopping rule (step 2 of the module doc) on the Gauss-Newton step of size ``step``
     (``max |dx|``) and ``dec2 = ||J_w dx||^2``: the step is below ``tolerance`` sd, and, if the
     residual itself is below that (a zero-residual problem: square systems, noise-free data,
@@ -98,7 +105,12 @@ def converged_step(dec2, cost, step, prev_step, opts: SolverOptions) -> bool:
     return step * step * (step / (prev_step * prev_step)) <= opts.step_tol
 
 
-def iterate(problem: DKProblem, x0: list, opts: SolverOptions, bounds=None) -> tuple:
+def iterate(
+    problem: DKProblem,
+    x0: list,
+    opts: SolverOptions,
+    bounds: Sequence[tuple[int, float, float]] | None = None,
+) -> tuple:
     """The Gauss-Newton / Levenberg-Marquardt loop (module doc, steps 1-4).
 
     Returns ``(x, M, G, dx, iterations, converged, status)``: the unknowns (list), the last

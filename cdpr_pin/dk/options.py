@@ -4,7 +4,9 @@ thresholds of the checks (one set for single, series and batch solves)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -57,12 +59,12 @@ class SolverOptions:
             object.__setattr__(self, name, tuple(float(v) for v in value))
         object.__setattr__(self, "bound_index", bound_triples(self.bounds))
 
-    def bound_triples(self, unknowns) -> list:
+    def bound_triples(self, unknowns: Sequence[int]) -> list:
         """``[(position in x, low, high)]`` of the bounded coordinates among ``unknowns``."""
         return [(unknowns.index(i), lo, hi) for i, lo, hi in self.bound_index if i in unknowns]
 
 
-def bound_triples(bounds) -> tuple:
+def bound_triples(bounds: Any) -> tuple:
     items = bounds.items() if isinstance(bounds, dict) else bounds
     out = []
     for name, (lo, hi) in items:
@@ -77,7 +79,7 @@ def bound_triples(bounds) -> tuple:
 DEFAULTS = SolverOptions()
 
 
-def with_bounds(opts: SolverOptions, bounds) -> SolverOptions:
+def with_bounds(opts: SolverOptions, bounds: Any) -> SolverOptions:
     """``opts`` with other ``bounds`` (dataclasses.replace without re-validating the rest)."""
     new = object.__new__(SolverOptions)
     new.__dict__.update(opts.__dict__)

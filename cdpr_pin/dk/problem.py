@@ -30,13 +30,20 @@ composed with ``D = blockdiag(I, H_rpy)`` (Eq. 2.27).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.kinematics.fast import FastKinematics
 from cdpr_pin.kinematics.spatial import wrap_angle
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 __all__ = [
     "DEFAULT_STD",
@@ -69,7 +76,7 @@ _ANGLE_ROWS = {"roll_pitch": (3, 4), "attitude": (3, 4, 5)}
 _DEFAULT_ARRAYS: dict = {}
 
 
-def kernel(robot) -> FastKinematics:
+def kernel(robot: Robot) -> FastKinematics:
     """The scalar kinematics kernel of ``robot``: its cached, read-only
     :attr:`~cdpr_pin.model.robot.Robot.fast_kinematics` (built once per robot)."""
     return robot.fast_kinematics
@@ -98,7 +105,7 @@ def _default_std(name: str, size: int) -> np.ndarray:
     return _DEFAULT_ARRAYS[key]
 
 
-def standard_deviations(weights, sizes: dict) -> dict:
+def standard_deviations(weights: Mapping[str, Any] | None, sizes: dict) -> dict:
     """Per-measurement standard deviations (arrays) from ``weights`` (dict of sd's or None)."""
     if weights is None:
         return {name: _default_std(name, size) for name, size in sizes.items()}
@@ -156,15 +163,15 @@ class DKProblem:
 
     def __init__(
         self,
-        robot,
-        lengths=None,
-        swivel=None,
-        roll_pitch=None,
-        weights=None,
+        robot: Robot,
+        lengths: ArrayLike | None = None,
+        swivel: ArrayLike | None = None,
+        roll_pitch: ArrayLike | None = None,
+        weights: Mapping[str, Any] | None = None,
         roll_pitch_mode: str = "fixed",
         kinematics: FastKinematics | None = None,
-        attitude=None,
-    ):
+        attitude: ArrayLike | None = None,
+    ) -> None:
         if roll_pitch_mode not in MODES:
             raise ConfigurationError(f"roll_pitch_mode must be one of {MODES}")
         n, self.robot = robot.n_cables, robot
@@ -231,7 +238,13 @@ class DKProblem:
             self._fixed_angles, self._tilted = [], None
         self._yaw_measured = (self._meas_l or None, self._meas_s or None)  # None if unused
 
-    def with_measurements(self, lengths=None, swivel=None, roll_pitch=None, attitude=None):
+    def with_measurements(
+        self,
+        lengths: ArrayLike | None = None,
+        swivel: ArrayLike | None = None,
+        roll_pitch: ArrayLike | None = None,
+        attitude: ArrayLike | None = None,
+    ) -> DKProblem:
         """The same problem (sensors, weights, mode) with new measurement values (cheap)."""
         given = (lengths, swivel, roll_pitch, attitude)
         if tuple(v is not None for v in given) != tuple(k in self.sensors for k in SENSORS):
@@ -250,7 +263,7 @@ class DKProblem:
         new._set_lists()
         return new
 
-    def pose(self, x) -> np.ndarray:
+    def pose(self, x: ArrayLike) -> np.ndarray:
         """RPY pose (6,) of the unknowns x."""
         return np.array(self.pose_list(np.asarray(x, dtype=float).tolist()))
 
@@ -262,11 +275,13 @@ class DKProblem:
             return [*x[:3], *self._fixed_angles]
         return [*x[:3], *self._fixed_angles, x[3]]
 
-    def unknowns_of(self, zeta_rpy) -> np.ndarray:
+    def unknowns_of(self, zeta_rpy: ArrayLike) -> np.ndarray:
         """The unknowns x of an RPY pose (fixed angles ignored)."""
         return np.asarray(zeta_rpy, dtype=float)[self._unknown_index]
 
-    def residual_jacobian(self, x):
+    def residual_jacobian(
+        self, x: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Unweighted residual r (m,), weighted ``r_w = r / sd`` and ``J_w = d r_w / d x``."""
         M = self.weighted_stacked(np.asarray(x, dtype=float).tolist())
         rw = M[:, -1].copy()
@@ -294,7 +309,7 @@ class DKProblem:
         A *= self._inv_std_col
         return A
 
-    def weighted_residual(self, x) -> np.ndarray:
+    def weighted_residual(self, x: ArrayLike) -> np.ndarray:
         """``r_w(x)`` only (no Jacobian), e.g. for probes and finite-difference baselines."""
         zeta = self.pose_list(np.asarray(x, dtype=float).tolist())
         L, S, _, _ = self.kinematics.rows(zeta, self._use_l, self._use_s, False)
@@ -307,12 +322,12 @@ class DKProblem:
             r[self._angle_rows] = wrap_angle(r[self._angle_rows])
         return r * self.inv_std
 
-    def split(self, vector) -> dict:
+    def split(self, vector: NDArray[np.float64]) -> dict:
         """Per-sensor views of a stacked residual vector."""
         return {b.name: vector[b.rows] for b in self.blocks}
 
 
-def measurement_arrays(n_cables: int, **arrays) -> tuple[int, dict]:
+def measurement_arrays(n_cables: int, **arrays: Any) -> tuple[int, dict]:
     """``(N, {sensor: (N, size) array})`` of the given sample arrays, shapes checked."""
     given = {k: v for k, v in arrays.items() if v is not None}
     if not given:

@@ -15,6 +15,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -78,7 +79,7 @@ class DKResult:
     root_distance: float = math.inf
 
     @classmethod
-    def build(cls, **fields) -> DKResult:
+    def build(cls, **fields: Any) -> DKResult:
         """The result with every field given (the frozen ``__init__`` without its per-field
         ``object.__setattr__`` calls: the single-solve hot path)."""
         if len(fields) != len(_FIELDS):
@@ -162,7 +163,7 @@ def _sensor_of(channel: str) -> str:
     return "attitude" if channel.startswith("imu_") else "roll_pitch"
 
 
-def raise_if_failed(result, where: str = "direct kinematics") -> None:
+def raise_if_failed(result: DKResult | DKSeriesResult, where: str = "direct kinematics") -> None:
     """:class:`DKError` (a ConvergenceError, with the result as diagnostics) unless ok."""
     if not result.ok:
         raise DKError(f"{where}: {result.status}", diagnostics=result)

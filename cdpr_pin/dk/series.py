@@ -26,8 +26,12 @@ absolute swivel angles ``sigma_i`` (or ``sigma_0 + dsigma_i`` given ``initial_sw
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.dk import checks
 from cdpr_pin.dk.assess import bounds_reason, offset, offset_reason
@@ -39,6 +43,12 @@ from cdpr_pin.dk.result import DKSeriesResult
 from cdpr_pin.dk.solver import DKSolver, rpy_guess
 from cdpr_pin.exceptions import CdprError, ConfigurationError
 from cdpr_pin.kinematics.orientation import convert_pose
+
+if TYPE_CHECKING:
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.reporting import ProgressCallback
+
 
 __all__ = [
     "direct_kinematics_log",
@@ -59,21 +69,21 @@ def _starts(segment, n_samples: int) -> np.ndarray:
 
 
 def direct_kinematics_series(
-    robot,
-    guess,
-    lengths=None,
-    swivel=None,
-    roll_pitch=None,
-    weights=None,
+    robot: Robot,
+    guess: ArrayLike,
+    lengths: ArrayLike | None = None,
+    swivel: ArrayLike | None = None,
+    roll_pitch: ArrayLike | None = None,
+    weights: Mapping[str, Any] | None = None,
     *,
-    attitude=None,
-    roll_pitch_mode="fixed",
-    raise_on_failure=False,
-    progress=None,
-    t=None,
-    segment=None,
+    attitude: ArrayLike | None = None,
+    roll_pitch_mode: str = "fixed",
+    raise_on_failure: bool = False,
+    progress: ProgressCallback | None = None,
+    t: ArrayLike | None = None,
+    segment: ArrayLike | None = None,
     branch_window: float | None = math.pi / 2,
-    **options,
+    **options: Any,
 ) -> DKSeriesResult:
     """Solve samples (N, n) / (N, 2) / (N, 3) in order, each warm-started from the previous
     pose, with the restarts, retries and branch check of the module doc.
@@ -176,7 +186,12 @@ def _branch_bounds(robot, reference, window):
     return {"yaw": (psi - window, psi + window)}
 
 
-def log_measurements(log, initial_lengths=None, initial_swivel=None, sensors=None) -> dict:
+def log_measurements(
+    log: MeasurementLog,
+    initial_lengths: ArrayLike | None = None,
+    initial_swivel: ArrayLike | None = None,
+    sensors: Sequence[str] | None = None,
+) -> dict:
     """Measurement arrays of a :class:`MeasurementLog` (lengths = l_0 + dl, absolute swivel).
 
     ``sensors`` selects among ("lengths", "swivel", "roll_pitch"); default: all available.
@@ -216,7 +231,12 @@ def log_measurements(log, initial_lengths=None, initial_swivel=None, sensors=Non
     return out
 
 
-def segment_guesses(robot, log, lengths=None, guess=None) -> np.ndarray:
+def segment_guesses(
+    robot: Robot,
+    log: MeasurementLog,
+    lengths: NDArray[np.float64] | None = None,
+    guess: ArrayLike | None = None,
+) -> np.ndarray:
     """One guess per segment (S, 6): the geometrico-static equilibrium of the segment's first
     lengths (the centre the platform swings about: a stable equilibrium) when lengths are
     measured, else NaN (the series then continues from the last good pose); ``guess``
@@ -241,7 +261,14 @@ def segment_guesses(robot, log, lengths=None, guess=None) -> np.ndarray:
 
 
 def direct_kinematics_log(
-    robot, log, initial_lengths=None, guess=None, *, initial_swivel=None, sensors=None, **kwargs
+    robot: Robot,
+    log: MeasurementLog | str | Path,
+    initial_lengths: ArrayLike | None = None,
+    guess: ArrayLike | None = None,
+    *,
+    initial_swivel: ArrayLike | None = None,
+    sensors: Sequence[str] | None = None,
+    **kwargs: Any,
 ) -> DKSeriesResult:
     """Poses of every sample of a measurement log: :func:`direct_kinematics_series` restarted
     at every segment from :func:`segment_guesses` (``guess``, default the equilibrium or

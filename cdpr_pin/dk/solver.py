@@ -40,8 +40,11 @@ solutions a few degrees of yaw apart (flagged as ambiguous).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cdpr_pin.dk.assess import finish
 from cdpr_pin.dk.iteration import converged_step, iterate
@@ -52,6 +55,10 @@ from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.kinematics.fast import FastKinematics
 from cdpr_pin.kinematics.orientation import convert_pose
 from cdpr_pin.model.robot import as_pose
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 __all__ = [
     "DKResult",
@@ -66,7 +73,7 @@ __all__ = [
 ]
 
 
-def rpy_guess(robot, guess) -> tuple[np.ndarray, list]:
+def rpy_guess(robot: Robot, guess: ArrayLike) -> tuple[np.ndarray, list]:
     """Validated guess (6,) and its RPY pose as a list."""
     guess = np.asarray(guess, dtype=float)
     g = guess.tolist() if guess.shape == (6,) else [math.nan]
@@ -78,7 +85,13 @@ def rpy_guess(robot, guess) -> tuple[np.ndarray, list]:
     return guess, g
 
 
-def solve_problem(robot, problem: DKProblem, guess, opts=DEFAULTS, bounds=None) -> DKResult:
+def solve_problem(
+    robot: Robot,
+    problem: DKProblem,
+    guess: ArrayLike,
+    opts: SolverOptions = DEFAULTS,
+    bounds: Sequence[tuple[int, float, float]] | None = None,
+) -> DKResult:
     """Solve ``problem`` from ``guess`` (robot parametrization, (6,)): :func:`iterate` then
     :func:`finish`. ``bounds`` overrides ``opts.bounds`` (index triples of the unknowns)."""
     guess, g = rpy_guess(robot, guess)
@@ -96,14 +109,14 @@ class DKSolver:
 
     def __init__(
         self,
-        robot,
-        sensors=("lengths", "roll_pitch"),
-        weights=None,
+        robot: Robot,
+        sensors: Sequence[str] = ("lengths", "roll_pitch"),
+        weights: Mapping[str, Any] | None = None,
         roll_pitch_mode: str = "fixed",
         raise_on_failure: bool = False,
         kinematics: FastKinematics | None = None,
-        **options,
-    ):
+        **options: Any,
+    ) -> None:
         unknown = sorted(set(sensors) - set(SENSORS))
         if unknown:
             raise ConfigurationError(f"sensors: unknown {unknown}; use {SENSORS}")
@@ -119,12 +132,24 @@ class DKSolver:
         )
         self.sensors = self.template.sensors
 
-    def problem(self, lengths=None, swivel=None, roll_pitch=None, attitude=None) -> DKProblem:
+    def problem(
+        self,
+        lengths: ArrayLike | None = None,
+        swivel: ArrayLike | None = None,
+        roll_pitch: ArrayLike | None = None,
+        attitude: ArrayLike | None = None,
+    ) -> DKProblem:
         """The template with these measurement values."""
         return self.template.with_measurements(lengths, swivel, roll_pitch, attitude)
 
     def solve(
-        self, guess, lengths=None, swivel=None, roll_pitch=None, attitude=None, bounds=None
+        self,
+        guess: ArrayLike,
+        lengths: ArrayLike | None = None,
+        swivel: ArrayLike | None = None,
+        roll_pitch: ArrayLike | None = None,
+        attitude: ArrayLike | None = None,
+        bounds: Mapping[str, tuple[float, float]] | None = None,
     ) -> DKResult:
         """Pose nearest to ``guess`` (6,) from this solver's sensors (see direct_kinematics);
         ``bounds`` ({name: (low, high)}) replaces the options' bounds for this solve."""
@@ -139,18 +164,18 @@ class DKSolver:
 
 
 def direct_kinematics(
-    robot,
-    guess,
-    lengths=None,
-    swivel=None,
-    roll_pitch=None,
-    weights=None,
+    robot: Robot,
+    guess: ArrayLike,
+    lengths: ArrayLike | None = None,
+    swivel: ArrayLike | None = None,
+    roll_pitch: ArrayLike | None = None,
+    weights: Mapping[str, Any] | None = None,
     *,
-    attitude=None,
+    attitude: ArrayLike | None = None,
     roll_pitch_mode: str = "fixed",
     raise_on_failure: bool = False,
     kinematics: FastKinematics | None = None,
-    **options,
+    **options: Any,
 ) -> DKResult:
     """Pose from cable lengths, swivel angles, roll-pitch and/or attitude, nearest to ``guess``.
 
