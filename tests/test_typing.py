@@ -105,10 +105,10 @@ def test_every_public_callable_is_fully_annotated() -> None:
 
 
 def test_missing_annotations_detects_a_gap() -> None:
-    def half(x: float, y) -> float:  # noqa: ANN001
+    def half(x: float, y) -> float:
         return x
 
-    def no_return(x: float):  # noqa: ANN202
+    def no_return(x: float):
         return x
 
     assert missing_annotations(half) == ["y"]

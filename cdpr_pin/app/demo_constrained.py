@@ -38,7 +38,7 @@ if TYPE_CHECKING:
 #: Feasible poses whose lengths the demo perturbs.
 DK_SAMPLES = 200
 #: DK options of the cold starts from the home pose (the poses span the workspace).
-DK_OPTIONS = {"max_offset": None, "max_iterations": 100}
+DK_OPTIONS: dict[str, Any] = {"max_offset": None, "max_iterations": 100}
 
 
 def workspace_step(

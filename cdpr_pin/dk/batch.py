@@ -316,7 +316,7 @@ def finish_batch(
     opts: SolverOptions,
     condition: bool = False,
     messages: Mapping[int, str] | None = None,
-    t: NDArray[np.float64] | None = None,
+    t: ArrayLike | None = None,
     restarts: Sequence[int] = (),
 ) -> DKSeriesResult:
     """The checks of :func:`cdpr_pin.dk.assess.finish`, vectorized over the samples (also

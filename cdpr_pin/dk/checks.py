@@ -92,9 +92,7 @@ def covariance(A: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.
     return inv, np.where(np.isfinite(bound), bound, np.inf)
 
 
-def weakest(
-    cov: NDArray[np.float64], iterations: int = 6
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def weakest(cov: NDArray[np.float64], iterations: int = 6) -> tuple[np.ndarray, np.ndarray]:
     """``(s_min, v)``: smallest singular value of J and its right singular vector (N,), (N, k),
     by power iteration on ``cov = (J^T J)^-1`` (largest eigenvalue ``1 / s_min^2``)."""
     v = np.ones(cov.shape[:-1]) / math.sqrt(cov.shape[-1])
@@ -151,7 +149,7 @@ def consistency_reason(
     )
 
 
-def probe_step(v: Any, unknowns: Sequence[int], max_step: tuple[float, float]) -> Any:
+def probe_step(v: Any, unknowns: Sequence[str], max_step: tuple[float, float]) -> Any:
     """``delta`` (...,) such that ``delta v`` lies on the trust-region boundary
     (position part ``max_step[0]`` [m], angle part ``max_step[1]`` [rad])."""
     pos = [i for i, u in enumerate(unknowns) if u in ("x", "y", "z")]
@@ -196,7 +194,7 @@ def spectral_one(
 
 
 def ambiguity_reason(
-    std: NDArray[np.float64], unknowns: Sequence[int], distance: float, opts: SolverOptions
+    std: NDArray[np.float64], unknowns: Sequence[str], distance: float, opts: SolverOptions
 ) -> str | None:
     """The reason (str) why one solution is not locally unique, or None (see module doc)."""
     for name, sd in zip(unknowns, std.tolist()):

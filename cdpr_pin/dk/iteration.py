@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -109,7 +108,7 @@ def iterate(
     problem: DKProblem,
     x0: list,
     opts: SolverOptions,
-    bounds: Sequence[tuple[int, float, float]] | None = None,
+    bounds: list[Any] | None = None,
 ) -> tuple:
     """The Gauss-Newton / Levenberg-Marquardt loop (module doc, steps 1-4).
 

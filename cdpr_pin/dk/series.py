@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -262,7 +261,7 @@ def segment_guesses(
 
 def direct_kinematics_log(
     robot: Robot,
-    log: MeasurementLog | str | Path,
+    log: MeasurementLog,
     initial_lengths: ArrayLike | None = None,
     guess: ArrayLike | None = None,
     *,

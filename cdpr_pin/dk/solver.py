@@ -90,7 +90,7 @@ def solve_problem(
     problem: DKProblem,
     guess: ArrayLike,
     opts: SolverOptions = DEFAULTS,
-    bounds: Sequence[tuple[int, float, float]] | None = None,
+    bounds: list[Any] | None = None,
 ) -> DKResult:
     """Solve ``problem`` from ``guess`` (robot parametrization, (6,)): :func:`iterate` then
     :func:`finish`. ``bounds`` overrides ``opts.bounds`` (index triples of the unknowns)."""

@@ -10,7 +10,7 @@ caught). Every error is a :class:`RobotDescriptionError` naming the file and the
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -27,7 +27,7 @@ SCALE_RATIO_MAX = 1000.0  # pulley span / platform size above which metres are i
 INERTIA_RTOL = 1e-9
 
 
-def is_real(value: object) -> bool:
+def is_real(value: Any) -> bool:
     """A real number (int or float, numpy scalars included), not a bool or a string."""
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
         value, (bool, np.bool_)
@@ -35,7 +35,7 @@ def is_real(value: object) -> bool:
 
 
 def real_number(
-    value: object,
+    value: Any,
     where: str,
     minimum: float | None = None,
     positive: bool = False,
@@ -61,7 +61,7 @@ def _flatten(value, where: str) -> list:
 
 
 def real_array(
-    value: object,
+    value: Any,
     where: str,
     size: int | None,
     hint: str = "",

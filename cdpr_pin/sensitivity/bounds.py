@@ -32,6 +32,7 @@ from cdpr_pin.sensitivity.norms import norm_inf_2
 
 if TYPE_CHECKING:
     from cdpr_pin.model.robot import Robot
+    from cdpr_pin.sensitivity.maps import SensitivityMap
 
 
 COMBINED = ("thesis", "exact")
@@ -48,7 +49,7 @@ def _bound(value, name: str) -> float:
 
 
 def accuracy(
-    idx: SensitivityIndices,
+    idx: SensitivityIndices | SensitivityMap,
     measurement_bound: float | NDArray[np.float64],
     tilt_bound: float | NDArray[np.float64] = 0.0,
 ) -> tuple[Any, Any]:

@@ -34,6 +34,7 @@ if TYPE_CHECKING:
     from cdpr_pin.model.robot import Robot
     from cdpr_pin.reporting import ProgressCallback
     from cdpr_pin.statics.workspace import Workspace
+    from cdpr_pin.statics.wrench_workspace import WrenchWorkspace
 
 
 #: Poses per vectorized chunk (bounds the memory of the (chunk, 3, 2^3) norm products).
@@ -191,7 +192,7 @@ def _poses(workspace_or_poses, require_stable: bool):
 
 def sensitivity_map(
     robot: Robot,
-    workspace_or_poses: Workspace | ArrayLike,
+    workspace_or_poses: Workspace | WrenchWorkspace | ArrayLike,
     measured: str = "lengths",
     measurement_bound: float = 0.0,
     tilt_bound: float = 0.0,

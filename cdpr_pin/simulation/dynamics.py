@@ -35,7 +35,7 @@ taken from Pinocchio once (and tested to be constant).
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -127,7 +127,7 @@ class LockedCableDynamics:
         q: NDArray[np.float64],
         v_b: NDArray[np.float64],
         baumgarte: tuple[float, float] | None = None,
-        R: NDArray[np.float64] | None = None,
+        R: list[Any] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], CableState]:
         """Body acceleration ``v_b_dot`` (6,), tensions ``tau`` (n,) [N] and the cable state.
 

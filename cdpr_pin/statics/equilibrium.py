@@ -73,7 +73,7 @@ class Equilibrium:
     lengths: np.ndarray = field(repr=False)  # (n,) [m]
     slack: bool = False
     over_limit: bool = False
-    stiffness_eigenvalues: np.ndarray = field(default=None, repr=False)  # (n_free,)
+    stiffness_eigenvalues: np.ndarray | None = field(default=None, repr=False)  # (n_free,)
     tension_limits: tuple = DEFAULT_TENSION_LIMITS
     length_residual: float = 0.0  # direct problem: max |l - L| [m]
 

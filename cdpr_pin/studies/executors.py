@@ -88,7 +88,8 @@ class DaskExecutor:
         self.scheduler = scheduler
         self.window = window
         self.timeout = timeout  # [s] to connect to an existing scheduler
-        self.cluster = self.client = None
+        self.cluster: Any = None
+        self.client: Any = None
 
     @property
     def description(self) -> str:

@@ -32,7 +32,7 @@ from cdpr_pin.resources import study_specs_dir
 KINDS = ("calibration", "workspace", "sensitivity_map")
 TOP_KEYS = {"name", "kind", "description", "fixed", "axes"}
 #: Parameters of each kind and their defaults; :data:`REQUIRED` ones have none.
-PARAMETERS = {
+PARAMETERS: dict[str, dict[str, Any]] = {
     "calibration": {
         "robot": "thesis",
         "config": None,

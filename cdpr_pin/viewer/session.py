@@ -65,7 +65,7 @@ class _LiveWindow:
         import zmq
 
         self.recorder = recorder
-        self.context = zmq.Context.instance()
+        self.context: Any = zmq.Context.instance()
         self.socket = self.context.socket(zmq.REQ)
         self.socket.setsockopt(zmq.LINGER, 0)
         self.socket.setsockopt(zmq.RCVTIMEO, int(START_TIMEOUT * 1000))

@@ -13,7 +13,7 @@ Exit status: 0 every sample ok; 1 some sample did not converge (or is near-singu
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -160,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _options(args) -> dict:
-    out = {}
+    out: dict[str, Any] = {}
     if args.max_offset is not None:
         out["max_offset"] = tuple(args.max_offset)
     if args.branch_window is not None:
