@@ -61,7 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _on_sigterm(signum, frame):
+def _on_sigterm(signum, frame) -> None:
     raise Terminated()
 
 

@@ -308,7 +308,7 @@ def finish_run(
     return results
 
 
-def _write(out: Path, results, log, truth, ws, cal, series, dk_score, smap, robot) -> dict:
+def _write(out: Path, results, log, truth, ws, cal, series, dk_score, smap, robot: Robot) -> dict:
     from cdpr_pin.app.demo_figures import draw_all
 
     write_log(out / "log.csv", log)

@@ -133,7 +133,7 @@ def run_demo_fully_constrained(
     return finish_run(results, timings, run, lambda folder: _write(folder, results, smap, robot))
 
 
-def _write(out, results, smap, robot) -> dict:
+def _write(out, results, smap, robot: Robot) -> dict:
     from cdpr_pin.sensitivity.figures import accuracy_figure, sensitivity_figures
     from cdpr_pin.tables import sidecar_path
 

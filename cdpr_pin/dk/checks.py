@@ -76,7 +76,7 @@ def spectral(
     return lam, V, std
 
 
-def covariance(A: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def covariance(A: NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
     """``(A^-1, bound)`` for Gram matrices A (N, k, k): the inverse (inf where singular) and the
     upper bound ``sqrt(tr(A) tr(A^-1)) >= cond(J)`` of the condition number."""
     try:

@@ -40,7 +40,7 @@ class SolverOptions:
     probe: bool = True  # run the root probe of the ambiguity check
     bound_index: tuple = field(default=(), repr=False, compare=False, init=False)  # (i, lo, hi)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not isinstance(self.max_iterations, (int, np.integer)) or self.max_iterations < 1:
             raise ConfigurationError(f"max_iterations must be an integer >= 1, got "
                                      f"{self.max_iterations!r}")  # fmt: skip

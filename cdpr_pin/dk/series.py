@@ -156,7 +156,7 @@ def direct_kinematics_series(
     return result
 
 
-def _solve(robot, problem, guess, opts) -> tuple:
+def _solve(robot: Robot, problem, guess, opts) -> tuple:
     """One sample: the solver loop from ``guess`` and the checks a warm start depends on
     (within max_offset of the guess, inside the bounds); the others run vectorized after the
     series (:func:`~cdpr_pin.dk.batch.finish_batch`). Returns ``(x, [J_w | r_w + J_w dx],
@@ -177,7 +177,7 @@ def _solve(robot, problem, guess, opts) -> tuple:
     return x, M, it, g, zeta, reason
 
 
-def _branch_bounds(robot, reference, window):
+def _branch_bounds(robot: Robot, reference, window):
     """``{"yaw": (psi_ref - window, psi_ref + window)}`` around the RPY yaw of the reference."""
     if window is None or reference is None:
         return None

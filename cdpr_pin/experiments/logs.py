@@ -70,7 +70,7 @@ class MeasurementLog:
     line_numbers: np.ndarray | None = field(default=None, compare=False, repr=False)
     dl_relative_to_first: bool = field(default=True, compare=False, repr=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _validate(self)
 
     @property
@@ -80,7 +80,7 @@ class MeasurementLog:
     @property
     def n_cables(self) -> int:
         swivel = self.swivel if self.swivel is not None else self.swivel_increments
-        return swivel.shape[1]
+        return swivel.shape[1]  # type: ignore[union-attr]
 
     @property
     def channels(self) -> tuple[str, ...]:
@@ -108,11 +108,11 @@ class MeasurementLog:
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, np.ndarray):
-                changes[f.name] = value[rows]
+                changes[f.name] = value[rows]  # type: ignore[index]
         first = self.segment[0] if self.n_samples else None
         starts_first = len(changes["t"]) > 0 and changes["segment"][0] == first
-        changes["dl_relative_to_first"] = self.dl_relative_to_first and bool(starts_first)
-        return replace(self, **changes)
+        changes["dl_relative_to_first"] = self.dl_relative_to_first and bool(starts_first)  # type: ignore[assignment]
+        return replace(self, **changes)  # type: ignore[arg-type]
 
     @property
     def sample_period(self) -> float:
@@ -157,7 +157,7 @@ class MeasurementLog:
             if name not in arrays or arrays[name] is None:
                 raise LogFormatError(f"{self._where()}the log has no {name!r} channel")
             arr = arrays[name]
-            ok &= np.isfinite(arr).reshape(self.n_samples, -1).all(axis=1)
+            ok &= np.isfinite(arr).reshape(self.n_samples, -1).all(axis=1)  # type: ignore[arg-type]
         return np.flatnonzero(ok)
 
     def _where(self) -> str:
@@ -188,7 +188,7 @@ def _validate(log: MeasurementLog) -> None:
         if value is not None:
             arrays[name] = _as_float(value, name, where, ndim)
     n = len(arrays["t"])
-    n_cables = (arrays.get("swivel", arrays.get("swivel_increments"))).shape[1]
+    n_cables = (arrays.get("swivel", arrays.get("swivel_increments"))).shape[1]  # type: ignore[union-attr]
     for name, arr in arrays.items():
         if len(arr) != n:
             raise LogFormatError(f"{where}{name}: {len(arr)} rows, expected {n} (one per t)")

@@ -123,7 +123,7 @@ def config_from_dict(data: dict, where: str = "experiment config") -> Experiment
         if key in data:
             options[key] = _number(data[key], f"{key} [Hz or s]", where, key != "pause")
     if "free_velocity" in excitation:
-        options["free_velocity"] = real_array(
+        options["free_velocity"] = real_array(  # type: ignore[assignment]
             excitation["free_velocity"], f"{where}: excitation.free_velocity", None,
             " [rad/s or m/s]", error=ConfigurationError,
         )  # fmt: skip
@@ -134,7 +134,7 @@ def config_from_dict(data: dict, where: str = "experiment config") -> Experiment
         sensors=SensorSuite.from_dict(data.get("sensors")),
         description=str(data.get("description", "")),
         robot=data.get("robot"),
-        **options,
+        **options,  # type: ignore[arg-type]
     )
 
 
@@ -169,14 +169,14 @@ def swing_centre(
     )
     if not eq.converged or not eq.stable or eq.slack or eq.over_limit:
         raise ConfigurationError(
-            f"swing centre {np.round(controlled, 4).tolist()} is not in the static workspace "
+            f"swing centre {np.round(controlled, 4).tolist()} is not in the static workspace "  # type: ignore[arg-type]
             f"(converged={eq.converged}, stable={eq.stable}, tensions {np.round(eq.tensions, 3)}"
             f" N): {eq.message}"
         )
     return eq
 
 
-def _check_config(robot, config: ExperimentConfig) -> None:
+def _check_config(robot: Robot, config: ExperimentConfig) -> None:
     if config.centres.shape[1] != robot.n_cables:
         raise ConfigurationError(
             f"config {config.name!r}: centres have {config.centres.shape[1]} coordinates, the "
@@ -264,7 +264,7 @@ def workspace_config(
     )
 
 
-def _swings_taut(robot, controlled, free_velocity, duration) -> bool:
+def _swings_taut(robot: Robot, controlled, free_velocity, duration) -> bool:
     """Whether the swing about the equilibrium of ``controlled`` keeps every cable taut."""
     try:
         eq = swing_centre(robot, controlled)
@@ -338,21 +338,29 @@ def run_experiment(
         if progress is not None:
             progress(k + 1, config.n_segments)
     t, segment, zeta, tensions, v_body, v_body_dot = (np.concatenate(rows[k]) for k in rows)
-    lengths = np.array(lengths)
+    lengths = np.array(lengths)  # type: ignore[assignment]
     comments = (
         f"simulated experiment {config.name!r} on robot {robot.name!r}, seed {seed}",
         f"sensors: {suite.describe()}",
         f"{config.n_segments} swing centres, {len(t)} samples at {config.sampling_rate:g} Hz",
     )
     log = suite.measure(
-        robot, t, segment, zeta, lengths, rng, comments, (v_body, v_body_dot), tensions
+        robot,
+        t,
+        segment,
+        zeta,
+        lengths,  # type: ignore[arg-type]
+        rng,
+        comments,
+        (v_body, v_body_dot),
+        tensions,
     )
     truth = GroundTruth(
         t=t,
         segment=segment,
         zeta=zeta,
-        segment_lengths=lengths,
-        swivel_0=robot.inverse_kinematics(zeta[0]).swivel,
+        segment_lengths=lengths,  # type: ignore[arg-type]
+        swivel_0=robot.inverse_kinematics(zeta[0]).swivel,  # type: ignore[arg-type]
         centres=np.array(centres),
         tensions=tensions,
         orientation=robot.orientation.name,

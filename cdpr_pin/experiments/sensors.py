@@ -47,7 +47,7 @@ ENCODER_TYPES = ("absolute", "incremental")
 INCLINOMETER_MODELS = ("ideal", "accelerometer")
 
 
-def _uniform(rng, amplitude, shape):
+def _uniform(rng: np.random.Generator, amplitude, shape):
     if not is_real(amplitude) or amplitude < 0 or not np.isfinite(amplitude):
         raise ConfigurationError(f"error amplitude must be finite and >= 0, got {amplitude}")
     return rng.uniform(-amplitude, amplitude, shape) if amplitude > 0 else np.zeros(shape)
@@ -175,7 +175,7 @@ class SensorSuite:
     length_sd: float | None = None
     load_cell_sd: float | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("swivel_error", "length_error", "inclinometer_sd", "length_sd",
                      "load_cell_sd"):  # fmt: skip
             value = getattr(self, name)
@@ -258,7 +258,9 @@ class SensorSuite:
             **extra,
         )
 
-    def _winch_and_load_cells(self, segment_lengths, segment, tensions, rng) -> dict:
+    def _winch_and_load_cells(
+        self, segment_lengths, segment, tensions, rng: np.random.Generator
+    ) -> dict:
         out = {}
         if self.length_sd is not None:
             L = np.asarray(segment_lengths, dtype=float)[segment]
@@ -271,7 +273,7 @@ class SensorSuite:
             out["tensions"] = tau + (rng.normal(0.0, sd, tau.shape) if sd else 0.0)
         return out
 
-    def _inclinometers(self, robot, zeta, motion, rng):
+    def _inclinometers(self, robot: Robot, zeta, motion, rng: np.random.Generator):
         R = robot.orientation.matrix(zeta[:, 3:])
         if self.inclinometer_model == "ideal":
             return inclinometers(R, self.inclinometer_sd, rng)

@@ -45,7 +45,7 @@ class GroundTruth:
     orientation: str = "rpy"
     metadata: dict = field(default_factory=dict)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         n_rows = len(self.t)
         for name in ("segment", "zeta", "tensions"):
             if len(getattr(self, name)) != n_rows:

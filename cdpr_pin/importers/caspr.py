@@ -238,9 +238,9 @@ def read_cables(
     wanted = cable_set or root.get("default_cable_set")
     sets = {s.get("id"): s for s in root.findall("cable_set")}
     if wanted not in sets:
-        raise CasprImportError(f"{path}: cable set {wanted!r} not found; have {sorted(sets)}")
+        raise CasprImportError(f"{path}: cable set {wanted!r} not found; have {sorted(sets)}")  # type: ignore[type-var]
     where = f"{path.name}[{wanted}]"
-    return wanted, tuple(_cable(e, f"{where} cable {k + 1}") for k, e in enumerate(sets[wanted]))
+    return wanted, tuple(_cable(e, f"{where} cable {k + 1}") for k, e in enumerate(sets[wanted]))  # type: ignore[return-value]
 
 
 def read_model(
@@ -340,7 +340,7 @@ def _chain(cable: CasprCable, body: CasprBody, notes: list, allow_elastic: bool)
 def _urdf_text(name: str, body: CasprBody, p_PA, header: str) -> str:
     """The platform URDF (the writer of the Bologna import, with this file's header)."""
     fields = SimpleNamespace(name=name, mass=body.mass, p_PG=body.p_PG, I_G=body.I_G, p_PA=p_PA)
-    lines = platform_urdf(fields).splitlines()
+    lines = platform_urdf(fields).splitlines()  # type: ignore[arg-type]
     comment = ["<!--", *[f"  {h}" for h in header.splitlines()], "-->"]
     return "\n".join([lines[0], *comment, *lines[2:], ""])
 

@@ -161,7 +161,7 @@ def geometry_components(
         s_p = (vk * radius + e * rho) * inv_d2
         wrapped = np.any(radius != 0.0)
         psi = tangency_angles(vu, vk, radius, dist) if angles or wrapped else None
-        length = cable_lengths(psi, rho, radius) if wrapped else rho  # type: ignore[arg-type]
+        length = cable_lengths(psi, rho, radius) if wrapped else rho
         sigma = np.arctan2(vj, vi) if angles else None
     vec, tmp = np.empty((4, *a.shape)), np.empty(a.shape[1:])
     mul = np.multiply

@@ -188,7 +188,7 @@ class FastKinematics:
         swivel: bool = True,
         jacobian: bool = True,
         yaw_only: bool = False,
-    ) -> tuple[list[float], list[float], list[list[float]], list[list[float]]]:
+    ) -> tuple[list[Any], list[Any], list[Any], list[Any]]:
         """Lists ``(l, sigma, J_l rows, J_sigma rows)`` (Python floats) at ``zeta_rpy`` (6,);
         the Jacobian lists are empty with ``jacobian=False``; with ``yaw_only`` the rows hold
         the columns x, y, z, yaw only (fixed roll/pitch; see also :meth:`yaw_rows`).

@@ -310,4 +310,4 @@ def parse_robot_spec(data: dict, base_dir: Path | None = None) -> RobotSpec:
                 f"tension_limits: need 0 <= min < max [N], got [{lo:g}, {hi:g}]"
             )
         spec["tension_limits"] = (float(lo), float(hi))
-    return RobotSpec(**spec)
+    return RobotSpec(**spec)  # type: ignore[arg-type]

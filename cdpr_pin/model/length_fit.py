@@ -55,7 +55,7 @@ class LengthFit:
         return bool(self.converged.all())
 
 
-def _evaluate(robot, zeta, cols):
+def _evaluate(robot: Robot, zeta, cols):
     """Lengths (N, n) and J_c (N, n, m) at poses (N, 6); the scalar kernel for one pose."""
     if len(zeta) == 1:
         try:
@@ -149,7 +149,7 @@ def fit_controlled(
     return fit
 
 
-def _line_search(robot, zeta, res, J_c, L, cols, active, step, max_halvings, status):
+def _line_search(robot: Robot, zeta, res, J_c, L, cols, active, step, max_halvings, status) -> None:
     """Per active pose, the largest ``2^-h step`` that decreases ``|l - L|`` (in place)."""
     norm = np.linalg.norm(res[active], axis=1)
     pending = np.flatnonzero(np.isfinite(step).all(axis=1))

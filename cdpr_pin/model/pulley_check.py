@@ -116,7 +116,7 @@ class PulleyFrameReport:
         return "\n".join(rows)
 
 
-def _geometry_at(robot, pose):
+def _geometry_at(robot: Robot, pose):
     _, p_WA = robot.anchors_batch(pose[None])
     pul = robot.pulleys
     with np.errstate(divide="ignore", invalid="ignore"):

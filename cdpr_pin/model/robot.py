@@ -271,7 +271,7 @@ class Robot:
     def free_controlled(self, zeta: ArrayLike) -> coordinates.FreeControlledSplit:
         """Permutation, J_c, J_f, nullspace and free-twist basis (Eqs. 2.83-2.99)."""
         jac = self.jacobians(zeta)
-        return coordinates.split(jac.lengths, jac.D, self.controlled)
+        return coordinates.split(jac.lengths, jac.D, self.controlled)  # type: ignore[arg-type]
 
     # -- batches: closed forms, no per-pose Pinocchio call --------------------------------
     def anchors_batch(self, zetas: NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
@@ -328,7 +328,7 @@ class Robot:
         xi = {k: cables.points(v) for k, v in xi.items()}
         J = {k: cables.points(v) for k, v in J.items()}
         D = orientation.block_D(lead, H_rows)
-        jac = Jacobians(*(J.get(k) for k in VARIABLES), *(xi.get(k) for k in VARIABLES), D)
+        jac = Jacobians(*(J.get(k) for k in VARIABLES), *(xi.get(k) for k in VARIABLES), D)  # type: ignore[arg-type, call-arg]
         R = _stack_rows(R_rows, len(zetas))
         return InverseKinematics(g.lengths, g.swivel, g.tangency, cables.points(p_WA), g, R), jac
 
@@ -350,7 +350,7 @@ def _merge(parts):
     first = parts[0]
     if dataclasses.is_dataclass(first):
         fields = [f.name for f in dataclasses.fields(first)]
-        return type(first)(*(_merge([getattr(p, f) for p in parts]) for f in fields))
+        return type(first)(*(_merge([getattr(p, f) for p in parts]) for f in fields))  # type: ignore[misc]
     return None if first is None else np.concatenate(parts)
 
 

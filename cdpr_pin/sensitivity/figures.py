@@ -109,7 +109,7 @@ def fields_figure(
         raise ConfigurationError("the map has no regular point to plot")
     fig = Figure(figsize=(12.0, 4.4 * len(fields)), layout="constrained")
     FigureCanvasAgg(fig)
-    fig.get_layout_engine().set(wspace=0.08)
+    fig.get_layout_engine().set(wspace=0.08)  # type: ignore[call-arg, union-attr]
     grid = fig.add_gridspec(len(fields), 2, width_ratios=(1.15, 1.0))
     for k, (field, title) in enumerate(zip(fields, titles)):
         _row(fig, grid[k, :].subgridspec(1, 2), smap, field, title)

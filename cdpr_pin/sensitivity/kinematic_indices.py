@@ -162,8 +162,8 @@ def from_linearization(lin: Linearization) -> SensitivityIndices:
         _norms(N[:, 3:], singular),
     ]
     if single:
-        values = [float(v[0]) for v in values]
-    return SensitivityIndices(lin.measured, *values, lin)
+        values = [float(v[0]) for v in values]  # type: ignore[misc]
+    return SensitivityIndices(lin.measured, *values, lin)  # type: ignore[arg-type, call-arg]
 
 
 def indices(

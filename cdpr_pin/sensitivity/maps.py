@@ -140,7 +140,7 @@ class SensitivityMap:
             tilt_bound=self.tilt_bound,
             zeta=self.zeta,
             zeta_rpy=self.zeta_rpy,
-            **{name: self.values(name) for name in FIELDS},
+            **{name: self.values(name) for name in FIELDS},  # type: ignore[arg-type]
             singular=self.singular,
             measured_angles=np.array(self.measured_angles, dtype=int),
         )

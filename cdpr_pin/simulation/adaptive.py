@@ -59,7 +59,7 @@ def integrate(
             if not sol.success:
                 raise ConvergenceError(f"DOP853 failed at t = {t[0]:.4f} s: {sol.message}")
             nfev += sol.nfev
-            Y = sol.sol(t).T
+            Y = sol.sol(t).T  # type: ignore[misc]
             Y[0] = y
         Q = Y[:, :7].copy()
         Q[:, 3:] /= np.linalg.norm(Q[:, 3:], axis=1)[:, None]

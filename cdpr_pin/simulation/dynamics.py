@@ -93,7 +93,7 @@ class LockedCableDynamics:
         L = np.asarray(locked_lengths, dtype=float)
         if L.shape != (robot.n_cables,) or not np.all(np.isfinite(L)) or np.any(L <= 0):
             raise ConfigurationError(
-                f"locked_lengths: need {robot.n_cables} positive lengths, got {locked_lengths}"
+                f"locked_lengths: need {robot.n_cables} positive lengths, got {locked_lengths}"  # type: ignore[str-bytes-safe]
             )
         self.locked_lengths = L
         damping = np.broadcast_to(np.asarray(damping, dtype=float), (6,)).copy()
@@ -145,7 +145,7 @@ class LockedCableDynamics:
         if baumgarte is not None:
             alpha, beta = baumgarte
             error = cs.lengths - self.locked_lengths
-            gamma = gamma + 2.0 * alpha * (cs.J @ v_b) + beta**2 * error
+            gamma = gamma + 2.0 * alpha * (cs.J @ v_b) + beta**2 * error  # type: ignore[operator]
         a_free = self.M_inv @ f
         _, tau, info = lapack.dposv(A, cs.J @ a_free + gamma)
         if info != 0:

@@ -42,7 +42,7 @@ class InitialState:
     twist: np.ndarray  # initial world twist [p_dot; omega] (6,)
 
 
-def _free_vector(robot, value, name):
+def _free_vector(robot: Robot, value, name):
     if value is None:
         return np.zeros(robot.n_free)
     arr = np.asarray(value, dtype=float).reshape(-1)
@@ -108,7 +108,7 @@ def _six(value, name):
     return arr
 
 
-def _impulse_response(robot, q, R, lengths, impulse):
+def _impulse_response(robot: Robot, q, R, lengths, impulse):
     """Body-twist jump of the locked-cable platform under a world impulse about P."""
     dyn = LockedCableDynamics(robot, lengths)
     iota_body = np.concatenate([R.T @ impulse[:3], R.T @ impulse[3:]])
@@ -118,7 +118,7 @@ def _impulse_response(robot, q, R, lengths, impulse):
     return dv - MiJt @ np.linalg.solve(J @ MiJt, J @ dv)
 
 
-def _hold_free(robot, zeta, lengths, tol=1e-13, max_iter=50):
+def _hold_free(robot: Robot, zeta, lengths, tol=1e-13, max_iter=50):
     """Controlled coordinates back onto the locked lengths (free ones held):
     :func:`~cdpr_pin.model.length_fit.fit_controlled`; ConvergenceError at a fold."""
     fit = fit_controlled(robot, zeta, lengths, tol=tol, max_iter=max_iter)

@@ -182,7 +182,9 @@ def simulate(
     return traj
 
 
-def _rkmk4(dyn, q, v, n_steps, dt, min_tension, tol_length, tol_rate, progress):
+def _rkmk4(
+    dyn, q, v, n_steps, dt, min_tension, tol_length, tol_rate, progress: ProgressCallback | None
+):
     """The fixed-step RKMK4 loop: the sample arrays up to the last step, slack, projections."""
     model, n = dyn.platform.model, len(dyn.locked_lengths)
     Q = np.empty((n_steps + 1, 7))
@@ -221,7 +223,7 @@ def _rkmk4(dyn, q, v, n_steps, dt, min_tension, tol_length, tol_rate, progress):
     return Q[sl], V[sl], A[sl], tau[sl], lengths[sl], slack, projections
 
 
-def _trajectory(robot, dyn, dt, Q, V, A, tau, lengths, slack) -> Trajectory:
+def _trajectory(robot: Robot, dyn, dt, Q, V, A, tau, lengths, slack) -> Trajectory:
     R = quaternion_matrix(Q)
     twist = np.concatenate(
         [np.einsum("Nij,Nj->Ni", R, V[:, :3]), np.einsum("Nij,Nj->Ni", R, V[:, 3:])], axis=1

@@ -36,7 +36,7 @@ if TYPE_CHECKING:
 START_TILTS = (-0.4, 0.0, 0.4)  # [rad or m] free coordinates of the fallback's start poses
 
 
-def _length_scale(robot) -> float:
+def _length_scale(robot: Robot) -> float:
     return max(1.0, robot.platform.mass * float(np.linalg.norm(robot.platform.gravity)))
 
 
@@ -138,7 +138,7 @@ def direct_geometrico_static(
     return equilibrium.enforce(eq, raise_on_failure)
 
 
-def _physical(robot, result, limits, ext) -> bool:
+def _physical(robot: Robot, result, limits, ext) -> bool:
     """Converged to a stable equilibrium with every cable pulling."""
     if not result.converged[0]:
         return False
@@ -147,7 +147,7 @@ def _physical(robot, result, limits, ext) -> bool:
     return bool(c.stable[0] and np.all(x[0, 6:] > 0.0))
 
 
-def _multistart(robot, L, ext, scale, tol, max_iter):
+def _multistart(robot: Robot, L, ext, scale, tol, max_iter):
     """The direct Newton from :data:`START_TILTS`-combinations of the free coordinates (one
     batch), controlled coordinates fitted to the lengths: the result of the stable,
     all-pulling solution nearest the home pose, or None."""

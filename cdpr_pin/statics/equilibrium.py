@@ -121,7 +121,7 @@ def classify(
         stable = np.isfinite(eig).all(axis=1) & (eig[:, 0] > 0.0)
     slack = (tensions <= 0.0).any(axis=1) | (tensions < limits[0]).any(axis=1)
     over = (tensions > limits[1]).any(axis=1)
-    return Classification(res, slack, over, stable, eig, terms.lengths)
+    return Classification(res, slack, over, stable, eig, terms.lengths)  # type: ignore[arg-type]
 
 
 def build(

@@ -87,7 +87,7 @@ def _section(points, values, x, y) -> np.ndarray:
     return grid
 
 
-def _lowest_frequencies(robot, ws, mask) -> np.ndarray:
+def _lowest_frequencies(robot: Robot, ws, mask) -> np.ndarray:
     from cdpr_pin.exceptions import CdprError
     from cdpr_pin.statics.vibrations import natural_frequencies
 

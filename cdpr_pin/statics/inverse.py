@@ -101,7 +101,7 @@ def solve_batch(
     robot.require_under_actuated("the inverse geometrico-static problem")
     controlled = validate_controlled(robot, controlled)
     ext = wrench.external_wrench_array(external_wrench, len(controlled))
-    ext = None if external_wrench is None else ext
+    ext = None if external_wrench is None else ext  # type: ignore[assignment]
     x0 = default_guess(robot, controlled, ext) if guess is None else np.asarray(guess, float)
     if x0.shape != (len(controlled), 6) or not np.isfinite(x0).all():
         raise ConfigurationError(f"guess: expected finite (N, 6) [zeta_f, tau], got {x0.shape}")
@@ -117,7 +117,7 @@ def solve_batch(
     return zeta, result.x[:, nf:], result
 
 
-def _guess_vector(robot, controlled, guess, external):
+def _guess_vector(robot: Robot, controlled, guess, external):
     """One point's unknowns from a guess: Equilibrium, pose (6,) or free coordinates."""
     if guess is None:
         return None
@@ -188,7 +188,7 @@ def inverse_geometrico_static(
     return equilibrium.enforce(eq, raise_on_failure)
 
 
-def _whole_pose(robot, controlled) -> np.ndarray:
+def _whole_pose(robot: Robot, controlled) -> np.ndarray:
     """The pose (6,) a robot with n >= 6 cables controls, validated."""
     try:
         zeta = np.asarray(controlled, dtype=float)

@@ -75,7 +75,7 @@ def stiffness_eigenvalues_batch(K: NDArray[np.float64]) -> np.ndarray:
     return out
 
 
-def _tensions_at(robot, terms, tensions):
+def _tensions_at(robot: Robot, terms, tensions):
     if tensions is None:
         return wrench.least_squares_tensions(terms)[0]
     tau = np.asarray(tensions, dtype=float).reshape(1, -1)

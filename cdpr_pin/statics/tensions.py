@@ -164,7 +164,7 @@ def _polish(A, w, tau, lo, hi, ref, tol) -> np.ndarray:
 
 def _one_norm(A, w, lo, hi) -> np.ndarray | None:
     bounds = list(zip(lo, np.where(np.isfinite(hi), hi, None)))
-    sol = linprog(
+    sol = linprog(  # type: ignore[call-overload]
         np.ones(A.shape[1]), A_eq=A, b_eq=w, bounds=bounds, method="highs", options=_HIGHS
     )
     return sol.x if sol.status == 0 else None
@@ -185,11 +185,11 @@ def _distribute_one(A, w, lo, hi, objective, ref):
         tau = _bounded_least_squares(A, w, lo, hi)
         return tau, False, "no equilibrium", float(np.linalg.norm(A @ tau - w)), rank
     if N.shape[1] == 0:
-        tau = np.clip(tau0, lo, hi) if _within(tau0, lo, hi, tol) else None
+        tau = np.clip(tau0, lo, hi) if _within(tau0, lo, hi, tol) else None  # type: ignore[assignment]
     elif objective == "2-norm":
-        tau = _two_norm(A, w, tau0, N, lo, hi, ref, tol)
+        tau = _two_norm(A, w, tau0, N, lo, hi, ref, tol)  # type: ignore[assignment]
     else:
-        tau = _one_norm(A, w, lo, hi)
+        tau = _one_norm(A, w, lo, hi)  # type: ignore[assignment]
         tau = None if tau is None else _polish(A, w, tau, lo, hi, np.zeros_like(tau), tol)
     if tau is None:
         tau = _bounded_least_squares(A, w, lo, hi)

@@ -41,7 +41,7 @@ def reduced_mass_matrix(
     return T.T @ M_body @ T
 
 
-def _equilibrium_tensions(robot, terms, tolerance):
+def _equilibrium_tensions(robot: Robot, terms, tolerance):
     tau, res = wrench.least_squares_tensions(terms)
     if res[0] > tolerance:
         raise NotAnEquilibriumError(

@@ -149,7 +149,9 @@ def _grid_steps(grid) -> np.ndarray:
     return steps
 
 
-def _solve_chunked(robot, grid, guess, kw, max_iter, chunk, progress=None):
+def _solve_chunked(
+    robot: Robot, grid, guess, kw, max_iter, chunk, progress: ProgressCallback | None = None
+):
     """:func:`inverse.solve_batch` of the points ``grid`` (K, n) chunk by chunk (bounded
     memory): zeta (K, 6), tensions (K, n), status, iterations, residual (K,)."""
     K = len(grid)
@@ -162,10 +164,12 @@ def _solve_chunked(robot, grid, guess, kw, max_iter, chunk, progress=None):
         status[sl], iters[sl], res[sl] = r.status, r.iterations, r.residual
         if progress is not None:
             progress(sl.stop, K, "static workspace")
-    return zeta, tau, inverse.newton.NewtonResult(None, res, status, iters)
+    return zeta, tau, inverse.newton.NewtonResult(None, res, status, iters)  # type: ignore[arg-type]
 
 
-def _classify_chunked(robot, zeta, tau, limits, external, chunk) -> equilibrium.Classification:
+def _classify_chunked(
+    robot: Robot, zeta, tau, limits, external, chunk
+) -> equilibrium.Classification:
     """:func:`equilibrium.classify` chunk by chunk (its pose terms are ~4 KB per point)."""
     parts = []
     for start in range(0, len(zeta), chunk):
@@ -178,7 +182,7 @@ def _classify_chunked(robot, zeta, tau, limits, external, chunk) -> equilibrium.
     )
 
 
-def _retry_from_neighbours(robot, grid, zeta, tau, result, kw, max_iter, chunk) -> int:
+def _retry_from_neighbours(robot: Robot, grid, zeta, tau, result, kw, max_iter, chunk) -> int:
     """One continuation wave: re-solve the failed points that lie within 1.5 grid steps of
     a converged point, from that point's solution. Returns the number newly converged."""
     from scipy.spatial import cKDTree
@@ -190,7 +194,7 @@ def _retry_from_neighbours(robot, grid, zeta, tau, result, kw, max_iter, chunk) 
     failed = np.flatnonzero(~ok)
     dist, nearest = cKDTree(grid[ok] / steps).query(grid[failed] / steps)
     near = dist <= 1.5
-    failed, nearest = failed[near], nearest[near]
+    failed, nearest = failed[near], nearest[near]  # type: ignore[index]
     if failed.size == 0:
         return 0
     src = np.flatnonzero(ok)[nearest]

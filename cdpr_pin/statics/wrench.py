@@ -69,8 +69,8 @@ def pose_terms(robot: Robot, zetas: ArrayLike, check: bool = False) -> PoseTerms
     weights = np.concatenate([g.rho_norm, g.sin_tangency * g.varrho_u], axis=1)
     a_rel = ik.p_WA - zetas[:, None, :3]
     R = ik.R_WP
-    return PoseTerms(zetas, R, g.lengths, jac.lengths, jac.xi_lengths, jac.D, a_rel, g.t, rows,
-                     weights, weight_wrench(robot, R))  # fmt: skip
+    return PoseTerms(zetas, R, g.lengths, jac.lengths, jac.xi_lengths, jac.D, a_rel, g.t, rows,  # type: ignore[arg-type]
+                     weights, weight_wrench(robot, R))  # type: ignore[arg-type]  # fmt: skip
 
 
 def residual_at(
@@ -80,7 +80,7 @@ def residual_at(
     zetas = as_pose(zetas, "zeta").reshape(-1, 6)
     ik = robot.inverse_kinematics_batch(zetas, check=False, angles=False)
     xi = twist_row(ik.geometry.t, ik.p_WA - zetas[:, None, :3])
-    W = weight_wrench(robot, ik.R_WP) - np.einsum("Nni,Nn->Ni", xi, tensions)
+    W = weight_wrench(robot, ik.R_WP) - np.einsum("Nni,Nn->Ni", xi, tensions)  # type: ignore[arg-type]
     return W if external is None else W + external
 
 

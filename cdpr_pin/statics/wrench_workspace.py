@@ -123,7 +123,7 @@ def default_pose_box(robot: Robot) -> np.ndarray:
     return np.column_stack([home - np.r_[half, 0, 0, 0], home + np.r_[half, 0, 0, 0]])
 
 
-def _limits(robot, tension_limits, n):
+def _limits(robot: Robot, tension_limits: tuple[float, float] | None, n):
     lo, hi = equilibrium.resolve_tension_limits(robot, tension_limits)
     return np.full(n, lo), np.full(n, hi), (lo, hi)
 
@@ -211,7 +211,7 @@ def wrench_feasible(
             arr[start : start + CHUNK] = part
         if progress is not None:
             progress(min(start + CHUNK, len(zetas)), len(zetas))
-    return WrenchWorkspace(zetas, *out, V, limits, float(length_scale))
+    return WrenchWorkspace(zetas, *out, V, limits, float(length_scale))  # type: ignore[arg-type, call-arg]
 
 
 def wrench_feasible_workspace(
@@ -228,7 +228,7 @@ def wrench_feasible_workspace(
     box = default_pose_box(robot) if box is None else np.asarray(box, dtype=float)
     if shape is None and np.shape(box) == (6, 2):
         shape = tuple(1 if lo == hi else DEFAULT_COUNT for lo, hi in box)
-    grid = pose_grid(box, shape)
+    grid = pose_grid(box, shape)  # type: ignore[arg-type]
     return wrench_feasible(robot, grid, wrenches, tension_limits, **options)
 
 

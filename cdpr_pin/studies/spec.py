@@ -22,12 +22,16 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.resources import study_specs_dir
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 KINDS = ("calibration", "workspace", "sensitivity_map")
 TOP_KEYS = {"name", "kind", "description", "fixed", "axes"}
@@ -226,7 +230,7 @@ def _check_parameters(spec: StudySpec, where: str) -> None:
         _check_values(spec.kind, task_params, where)
 
 
-def _check_robot(robot, where: str) -> None:
+def _check_robot(robot: Robot, where: str) -> None:
     from cdpr_pin.model.loader import embedded_names
 
     if isinstance(robot, str):

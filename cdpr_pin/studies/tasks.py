@@ -17,12 +17,16 @@ import socket
 import time
 import traceback
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
 from cdpr_pin.studies import inputs
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 RUN_COLUMNS = ("elapsed_s", "cpu_s", "calibrate_s", "worker", "traceback")
 MAP_STATS = ("position_error", "yaw_error", "condition")
@@ -167,7 +171,7 @@ def map_outputs(kind: str, params: dict) -> tuple[dict[str, Any], dict[str, Any]
     return _sensitivity(robot, ws, index, params, summary)
 
 
-def _workspace_points(robot, ws, index) -> dict:
+def _workspace_points(robot: Robot, ws, index) -> dict:
     cols = {"grid_index": index}
     for k, c in enumerate(robot.controlled):
         cols[f"{robot.coordinate_names[c]}_controlled"] = ws.controlled[:, k]
@@ -178,7 +182,7 @@ def _workspace_points(robot, ws, index) -> dict:
     return cols
 
 
-def _sensitivity(robot, ws, index, params, summary):
+def _sensitivity(robot: Robot, ws, index, params, summary):
     from cdpr_pin.sensitivity import sensitivity_map
 
     feasible = np.asarray(ws.feasible, bool)

@@ -71,7 +71,7 @@ def _hex(rgba) -> int:
     return (r << 16) | (g << 8) | b
 
 
-def _draw_visuals(body, robot) -> bool:
+def _draw_visuals(body, robot: Robot) -> bool:
     """The URDF visuals under ``body`` (platform frame); False (logged) when unavailable."""
     from cdpr_pin.viewer.visuals import VisualsUnavailable, platform_visuals
 
@@ -199,7 +199,7 @@ def draw_pulley_frames(vis: Any, robot: Robot) -> None:
 class _TransparentPoints:
     """``PointsMaterial`` with per-vertex colours, opacity and no depth writes."""
 
-    def __init__(self, size: float, opacity: float):
+    def __init__(self, size: float, opacity: float) -> None:
         import uuid
 
         self.uuid = str(uuid.uuid1())

@@ -61,7 +61,7 @@ class _Stop(Exception):
 class _LiveWindow:
     """A meshcat window that sends every command to the server and to a local recorder."""
 
-    def __init__(self, zmq_url: str, recorder: SceneRecorder):
+    def __init__(self, zmq_url: str, recorder: SceneRecorder) -> None:
         import zmq
 
         self.recorder = recorder
@@ -150,7 +150,7 @@ def start_server(
         stderr=log,
         start_new_session=True,
     )
-    urls = _read_urls(proc.stdout.fileno(), time.monotonic() + START_TIMEOUT)
+    urls = _read_urls(proc.stdout.fileno(), time.monotonic() + START_TIMEOUT)  # type: ignore[union-attr]
     if len(urls) < 2:
         log.seek(0)
         detail = log.read().decode("utf-8", "replace").strip().splitlines()[-3:]
@@ -247,7 +247,7 @@ class Viewer:
             self.window.close()
         proc = self._proc
         with contextlib.suppress(Exception):
-            proc.stdin.close()  # the server exits on end of file
+            proc.stdin.close()  # type: ignore[union-attr]  # the server exits on end of file
         try:
             proc.wait(timeout=5)
         except subprocess.TimeoutExpired:
@@ -262,7 +262,7 @@ class Viewer:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def __del__(self):
+    def __del__(self) -> None:
         with contextlib.suppress(Exception):
             self.close()
 
@@ -309,8 +309,8 @@ def draw(
     scene.draw_pulleys(vis, robot, zeta)
     scene.draw_pulley_frames(vis, robot)
     if points is not None:
-        scale = scale or ColorScale.of(values, label, cmap)
-        scene.draw_points(vis, points, values, scale, size=point_size)
+        scale = scale or ColorScale.of(values, label, cmap)  # type: ignore[arg-type]
+        scene.draw_points(vis, points, values, scale, size=point_size)  # type: ignore[arg-type]
     else:
         scale = None
         vis[f"{scene.ROOT}/points"].delete()
@@ -352,7 +352,7 @@ def export_html(
     """Standalone HTML of :func:`draw` written to ``path`` (no server is started)."""
     recorder = draw(robot, zeta, points, values, label, **kwargs)
     path = Path(path)
-    path.write_text(recorder.html(), encoding="utf-8")
+    path.write_text(recorder.html(), encoding="utf-8")  # type: ignore[union-attr]
     return path
 
 

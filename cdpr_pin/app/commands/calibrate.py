@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,6 +17,10 @@ from cdpr_pin.app.commands import (
 )
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.reporting import Progress
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 NAME = "calibrate"
 HELP = "self-calibration of the initial cable lengths from a free-motion log (thesis Ch. 3)"
@@ -56,7 +61,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--poses", action="store_true", help="include every pose in the JSON")
 
 
-def _initial_lengths(robot, values, log):
+def _initial_lengths(robot: Robot, values, log):
     if values is None:
         if log.lengths is None:
             return None
@@ -105,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     return exit_codes.for_result(result)
 
 
-def _print_human(robot, result, log) -> None:
+def _print_human(robot: Robot, result, log) -> None:
     status = "converged" if result.converged else "NOT converged"
     print(
         f"method {result.method}: {status} after {result.iterations} iterations "

@@ -13,6 +13,7 @@ Exit status: 0 every sample ok; 1 some sample did not converge (or is near-singu
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -103,13 +104,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                          ".meta.json sidecar)")  # fmt: skip
 
 
-def _weights(args):
+def _weights(args: argparse.Namespace):
     if args.std is None:
         return None
     return dict(zip(("lengths", "swivel", "roll_pitch"), args.std))
 
 
-def _check_out(args):
+def _check_out(args: argparse.Namespace):
     from cdpr_pin.outputs import check_output_file
 
     if not args.out:
@@ -159,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_FLAGGED if res.n_failed else 0
 
 
-def _options(args) -> dict:
+def _options(args: argparse.Namespace) -> dict:
     out: dict[str, Any] = {}
     if args.max_offset is not None:
         out["max_offset"] = tuple(args.max_offset)
@@ -184,7 +185,7 @@ def poses_table(robot: Robot, res: DKSeriesResult) -> tuple[dict, dict]:
     return cols, units
 
 
-def _summary(robot, path, log, res, out) -> dict:
+def _summary(robot: Robot, path: str | Path, log, res, out) -> dict:
     ok = res.ok
     return {
         "robot": robot.name,

@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_pin.app.commands import add_robot_arguments, print_json, robot_from_args
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 NAME = "ik"
 HELP = "inverse kinematics: lengths, swivel/tangency angles and Jacobians at a pose"
@@ -47,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_human(robot, zeta, ik, jac) -> None:
+def _print_human(robot: Robot, zeta, ik, jac) -> None:
     names = robot.coordinate_names
     print(f"robot {robot.name!r}: {robot.n_cables} cables, orientation {robot.orientation.name}")
     print(

@@ -106,7 +106,7 @@ def measured_angles(robot: Robot, args: argparse.Namespace) -> tuple[int, ...]:
     return check_robot(robot, None if angles is None else tuple(angles))
 
 
-def _workspace(robot, args):
+def _workspace(robot: Robot, args: argparse.Namespace):
     """The mapped poses: the static workspace (n < 6) or the wrench-feasible poses of a pose
     grid (n >= 6: the weight alone, the tension limits)."""
     box, shape, grid = grid_from_args(robot, args)
@@ -118,12 +118,12 @@ def _workspace(robot, args):
     else:
         from cdpr_pin.statics.wrench_workspace import wrench_feasible
 
-        ws = wrench_feasible(robot, grid, None, limits,
+        ws = wrench_feasible(robot, grid, None, limits,  # type: ignore[assignment]
                              progress=labelled("wrench-feasible workspace"))  # fmt: skip
     return box, shape, grid, ws
 
 
-def _centre_pose(robot, grid, smap):
+def _centre_pose(robot: Robot, grid, smap):
     """Equilibrium at the centre of the grid box (nearest mapped point if it fails)."""
     from cdpr_pin.statics import inverse_geometrico_static
 
@@ -141,7 +141,7 @@ def _angle_names(indices) -> list[str]:
     return [ANGLE_NAMES[i - 3] for i in indices]
 
 
-def _summary(robot, smap, ws, centre, seconds) -> dict:
+def _summary(robot: Robot, smap, ws, centre, seconds) -> dict:
     from cdpr_pin.sensitivity import max_errors
     from cdpr_pin.sensitivity.units import REPORT, to_report
 
@@ -203,7 +203,7 @@ def _print_human(summary) -> None:
         print(f"  wrote {name}: {path}")
 
 
-def _write(smap, out: Path, figures: bool, robot, centre, color, meta) -> dict:
+def _write(smap, out: Path, figures: bool, robot: Robot, centre, color, meta) -> dict:
     from cdpr_pin.sensitivity.figures import accuracy_figure, sensitivity_figures
     from cdpr_pin.sensitivity.units import label, to_report
     from cdpr_pin.tables import sidecar_path
@@ -228,7 +228,7 @@ def _write(smap, out: Path, figures: bool, robot, centre, color, meta) -> dict:
     return {k: Path(v).name for k, v in files.items()}
 
 
-def _start_viewer(robot, centre, smap, color, host):
+def _start_viewer(robot: Robot, centre, smap, color, host):
     from cdpr_pin.sensitivity.units import label, to_report
     from cdpr_pin.viewer import show
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,6 +19,10 @@ from cdpr_pin.app.commands import (
     tension_limits_from_args,
 )
 from cdpr_pin.reporting import labelled
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 NAME = "simulate"
 HELP = "simulate a free-motion experiment (P0, A-D or a YAML): writes log.csv and truth.json"
@@ -76,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_human(robot, config, log, summary) -> None:
+def _print_human(robot: Robot, config, log, summary) -> None:
     names = [robot.coordinate_names[i] for i in robot.controlled]
     print(f"experiment {config.name!r} on robot {robot.name!r} (seed {summary['seed']})")
     print(f"  {config.description}")

@@ -57,7 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
 
 
-def _executor(args):
+def _executor(args: argparse.Namespace):
     from cdpr_pin.studies import DaskExecutor, SerialExecutor
 
     if args.workers is None and args.scheduler is None:
@@ -69,7 +69,7 @@ def _executor(args):
 def _sigterm_interrupts():
     """SIGTERM raises KeyboardInterrupt, so a terminated study closes its cluster cleanly."""
 
-    def handler(signum, frame):
+    def handler(signum, frame) -> None:
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, handler)
@@ -88,13 +88,13 @@ def write_summary(result: StudyResult, figures: bool = True) -> dict:
     extra: Any = {}
     table = result.table
     if result.kind == "calibration":
-        ok = table[table["status"] == "ok"] if len(table) else table
-        text = summary.calibration_summary(table) if len(table) else "no task finished\n"
-        if figures and len(ok):
-            paths = summary.calibration_figures(table, out / "figures")
+        ok = table[table["status"] == "ok"] if len(table) else table  # type: ignore[arg-type, index]
+        text = summary.calibration_summary(table) if len(table) else "no task finished\n"  # type: ignore[arg-type]
+        if figures and len(ok):  # type: ignore[arg-type]
+            paths = summary.calibration_figures(table, out / "figures")  # type: ignore[arg-type]
             files["figures"] = [str(p) for p in paths]
     else:
-        extra = summary.map_summary(table)
+        extra = summary.map_summary(table)  # type: ignore[arg-type]
         text = summary.map_markdown(extra)
     path = out / "summary.md"
     path.write_text(f"# Study {result.name} ({result.kind})\n\n{text}")
@@ -107,7 +107,7 @@ def _failures(table, limit: int = 5) -> list[dict]:
     return [{"task_id": r.task_id, "error": r.error} for r in bad.head(limit).itertuples()]
 
 
-def _dry_run(args) -> int:
+def _dry_run(args: argparse.Namespace) -> int:
     from cdpr_pin.studies import load_spec, pending_tasks
 
     spec = load_spec(args.spec)

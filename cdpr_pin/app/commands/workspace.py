@@ -66,7 +66,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
-def _check_out(args):
+def _check_out(args: argparse.Namespace):
     from cdpr_pin.outputs import check_output_file
 
     if not args.out:
@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
     return _finish(args, summary, _print_human)
 
 
-def _finish(args, summary: dict, show) -> int:
+def _finish(args: argparse.Namespace, summary: dict, show) -> int:
     if args.json:
         print_json(summary)
     else:
@@ -114,7 +114,7 @@ def _finish(args, summary: dict, show) -> int:
     return 0
 
 
-def _run_wrench(robot, args, t0) -> int:
+def _run_wrench(robot: Robot, args: argparse.Namespace, t0) -> int:
     """n >= 6 cables: the wrench-feasible workspace over a grid of poses."""
     from cdpr_pin.statics.wrench_workspace import box_wrenches, wrench_feasible
 
@@ -161,7 +161,7 @@ def _ranges(values, names, angle_mask):
     return out
 
 
-def _summary(robot, ws) -> dict:
+def _summary(robot: Robot, ws) -> dict:
     names = robot.coordinate_names
     f = ws.feasible
     return {
@@ -263,7 +263,7 @@ def wrench_table_columns(robot: Robot, ws: WrenchWorkspace) -> tuple[dict, dict]
     return cols, units
 
 
-def _write(path: Path, robot, ws, meta) -> None:
+def _write(path: Path, robot: Robot, ws, meta) -> None:
     cols, units = table_columns(robot, ws)
     arrays = dict(controlled=ws.controlled, zeta=ws.zeta, tensions=ws.tensions,
                   converged=ws.converged, stable=ws.stable, feasible=ws.feasible,
@@ -273,21 +273,21 @@ def _write(path: Path, robot, ws, meta) -> None:
     _write_arrays(path, robot, ws, meta, (cols, units), (arrays, array_units))
 
 
-def _write_wrench(path: Path, robot, ws, meta) -> None:
+def _write_wrench(path: Path, robot: Robot, ws, meta) -> None:
     arrays = dict(zeta=ws.zeta, feasible=ws.feasible, margin=ws.margin, rank=ws.rank,
                   wrenches=ws.wrenches)  # fmt: skip
     array_units = {"zeta": "m, rad", "margin": "N", "wrenches": "N, N m"}
     _write_arrays(path, robot, ws, meta, wrench_table_columns(robot, ws), (arrays, array_units))
 
 
-def _write_arrays(path: Path, robot, ws, meta, table, arrays) -> None:
+def _write_arrays(path: Path, robot: Robot, ws, meta, table, arrays) -> None:
     """``path`` as a .csv table (columns, units) with its sidecar, or as an .npz of
     ``arrays`` (name -> array, name -> unit) with a JSON sidecar of the units."""
     from cdpr_pin.outputs import atomic_path, write_json
     from cdpr_pin.tables import sidecar_path, write_table
 
     if path.suffix == ".csv":
-        write_table(path, *table, meta)
+        write_table(path, *table, meta)  # type: ignore[call-arg]
         return
     values, units = arrays
     with atomic_path(path) as tmp:
