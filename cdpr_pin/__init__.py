@@ -4,6 +4,10 @@ Modelling (thesis Ch. 2), statics and free motion, direct kinematics with redund
 measurements (Ch. 4), initial-pose self-calibration (Ch. 3) and sensitivity analysis.
 """
 
+from __future__ import annotations
+
+from typing import Any
+
 from cdpr_pin.exceptions import CdprError
 from cdpr_pin.model.loader import embedded_names, embedded_robot, load_robot, thesis_robot
 from cdpr_pin.model.robot import Robot
@@ -37,7 +41,7 @@ _LEGACY_MODULES = {
 }
 
 
-def __getattr__(name):
+def __getattr__(name: str) -> Any:
     import importlib
 
     if name in _LAZY_FUNCTIONS:

@@ -106,14 +106,14 @@ def check_output_file(path: str | Path, force: bool = False, what: str = "--out"
     return path
 
 
-def _block_signals():
+def _block_signals() -> Any:
     """Block SIGINT/SIGTERM (POSIX) around the final renames; returns the previous mask."""
     if not hasattr(signal, "pthread_sigmask"):
         return None
     return signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
-def _restore_signals(mask) -> None:
+def _restore_signals(mask: Any) -> None:
     if mask is not None:
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 

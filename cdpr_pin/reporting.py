@@ -48,7 +48,7 @@ def is_quiet() -> bool:
     return _STATE["quiet"]
 
 
-def _is_terminal(stream) -> bool:
+def _is_terminal(stream: Any) -> bool:
     isatty = getattr(stream, "isatty", None)
     return bool(isatty and isatty())
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import io
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -48,7 +49,7 @@ def sidecar_path(path: Path) -> Path:
     return path.with_name(f"{path.stem}.meta.json")
 
 
-def _format_column(values: np.ndarray):
+def _format_column(values: np.ndarray) -> Any:
     if values.dtype.kind == "b":
         return values.astype(int).astype(str)
     if values.dtype.kind in "iu":

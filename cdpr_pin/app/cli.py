@@ -15,6 +15,7 @@ import signal
 import sys
 import threading
 from collections.abc import Sequence
+from typing import Any
 
 from cdpr_pin.app import exit_codes
 from cdpr_pin.exceptions import CdprError, DataInconsistentError
@@ -25,7 +26,7 @@ class Terminated(BaseException):
     """Raised in the main thread on SIGTERM (unwinds like Ctrl-C, cleaning up outputs)."""
 
 
-def _modules():
+def _modules() -> list[Any]:
     """Every module of :mod:`cdpr_pin.app.commands`; each defines NAME, HELP,
     add_arguments(parser) and run(args) -> int."""
     from cdpr_pin.app import commands
@@ -61,11 +62,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _on_sigterm(signum, frame) -> None:
+def _on_sigterm(signum: int, frame: Any) -> None:
     raise Terminated()
 
 
-def _install_sigterm():
+def _install_sigterm() -> Any:
     if threading.current_thread() is not threading.main_thread():
         return None
     return signal.signal(signal.SIGTERM, _on_sigterm)

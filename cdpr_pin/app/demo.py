@@ -308,7 +308,18 @@ def finish_run(
     return results
 
 
-def _write(out: Path, results, log, truth, ws, cal, series, dk_score, smap, robot: Robot) -> dict:
+def _write(
+    out: Path,
+    results: dict[str, Any],
+    log: MeasurementLog,
+    truth: GroundTruth,
+    ws: Any,
+    cal: Any,
+    series: Any,
+    dk_score: Any,
+    smap: SensitivityMap,
+    robot: Robot,
+) -> dict:
     from cdpr_pin.app.demo_figures import draw_all
 
     write_log(out / "log.csv", log)

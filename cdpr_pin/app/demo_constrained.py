@@ -18,6 +18,7 @@ No comparison with the thesis (whose robot has 4 cables). Timings as :mod:`cdpr_
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -133,7 +134,7 @@ def run_demo_fully_constrained(
     return finish_run(results, timings, run, lambda folder: _write(folder, results, smap, robot))
 
 
-def _write(out, results, smap, robot: Robot) -> dict:
+def _write(out: Path, results: dict[str, Any], smap: SensitivityMap, robot: Robot) -> dict:
     from cdpr_pin.sensitivity.figures import accuracy_figure, sensitivity_figures
     from cdpr_pin.tables import sidecar_path
 

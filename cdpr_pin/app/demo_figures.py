@@ -23,7 +23,7 @@ if TYPE_CHECKING:
 MM = 1e3
 
 
-def _pyplot():
+def _pyplot() -> Any:
     import matplotlib
 
     matplotlib.use("Agg")

@@ -13,7 +13,7 @@ run when needed:
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -63,7 +63,14 @@ def bounds_reason(zeta: list, opts: SolverOptions) -> str | None:
     return None
 
 
-def _probe(problem, x: list, M, V, lam, opts) -> float:
+def _probe(
+    problem: DKProblem,
+    x: list,
+    M: NDArray[np.float64],
+    V: NDArray[np.float64],
+    lam: Any,
+    opts: SolverOptions,
+) -> float:
     """:func:`checks.root_distance` of the solution ``x`` (one extra evaluation)."""
     s, v = math.sqrt(lam[0]), V[:, 0].tolist()
     dp = math.hypot(*(v[i] for i in problem.position_index))

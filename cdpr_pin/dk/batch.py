@@ -49,7 +49,7 @@ _RPY = get_orientation("rpy")
 _MOVED = ("direct_kinematics_log", "direct_kinematics_series", "log_measurements")
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> Any:
     """The series functions, importable from here as before (their home: dk.series)."""
     if name in _MOVED:
         from cdpr_pin.dk import series
@@ -123,7 +123,7 @@ class BatchProblem:
         return np.ascontiguousarray(Mt.transpose(1, 2, 0)), cost
 
 
-def _solve(A, b):
+def _solve(A: NDArray[np.float64], b: NDArray[np.float64]) -> Any:
     """Batched solve of A x = b (Na, k, k), (Na, k); NaN rows where singular."""
     try:
         return np.linalg.solve(A, b[..., None])[..., 0]
@@ -137,7 +137,7 @@ def _solve(A, b):
         return out
 
 
-def _clip(dX, max_step):
+def _clip(dX: NDArray[np.float64], max_step: Any) -> Any:
     dp = np.linalg.norm(dX[:, :3], axis=1)
     da = np.linalg.norm(dX[:, 3:], axis=1)
     with np.errstate(divide="ignore"):
@@ -145,12 +145,14 @@ def _clip(dX, max_step):
     return dX * scale[:, None]
 
 
-def _gram(M):
+def _gram(M: NDArray[np.float64]) -> Any:
     """``G = M^T M`` (Na, k + 1, k + 1)."""
     return np.swapaxes(M, 1, 2) @ M
 
 
-def _iterate(bp: BatchProblem, X, opts: SolverOptions, n_samples: int):
+def _iterate(
+    bp: BatchProblem, X: NDArray[np.float64], opts: SolverOptions, n_samples: int
+) -> tuple[Any, ...]:
     """The loop of :func:`cdpr_pin.dk.solver.iterate`, vectorized; returns ``(X, M,
     iterations, converged, status codes)`` (codes: :data:`_STATUS`)."""
     M, cost = bp.evaluate(X, np.arange(n_samples))
@@ -233,7 +235,7 @@ def _iterate(bp: BatchProblem, X, opts: SolverOptions, n_samples: int):
     return X, M, iterations, code
 
 
-def _converged_step(dec2, cost, step, prev_step, opts: SolverOptions):
+def _converged_step(dec2: Any, cost: Any, step: Any, prev_step: Any, opts: SolverOptions) -> Any:
     """:func:`cdpr_pin.dk.solver.converged_step`, vectorized (the same rule)."""
     tol2 = opts.tolerance * opts.tolerance
     noise_limited = (2.0 * cost > tol2) | (step <= opts.step_tol)
@@ -252,7 +254,7 @@ _STATUS = {
 }
 
 
-def _offset_ok(guess_rpy, Z, max_offset):
+def _offset_ok(guess_rpy: NDArray[np.float64], Z: NDArray[np.float64], max_offset: Any) -> Any:
     """Samples whose solution lies within ``max_offset`` (m, rad) of their guess."""
     if max_offset is None:
         return np.ones(len(Z), bool)
@@ -396,7 +398,14 @@ def finish_batch(
     )  # fmt: skip
 
 
-def _probe(bp, X, index, cov, J, opts):
+def _probe(
+    bp: Any,
+    X: NDArray[np.float64],
+    index: Any,
+    cov: NDArray[np.float64],
+    J: NDArray[np.float64],
+    opts: SolverOptions,
+) -> Any:
     """:func:`checks.root_distance` of the samples (one extra evaluation each)."""
     s, v = checks.weakest(cov)
     names = [RPY_NAMES[i] for i in bp.cols]
@@ -445,10 +454,10 @@ class Reasons(Mapping):
     def __len__(self) -> int:
         return len(self._failed)
 
-    def __iter__(self):
+    def __iter__(self) -> Any:
         return iter(self._failed)
 
-    def __contains__(self, i) -> bool:
+    def __contains__(self, i: Any) -> bool:
         return i in self._set
 
     def __getitem__(self, i: int) -> str:

@@ -22,7 +22,7 @@ __all__ = ["converged_step", "gauss_newton", "iterate", "linear_solve"]
 _SQRT3 = math.sqrt(3.0)
 
 
-def _clip(dx: list, max_step) -> list:
+def _clip(dx: list, max_step: Any) -> list:
     """Scale the step into the trust region ``|dp| <= max_step[0], |d angles| <= max_step[1]``
     (position = first 3 unknowns, angles = the others); ``dx`` itself when inside."""
     dp, da = math.hypot(*dx[:3]), math.hypot(*dx[3:])
@@ -39,7 +39,7 @@ def linear_solve(A: Any, b: Any, negate: bool = False) -> list[float] | None:
     return [-v for v in x] if negate else x
 
 
-def _evaluate(problem, x: list, square: bool):
+def _evaluate(problem: DKProblem, x: list, square: bool) -> tuple[Any, ...] | None:
     """``(M, cost, G)``: weighted ``M = [J_w | r_w]``, the cost and (not ``square``)
     ``G = M^T M`` (holding ``J^T J``, ``J^T r``, ``r^T r``); None at a singular pose."""
     try:
@@ -67,7 +67,7 @@ def gauss_newton(
     return dx, -sum(a * b for a, b in zip(dx, G[:-1, -1].tolist()))
 
 
-def _damped(M, G, lam):
+def _damped(M: NDArray[np.float64], G: Any, lam: Any) -> Any:
     """Levenberg-Marquardt step ``(A + lam diag(A)) dx = -g``; a list, None if not solvable."""
     J, rw = M[:, :-1], M[:, -1]
     A, g = (J.T @ J, J.T @ rw) if G is None else (G[:-1, :-1], G[:-1, -1])

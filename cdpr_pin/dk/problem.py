@@ -82,7 +82,7 @@ def kernel(robot: Robot) -> FastKinematics:
     return robot.fast_kinematics
 
 
-def _sensor_list(values, size: int, name: str):
+def _sensor_list(values: Any, size: int, name: str) -> tuple[Any, ...]:
     """``(array, list)`` of a measurement vector (shape and finite values checked)."""
     try:
         arr = np.asarray(values, dtype=float)

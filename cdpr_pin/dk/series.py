@@ -44,6 +44,7 @@ from cdpr_pin.exceptions import CdprError, ConfigurationError
 from cdpr_pin.kinematics.orientation import convert_pose
 
 if TYPE_CHECKING:
+    from cdpr_pin.dk.problem import DKProblem
     from cdpr_pin.experiments.logs import MeasurementLog
     from cdpr_pin.model.robot import Robot
     from cdpr_pin.reporting import ProgressCallback
@@ -57,7 +58,7 @@ __all__ = [
 ]
 
 
-def _starts(segment, n_samples: int) -> np.ndarray:
+def _starts(segment: Any, n_samples: int) -> np.ndarray:
     """Indices of the first sample of every segment (a change of the segment id)."""
     if segment is None:
         return np.array([0] if n_samples else [], int)
@@ -156,7 +157,7 @@ def direct_kinematics_series(
     return result
 
 
-def _solve(robot: Robot, problem, guess, opts) -> tuple:
+def _solve(robot: Robot, problem: DKProblem, guess: Any, opts: Any) -> tuple:
     """One sample: the solver loop from ``guess`` and the checks a warm start depends on
     (within max_offset of the guess, inside the bounds); the others run vectorized after the
     series (:func:`~cdpr_pin.dk.batch.finish_batch`). Returns ``(x, [J_w | r_w + J_w dx],
@@ -177,7 +178,7 @@ def _solve(robot: Robot, problem, guess, opts) -> tuple:
     return x, M, it, g, zeta, reason
 
 
-def _branch_bounds(robot: Robot, reference, window):
+def _branch_bounds(robot: Robot, reference: Any, window: Any) -> dict[str, Any] | None:
     """``{"yaw": (psi_ref - window, psi_ref + window)}`` around the RPY yaw of the reference."""
     if window is None or reference is None:
         return None

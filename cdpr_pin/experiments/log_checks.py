@@ -14,7 +14,7 @@ Plausibility limits (SI; a log in degrees or millimetres exceeds them at once):
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -93,7 +93,9 @@ def check_values(
         raise LogFormatError(f"{at(row)}: {_name('lengths', col)} <= 0: lengths are positive [m]")
 
 
-def _check_time_and_segments(arrays, segments, at, dl_relative_to_first) -> None:
+def _check_time_and_segments(
+    arrays: dict[str, Any], segments: Any, at: Any, dl_relative_to_first: Any
+) -> None:
     t, segment = arrays["t"], arrays["segment"]
     if np.any(segment != np.round(segment)):
         raise LogFormatError(f"{at(int(np.argmax(segment != np.round(segment))))}: "

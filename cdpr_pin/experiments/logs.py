@@ -26,6 +26,7 @@ import warnings
 from dataclasses import dataclass, field, fields, replace
 from os import PathLike
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -164,7 +165,7 @@ class MeasurementLog:
         return f"{self.source}: " if self.source else ""
 
 
-def _as_float(arr, name, where, ndim):
+def _as_float(arr: Any, name: str, where: str, ndim: int) -> Any:
     try:
         out = np.asarray(arr, dtype=float)
     except (TypeError, ValueError):
@@ -208,7 +209,7 @@ def _validate(log: MeasurementLog) -> None:
             object.__setattr__(log, name, arr.astype(int) if name == "segment" else arr)
 
 
-def _locator(log):
+def _locator(log: MeasurementLog) -> Any:
     where, lines = log._where(), log.line_numbers
 
     def at(row: int) -> str:
@@ -223,7 +224,7 @@ _COLUMN = re.compile(r"(sigma|dsigma|dl|l|tau)_(\d+)")
 _NAN_OK = {"l", "tau", "yaw"}  # channels that may be empty / nan
 
 
-def _columns(header: list[str], where: str):
+def _columns(header: list[str], where: str) -> tuple[Any, ...]:
     """Map the header to {group: {cable: column}}, {scalar: column} and unknown names."""
     if len(set(header)) != len(header):
         dup = sorted({h for h in header if header.count(h) > 1})
@@ -241,7 +242,7 @@ def _columns(header: list[str], where: str):
     return groups, scalars, extra
 
 
-def _parse(rows, header, where) -> np.ndarray:
+def _parse(rows: Any, header: list[str], where: str) -> np.ndarray:
     groups = [m.group(1) if (m := _COLUMN.fullmatch(h)) else h for h in header]
     nan_ok = [g in _NAN_OK for g in groups]
     data = np.empty((len(rows), len(header)))
@@ -266,7 +267,7 @@ def _parse(rows, header, where) -> np.ndarray:
     return data
 
 
-def _group(data, cols: dict[int, int], name: str, where: str):
+def _group(data: Any, cols: dict[int, int], name: str, where: str) -> Any:
     if not cols:
         return None
     if sorted(cols) != list(range(1, len(cols) + 1)):

@@ -77,13 +77,13 @@ class ExperimentConfig:
         return len(self.centres)
 
 
-def _number(value, name, where, positive=True) -> float:
+def _number(value: Any, name: str, where: str, positive: bool = True) -> float:
     if positive:
         return real_number(value, f"{where}: {name}", positive=True, error=ConfigurationError)
     return real_number(value, f"{where}: {name}", minimum=0.0, error=ConfigurationError)
 
 
-def _centres(value, where) -> np.ndarray:
+def _centres(value: Any, where: str) -> np.ndarray:
     rows = value if isinstance(value, list) and value and isinstance(value[0], list) else [value]
     if not all(isinstance(r, list) and len(r) == len(rows[0]) for r in rows):
         raise ConfigurationError(f"{where}: centres must be a (K, n) list of number lists")
@@ -91,7 +91,7 @@ def _centres(value, where) -> np.ndarray:
     return flat.reshape(len(rows), -1)
 
 
-def _samples(value, count, where) -> np.ndarray:
+def _samples(value: Any, count: int, where: str) -> np.ndarray:
     values = value if isinstance(value, list) else [value] * count
     ok = len(values) == count and all(
         isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 2 for v in values
@@ -264,7 +264,7 @@ def workspace_config(
     )
 
 
-def _swings_taut(robot: Robot, controlled, free_velocity, duration) -> bool:
+def _swings_taut(robot: Robot, controlled: Any, free_velocity: Any, duration: float) -> bool:
     """Whether the swing about the equilibrium of ``controlled`` keeps every cable taut."""
     try:
         eq = swing_centre(robot, controlled)

@@ -47,7 +47,7 @@ ENCODER_TYPES = ("absolute", "incremental")
 INCLINOMETER_MODELS = ("ideal", "accelerometer")
 
 
-def _uniform(rng: np.random.Generator, amplitude, shape):
+def _uniform(rng: np.random.Generator, amplitude: Any, shape: Any) -> Any:
     if not is_real(amplitude) or amplitude < 0 or not np.isfinite(amplitude):
         raise ConfigurationError(f"error amplitude must be finite and >= 0, got {amplitude}")
     return rng.uniform(-amplitude, amplitude, shape) if amplitude > 0 else np.zeros(shape)
@@ -259,7 +259,7 @@ class SensorSuite:
         )
 
     def _winch_and_load_cells(
-        self, segment_lengths, segment, tensions, rng: np.random.Generator
+        self, segment_lengths: Any, segment: Any, tensions: Any, rng: np.random.Generator
     ) -> dict:
         out = {}
         if self.length_sd is not None:
@@ -273,7 +273,9 @@ class SensorSuite:
             out["tensions"] = tau + (rng.normal(0.0, sd, tau.shape) if sd else 0.0)
         return out
 
-    def _inclinometers(self, robot: Robot, zeta, motion, rng: np.random.Generator):
+    def _inclinometers(
+        self, robot: Robot, zeta: NDArray[np.float64], motion: Any, rng: np.random.Generator
+    ) -> Any:
         R = robot.orientation.matrix(zeta[:, 3:])
         if self.inclinometer_model == "ideal":
             return inclinometers(R, self.inclinometer_sd, rng)

@@ -41,6 +41,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
+from numpy.typing import NDArray
 
 from cdpr_pin.exceptions import RobotDescriptionError
 from cdpr_pin.importers.grab_json import platform_urdf
@@ -132,7 +133,7 @@ class CasprImport:
 
 
 # -- reading ---------------------------------------------------------------------------------
-def _numbers(text, where: str, size: int | None = 3) -> np.ndarray:
+def _numbers(text: str, where: str, size: int | None = 3) -> np.ndarray:
     try:
         arr = np.array([float(v) for v in str(text).split()])
     except ValueError as exc:
@@ -142,7 +143,7 @@ def _numbers(text, where: str, size: int | None = 3) -> np.ndarray:
     return arr
 
 
-def _text(elem, tag: str, where: str) -> str:
+def _text(elem: Any, tag: str, where: str) -> str:
     child = elem.find(tag)
     if child is None or child.text is None:
         raise CasprImportError(f"{where}: missing <{tag}>")
@@ -156,7 +157,9 @@ def _parse(path: Path) -> ET.Element:
         raise CasprImportError(f"cannot read CASPR file {path}: {exc}") from exc
 
 
-def _inertia_about_cog(inertia, mass: float, p_PG, where: str) -> np.ndarray:
+def _inertia_about_cog(
+    inertia: ET.Element, mass: float, p_PG: NDArray[np.float64], where: str
+) -> np.ndarray:
     I = np.zeros((3, 3))
     for tag, (i, j) in _INERTIA_TAGS.items():
         I[i, j] = I[j, i] = _numbers(_text(inertia, tag, where), f"{where}.{tag}", 1)[0]
@@ -168,7 +171,7 @@ def _inertia_about_cog(inertia, mass: float, p_PG, where: str) -> np.ndarray:
     return I
 
 
-def _body(link, where: str) -> CasprBody:
+def _body(link: Any, where: str) -> CasprBody:
     if link.tag != "link_rigid":
         raise CasprImportError(f"{where}: unsupported link type <{link.tag}>")
     joint, physical, parent = (link.find(t) for t in ("joint", "physical", "parent"))
@@ -203,7 +206,7 @@ def read_bodies(path: str | Path) -> tuple[CasprBody, ...]:
     return tuple(_body(link, f"{path.name}: links[{k}]") for k, link in enumerate(links))
 
 
-def _cable(elem, where: str) -> CasprCable:
+def _cable(elem: Any, where: str) -> CasprCable:
     props = elem.find("properties")
     values = {} if props is None else {c.tag: (c.text or "").strip() for c in props}
     limits = []
@@ -309,7 +312,7 @@ def platform_body(model: CasprModel) -> CasprBody:
     return body
 
 
-def _chain(cable: CasprCable, body: CasprBody, notes: list, allow_elastic: bool):
+def _chain(cable: CasprCable, body: CasprBody, notes: list, allow_elastic: bool) -> tuple[Any, ...]:
     """(D (3,), a' (3,), constant length [m]) of one cable."""
     if cable.kind != IDEAL:
         if cable.kind not in ELASTIC or not allow_elastic:
@@ -337,7 +340,7 @@ def _chain(cable: CasprCable, body: CasprBody, notes: list, allow_elastic: bool)
     return base[-1], plat[0], offset
 
 
-def _urdf_text(name: str, body: CasprBody, p_PA, header: str) -> str:
+def _urdf_text(name: str, body: CasprBody, p_PA: NDArray[np.float64], header: str) -> str:
     """The platform URDF (the writer of the Bologna import, with this file's header)."""
     fields = SimpleNamespace(name=name, mass=body.mass, p_PG=body.p_PG, I_G=body.I_G, p_PA=p_PA)
     lines = platform_urdf(fields).splitlines()  # type: ignore[arg-type]
@@ -361,11 +364,11 @@ def _tension_limits(force_limits: np.ndarray, notes: list) -> tuple[float, float
     return limits
 
 
-def _rounded(v) -> list[float]:
+def _rounded(v: NDArray[np.float64]) -> list[float]:
     return [round(float(x), 12) + 0.0 for x in v]  # + 0.0: no negative zeros
 
 
-def _yaml_text(name: str, D, axes, home, limits, header: str) -> str:
+def _yaml_text(name: str, D: Any, axes: Any, home: Any, limits: Any, header: str) -> str:
     cables = [
         {
             "name": f"cable_{i + 1}",

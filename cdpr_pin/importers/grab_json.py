@@ -87,11 +87,11 @@ class GrabJsonWarning(UserWarning):
     """A Bologna JSON entry that cannot be used as given (e.g. winch l0 with no equilibrium)."""
 
 
-def _vector(value, where: str) -> np.ndarray:
+def _vector(value: Any, where: str) -> np.ndarray:
     return real_array(value, where, 3, " as [[x], [y], [z]]")
 
 
-def _get(data, key, where):
+def _get(data: Any, key: str, where: str) -> Any:
     if not isinstance(data, dict):
         raise RobotDescriptionError(f"{where}: expected an object, got {type(data).__name__}")
     if key not in data:
@@ -99,11 +99,11 @@ def _get(data, key, where):
     return data[key]
 
 
-def _number(value, where, minimum=None) -> float:
+def _number(value: Any, where: str, minimum: float | None = None) -> float:
     return real_number(value, where, minimum=minimum)
 
 
-def _gravity_axis(p, where) -> tuple[str, np.ndarray]:
+def _gravity_axis(p: Any, where: str) -> tuple[str, np.ndarray]:
     """(key, axis): ``gravity_axis`` (cdpr_matlab's PlatformParameters.m) or ``grav_ax``."""
     given = {k: _vector(p[k], f"{where}.{k}") for k in ("gravity_axis", "grav_ax") if k in p}
     if len(given) == 2 and np.abs(given["gravity_axis"] - given["grav_ax"]).max() > 1e-12:
@@ -116,7 +116,7 @@ def _gravity_axis(p, where) -> tuple[str, np.ndarray]:
     return next(iter(given.items()))
 
 
-def _platform(p) -> dict:
+def _platform(p: Any) -> dict:
     where = "platform"
     mass = _number(_get(p, "mass", where), f"{where}.mass")
     if mass <= 0:
@@ -147,7 +147,7 @@ def _platform(p) -> dict:
     }
 
 
-def _actuators(actuators) -> dict:
+def _actuators(actuators: Any) -> dict:
     if not isinstance(actuators, list) or not actuators:
         raise RobotDescriptionError("'actuator' must be a non-empty list")
     rows: dict[str, list[Any]] = {
@@ -318,7 +318,7 @@ def load_grab_json(
             "part of a Robot; use read_grab_json(path).external_wrench_local with the statics"
         )
 
-    def build(folder: Path, home=None, check_frames=True):
+    def build(folder: Path, home: Any = None, check_frames: bool = True) -> Any:
         spec = pulley_yaml(desc, far_side_wrap=far_side_wrap)
         if home is not None:
             spec["home_pose"] = real_array(home, "home_pose", 6, " [m, rad]").tolist()
@@ -327,7 +327,7 @@ def load_grab_json(
         return load_robot(None, folder / "pulleys.yaml", orientation=orientation,
                           controlled=controlled, check_frames=check_frames)  # fmt: skip
 
-    def build_with_home(folder: Path):
+    def build_with_home(folder: Path) -> Any:
         home = home_pose
         if home is None:  # the provisional robot's home is arbitrary: no frame check there
             home = default_home_pose(build(folder, check_frames=False), desc.l0, str(path))

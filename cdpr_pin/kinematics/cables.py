@@ -208,7 +208,7 @@ def singular(g: CableGeometry, radius: ArrayLike) -> np.ndarray:
     return on_axis | inside
 
 
-def _check_regular(varrho_u, dist_C, radius) -> None:
+def _check_regular(varrho_u: NDArray[np.float64], dist_C: NDArray[np.float64], radius: Any) -> None:
     on_axis, inside = singular_parts(varrho_u, dist_C, radius)
     if np.any(on_axis):
         idx = np.argwhere(on_axis)
@@ -222,7 +222,7 @@ def _check_regular(varrho_u, dist_C, radius) -> None:
         )
 
 
-def _dot(x, y):
+def _dot(x: Any, y: Any) -> np.ndarray:
     return np.einsum("...j,...j->...", x, y)
 
 

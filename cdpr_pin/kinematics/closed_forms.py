@@ -170,7 +170,7 @@ def xi_vectors(
     return rows["swivel"], rows["tangency"], rows["lengths"], twist_row(g.u, a_rel)
 
 
-def _A_block(a_rel, vec):
+def _A_block(a_rel: NDArray[np.float64], vec: NDArray[np.float64]) -> Any:
     """[[0, 0], [0, skew(a') skew(vec)]] (..., n, 6, 6) of Eqs. (2.64), (2.72), (2.81)."""
     out = np.zeros((*vec.shape[:-1], 6, 6))
     out[..., 3:, 3:] = skew(a_rel) @ skew(vec)

@@ -15,7 +15,7 @@ few cables, numpy calls on (n,) arrays cost more than the arithmetic.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -124,7 +124,7 @@ class FastKinematics:
         xi = W[:, 4:].reshape(n, 2, 3, 3).transpose(0, 2, 1, 3).reshape(n, 3, 6)  # [lin, ang]
         return g, p_WA, R, xi, xi @ D, D
 
-    def _frames(self, R, x, y, z, where):
+    def _frames(self, R: Any, x: Any, y: Any, z: Any, where: Any) -> Iterator[Any]:
         """Per cable ``(constants, a' (3), pulley-frame components of varrho = a - d (3),
         u . varrho)`` at the pose ``(R, p)``: the common head of the scalar loops."""
         (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R

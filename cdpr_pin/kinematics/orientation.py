@@ -42,7 +42,7 @@ _M = SimpleNamespace(cos=math.cos, sin=math.sin, atan2=math.atan2, hypot=math.hy
 _N = SimpleNamespace(cos=np.cos, sin=np.sin, atan2=np.arctan2, hypot=np.hypot, where=np.where)
 
 
-def _as_array(x, tail: tuple, what: str) -> np.ndarray:
+def _as_array(x: Any, tail: tuple, what: str) -> np.ndarray:
     """Float array of shape (..., *tail), else ParametrizationError."""
     try:
         a = np.asarray(x, dtype=float)
@@ -53,7 +53,7 @@ def _as_array(x, tail: tuple, what: str) -> np.ndarray:
     return a
 
 
-def _assemble(lead, rows, shape: tuple) -> np.ndarray:
+def _assemble(lead: Any, rows: Any, shape: tuple) -> np.ndarray:
     """Nested lists of floats (lead None) or of arrays of shape lead -> array (*lead, *shape)."""
     if lead is None:
         return np.array(rows, dtype=float)
@@ -63,7 +63,7 @@ def _assemble(lead, rows, shape: tuple) -> np.ndarray:
     return np.ascontiguousarray(out.reshape(math.prod(shape), -1).T).reshape(lead + shape)
 
 
-def _elementary(axis: int):
+def _elementary(axis: int) -> Any:
     i, j = (axis + 1) % 3, (axis + 2) % 3  # rotation plane
 
     def rot(angle: ArrayLike) -> np.ndarray:
@@ -98,7 +98,7 @@ class Parametrization(ABC):
     name: str = ""
     _shift = False  # trig of (eps0, eps1, eps2 - eps0) instead of eps (tilt-and-torsion)
 
-    def _trig(self, eps):
+    def _trig(self, eps: ArrayLike) -> tuple[Any, ...]:
         eps = _as_array(eps, (3,), "eps")
         if eps.ndim == 1:
             a, b, c = eps.tolist()
@@ -111,15 +111,15 @@ class Parametrization(ABC):
         return eps.shape[:-1], np.cos(t), np.sin(t)
 
     @abstractmethod
-    def _R(self, c, s) -> None: ...
+    def _R(self, c: Any, s: Any) -> Any: ...
     @abstractmethod
-    def _H(self, c, s) -> None: ...
+    def _H(self, c: Any, s: Any) -> Any: ...
     @abstractmethod
-    def _dH(self, c, s) -> None: ...
+    def _dH(self, c: Any, s: Any) -> Any: ...
     @abstractmethod
-    def _det(self, c, s) -> None: ...
+    def _det(self, c: Any, s: Any) -> Any: ...
     @abstractmethod
-    def _inv(self, r, m) -> None: ...
+    def _inv(self, r: Any, m: Any) -> Any: ...
 
     def matrix(self, eps: ArrayLike) -> np.ndarray:
         """Rotation matrix R(eps), shape (..., 3, 3)."""
@@ -219,11 +219,11 @@ class RPY(Parametrization):
 
     _R = staticmethod(rpy_entries)
 
-    def _H(self, c, s):
+    def _H(self, c: Any, s: Any) -> list[Any]:
         (_, ct, cp), (_, st, sp) = c, s
         return [[cp * ct, -sp, 0.0], [sp * ct, cp, 0.0], [-st, 0.0, 1.0]]
 
-    def _dH(self, c, s):
+    def _dH(self, c: Any, s: Any) -> list[Any]:
         (_, ct, cp), (_, st, sp) = c, s
         return [_Z3,
                 [[-cp * st, 0.0, 0.0], [-sp * st, 0.0, 0.0], [-ct, 0.0, 0.0]],
@@ -231,7 +231,7 @@ class RPY(Parametrization):
 
     _det = staticmethod(lambda c, s: c[1])
 
-    def _inv(self, r, m):
+    def _inv(self, r: Any, m: Any) -> tuple[Any, ...]:
         ct_ = m.hypot(r[0][0], r[1][0])
         th = m.atan2(-r[2][0], ct_)
         ct, st = m.cos(th), m.sin(th)
@@ -251,17 +251,17 @@ class TaitBryan(Parametrization):
 
     name = "tait_bryan"
 
-    def _R(self, c, s):
+    def _R(self, c: Any, s: Any) -> list[Any]:
         (ca, cb, cc), (sa, sb, sc) = c, s
         return [[cb * cc, -cb * sc, sb],
                 [ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -sa * cb],
                 [sa * sc - ca * sb * cc, sa * cc + ca * sb * sc, ca * cb]]  # fmt: skip
 
-    def _H(self, c, s):
+    def _H(self, c: Any, s: Any) -> list[Any]:
         (ca, cb, _), (sa, sb, _) = c, s
         return [[1.0, 0.0, sb], [0.0, ca, -sa * cb], [0.0, sa, ca * cb]]
 
-    def _dH(self, c, s):
+    def _dH(self, c: Any, s: Any) -> list[Any]:
         (ca, cb, _), (sa, sb, _) = c, s
         return [[[0.0, 0.0, 0.0], [0.0, -sa, -ca * cb], [0.0, ca, -sa * cb]],
                 [[0.0, 0.0, cb], [0.0, 0.0, sa * sb], [0.0, 0.0, -ca * sb]],
@@ -269,7 +269,7 @@ class TaitBryan(Parametrization):
 
     _det = staticmethod(lambda c, s: c[1])
 
-    def _inv(self, r, m):
+    def _inv(self, r: Any, m: Any) -> tuple[Any, ...]:
         cb_ = m.hypot(r[1][2], r[2][2])
         b = m.atan2(r[0][2], cb_)
         a = m.where(cb_ < BRANCH_TOL, 0.0, m.atan2(-r[1][2], r[2][2]))
@@ -286,17 +286,17 @@ class EulerZYZ(Parametrization):
 
     name = "euler_zyz"
 
-    def _R(self, c, s):
+    def _R(self, c: Any, s: Any) -> list[Any]:
         (ca, cb, cc), (sa, sb, sc) = c, s
         return [[ca * cb * cc - sa * sc, -ca * cb * sc - sa * cc, ca * sb],
                 [sa * cb * cc + ca * sc, -sa * cb * sc + ca * cc, sa * sb],
                 [-sb * cc, sb * sc, cb]]  # fmt: skip
 
-    def _H(self, c, s):
+    def _H(self, c: Any, s: Any) -> list[Any]:
         (ca, cb, _), (sa, sb, _) = c, s
         return [[0.0, -sa, ca * sb], [0.0, ca, sa * sb], [1.0, 0.0, cb]]
 
-    def _dH(self, c, s):
+    def _dH(self, c: Any, s: Any) -> list[Any]:
         (ca, cb, _), (sa, sb, _) = c, s
         return [[[0.0, -ca, -sa * sb], [0.0, -sa, ca * sb], [0.0, 0.0, 0.0]],
                 [[0.0, 0.0, ca * cb], [0.0, 0.0, sa * cb], [0.0, 0.0, -sb]],
@@ -304,7 +304,7 @@ class EulerZYZ(Parametrization):
 
     _det = staticmethod(lambda c, s: -s[1])
 
-    def _inv(self, r, m):
+    def _inv(self, r: Any, m: Any) -> tuple[Any, ...]:
         sb_ = m.hypot(r[0][2], r[1][2])
         b = m.atan2(sb_, r[2][2])
         a = m.where(sb_ < BRANCH_TOL, 0.0, m.atan2(r[1][2], r[0][2]))
@@ -325,17 +325,17 @@ class TiltTorsion(EulerZYZ):
     name = "tilt_torsion"
     _shift = True  # c[2], s[2] are cos/sin(sigma - phi): matrix() reuses the ZYZ formula
 
-    def _H(self, c, s):  # Eq. 2.26
+    def _H(self, c: Any, s: Any) -> list[Any]:  # Eq. 2.26
         (cf, ct, _), (sf, st, _) = c, s
         return [[-cf * st, -sf, cf * st], [-sf * st, cf, sf * st], [1.0 - ct, 0.0, ct]]
 
-    def _dH(self, c, s):  # Eq. 2.55
+    def _dH(self, c: Any, s: Any) -> list[Any]:  # Eq. 2.55
         (cf, ct, _), (sf, st, _) = c, s
         return [[[sf * st, -cf, -sf * st], [-cf * st, -sf, cf * st], [0.0, 0.0, 0.0]],
                 [[-cf * ct, 0.0, cf * ct], [-sf * ct, 0.0, sf * ct], [st, 0.0, -st]],
                 _Z3]  # fmt: skip
 
-    def _inv(self, r, m):
+    def _inv(self, r: Any, m: Any) -> tuple[Any, ...]:
         phi, th, g = super()._inv(r, m)
         return phi, th, m.atan2(m.sin(phi + g), m.cos(phi + g))
 

@@ -93,7 +93,7 @@ def rotate_components(R_rows: Any, p_P: NDArray[np.float64]) -> np.ndarray:
     return np.stack([_column(r0) * x + _column(r1) * y + _column(r2) * z for r0, r1, r2 in R_rows])
 
 
-def _column(entry):
+def _column(entry: Any) -> Any:
     return entry[:, None] if isinstance(entry, np.ndarray) else entry
 
 
@@ -104,7 +104,7 @@ def rpy_entries(c: Any, s: Any) -> list:
     return [list(e[0:3]), list(e[3:6]), list(e[6:9])]
 
 
-def _rpy_row_major(cf, ct, cp, sf, st, sp) -> tuple:
+def _rpy_row_major(cf: Any, ct: Any, cp: Any, sf: Any, st: Any, sp: Any) -> tuple:
     """The 9 entries of the RPY rotation, row-major (the one home of Eq. 2.1)."""
     return (cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf,
             sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf,

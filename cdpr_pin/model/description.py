@@ -94,7 +94,7 @@ class RobotSpec:
     tension_limits: Sequence[float] | None = None
 
 
-def _vector(value, where: str, size: int = 3, unit: str = "m") -> np.ndarray:
+def _vector(value: Any, where: str, size: int = 3, unit: str = "m") -> np.ndarray:
     return real_array(value, where, size, f" [{unit}]")
 
 
@@ -105,7 +105,7 @@ def name_source(exc: RobotDescriptionError, source: str) -> RobotDescriptionErro
     return exc
 
 
-def _string(value, where: str) -> str:
+def _string(value: Any, where: str) -> str:
     if not isinstance(value, str) or not value:
         raise RobotDescriptionError(f"{where}: expected a non-empty string, got {value!r}")
     return value
@@ -205,7 +205,7 @@ def parse_pulleys(cables: Any, tolerance: float = DEFAULT_AXES_TOLERANCE) -> Pul
     )
 
 
-def _check_duplicates(names, anchors, points) -> None:
+def _check_duplicates(names: Sequence[str], anchors: Any, points: Any) -> None:
     if len(set(names)) != len(names):
         raise RobotDescriptionError(f"duplicated cable names: {names}")
     seen: dict[Any, Any] = {}
@@ -249,7 +249,7 @@ def read_robot_spec(path: str | Path) -> RobotSpec:
         raise
 
 
-def _orientation(value) -> str:
+def _orientation(value: Any) -> str:
     if isinstance(value, str):
         with contextlib.suppress(ParametrizationError):
             return orientations.get(value).name
@@ -259,7 +259,7 @@ def _orientation(value) -> str:
     )
 
 
-def _controlled(value) -> tuple:
+def _controlled(value: Any) -> tuple:
     if not isinstance(value, list) or not all(
         isinstance(c, str) or (is_real(c) and float(c).is_integer()) for c in value
     ):
@@ -270,7 +270,7 @@ def _controlled(value) -> tuple:
     return tuple(value)
 
 
-def _locked_joints(value) -> dict:
+def _locked_joints(value: Any) -> dict:
     if not isinstance(value, dict):
         raise RobotDescriptionError(
             f"locked_joints: expected a mapping joint: angle, got {value!r}"
@@ -278,7 +278,7 @@ def _locked_joints(value) -> dict:
     return {str(k): real_number(v, f"locked_joints.{k} [rad or m]") for k, v in value.items()}
 
 
-def _axes_tolerance(data) -> float:
+def _axes_tolerance(data: Any) -> float:
     value = data.get("axes_tolerance", DEFAULT_AXES_TOLERANCE)
     return real_number(value, "axes_tolerance (largest deviation from a rotation)", positive=True)
 

@@ -10,10 +10,10 @@ cables ``J_c`` (n, 6) is not square and the step is the least-squares (Gauss-New
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SingularPoseError
 from cdpr_pin.kinematics.spatial import as_pose
@@ -55,7 +55,7 @@ class LengthFit:
         return bool(self.converged.all())
 
 
-def _evaluate(robot: Robot, zeta, cols):
+def _evaluate(robot: Robot, zeta: NDArray[np.float64], cols: Any) -> tuple[Any, ...]:
     """Lengths (N, n) and J_c (N, n, m) at poses (N, 6); the scalar kernel for one pose."""
     if len(zeta) == 1:
         try:
@@ -63,12 +63,12 @@ def _evaluate(robot: Robot, zeta, cols):
         except SingularPoseError:  # NaN, as the batch path
             n = robot.n_cables
             return np.full((1, n), np.nan), np.full((1, n, len(cols)), np.nan)
-        return ik.lengths[None], jac.lengths[None][:, :, cols]
+        return ik.lengths[None], jac.lengths[None][:, :, cols]  # type: ignore[index]
     ik, jac = robot.kinematics_batch(zeta, check=False, jacobians=("lengths",), angles=False)
-    return ik.lengths, jac.lengths[:, :, cols]
+    return ik.lengths, jac.lengths[:, :, cols]  # type: ignore[index]
 
 
-def _steps(J_c, res) -> np.ndarray:
+def _steps(J_c: NDArray[np.float64], res: Any) -> np.ndarray:
     """Newton steps ``-J_c^+ res`` (N, m) (least squares for n > m); NaN where not solvable."""
     out = np.full(J_c.shape[::2], np.nan)
     finite = np.isfinite(J_c).all(axis=(1, 2)) & np.isfinite(res).all(axis=1)
@@ -149,7 +149,18 @@ def fit_controlled(
     return fit
 
 
-def _line_search(robot: Robot, zeta, res, J_c, L, cols, active, step, max_halvings, status) -> None:
+def _line_search(
+    robot: Robot,
+    zeta: NDArray[np.float64],
+    res: Any,
+    J_c: NDArray[np.float64],
+    L: NDArray[np.float64],
+    cols: Any,
+    active: Any,
+    step: Any,
+    max_halvings: int,
+    status: Any,
+) -> None:
     """Per active pose, the largest ``2^-h step`` that decreases ``|l - L|`` (in place)."""
     norm = np.linalg.norm(res[active], axis=1)
     pending = np.flatnonzero(np.isfinite(step).all(axis=1))

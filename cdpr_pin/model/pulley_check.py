@@ -45,7 +45,7 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -116,7 +116,7 @@ class PulleyFrameReport:
         return "\n".join(rows)
 
 
-def _geometry_at(robot: Robot, pose):
+def _geometry_at(robot: Robot, pose: Any) -> tuple[Any, ...]:
     _, p_WA = robot.anchors_batch(pose[None])
     pul = robot.pulleys
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -124,7 +124,9 @@ def _geometry_at(robot: Robot, pose):
     return p_WA[0], g
 
 
-def _cable_findings(name, r, psi, sigma, values, limits, by_design):
+def _cable_findings(
+    name: str, r: Any, psi: Any, sigma: Any, values: Any, limits: Any, by_design: Any
+) -> Any:
     """Findings of one cable: psi, sigma [rad]; ``values`` = (wrap [deg], axis_cos,
     axis angle [deg]); ``limits`` = (wrap limit, axis-angle limit) [deg]."""
     wrap, axis_cos, axis_angle = values

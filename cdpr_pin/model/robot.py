@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -203,7 +204,9 @@ class Robot:
         """D(eps) = blockdiag(I, H(eps)) (6, 6) or (..., 6, 6), ``v = D zeta_dot`` (Eq. 2.27)."""
         return self.orientation.D(np.asarray(zeta, dtype=float)[..., 3:])
 
-    def _geometry(self, p_WA, check=True, angles=True) -> cables.CableGeometry:
+    def _geometry(
+        self, p_WA: NDArray[np.float64], check: bool = True, angles: bool = True
+    ) -> cables.CableGeometry:
         pul = self.pulleys
         return cables.geometry(p_WA, pul.p_WD, pul.R_WD, pul.radius, check, angles)
 
@@ -319,7 +322,9 @@ class Robot:
         ]  # chunks: the intermediate arrays stay in cache
         return _merge([p[0] for p in parts]), _merge([p[1] for p in parts])
 
-    def _kinematics_chunk(self, zetas, check, jacobians, angles):
+    def _kinematics_chunk(
+        self, zetas: NDArray[np.float64], check: bool, jacobians: Any, angles: bool
+    ) -> tuple[Any, ...]:
         pul = self.pulleys
         g, p_WA, R_rows, lead, H_rows, xi, J = closed_forms.pose_rows(
             zetas, self.p_PA, (pul.p_WD, pul.R_WD, pul.radius), self.orientation, check,
@@ -345,7 +350,7 @@ class Robot:
 BATCH_CHUNK = 1 << 18
 
 
-def _merge(parts):
+def _merge(parts: list[Any]) -> Any:
     """Concatenate the arrays (first axis) of a list of same-type result dataclasses."""
     first = parts[0]
     if dataclasses.is_dataclass(first):
@@ -354,7 +359,7 @@ def _merge(parts):
     return None if first is None else np.concatenate(parts)
 
 
-def _pose_list(zeta) -> list:
+def _pose_list(zeta: ArrayLike) -> list:
     """One pose (6,) as a list of 6 floats (validated as :func:`as_pose`, cheap when valid)."""
     try:
         z = np.asarray(zeta, dtype=float)
@@ -367,7 +372,7 @@ def _pose_list(zeta) -> list:
     return values
 
 
-def _stack_rows(rows, count: int) -> np.ndarray:
+def _stack_rows(rows: Any, count: int) -> np.ndarray:
     """(count, 3, 3) array of nested 3 x 3 rows of (count,) arrays or floats."""
     out = np.empty((count, 3, 3))
     for i in range(3):
@@ -376,6 +381,6 @@ def _stack_rows(rows, count: int) -> np.ndarray:
     return out
 
 
-def _anchor_points(R_rows, p, p_PA) -> np.ndarray:
+def _anchor_points(R_rows: Any, p: Any, p_PA: NDArray[np.float64]) -> np.ndarray:
     """``p + R a'_P`` (N, n, 3) from the entries of R (nested rows of (N,) arrays)."""
     return cables.points(rotate_components(R_rows, p_PA) + p.T[:, :, None])

@@ -52,7 +52,7 @@ def real_number(
     return float(value)
 
 
-def _flatten(value, where: str) -> list:
+def _flatten(value: Any, where: str) -> list:
     if isinstance(value, np.ndarray):
         value = value.tolist()
     if not isinstance(value, (list, tuple)):
@@ -123,7 +123,7 @@ def check_inertia(mass: float, inertia: ArrayLike, where: str, triangle: bool = 
         )
 
 
-def _inertial(link, where: str) -> tuple[float, np.ndarray] | None:
+def _inertial(link: Any, where: str) -> tuple[float, np.ndarray] | None:
     """(mass, inertia) of a URDF ``<link>`` element, or None without ``<inertial>``."""
     inertial = link.find("inertial")
     if inertial is None:

@@ -38,7 +38,7 @@ if TYPE_CHECKING:
 COMBINED = ("thesis", "exact")
 
 
-def _bound(value, name: str) -> float:
+def _bound(value: Any, name: str) -> float:
     try:
         out = float(value)
     except (TypeError, ValueError) as exc:

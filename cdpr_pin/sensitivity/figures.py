@@ -60,7 +60,7 @@ def scatter3d(
     return art
 
 
-def _row(fig, gs_row, smap: SensitivityMap, field: str, title: str) -> None:
+def _row(fig: Any, gs_row: Any, smap: SensitivityMap, field: str, title: str) -> None:
     from matplotlib.colors import Normalize
 
     ok = ~smap.singular

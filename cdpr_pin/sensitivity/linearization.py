@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -105,12 +105,12 @@ def rpy_poses(robot: Robot, zetas: ArrayLike) -> np.ndarray:
     return convert_pose(as_pose(zetas, "zeta"), robot.orientation, "rpy")
 
 
-def _rpy_D(zeta_rpy) -> np.ndarray:
+def _rpy_D(zeta_rpy: Any) -> np.ndarray:
     """D = blockdiag(I, H_rpy) (.., 6, 6), Eq. 2.27 in RPY angles."""
     return _RPY.D(zeta_rpy[..., 3:])
 
 
-def _twist_jacobian(jac, measured: str) -> np.ndarray:
+def _twist_jacobian(jac: Any, measured: str) -> np.ndarray:
     return jac.xi_lengths if measured == "lengths" else jac.xi_swivel
 
 

@@ -116,7 +116,7 @@ class SensitivityMap:
         names = coordinate_names or ("x", "y", "z", "e1", "e2", "e3")
         cols, col_units = {}, {}
 
-        def add(quantity, unit, values) -> None:
+        def add(quantity: str, unit: str | None, values: Any) -> None:
             name = column_name(quantity, unit)
             cols[name], col_units[name] = values, unit
 
@@ -161,7 +161,9 @@ class SensitivityMap:
         return write_table(path, *self.table(coordinate_names), meta)[0]
 
 
-def _replace(smap, measurement_bound, tilt_bound, pos, yaw) -> SensitivityMap:
+def _replace(
+    smap: SensitivityMap, measurement_bound: Any, tilt_bound: Any, pos: Any, yaw: Any
+) -> SensitivityMap:
     kwargs = {k: getattr(smap, k) for k in smap.__dataclass_fields__}
     kwargs.update(
         measurement_bound=float(measurement_bound),
@@ -172,7 +174,7 @@ def _replace(smap, measurement_bound, tilt_bound, pos, yaw) -> SensitivityMap:
     return SensitivityMap(**kwargs)
 
 
-def _poses(workspace_or_poses, require_stable: bool):
+def _poses(workspace_or_poses: Any, require_stable: bool) -> tuple[Any, ...]:
     """Poses (M, 6) and stability flags from a static workspace or an explicit array."""
     if hasattr(workspace_or_poses, "zeta"):
         ws = workspace_or_poses

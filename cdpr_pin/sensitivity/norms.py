@@ -61,7 +61,7 @@ def sign_vertices(m: int) -> np.ndarray:
     return _sign_matrix(int(m))
 
 
-def _validate(M) -> np.ndarray:
+def _validate(M: ArrayLike) -> np.ndarray:
     try:
         arr = np.asarray(M)
     except Exception as exc:  # ragged nested sequences and the like

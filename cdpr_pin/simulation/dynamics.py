@@ -112,7 +112,9 @@ class LockedCableDynamics:
         the scalar kernel :meth:`~cdpr_pin.kinematics.fast.FastKinematics.locked_cables`."""
         return self._cable_state(pin.XYZQUATToSE3(q).rotation.tolist(), q, v_b)
 
-    def _cable_state(self, R: list, q, v_b) -> CableState:
+    def _cable_state(
+        self, R: list, q: NDArray[np.float64], v_b: NDArray[np.float64] | None
+    ) -> CableState:
         p = [float(q[0]), float(q[1]), float(q[2])]
         vb = None if v_b is None else np.asarray(v_b, dtype=float).tolist()
         L, J, drift = self._kernel.locked_cables(R, p, vb)

@@ -17,7 +17,7 @@ the lengths, docs/dynamics.md) the free coordinates reach a fold after a small o
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -42,7 +42,7 @@ class InitialState:
     twist: np.ndarray  # initial world twist [p_dot; omega] (6,)
 
 
-def _free_vector(robot: Robot, value, name):
+def _free_vector(robot: Robot, value: Any, name: str) -> Any:
     if value is None:
         return np.zeros(robot.n_free)
     arr = np.asarray(value, dtype=float).reshape(-1)
@@ -101,14 +101,16 @@ def initial_state(
     return InitialState(q, v_body, locked_lengths, zeta, v_world)
 
 
-def _six(value, name):
+def _six(value: Any, name: str) -> Any:
     arr = np.asarray(value, dtype=float).reshape(-1)
     if arr.shape != (6,) or not np.all(np.isfinite(arr)):
         raise ConfigurationError(f"{name}: need 6 finite values, got {value}")
     return arr
 
 
-def _impulse_response(robot: Robot, q, R, lengths, impulse):
+def _impulse_response(
+    robot: Robot, q: NDArray[np.float64], R: Any, lengths: Any, impulse: Any
+) -> Any:
     """Body-twist jump of the locked-cable platform under a world impulse about P."""
     dyn = LockedCableDynamics(robot, lengths)
     iota_body = np.concatenate([R.T @ impulse[:3], R.T @ impulse[3:]])
@@ -118,7 +120,9 @@ def _impulse_response(robot: Robot, q, R, lengths, impulse):
     return dv - MiJt @ np.linalg.solve(J @ MiJt, J @ dv)
 
 
-def _hold_free(robot: Robot, zeta, lengths, tol=1e-13, max_iter=50):
+def _hold_free(
+    robot: Robot, zeta: NDArray[np.float64], lengths: Any, tol: float = 1e-13, max_iter: int = 50
+) -> Any:
     """Controlled coordinates back onto the locked lengths (free ones held):
     :func:`~cdpr_pin.model.length_fit.fit_controlled`; ConvergenceError at a fold."""
     fit = fit_controlled(robot, zeta, lengths, tol=tol, max_iter=max_iter)

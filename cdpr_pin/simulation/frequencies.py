@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
@@ -9,7 +11,9 @@ from scipy.optimize import least_squares
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError
 
 
-def _fft_peaks(t, signals, count, pad=16):
+def _fft_peaks(
+    t: NDArray[np.float64], signals: NDArray[np.float64], count: int, pad: int = 16
+) -> np.ndarray:
     dt = t[1] - t[0]
     x = signals - signals.mean(axis=0)
     window = np.hanning(len(t))[:, None]
@@ -22,7 +26,7 @@ def _fft_peaks(t, signals, count, pad=16):
     return np.sort(freqs[order[:count]])
 
 
-def _residual(params, t, signals, count):
+def _residual(params: Any, t: NDArray[np.float64], signals: NDArray[np.float64], count: int) -> Any:
     freqs = params[:count]
     phase = 2.0 * np.pi * t[:, None] * freqs[None, :]
     basis = np.concatenate([np.cos(phase), np.sin(phase), np.ones((len(t), 1))], axis=1)

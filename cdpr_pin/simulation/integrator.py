@@ -13,11 +13,11 @@ constraint manifold (mass-weighted, :meth:`LockedCableDynamics.project`).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SlackCableError
 from cdpr_pin.simulation import adaptive
@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from cdpr_pin.reporting import ProgressCallback
 
 
-def _ad(x, y):
+def _ad(x: Any, y: Any) -> list[Any]:
     """Lie bracket of se(3) body twists ``[x, y]`` (linear first), as a list of floats."""
     vx, vy, vz, wx, wy, wz = x
     ux, uy, uz, ox, oy, oz = y
@@ -42,7 +42,7 @@ def _ad(x, y):
     ]
 
 
-def _dexp_inv(xi, v):
+def _dexp_inv(xi: Any, v: NDArray[np.float64]) -> Any:
     """``dexp^-1_{-xi}(v) = v + [xi, v]/2 + [xi, [xi, v]]/12`` (order-4 truncation)."""
     x = xi.tolist()
     ad1 = _ad(x, v.tolist())
@@ -93,7 +93,14 @@ class Trajectory:
         return f"stopped: cable {self.slack[1] + 1} went slack at t = {self.slack[0]:.4f} s"
 
 
-def _rk4_step(dyn, q, v, a1, dt, model):
+def _rk4_step(
+    dyn: LockedCableDynamics,
+    q: NDArray[np.float64],
+    v: NDArray[np.float64],
+    a1: Any,
+    dt: float,
+    model: Any,
+) -> tuple[Any, ...]:
     dxi1 = v
     v2 = v + 0.5 * dt * a1
     xi2 = 0.5 * dt * dxi1
@@ -183,8 +190,16 @@ def simulate(
 
 
 def _rkmk4(
-    dyn, q, v, n_steps, dt, min_tension, tol_length, tol_rate, progress: ProgressCallback | None
-):
+    dyn: LockedCableDynamics,
+    q: NDArray[np.float64],
+    v: NDArray[np.float64],
+    n_steps: Any,
+    dt: float,
+    min_tension: Any,
+    tol_length: Any,
+    tol_rate: Any,
+    progress: ProgressCallback | None,
+) -> tuple[Any, ...]:
     """The fixed-step RKMK4 loop: the sample arrays up to the last step, slack, projections."""
     model, n = dyn.platform.model, len(dyn.locked_lengths)
     Q = np.empty((n_steps + 1, 7))
@@ -223,7 +238,17 @@ def _rkmk4(
     return Q[sl], V[sl], A[sl], tau[sl], lengths[sl], slack, projections
 
 
-def _trajectory(robot: Robot, dyn, dt, Q, V, A, tau, lengths, slack) -> Trajectory:
+def _trajectory(
+    robot: Robot,
+    dyn: LockedCableDynamics,
+    dt: float,
+    Q: Any,
+    V: NDArray[np.float64],
+    A: NDArray[np.float64],
+    tau: NDArray[np.float64],
+    lengths: Any,
+    slack: Any,
+) -> Trajectory:
     R = quaternion_matrix(Q)
     twist = np.concatenate(
         [np.einsum("Nij,Nj->Ni", R, V[:, :3]), np.einsum("Nij,Nj->Ni", R, V[:, 3:])], axis=1

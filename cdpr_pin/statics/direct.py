@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -125,7 +125,7 @@ def direct_geometrico_static(
         x0 = np.concatenate([zeta0[None], tau0], axis=1)
     k = _length_scale(robot)
 
-    def fun(rows, x, jacobian):
+    def fun(rows: Any, x: Any, jacobian: bool) -> Any:
         return equations(robot, x, L, ext, jacobian, k)
 
     tol = equilibrium.default_tolerance(robot) if tol is None else float(tol)
@@ -138,7 +138,7 @@ def direct_geometrico_static(
     return equilibrium.enforce(eq, raise_on_failure)
 
 
-def _physical(robot: Robot, result, limits, ext) -> bool:
+def _physical(robot: Robot, result: Any, limits: Any, ext: NDArray[np.float64] | None) -> bool:
     """Converged to a stable equilibrium with every cable pulling."""
     if not result.converged[0]:
         return False
@@ -147,7 +147,14 @@ def _physical(robot: Robot, result, limits, ext) -> bool:
     return bool(c.stable[0] and np.all(x[0, 6:] > 0.0))
 
 
-def _multistart(robot: Robot, L, ext, scale, tol, max_iter):
+def _multistart(
+    robot: Robot,
+    L: NDArray[np.float64],
+    ext: NDArray[np.float64] | None,
+    scale: Any,
+    tol: float,
+    max_iter: int,
+) -> Any:
     """The direct Newton from :data:`START_TILTS`-combinations of the free coordinates (one
     batch), controlled coordinates fitted to the lengths: the result of the stable,
     all-pulling solution nearest the home pose, or None."""
@@ -163,7 +170,7 @@ def _multistart(robot: Robot, L, ext, scale, tol, max_iter):
     ext0 = None if ext is None else np.repeat(ext, len(zeta0), axis=0)
     tau0, _ = wrench.least_squares_tensions(wrench.pose_terms(robot, zeta0), ext0)
 
-    def fun(rows, x, jacobian):
+    def fun(rows: Any, x: Any, jacobian: bool) -> Any:
         return equations(robot, x, L, None if ext0 is None else ext0[rows], jacobian, scale)
 
     result = newton.damped_newton(fun, np.concatenate([zeta0, tau0], axis=1), tol, max_iter)

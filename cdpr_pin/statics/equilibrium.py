@@ -167,7 +167,7 @@ def build(
     return out
 
 
-def _cables(mask) -> list[int]:
+def _cables(mask: Any) -> list[int]:
     return [int(i) + 1 for i in np.flatnonzero(mask)]
 
 

@@ -13,10 +13,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
 
@@ -66,19 +66,19 @@ def shape_through(
     return tuple(out)
 
 
-def _nearest_level(values, target: float) -> float:
+def _nearest_level(values: Any, target: float) -> float:
     """The grid level of ``values`` nearest ``target``."""
     levels = np.unique(np.round(values, 9))
     return float(levels[np.argmin(np.abs(levels - target))])
 
 
-def _default_levels(values, home: float) -> np.ndarray:
+def _default_levels(values: Any, home: float) -> np.ndarray:
     """Lowest grid level, the one nearest the home pose, highest."""
     levels = np.unique(np.round(values, 9))
     return np.unique([levels[0], _nearest_level(levels, home), levels[-1]])
 
 
-def _section(points, values, x, y) -> np.ndarray:
+def _section(points: NDArray[np.float64], values: Any, x: Any, y: Any) -> np.ndarray:
     """Values on the (x, y) grid of one section (NaN where no point or no value)."""
     grid = np.full((len(x), len(y)), np.nan)
     i = np.searchsorted(x, np.round(points[:, 0], 9))
@@ -87,7 +87,7 @@ def _section(points, values, x, y) -> np.ndarray:
     return grid
 
 
-def _lowest_frequencies(robot: Robot, ws, mask) -> np.ndarray:
+def _lowest_frequencies(robot: Robot, ws: Any, mask: Any) -> np.ndarray:
     from cdpr_pin.exceptions import CdprError
     from cdpr_pin.statics.vibrations import natural_frequencies
 

@@ -13,7 +13,7 @@ parametrizations singular at zero tilt (tilt-and-torsion, Euler ZYZ) give a gues
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -108,7 +108,7 @@ def solve_batch(
     tol = equilibrium.default_tolerance(robot) if tol is None else float(tol)
     nf = robot.n_free
 
-    def fun(rows, x, jacobian):
+    def fun(rows: Any, x: Any, jacobian: bool) -> Any:
         zeta = assemble_poses(robot, controlled[rows], x[:, :nf])
         return equations(robot, zeta, x[:, nf:], None if ext is None else ext[rows], jacobian)
 
@@ -117,7 +117,9 @@ def solve_batch(
     return zeta, result.x[:, nf:], result
 
 
-def _guess_vector(robot: Robot, controlled, guess, external):
+def _guess_vector(
+    robot: Robot, controlled: Any, guess: Any, external: NDArray[np.float64] | None
+) -> Any:
     """One point's unknowns from a guess: Equilibrium, pose (6,) or free coordinates."""
     if guess is None:
         return None
@@ -188,7 +190,7 @@ def inverse_geometrico_static(
     return equilibrium.enforce(eq, raise_on_failure)
 
 
-def _whole_pose(robot: Robot, controlled) -> np.ndarray:
+def _whole_pose(robot: Robot, controlled: Any) -> np.ndarray:
     """The pose (6,) a robot with n >= 6 cables controls, validated."""
     try:
         zeta = np.asarray(controlled, dtype=float)

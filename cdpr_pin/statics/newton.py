@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 CONVERGED, MAX_ITER, STALLED, NON_FINITE = 0, 1, 2, 3
 STATUS_MESSAGES = {
@@ -39,12 +39,12 @@ class NewtonResult:
         return self.status == CONVERGED
 
 
-def _norm(F) -> np.ndarray:
+def _norm(F: NDArray[np.float64]) -> np.ndarray:
     r = np.linalg.norm(F, axis=-1)
     return np.where(np.isfinite(r), r, np.inf)
 
 
-def _newton_steps(J, F) -> np.ndarray:
+def _newton_steps(J: NDArray[np.float64], F: NDArray[np.float64]) -> np.ndarray:
     try:
         return -np.linalg.solve(J, F[..., None])[..., 0]
     except np.linalg.LinAlgError:  # some system singular: least-squares steps for all
@@ -105,7 +105,15 @@ def damped_newton(
 LM_FACTORS = 10.0 ** np.arange(-6, 9, 2)
 
 
-def _marquardt(fun, rows, x, J, F, r, factors=LM_FACTORS):
+def _marquardt(
+    fun: Callable[..., Any],
+    rows: Any,
+    x: Any,
+    J: NDArray[np.float64],
+    F: NDArray[np.float64],
+    r: Any,
+    factors: Any = LM_FACTORS,
+) -> tuple[Any, ...]:
     """First Levenberg-Marquardt step ``-(J^T J + mu diag(J^T J))^-1 J^T F`` (mu from
     ``factors``) that decreases |F|, per point; inf residual where none does."""
     JtJ = np.swapaxes(J, -1, -2) @ J
@@ -126,7 +134,9 @@ def _marquardt(fun, rows, x, J, F, r, factors=LM_FACTORS):
     return x_new, r_new
 
 
-def _line_search(fun, rows, x, step, r, max_halvings):
+def _line_search(
+    fun: Callable[..., Any], rows: Any, x: Any, step: Any, r: Any, max_halvings: int
+) -> tuple[Any, ...]:
     """Backtracking: accepted points (k, m) and their residual norms (inf where none)."""
     alpha = np.ones(len(x))
     x_new = x.copy()

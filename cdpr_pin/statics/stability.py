@@ -16,7 +16,7 @@ the weight's curvature plus the tensions times the curvature of the lengths (the
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -75,7 +75,7 @@ def stiffness_eigenvalues_batch(K: NDArray[np.float64]) -> np.ndarray:
     return out
 
 
-def _tensions_at(robot: Robot, terms, tensions):
+def _tensions_at(robot: Robot, terms: PoseTerms, tensions: Any) -> Any:
     if tensions is None:
         return wrench.least_squares_tensions(terms)[0]
     tau = np.asarray(tensions, dtype=float).reshape(1, -1)

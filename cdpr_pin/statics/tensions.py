@@ -31,7 +31,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -117,22 +117,33 @@ def least_distance(G: NDArray[np.float64], h: NDArray[np.float64]) -> np.ndarray
     return -r[:k] / r[k]
 
 
-def _bounds(value, n: int, name: str) -> np.ndarray:
+def _bounds(value: Any, n: int, name: str) -> np.ndarray:
     arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
     if np.isnan(arr).any():
         raise ConfigurationError(f"{name}: NaN in the tension bounds")
     return arr
 
 
-def _within(tau, lo, hi, tol) -> bool:
+def _within(tau: NDArray[np.float64], lo: Any, hi: Any, tol: float) -> bool:
     return bool(np.all(tau >= lo - tol) and np.all(tau <= hi + tol))
 
 
-def _bounded_least_squares(A, w, lo, hi) -> np.ndarray:
+def _bounded_least_squares(
+    A: NDArray[np.float64], w: NDArray[np.float64], lo: Any, hi: Any
+) -> np.ndarray:
     return np.clip(lsq_linear(A, w, bounds=(lo, hi), method="bvls", tol=1e-12).x, lo, hi)
 
 
-def _two_norm(A, w, tau0, N, lo, hi, ref, tol) -> np.ndarray | None:
+def _two_norm(
+    A: NDArray[np.float64],
+    w: NDArray[np.float64],
+    tau0: Any,
+    N: Any,
+    lo: Any,
+    hi: Any,
+    ref: Any,
+    tol: float,
+) -> np.ndarray | None:
     """Tensions ``tau0 + N lam`` within the bounds nearest to ``ref`` (None: infeasible)."""
     finite_hi = np.isfinite(hi)
     G = np.vstack([N, -N[finite_hi]])
@@ -148,7 +159,15 @@ def _two_norm(A, w, tau0, N, lo, hi, ref, tol) -> np.ndarray | None:
     return _polish(A, w, tau, lo, hi, ref, tol) if _within(tau, lo, hi, tol) else None
 
 
-def _polish(A, w, tau, lo, hi, ref, tol) -> np.ndarray:
+def _polish(
+    A: NDArray[np.float64],
+    w: NDArray[np.float64],
+    tau: NDArray[np.float64],
+    lo: Any,
+    hi: Any,
+    ref: Any,
+    tol: float,
+) -> np.ndarray:
     """The projection of ``ref`` onto the face of the bounds active at ``tau`` (the exact
     optimum of the least-distance problem, to rounding), if it stays within the bounds."""
     at_lo, at_hi = np.abs(tau - lo) <= tol, np.abs(tau - hi) <= tol
@@ -162,7 +181,9 @@ def _polish(A, w, tau, lo, hi, ref, tol) -> np.ndarray:
     return np.clip(tau, lo, hi)
 
 
-def _one_norm(A, w, lo, hi) -> np.ndarray | None:
+def _one_norm(
+    A: NDArray[np.float64], w: NDArray[np.float64], lo: Any, hi: Any
+) -> np.ndarray | None:
     bounds = list(zip(lo, np.where(np.isfinite(hi), hi, None)))
     sol = linprog(  # type: ignore[call-overload]
         np.ones(A.shape[1]), A_eq=A, b_eq=w, bounds=bounds, method="highs", options=_HIGHS
@@ -170,7 +191,9 @@ def _one_norm(A, w, lo, hi) -> np.ndarray | None:
     return sol.x if sol.status == 0 else None
 
 
-def _distribute_one(A, w, lo, hi, objective, ref):
+def _distribute_one(
+    A: NDArray[np.float64], w: NDArray[np.float64], lo: Any, hi: Any, objective: str, ref: Any
+) -> tuple[Any, ...]:
     """(tensions, ok, status, residual, rank) at one pose."""
     if not np.all(np.isfinite(A)) or not np.all(np.isfinite(w)):
         return np.full(A.shape[1], np.nan), False, "singular", np.inf, 0

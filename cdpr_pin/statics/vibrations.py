@@ -13,7 +13,7 @@ the URDF), ``D`` of Eq. 2.27 and ``N`` the nullspace of Eq. 2.95. Then
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.linalg
@@ -25,6 +25,7 @@ from cdpr_pin.statics import stability, wrench
 
 if TYPE_CHECKING:
     from cdpr_pin.model.robot import Robot
+    from cdpr_pin.statics.wrench import PoseTerms
 
 
 def reduced_mass_matrix(
@@ -41,7 +42,7 @@ def reduced_mass_matrix(
     return T.T @ M_body @ T
 
 
-def _equilibrium_tensions(robot: Robot, terms, tolerance):
+def _equilibrium_tensions(robot: Robot, terms: PoseTerms, tolerance: float) -> Any:
     tau, res = wrench.least_squares_tensions(terms)
     if res[0] > tolerance:
         raise NotAnEquilibriumError(

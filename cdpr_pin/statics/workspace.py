@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -139,7 +139,7 @@ def workspace_grid(
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, robot.n_cables)
 
 
-def _grid_steps(grid) -> np.ndarray:
+def _grid_steps(grid: NDArray[np.float64]) -> np.ndarray:
     """Per-axis grid spacing (1 where an axis has a single value)."""
     steps = np.ones(grid.shape[1])
     for k in range(grid.shape[1]):
@@ -150,8 +150,14 @@ def _grid_steps(grid) -> np.ndarray:
 
 
 def _solve_chunked(
-    robot: Robot, grid, guess, kw, max_iter, chunk, progress: ProgressCallback | None = None
-):
+    robot: Robot,
+    grid: NDArray[np.float64],
+    guess: Any,
+    kw: dict[str, Any],
+    max_iter: int,
+    chunk: int,
+    progress: ProgressCallback | None = None,
+) -> tuple[Any, ...]:
     """:func:`inverse.solve_batch` of the points ``grid`` (K, n) chunk by chunk (bounded
     memory): zeta (K, 6), tensions (K, n), status, iterations, residual (K,)."""
     K = len(grid)
@@ -168,7 +174,12 @@ def _solve_chunked(
 
 
 def _classify_chunked(
-    robot: Robot, zeta, tau, limits, external, chunk
+    robot: Robot,
+    zeta: NDArray[np.float64],
+    tau: NDArray[np.float64],
+    limits: Any,
+    external: Any,
+    chunk: int,
 ) -> equilibrium.Classification:
     """:func:`equilibrium.classify` chunk by chunk (its pose terms are ~4 KB per point)."""
     parts = []
@@ -182,7 +193,16 @@ def _classify_chunked(
     )
 
 
-def _retry_from_neighbours(robot: Robot, grid, zeta, tau, result, kw, max_iter, chunk) -> int:
+def _retry_from_neighbours(
+    robot: Robot,
+    grid: NDArray[np.float64],
+    zeta: NDArray[np.float64],
+    tau: NDArray[np.float64],
+    result: Any,
+    kw: dict[str, Any],
+    max_iter: int,
+    chunk: int,
+) -> int:
     """One continuation wave: re-solve the failed points that lie within 1.5 grid steps of
     a converged point, from that point's solution. Returns the number newly converged."""
     from scipy.spatial import cKDTree

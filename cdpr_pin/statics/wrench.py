@@ -30,7 +30,7 @@ with only the length Jacobians and no angles computed.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -84,7 +84,7 @@ def residual_at(
     return W if external is None else W + external
 
 
-def _skew_skew(a, b):
+def _skew_skew(a: Any, b: NDArray[np.float64]) -> Any:
     """[a]x [b]x = b a^T - (a . b) I (..., 3, 3)."""
     out = _outer(b, a)
     d = np.einsum("...i,...i->...", a, b)
@@ -93,7 +93,7 @@ def _skew_skew(a, b):
     return out
 
 
-def _outer(x, y):
+def _outer(x: Any, y: Any) -> Any:
     return x[..., :, None] * y[..., None, :]
 
 

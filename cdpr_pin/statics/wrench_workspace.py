@@ -123,12 +123,12 @@ def default_pose_box(robot: Robot) -> np.ndarray:
     return np.column_stack([home - np.r_[half, 0, 0, 0], home + np.r_[half, 0, 0, 0]])
 
 
-def _limits(robot: Robot, tension_limits: tuple[float, float] | None, n):
+def _limits(robot: Robot, tension_limits: Sequence[float] | None, n: int) -> tuple[Any, ...]:
     lo, hi = equilibrium.resolve_tension_limits(robot, tension_limits)
     return np.full(n, lo), np.full(n, hi), (lo, hi)
 
 
-def _wrench_vertices(wrenches) -> np.ndarray:
+def _wrench_vertices(wrenches: Any) -> np.ndarray:
     V = np.zeros((1, 6)) if wrenches is None else np.asarray(wrenches, dtype=float)
     if V.ndim != 2 or V.shape[1] != 6 or not np.all(np.isfinite(V)):
         raise ConfigurationError(f"wrenches: expected finite (M, 6) vertices, got {V.shape}")
@@ -147,7 +147,9 @@ def facet_normals(A: NDArray[np.float64]) -> np.ndarray:
     return np.where(valid[..., None], c / np.where(valid, norms, 1.0)[..., None], 0.0)
 
 
-def _feasible_chunk(A, w_g, V, lo, hi, tol):
+def _feasible_chunk(
+    A: NDArray[np.float64], w_g: Any, V: NDArray[np.float64], lo: Any, hi: Any, tol: float
+) -> tuple[Any, ...]:
     """(feasible, margin, rank) of a chunk: A (N, 6, n) scaled, w_g (N, 6), V (M, 6) scaled."""
     finite = np.isfinite(A).all(axis=(1, 2)) & np.isfinite(w_g).all(axis=1)
     A = np.where(finite[:, None, None], A, 0.0)

@@ -19,7 +19,7 @@ import hashlib
 import logging
 from collections import Counter
 from collections.abc import Iterable, Iterator, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 from cdpr_pin.exceptions import CdprError, ConfigurationError
 from cdpr_pin.studies.inputs import experiment_key
@@ -54,10 +54,10 @@ class SerialExecutor:
     workers = 1
     description = "serial (in-process)"
 
-    def __enter__(self):
+    def __enter__(self) -> Any:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> Literal[False]:
         return False
 
     def run(self, tasks: Iterable[Task]) -> Iterator[tuple[Task, dict[str, Any]]]:
@@ -104,7 +104,7 @@ class DaskExecutor:
             return self.n_workers or 1
         return max(1, sum(self.client.nthreads().values()))
 
-    def __enter__(self):
+    def __enter__(self) -> Any:
         import dask
         from distributed import Client, LocalCluster
 
@@ -135,7 +135,7 @@ class DaskExecutor:
                 ) from exc
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> Literal[False]:
         if self.client is not None:
             self.client.close()
         if self.cluster is not None:
@@ -211,7 +211,7 @@ class SharedExperiments:
             self.futures.pop(key).release()
 
 
-def _result_of(future, task) -> dict:
+def _result_of(future: Any, task: Task) -> dict:
     """The future's result, or a failure row when the task could not run (worker lost)."""
     try:
         return future.result()

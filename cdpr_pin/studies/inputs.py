@@ -30,7 +30,7 @@ if TYPE_CHECKING:
 NOISE_FIELDS = ("swivel_error", "length_error", "inclinometer_sd")
 
 
-def _key(value) -> str:
+def _key(value: Any) -> str:
     return json.dumps(value, sort_keys=True)
 
 
@@ -40,7 +40,7 @@ def robot_from_param(robot: str | Mapping[str, Any]) -> Robot:
 
 
 @lru_cache(maxsize=8)
-def _robot(key: str):
+def _robot(key: str) -> Any:
     from cdpr_pin.model.loader import embedded_robot, load_robot
 
     robot = json.loads(key)  # checked by the spec (spec._check_robot)
@@ -62,7 +62,7 @@ def config_from_param(config: str | Mapping[str, Any]) -> ExperimentConfig:
 
 
 @lru_cache(maxsize=16)
-def _config(key: str):
+def _config(key: str) -> Any:
     from cdpr_pin.experiments import config_from_dict, load_config
 
     config = json.loads(key)
@@ -124,7 +124,7 @@ def simulated_log(params: dict) -> tuple[MeasurementLog, NDArray[np.float64], Se
 
 
 @lru_cache(maxsize=4)
-def _simulated(key: str):
+def _simulated(key: str) -> tuple[Any, ...]:
     from cdpr_pin.experiments import run_experiment
 
     params = json.loads(key)

@@ -132,7 +132,7 @@ def run_study(
     )
 
 
-def _progress_bar(name: str, total: int, done: int, enabled: bool):
+def _progress_bar(name: str, total: int, done: int, enabled: bool) -> Any:
     """tqdm bar on stderr: counts, rate and ETA (refreshed every 30 s when not a terminal)."""
     from tqdm import tqdm
 

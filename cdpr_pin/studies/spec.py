@@ -19,7 +19,7 @@ import hashlib
 import itertools
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -108,7 +108,7 @@ class StudySpec:
         }
 
 
-def _where(source) -> str:
+def _where(source: Any) -> str:
     return f"study spec {source}" if source else "study spec"
 
 
@@ -164,7 +164,7 @@ def spec_from_dict(
     return spec
 
 
-def _axis_values(name, values, where) -> list:
+def _axis_values(name: str, values: Any, where: str) -> list:
     """An axis: a non-empty list, or ``{range: [start, stop]}`` of integers."""
     if isinstance(values, dict) and set(values) == {"range"}:
         bounds = values["range"]
@@ -180,7 +180,7 @@ def _axis_values(name, values, where) -> list:
     return values
 
 
-def _as_params(kind: str, axis: str, value) -> dict:
+def _as_params(kind: str, axis: str, value: Any) -> dict:
     """The parameters an axis value sets: ``{axis: value}`` for an axis named after a
     parameter (even a mapping: an inline config, a robot variant), else the mapping."""
     if axis in PARAMETERS[kind] or not isinstance(value, dict):
@@ -188,13 +188,13 @@ def _as_params(kind: str, axis: str, value) -> dict:
     return dict(value)
 
 
-def _resolve_axis_value(kind: str, axis: str, value, base):
+def _resolve_axis_value(kind: str, axis: str, value: Any, base: Any) -> Any:
     """An axis value with its file paths made relative to the spec file."""
     params = _resolve_paths(_as_params(kind, axis, value), base)
     return params[axis] if axis in PARAMETERS[kind] else params
 
 
-def _resolve_paths(params: dict, base) -> dict:
+def _resolve_paths(params: dict, base: Any) -> dict:
     """Make the file paths of robot (urdf, pulleys) and config relative to the spec file."""
     if base is None:
         return params
@@ -293,7 +293,7 @@ def _check_values(kind: str, params: dict, where: str) -> None:
             raise ConfigurationError(f"{where}: {exc}") from exc
 
 
-def _combinations(spec: StudySpec):
+def _combinations(spec: StudySpec) -> Iterator[Any]:
     """Parameter dicts (defaults, fixed, then the axes' values) of the grid, in order."""
     names = list(spec.axes)
     for combo in itertools.product(*(spec.axes[n] for n in names)):
@@ -315,7 +315,7 @@ def task_id(kind: str, params: dict) -> str:
     return f"{safe}-{digest}" if safe else digest
 
 
-def _id_part(value) -> str:
+def _id_part(value: Any) -> str:
     if isinstance(value, dict):  # an inline config or a robot variant: its name
         return str(value.get("name", "inline"))
     return str(value)
@@ -335,7 +335,7 @@ def expand(spec: StudySpec) -> list[Task]:
     return tasks
 
 
-def _chunks(kind: str, params: dict):
+def _chunks(kind: str, params: dict) -> Iterator[Any]:
     """One parameter dict per chunk of the pose grid: ``start``/``stop`` grid indices."""
     from cdpr_pin.studies.grids import grid_size
 

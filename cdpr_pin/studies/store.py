@@ -34,7 +34,7 @@ if TYPE_CHECKING:
 TABLE_FORMATS = ("parquet", "csv")
 
 
-def _atomic_write(path: Path, write) -> None:
+def _atomic_write(path: Path, write: Any) -> None:
     """Write through a temporary file in the same folder, then rename (atomic on POSIX)."""
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
@@ -102,7 +102,7 @@ class TaskStore:
         return path
 
 
-def _column_order(rows) -> list[str]:
+def _column_order(rows: Any) -> list[str]:
     """Columns in order of first appearance (inputs first, as the task rows list them)."""
     seen: dict[Any, Any] = {}
     for row in rows:

@@ -33,7 +33,7 @@ def group_columns(table: pd.DataFrame) -> list[str]:
     return ["label", "config", *extra]
 
 
-def _ordered_groups(table, keys):
+def _ordered_groups(table: Any, keys: Any) -> list[Any]:
     """(key tuple, rows) in the order of first appearance of each key's values, label first."""
     columns = [table[k].astype(str).tolist() for k in keys]
     ranks = [{v: i for i, v in enumerate(dict.fromkeys(col))} for col in columns]
@@ -67,7 +67,7 @@ def calibration_summary(
     return "\n".join(lines) + "\n"
 
 
-def _stats(ok) -> list[str]:
+def _stats(ok: Any) -> list[str]:
     worst = 1e3 * ok["max_abs_error_m"]
     return [
         str(int(ok["converged"].astype(bool).sum())),
@@ -124,7 +124,7 @@ def calibration_figures(table: pd.DataFrame, out: str | Path) -> list[Path]:
     return paths
 
 
-def _bars(axes, rows, cables: int) -> None:
+def _bars(axes: Any, rows: Any, cables: int) -> None:
     labels = list(dict.fromkeys(rows["label"]))
     width = 0.8 / max(len(labels), 1)
     for j, label in enumerate(labels):
@@ -152,7 +152,7 @@ def map_summary(table: pd.DataFrame) -> list[dict]:
     return [_map_totals(dict(zip(keys, key)), rows) for key, rows in groups]
 
 
-def _map_totals(head: dict, rows) -> dict:
+def _map_totals(head: dict, rows: Any) -> dict:
     ok = rows[rows["status"] == "ok"]
     out = {**head, "chunks": len(rows), "failed_chunks": int(len(rows) - len(ok))}
     for name in MAP_COUNTS:

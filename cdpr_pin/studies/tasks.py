@@ -26,6 +26,7 @@ from cdpr_pin.studies import inputs
 
 if TYPE_CHECKING:
     from cdpr_pin.model.robot import Robot
+    from cdpr_pin.sensitivity.maps import SensitivityMap
 
 
 RUN_COLUMNS = ("elapsed_s", "cpu_s", "calibrate_s", "worker", "traceback")
@@ -171,7 +172,7 @@ def map_outputs(kind: str, params: dict) -> tuple[dict[str, Any], dict[str, Any]
     return _sensitivity(robot, ws, index, params, summary)
 
 
-def _workspace_points(robot: Robot, ws, index) -> dict:
+def _workspace_points(robot: Robot, ws: Any, index: Any) -> dict:
     cols = {"grid_index": index}
     for k, c in enumerate(robot.controlled):
         cols[f"{robot.coordinate_names[c]}_controlled"] = ws.controlled[:, k]
@@ -182,7 +183,9 @@ def _workspace_points(robot: Robot, ws, index) -> dict:
     return cols
 
 
-def _sensitivity(robot: Robot, ws, index, params, summary):
+def _sensitivity(
+    robot: Robot, ws: Any, index: Any, params: Any, summary: dict[str, Any]
+) -> tuple[Any, ...]:
     from cdpr_pin.sensitivity import sensitivity_map
 
     feasible = np.asarray(ws.feasible, bool)
@@ -199,7 +202,7 @@ def _sensitivity(robot: Robot, ws, index, params, summary):
     return {**summary, "singular": int(smap.singular.sum()), **_stats(smap)}, cols
 
 
-def _stats(smap) -> dict:
+def _stats(smap: SensitivityMap | None) -> dict:
     """min/max over the chunk's regular points of the accuracy bounds and the condition."""
     out = {}
     for name in MAP_STATS:

@@ -59,7 +59,7 @@ def project(view: CameraView, points: ArrayLike, width: int, height: int) -> np.
     return np.column_stack([(ndc[:, 0] + 1) * 0.5 * width, (1 - ndc[:, 1]) * 0.5 * height])
 
 
-def _pan(coord, depth, scale, centre) -> float:
+def _pan(coord: Any, depth: Any, scale: Any, centre: Any) -> float:
     """Camera shift along one image axis that centres the extreme points on ``centre``.
 
     A point at camera coordinate ``coord`` and ``depth`` has NDC ``(coord - s) / (depth
@@ -71,7 +71,9 @@ def _pan(coord, depth, scale, centre) -> float:
     return float((a - 2.0 * scale * centre) / (1.0 / depth[i] + 1.0 / depth[j]))
 
 
-def _centred(points, target, distance, direction, box, aspect):
+def _centred(
+    points: NDArray[np.float64], target: Any, distance: Any, direction: Any, box: Any, aspect: Any
+) -> Any:
     """The view at ``distance`` whose image of ``points`` is centred in ``box``."""
     view = CameraView(target + distance * direction, target)
     t = np.tan(0.5 * view.fov_y)
@@ -88,7 +90,7 @@ def _centred(points, target, distance, direction, box, aspect):
     return view
 
 
-def _fits(view, points, box, aspect) -> bool:
+def _fits(view: Any, points: NDArray[np.float64], box: Any, aspect: Any) -> bool:
     ndc = view.ndc(points, aspect)
     return bool(
         np.ptp(ndc[:, 0]) <= box["x"][1] - box["x"][0]

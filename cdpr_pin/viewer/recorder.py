@@ -58,7 +58,7 @@ def viewer_assets() -> Path:
     return Path(VIEWER_ROOT)
 
 
-def _node(tree, path: str):
+def _node(tree: Any, path: str) -> Any:
     from meshcat.servers.tree import find_node
 
     return find_node(tree, [p for p in path.split("/") if p])

@@ -37,7 +37,7 @@ MIN_PULLEY_RADIUS = 0.04
 POINT_OPACITY = 0.35
 
 
-def _g():
+def _g() -> Any:
     from cdpr_pin.viewer.recorder import import_meshcat
 
     import_meshcat()
@@ -66,12 +66,12 @@ def platform_box(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (lo + hi), size
 
 
-def _hex(rgba) -> int:
+def _hex(rgba: Any) -> int:
     r, g, b = (round(255 * min(max(float(c), 0.0), 1.0)) for c in rgba[:3])
     return (r << 16) | (g << 8) | b
 
 
-def _draw_visuals(body, robot: Robot) -> bool:
+def _draw_visuals(body: Any, robot: Robot) -> bool:
     """The URDF visuals under ``body`` (platform frame); False (logged) when unavailable."""
     from cdpr_pin.viewer.visuals import VisualsUnavailable, platform_visuals
 
@@ -111,7 +111,7 @@ def draw_platform(vis: Any, robot: Robot, zeta: ArrayLike) -> None:
         node[f"anchor_{i}"].set_transform(homogeneous(p=a))
 
 
-def _segments(starts, ends) -> np.ndarray:
+def _segments(starts: Any, ends: Any) -> np.ndarray:
     """(3, 2n) float32 vertex array of n segments for LineSegments."""
     return np.stack([starts, ends], axis=1).reshape(-1, 3).T.astype(np.float32)
 
@@ -129,7 +129,9 @@ def draw_cables(vis: Any, robot: Robot, zeta: ArrayLike) -> None:
     )
 
 
-def _ring(centre, e1, e2, radius, width, count=48):
+def _ring(
+    centre: Any, e1: Any, e2: Any, radius: Any, width: Any, count: int = 48
+) -> tuple[Any, ...]:
     """Flat annulus (vertices (2 count, 3), faces) in the plane of e1, e2."""
     a = np.linspace(0.0, 2.0 * np.pi, count, endpoint=False)
     rim = np.cos(a)[:, None] * e1 + np.sin(a)[:, None] * e2
@@ -169,7 +171,7 @@ def draw_pulleys(vis: Any, robot: Robot, zeta: ArrayLike) -> None:
         vis[f"{ROOT}/pulleys/D_{i}"].set_transform(homogeneous(p=pul.p_WD[i]))
 
 
-def _axis_transform(origin, direction, length) -> np.ndarray:
+def _axis_transform(origin: Any, direction: Any, length: Any) -> np.ndarray:
     """Pose of a meshcat Cylinder (axis y, centred) from ``origin`` along ``direction``."""
     y = direction / np.linalg.norm(direction)
     helper = np.array([1.0, 0.0, 0.0]) if abs(y[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
@@ -205,11 +207,11 @@ class _TransparentPoints:
         self.uuid = str(uuid.uuid1())
         self.size, self.opacity = size, opacity
 
-    def lower_in_object(self, object_data):
+    def lower_in_object(self, object_data: Any) -> Any:
         object_data.setdefault("materials", []).append(self.lower(object_data))
         return self.uuid
 
-    def lower(self, object_data):
+    def lower(self, object_data: Any) -> dict[str, Any]:
         return {
             "uuid": self.uuid,
             "type": "PointsMaterial",

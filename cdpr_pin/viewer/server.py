@@ -61,11 +61,11 @@ def make_bridge(host: str, port: int | None) -> Any:
         )
 
     class App(tornado.web.Application):
-        def listen(self, port, address=None, **kwargs: Any):
+        def listen(self, port: Any, address: Any = None, **kwargs: Any) -> Any:
             return super().listen(port, address=host, **kwargs)
 
     class IndexHandler(tornado.web.RequestHandler):
-        def initialize(self, bridge) -> None:
+        def initialize(self, bridge: Any) -> None:
             self.bridge = bridge
 
         def get(self) -> None:
@@ -75,7 +75,7 @@ def make_bridge(host: str, port: int | None) -> Any:
     class Bridge(ZMQWebSocketBridge):
         overlay = ""
 
-        def make_app(self):
+        def make_app(self) -> Any:
             static = {"path": VIEWER_ROOT, "default_filename": "index.html"}
             return App(
                 [
@@ -85,7 +85,7 @@ def make_bridge(host: str, port: int | None) -> Any:
                 ]
             )
 
-        def handle_zmq(self, frames) -> None:
+        def handle_zmq(self, frames: Any) -> None:
             if frames[0] == OVERLAY_COMMAND:
                 self.overlay = frames[-1].decode("utf-8")
                 self.zmq_socket.send(b"ok")

@@ -47,7 +47,7 @@ class ViewerError(CdprError):
     """The Meshcat server could not be started or reached."""
 
 
-def _visualizer(window):
+def _visualizer(window: Any) -> Any:
     import_meshcat()
     import meshcat
 
@@ -71,7 +71,7 @@ class _LiveWindow:
         self.socket.setsockopt(zmq.RCVTIMEO, int(START_TIMEOUT * 1000))
         self.socket.connect(zmq_url)
 
-    def _request(self, frames) -> bytes:
+    def _request(self, frames: Any) -> bytes:
         import zmq
 
         try:
@@ -80,7 +80,7 @@ class _LiveWindow:
         except zmq.ZMQError as exc:
             raise ViewerError(f"the Meshcat server does not answer: {exc}") from exc
 
-    def send(self, command) -> None:
+    def send(self, command: Any) -> None:
         import umsgpack
 
         data = command.lower()
@@ -101,7 +101,7 @@ class _LiveWindow:
         self.socket.close(linger=0)
 
 
-def _kill(proc, *files) -> None:
+def _kill(proc: Any, *files: Any) -> None:
     proc.kill()
     proc.wait()
     for f in (proc.stdin, proc.stdout, *files):
@@ -214,7 +214,7 @@ class Viewer:
     def wait(self, seconds: float | None = None) -> None:
         """Block until Ctrl-C, SIGTERM or ``seconds`` [s], then close the viewer."""
 
-        def stop(signum, frame) -> None:
+        def stop(signum: int, frame: Any) -> None:
             raise _Stop
 
         deadline = None if seconds is None else time.monotonic() + seconds
@@ -259,7 +259,7 @@ class Viewer:
     def __enter__(self) -> Viewer:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: Any) -> None:
         self.close()
 
     def __del__(self) -> None:

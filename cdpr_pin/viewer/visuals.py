@@ -63,7 +63,7 @@ def resolve_uri(filename: str, urdf_dir: Path) -> Path:
     raise VisualsUnavailable(f"mesh file {filename!r} not found (tried {tried})")
 
 
-def _rgba(material, materials) -> tuple | None:
+def _rgba(material: Any, materials: Any) -> tuple | None:
     if material is None:
         return None
     if material.color is None and material.name in materials:
@@ -73,7 +73,7 @@ def _rgba(material, materials) -> tuple | None:
     return tuple(float(c) for c in material.color.rgba)
 
 
-def _trimesh(geometry, urdf_dir: Path):
+def _trimesh(geometry: Any, urdf_dir: Path) -> Any:
     import trimesh
 
     if geometry.box is not None:

@@ -37,7 +37,7 @@ BYTES_PER_POINT = 1000  # [B] result arrays, CSV text and solver temporaries
 DEFAULT_MAX_POINTS = 1_000_000
 
 
-def _int_at_least(minimum: int):
+def _int_at_least(minimum: int) -> Any:
     def parse(text: str) -> int:
         try:
             value = int(text)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -19,6 +19,7 @@ from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.reporting import Progress
 
 if TYPE_CHECKING:
+    from cdpr_pin.experiments.logs import MeasurementLog
     from cdpr_pin.model.robot import Robot
 
 
@@ -61,7 +62,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--poses", action="store_true", help="include every pose in the JSON")
 
 
-def _initial_lengths(robot: Robot, values, log):
+def _initial_lengths(robot: Robot, values: Any, log: MeasurementLog) -> Any:
     if values is None:
         if log.lengths is None:
             return None
@@ -110,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     return exit_codes.for_result(result)
 
 
-def _print_human(robot: Robot, result, log) -> None:
+def _print_human(robot: Robot, result: Any, log: MeasurementLog) -> None:
     status = "converged" if result.converged else "NOT converged"
     print(
         f"method {result.method}: {status} after {result.iterations} iterations "

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -49,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     robot = robot_from_args(args)
     t0 = time.perf_counter()
 
-    def say(msg) -> None:
+    def say(msg: str) -> None:
         print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
     results = run_demo(
@@ -75,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     return 0 if calibrated and failed == 0 else 1
 
 
-def _summary_fully_constrained(r: dict, out) -> None:
+def _summary_fully_constrained(r: dict, out: Path) -> None:
     ws, dk, sens = r["workspace"], r["direct_kinematics"], r["sensitivity"]
     print(f"cdpr demo: robot {r['robot']!r} (fully constrained: no free motion to calibrate)")
     low, high = ws["tension_limits"]
@@ -107,7 +108,7 @@ def _summary_fully_constrained(r: dict, out) -> None:
     print(f"total time {r['elapsed_s']:.1f} s")
 
 
-def _summary(r: dict, out) -> None:
+def _summary(r: dict, out: Path) -> None:
     ws, cal, dk, sens = r["workspace"], r["calibration"], r["direct_kinematics"], r["sensitivity"]
     print(f"cdpr demo: robot {r['robot']!r}, experiment {r['config']}, seed {r['seed']}")
     print(

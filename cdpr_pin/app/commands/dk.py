@@ -30,6 +30,7 @@ from cdpr_pin.reporting import progress
 
 if TYPE_CHECKING:
     from cdpr_pin.dk.result import DKSeriesResult
+    from cdpr_pin.experiments.logs import MeasurementLog
     from cdpr_pin.model.robot import Robot
 
 
@@ -104,13 +105,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                          ".meta.json sidecar)")  # fmt: skip
 
 
-def _weights(args: argparse.Namespace):
+def _weights(args: argparse.Namespace) -> Any:
     if args.std is None:
         return None
     return dict(zip(("lengths", "swivel", "roll_pitch"), args.std))
 
 
-def _check_out(args: argparse.Namespace):
+def _check_out(args: argparse.Namespace) -> Any:
     from cdpr_pin.outputs import check_output_file
 
     if not args.out:
@@ -185,7 +186,9 @@ def poses_table(robot: Robot, res: DKSeriesResult) -> tuple[dict, dict]:
     return cols, units
 
 
-def _summary(robot: Robot, path: str | Path, log, res, out) -> dict:
+def _summary(
+    robot: Robot, path: str | Path, log: MeasurementLog, res: Any, out: str | Path | None
+) -> dict:
     ok = res.ok
     return {
         "robot": robot.name,

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cdpr_pin.app.commands import add_robot_arguments, print_json, robot_from_args
 
@@ -52,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_human(robot: Robot, zeta, ik, jac) -> None:
+def _print_human(robot: Robot, zeta: NDArray[np.float64], ik: Any, jac: Any) -> None:
     names = robot.coordinate_names
     print(f"robot {robot.name!r}: {robot.n_cables} cables, orientation {robot.orientation.name}")
     print(

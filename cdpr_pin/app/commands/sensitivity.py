@@ -16,10 +16,12 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cdpr_pin.app.commands import (
     add_grid_arguments,
@@ -40,6 +42,7 @@ from cdpr_pin.sensitivity.maps import FIELDS
 
 if TYPE_CHECKING:
     from cdpr_pin.model.robot import Robot
+    from cdpr_pin.sensitivity.maps import SensitivityMap
 
 
 __all__ = ["parse_grid"]  # kept here for callers of release 0.1
@@ -106,7 +109,7 @@ def measured_angles(robot: Robot, args: argparse.Namespace) -> tuple[int, ...]:
     return check_robot(robot, None if angles is None else tuple(angles))
 
 
-def _workspace(robot: Robot, args: argparse.Namespace):
+def _workspace(robot: Robot, args: argparse.Namespace) -> tuple[Any, ...]:
     """The mapped poses: the static workspace (n < 6) or the wrench-feasible poses of a pose
     grid (n >= 6: the weight alone, the tension limits)."""
     box, shape, grid = grid_from_args(robot, args)
@@ -123,7 +126,7 @@ def _workspace(robot: Robot, args: argparse.Namespace):
     return box, shape, grid, ws
 
 
-def _centre_pose(robot: Robot, grid, smap):
+def _centre_pose(robot: Robot, grid: NDArray[np.float64], smap: SensitivityMap) -> Any:
     """Equilibrium at the centre of the grid box (nearest mapped point if it fails)."""
     from cdpr_pin.statics import inverse_geometrico_static
 
@@ -135,13 +138,13 @@ def _centre_pose(robot: Robot, grid, smap):
     return smap.zeta[k]
 
 
-def _angle_names(indices) -> list[str]:
+def _angle_names(indices: Sequence[int]) -> list[str]:
     from cdpr_pin.sensitivity.linearization import ANGLE_NAMES
 
     return [ANGLE_NAMES[i - 3] for i in indices]
 
 
-def _summary(robot: Robot, smap, ws, centre, seconds) -> dict:
+def _summary(robot: Robot, smap: SensitivityMap, ws: Any, centre: Any, seconds: float) -> dict:
     from cdpr_pin.sensitivity import max_errors
     from cdpr_pin.sensitivity.units import REPORT, to_report
 
@@ -183,7 +186,7 @@ def _summary(robot: Robot, smap, ws, centre, seconds) -> dict:
     }
 
 
-def _print_human(summary) -> None:
+def _print_human(summary: dict[str, Any]) -> None:
     print(
         f"{summary['robot']}: {summary['feasible_points']} feasible of {summary['grid_points']} "
         f"grid points, measured {summary['measured']} ({summary['singular_points']} singular), "
@@ -203,7 +206,15 @@ def _print_human(summary) -> None:
         print(f"  wrote {name}: {path}")
 
 
-def _write(smap, out: Path, figures: bool, robot: Robot, centre, color, meta) -> dict:
+def _write(
+    smap: SensitivityMap,
+    out: Path,
+    figures: bool,
+    robot: Robot,
+    centre: Any,
+    color: Any,
+    meta: dict[str, Any],
+) -> dict:
     from cdpr_pin.sensitivity.figures import accuracy_figure, sensitivity_figures
     from cdpr_pin.sensitivity.units import label, to_report
     from cdpr_pin.tables import sidecar_path
@@ -228,7 +239,7 @@ def _write(smap, out: Path, figures: bool, robot: Robot, centre, color, meta) ->
     return {k: Path(v).name for k, v in files.items()}
 
 
-def _start_viewer(robot: Robot, centre, smap, color, host):
+def _start_viewer(robot: Robot, centre: Any, smap: SensitivityMap, color: Any, host: str) -> Any:
     from cdpr_pin.sensitivity.units import label, to_report
     from cdpr_pin.viewer import show
 

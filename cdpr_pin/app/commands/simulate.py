@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -21,6 +21,7 @@ from cdpr_pin.app.commands import (
 from cdpr_pin.reporting import labelled
 
 if TYPE_CHECKING:
+    from cdpr_pin.experiments.logs import MeasurementLog
     from cdpr_pin.model.robot import Robot
 
 
@@ -81,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_human(robot: Robot, config, log, summary) -> None:
+def _print_human(robot: Robot, config: Any, log: MeasurementLog, summary: dict[str, Any]) -> None:
     names = [robot.coordinate_names[i] for i in robot.controlled]
     print(f"experiment {config.name!r} on robot {robot.name!r} (seed {summary['seed']})")
     print(f"  {config.description}")

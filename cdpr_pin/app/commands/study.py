@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -57,7 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
 
 
-def _executor(args: argparse.Namespace):
+def _executor(args: argparse.Namespace) -> Any:
     from cdpr_pin.studies import DaskExecutor, SerialExecutor
 
     if args.workers is None and args.scheduler is None:
@@ -66,10 +67,10 @@ def _executor(args: argparse.Namespace):
 
 
 @contextmanager
-def _sigterm_interrupts():
+def _sigterm_interrupts() -> Iterator[None]:
     """SIGTERM raises KeyboardInterrupt, so a terminated study closes its cluster cleanly."""
 
-    def handler(signum, frame) -> None:
+    def handler(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, handler)
@@ -102,7 +103,7 @@ def write_summary(result: StudyResult, figures: bool = True) -> dict:
     return {"files": files, "map": extra} if extra else {"files": files}
 
 
-def _failures(table, limit: int = 5) -> list[dict]:
+def _failures(table: Any, limit: int = 5) -> list[dict]:
     bad = table[table["status"] != "ok"] if len(table) else table
     return [{"task_id": r.task_id, "error": r.error} for r in bad.head(limit).itertuples()]
 

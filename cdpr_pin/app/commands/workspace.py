@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -66,7 +67,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
-def _check_out(args: argparse.Namespace):
+def _check_out(args: argparse.Namespace) -> Any:
     from cdpr_pin.outputs import check_output_file
 
     if not args.out:
@@ -106,7 +107,9 @@ def run(args: argparse.Namespace) -> int:
     return _finish(args, summary, _print_human)
 
 
-def _finish(args: argparse.Namespace, summary: dict, show) -> int:
+def _finish(
+    args: argparse.Namespace, summary: dict, show: Callable[[dict[str, Any]], object]
+) -> int:
     if args.json:
         print_json(summary)
     else:
@@ -114,7 +117,7 @@ def _finish(args: argparse.Namespace, summary: dict, show) -> int:
     return 0
 
 
-def _run_wrench(robot: Robot, args: argparse.Namespace, t0) -> int:
+def _run_wrench(robot: Robot, args: argparse.Namespace, t0: float) -> int:
     """n >= 6 cables: the wrench-feasible workspace over a grid of poses."""
     from cdpr_pin.statics.wrench_workspace import box_wrenches, wrench_feasible
 
@@ -152,7 +155,7 @@ def _run_wrench(robot: Robot, args: argparse.Namespace, t0) -> int:
     return _finish(args, summary, _print_wrench)
 
 
-def _ranges(values, names, angle_mask):
+def _ranges(values: Any, names: Sequence[str], angle_mask: Any) -> Any:
     out = {}
     for k, name in enumerate(names):
         col = values[:, k] if len(values) else np.array([np.nan])
@@ -161,7 +164,7 @@ def _ranges(values, names, angle_mask):
     return out
 
 
-def _summary(robot: Robot, ws) -> dict:
+def _summary(robot: Robot, ws: Any) -> dict:
     names = robot.coordinate_names
     f = ws.feasible
     return {
@@ -231,7 +234,7 @@ def table_columns(robot: Robot, ws: Workspace) -> tuple[dict, dict]:
     names = robot.coordinate_names
     cols, units = {}, {}
 
-    def add(quantity, unit, values) -> None:
+    def add(quantity: str, unit: str | None, values: Any) -> None:
         name = column_name(quantity, unit)
         cols[name], units[name] = values, unit
 
@@ -263,7 +266,7 @@ def wrench_table_columns(robot: Robot, ws: WrenchWorkspace) -> tuple[dict, dict]
     return cols, units
 
 
-def _write(path: Path, robot: Robot, ws, meta) -> None:
+def _write(path: Path, robot: Robot, ws: Any, meta: dict[str, Any]) -> None:
     cols, units = table_columns(robot, ws)
     arrays = dict(controlled=ws.controlled, zeta=ws.zeta, tensions=ws.tensions,
                   converged=ws.converged, stable=ws.stable, feasible=ws.feasible,
@@ -273,14 +276,16 @@ def _write(path: Path, robot: Robot, ws, meta) -> None:
     _write_arrays(path, robot, ws, meta, (cols, units), (arrays, array_units))
 
 
-def _write_wrench(path: Path, robot: Robot, ws, meta) -> None:
+def _write_wrench(path: Path, robot: Robot, ws: Any, meta: dict[str, Any]) -> None:
     arrays = dict(zeta=ws.zeta, feasible=ws.feasible, margin=ws.margin, rank=ws.rank,
                   wrenches=ws.wrenches)  # fmt: skip
     array_units = {"zeta": "m, rad", "margin": "N", "wrenches": "N, N m"}
     _write_arrays(path, robot, ws, meta, wrench_table_columns(robot, ws), (arrays, array_units))
 
 
-def _write_arrays(path: Path, robot: Robot, ws, meta, table, arrays) -> None:
+def _write_arrays(
+    path: Path, robot: Robot, ws: Any, meta: dict[str, Any], table: Any, arrays: Any
+) -> None:
     """``path`` as a .csv table (columns, units) with its sidecar, or as an .npz of
     ``arrays`` (name -> array, name -> unit) with a JSON sidecar of the units."""
     from cdpr_pin.outputs import atomic_path, write_json
