@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from fd import directional, jacobian
 
 import cdpr_pin
 from cdpr_pin.calibration import METHODS, build, formulation_for, synthetic
@@ -26,15 +27,6 @@ def robot_and_log(request):
     return robot, log
 
 
-def central_difference(fun, x, h=1e-7):
-    cols = []
-    for j in range(len(x)):
-        e = np.zeros(len(x))
-        e[j] = h
-        cols.append((fun(x + e) - fun(x - e)) / (2 * h))
-    return np.array(cols).T
-
-
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("velocity", [True, False])
 def test_residual_jacobian_matches_finite_differences(robot_and_log, method, velocity):
@@ -44,7 +36,7 @@ def test_residual_jacobian_matches_finite_differences(robot_and_log, method, vel
     rng = np.random.default_rng(0)
     x = initial_guess(robot, data, layout, form) + 1e-3 * rng.normal(size=layout.size)
     J = res.jacobian(x).toarray()
-    J_fd = central_difference(res.evaluate, x)
+    J_fd = jacobian(res.evaluate, x, h=1e-7)
     assert J.shape == (res.n_rows, layout.size)
     # block by block, so that the small G_k entries are checked at their own scale
     n_ps = layout.n_samples * res.rows_per_sample
@@ -65,13 +57,9 @@ def test_length_hessian_matches_finite_differences(robot_rpy, rng):
     poses += rng.uniform(-0.1, 0.1, poses.shape)
     ik, jac = robot_rpy.kinematics_batch(poses)
     hess = length_hessians(robot_rpy, poses, ik, jac)
-    h = 1e-6
-    for j in range(6):
-        e = np.zeros(6)
-        e[j] = h
-        jp = robot_rpy.kinematics_batch(poses + e)[1].lengths
-        jm = robot_rpy.kinematics_batch(poses - e)[1].lengths
-        np.testing.assert_allclose(hess[..., j], (jp - jm) / (2 * h), atol=1e-7)
+    for j, e in enumerate(np.eye(6)):
+        fd_j = directional(lambda z: robot_rpy.kinematics_batch(z)[1].lengths, poses, e, h=1e-6)
+        np.testing.assert_allclose(hess[..., j], fd_j, atol=1e-7)
 
 
 def test_velocity_residual_is_backward_difference(robot_and_log):

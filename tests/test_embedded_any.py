@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from any_robots import NEW_ROBOTS, load, yaml_path
+from fd import jacobian
 
 from cdpr_pin import statics
 from cdpr_pin.exceptions import ConfigurationError
@@ -97,14 +98,7 @@ def test_the_package_loader_builds_them(name):
 
 
 def _fd_jacobian(robot, zeta, variable):
-    J = np.empty((robot.n_cables, 6))
-    for k in range(6):
-        dz = np.zeros(6)
-        dz[k] = H
-        plus = getattr(robot.inverse_kinematics(zeta + dz), variable)
-        minus = getattr(robot.inverse_kinematics(zeta - dz), variable)
-        J[:, k] = (plus - minus) / (2 * H)
-    return J
+    return jacobian(lambda z: getattr(robot.inverse_kinematics(z), variable), zeta, h=H)
 
 
 @pytest.mark.parametrize("name", NEW_ROBOTS)

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 from any_robots import load, load_yaml_robot, yaml_path
+from fd import directional
 
 import cdpr_pin
 from cdpr_pin import sensitivity
@@ -88,14 +89,10 @@ def brute_force(robot, zeta_rpy, measured, angles, dk):
     h_cable = 1e-8 if measured == "swivel" else H  # yaw moves ~1e3 x the swivel error
 
     def cable(e):  # d zeta_c / d theta along e
-        plus = dk(values + h_cable * e, angle_values, zeta_rpy)
-        minus = dk(values - h_cable * e, angle_values, zeta_rpy)
-        return ((plus - minus) / (2 * h_cable))[unknown]
+        return directional(lambda v: dk(v, angle_values, zeta_rpy), values, e, h_cable)[unknown]
 
     def angle(e):  # d zeta_c / d zeta_f along e
-        plus = dk(values, angle_values + H * e, zeta_rpy)
-        minus = dk(values, angle_values - H * e, zeta_rpy)
-        return ((plus - minus) / (2 * H))[unknown]
+        return directional(lambda a: dk(values, a, zeta_rpy), angle_values, e, H)[unknown]
 
     def maxima(derivative, m):  # s and -s give the same value: first sign +1
         if m == 0:
