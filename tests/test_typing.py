@@ -58,8 +58,9 @@ def _methods(qualname: str, cls: type) -> Iterator[tuple[str, Callable[..., obje
             attr = attr.__func__
         elif isinstance(attr, property):
             attr = attr.fget
-        if inspect.isfunction(attr) and attr.__module__ == cls.__module__:
-            # dataclass-generated __init__ etc. take their annotations from the fields
+        # written in the class (dataclass-generated methods have no source file: their
+        # annotations are the fields')
+        if inspect.isfunction(attr) and not attr.__code__.co_filename.startswith("<"):
             if attr.__qualname__.startswith(cls.__qualname__):
                 yield f"{qualname}.{name}", attr
 

@@ -15,6 +15,7 @@ from cdpr_pin.studies.spec import StudySpec, load_spec
 from cdpr_pin.studies.store import TaskStore
 
 if TYPE_CHECKING:
+    from cdpr_pin.studies.executors import DaskExecutor
     from cdpr_pin.studies.spec import Task
 
 
@@ -78,7 +79,7 @@ def pending_tasks(
 def run_study(
     spec: StudySpec | str | Path,
     out: str | Path,
-    executor: Any = None,
+    executor: SerialExecutor | DaskExecutor | None = None,
     table_format: str = "parquet",
     retry_failed: bool = False,
     progress: bool = True,
