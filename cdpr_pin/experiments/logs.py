@@ -105,15 +105,15 @@ class MeasurementLog:
 
     def subset(self, rows: ArrayLike | slice) -> MeasurementLog:
         """The log restricted to sample indices ``rows`` (e.g. one segment)."""
-        changes = {}
+        changes: dict[str, Any] = {}
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, np.ndarray):
                 changes[f.name] = value[rows]  # type: ignore[index]
         first = self.segment[0] if self.n_samples else None
         starts_first = len(changes["t"]) > 0 and changes["segment"][0] == first
-        changes["dl_relative_to_first"] = self.dl_relative_to_first and bool(starts_first)  # type: ignore[assignment]
-        return replace(self, **changes)  # type: ignore[arg-type]
+        changes["dl_relative_to_first"] = self.dl_relative_to_first and bool(starts_first)
+        return replace(self, **changes)
 
     @property
     def sample_period(self) -> float:

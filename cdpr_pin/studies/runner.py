@@ -15,6 +15,8 @@ from cdpr_pin.studies.spec import StudySpec, load_spec
 from cdpr_pin.studies.store import TaskStore
 
 if TYPE_CHECKING:
+    import pandas as pd
+
     from cdpr_pin.studies.executors import DaskExecutor
     from cdpr_pin.studies.spec import Task
 
@@ -31,7 +33,7 @@ class StudyResult:
     kind: str
     out: Path
     table_path: Path
-    table: object  # pandas.DataFrame
+    table: pd.DataFrame
     n_tasks: int
     n_run: int
     n_reused: int

@@ -43,6 +43,8 @@ from cdpr_pin.sensitivity.maps import FIELDS
 if TYPE_CHECKING:
     from cdpr_pin.model.robot import Robot
     from cdpr_pin.sensitivity.maps import SensitivityMap
+    from cdpr_pin.statics.workspace import Workspace
+    from cdpr_pin.statics.wrench_workspace import WrenchWorkspace
 
 
 __all__ = ["parse_grid"]  # kept here for callers of release 0.1
@@ -114,6 +116,7 @@ def _workspace(robot: Robot, args: argparse.Namespace) -> tuple[Any, ...]:
     grid (n >= 6: the weight alone, the tension limits)."""
     box, shape, grid = grid_from_args(robot, args)
     limits = tension_limits_from_args(robot, args)
+    ws: Workspace | WrenchWorkspace
     if robot.under_actuated:
         from cdpr_pin.statics import static_workspace
 
@@ -121,7 +124,7 @@ def _workspace(robot: Robot, args: argparse.Namespace) -> tuple[Any, ...]:
     else:
         from cdpr_pin.statics.wrench_workspace import wrench_feasible
 
-        ws = wrench_feasible(robot, grid, None, limits,  # type: ignore[assignment]
+        ws = wrench_feasible(robot, grid, None, limits,
                              progress=labelled("wrench-feasible workspace"))  # fmt: skip
     return box, shape, grid, ws
 

@@ -89,13 +89,13 @@ def write_summary(result: StudyResult, figures: bool = True) -> dict:
     extra: Any = {}
     table = result.table
     if result.kind == "calibration":
-        ok = table[table["status"] == "ok"] if len(table) else table  # type: ignore[arg-type, index]
-        text = summary.calibration_summary(table) if len(table) else "no task finished\n"  # type: ignore[arg-type]
-        if figures and len(ok):  # type: ignore[arg-type]
-            paths = summary.calibration_figures(table, out / "figures")  # type: ignore[arg-type]
+        ok = table[table["status"] == "ok"] if len(table) else table
+        text = summary.calibration_summary(table) if len(table) else "no task finished\n"
+        if figures and len(ok):
+            paths = summary.calibration_figures(table, out / "figures")
             files["figures"] = [str(p) for p in paths]
     else:
-        extra = summary.map_summary(table)  # type: ignore[arg-type]
+        extra = summary.map_summary(table)
         text = summary.map_markdown(extra)
     path = out / "summary.md"
     path.write_text(f"# Study {result.name} ({result.kind})\n\n{text}")
