@@ -87,7 +87,7 @@ def _section(points: NDArray[np.float64], values: Any, x: Any, y: Any) -> np.nda
     return grid
 
 
-def _lowest_frequencies(robot: Robot, ws: Any, mask: Any) -> np.ndarray:
+def _lowest_frequencies(robot: Robot, ws: Workspace, mask: NDArray[np.bool_]) -> np.ndarray:
     from cdpr_pin.exceptions import CdprError
     from cdpr_pin.statics.vibrations import natural_frequencies
 

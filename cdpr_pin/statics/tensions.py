@@ -124,12 +124,14 @@ def _bounds(value: Any, n: int, name: str) -> np.ndarray:
     return arr
 
 
-def _within(tau: NDArray[np.float64], lo: Any, hi: Any, tol: float) -> bool:
+def _within(
+    tau: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64], tol: float
+) -> bool:
     return bool(np.all(tau >= lo - tol) and np.all(tau <= hi + tol))
 
 
 def _bounded_least_squares(
-    A: NDArray[np.float64], w: NDArray[np.float64], lo: Any, hi: Any
+    A: NDArray[np.float64], w: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
 ) -> np.ndarray:
     return np.clip(lsq_linear(A, w, bounds=(lo, hi), method="bvls", tol=1e-12).x, lo, hi)
 
@@ -139,8 +141,8 @@ def _two_norm(
     w: NDArray[np.float64],
     tau0: Any,
     N: Any,
-    lo: Any,
-    hi: Any,
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
     ref: Any,
     tol: float,
 ) -> np.ndarray | None:
@@ -163,8 +165,8 @@ def _polish(
     A: NDArray[np.float64],
     w: NDArray[np.float64],
     tau: NDArray[np.float64],
-    lo: Any,
-    hi: Any,
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
     ref: Any,
     tol: float,
 ) -> np.ndarray:
@@ -182,7 +184,7 @@ def _polish(
 
 
 def _one_norm(
-    A: NDArray[np.float64], w: NDArray[np.float64], lo: Any, hi: Any
+    A: NDArray[np.float64], w: NDArray[np.float64], lo: NDArray[np.float64], hi: Any
 ) -> np.ndarray | None:
     bounds = list(zip(lo, np.where(np.isfinite(hi), hi, None)))
     sol = linprog(  # type: ignore[call-overload]
@@ -192,7 +194,12 @@ def _one_norm(
 
 
 def _distribute_one(
-    A: NDArray[np.float64], w: NDArray[np.float64], lo: Any, hi: Any, objective: str, ref: Any
+    A: NDArray[np.float64],
+    w: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    objective: str,
+    ref: Any,
 ) -> tuple[Any, ...]:
     """(tensions, ok, status, residual, rank) at one pose."""
     if not np.all(np.isfinite(A)) or not np.all(np.isfinite(w)):

@@ -30,6 +30,7 @@ from cdpr_pin.statics import equilibrium, inverse
 if TYPE_CHECKING:
     from cdpr_pin.model.robot import Robot
     from cdpr_pin.reporting import ProgressCallback
+    from cdpr_pin.statics.newton import NewtonResult
 
 
 @dataclass(frozen=True)
@@ -198,7 +199,7 @@ def _retry_from_neighbours(
     grid: NDArray[np.float64],
     zeta: NDArray[np.float64],
     tau: NDArray[np.float64],
-    result: Any,
+    result: NewtonResult,
     kw: dict[str, Any],
     max_iter: int,
     chunk: int,

@@ -27,6 +27,7 @@ from cdpr_pin.studies import inputs
 if TYPE_CHECKING:
     from cdpr_pin.model.robot import Robot
     from cdpr_pin.sensitivity.maps import SensitivityMap
+    from cdpr_pin.statics.workspace import Workspace
 
 
 RUN_COLUMNS = ("elapsed_s", "cpu_s", "calibrate_s", "worker", "traceback")
@@ -172,7 +173,7 @@ def map_outputs(kind: str, params: dict) -> tuple[dict[str, Any], dict[str, Any]
     return _sensitivity(robot, ws, index, params, summary)
 
 
-def _workspace_points(robot: Robot, ws: Any, index: Any) -> dict:
+def _workspace_points(robot: Robot, ws: Workspace, index: Any) -> dict:
     cols = {"grid_index": index}
     for k, c in enumerate(robot.controlled):
         cols[f"{robot.coordinate_names[c]}_controlled"] = ws.controlled[:, k]

@@ -147,7 +147,9 @@ def _angle_names(indices: Sequence[int]) -> list[str]:
     return [ANGLE_NAMES[i - 3] for i in indices]
 
 
-def _summary(robot: Robot, smap: SensitivityMap, ws: Any, centre: Any, seconds: float) -> dict:
+def _summary(
+    robot: Robot, smap: SensitivityMap, ws: Workspace | WrenchWorkspace, centre: Any, seconds: float
+) -> dict:
     from cdpr_pin.sensitivity import max_errors
     from cdpr_pin.sensitivity.units import REPORT, to_report
 

@@ -164,7 +164,7 @@ def _ranges(values: Any, names: Sequence[str], angle_mask: Any) -> Any:
     return out
 
 
-def _summary(robot: Robot, ws: Any) -> dict:
+def _summary(robot: Robot, ws: Workspace) -> dict:
     names = robot.coordinate_names
     f = ws.feasible
     return {
@@ -266,7 +266,7 @@ def wrench_table_columns(robot: Robot, ws: WrenchWorkspace) -> tuple[dict, dict]
     return cols, units
 
 
-def _write(path: Path, robot: Robot, ws: Any, meta: dict[str, Any]) -> None:
+def _write(path: Path, robot: Robot, ws: Workspace, meta: dict[str, Any]) -> None:
     cols, units = table_columns(robot, ws)
     arrays = dict(controlled=ws.controlled, zeta=ws.zeta, tensions=ws.tensions,
                   converged=ws.converged, stable=ws.stable, feasible=ws.feasible,
@@ -276,7 +276,7 @@ def _write(path: Path, robot: Robot, ws: Any, meta: dict[str, Any]) -> None:
     _write_arrays(path, robot, ws, meta, (cols, units), (arrays, array_units))
 
 
-def _write_wrench(path: Path, robot: Robot, ws: Any, meta: dict[str, Any]) -> None:
+def _write_wrench(path: Path, robot: Robot, ws: WrenchWorkspace, meta: dict[str, Any]) -> None:
     arrays = dict(zeta=ws.zeta, feasible=ws.feasible, margin=ws.margin, rank=ws.rank,
                   wrenches=ws.wrenches)  # fmt: skip
     array_units = {"zeta": "m, rad", "margin": "N", "wrenches": "N, N m"}
@@ -284,7 +284,12 @@ def _write_wrench(path: Path, robot: Robot, ws: Any, meta: dict[str, Any]) -> No
 
 
 def _write_arrays(
-    path: Path, robot: Robot, ws: Any, meta: dict[str, Any], table: Any, arrays: Any
+    path: Path,
+    robot: Robot,
+    ws: Workspace | WrenchWorkspace,
+    meta: dict[str, Any],
+    table: Any,
+    arrays: Any,
 ) -> None:
     """``path`` as a .csv table (columns, units) with its sidecar, or as an .npz of
     ``arrays`` (name -> array, name -> unit) with a JSON sidecar of the units."""
