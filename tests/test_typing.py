@@ -11,6 +11,7 @@ while it is rewritten (see the mypy override in ``pyproject.toml``).
 
 from __future__ import annotations
 
+import functools
 import importlib
 import inspect
 import pkgutil
@@ -58,6 +59,8 @@ def _methods(qualname: str, cls: type) -> Iterator[tuple[str, Callable[..., obje
             attr = attr.__func__
         elif isinstance(attr, property):
             attr = attr.fget
+        elif isinstance(attr, functools.cached_property):
+            attr = attr.func
         # written in the class (dataclass-generated methods have no source file: their
         # annotations are the fields')
         if inspect.isfunction(attr) and not attr.__code__.co_filename.startswith("<"):
