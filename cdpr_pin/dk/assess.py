@@ -26,7 +26,15 @@ from cdpr_pin.kinematics.orientation import convert_pose
 from cdpr_pin.kinematics.spatial import rpy_rotation_angle
 from cdpr_pin.model.coordinates import condition_number
 
-__all__ = ["bounds_reason", "confirm", "finish", "isolate_fault", "offset", "offset_reason"]
+__all__ = [
+    "bounds_reason",
+    "confirm",
+    "finish",
+    "isolate_fault",
+    "offset",
+    "offset_reason",
+    "weakest_sign",
+]
 
 
 def offset(g: list, zeta: list, limit) -> tuple[float, float]:
@@ -57,9 +65,15 @@ def bounds_reason(zeta: list, opts: SolverOptions) -> str | None:
     return None
 
 
+def weakest_sign(v):
+    """The eigenvector ``v`` with its largest entry positive (the probe direction's sign, the
+    same in the compiled solve)."""
+    return -v if v[np.argmax(np.abs(v))] < 0.0 else v
+
+
 def _probe(problem, x: list, M, V, lam, opts) -> float:
     """:func:`checks.root_distance` of the solution ``x`` (one extra evaluation)."""
-    s, v = math.sqrt(lam[0]), V[:, 0].tolist()
+    s, v = math.sqrt(lam[0]), weakest_sign(V[:, 0]).tolist()
     dp = math.hypot(*(v[i] for i in problem.position_index))
     da = math.hypot(*(v[i] for i in problem.angle_index))
     delta = min(opts.max_step[0] / dp if dp > 0 else math.inf,
@@ -69,20 +83,24 @@ def _probe(problem, x: list, M, V, lam, opts) -> float:
         M1 = problem.weighted_stacked([a + eps * b for a, b in zip(x, v)])
     except SingularPoseError:  # the probe left the regular workspace: no information
         return math.inf
-    v = V[:, 0]
+    v = np.array(v)
     J = M[:, :-1]
     curvature = float(J.dot(v).dot(M1[:, :-1].dot(v) - J.dot(v))) / (s * eps)
     return checks.root_distance(s, curvature, delta, opts.root_sd)
 
 
-def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKResult:
+def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts, pre=None) -> DKResult:
     """:class:`DKResult` of :func:`iterate`'s output ``out`` from the RPY guess ``g`` (list;
     ``guess``: the robot-parametrization guess, for angle continuity): residuals, spectral
-    diagnostics and the checks of :mod:`cdpr_pin.dk.checks`."""
+    diagnostics and the checks of :mod:`cdpr_pin.dk.checks`. ``pre``: those numbers from the
+    compiled solve (:class:`cdpr_pin.dk.compiled.Precomputed`), else computed here."""
     x, M, G, dx, it, converged, status = out
     J = M[:, :-1]
-    rw = M[:, -1] if dx is None else M.dot([*dx, 1.0])  # r_w + J_w dx
-    lam, V, std = checks.spectral_one(G[:-1, :-1] if G is not None else J.T @ J)
+    if pre is None:
+        rw = M[:, -1] if dx is None else M.dot([*dx, 1.0])  # r_w + J_w dx
+        lam, V, std = checks.spectral_one(G[:-1, :-1] if G is not None else J.T @ J)
+    else:
+        rw, lam, V, std = pre.rw, pre.lam, None, pre.std
     lam_list = lam.tolist()
     sv = np.sqrt(lam[::-1])
     singular = not math.sqrt(lam_list[-1]) <= opts.near_singular * math.sqrt(lam_list[0])
@@ -104,7 +122,7 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKRes
     if converged and not singular:
         if dof > 0:
             chi2 = float(rw.dot(rw))
-            z = checks.standardized(J, rw, V, lam)
+            z = checks.standardized(J, rw, V, lam) if pre is None else pre.z
             reason = checks.consistency_reason(
                 chi2, dof, z, problem.channels, opts.consistency_alpha, opts.channel_sd
             )
@@ -115,8 +133,10 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts) -> DKRes
                     reason += f"; without {culprit} the data are consistent"
                 reasons.append(reason)
                 std = std * math.sqrt(max(1.0, chi2 / dof))
-        if opts.probe:
+        if opts.probe and pre is None:
             distance = _probe(problem, x, M, V, lam, opts)
+        elif opts.probe and not math.isnan(pre.curvature):  # nan: the probe point is singular
+            distance = checks.root_distance(pre.s_min, pre.curvature, pre.delta, opts.root_sd)
         reason = checks.ambiguity_reason(std, problem.unknown_names, distance, opts)
         if reason is None and (dp > opts.max_step[0] or da > opts.max_step[1]):
             reason = confirm(problem, x, g, opts)

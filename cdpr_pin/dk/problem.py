@@ -214,6 +214,9 @@ class DKProblem:
         w = {b.name: (1.0 / b.std).tolist() for b in self.blocks}
         row_w = list(zip(w.get("lengths", [1.0] * n), w.get("swivel", [1.0] * n)))
         self._tilt_constants = self.kinematics.tilt_constants(row_w)
+        #: (n, 18) the constants as an array (a'_P, d_z, d_x, d_y, i, j, k, r, w_l, w_s), for
+        #: :mod:`cdpr_pin.dk.compiled`
+        self.tilt_array = np.array([(*c[:4], *c[4]) for c in self._tilt_constants])
         angles = [b.rows for b in self.blocks if b.name != "lengths"]
         self._angle_rows = None if not angles else slice(angles[0].start, angles[-1].stop)
         self._set_lists()
@@ -226,9 +229,9 @@ class DKProblem:
         self._meas = {k: getattr(self, k).tolist() for k in SIZES if getattr(self, k) is not None}
         if self.fixed:
             self._fixed_angles = self._meas[self.fixed]
-            self._tilted = self.kinematics.tilt_with(*self._fixed_angles[:2], self._tilt_constants)
         else:
-            self._fixed_angles, self._tilted = [], None
+            self._fixed_angles = []
+        self._tilted = None  # built on first use (the compiled solve does not need it)
         self._yaw_measured = (self._meas_l or None, self._meas_s or None)  # None if unused
 
     def with_measurements(self, lengths=None, swivel=None, roll_pitch=None, attitude=None):
@@ -276,6 +279,8 @@ class DKProblem:
         """``[J_w | r_w]`` (m, k + 1) at the unknowns ``x`` (a list of k floats): rows divided
         by the standard deviations."""
         kin = self.kinematics
+        if self.fixed and self._tilted is None:
+            self._tilted = kin.tilt_with(*self._fixed_angles[:2], self._tilt_constants)
         if self.fixed == "roll_pitch":
             flat = kin.yaw_rows(x, self._tilted, *self._yaw_measured)
             return np.fromiter(flat, float, len(flat)).reshape(-1, 5)

@@ -40,6 +40,8 @@ solutions a few degrees of yaw apart (flagged as ambiguous).
 from __future__ import annotations
 
 import math
+import os
+from importlib.util import find_spec
 
 import numpy as np
 
@@ -53,7 +55,13 @@ from cdpr_pin.kinematics.fast import FastKinematics
 from cdpr_pin.kinematics.orientation import convert_pose
 from cdpr_pin.model.robot import as_pose
 
+#: Whether lengths/swivel + imposed roll/pitch solves without bounds or time budget run the
+#: compiled loop of :mod:`cdpr_pin.dk.compiled` (numba installed and the environment variable
+#: ``CDPR_PIN_NUMBA`` not ``0``); the pure-Python loop otherwise (same results).
+COMPILED = find_spec("numba") is not None and os.environ.get("CDPR_PIN_NUMBA", "1") != "0"
+
 __all__ = [
+    "COMPILED",
     "DKResult",
     "DKSolver",
     "SolverOptions",
@@ -82,8 +90,14 @@ def solve_problem(robot, problem: DKProblem, guess, opts=DEFAULTS, bounds=None) 
     """Solve ``problem`` from ``guess`` (robot parametrization, (6,)): :func:`iterate` then
     :func:`finish`. ``bounds`` overrides ``opts.bounds`` (index triples of the unknowns)."""
     guess, g = rpy_guess(robot, guess)
-    out = iterate(problem, [g[i] for i in problem.unknowns], opts, bounds)
-    return finish(robot, problem, out, g, guess, opts)
+    x0 = [g[i] for i in problem.unknowns]
+    if COMPILED and problem.fixed == "roll_pitch":
+        from cdpr_pin.dk import compiled  # imports numba: on first use only
+
+        if compiled.applicable(problem, opts, bounds):
+            out, pre = compiled.solve(problem, x0, opts)
+            return finish(robot, problem, out, g, guess, opts, pre)
+    return finish(robot, problem, iterate(problem, x0, opts, bounds), g, guess, opts)
 
 
 class DKSolver:

@@ -1,0 +1,101 @@
+"""Optional compiled (numba) twin of the fixed-tilt rows of the fast kernel
+(:meth:`cdpr_pin.kinematics.fast.FastKinematics.tilt_with` and
+:meth:`~cdpr_pin.kinematics.fast.FastKinematics.yaw_rows`), for the compiled direct-kinematics
+solve of :mod:`cdpr_pin.dk.compiled`; tested against them (tests/test_dk_compiled.py).
+
+Same formulas, Eqs. (2.1), (2.3), (2.6), (2.10), (2.18)-(2.23): per cable ``a' = Rz(psi) b``,
+``b = Ry(theta) Rx(phi) a'_P``; the weighted rows ``[t, (a' x t)_z | l - l_meas]`` and
+``[w, (a' x w)_z] / (u . varrho) | wrap(sigma - sigma_meas)``.
+
+``numba`` is an optional dependency: without it :data:`AVAILABLE` is False and nothing here is
+compiled (the pure-Python kernel serves every solve).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cdpr_pin.kinematics.cables import SINGULAR_TOL
+
+try:  # optional dependency
+    import numba
+except ImportError:  # pragma: no cover (numba installed in the test environment)
+    numba = None
+
+__all__ = ["AVAILABLE", "jit", "tilt_rows", "yaw_rows_into"]
+
+AVAILABLE = numba is not None
+_PI, _TWO_PI = math.pi, 2.0 * math.pi
+
+
+def jit(function):
+    """``numba.njit`` (cached on disk, NumPy error model: division by zero gives inf/nan as in
+    the array code) when numba is installed, else the plain Python function."""
+    if numba is None:  # pragma: no cover
+        return function
+    return numba.njit(cache=True, error_model="numpy")(function)
+
+
+@jit
+def tilt_rows(C, phi, theta):
+    """(n, 17) :meth:`FastKinematics.tilt_with` rows of the constants ``C`` (n, 18): the rows
+    of :meth:`FastKinematics.tilt_constants` flattened (``a'_P (3), d_z, d_x, d_y, i, j, k (9),
+    r, w_l, w_s``)."""
+    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+    n = C.shape[0]
+    T = np.empty((n, 17))
+    for i in range(n):
+        ax, ay, az, dz = C[i, 0], C[i, 1], C[i, 2], C[i, 3]
+        u = sf * ay + cf * az
+        T[i, 0] = ct * ax + st * u
+        T[i, 1] = cf * ay - sf * az
+        T[i, 2] = ct * u - st * ax - dz
+        T[i, 3:] = C[i, 4:]
+    return T
+
+
+@jit
+def yaw_rows_into(x, T, lengths, swivel, use_l, use_s, out):
+    """:meth:`FastKinematics.yaw_rows` at ``x = (x, y, z, psi)`` into ``out`` (m, 5): the
+    length rows, then the swivel rows. Returns False at a singular pose (anchor on a swivel
+    axis or inside a pulley circle; ``out`` is then incomplete)."""
+    px, py, pz, psi = x[0], x[1], x[2], x[3]
+    cp, sp = math.cos(psi), math.sin(psi)
+    n = T.shape[0]
+    for k in range(n):
+        bx, by, bzd, dx, dy = T[k, 0], T[k, 1], T[k, 2], T[k, 3], T[k, 4]
+        ix, iy, iz, jx, jy, jz = T[k, 5], T[k, 6], T[k, 7], T[k, 8], T[k, 9], T[k, 10]
+        kx, ky, kz, r, w_l, w_s = T[k, 11], T[k, 12], T[k, 13], T[k, 14], T[k, 15], T[k, 16]
+        wx, wy = cp * bx - sp * by, sp * bx + cp * by  # a' = Rz(psi) b
+        vx, vy, vz = wx + px - dx, wy + py - dy, bzd + pz  # varrho = a - d
+        vi, vj = ix * vx + iy * vy + iz * vz, jx * vx + jy * vy + jz * vz
+        vu = math.hypot(vi, vj)
+        if vu < SINGULAR_TOL:
+            return False
+        if use_l:  # tangent() of the fast kernel, Eqs. (2.18)-(2.23)
+            vk = kx * vx + ky * vy + kz * vz
+            e = vu - r
+            dist = math.hypot(e, vk)
+            if dist - r < SINGULAR_TOL:
+                return False
+            d2 = dist * dist
+            rho = math.sqrt(d2 - r * r)
+            tang = math.atan2(vk, e) + math.acos(r / dist)
+            length = r * (_PI - tang) + rho
+            c_p, s_p = (e * r - vk * rho) / d2, (vk * r + e * rho) / d2
+            s_t = s_p * w_l / vu
+            t0, t1, t2 = s_t * vi, s_t * vj, -c_p * w_l  # Eq. (2.6), weighted
+            tx, ty = t0 * ix + t1 * jx + t2 * kx, t0 * iy + t1 * jy + t2 * ky
+            out[k, 0], out[k, 1], out[k, 2] = tx, ty, t0 * iz + t1 * jz + t2 * kz
+            out[k, 3], out[k, 4] = ty * wx - tx * wy, (length - lengths[k]) * w_l
+        if use_s:
+            row = n + k if use_l else k
+            c = w_s / (vu * vu)
+            a, b = -vj * c, vi * c  # w / (u . varrho), Eq. (2.3), weighted
+            tx, ty = a * ix + b * jx, a * iy + b * jy
+            res = _PI - (_PI - math.atan2(vj, vi) + swivel[k]) % _TWO_PI  # Eq. (2.10), wrapped
+            out[row, 0], out[row, 1], out[row, 2] = tx, ty, a * iz + b * jz
+            out[row, 3], out[row, 4] = ty * wx - tx * wy, res * w_s
+    return True
