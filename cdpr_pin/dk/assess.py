@@ -41,7 +41,9 @@ def offset(g: list, zeta: list, limit) -> tuple[float, float]:
     """Position distance [m] and a rotation angle [rad] between guess and solution; the angle
     is the cheap upper bound ``sum |d angles|`` unless that exceeds ``limit`` (then exact)."""
     dp = math.dist(g[:3], zeta[:3])
-    da = sum(abs(a - b) for a, b in zip(g[3:], zeta[3:]))
+    g3, g4, g5 = g[3:]
+    z3, z4, z5 = zeta[3:]
+    da = abs(g3 - z3) + abs(g4 - z4) + abs(g5 - z5)
     if da > limit:
         da = rpy_rotation_angle(g[3:], zeta[3:])
     return dp, da
@@ -99,10 +101,10 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts, pre=None
     if pre is None:
         rw = M[:, -1] if dx is None else M.dot([*dx, 1.0])  # r_w + J_w dx
         lam, V, std = checks.spectral_one(G[:-1, :-1] if G is not None else J.T @ J)
+        sv = np.sqrt(lam[::-1])
     else:
-        rw, lam, V, std = pre.rw, pre.lam, None, pre.std
+        rw, lam, V, std, sv = pre.rw, pre.lam, None, pre.std, pre.sv
     lam_list = lam.tolist()
-    sv = np.sqrt(lam[::-1])
     singular = not math.sqrt(lam_list[-1]) <= opts.near_singular * math.sqrt(lam_list[0])
     zeta = problem.pose_list(x)
     reasons = [] if converged else [status]
@@ -121,10 +123,12 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts, pre=None
     dof = problem.n_measurements - len(x)
     if converged and not singular:
         if dof > 0:
-            chi2 = float(rw.dot(rw))
-            z = checks.standardized(J, rw, V, lam) if pre is None else pre.z
+            if pre is None:
+                chi2, z, worst = float(rw.dot(rw)), checks.standardized(J, rw, V, lam), None
+            else:
+                chi2, z, worst = pre.chi2, pre.z, pre.worst
             reason = checks.consistency_reason(
-                chi2, dof, z, problem.channels, opts.consistency_alpha, opts.channel_sd
+                chi2, dof, z, problem.channels, opts.consistency_alpha, opts.channel_sd, worst
             )
             if reason:
                 consistent = False

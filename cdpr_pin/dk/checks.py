@@ -117,11 +117,15 @@ def standardized(J, rw, V=None, lam=None):
         return np.where(one_minus_h > 1e-10, rw / np.sqrt(np.abs(one_minus_h)), 0.0)
 
 
-def consistency_reason(chi2: float, dof: int, z, channels, alpha: float, channel_sd: float):
-    """The rejection reason (str) of one sample, or None when consistent (see module doc)."""
+def consistency_reason(
+    chi2: float, dof: int, z, channels, alpha: float, channel_sd: float, worst: int | None = None
+):
+    """The rejection reason (str) of one sample, or None when consistent (see module doc);
+    ``worst``: the index of the largest ``|z|`` if known."""
     if dof <= 0:
         return None
-    worst = int(np.argmax(np.abs(z)))
+    if worst is None:
+        worst = int(np.argmax(np.abs(z)))
     if chi2 <= chi2_threshold(dof, alpha) and abs(z[worst]) <= channel_sd:
         return None
     return (
@@ -152,7 +156,7 @@ def root_distance(s_min, curvature, delta, root_sd: float):
     """Predicted distance (in sd of the estimate, ``t* s_min``) to another solution along the
     weakest direction (module doc); inf if none is predicted within the trust region
     (``delta``) or within ``root_sd`` sd."""
-    if np.ndim(curvature) == 0:  # one sample
+    if isinstance(curvature, float) or np.ndim(curvature) == 0:  # one sample
         t_star = 2.0 * s_min / abs(curvature) if curvature != 0 else math.inf
         near = t_star <= delta or t_star * s_min <= root_sd
         return t_star * s_min if near else math.inf

@@ -281,17 +281,17 @@ def _numerics(x, M, dx, converged, T, meas_l, meas_s, use_l, use_s, max_p, max_a
 
 
 @jit
-def _run(start, C, meas_l, meas_s, params):
+def _run(start, params, C, meas_l, meas_s):
     """:func:`_solve` then :func:`_numerics` in one call, packed into one array: ``[x (k), dx
-    (k), iterations, code, s_min, curvature, delta, lam (k), std (k), r_w (m), z (m)]``, and
-    the last ``[J_w | r_w]``. ``start``: the unknowns, then roll and pitch; ``params``: those
-    of :func:`_solve`, then use_l, use_s, m."""
-    k = start.shape[0] - 2
+    (k), iterations, code, s_min, curvature, delta, chi2, worst channel, lam (k), singular
+    values (k, descending), std (k), r_w (m), z (m)]``, and the last ``[J_w | r_w]``.
+    ``start``: the k = 4 unknowns, roll, pitch; ``params``: those of :func:`_solve`, then
+    use_l, use_s and m."""
+    k = 4
     use_l, use_s, m = params[6] > 0.0, params[7] > 0.0, int(params[8])
     T = tilt_rows(C, start[k], start[k + 1])
-    x0 = start[:k].copy()
-    x, M, dx, it, code = _solve(x0, T, meas_l, meas_s, use_l, use_s, m, params)
-    out = np.full(5 + 4 * k + 2 * m, np.nan)
+    x, M, dx, it, code = _solve(start[:k].copy(), T, meas_l, meas_s, use_l, use_s, m, params)
+    out = np.full(7 + 5 * k + 2 * m, np.nan)
     out[:k], out[2 * k], out[2 * k + 1] = x, it, code
     if code == _SINGULAR_GUESS:
         return out, M
@@ -301,17 +301,20 @@ def _run(start, C, meas_l, meas_s, params):
         x, M, dx, converged, T, meas_l, meas_s, use_l, use_s, params[3], params[4]
     )
     out[2 * k + 2], out[2 * k + 3], out[2 * k + 4] = s, curvature, delta
-    j = 2 * k + 5
-    out[j : j + k], out[j + k : j + 2 * k] = lam, std
-    out[j + 2 * k : j + 2 * k + m], out[j + 2 * k + m :] = rw, z
+    out[2 * k + 5], out[2 * k + 6] = np.sum(rw * rw), np.argmax(np.abs(z))
+    j = 2 * k + 7
+    out[j : j + k], out[j + k : j + 2 * k] = lam, np.sqrt(lam[::-1])
+    out[j + 2 * k : j + 3 * k] = std
+    out[j + 3 * k : j + 3 * k + m], out[j + 3 * k + m :] = rw, z
     return out, M
 
 
 class Precomputed:
-    """What :func:`cdpr_pin.dk.assess.finish` takes from the compiled solve (``lam``, ``std``,
-    ``rw``, ``z``: arrays; ``s_min``, ``curvature``, ``delta``: floats)."""
+    """What :func:`cdpr_pin.dk.assess.finish` takes from the compiled solve: arrays ``lam``
+    (ascending), ``sv`` (singular values, descending), ``std``, ``rw``, ``z``; floats
+    ``s_min``, ``curvature``, ``delta``, ``chi2``; ``worst`` (int, channel of largest |z|)."""
 
-    __slots__ = ("curvature", "delta", "lam", "rw", "s_min", "std", "z")
+    __slots__ = ("chi2", "curvature", "delta", "lam", "rw", "s_min", "std", "sv", "worst", "z")
 
 
 def applicable(problem: DKProblem, opts: SolverOptions, bounds) -> bool:
@@ -323,28 +326,50 @@ def applicable(problem: DKProblem, opts: SolverOptions, bounds) -> bool:
     )
 
 
+_PARAMS: dict = {}  # id(opts) -> (opts, params): kept alive, so the id is not reused
+
+
+def _params(opts: SolverOptions, problem: DKProblem) -> np.ndarray:
+    """The option numbers of :func:`_solve`, then use_l, use_s, m (read-only array, cached per
+    options object and sensor set)."""
+    key = (id(opts), problem.lengths is not None, problem.swivel is not None)
+    hit = _PARAMS.get(key)
+    if hit is not None and hit[0] is opts:
+        return hit[1]
+    if len(_PARAMS) > 64:  # one-shot calls with options build a new object each
+        _PARAMS.clear()
+    diverged = 3.0 * opts.max_offset[0] if opts.max_offset is not None else math.inf
+    params = np.array([opts.max_iterations, opts.tolerance, opts.step_tol, *opts.max_step,
+                       diverged, key[1], key[2], problem.n_measurements], dtype=float)  # fmt: skip
+    params.flags.writeable = False
+    _PARAMS[key] = (opts, params)
+    return params
+
+
 def solve(problem: DKProblem, x0: list, opts: SolverOptions) -> tuple:
     """``(out, pre)``: :func:`~cdpr_pin.dk.iteration.iterate`'s output tuple and the
     :class:`Precomputed` numbers for :func:`~cdpr_pin.dk.assess.finish`."""
     use_l, use_s = problem.lengths is not None, problem.swivel is not None
-    diverged = 3.0 * opts.max_offset[0] if opts.max_offset is not None else math.inf
-    m, k = problem.n_measurements, len(x0)
-    params = np.array([opts.max_iterations, opts.tolerance, opts.step_tol, *opts.max_step,
-                       diverged, use_l, use_s, m], dtype=float)  # fmt: skip
+    m, k = problem.n_measurements, 4
     start = np.array([*x0, *problem.roll_pitch.tolist()])
     meas_l = problem.lengths if use_l else _EMPTY
-    packed, M = _run(start, problem.tilt_array, meas_l, problem.swivel if use_s else _EMPTY,
-                     params)  # fmt: skip
-    head = packed[: 2 * k + 5].tolist()
+    meas_s = problem.swivel if use_s else _EMPTY
+    packed, M = _run(start, _params(opts, problem), problem.tilt_array, meas_l, meas_s)
+    head = packed[: 2 * k + 7].tolist()
     code = int(head[2 * k + 1])
     if code == _SINGULAR_GUESS:
         raise SingularPoseError(f"the guess is a singular pose of the cable geometry: {x0}")
     x, converged = head[:k], code == _CONVERGED
     pre = Precomputed()
-    pre.s_min, pre.curvature, pre.delta = head[2 * k + 2 : 2 * k + 5]
-    j = 2 * k + 5
-    pre.lam, pre.std = packed[j : j + k], packed[j + k : j + 2 * k]
-    pre.rw, pre.z = packed[j + 2 * k : j + 2 * k + m], packed[j + 2 * k + m :]
+    pre.s_min, pre.curvature, pre.delta, pre.chi2, worst = head[2 * k + 2 :]
+    pre.worst = int(worst)
+    j = 2 * k + 7
+    pre.lam, pre.sv, pre.std = (
+        packed[j : j + k],
+        packed[j + k : j + 2 * k],
+        packed[j + 2 * k : j + 3 * k],
+    )
+    pre.rw, pre.z = packed[j + 3 * k : j + 3 * k + m], packed[j + 3 * k + m :]
     status = None if converged else _status(code, x, x0, opts)
     dx = head[k : 2 * k] if converged else None
     return (x, M, None, dx, int(head[2 * k]), converged, status), pre

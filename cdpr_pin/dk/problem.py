@@ -175,6 +175,7 @@ class DKProblem:
         self.lengths, self.swivel = values.get("lengths"), values.get("swivel")
         self.roll_pitch, self.attitude = values.get("roll_pitch"), values.get("attitude")
         self.sensors = tuple(sizes)  # all sensors used (fixed angles included)
+        self._absent = tuple(k not in sizes for k in SENSORS)
         self.mode = roll_pitch_mode
         angle_sensors = [k for k in ("roll_pitch", "attitude") if k in sizes]
         if roll_pitch_mode == "fixed" and len(angle_sensors) == 2:
@@ -221,36 +222,34 @@ class DKProblem:
         self._angle_rows = None if not angles else slice(angles[0].start, angles[-1].stop)
         self._set_lists()
 
-    def _set_lists(self) -> None:
-        """Measurements as Python lists for the scalar loops, and the fixed-angle constants of
-        :meth:`FastKinematics.yaw_rows`."""
-        self._meas_l = [] if self.lengths is None else self.lengths.tolist()
-        self._meas_s = [] if self.swivel is None else self.swivel.tolist()
-        self._meas = {k: getattr(self, k).tolist() for k in SIZES if getattr(self, k) is not None}
-        if self.fixed:
-            self._fixed_angles = self._meas[self.fixed]
-        else:
-            self._fixed_angles = []
-        self._tilted = None  # built on first use (the compiled solve does not need it)
+    def _set_lists(self, lists: dict | None = None) -> None:
+        """Measurements as Python lists for the scalar loops (``lists``: those already made,
+        by sensor name)."""
+        if lists is None:
+            lists = {k: getattr(self, k).tolist() for k in SENSORS if getattr(self, k) is not None}
+        self._meas_l, self._meas_s = lists.get("lengths", []), lists.get("swivel", [])
+        self._meas = {k: lists[k] for k in SIZES if k in lists}
+        self._fixed_angles = self._meas[self.fixed] if self.fixed else []
+        self._tilted = None  # the fixed-tilt rows' constants, built on first use
         self._yaw_measured = (self._meas_l or None, self._meas_s or None)  # None if unused
 
     def with_measurements(self, lengths=None, swivel=None, roll_pitch=None, attitude=None):
         """The same problem (sensors, weights, mode) with new measurement values (cheap)."""
-        given = (lengths, swivel, roll_pitch, attitude)
-        if tuple(v is not None for v in given) != tuple(k in self.sensors for k in SENSORS):
+        absent = (lengths is None, swivel is None, roll_pitch is None, attitude is None)
+        if absent != self._absent:
             raise ConfigurationError(f"this problem measures {self.sensors}: give exactly those")
         new = object.__new__(type(self))  # a shallow copy (copy.copy, without its overhead)
         new.__dict__.update(self.__dict__)
-        n = self.kinematics.n
+        n, lists = self.kinematics.n, {}
         if lengths is not None:
-            new.lengths = _sensor_list(lengths, n, "lengths")[0]
+            new.lengths, lists["lengths"] = _sensor_list(lengths, n, "lengths")
         if swivel is not None:
-            new.swivel = _sensor_list(swivel, n, "swivel")[0]
+            new.swivel, lists["swivel"] = _sensor_list(swivel, n, "swivel")
         if roll_pitch is not None:
-            new.roll_pitch = _sensor_list(roll_pitch, 2, "roll_pitch")[0]
+            new.roll_pitch, lists["roll_pitch"] = _sensor_list(roll_pitch, 2, "roll_pitch")
         if attitude is not None:
-            new.attitude = _sensor_list(attitude, 3, "attitude")[0]
-        new._set_lists()
+            new.attitude, lists["attitude"] = _sensor_list(attitude, 3, "attitude")
+        new._set_lists(lists)
         return new
 
     def pose(self, x) -> np.ndarray:

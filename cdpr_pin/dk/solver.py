@@ -86,14 +86,25 @@ def rpy_guess(robot, guess) -> tuple[np.ndarray, list]:
     return guess, g
 
 
+_COMPILED_MODULE = None
+
+
+def _import_compiled():
+    """:mod:`cdpr_pin.dk.compiled`, imported on first use (it imports numba, ~0.5 s)."""
+    global _COMPILED_MODULE
+    from cdpr_pin.dk import compiled
+
+    _COMPILED_MODULE = compiled
+    return compiled
+
+
 def solve_problem(robot, problem: DKProblem, guess, opts=DEFAULTS, bounds=None) -> DKResult:
     """Solve ``problem`` from ``guess`` (robot parametrization, (6,)): :func:`iterate` then
     :func:`finish`. ``bounds`` overrides ``opts.bounds`` (index triples of the unknowns)."""
     guess, g = rpy_guess(robot, guess)
     x0 = [g[i] for i in problem.unknowns]
     if COMPILED and problem.fixed == "roll_pitch":
-        from cdpr_pin.dk import compiled  # imports numba: on first use only
-
+        compiled = _COMPILED_MODULE or _import_compiled()
         if compiled.applicable(problem, opts, bounds):
             out, pre = compiled.solve(problem, x0, opts)
             return finish(robot, problem, out, g, guess, opts, pre)
