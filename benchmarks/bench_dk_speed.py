@@ -16,7 +16,7 @@ Items (thesis and offset robots, 100 Hz trajectories, CPU time of one thread):
 
 "Old" runs a checkout of another commit in a subprocess (``--baseline DIR``, e.g. ``git
 archive e388bdc | tar -x -C /tmp/dkbase``); old and new workers alternate ``--rounds`` times
-and the best round of each counts (the machine is shared).
+and the median over the rounds counts (the machine is shared).
 
 Run: ``python benchmarks/bench_dk_speed.py --baseline /tmp/dkbase`` (writes
 results/dk_speed.{json,md}).
@@ -62,11 +62,13 @@ def measurements(robot, zetas, sensors):
 def worker() -> dict:
     """Times of the items 1-3 with the cdpr_pin on sys.path (old or new)."""
     import cdpr_pin
+    import cdpr_pin.dk.solver as solver_module
     from cdpr_pin.dk.batch import direct_kinematics_batch, direct_kinematics_series
     from cdpr_pin.dk.solver import DKSolver, direct_kinematics
     from cdpr_pin.kinematics.fast import LeanKinematics
 
     out = {"package": str(Path(cdpr_pin.__file__).parent)}
+    out["compiled"] = bool(getattr(solver_module, "COMPILED", False))  # the numba solve
     for name, sensors in CASES:
         robot = cdpr_pin.embedded_robot(name)
         zetas = trajectory(robot)
@@ -234,21 +236,19 @@ def run_worker(path: Path | None) -> dict:
     return json.loads(text.strip().splitlines()[-1])
 
 
-def best_of(runs: list[dict]) -> dict:
+def median_of(runs: list[dict]) -> dict:
+    """Per case and item, the median over the rounds (the machine is shared)."""
     out = {}
     for case in runs[0]:
-        if case == "package":
+        if not isinstance(runs[0][case], dict):  # package path, compiled flag
             continue
-        out[case] = {}
-        for key in runs[0][case]:
-            values = [r[case][key] for r in runs]
-            out[case][key] = min(values) if key.endswith("_us") else max(values)
+        out[case] = {key: float(np.median([r[case][key] for r in runs])) for key in runs[0][case]}
     return out
 
 
 def report(p) -> str:
     L = ["# Benchmark: dk_speed (direct kinematics, old vs new in the same run)", "",
-         f"Machine: {p['machine']}; old = {p['baseline']}; best of {p['rounds']} alternating "
+         f"Machine: {p['machine']}; old = {p['baseline']}; median of {p['rounds']} alternating "
          "rounds; load average at start "
          f"{p['load']:.1f}.", "",
          "| case | item | old | new | new / old |", "|---|---|---|---|---|"]  # fmt: skip
@@ -295,8 +295,11 @@ def main():
         new_runs.append(run_worker(None))
     payload = {
         "benchmark": "dk_speed", "machine": machine(), "load": load, "rounds": args.rounds,
-        "baseline": str(args.baseline), "old": best_of(old_runs) if old_runs else {},
-        "new": best_of(new_runs), "floors": floors(),
+        "baseline": str(args.baseline), "old": median_of(old_runs) if old_runs else {},
+        "new": median_of(new_runs), "floors": floors(),
+        "packages": [old_runs[0]["package"] if old_runs else None, new_runs[0]["package"]],
+        "compiled": [old_runs[0].get("compiled") if old_runs else None,
+                     new_runs[0]["compiled"]],
         "targets": {"batch_per_s": 200_000, "batch_vs_floor": 3.0, "single_us": 25.0},
     }  # fmt: skip
     RESULTS.mkdir(exist_ok=True)

@@ -286,3 +286,21 @@ def test_robot_in_another_parametrization():
         grab.inverse_kinematics(grab.home_pose).lengths,
         atol=1e-12,
     )
+
+
+@pytest.mark.parametrize("name", ["thesis", "offset"])
+def test_pose_rows_with_only_the_needed_vectors(name):
+    """``all_vectors=False`` (the DK batch) gives the same rows and lengths; the unit vectors
+    no row needs are None."""
+    robot = cdpr_pin.embedded_robot(name)
+    Z = random_poses(robot, np.random.default_rng(4), 20)
+    pul = robot.pulleys
+    args = (Z, robot.p_PA, (pul.p_WD, pul.R_WD, pul.radius), robot.orientation, True)
+    for variables in (("lengths",), ("swivel",), ("tangency",), ("lengths", "swivel")):
+        full = closed_forms.pose_rows(*args, variables)
+        part = closed_forms.pose_rows(*args, variables, all_vectors=False)
+        for v in variables:
+            np.testing.assert_array_equal(part[-1][v], full[-1][v])
+        np.testing.assert_array_equal(part[0].lengths, full[0].lengths)
+        assert (part[0].w is None) == ("swivel" not in variables)
+        assert (part[0].n is None) == ("tangency" not in variables)

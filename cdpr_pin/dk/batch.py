@@ -20,7 +20,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from cdpr_pin.dk import checks
+from cdpr_pin.dk import checks, small
 from cdpr_pin.dk.assess import confirm, isolate_fault
 from cdpr_pin.dk.options import SolverOptions
 from cdpr_pin.dk.problem import (
@@ -86,7 +86,7 @@ class BatchProblem:
         with np.errstate(divide="ignore", invalid="ignore"):  # singular poses: flagged below
             g, *_, J = pose_rows(Z, self.p_PA, self.pulleys, _RPY, False,
                                  self.variables if jacobian else (), "swivel" in self.data,
-                                 self.cols)  # fmt: skip
+                                 self.cols, all_vectors=False)  # fmt: skip
         singular = cables.singular(g, self.pulleys[2]).any(axis=1)
         res, rows = [], [J[name] for name in self.variables if jacobian]
         if "lengths" in self.data:
@@ -117,16 +117,7 @@ class BatchProblem:
 
 def _solve(A, b):
     """Batched solve of A x = b (Na, k, k), (Na, k); NaN rows where singular."""
-    try:
-        return np.linalg.solve(A, b[..., None])[..., 0]
-    except np.linalg.LinAlgError:
-        out = np.full(b.shape, np.nan)
-        for i in range(len(A)):  # only when some matrix is exactly singular
-            try:
-                out[i] = np.linalg.solve(A[i], b[i])
-            except np.linalg.LinAlgError:
-                pass
-        return out
+    return small.solve(A, b)
 
 
 def _clip(dX, max_step):

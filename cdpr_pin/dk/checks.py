@@ -34,6 +34,8 @@ import numpy as np
 from scipy.linalg.lapack import dsyev as _syev
 from scipy.stats import chi2 as _chi2
 
+from cdpr_pin.dk import small
+
 __all__ = [
     "ambiguity_reason",
     "chi2_threshold",
@@ -70,15 +72,7 @@ def spectral(A):
 def covariance(A):
     """``(A^-1, bound)`` for Gram matrices A (N, k, k): the inverse (inf where singular) and the
     upper bound ``sqrt(tr(A) tr(A^-1)) >= cond(J)`` of the condition number."""
-    try:
-        inv = np.linalg.inv(A)
-    except np.linalg.LinAlgError:
-        inv = np.empty_like(A)
-        for i in range(len(A)):
-            try:
-                inv[i] = np.linalg.inv(A[i])
-            except np.linalg.LinAlgError:
-                inv[i] = np.inf
+    inv = small.inverse(A)  # component-wise (a LAPACK call per sample costs more)
     bound = np.sqrt(np.abs(np.einsum("nkk->n", A) * np.einsum("nkk->n", inv)))
     return inv, np.where(np.isfinite(bound), bound, np.inf)
 

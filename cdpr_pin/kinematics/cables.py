@@ -112,10 +112,18 @@ def geometry(p_WA, p_WD, R_WD, radius, check: bool = True, angles: bool = True) 
     return geometry_components(components(p_WA), p_WD, R_WD, radius, check, angles)[0]
 
 
-def geometry_components(a, p_WD, R_WD, radius, check: bool = True, angles: bool = True):
+#: The unit vectors of a :class:`CableGeometry`, in the order of ``geometry_components``.
+VECTORS = ("u", "w", "n", "t")
+
+
+def geometry_components(
+    a, p_WD, R_WD, radius, check: bool = True, angles: bool = True, vectors=VECTORS
+):
     """:func:`geometry` from component-major anchors ``a`` (3, ..., n); returns the geometry
     and its unit vectors component-major, (4, 3, ..., n) for u, w, n, t (the geometry's
-    vector fields are (..., n, 3) views of it)."""
+    vector fields are (..., n, 3) views of it). ``vectors``: the names of :data:`VECTORS` to
+    compute (u is computed with n or t); the others are None in the geometry (and their
+    slots of the array are not set)."""
     varrho = a - np.asarray(p_WD, dtype=float).T.reshape(3, *(1,) * (a.ndim - 2), -1)
     vi, vj, vk = (
         varrho[0] * R_WD[:, 0, c] + varrho[1] * R_WD[:, 1, c] + varrho[2] * R_WD[:, 2, c]
@@ -139,15 +147,21 @@ def geometry_components(a, p_WD, R_WD, radius, check: bool = True, angles: bool 
         length = cable_lengths(psi, rho, radius) if wrapped else rho
         sigma = np.arctan2(vj, vi) if angles else None
     vec, tmp = np.empty((4, *a.shape)), np.empty(a.shape[1:])
+    want = [name in vectors for name in VECTORS]
+    want[0] = want[0] or want[2] or want[3]  # n and t are built from u
     mul = np.multiply
     for c in range(3):  # in place: no temporaries (the hot loop of every batch)
         ex, ey, ez = R_WD[:, c, 0], R_WD[:, c, 1], R_WD[:, c, 2]
         u, w, nn, t = vec[0, c], vec[1, c], vec[2, c], vec[3, c]
-        mul(c_s, ex, out=u), mul(s_s, ey, out=tmp), np.add(u, tmp, out=u)  # Eq. (2.4)
-        mul(c_s, ey, out=w), mul(s_s, ex, out=tmp), np.subtract(w, tmp, out=w)  # w, Eq. (2.3)
-        mul(c_p, u, out=nn), mul(s_p, ez, out=tmp), np.add(nn, tmp, out=nn)  # n, Eq. (2.5)
-        mul(s_p, u, out=t), mul(c_p, ez, out=tmp), np.subtract(t, tmp, out=t)  # t, Eq. (2.6)
-    u, w, n, t = (points(v) for v in vec)
+        if want[0]:
+            mul(c_s, ex, out=u), mul(s_s, ey, out=tmp), np.add(u, tmp, out=u)  # Eq. (2.4)
+        if want[1]:
+            mul(c_s, ey, out=w), mul(s_s, ex, out=tmp), np.subtract(w, tmp, out=w)  # Eq. (2.3)
+        if want[2]:
+            mul(c_p, u, out=nn), mul(s_p, ez, out=tmp), np.add(nn, tmp, out=nn)  # Eq. (2.5)
+        if want[3]:
+            mul(s_p, u, out=t), mul(c_p, ez, out=tmp), np.subtract(t, tmp, out=t)  # Eq. (2.6)
+    u, w, n, t = (points(v) if keep else None for v, keep in zip(vec, want))
     g = CableGeometry(
         sigma, psi if angles else None, length, points(varrho), u, w, n, t, vu, rho, c_p, s_p
     )

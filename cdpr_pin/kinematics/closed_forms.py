@@ -12,7 +12,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from cdpr_pin.kinematics.cables import CableGeometry, components, geometry_components, points
+from cdpr_pin.kinematics.cables import (
+    VECTORS,
+    CableGeometry,
+    components,
+    geometry_components,
+    points,
+)
 from cdpr_pin.kinematics.spatial import rotate_components, skew
 
 #: Cable variables with Jacobians, in the order of :class:`~cdpr_pin.model.robot.Jacobians`.
@@ -64,7 +70,7 @@ _ROW_VECTORS = {"lengths": (3, None), "swivel": (1, "varrho_u"), "tangency": (2,
 
 
 def pose_rows(zetas, p_PA, pulleys, parametrization, check=True, variables=VARIABLES,
-              angles=True, columns=None):  # fmt: skip
+              angles=True, columns=None, all_vectors=True):  # fmt: skip
     """Cable geometry and Jacobian rows of N poses (N, 6) of ``parametrization`` from the
     constant anchors ``a'_P`` (n, 3): ``a = p + R(eps) a'_P`` (Eq. 2.1), the geometry of
     :func:`~cdpr_pin.kinematics.cables.geometry_components` and the rows of
@@ -78,6 +84,8 @@ def pose_rows(zetas, p_PA, pulleys, parametrization, check=True, variables=VARIA
     variables : names of :data:`VARIABLES` whose rows are computed.
     angles : compute the swivel and tangency angles.
     columns : pose-rate indices of the proper rows (default all six).
+    all_vectors : every unit vector of the geometry (else only those the rows of
+        ``variables`` need; the others are None).
 
     Returns
     -------
@@ -90,7 +98,8 @@ def pose_rows(zetas, p_PA, pulleys, parametrization, check=True, variables=VARIA
     p_WA = rotate_components(R_rows, p_PA) + p  # (3, N, n)
     a_rel = p_WA - p  # a' = a - p (rounded as the anchors)
     p_WD, R_WD, radius = pulleys
-    g, vec = geometry_components(p_WA, p_WD, R_WD, radius, check, angles)
+    needed = VECTORS if all_vectors else [VECTORS[_ROW_VECTORS[v][0]] for v in variables]
+    g, vec = geometry_components(p_WA, p_WD, R_WD, radius, check, angles, needed)
     xi, J = {}, {}
     for name in variables:
         k, divisor = _ROW_VECTORS[name]
