@@ -120,7 +120,9 @@ def test_warm_started_trajectory_and_options(monkeypatch):
     robot = cdpr_pin.embedded_robot("thesis")
     poses = equilibrium_poses(robot, 30)
     ik = robot.inverse_kinematics_batch(poses, check=False)
-    for options in ({}, {"max_step": (0.02, 0.05), "max_iterations": 3}, {"probe": False}):
+    yaw = float(np.median(poses[:, 5]))
+    for options in ({}, {"max_step": (0.02, 0.05), "max_iterations": 3}, {"probe": False},
+                    {"bounds": {"yaw": (yaw - 0.02, yaw + 0.02), "x": (-0.05, 0.05)}}):  # fmt: skip
         results = []
         for use in (True, False):
             monkeypatch.setattr(solver, "COMPILED", use)
@@ -141,3 +143,24 @@ def test_singular_guess_raises(monkeypatch):
     monkeypatch.setattr(solver, "COMPILED", True)
     with pytest.raises(SingularPoseError):
         solver.direct_kinematics(robot, guess, lengths=ik.lengths[0], roll_pitch=[0.0, 0.0])
+
+
+def test_series_matches_python(monkeypatch):
+    """The series (warm start, yaw branch bounds) gives the same results on both paths."""
+    from cdpr_pin.dk.series import direct_kinematics_series
+
+    robot = cdpr_pin.embedded_robot("offset")
+    poses = equilibrium_poses(robot, 40)
+    ik = robot.inverse_kinematics_batch(poses, check=False)
+    rng = np.random.default_rng(5)
+    lengths = ik.lengths + rng.normal(0, 1e-3, ik.lengths.shape)
+    out = []
+    for use in (True, False):
+        monkeypatch.setattr(solver, "COMPILED", use)
+        out.append(direct_kinematics_series(robot, poses[0], lengths=lengths,
+                                            roll_pitch=poses[:, 3:5]))  # fmt: skip
+    fast, ref = out
+    np.testing.assert_array_equal(fast.ok, ref.ok)
+    np.testing.assert_array_equal(fast.iterations, ref.iterations)
+    assert fast.status == ref.status
+    np.testing.assert_allclose(fast.zeta, ref.zeta, atol=1e-9)

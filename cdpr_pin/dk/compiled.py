@@ -1,18 +1,19 @@
 """Optional compiled (numba) single solve of the control-loop case: lengths and/or swivel with
-imposed roll/pitch (unknowns x, y, z, yaw), no bounds, no time budget.
+imposed roll/pitch (unknowns x, y, z, yaw), with or without bounds, no time budget.
 
 The same steps as :func:`cdpr_pin.dk.iteration.iterate` (Gauss-Newton, the noise-relative
 stopping rule of :func:`~cdpr_pin.dk.iteration.converged_step`, trust region,
-Levenberg-Marquardt after a failed step, divergence and damping limits), then the numbers the
-checks of :func:`cdpr_pin.dk.assess.finish` need (final residual, eigen-decomposition of
-``J^T J``, ``std``, standardized residuals, the root probe's curvature). The decisions and the
-result stay in :func:`~cdpr_pin.dk.assess.finish`, so both paths give the same answers
-(tests/test_dk_compiled.py compares them; the pure-Python path is the reference and serves
-every other case, and every case without numba).
+Levenberg-Marquardt after a failed step, bounds, divergence and damping limits), then the
+numbers the checks of :func:`cdpr_pin.dk.assess.finish` need (final residual,
+eigen-decomposition of ``J^T J``, ``std``, standardized residuals, the root probe's
+curvature). The decisions and the result stay in :func:`~cdpr_pin.dk.assess.finish`, so both
+paths give the same answers (tests/test_dk_compiled.py compares them; the pure-Python path is
+the reference and serves every other case, and every case without numba).
 
 Why compiled: the Python loop costs ~4 us per kernel evaluation plus ~1 us per numpy call; a
 warm-started solve with its checks needs four evaluations and ~20 numpy calls (~85 us), the
-compiled one ~2 us plus the Python of the result (benchmarks/results/dk_speed.md).
+compiled part ~5 us, the rest is the Python of the measurement update and the result
+(benchmarks/results/dk_speed.md).
 
 :data:`cdpr_pin.dk.solver.COMPILED` switches it (default: on when numba is installed and the
 environment variable ``CDPR_PIN_NUMBA`` is not ``0``); this module is imported on first use.
@@ -25,7 +26,7 @@ import math
 import numpy as np
 
 from cdpr_pin.dk.options import SolverOptions
-from cdpr_pin.dk.problem import DKProblem
+from cdpr_pin.dk.problem import RPY_NAMES, DKProblem
 from cdpr_pin.exceptions import SingularPoseError
 from cdpr_pin.kinematics.compiled import jit, tilt_rows, yaw_rows_into
 
@@ -33,8 +34,9 @@ __all__ = ["Precomputed", "applicable", "solve"]
 
 _SQRT3 = math.sqrt(3.0)
 _EMPTY = np.zeros(0)
+_NO_BOUNDS = np.zeros((0, 3))
 # status codes of _solve
-_CONVERGED, _NOT_SOLVABLE, _DIVERGING, _EXHAUSTED, _MAX_IT, _SINGULAR_GUESS = range(6)
+_CONVERGED, _NOT_SOLVABLE, _DIVERGING, _EXHAUSTED, _MAX_IT, _SINGULAR_GUESS, _BOUND = range(7)
 
 
 @jit
@@ -168,11 +170,27 @@ def _step(M, A, g, square):
 
 
 @jit
-def _solve(x0, T, meas_l, meas_s, use_l, use_s, m, params):
-    """The loop of :func:`cdpr_pin.dk.iteration.iterate` without bounds and time budget.
+def _into_bounds(x, step, bounds):
+    """:func:`cdpr_pin.dk.iteration._into_bounds` (``bounds`` (nb, 3): index, low, high) and
+    whether it cut the step (then a copy)."""
+    cut = False
+    for b in range(bounds.shape[0]):
+        i, lo, hi = int(bounds[b, 0]), bounds[b, 1], bounds[b, 2]
+        target = x[i] + step[i]
+        if not lo <= target <= hi:
+            if not cut:
+                step = step.copy()
+            cut = True
+            step[i] = min(max(target, lo), hi) - x[i]
+    return step, cut
 
-    ``params``: max_iterations, tolerance, step_tol, max_step (2), divergence radius.
-    Returns ``(x, M, dx, iterations, code)``.
+
+@jit
+def _solve(x0, T, meas_l, meas_s, use_l, use_s, m, params, bounds):
+    """The loop of :func:`cdpr_pin.dk.iteration.iterate` without time budget.
+
+    ``params``: max_iterations, tolerance, step_tol, max_step (2), divergence radius;
+    ``bounds`` (nb, 3): index, low, high. Returns ``(x, M, dx, iterations, code)``.
     """
     max_it, tolerance, step_tol = int(params[0]), params[1], params[2]
     max_p, max_a, diverged = params[3], params[4], params[5]
@@ -185,7 +203,7 @@ def _solve(x0, T, meas_l, meas_s, use_l, use_s, m, params):
     if not yaw_rows_into(x, T, meas_l, meas_s, use_l, use_s, M):
         return x, M, x, 0, _SINGULAR_GUESS
     A, g, cost = _gram(M)
-    lam, prev, it = 0.0, np.inf, 0
+    lam, prev, it, pressed = 0.0, np.inf, 0, 0
     for it in range(1, max_it + 1):
         dx, dec2, solvable = _step(M, A, g, square)
         if solvable and _converged(dec2, cost, np.max(np.abs(dx)), prev, tolerance, step_tol):
@@ -203,6 +221,12 @@ def _solve(x0, T, meas_l, meas_s, use_l, use_s, m, params):
         else:
             step, clipped = _clip(dx, max_p, max_a)
             is_dx = not clipped
+        if bounds.shape[0] > 0:
+            step, cut = _into_bounds(x, step, bounds)
+            pressed = pressed + 1 if cut else 0
+            if pressed > 2 or np.max(np.abs(step)) == 0.0:  # the solution lies beyond
+                return x, M, x, it, _BOUND
+            is_dx = is_dx and not cut
         trial_x = x + step
         regular = yaw_rows_into(trial_x, T, meas_l, meas_s, use_l, use_s, trial_M)
         if regular:
@@ -281,16 +305,17 @@ def _numerics(x, M, dx, converged, T, meas_l, meas_s, use_l, use_s, max_p, max_a
 
 
 @jit
-def _run(start, params, C, meas_l, meas_s):
+def _run(start, params, bounds, C, meas_l, meas_s):
     """:func:`_solve` then :func:`_numerics` in one call, packed into one array: ``[x (k), dx
     (k), iterations, code, s_min, curvature, delta, chi2, worst channel, lam (k), singular
     values (k, descending), std (k), r_w (m), z (m)]``, and the last ``[J_w | r_w]``.
     ``start``: the k = 4 unknowns, roll, pitch; ``params``: those of :func:`_solve`, then
-    use_l, use_s and m."""
+    use_l, use_s and m; ``bounds`` (nb, 3): those of :func:`_solve`."""
     k = 4
     use_l, use_s, m = params[6] > 0.0, params[7] > 0.0, int(params[8])
     T = tilt_rows(C, start[k], start[k + 1])
-    x, M, dx, it, code = _solve(start[:k].copy(), T, meas_l, meas_s, use_l, use_s, m, params)
+    x0 = start[:k].copy()
+    x, M, dx, it, code = _solve(x0, T, meas_l, meas_s, use_l, use_s, m, params, bounds)
     out = np.full(7 + 5 * k + 2 * m, np.nan)
     out[:k], out[2 * k], out[2 * k + 1] = x, it, code
     if code == _SINGULAR_GUESS:
@@ -317,13 +342,9 @@ class Precomputed:
     __slots__ = ("chi2", "curvature", "delta", "lam", "rw", "s_min", "std", "sv", "worst", "z")
 
 
-def applicable(problem: DKProblem, opts: SolverOptions, bounds) -> bool:
+def applicable(problem: DKProblem, opts: SolverOptions) -> bool:
     """Whether the compiled solve serves this problem (module doc)."""
-    return (
-        problem.fixed == "roll_pitch"
-        and opts.time_budget is None
-        and not (bounds if bounds is not None else opts.bound_triples(problem.unknowns))
-    )
+    return problem.fixed == "roll_pitch" and opts.time_budget is None
 
 
 _PARAMS: dict = {}  # id(opts) -> (opts, params): kept alive, so the id is not reused
@@ -346,15 +367,19 @@ def _params(opts: SolverOptions, problem: DKProblem) -> np.ndarray:
     return params
 
 
-def solve(problem: DKProblem, x0: list, opts: SolverOptions) -> tuple:
+def solve(problem: DKProblem, x0: list, opts: SolverOptions, bounds=None) -> tuple:
     """``(out, pre)``: :func:`~cdpr_pin.dk.iteration.iterate`'s output tuple and the
-    :class:`Precomputed` numbers for :func:`~cdpr_pin.dk.assess.finish`."""
+    :class:`Precomputed` numbers for :func:`~cdpr_pin.dk.assess.finish`; ``bounds``
+    (index triples) override ``opts.bounds`` as in ``iterate``."""
+    bounds = opts.bound_triples(problem.unknowns) if bounds is None else bounds
+    bound_array = np.array(bounds, dtype=float).reshape(-1, 3) if bounds else _NO_BOUNDS
     use_l, use_s = problem.lengths is not None, problem.swivel is not None
     m, k = problem.n_measurements, 4
     start = np.array([*x0, *problem.roll_pitch.tolist()])
     meas_l = problem.lengths if use_l else _EMPTY
     meas_s = problem.swivel if use_s else _EMPTY
-    packed, M = _run(start, _params(opts, problem), problem.tilt_array, meas_l, meas_s)
+    packed, M = _run(start, _params(opts, problem), bound_array, problem.tilt_array, meas_l,
+                     meas_s)  # fmt: skip
     head = packed[: 2 * k + 7].tolist()
     code = int(head[2 * k + 1])
     if code == _SINGULAR_GUESS:
@@ -370,13 +395,16 @@ def solve(problem: DKProblem, x0: list, opts: SolverOptions) -> tuple:
         packed[j + 2 * k : j + 3 * k],
     )
     pre.rw, pre.z = packed[j + 3 * k : j + 3 * k + m], packed[j + 3 * k + m :]
-    status = None if converged else _status(code, x, x0, opts)
+    status = None if converged else _status(code, x, x0, opts, problem, bounds)
     dx = head[k : 2 * k] if converged else None
     return (x, M, None, dx, int(head[2 * k]), converged, status), pre
 
 
-def _status(code: int, x: list, x0: list, opts: SolverOptions) -> str:
+def _status(code: int, x: list, x0: list, opts: SolverOptions, problem, bounds) -> str:
     """The reason strings of :func:`~cdpr_pin.dk.iteration.iterate`."""
+    if code == _BOUND:
+        names = [problem.unknowns[i] for i, _, _ in bounds]
+        return f"stopped at a bound ({', '.join(RPY_NAMES[n] for n in names)})"
     if code == _NOT_SOLVABLE:
         return "linear system not solvable (singular Jacobian)"
     if code == _DIVERGING:

@@ -1,6 +1,6 @@
 """Direct kinematics over a series of samples (a log), in order and warm-started.
 
-Every sample is solved by the one solver loop (:func:`~cdpr_pin.dk.iteration.iterate`) from
+Every sample is solved by the one solver loop (:func:`~cdpr_pin.dk.solver.solve_loop`) from
 the previous sample's pose; the checks that do not steer the warm start (near-singular,
 consistency, ambiguity) then run vectorized over all samples (:func:`~cdpr_pin.dk.batch.
 finish_batch`, the batch's). Around the loop:
@@ -32,11 +32,10 @@ import numpy as np
 from cdpr_pin.dk import checks
 from cdpr_pin.dk.assess import bounds_reason, offset, offset_reason
 from cdpr_pin.dk.batch import BatchProblem, finish_batch
-from cdpr_pin.dk.iteration import iterate
 from cdpr_pin.dk.options import with_bounds
 from cdpr_pin.dk.problem import SENSORS, measurement_arrays
 from cdpr_pin.dk.result import DKSeriesResult
-from cdpr_pin.dk.solver import DKSolver, rpy_guess
+from cdpr_pin.dk.solver import DKSolver, rpy_guess, solve_loop
 from cdpr_pin.exceptions import CdprError, ConfigurationError
 from cdpr_pin.kinematics.orientation import convert_pose
 
@@ -153,7 +152,8 @@ def _solve(robot, problem, guess, opts) -> tuple:
     series (:func:`~cdpr_pin.dk.batch.finish_batch`). Returns ``(x, [J_w | r_w + J_w dx],
     iterations, RPY guess, solution in the robot's parametrization, reason or None)``."""
     guess, g = rpy_guess(robot, guess)
-    x, M, _, dx, it, converged, status = iterate(problem, [g[i] for i in problem.unknowns], opts)
+    out = solve_loop(problem, [g[i] for i in problem.unknowns], opts)[0]
+    x, M, _, dx, it, converged, status = out
     if dx is not None:
         M = M.copy()
         M[:, -1] = M.dot([*dx, 1.0])

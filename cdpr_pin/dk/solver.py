@@ -70,6 +70,7 @@ __all__ = [
     "finish",
     "iterate",
     "rpy_guess",
+    "solve_loop",
     "solve_problem",
 ]
 
@@ -102,13 +103,20 @@ def solve_problem(robot, problem: DKProblem, guess, opts=DEFAULTS, bounds=None) 
     """Solve ``problem`` from ``guess`` (robot parametrization, (6,)): :func:`iterate` then
     :func:`finish`. ``bounds`` overrides ``opts.bounds`` (index triples of the unknowns)."""
     guess, g = rpy_guess(robot, guess)
-    x0 = [g[i] for i in problem.unknowns]
+    out, pre = solve_loop(problem, [g[i] for i in problem.unknowns], opts, bounds)
+    return finish(robot, problem, out, g, guess, opts, pre)
+
+
+def solve_loop(problem: DKProblem, x0: list, opts: SolverOptions, bounds=None) -> tuple:
+    """``(out, pre)``: the output of :func:`iterate` from the unknowns ``x0`` (list), by the
+    compiled loop of :mod:`cdpr_pin.dk.compiled` where it applies (:data:`COMPILED`; then
+    ``pre`` holds the numbers of the checks for :func:`finish`), else by :func:`iterate`
+    (``pre`` None)."""
     if COMPILED and problem.fixed == "roll_pitch":
         compiled = _COMPILED_MODULE or _import_compiled()
-        if compiled.applicable(problem, opts, bounds):
-            out, pre = compiled.solve(problem, x0, opts)
-            return finish(robot, problem, out, g, guess, opts, pre)
-    return finish(robot, problem, iterate(problem, x0, opts, bounds), g, guess, opts)
+        if compiled.applicable(problem, opts):
+            return compiled.solve(problem, x0, opts, bounds)
+    return iterate(problem, x0, opts, bounds), None
 
 
 class DKSolver:
