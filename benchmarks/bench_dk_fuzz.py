@@ -1,7 +1,9 @@
 """DK fuzz (issue 10): 10,000 noise-free solves on the thesis and offset robots (lengths +
 roll/pitch and all sensors) from guesses up to 0.3 m / 30 deg away (uniform in balls), off-
 equilibrium roll/pitch; counts ok, ok-and-wrong (must be 0), not ok by reason, and the
-slowest solve against its time budget. tests/test_dk_checks.py runs 1,000 of them.
+slowest solve against its time budget. tests/test_dk_checks.py runs 1,000 of them. With
+numba, every case runs twice: with the time budget (the pure-Python loop) and without (the
+compiled loop of cdpr_pin.dk.compiled).
 
 Run: ``python benchmarks/bench_dk_fuzz.py [--count 2500]`` (per case; writes
 results/dk_fuzz.{json,md}).
@@ -17,7 +19,7 @@ from common import write_report
 
 import cdpr_pin
 from cdpr_pin import statics
-from cdpr_pin.dk import direct_kinematics
+from cdpr_pin.dk import direct_kinematics, solver
 from cdpr_pin.kinematics.spatial import rotation_angle, rpy_matrix
 
 CASES = [("thesis", ("lengths",)), ("thesis", ("lengths", "swivel")), ("offset", ("lengths",)),
@@ -32,7 +34,7 @@ def ball(rng, count, radius):
     return d * radius * rng.uniform(0, 1, (count, 1)) ** (1 / 3)
 
 
-def run(name, sensors, count, seed):
+def run(name, sensors, count, seed, budget=BUDGET):
     robot = cdpr_pin.embedded_robot(name)
     rng = np.random.default_rng(seed)
     eq = statics.random_equilibria(robot, 60, np.random.default_rng(7), YAW_SPREAD[name])
@@ -51,7 +53,7 @@ def run(name, sensors, count, seed):
             meas[s] = getattr(ik, s)[k]
         t0 = time.perf_counter()
         try:
-            res = direct_kinematics(robot, guesses[k], **meas, time_budget=BUDGET)
+            res = direct_kinematics(robot, guesses[k], **meas, time_budget=budget)
         except cdpr_pin.exceptions.SingularPoseError:
             n_singular_guess += 1
             continue
@@ -66,6 +68,7 @@ def run(name, sensors, count, seed):
             reasons[key] = reasons.get(key, 0) + 1
     return {
         "robot": name, "sensors": "+".join(sensors) + "+rp", "solves": count, "ok": n_ok,
+        "path": "Python loop, time budget" if budget is not None else "compiled, no budget",
         "ok_and_wrong": n_wrong, "singular_guess": n_singular_guess, "worst_s": worst,
         "mean_us": 1e6 * (time.perf_counter() - t_start) / count, "reasons": reasons,
     }  # fmt: skip
@@ -75,15 +78,16 @@ def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("--count", type=int, default=2500)
     args = parser.parse_args()
-    results = [run(n, s, args.count, k) for k, (n, s) in enumerate(CASES)]
+    budgets = [BUDGET, None] if solver.COMPILED else [BUDGET]  # None: the compiled loop
+    results = [run(n, s, args.count, k, b) for k, (n, s) in enumerate(CASES) for b in budgets]
     rows = [
-        (r["robot"], r["sensors"], r["solves"], r["ok"], r["ok_and_wrong"],
+        (r["robot"], r["sensors"], r["path"], r["solves"], r["ok"], r["ok_and_wrong"],
          f"{1e3 * r['worst_s']:.1f}", f"{r['mean_us']:.0f}",
          "; ".join(f"{k}: {v}" for k, v in sorted(r["reasons"].items(), key=lambda i: -i[1])[:3]))
         for r in results
     ]  # fmt: skip
-    header = ("robot", "sensors", "solves", "ok", "ok and wrong", "slowest [ms]", "mean [us]",
-              "main reasons (not ok)")  # fmt: skip
+    header = ("robot", "sensors", "solve path", "solves", "ok", "ok and wrong", "slowest [ms]",
+              "mean [us]", "main reasons (not ok)")  # fmt: skip
     write_report("dk_fuzz", {"results": results, "budget_s": BUDGET}, rows, header)
 
 

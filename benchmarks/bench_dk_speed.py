@@ -1,6 +1,7 @@
 """Direct-kinematics speed (issue 12): old vs new in the same run, against the floors.
 
-Items (thesis and offset robots, 100 Hz trajectories, CPU time of one thread):
+Items (thesis and offset robots, 100 Hz trajectories, CPU time of one thread,
+``time.process_time``):
 
 1. warm-started single solve (guess = previous sample): ``direct_kinematics`` one-shot (with
    an explicit kernel ``kinematics=``, and without: the old code then used a kernel cached on
@@ -40,6 +41,8 @@ ROOT = HERE.parent
 CASES = [("thesis", ("lengths",)), ("thesis", ("lengths", "swivel")), ("offset", ("lengths",)),
          ("offset", ("lengths", "swivel"))]  # fmt: skip
 N_TRAJ, N_BATCH = 300, 10_000
+#: CPU time of this process (the machine is shared: wall time counts the other users' load)
+CLOCK = time.process_time
 
 
 def batch_poses(robot, n=N_BATCH, seed=1):
@@ -79,20 +82,20 @@ def worker() -> dict:
         t_one, t_solver, t_bare, n_ok = [], [], [], 0
         for k in range(1, len(zetas)):
             sample = {key: arr[k] for key, arr in m.items()}
-            t0 = time.perf_counter()
+            t0 = CLOCK()
             ok = direct_kinematics(robot, zetas[k - 1], **sample, kinematics=kin).ok
-            t1 = time.perf_counter()
+            t1 = CLOCK()
             ok &= solver.solve(zetas[k - 1], **sample).ok
-            t2 = time.perf_counter()
+            t2 = CLOCK()
             ok &= direct_kinematics(robot, zetas[k - 1], **sample).ok
-            t3 = time.perf_counter()
+            t3 = CLOCK()
             t_one.append(t1 - t0)
             n_ok += ok
             t_solver.append(t2 - t1)
             t_bare.append(t3 - t2)
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         series = direct_kinematics_series(robot, zetas[0], **m)
-        t_series = time.perf_counter() - t0
+        t_series = CLOCK() - t0
         case = f"{name} {'+'.join(sensors)}+rp"
         out[case] = {
             "one_shot_us": 1e6 * float(np.median(t_one)),
@@ -107,11 +110,11 @@ def worker() -> dict:
             mb = measurements(robot, poses, sensors)
             dt = floor = np.inf
             for _ in range(2):  # batch and floor interleaved (same load)
-                t0 = time.perf_counter()
+                t0 = CLOCK()
                 res = direct_kinematics_batch(robot, guesses, **mb)
-                t1 = time.perf_counter()
+                t1 = CLOCK()
                 numpy_newton(robot, guesses, mb["lengths"], mb["roll_pitch"])
-                dt, floor = min(dt, t1 - t0), min(floor, time.perf_counter() - t1)
+                dt, floor = min(dt, t1 - t0), min(floor, CLOCK() - t1)
             out[case]["batch_per_s"] = N_BATCH / dt
             out[case]["floor_per_s"] = N_BATCH / floor
             out[case]["batch_converged"] = float(np.mean(res.converged))
@@ -201,9 +204,9 @@ def numba_prototype(robot, zetas, lengths):
     times = []
     for k in range(1, len(zetas)):
         x0 = zetas[k - 1, [0, 1, 2, 5]].copy()
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         solve(x0, lengths[k], rp[k, 0], rp[k, 1], a, d, axes, r)
-        times.append(time.perf_counter() - t0)
+        times.append(CLOCK() - t0)
     return 1e6 * float(np.median(times))
 
 
@@ -217,9 +220,9 @@ def floors() -> dict:
         m = measurements(robot, poses, ("lengths",))
         best = np.inf
         for _ in range(3):
-            t0 = time.perf_counter()
+            t0 = CLOCK()
             X = numpy_newton(robot, guesses, m["lengths"], m["roll_pitch"])
-            best = min(best, time.perf_counter() - t0)
+            best = min(best, CLOCK() - t0)
         err = float(np.abs(X - poses[:, [0, 1, 2, 5]]).max())
         zetas = trajectory(robot)
         lengths = robot.inverse_kinematics_batch(zetas).lengths

@@ -101,10 +101,9 @@ def finish(robot, problem: DKProblem, out: tuple, g: list, guess, opts, pre=None
     if pre is None:
         rw = M[:, -1] if dx is None else M.dot([*dx, 1.0])  # r_w + J_w dx
         lam, V, std = checks.spectral_one(G[:-1, :-1] if G is not None else J.T @ J)
-        sv = np.sqrt(lam[::-1])
+        sv, lam_list = np.sqrt(lam[::-1]), lam.tolist()
     else:
-        rw, lam, V, std, sv = pre.rw, pre.lam, None, pre.std, pre.sv
-    lam_list = lam.tolist()
+        rw, lam_list, V, std, sv = pre.rw, pre.lam, None, pre.std, pre.sv
     singular = not math.sqrt(lam_list[-1]) <= opts.near_singular * math.sqrt(lam_list[0])
     zeta = problem.pose_list(x)
     reasons = [] if converged else [status]

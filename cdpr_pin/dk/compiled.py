@@ -305,10 +305,11 @@ def _numerics(x, M, dx, converged, T, meas_l, meas_s, use_l, use_s, max_p, max_a
 
 
 @jit
-def _run(start, params, bounds, C, meas_l, meas_s):
-    """:func:`_solve` then :func:`_numerics` in one call, packed into one array: ``[x (k), dx
+def _run(start, params, bounds, C, meas_l, meas_s, out, M_out):
+    """:func:`_solve` then :func:`_numerics` in one call, packed into ``out``: ``[x (k), dx
     (k), iterations, code, s_min, curvature, delta, chi2, worst channel, lam (k), singular
-    values (k, descending), std (k), r_w (m), z (m)]``, and the last ``[J_w | r_w]``.
+    values (k, descending), std (k), r_w (m), z (m)]``, and the last ``[J_w | r_w]`` into
+    ``M_out`` (m, k + 1).
     ``start``: the k = 4 unknowns, roll, pitch; ``params``: those of :func:`_solve`, then
     use_l, use_s and m; ``bounds`` (nb, 3): those of :func:`_solve`."""
     k = 4
@@ -316,10 +317,11 @@ def _run(start, params, bounds, C, meas_l, meas_s):
     T = tilt_rows(C, start[k], start[k + 1])
     x0 = start[:k].copy()
     x, M, dx, it, code = _solve(x0, T, meas_l, meas_s, use_l, use_s, m, params, bounds)
-    out = np.full(7 + 5 * k + 2 * m, np.nan)
+    out[:] = np.nan
+    M_out[:] = M
     out[:k], out[2 * k], out[2 * k + 1] = x, it, code
     if code == _SINGULAR_GUESS:
-        return out, M
+        return
     out[k : 2 * k] = dx
     converged = code == _CONVERGED
     rw, lam, std, z, s, curvature, delta = _numerics(
@@ -331,12 +333,11 @@ def _run(start, params, bounds, C, meas_l, meas_s):
     out[j : j + k], out[j + k : j + 2 * k] = lam, np.sqrt(lam[::-1])
     out[j + 2 * k : j + 3 * k] = std
     out[j + 3 * k : j + 3 * k + m], out[j + 3 * k + m :] = rw, z
-    return out, M
 
 
 class Precomputed:
-    """What :func:`cdpr_pin.dk.assess.finish` takes from the compiled solve: arrays ``lam``
-    (ascending), ``sv`` (singular values, descending), ``std``, ``rw``, ``z``; floats
+    """What :func:`cdpr_pin.dk.assess.finish` takes from the compiled solve: ``lam`` (a list,
+    ascending), arrays ``sv`` (singular values, descending), ``std``, ``rw``, ``z``; floats
     ``s_min``, ``curvature``, ``delta``, ``chi2``; ``worst`` (int, channel of largest |z|)."""
 
     __slots__ = ("chi2", "curvature", "delta", "lam", "rw", "s_min", "std", "sv", "worst", "z")
@@ -371,29 +372,29 @@ def solve(problem: DKProblem, x0: list, opts: SolverOptions, bounds=None) -> tup
     """``(out, pre)``: :func:`~cdpr_pin.dk.iteration.iterate`'s output tuple and the
     :class:`Precomputed` numbers for :func:`~cdpr_pin.dk.assess.finish`; ``bounds``
     (index triples) override ``opts.bounds`` as in ``iterate``."""
-    bounds = opts.bound_triples(problem.unknowns) if bounds is None else bounds
+    if bounds is None:
+        bounds = opts.bound_triples(problem.unknowns) if opts.bound_index else ()
     bound_array = np.array(bounds, dtype=float).reshape(-1, 3) if bounds else _NO_BOUNDS
     use_l, use_s = problem.lengths is not None, problem.swivel is not None
     m, k = problem.n_measurements, 4
     start = np.array([*x0, *problem.roll_pitch.tolist()])
     meas_l = problem.lengths if use_l else _EMPTY
     meas_s = problem.swivel if use_s else _EMPTY
-    packed, M = _run(start, _params(opts, problem), bound_array, problem.tilt_array, meas_l,
-                     meas_s)  # fmt: skip
-    head = packed[: 2 * k + 7].tolist()
+    # outputs filled by _run (an array returned by compiled code costs ~0.7 us of boxing)
+    packed, M = np.empty(7 + 5 * k + 2 * m), np.empty((m, k + 1))
+    _run(start, _params(opts, problem), bound_array, problem.tilt_array, meas_l, meas_s, packed,
+         M)  # fmt: skip
+    head = packed[: 3 * k + 7].tolist()
     code = int(head[2 * k + 1])
     if code == _SINGULAR_GUESS:
         raise SingularPoseError(f"the guess is a singular pose of the cable geometry: {x0}")
     x, converged = head[:k], code == _CONVERGED
     pre = Precomputed()
-    pre.s_min, pre.curvature, pre.delta, pre.chi2, worst = head[2 * k + 2 :]
+    pre.s_min, pre.curvature, pre.delta, pre.chi2, worst = head[2 * k + 2 : 2 * k + 7]
     pre.worst = int(worst)
     j = 2 * k + 7
-    pre.lam, pre.sv, pre.std = (
-        packed[j : j + k],
-        packed[j + k : j + 2 * k],
-        packed[j + 2 * k : j + 3 * k],
-    )
+    pre.lam, pre.sv = head[j : j + k], packed[j + k : j + 2 * k]
+    pre.std = packed[j + 2 * k : j + 3 * k]
     pre.rw, pre.z = packed[j + 3 * k : j + 3 * k + m], packed[j + 3 * k + m :]
     status = None if converged else _status(code, x, x0, opts, problem, bounds)
     dx = head[k : 2 * k] if converged else None
