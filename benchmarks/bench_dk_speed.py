@@ -7,7 +7,9 @@ Items (thesis and offset robots, 100 Hz trajectories, CPU time of one thread,
    an explicit kernel ``kinematics=``, and without: the old code then used a kernel cached on
    the robot, the new one builds it unless the robot offers ``fast_kinematics``) and
    ``DKSolver.solve``, timed with the access of ``.ok`` (the old result computed its SVD on
-   that access; the new one has every check done in the solve);
+   that access; the new one has every check done in the solve); each variant in its own pass
+   over the trajectory, as in a control loop (interleaving the variants sample by sample
+   adds ~5 us to each through cache pollution);
 2. warm-started series (``direct_kinematics_series``) [samples/s];
 3. batch of 10,000 independent samples (``direct_kinematics_batch``) [samples/s], lengths +
    roll/pitch, guesses 3 mm / 5 mrad away; and the floor: a plain numpy vectorized Newton on
@@ -79,20 +81,8 @@ def worker() -> dict:
         solver = DKSolver(robot, sensors=(*sensors, "roll_pitch"))
         kin = LeanKinematics(robot)  # an explicit kernel (the old code also cached one)
         direct_kinematics(robot, zetas[0], **{k: v[0] for k, v in m.items()})  # warm caches
-        t_one, t_solver, t_bare, n_ok = [], [], [], 0
-        for k in range(1, len(zetas)):
-            sample = {key: arr[k] for key, arr in m.items()}
-            t0 = CLOCK()
-            ok = direct_kinematics(robot, zetas[k - 1], **sample, kinematics=kin).ok
-            t1 = CLOCK()
-            ok &= solver.solve(zetas[k - 1], **sample).ok
-            t2 = CLOCK()
-            ok &= direct_kinematics(robot, zetas[k - 1], **sample).ok
-            t3 = CLOCK()
-            t_one.append(t1 - t0)
-            n_ok += ok
-            t_solver.append(t2 - t1)
-            t_bare.append(t3 - t2)
+        times, n_ok = single_times(robot, zetas, m, solver, kin)
+        t_one, t_solver, t_bare = times["one_shot"], times["solver"], times["one_shot_no_kernel"]
         t0 = CLOCK()
         series = direct_kinematics_series(robot, zetas[0], **m)
         t_series = CLOCK() - t0
@@ -119,6 +109,30 @@ def worker() -> dict:
             out[case]["floor_per_s"] = N_BATCH / floor
             out[case]["batch_converged"] = float(np.mean(res.converged))
     return out
+
+
+def single_times(robot, zetas, m, solver, kin) -> tuple[dict, int]:
+    """Per-solve CPU times of the three single-solve variants, each in its own pass over the
+    trajectory (as in a control loop), and the number of ok ``DKSolver`` solves."""
+    from cdpr_pin.dk.solver import direct_kinematics
+
+    samples = [{key: arr[k] for key, arr in m.items()} for k in range(len(zetas))]
+    variants = {
+        "one_shot": lambda k: direct_kinematics(robot, zetas[k - 1], **samples[k],
+                                                kinematics=kin).ok,
+        "solver": lambda k: solver.solve(zetas[k - 1], **samples[k]).ok,
+        "one_shot_no_kernel": lambda k: direct_kinematics(robot, zetas[k - 1], **samples[k]).ok,
+    }  # fmt: skip
+    times, n_ok = {}, 0
+    for key, call in variants.items():
+        t = []
+        for k in range(1, len(zetas)):
+            t0 = CLOCK()
+            ok = call(k)
+            t.append(CLOCK() - t0)
+            n_ok += ok if key == "solver" else 0
+        times[key] = t
+    return times, n_ok
 
 
 # -- floors ---------------------------------------------------------------------------------

@@ -3,9 +3,11 @@
 :meth:`~cdpr_pin.kinematics.fast.FastKinematics.yaw_rows`), for the compiled direct-kinematics
 solve of :mod:`cdpr_pin.dk.compiled`; tested against them (tests/test_dk_compiled.py).
 
-Same formulas, Eqs. (2.1), (2.3), (2.6), (2.10), (2.18)-(2.23): per cable ``a' = Rz(psi) b``,
-``b = Ry(theta) Rx(phi) a'_P``; the weighted rows ``[t, (a' x t)_z | l - l_meas]`` and
-``[w, (a' x w)_z] / (u . varrho) | wrap(sigma - sigma_meas)``.
+Same formulas, Eqs. (2.1), (2.3), (2.6), (2.10), (2.18)-(2.23) (the length and tangency by
+the fast kernel's own :func:`~cdpr_pin.kinematics.fast.tangent`, compiled): per cable
+``a' = Rz(psi) b``, ``b = Ry(theta) Rx(phi) a'_P``; the weighted rows
+``[t, (a' x t)_z | l - l_meas]`` and ``[w, (a' x w)_z] / (u . varrho) | wrap(sigma -
+sigma_meas)``.
 
 ``numba`` is an optional dependency: without it :data:`AVAILABLE` is False and nothing here is
 compiled (the pure-Python kernel serves every solve).
@@ -18,6 +20,7 @@ import math
 import numpy as np
 
 from cdpr_pin.kinematics.cables import SINGULAR_TOL
+from cdpr_pin.kinematics.fast import tangent
 
 try:  # optional dependency
     import numba
@@ -36,6 +39,10 @@ def jit(function):
     if numba is None:  # pragma: no cover
         return function
     return numba.njit(cache=True, error_model="numpy")(function)
+
+
+#: The fast kernel's one-cable tangent (Eqs. 2.18-2.23), compiled: the same code, one home.
+_tangent = jit(tangent)
 
 
 @jit
@@ -74,17 +81,11 @@ def yaw_rows_into(x, T, lengths, swivel, use_l, use_s, out):
         vu = math.hypot(vi, vj)
         if vu < SINGULAR_TOL:
             return False
-        if use_l:  # tangent() of the fast kernel, Eqs. (2.18)-(2.23)
+        if use_l:
             vk = kx * vx + ky * vy + kz * vz
-            e = vu - r
-            dist = math.hypot(e, vk)
-            if dist - r < SINGULAR_TOL:
+            if math.hypot(vu - r, vk) - r < SINGULAR_TOL:  # tangent() would raise
                 return False
-            d2 = dist * dist
-            rho = math.sqrt(d2 - r * r)
-            tang = math.atan2(vk, e) + math.acos(r / dist)
-            length = r * (_PI - tang) + rho
-            c_p, s_p = (e * r - vk * rho) / d2, (vk * r + e * rho) / d2
+            _, length, c_p, s_p, _ = _tangent(vu, vk, r)  # Eqs. (2.18)-(2.23)
             s_t = s_p * w_l / vu
             t0, t1, t2 = s_t * vi, s_t * vj, -c_p * w_l  # Eq. (2.6), weighted
             tx, ty = t0 * ix + t1 * jx + t2 * kx, t0 * iy + t1 * jy + t2 * ky
