@@ -69,19 +69,24 @@ class BatchProblem:
         """Measurements of sample i in :data:`SENSORS` order (None where not measured)."""
         return [None if name not in self.data else self.data[name][i] for name in SENSORS]
 
+    def rows(self, name: str, index):
+        """The measurements ``name`` of the samples ``index`` (None: all, no copy)."""
+        return self.data[name] if index is None else self.data[name][index]
+
     def pose(self, X, index):
-        """Full RPY poses (Na, 6) of the unknowns X (Na, k) of samples ``index``."""
+        """Full RPY poses (Na, 6) of the unknowns X (Na, k) of samples ``index`` (None: all)."""
         if self.fixed is None:
             return X
         Z = np.empty((len(X), 6))
         Z[:, self.cols] = X
-        angles = self.data[self.fixed][index]
+        angles = self.rows(self.fixed, index)
         Z[:, 3 : 3 + angles.shape[1]] = angles
         return Z
 
     def evaluate(self, X, index, jacobian: bool = True):
         """``(M, cost)``: ``M = [J_w | r_w]`` (Na, m, k + 1) (or ``r_w`` (Na, m) without
-        ``jacobian``) and the cost (Na,), inf at singular poses."""
+        ``jacobian``) and the cost (Na,), inf at singular poses; ``index``: the samples (None:
+        all)."""
         Z = self.pose(X, index)
         with np.errstate(divide="ignore", invalid="ignore"):  # singular poses: flagged below
             g, *_, J = pose_rows(Z, self.p_PA, self.pulleys, _RPY, False,
@@ -90,12 +95,12 @@ class BatchProblem:
         singular = cables.singular(g, self.pulleys[2]).any(axis=1)
         res, rows = [], [J[name] for name in self.variables if jacobian]
         if "lengths" in self.data:
-            res.append(g.lengths - self.data["lengths"][index])
+            res.append(g.lengths - self.rows("lengths", index))
         if "swivel" in self.data:
-            res.append(wrap_angle(g.swivel - self.data["swivel"][index]))
+            res.append(wrap_angle(g.swivel - self.rows("swivel", index)))
         for name, _ in self.soft:
             idx = [3, 4, 5][: self.data[name].shape[1]]
-            res.append(wrap_angle(Z[:, idx] - self.data[name][index]))
+            res.append(wrap_angle(Z[:, idx] - self.rows(name, index)))
         rw = np.concatenate(res, axis=1) * self.inv_std
         cost = 0.5 * np.einsum("nm,nm->n", rw, rw)
         cost = np.where(np.isfinite(cost) & ~singular, cost, np.inf)
@@ -136,7 +141,7 @@ def _gram(M):
 def _iterate(bp: BatchProblem, X, opts: SolverOptions, n_samples: int):
     """The loop of :func:`cdpr_pin.dk.solver.iterate`, vectorized; returns ``(X, M,
     iterations, converged, status codes)`` (codes: :data:`_STATUS`)."""
-    M, cost = bp.evaluate(X, np.arange(n_samples))
+    M, cost = bp.evaluate(X, None)
     if not np.all(np.isfinite(cost)):
         bad = np.flatnonzero(~np.isfinite(cost))
         raise SingularPoseError(f"singular cable geometry at guesses {bad[:10].tolist()}")
@@ -151,8 +156,9 @@ def _iterate(bp: BatchProblem, X, opts: SolverOptions, n_samples: int):
         act = np.flatnonzero(~done)
         if act.size == 0:
             break
+        every = act.size == n_samples  # all samples active: no fancy-index copies
         iterations[act] += 1
-        G = _gram(M[act])
+        G = _gram(M if every else M[act])
         A, g = G[:, :k, :k], G[:, :k, k]
         dx = _solve(A, -g)
         finite = np.isfinite(dx).all(1)
@@ -160,6 +166,11 @@ def _iterate(bp: BatchProblem, X, opts: SolverOptions, n_samples: int):
         step = np.where(finite, np.abs(np.nan_to_num(dx)).max(1), np.inf)
         small = finite & _converged_step(dec2, cost[act], step, prev[act], opts)
         fin = act[small]
+        if every and small.all():  # the last iteration of a well-posed batch: no copies
+            X += dx
+            M[:, :, -1] += np.einsum("nmk,nk->nm", M[:, :, :k], dx)  # r_w + J_w dx
+            code[:], done[:] = 0, True
+            break
         X[fin] += dx[small]
         M[fin, :, -1] += np.einsum("nmk,nk->nm", M[fin, :, :k], dx[small])  # r_w + J_w dx
         code[fin], done[fin] = 0, True
@@ -192,12 +203,17 @@ def _iterate(bp: BatchProblem, X, opts: SolverOptions, n_samples: int):
         code[act[blocked]], done[act[blocked]] = 5, True
         keep = ~blocked
         act, dx, dec2, step, full = act[keep], dx[keep], dec2[keep], step[keep], full[keep]
-        tM, tcost = bp.evaluate(X[act] + dx, act)
+        every = act.size == n_samples
+        tM, tcost = bp.evaluate((X if every else X[act]) + dx, None if every else act)
         better = tcost <= cost[act] * (1.0 + 1e-12) + 1e-300
         acc = act[better]
         prev[acc] = np.where(full[better] & (lam[acc] == 0.0), step[better], np.inf)
-        X[acc] += dx[better]
-        M[acc], cost[acc] = tM[better], tcost[better]
+        if every and better.all():  # no fancy-index copies
+            X += dx
+            M, cost = tM, tcost
+        else:
+            X[acc] += dx[better]
+            M[acc], cost[acc] = tM[better], tcost[better]
         lam[acc] = np.where(lam[acc] < 1e-7, 0.0, lam[acc] / 10.0)
         far = acc[np.linalg.norm(X[acc, :3] - X0[acc, :3], axis=1) > diverged]
         code[far], done[far] = 4, True
@@ -336,8 +352,11 @@ def finish_batch(
     ill = live & (std > limits).any(1)
     distance = np.full(n_samples, np.inf)
     if opts.probe and live.any():
-        sel = np.flatnonzero(live)
-        distance[sel] = _probe(bp, X[sel], sel, cov[sel], J[sel], opts)
+        if live.all():  # no fancy-index copies
+            distance = _probe(bp, X, None, cov, J, opts)
+        else:
+            sel = np.flatnonzero(live)
+            distance[sel] = _probe(bp, X[sel], sel, cov[sel], J[sel], opts)
     ambiguous = live & (ill | np.isfinite(distance))
     culprits, unconfirmed = {}, {}
     if live.any() and (rejected.any() or opts.max_step is not None):
