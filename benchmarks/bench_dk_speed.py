@@ -22,7 +22,8 @@ archive e388bdc | tar -x -C /tmp/dkbase``); old and new workers alternate ``--ro
 and the median over the rounds counts (the machine is shared).
 
 Run: ``python benchmarks/bench_dk_speed.py --baseline /tmp/dkbase`` (writes
-results/dk_speed.{json,md}).
+results/dk_speed.{json,md}); ``CDPR_PIN_NUMBA=0 python benchmarks/bench_dk_speed.py --baseline
+/tmp/dkbase --name dk_speed_python`` times the pure-Python solve (numba not used).
 """
 
 from __future__ import annotations
@@ -267,7 +268,8 @@ def report(p) -> str:
     L = ["# Benchmark: dk_speed (direct kinematics, old vs new in the same run)", "",
          f"Machine: {p['machine']}; old = {p['baseline']}; median of {p['rounds']} alternating "
          "rounds; load average at start "
-         f"{p['load']:.1f}.", "",
+         f"{p['load']:.1f}; CPU time; compiled (numba) solve used (old, new): "
+         f"{p.get('compiled')}.", "",
          "| case | item | old | new | new / old |", "|---|---|---|---|---|"]  # fmt: skip
     for case, new in p["new"].items():
         old = p["old"].get(case, {})
@@ -297,6 +299,8 @@ def main():
     parser.add_argument("--worker", action="store_true")
     parser.add_argument("--baseline", type=Path, help="checkout of the old commit")
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--name", default="dk_speed", help="results file name (e.g. dk_speed_"
+                        "python with CDPR_PIN_NUMBA=0: the pure-Python solve)")  # fmt: skip
     args = parser.parse_args()
     if args.worker:
         print(json.dumps(worker()))
@@ -320,9 +324,9 @@ def main():
         "targets": {"batch_per_s": 200_000, "batch_vs_floor": 3.0, "single_us": 25.0},
     }  # fmt: skip
     RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "dk_speed.json").write_text(json.dumps(payload, indent=2) + "\n")
+    (RESULTS / f"{args.name}.json").write_text(json.dumps(payload, indent=2) + "\n")
     text = report(payload)
-    (RESULTS / "dk_speed.md").write_text(text)
+    (RESULTS / f"{args.name}.md").write_text(text)
     print(text)
 
 

@@ -67,7 +67,7 @@ def bounds_reason(zeta: list, opts: SolverOptions) -> str | None:
     return None
 
 
-def weakest_sign(v):
+def weakest_sign(v: np.ndarray) -> np.ndarray:
     """The eigenvector ``v`` with its largest entry positive (the probe direction's sign, the
     same in the compiled solve)."""
     return -v if v[np.argmax(np.abs(v))] < 0.0 else v

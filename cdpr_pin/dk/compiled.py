@@ -368,7 +368,9 @@ def _params(opts: SolverOptions, problem: DKProblem) -> np.ndarray:
     return params
 
 
-def solve(problem: DKProblem, x0: list, opts: SolverOptions, bounds=None) -> tuple:
+def solve(
+    problem: DKProblem, x0: list, opts: SolverOptions, bounds: list | tuple | None = None
+) -> tuple:
     """``(out, pre)``: :func:`~cdpr_pin.dk.iteration.iterate`'s output tuple and the
     :class:`Precomputed` numbers for :func:`~cdpr_pin.dk.assess.finish`; ``bounds``
     (index triples) override ``opts.bounds`` as in ``iterate``."""

@@ -29,7 +29,7 @@ def _eliminate(A, B):
     return B
 
 
-def solve(A, b) -> np.ndarray:
+def solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``x`` (N, k) of ``A x = b`` for A (N, k, k), b (N, k); NaN rows where A is singular."""
     U = np.moveaxis(A, 0, -1).copy()
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -37,7 +37,7 @@ def solve(A, b) -> np.ndarray:
     return np.where(np.isfinite(x).all(1, keepdims=True), x, np.nan)
 
 
-def inverse(A) -> np.ndarray:
+def inverse(A: np.ndarray) -> np.ndarray:
     """``A^-1`` (N, k, k) for A (N, k, k); inf rows where A is singular (as
     :func:`cdpr_pin.dk.checks.covariance`)."""
     N, k = A.shape[0], A.shape[1]

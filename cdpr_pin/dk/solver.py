@@ -100,14 +100,16 @@ def _import_compiled():
 
 
 def solve_problem(robot, problem: DKProblem, guess, opts=DEFAULTS, bounds=None) -> DKResult:
-    """Solve ``problem`` from ``guess`` (robot parametrization, (6,)): :func:`iterate` then
+    """Solve ``problem`` from ``guess`` (robot parametrization, (6,)): :func:`solve_loop` then
     :func:`finish`. ``bounds`` overrides ``opts.bounds`` (index triples of the unknowns)."""
     guess, g = rpy_guess(robot, guess)
     out, pre = solve_loop(problem, [g[i] for i in problem.unknowns], opts, bounds)
     return finish(robot, problem, out, g, guess, opts, pre)
 
 
-def solve_loop(problem: DKProblem, x0: list, opts: SolverOptions, bounds=None) -> tuple:
+def solve_loop(
+    problem: DKProblem, x0: list, opts: SolverOptions, bounds: list | None = None
+) -> tuple:
     """``(out, pre)``: the output of :func:`iterate` from the unknowns ``x0`` (list), by the
     compiled loop of :mod:`cdpr_pin.dk.compiled` where it applies (:data:`COMPILED`; then
     ``pre`` holds the numbers of the checks for :func:`finish`), else by :func:`iterate`

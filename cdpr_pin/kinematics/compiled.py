@@ -16,6 +16,7 @@ compiled (the pure-Python kernel serves every solve).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -33,7 +34,7 @@ AVAILABLE = numba is not None
 _PI, _TWO_PI = math.pi, 2.0 * math.pi
 
 
-def jit(function):
+def jit(function: Callable) -> Callable:
     """``numba.njit`` (cached on disk, NumPy error model: division by zero gives inf/nan as in
     the array code) when numba is installed, else the plain Python function."""
     if numba is None:  # pragma: no cover
