@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -215,9 +216,6 @@ class DKProblem:
         w = {b.name: (1.0 / b.std).tolist() for b in self.blocks}
         row_w = list(zip(w.get("lengths", [1.0] * n), w.get("swivel", [1.0] * n)))
         self._tilt_constants = self.kinematics.tilt_constants(row_w)
-        #: (n, 18) the constants as an array (a'_P, d_z, d_x, d_y, i, j, k, r, w_l, w_s), for
-        #: :mod:`cdpr_pin.dk.compiled`
-        self.tilt_array = np.array([(*c[:4], *c[4]) for c in self._tilt_constants])
         angles = [b.rows for b in self.blocks if b.name != "lengths"]
         self._angle_rows = None if not angles else slice(angles[0].start, angles[-1].stop)
         self._set_lists()
@@ -251,6 +249,13 @@ class DKProblem:
             new.attitude, lists["attitude"] = _sensor_list(attitude, 3, "attitude")
         new._set_lists(lists)
         return new
+
+    @cached_property
+    def tilt_array(self) -> np.ndarray:
+        """(n, 18) the fixed-tilt constants of :meth:`FastKinematics.tilt_constants` as an array
+        (``a'_P, d_z, d_x, d_y, i, j, k, r, w_l, w_s``), for :mod:`cdpr_pin.dk.compiled`
+        (built on first use; shared by the problems of :meth:`with_measurements`)."""
+        return np.array([(*c[:4], *c[4]) for c in self._tilt_constants])
 
     def pose(self, x) -> np.ndarray:
         """RPY pose (6,) of the unknowns x."""

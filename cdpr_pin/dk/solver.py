@@ -153,6 +153,8 @@ class DKSolver:
             robot, **given, weights=weights, roll_pitch_mode=roll_pitch_mode, kinematics=kin
         )
         self.sensors = self.template.sensors
+        if COMPILED and self.template.fixed == "roll_pitch":
+            _ = self.template.tilt_array  # prepared once, shared by the per-sample problems
 
     def problem(self, lengths=None, swivel=None, roll_pitch=None, attitude=None) -> DKProblem:
         """The template with these measurement values."""
