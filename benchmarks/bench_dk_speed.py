@@ -1,12 +1,15 @@
 """Direct-kinematics speed (issue 12): old vs new in the same run, against the floors.
 
-Items (thesis and offset robots, 100 Hz trajectories, CPU time of one thread):
+Items (thesis and offset robots, 100 Hz trajectories, CPU time of one thread,
+``time.process_time``):
 
 1. warm-started single solve (guess = previous sample): ``direct_kinematics`` one-shot (with
    an explicit kernel ``kinematics=``, and without: the old code then used a kernel cached on
    the robot, the new one builds it unless the robot offers ``fast_kinematics``) and
    ``DKSolver.solve``, timed with the access of ``.ok`` (the old result computed its SVD on
-   that access; the new one has every check done in the solve);
+   that access; the new one has every check done in the solve); each variant in its own pass
+   over the trajectory, as in a control loop (interleaving the variants sample by sample
+   adds ~5 us to each through cache pollution);
 2. warm-started series (``direct_kinematics_series``) [samples/s];
 3. batch of 10,000 independent samples (``direct_kinematics_batch``) [samples/s], lengths +
    roll/pitch, guesses 3 mm / 5 mrad away; and the floor: a plain numpy vectorized Newton on
@@ -16,10 +19,11 @@ Items (thesis and offset robots, 100 Hz trajectories, CPU time of one thread):
 
 "Old" runs a checkout of another commit in a subprocess (``--baseline DIR``, e.g. ``git
 archive e388bdc | tar -x -C /tmp/dkbase``); old and new workers alternate ``--rounds`` times
-and the best round of each counts (the machine is shared).
+and the median over the rounds counts (the machine is shared).
 
 Run: ``python benchmarks/bench_dk_speed.py --baseline /tmp/dkbase`` (writes
-results/dk_speed.{json,md}).
+results/dk_speed.{json,md}); ``CDPR_PIN_NUMBA=0 python benchmarks/bench_dk_speed.py --baseline
+/tmp/dkbase --name dk_speed_python`` times the pure-Python solve (numba not used).
 """
 
 from __future__ import annotations
@@ -40,6 +44,8 @@ ROOT = HERE.parent
 CASES = [("thesis", ("lengths",)), ("thesis", ("lengths", "swivel")), ("offset", ("lengths",)),
          ("offset", ("lengths", "swivel"))]  # fmt: skip
 N_TRAJ, N_BATCH = 300, 10_000
+#: CPU time of this process (the machine is shared: wall time counts the other users' load)
+CLOCK = time.process_time
 
 
 def batch_poses(robot, n=N_BATCH, seed=1):
@@ -62,11 +68,13 @@ def measurements(robot, zetas, sensors):
 def worker() -> dict:
     """Times of the items 1-3 with the cdpr_pin on sys.path (old or new)."""
     import cdpr_pin
+    import cdpr_pin.dk.solver as solver_module
     from cdpr_pin.dk.batch import direct_kinematics_batch, direct_kinematics_series
     from cdpr_pin.dk.solver import DKSolver, direct_kinematics
     from cdpr_pin.kinematics.fast import LeanKinematics
 
     out = {"package": str(Path(cdpr_pin.__file__).parent)}
+    out["compiled"] = bool(getattr(solver_module, "COMPILED", False))  # the numba solve
     for name, sensors in CASES:
         robot = cdpr_pin.embedded_robot(name)
         zetas = trajectory(robot)
@@ -74,23 +82,11 @@ def worker() -> dict:
         solver = DKSolver(robot, sensors=(*sensors, "roll_pitch"))
         kin = LeanKinematics(robot)  # an explicit kernel (the old code also cached one)
         direct_kinematics(robot, zetas[0], **{k: v[0] for k, v in m.items()})  # warm caches
-        t_one, t_solver, t_bare, n_ok = [], [], [], 0
-        for k in range(1, len(zetas)):
-            sample = {key: arr[k] for key, arr in m.items()}
-            t0 = time.perf_counter()
-            ok = direct_kinematics(robot, zetas[k - 1], **sample, kinematics=kin).ok
-            t1 = time.perf_counter()
-            ok &= solver.solve(zetas[k - 1], **sample).ok
-            t2 = time.perf_counter()
-            ok &= direct_kinematics(robot, zetas[k - 1], **sample).ok
-            t3 = time.perf_counter()
-            t_one.append(t1 - t0)
-            n_ok += ok
-            t_solver.append(t2 - t1)
-            t_bare.append(t3 - t2)
-        t0 = time.perf_counter()
+        times, n_ok = single_times(robot, zetas, m, solver, kin)
+        t_one, t_solver, t_bare = times["one_shot"], times["solver"], times["one_shot_no_kernel"]
+        t0 = CLOCK()
         series = direct_kinematics_series(robot, zetas[0], **m)
-        t_series = time.perf_counter() - t0
+        t_series = CLOCK() - t0
         case = f"{name} {'+'.join(sensors)}+rp"
         out[case] = {
             "one_shot_us": 1e6 * float(np.median(t_one)),
@@ -105,15 +101,39 @@ def worker() -> dict:
             mb = measurements(robot, poses, sensors)
             dt = floor = np.inf
             for _ in range(2):  # batch and floor interleaved (same load)
-                t0 = time.perf_counter()
+                t0 = CLOCK()
                 res = direct_kinematics_batch(robot, guesses, **mb)
-                t1 = time.perf_counter()
+                t1 = CLOCK()
                 numpy_newton(robot, guesses, mb["lengths"], mb["roll_pitch"])
-                dt, floor = min(dt, t1 - t0), min(floor, time.perf_counter() - t1)
+                dt, floor = min(dt, t1 - t0), min(floor, CLOCK() - t1)
             out[case]["batch_per_s"] = N_BATCH / dt
             out[case]["floor_per_s"] = N_BATCH / floor
             out[case]["batch_converged"] = float(np.mean(res.converged))
     return out
+
+
+def single_times(robot, zetas, m, solver, kin) -> tuple[dict, int]:
+    """Per-solve CPU times of the three single-solve variants, each in its own pass over the
+    trajectory (as in a control loop), and the number of ok ``DKSolver`` solves."""
+    from cdpr_pin.dk.solver import direct_kinematics
+
+    samples = [{key: arr[k] for key, arr in m.items()} for k in range(len(zetas))]
+    variants = {
+        "one_shot": lambda k: direct_kinematics(robot, zetas[k - 1], **samples[k],
+                                                kinematics=kin).ok,
+        "solver": lambda k: solver.solve(zetas[k - 1], **samples[k]).ok,
+        "one_shot_no_kernel": lambda k: direct_kinematics(robot, zetas[k - 1], **samples[k]).ok,
+    }  # fmt: skip
+    times, n_ok = {}, 0
+    for key, call in variants.items():
+        t = []
+        for k in range(1, len(zetas)):
+            t0 = CLOCK()
+            ok = call(k)
+            t.append(CLOCK() - t0)
+            n_ok += ok if key == "solver" else 0
+        times[key] = t
+    return times, n_ok
 
 
 # -- floors ---------------------------------------------------------------------------------
@@ -199,9 +219,9 @@ def numba_prototype(robot, zetas, lengths):
     times = []
     for k in range(1, len(zetas)):
         x0 = zetas[k - 1, [0, 1, 2, 5]].copy()
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         solve(x0, lengths[k], rp[k, 0], rp[k, 1], a, d, axes, r)
-        times.append(time.perf_counter() - t0)
+        times.append(CLOCK() - t0)
     return 1e6 * float(np.median(times))
 
 
@@ -215,9 +235,9 @@ def floors() -> dict:
         m = measurements(robot, poses, ("lengths",))
         best = np.inf
         for _ in range(3):
-            t0 = time.perf_counter()
+            t0 = CLOCK()
             X = numpy_newton(robot, guesses, m["lengths"], m["roll_pitch"])
-            best = min(best, time.perf_counter() - t0)
+            best = min(best, CLOCK() - t0)
         err = float(np.abs(X - poses[:, [0, 1, 2, 5]]).max())
         zetas = trajectory(robot)
         lengths = robot.inverse_kinematics_batch(zetas).lengths
@@ -234,23 +254,22 @@ def run_worker(path: Path | None) -> dict:
     return json.loads(text.strip().splitlines()[-1])
 
 
-def best_of(runs: list[dict]) -> dict:
+def median_of(runs: list[dict]) -> dict:
+    """Per case and item, the median over the rounds (the machine is shared)."""
     out = {}
     for case in runs[0]:
-        if case == "package":
+        if not isinstance(runs[0][case], dict):  # package path, compiled flag
             continue
-        out[case] = {}
-        for key in runs[0][case]:
-            values = [r[case][key] for r in runs]
-            out[case][key] = min(values) if key.endswith("_us") else max(values)
+        out[case] = {key: float(np.median([r[case][key] for r in runs])) for key in runs[0][case]}
     return out
 
 
 def report(p) -> str:
     L = ["# Benchmark: dk_speed (direct kinematics, old vs new in the same run)", "",
-         f"Machine: {p['machine']}; old = {p['baseline']}; best of {p['rounds']} alternating "
+         f"Machine: {p['machine']}; old = {p['baseline']}; median of {p['rounds']} alternating "
          "rounds; load average at start "
-         f"{p['load']:.1f}.", "",
+         f"{p['load']:.1f}; CPU time; compiled (numba) solve used (old, new): "
+         f"{p.get('compiled')}.", "",
          "| case | item | old | new | new / old |", "|---|---|---|---|---|"]  # fmt: skip
     for case, new in p["new"].items():
         old = p["old"].get(case, {})
@@ -280,6 +299,8 @@ def main():
     parser.add_argument("--worker", action="store_true")
     parser.add_argument("--baseline", type=Path, help="checkout of the old commit")
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--name", default="dk_speed", help="results file name (e.g. dk_speed_"
+                        "python with CDPR_PIN_NUMBA=0: the pure-Python solve)")  # fmt: skip
     args = parser.parse_args()
     if args.worker:
         print(json.dumps(worker()))
@@ -295,14 +316,17 @@ def main():
         new_runs.append(run_worker(None))
     payload = {
         "benchmark": "dk_speed", "machine": machine(), "load": load, "rounds": args.rounds,
-        "baseline": str(args.baseline), "old": best_of(old_runs) if old_runs else {},
-        "new": best_of(new_runs), "floors": floors(),
+        "baseline": str(args.baseline), "old": median_of(old_runs) if old_runs else {},
+        "new": median_of(new_runs), "floors": floors(),
+        "packages": [old_runs[0]["package"] if old_runs else None, new_runs[0]["package"]],
+        "compiled": [old_runs[0].get("compiled") if old_runs else None,
+                     new_runs[0]["compiled"]],
         "targets": {"batch_per_s": 200_000, "batch_vs_floor": 3.0, "single_us": 25.0},
     }  # fmt: skip
     RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "dk_speed.json").write_text(json.dumps(payload, indent=2) + "\n")
+    (RESULTS / f"{args.name}.json").write_text(json.dumps(payload, indent=2) + "\n")
     text = report(payload)
-    (RESULTS / "dk_speed.md").write_text(text)
+    (RESULTS / f"{args.name}.md").write_text(text)
     print(text)
 
 

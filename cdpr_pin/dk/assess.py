@@ -32,14 +32,24 @@ if TYPE_CHECKING:
     from cdpr_pin.model.robot import Robot
 
 
-__all__ = ["bounds_reason", "confirm", "finish", "isolate_fault", "offset", "offset_reason"]
+__all__ = [
+    "bounds_reason",
+    "confirm",
+    "finish",
+    "isolate_fault",
+    "offset",
+    "offset_reason",
+    "weakest_sign",
+]
 
 
 def offset(g: list, zeta: list, limit: float) -> tuple[float, float]:
     """Position distance [m] and a rotation angle [rad] between guess and solution; the angle
     is the cheap upper bound ``sum |d angles|`` unless that exceeds ``limit`` (then exact)."""
     dp = math.dist(g[:3], zeta[:3])
-    da = sum(abs(a - b) for a, b in zip(g[3:], zeta[3:]))
+    g3, g4, g5 = g[3:]
+    z3, z4, z5 = zeta[3:]
+    da = abs(g3 - z3) + abs(g4 - z4) + abs(g5 - z5)
     if da > limit:
         da = rpy_rotation_angle(g[3:], zeta[3:])
     return dp, da
@@ -63,6 +73,12 @@ def bounds_reason(zeta: list, opts: SolverOptions) -> str | None:
     return None
 
 
+def weakest_sign(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The eigenvector ``v`` with its largest entry positive (the probe direction's sign, the
+    same in the compiled solve)."""
+    return -v if v[np.argmax(np.abs(v))] < 0.0 else v
+
+
 def _probe(
     problem: DKProblem,
     x: list,
@@ -72,7 +88,7 @@ def _probe(
     opts: SolverOptions,
 ) -> float:
     """:func:`checks.root_distance` of the solution ``x`` (one extra evaluation)."""
-    s, v = math.sqrt(lam[0]), V[:, 0].tolist()
+    s, v = math.sqrt(lam[0]), weakest_sign(V[:, 0]).tolist()
     dp = math.hypot(*(v[i] for i in problem.position_index))
     da = math.hypot(*(v[i] for i in problem.angle_index))
     delta = min(opts.max_step[0] / dp if dp > 0 else math.inf,
@@ -82,7 +98,7 @@ def _probe(
         M1 = problem.weighted_stacked([a + eps * b for a, b in zip(x, v)])
     except SingularPoseError:  # the probe left the regular workspace: no information
         return math.inf
-    v = V[:, 0]
+    v = np.array(v)
     J = M[:, :-1]
     curvature = float(J.dot(v).dot(M1[:, :-1].dot(v) - J.dot(v))) / (s * eps)
     return checks.root_distance(s, curvature, delta, opts.root_sd)
@@ -95,16 +111,20 @@ def finish(
     g: list,
     guess: NDArray[np.float64],
     opts: SolverOptions,
+    pre: Any = None,
 ) -> DKResult:
     """:class:`DKResult` of :func:`iterate`'s output ``out`` from the RPY guess ``g`` (list;
     ``guess``: the robot-parametrization guess, for angle continuity): residuals, spectral
-    diagnostics and the checks of :mod:`cdpr_pin.dk.checks`."""
+    diagnostics and the checks of :mod:`cdpr_pin.dk.checks`. ``pre``: those numbers from the
+    compiled solve (:class:`cdpr_pin.dk.compiled.Precomputed`), else computed here."""
     x, M, G, dx, it, converged, status = out
     J = M[:, :-1]
-    rw = M[:, -1] if dx is None else M.dot([*dx, 1.0])  # r_w + J_w dx
-    lam, V, std = checks.spectral_one(G[:-1, :-1] if G is not None else J.T @ J)
-    lam_list = lam.tolist()
-    sv = np.sqrt(lam[::-1])
+    if pre is None:
+        rw = M[:, -1] if dx is None else M.dot([*dx, 1.0])  # r_w + J_w dx
+        lam, V, std = checks.spectral_one(G[:-1, :-1] if G is not None else J.T @ J)
+        sv, lam_list = np.sqrt(lam[::-1]), lam.tolist()
+    else:
+        rw, lam_list, V, std, sv = pre.rw, pre.lam, None, pre.std, pre.sv
     singular = not math.sqrt(lam_list[-1]) <= opts.near_singular * math.sqrt(lam_list[0])
     zeta = problem.pose_list(x)
     reasons = [] if converged else [status]
@@ -123,10 +143,12 @@ def finish(
     dof = problem.n_measurements - len(x)
     if converged and not singular:
         if dof > 0:
-            chi2 = float(rw.dot(rw))
-            z = checks.standardized(J, rw, V, lam)
+            if pre is None:
+                chi2, z, worst = float(rw.dot(rw)), checks.standardized(J, rw, V, lam), None
+            else:
+                chi2, z, worst = pre.chi2, pre.z, pre.worst
             reason = checks.consistency_reason(
-                chi2, dof, z, problem.channels, opts.consistency_alpha, opts.channel_sd
+                chi2, dof, z, problem.channels, opts.consistency_alpha, opts.channel_sd, worst
             )
             if reason:
                 consistent = False
@@ -135,8 +157,11 @@ def finish(
                     reason += f"; without {culprit} the data are consistent"
                 reasons.append(reason)
                 std = std * math.sqrt(max(1.0, chi2 / dof))
-        if opts.probe:
+        if opts.probe and pre is None:
+            assert V is not None  # computed above when there is no compiled solve
             distance = _probe(problem, x, M, V, lam, opts)
+        elif opts.probe and not math.isnan(pre.curvature):  # nan: the probe point is singular
+            distance = checks.root_distance(pre.s_min, pre.curvature, pre.delta, opts.root_sd)
         reason = checks.ambiguity_reason(std, problem.unknown_names, distance, opts)
         if reason is None and (dp > opts.max_step[0] or da > opts.max_step[1]):
             reason = confirm(problem, x, g, opts)

@@ -37,6 +37,8 @@ from numpy.typing import NDArray
 from scipy.linalg.lapack import dsyev as _syev
 from scipy.stats import chi2 as _chi2
 
+from cdpr_pin.dk import small
+
 if TYPE_CHECKING:
     from cdpr_pin.dk.options import SolverOptions
 
@@ -79,15 +81,7 @@ def spectral(
 def covariance(A: NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
     """``(A^-1, bound)`` for Gram matrices A (N, k, k): the inverse (inf where singular) and the
     upper bound ``sqrt(tr(A) tr(A^-1)) >= cond(J)`` of the condition number."""
-    try:
-        inv = np.linalg.inv(A)
-    except np.linalg.LinAlgError:
-        inv = np.empty_like(A)
-        for i in range(len(A)):
-            try:
-                inv[i] = np.linalg.inv(A[i])
-            except np.linalg.LinAlgError:
-                inv[i] = np.inf
+    inv = small.inverse(A)  # component-wise (a LAPACK call per sample costs more)
     bound = np.sqrt(np.abs(np.einsum("nkk->n", A) * np.einsum("nkk->n", inv)))
     return inv, np.where(np.isfinite(bound), bound, np.inf)
 
@@ -134,12 +128,20 @@ def standardized(
 
 
 def consistency_reason(
-    chi2: float, dof: int, z: NDArray[np.float64], channels: Any, alpha: float, channel_sd: float
+    chi2: float,
+    dof: int,
+    z: NDArray[np.float64],
+    channels: Any,
+    alpha: float,
+    channel_sd: float,
+    worst: int | None = None,
 ) -> str | None:
-    """The rejection reason (str) of one sample, or None when consistent (see module doc)."""
+    """The rejection reason (str) of one sample, or None when consistent (see module doc);
+    ``worst``: the index of the largest ``|z|`` if known."""
     if dof <= 0:
         return None
-    worst = int(np.argmax(np.abs(z)))
+    if worst is None:
+        worst = int(np.argmax(np.abs(z)))
     if chi2 <= chi2_threshold(dof, alpha) and abs(z[worst]) <= channel_sd:
         return None
     return (
@@ -170,7 +172,7 @@ def root_distance(s_min: Any, curvature: Any, delta: Any, root_sd: float) -> Any
     """Predicted distance (in sd of the estimate, ``t* s_min``) to another solution along the
     weakest direction (module doc); inf if none is predicted within the trust region
     (``delta``) or within ``root_sd`` sd."""
-    if np.ndim(curvature) == 0:  # one sample
+    if isinstance(curvature, float) or np.ndim(curvature) == 0:  # one sample
         t_star = 2.0 * s_min / abs(curvature) if curvature != 0 else math.inf
         near = t_star <= delta or t_star * s_min <= root_sd
         return t_star * s_min if near else math.inf

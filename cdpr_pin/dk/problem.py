@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -182,6 +183,7 @@ class DKProblem:
         self.lengths, self.swivel = values.get("lengths"), values.get("swivel")
         self.roll_pitch, self.attitude = values.get("roll_pitch"), values.get("attitude")
         self.sensors = tuple(sizes)  # all sensors used (fixed angles included)
+        self._absent = tuple(k not in sizes for k in SENSORS)
         self.mode = roll_pitch_mode
         angle_sensors = [k for k in ("roll_pitch", "attitude") if k in sizes]
         if roll_pitch_mode == "fixed" and len(angle_sensors) == 2:
@@ -225,17 +227,15 @@ class DKProblem:
         self._angle_rows = None if not angles else slice(angles[0].start, angles[-1].stop)
         self._set_lists()
 
-    def _set_lists(self) -> None:
-        """Measurements as Python lists for the scalar loops, and the fixed-angle constants of
-        :meth:`FastKinematics.yaw_rows`."""
-        self._meas_l = [] if self.lengths is None else self.lengths.tolist()
-        self._meas_s = [] if self.swivel is None else self.swivel.tolist()
-        self._meas = {k: getattr(self, k).tolist() for k in SIZES if getattr(self, k) is not None}
-        if self.fixed:
-            self._fixed_angles = self._meas[self.fixed]
-            self._tilted = self.kinematics.tilt_with(*self._fixed_angles[:2], self._tilt_constants)
-        else:
-            self._fixed_angles, self._tilted = [], None
+    def _set_lists(self, lists: dict | None = None) -> None:
+        """Measurements as Python lists for the scalar loops (``lists``: those already made,
+        by sensor name)."""
+        if lists is None:
+            lists = {k: getattr(self, k).tolist() for k in SENSORS if getattr(self, k) is not None}
+        self._meas_l, self._meas_s = lists.get("lengths", []), lists.get("swivel", [])
+        self._meas = {k: lists[k] for k in SIZES if k in lists}
+        self._fixed_angles = self._meas[self.fixed] if self.fixed else []
+        self._tilted = None  # the fixed-tilt rows' constants, built on first use
         self._yaw_measured = (self._meas_l or None, self._meas_s or None)  # None if unused
 
     def with_measurements(
@@ -246,22 +246,29 @@ class DKProblem:
         attitude: ArrayLike | None = None,
     ) -> DKProblem:
         """The same problem (sensors, weights, mode) with new measurement values (cheap)."""
-        given = (lengths, swivel, roll_pitch, attitude)
-        if tuple(v is not None for v in given) != tuple(k in self.sensors for k in SENSORS):
+        absent = (lengths is None, swivel is None, roll_pitch is None, attitude is None)
+        if absent != self._absent:
             raise ConfigurationError(f"this problem measures {self.sensors}: give exactly those")
         new = object.__new__(type(self))  # a shallow copy (copy.copy, without its overhead)
         new.__dict__.update(self.__dict__)
-        n = self.kinematics.n
+        n, lists = self.kinematics.n, {}
         if lengths is not None:
-            new.lengths = _sensor_list(lengths, n, "lengths")[0]
+            new.lengths, lists["lengths"] = _sensor_list(lengths, n, "lengths")
         if swivel is not None:
-            new.swivel = _sensor_list(swivel, n, "swivel")[0]
+            new.swivel, lists["swivel"] = _sensor_list(swivel, n, "swivel")
         if roll_pitch is not None:
-            new.roll_pitch = _sensor_list(roll_pitch, 2, "roll_pitch")[0]
+            new.roll_pitch, lists["roll_pitch"] = _sensor_list(roll_pitch, 2, "roll_pitch")
         if attitude is not None:
-            new.attitude = _sensor_list(attitude, 3, "attitude")[0]
-        new._set_lists()
+            new.attitude, lists["attitude"] = _sensor_list(attitude, 3, "attitude")
+        new._set_lists(lists)
         return new
+
+    @cached_property
+    def tilt_array(self) -> np.ndarray:
+        """(n, 18) the fixed-tilt constants of :meth:`FastKinematics.tilt_constants` as an array
+        (``a'_P, d_z, d_x, d_y, i, j, k, r, w_l, w_s``), for :mod:`cdpr_pin.dk.compiled`
+        (built on first use; shared by the problems of :meth:`with_measurements`)."""
+        return np.array([(*c[:4], *c[4]) for c in self._tilt_constants])
 
     def pose(self, x: ArrayLike) -> np.ndarray:
         """RPY pose (6,) of the unknowns x."""
@@ -291,6 +298,8 @@ class DKProblem:
         """``[J_w | r_w]`` (m, k + 1) at the unknowns ``x`` (a list of k floats): rows divided
         by the standard deviations."""
         kin = self.kinematics
+        if self.fixed and self._tilted is None:
+            self._tilted = kin.tilt_with(*self._fixed_angles[:2], self._tilt_constants)
         if self.fixed == "roll_pitch":
             flat = kin.yaw_rows(x, self._tilted, *self._yaw_measured)
             return np.fromiter(flat, float, len(flat)).reshape(-1, 5)

@@ -40,7 +40,10 @@ solutions a few degrees of yaw apart (flagged as ambiguous).
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping, Sequence
+from importlib.util import find_spec
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -59,8 +62,13 @@ from cdpr_pin.model.robot import as_pose
 if TYPE_CHECKING:
     from cdpr_pin.model.robot import Robot
 
+#: Whether lengths/swivel + imposed roll/pitch solves without bounds or time budget run the
+#: compiled loop of :mod:`cdpr_pin.dk.compiled` (numba installed and the environment variable
+#: ``CDPR_PIN_NUMBA`` not ``0``); the pure-Python loop otherwise (same results).
+COMPILED = find_spec("numba") is not None and os.environ.get("CDPR_PIN_NUMBA", "1") != "0"
 
 __all__ = [
+    "COMPILED",
     "DKResult",
     "DKSolver",
     "SolverOptions",
@@ -69,6 +77,7 @@ __all__ = [
     "finish",
     "iterate",
     "rpy_guess",
+    "solve_loop",
     "solve_problem",
 ]
 
@@ -85,6 +94,18 @@ def rpy_guess(robot: Robot, guess: ArrayLike) -> tuple[np.ndarray, list]:
     return guess, g
 
 
+_COMPILED_MODULE: ModuleType | None = None
+
+
+def _import_compiled() -> ModuleType:
+    """:mod:`cdpr_pin.dk.compiled`, imported on first use (it imports numba, ~0.5 s)."""
+    global _COMPILED_MODULE
+    from cdpr_pin.dk import compiled
+
+    _COMPILED_MODULE = compiled
+    return compiled
+
+
 def solve_problem(
     robot: Robot,
     problem: DKProblem,
@@ -92,11 +113,25 @@ def solve_problem(
     opts: SolverOptions = DEFAULTS,
     bounds: list[Any] | None = None,
 ) -> DKResult:
-    """Solve ``problem`` from ``guess`` (robot parametrization, (6,)): :func:`iterate` then
+    """Solve ``problem`` from ``guess`` (robot parametrization, (6,)): :func:`solve_loop` then
     :func:`finish`. ``bounds`` overrides ``opts.bounds`` (index triples of the unknowns)."""
     guess, g = rpy_guess(robot, guess)
-    out = iterate(problem, [g[i] for i in problem.unknowns], opts, bounds)
-    return finish(robot, problem, out, g, guess, opts)
+    out, pre = solve_loop(problem, [g[i] for i in problem.unknowns], opts, bounds)
+    return finish(robot, problem, out, g, guess, opts, pre)
+
+
+def solve_loop(
+    problem: DKProblem, x0: list, opts: SolverOptions, bounds: list | None = None
+) -> tuple:
+    """``(out, pre)``: the output of :func:`iterate` from the unknowns ``x0`` (list), by the
+    compiled loop of :mod:`cdpr_pin.dk.compiled` where it applies (:data:`COMPILED`; then
+    ``pre`` holds the numbers of the checks for :func:`finish`), else by :func:`iterate`
+    (``pre`` None)."""
+    if COMPILED and problem.fixed == "roll_pitch":
+        compiled = _COMPILED_MODULE or _import_compiled()
+        if compiled.applicable(problem, opts):
+            return compiled.solve(problem, x0, opts, bounds)
+    return iterate(problem, x0, opts, bounds), None
 
 
 class DKSolver:
@@ -131,6 +166,8 @@ class DKSolver:
             robot, **given, weights=weights, roll_pitch_mode=roll_pitch_mode, kinematics=kin
         )
         self.sensors = self.template.sensors
+        if COMPILED and self.template.fixed == "roll_pitch":
+            _ = self.template.tilt_array  # prepared once, shared by the per-sample problems
 
     def problem(
         self,

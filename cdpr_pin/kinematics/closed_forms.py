@@ -16,7 +16,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from cdpr_pin.kinematics.cables import CableGeometry, components, geometry_components, points
+from cdpr_pin.kinematics.cables import (
+    VECTORS,
+    CableGeometry,
+    components,
+    geometry_components,
+    points,
+)
 from cdpr_pin.kinematics.spatial import rotate_components, skew
 
 if TYPE_CHECKING:
@@ -87,6 +93,7 @@ def pose_rows(
     variables: Sequence[str] = VARIABLES,
     angles: bool = True,
     columns: Sequence[int] | None = None,
+    all_vectors: bool = True,
 ) -> tuple[Any, ...]:
     """Cable geometry and Jacobian rows of N poses (N, 6) of ``parametrization`` from the
     constant anchors ``a'_P`` (n, 3): ``a = p + R(eps) a'_P`` (Eq. 2.1), the geometry of
@@ -101,6 +108,8 @@ def pose_rows(
     variables : names of :data:`VARIABLES` whose rows are computed.
     angles : compute the swivel and tangency angles.
     columns : pose-rate indices of the proper rows (default all six).
+    all_vectors : every unit vector of the geometry (else only those the rows of
+        ``variables`` need; the others are None).
 
     Returns
     -------
@@ -113,7 +122,8 @@ def pose_rows(
     p_WA = rotate_components(R_rows, p_PA) + p  # (3, N, n)
     a_rel = p_WA - p  # a' = a - p (rounded as the anchors)
     p_WD, R_WD, radius = pulleys
-    g, vec = geometry_components(p_WA, p_WD, R_WD, radius, check, angles)
+    needed = VECTORS if all_vectors else [VECTORS[_ROW_VECTORS[v][0]] for v in variables]
+    g, vec = geometry_components(p_WA, p_WD, R_WD, radius, check, angles, needed)
     xi, J = {}, {}
     for name in variables:
         k, divisor = _ROW_VECTORS[name]
