@@ -47,7 +47,7 @@ _tangent = jit(tangent)
 
 
 @jit
-def tilt_rows(C, phi, theta):
+def tilt_rows(C: np.ndarray, phi: float, theta: float) -> np.ndarray:
     """(n, 17) :meth:`FastKinematics.tilt_with` rows of the constants ``C`` (n, 18): the rows
     of :meth:`FastKinematics.tilt_constants` flattened (``a'_P (3), d_z, d_x, d_y, i, j, k (9),
     r, w_l, w_s``)."""
@@ -65,7 +65,15 @@ def tilt_rows(C, phi, theta):
 
 
 @jit
-def yaw_rows_into(x, T, lengths, swivel, use_l, use_s, out):
+def yaw_rows_into(
+    x: np.ndarray,
+    T: np.ndarray,
+    lengths: np.ndarray,
+    swivel: np.ndarray,
+    use_l: bool,
+    use_s: bool,
+    out: np.ndarray,
+) -> bool:
     """:meth:`FastKinematics.yaw_rows` at ``x = (x, y, z, psi)`` into ``out`` (m, 5): the
     length rows, then the swivel rows. Returns False at a singular pose (anchor on a swivel
     axis or inside a pulley circle; ``out`` is then incomplete)."""
