@@ -135,23 +135,12 @@ def test_grids():
 
 
 # -- other owners' entry points: xfail until fixed -----------------------------------------
-@pytest.mark.xfail(
-    strict=True,
-    raises=AttributeError,
-    reason="calibration/__init__.py: calibrate() reads log.roll_pitch of a list; fix: "
-    "`log = as_log(log)` (cdpr_pin.experiments.logs) instead of the str/PathLike test",
-)
 def test_calibrate_rejects_a_non_log(robot):
     from cdpr_pin.calibration import calibrate
 
     expect(lambda: calibrate(robot, [1, 2, 3]), LogFormatError, r"expected a MeasurementLog")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="calibration: max_iterations=-1 runs 0 iterations and returns; fix: reject "
-    "max_iterations < 1 with ConfigurationError in calibrate()",
-)
 def test_calibrate_rejects_negative_max_iterations(robot, small_run):
     from cdpr_pin.calibration import calibrate
 

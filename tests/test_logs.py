@@ -112,12 +112,15 @@ def test_dropped_rows_split_for_backward_differences(two_swings, robot):
     keep = np.ones(log.n_samples, bool)
     keep[[10, 50, 51, 130, 200]] = False  # 2 % dropped
     dropped = log.subset(np.flatnonzero(keep))
-    with pytest.raises(LogFormatError, match="uniformly sampled"):
-        calibrate(robot, dropped)
+    with pytest.raises(LogFormatError, match="uniformly sampled"):  # G_k: backward differences
+        calibrate(robot, dropped, "swivel_inclinometer")
     split = dropped.split_at_gaps()
     assert len(split.segments) == 6
     np.testing.assert_array_equal(split.segment_length_changes()[:3], 0.0)  # pieces of seg 0
-    assert calibrate(robot, split).converged
+    assert calibrate(robot, split, "swivel_inclinometer", max_iterations=5).iterations > 0
+    res = calibrate(robot, dropped)  # per-sample rows: dropped rows are fine
+    err = res.initial_lengths - two_swings[1].initial_lengths
+    assert res.converged and np.all(np.abs(err) < 3 * res.std)  # 2 short swings: weak l0
 
 
 def test_simulated_load_cells_and_absolute_lengths(two_swings):

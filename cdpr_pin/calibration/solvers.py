@@ -7,11 +7,13 @@
   poses couple only through the few globals, so each step factors A (sparse LU) and solves
   the small Schur complement ``S = C - B^T A^-1 B`` of the globals.
 
-Both return the same dict; :func:`global_diagnostics` gives the singular values of S
-(rank of the problem in l^0) and the covariance of the globals.
+Both return a :class:`SparseOutcome`; :func:`global_diagnostics` gives the singular values
+of S (rank of the problem in l^0), their directions and the covariance of the globals.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -19,6 +21,19 @@ import scipy.sparse.linalg as spla
 from scipy.optimize import least_squares
 
 from cdpr_pin.exceptions import ConvergenceError
+
+
+@dataclass(frozen=True, eq=False)
+class SparseOutcome:
+    """Result of :func:`solve_schur` / :func:`solve_trf` on the sparse unknown vector X."""
+
+    x: np.ndarray
+    cost: float
+    iterations: int
+    converged: bool
+    message: str
+    jac: object  # scipy.sparse matrix at x
+    fun: np.ndarray
 
 
 def _split_normal(J, n_pose, damping=0.0):
@@ -44,16 +59,18 @@ def schur_solve(J, rhs, n_pose, damping=0.0):
 
 
 def global_diagnostics(J, n_pose, n_dof_rows, cost):
-    """Singular values of the reduced Jacobian of the globals and their covariance."""
+    """Singular values (descending) of the reduced Jacobian of the globals, their rank, the
+    covariance of the globals and the singular directions (columns)."""
     A, B, C = _split_normal(J, n_pose)
     try:
         lu = spla.splu(A)
         S = C - B.T @ lu.solve(B.toarray())
     except RuntimeError:  # singular pose block: nothing is observable
         g = C.shape[0]
-        return np.zeros(g), 0, np.full((g, g), np.inf)
+        return np.zeros(g), 0, np.full((g, g), np.inf), np.eye(g)
     S = 0.5 * (S + S.T)
-    eig = np.clip(np.linalg.eigvalsh(S)[::-1], 0.0, None)
+    eig, V = np.linalg.eigh(S)
+    eig, V = np.clip(eig[::-1], 0.0, None), V[:, ::-1]
     sv = np.sqrt(eig)
     rank = int(np.sum(sv > sv[0] * 1e-7)) if sv[0] > 0 else 0
     dof = max(n_dof_rows - J.shape[1], 1)
@@ -62,7 +79,7 @@ def global_diagnostics(J, n_pose, n_dof_rows, cost):
         cov = np.full(S.shape, np.inf)
     else:
         cov = np.linalg.inv(S) * variance
-    return sv, rank, cov
+    return sv, rank, cov, V
 
 
 def solve_schur(
@@ -76,7 +93,7 @@ def solve_schur(
     callback=None,
     project=None,
 ):
-    """Levenberg-Marquardt with Schur-complement steps; returns a result dict.
+    """Levenberg-Marquardt with Schur-complement steps (a :class:`SparseOutcome`).
 
     ``project(x)`` (optional) is a retraction applied to every trial point, here the return
     of each pose onto its constant-length manifold: with stiff length equations the LM steps
@@ -115,15 +132,7 @@ def solve_schur(
             if mu > 1e14:
                 message = "damping diverged (no decrease of the cost)"
                 break
-    return {
-        "x": x,
-        "cost": cost,
-        "iterations": it,
-        "converged": converged,
-        "message": message,
-        "jac": jac(x),
-        "fun": r,
-    }
+    return SparseOutcome(x, float(cost), it, converged, message, jac(x), r)
 
 
 def _trial(fun, x, project):
@@ -157,13 +166,5 @@ def solve_trf(
         res = least_squares(fun, x0, jac=jac, **kwargs)
     else:
         res = least_squares(fun, x0, jac="2-point", jac_sparsity=sparsity, **kwargs)
-    converged = res.status > 0
-    return {
-        "x": res.x,
-        "cost": float(res.cost),
-        "iterations": int(res.nfev),
-        "converged": bool(converged),
-        "message": str(res.message),
-        "jac": jac(res.x),
-        "fun": res.fun,
-    }
+    return SparseOutcome(res.x, float(res.cost), int(res.nfev), bool(res.status > 0),
+                         str(res.message), jac(res.x), res.fun)

@@ -1,0 +1,214 @@
+"""Never silently wrong: is the fit consistent with the sensor model? (issue 10)
+
+Checks at the final solution, with the standardized residuals ``t = r_w / sqrt(1 - h)``
+(unit variance under the model; h the leverage, :func:`~.noise.leverages`):
+
+1. **misfit**: ``chi2 = |r_w|^2`` (data and priors) against its degrees of freedom (rows
+   minus unknowns); rejected when ``chi2 / dof`` > :data:`CHI2_RATIO_MAX` (4: residuals
+   twice their stated sd on average). After the noise re-estimation the re-estimated
+   channels have ``chi2_j ~ R_j`` by construction, so this catches the fixed ones;
+2. **channel scale**: a channel whose sd, re-estimated (or, if held, implied by its
+   residuals ``sqrt(chi2_j / R_j) sd_j``) is more than :data:`SD_RATIO_MAX` (5) times its
+   sensor model's nominal sd, or than the median of its siblings (the other channels of the
+   same sensor type), e.g. ``dsigma_2 residuals 12 x its sensor sd (6.1 deg against
+   0.5 deg): stuck or faulty encoder?``;
+3. **outliers**: readings whose standardized residual exceeds :data:`OUTLIER_Z` (8) times
+   the channel's robust scale (1.4826 x the median absolute standardized residual) and whose
+   residual exceeds :data:`OUTLIER_NOMINAL` (4) nominal sd: spikes, not the heavy tails of
+   a real sensor.
+
+When any check fails the data are *inconsistent*: the result is not ``ok``, its status and
+a :class:`CalibrationWarning` name the most suspicious channels, and the CLI exits with
+status 3. The reported sd already include the misfit scale (``scaled`` covariance). A
+channel flagged by check 2 while its siblings are fine is *clearly faulty*: the calibration
+re-estimates without it (``auto_exclude``), and outliers are masked and re-estimated, so
+that the reported values are the best the remaining data give; the result stays flagged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cdpr_pin.calibration.noise import leverages
+from cdpr_pin.calibration.schur import Linearization
+from cdpr_pin.warnings import CdprWarning
+
+CHI2_RATIO_MAX = 4.0
+SD_RATIO_MAX = 5.0
+OUTLIER_Z = 8.0
+OUTLIER_NOMINAL = 4.0  # an outlier is also beyond 4 nominal sd of its sensor
+MAD_SCALE = 1.4826
+HINTS = {"swivel": "stuck or faulty encoder?",
+         "lengths": "slipping cable, faulty winch encoder or wrong segment labels?",
+         "length_changes": "stuck or faulty winch encoder?",
+         "inclinometer": "inclinometer mount, lag or units?", "yaw": "AHRS drift or units?",
+         "equilibrium": "load cells or the platform's mass and COG?"}  # fmt: skip
+UNIT = {"lengths": (1e3, "mm"), "length_changes": (1e3, "mm"), "swivel": (np.degrees(1), "deg"),
+        "inclinometer": (np.degrees(1), "deg"), "yaw": (np.degrees(1), "deg"),
+        "equilibrium": (1.0, "N")}  # fmt: skip
+
+
+class CalibrationWarning(CdprWarning):
+    """The calibration data are inconsistent with the model (a channel is named)."""
+
+
+@dataclass(frozen=True)
+class ChannelCheck:
+    """Per-channel consistency figures (one sensor channel: a row type or dl_i)."""
+
+    name: str
+    group: str
+    rows: int
+    sd: float  # sd used in the final fit [SI]
+    nominal_sd: float  # the sensor model's value [SI]
+    implied_sd: float  # sqrt(sum r^2 / redundancy) [SI]
+    sd_ratio: float  # implied / nominal
+    sibling_ratio: float  # implied / median implied of the same group
+    max_z: float  # largest |standardized residual| / robust scale
+    outliers: int  # readings beyond OUTLIER_Z
+    flags: tuple[str, ...]  # "scale", "siblings", "outliers"
+
+
+@dataclass(frozen=True)
+class Consistency:
+    """Outcome of the checks (module docstring)."""
+
+    consistent: bool
+    chi2: float
+    dof: float
+    channels: tuple[ChannelCheck, ...]
+    reasons: tuple[str, ...]  # most suspicious first
+    faulty: tuple[str, ...]  # channels clearly faulty (flagged while their siblings are fine)
+    outlier_rows: np.ndarray  # (k, 2) (sample, row type) of the outliers
+
+    @property
+    def chi2_ratio(self) -> float:
+        return self.chi2 / self.dof
+
+    def to_dict(self) -> dict:
+        return {"consistent": self.consistent, "chi2": self.chi2, "dof": self.dof,
+                "chi2_ratio": self.chi2_ratio, "reasons": list(self.reasons),
+                "faulty": list(self.faulty),
+                "channels": {c.name: {"rows": c.rows, "sd": c.sd, "nominal_sd": c.nominal_sd,
+                                      "sd_ratio": c.sd_ratio, "max_z": c.max_z,
+                                      "outliers": c.outliers, "flags": list(c.flags)}
+                             for c in self.channels}}  # fmt: skip
+
+
+def _robust_z(t, valid, r, nominal):
+    """|t| / robust scale per column, 0 where the reading is within OUTLIER_NOMINAL nominal
+    sd (heavy tails of real sensors are not spikes)."""
+    z = np.zeros_like(t)
+    for j in range(t.shape[1]):
+        use = valid[:, j]
+        if not use.any():
+            continue
+        a = np.abs(t[use, j])
+        scale = MAD_SCALE * float(np.median(a))
+        zj = a / scale if scale > 0 else np.zeros_like(a)
+        zj[np.abs(r[use, j]) <= OUTLIER_NOMINAL * nominal[j]] = 0.0
+        z[use, j] = zj
+    return z
+
+
+def _channel(name, group, rows, sd, nominal, ssq, red, z, sibling_sd):
+    implied = float(np.sqrt(ssq / red)) if red > 0.5 else float("nan")
+    ratio = implied / nominal if np.isfinite(implied) else float("nan")
+    sib = implied / sibling_sd if sibling_sd and np.isfinite(implied) else float("nan")
+    zmax = float(np.nanmax(z, initial=0.0))
+    count = int(np.nansum(z > OUTLIER_Z))
+    flags = tuple(f for f, on in (("scale", ratio > SD_RATIO_MAX), ("siblings", sib > SD_RATIO_MAX),
+                                  ("outliers", count > 0)) if on)  # fmt: skip
+    return ChannelCheck(name, group, rows, sd, nominal, implied, ratio, sib, zmax, count, flags)
+
+
+def check(lin: Linearization, valid, names, groups, sd, nominal, dof: float,
+          dl_sd=None, dl_nominal=None, floor=None, dl_floor=None) -> Consistency:  # fmt: skip
+    """Run the checks of the module docstring; ``sd``/``nominal``/``floor`` (m,) per row
+    type (an implied sd below the floor counts as the floor: exact data are consistent)."""
+    h, h_prior = leverages(lin)
+    rw = lin.r_weighted
+    t = rw / np.sqrt(np.maximum(1.0 - h, 1e-6))
+    z = _robust_z(t, valid, np.nan_to_num(lin.r), nominal)
+    red = np.sum(valid * (1.0 - h), axis=0)
+    ssq = np.sum(valid * np.nan_to_num(lin.r) ** 2, axis=0)
+    count = np.sum(valid, axis=0)
+    floor = np.zeros(len(names)) if floor is None else np.asarray(floor, dtype=float)
+    implied = np.maximum(np.sqrt(ssq / np.maximum(red, 1e-12)), floor)
+    ssq = np.maximum(ssq, floor**2 * red)
+    channels = []
+    for j, (name, group) in enumerate(zip(names, groups)):
+        if not count[j]:
+            continue
+        same = (groups == group) & (count > 0) & (np.arange(len(names)) != j)
+        sib = float(np.median(implied[same] / nominal[same] * nominal[j])) if same.any() else 0.0
+        channels.append(_channel(name, group, int(count[j]), float(sd[j]), float(nominal[j]),
+                                 ssq[j], red[j], z[:, j], sib))  # fmt: skip
+    channels += _prior_channels(lin, h_prior, dl_sd, dl_nominal, dl_floor)
+    chi2 = 2.0 * lin.cost
+    reasons, faulty = _reasons(channels, chi2, dof)
+    rows = np.argwhere(valid & (z > OUTLIER_Z))
+    return Consistency(not reasons, chi2, dof, tuple(channels), tuple(reasons), tuple(faulty),
+                       rows)  # fmt: skip
+
+
+def _prior_channels(lin, h_prior, dl_sd, dl_nominal, dl_floor=None) -> list:
+    """dl_i channels: the segment-change priors (outliers against the nominal sd)."""
+    res, _, pw, names = lin.prior
+    if dl_sd is None or not len(names):
+        return []
+    cable = np.array([int(nm.split("_")[1]) - 1 if nm.startswith("dl_") else -1 for nm in names])
+    r_unw = np.where(cable >= 0, res / np.where(pw > 0, pw, 1.0), 0.0)
+    n = len(dl_sd)
+    red = np.array([np.sum(1.0 - h_prior[cable == i]) for i in range(n)])
+    fl = np.zeros(n) if dl_floor is None else np.asarray(dl_floor, dtype=float)
+    ssq = np.array([np.sum(r_unw[cable == i] ** 2) for i in range(n)])
+    ssq = np.maximum(ssq, fl**2 * red)
+    implied = np.sqrt(ssq / np.maximum(red, 1e-12)) / dl_nominal
+    out = []
+    for i in range(n):
+        rows = cable == i
+        if not rows.any():
+            continue
+        others = np.delete(implied, i)
+        others = others[np.isfinite(others) & (np.delete(red, i) > 0.5)]
+        sib = float(np.median(others) * dl_nominal[i]) if len(others) else 0.0
+        z = np.abs(r_unw[rows]) / dl_nominal[i]
+        out.append(_channel(f"dl_{i + 1}", "length_changes", int(rows.sum()), float(dl_sd[i]),
+                            float(dl_nominal[i]), ssq[i], red[i], z, sib))  # fmt: skip
+    return out
+
+
+def _fmt(value, group) -> str:
+    scale, unit = UNIT.get(group, (1.0, ""))
+    return f"{value * scale:.3g} {unit}".strip()
+
+
+def _reasons(channels, chi2, dof) -> tuple[list[str], list[str]]:
+    reasons, faulty = [], []
+    by_group: dict[str, list[ChannelCheck]] = {}
+    for c in channels:
+        by_group.setdefault(c.group, []).append(c)
+    scored = []
+    for c in channels:
+        if "scale" in c.flags or "siblings" in c.flags:
+            ratio = max(np.nan_to_num(c.sd_ratio), np.nan_to_num(c.sibling_ratio))
+            text = (f"{c.name} residuals {ratio:.3g} x its sensor sd ({_fmt(c.implied_sd, c.group)}"
+                    f" against {_fmt(c.nominal_sd, c.group)}): {HINTS[c.group]}")  # fmt: skip
+            scored.append((ratio, text))
+            siblings = by_group[c.group]
+            bad = [s for s in siblings if "scale" in s.flags or "siblings" in s.flags]
+            if len(siblings) > 1 and 2 * len(bad) < len(siblings) + 1 and "siblings" in c.flags:
+                faulty.append(c.name)
+        if "outliers" in c.flags:
+            text = (f"{c.name}: {c.outliers} readings beyond {OUTLIER_Z:g} robust sd (up to "
+                    f"{c.max_z:.3g}): spikes or glitches?")  # fmt: skip
+            scored.append((c.max_z / OUTLIER_Z, text))
+    if chi2 / dof > CHI2_RATIO_MAX:
+        scored.append((chi2 / dof, f"misfit chi2/dof = {chi2 / dof:.3g} (> {CHI2_RATIO_MAX:g}): "
+                                   "the sensor model's sd are too small for these data"))  # fmt: skip
+    scored.sort(key=lambda s: -s[0])
+    reasons = [text for _, text in scored]
+    return reasons, faulty

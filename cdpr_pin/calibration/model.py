@@ -1,0 +1,278 @@
+"""Per-sample residual rows of the calibration and their analytic Jacobians (issue 16).
+
+Rows of sample k (:class:`~cdpr_pin.calibration.data.RowLayout`), unweighted:
+
+* lengths  ``l(zeta_k) - l0 - d_k - c (tau_k - tau_ref) - s dl_k + dl/dD dD + dl/da da``
+  with ``d_k`` the measured change ``dl_k`` or, with estimated segment changes, the unknown
+  change of the sample's segment (Eq. 3.2 with the segment change); ``l(zeta)`` Eq. 2.23;
+* swivel   ``wrap(sigma(zeta_k) - sigma_k - sigma0)`` (Eqs. 2.10, 3.1, 3.14);
+* roll, pitch  ``tilt(R_PI^T R_k^T e_up) - rp_meas(t_k + lag)`` (:mod:`.measurement`);
+* yaw      ``wrap(heading(R_k R_PI) - yaw_meas(t_k + lag) - yaw_offset)``;
+* equilibrium (optional) ``W(zeta_k, tau_k)`` with the COG offset (statics.wrench).
+
+Pose Jacobian A_k (m, 6): ``J_l``, ``J_sigma`` (Eqs. 2.51-2.53, ``Robot.kinematics_batch``),
+``d tilt / d g . R_PI^T R^T [e_up]x H``, ``d heading / d w . H``, ``dW/dzeta``.
+Global Jacobian B_k (m, q), compact (:mod:`.layout`): -1 (l0, sigma0, segment changes),
+``-(tau - tau_ref)`` (compliance), ``-dl`` (scale), ``d tilt / d g [g_I]x J_r`` (mount),
+``-d rp_meas / dt`` (lag), -1 (yaw offset), ``-t_i``, ``t_i^T R`` (pulley, anchor
+corrections, first order: the model error is ``|d|^2 / l``, 14 um for 5 mm at 1.8 m), and
+``-[m g]x R`` (COG, moment rows).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cdpr_pin.calibration.data import CalibrationData
+from cdpr_pin.calibration.layout import LOCAL, GlobalLayout
+from cdpr_pin.calibration.measurement import (
+    ShiftedSignal,
+    heading,
+    right_jacobian,
+    rotation_from_vector,
+    tilt_angles,
+    tilt_jacobian,
+    up_vector,
+)
+from cdpr_pin.kinematics.spatial import skew, wrap_angle
+
+
+class Problem:
+    """One log, one robot, the estimated globals and the current noise model.
+
+    ``sd`` (m,) standard deviation of each row type [SI]; ``tau_ref`` (n,) the reference
+    tension of l0 (mean tension: l0 is the length at the mean load); ``mount0`` (3,) and
+    ``lag0`` the known inclinometer mount and delay around which the nuisances are estimated.
+    """
+
+    def __init__(self, robot, data: CalibrationData, layout: GlobalLayout, sd, tau_ref=None,
+                 mount0=(0.0, 0.0, 0.0), lag0=0.0):  # fmt: skip
+        self.robot, self.data, self.layout = robot, data, layout
+        self.rows = data.rows
+        self.sd = np.asarray(sd, dtype=float).copy()
+        self.up = up_vector(robot)
+        self.R0 = rotation_from_vector(mount0)
+        self.lag0 = float(lag0)
+        self.columns = layout.columns(data.segment)
+        n = data.n_cables
+        if tau_ref is None and data.tensions is not None:
+            tau = np.where(data.valid[:, self.rows.lengths], data.tensions, np.nan)
+            tau_ref = np.nan_to_num(np.nanmean(np.where(np.isfinite(tau), tau, np.nan), axis=0))
+        self.tau_ref = None if tau_ref is None else np.asarray(tau_ref, dtype=float)
+        self.dtau = (
+            np.zeros((data.n_samples, n)) if data.tensions is None
+            else np.nan_to_num(data.tensions - self.tau_ref)
+        )  # fmt: skip
+        self.dl = np.nan_to_num(data.length_changes)
+        self.incl = (
+            None if data.roll_pitch is None else ShiftedSignal(data.t, data.roll_pitch, data.run)
+        )
+        self.yaw_signal = None if data.yaw is None else ShiftedSignal(
+            data.t, np.nan_to_num(data.yaw), data.run)  # fmt: skip
+
+    @property
+    def m(self) -> int:
+        return self.rows.m
+
+    @property
+    def n_samples(self) -> int:
+        return self.data.n_samples
+
+    def weights(self, rows=None) -> np.ndarray:
+        """(N, m) row weights ``valid / sd``."""
+        w = self.data.valid / self.sd[None, :]
+        return w if rows is None else w[rows]
+
+    # -- residuals -----------------------------------------------------------------------
+    def _mount(self, values):
+        a = np.zeros(3)
+        if "mount" in values:
+            m = np.asarray(values["mount"], dtype=float)
+            a[: len(m)] = m
+        return a, self.R0 @ rotation_from_vector(a)
+
+    def _lag(self, values) -> float:
+        return self.lag0 + (float(values["lag"][0]) if "lag" in values else 0.0)
+
+    def length_terms(self, values, sel):
+        """The data-and-nuisance part subtracted from l(zeta) in the length rows."""
+        out = values["l0"][None, :] + np.zeros((len(self.dl[sel]), 1))
+        if LOCAL in values and self.layout.local:
+            out = out + values[LOCAL][self.data.segment[sel]]
+        else:
+            out = out + self.dl[sel]
+        if "compliance" in values:
+            out = out + values["compliance"] * self.dtau[sel]
+        if "length_scale" in values:
+            out = out + values["length_scale"] * self.dl[sel]
+        return out
+
+    def evaluate(self, poses, g, jacobians=True, rows=None, global_jacobian=True):
+        """Unweighted residuals r (N, m) and, with ``jacobians``, A (N, m, 6) and the compact
+        B (N, m, q) (None without ``global_jacobian``) at ``poses`` (N, 6) of the samples
+        ``rows`` (None: all)."""
+        sel = slice(None) if rows is None else rows
+        R, n = self.rows, self.data.n_cables
+        values = self.layout.unpack(g)
+        poses = np.asarray(poses, dtype=float)
+        robot = self.robot
+        if jacobians:
+            variables = ("lengths", "swivel")
+            ik, jac = robot.kinematics_batch(poses, check=False, jacobians=variables)
+        else:
+            ik, jac = robot.inverse_kinematics_batch(poses, check=False), None
+        N = len(poses)
+        r = np.zeros((N, R.m))
+        r[:, R.lengths] = ik.lengths - self.length_terms(values, sel)
+        swivel = ik.swivel - self.data.swivel[sel]
+        if "sigma0" in values:
+            swivel = swivel - values["sigma0"]
+        r[:, R.swivel] = wrap_angle(swivel)
+        Rw = ik.R_WP
+        a, R_PI = self._mount(values)
+        lag = self._lag(values)
+        ctx = {"a": a, "g_I": None}
+        if self.incl is not None:
+            g_P = np.einsum("kji,j->ki", Rw, self.up)  # R^T e_up
+            ctx["g_I"] = g_P @ R_PI  # rows (R_PI^T g_P)^T
+            meas, ctx["slope"] = self.incl.at(lag)
+            r[:, R.roll_pitch] = wrap_angle(tilt_angles(ctx["g_I"]) - meas[sel])
+        if self.yaw_signal is not None:
+            ymeas, ctx["yslope"] = self.yaw_signal.at(lag)
+            yaw, dyaw_left, ctx["dyaw_right"] = heading(Rw @ R_PI)
+            r[:, R.yaw] = wrap_angle(yaw - ymeas[sel, 0] - values.get("yaw_offset", [0.0])[0])
+        if R.statics:
+            r[:, R.equilibrium], statics_terms = self._equilibrium(poses, values, sel)
+        r[~self.data.valid[sel]] = 0.0  # missing readings: NaN there
+        if not jacobians:
+            return r
+        g_I = ctx["g_I"]
+        A = np.zeros((N, R.m, 6))
+        A[:, R.lengths] = jac.lengths
+        A[:, R.swivel] = jac.swivel
+        H = jac.D[:, 3:, 3:]
+        if g_I is not None:
+            Jt = tilt_jacobian(g_I)  # (N, 2, 3)
+            # d g_I / d w = R_PI^T R^T [e_up]x
+            dg = np.einsum("ij,kjl->kil", R_PI.T, np.swapaxes(Rw, 1, 2) @ skew(self.up))
+            A[:, R.roll_pitch, 3:] = Jt @ dg @ H
+        if self.yaw_signal is not None:
+            A[:, R.yaw, 3:] = np.einsum("kj,kji->ki", dyaw_left, H)
+        if R.statics:
+            A[:, R.equilibrium] = self._equilibrium_jacobian(statics_terms, sel)
+        if not global_jacobian:
+            return r, A, None
+        return r, A, self._global_jacobian(N, sel, jac, Rw, ctx)
+
+    def _global_jacobian(self, N, sel, jac, Rw, ctx):
+        R, n, lay = self.rows, self.data.n_cables, self.layout
+        B = np.zeros((N, R.m, lay.q))
+        sl = lay.slices()
+        idx = np.arange(n)
+        lr, sr = R.lengths.start, R.swivel.start
+        if "l0" in sl:
+            B[:, lr + idx, sl["l0"].start + idx] = -1.0
+        if "sigma0" in sl:
+            B[:, sr + idx, sl["sigma0"].start + idx] = -1.0
+        if "compliance" in sl:
+            B[:, lr + idx, sl["compliance"].start + idx] = -self.dtau[sel]
+        if "length_scale" in sl:
+            B[:, lr + idx, sl["length_scale"].start + idx] = -self.dl[sel]
+        if lay.local:
+            local = lay.common_size + idx
+            on = self.data.segment[sel] > 0
+            B[:, lr + idx, local] = np.where(on[:, None], -1.0, 0.0)
+        if "pulleys" in sl or "anchors" in sl:
+            self._geometry_columns(B, sl, jac, Rw)
+        g_I, Jr = ctx["g_I"], right_jacobian(ctx["a"])
+        k = sl["mount"].stop - sl["mount"].start if "mount" in sl else 0
+        if g_I is not None:
+            rp = R.roll_pitch
+            if k:
+                B[:, rp, sl["mount"]] = (tilt_jacobian(g_I) @ skew(g_I) @ Jr)[..., :k]
+            if "lag" in sl:
+                B[:, rp, sl["lag"].start] = -ctx["slope"][sel]
+        if self.yaw_signal is not None:
+            y = R.yaw
+            if k:
+                B[:, y, sl["mount"]] = (ctx["dyaw_right"] @ Jr)[:, :k]
+            if "lag" in sl:
+                B[:, y, sl["lag"].start] = -ctx["yslope"][sel, 0]
+            if "yaw_offset" in sl:
+                B[:, y, sl["yaw_offset"].start] = -1.0
+        if "cog" in sl and R.statics:
+            weight = self.robot.platform.mass * np.asarray(self.robot.platform.gravity, float)
+            mom = slice(R.equilibrium.start + 3, R.equilibrium.stop)
+            B[:, mom, sl["cog"]] = -skew(weight)[None] @ Rw
+        return B
+
+    def _geometry_columns(self, B, sl, jac, Rw) -> None:
+        """First-order pulley (world) and anchor (platform) position corrections."""
+        R, n = self.rows, self.data.n_cables
+        for name, sign in (("pulleys", -1.0), ("anchors", 1.0)):
+            if name not in sl:
+                continue
+            start = sl[name].start
+            for i in range(n):
+                cols = slice(start + 3 * i, start + 3 * i + 3)
+                t_l, t_s = jac.xi_lengths[:, i, :3], jac.xi_swivel[:, i, :3]  # d/d(anchor, W)
+                if name == "anchors":
+                    t_l, t_s = np.einsum("ki,kij->kj", t_l, Rw), np.einsum("ki,kij->kj", t_s, Rw)
+                B[:, R.lengths.start + i, cols] = sign * t_l
+                B[:, R.swivel.start + i, cols] = sign * t_s
+
+    def retract(self, poses, g, rows=None) -> np.ndarray:
+        """Poses moved back onto their constant-length manifolds ``l(zeta) = l0 + d + ...``:
+        one Newton step on the controlled coordinates, free ones held (Eq. 2.92); samples
+        with a missing length reading are left as they are. With stiff length rows (a tight
+        length model) Gauss-Newton steps are tangent to a curved valley; the retraction lets
+        them be long."""
+        sel = slice(None) if rows is None else rows
+        poses = np.array(poses, dtype=float)
+        cols = list(self.robot.controlled)
+        if len(cols) != self.data.n_cables:
+            return poses
+        target = self.length_terms(self.layout.unpack(g), sel)
+        ik, jac = self.robot.kinematics_batch(poses, check=False, jacobians=("lengths",),
+                                              angles=False)  # fmt: skip
+        Jc = jac.lengths[:, :, cols]
+        err = ik.lengths - target
+        use = np.all(self.data.valid[sel, self.rows.lengths], axis=1) & np.all(np.isfinite(err), 1)
+        use &= np.all(np.isfinite(Jc), axis=(1, 2))
+        if not use.any():
+            return poses
+        try:
+            step = -np.linalg.solve(Jc[use], err[use][..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            return poses
+        step = np.clip(step, -0.05, 0.05)
+        out = poses[use]
+        out[:, cols] += step
+        poses[use] = out
+        return poses
+
+    # -- statics -------------------------------------------------------------------------
+    def _equilibrium(self, poses, values, sel):
+        from cdpr_pin.statics import wrench
+
+        terms = wrench.pose_terms(self.robot, poses)
+        tau = np.nan_to_num(self.data.tensions[sel])
+        W = wrench.residual(terms, tau)
+        if "cog" in values:
+            weight = self.robot.platform.mass * np.asarray(self.robot.platform.gravity, float)
+            W[:, 3:] += np.cross(terms.R @ values["cog"], weight)
+        return W, terms
+
+    def _equilibrium_jacobian(self, terms, sel):
+        from cdpr_pin.statics import wrench
+
+        tau = np.nan_to_num(self.data.tensions[sel])
+        return wrench.residual_jacobian(self.robot, terms, tau)
+
+
+def sample_costs(problem: Problem, poses, g, rows=None) -> tuple[np.ndarray, np.ndarray]:
+    """Unweighted residuals (N, m) and per-sample costs ``0.5 |r w|^2`` (N,) (inf if NaN)."""
+    r = problem.evaluate(poses, g, jacobians=False, rows=rows)
+    z = r * problem.weights(rows)
+    cost = 0.5 * np.einsum("km,km->k", z, z)
+    return r, np.where(np.isfinite(cost), cost, np.inf)

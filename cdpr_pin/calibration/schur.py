@@ -1,0 +1,266 @@
+"""Per-sample Schur elimination of the poses and the batched per-sample pose solver.
+
+Unknowns: a pose zeta_k (6) per sample and the globals g (G). The rows of sample k depend
+on zeta_k and g only, so with the weighted Jacobians A_k (m, 6), B_k (m, q) (compact, see
+:mod:`.layout`) the normal equations are block-arrow and the poses are eliminated sample by
+sample, by batched 6x6 factorizations (no sparse matrix, O(N) time and memory):
+
+    H_k = A_k^T A_k,  X_k = H_k^-1 A_k^T B_k,  B~_k = B_k - A_k X_k   (poses profiled out)
+    S = sum_k B~_k^T B~_k + P^T P,   b = sum_k B~_k^T r_k + P^T p       (reduced system)
+
+with the prior rows p, P of :meth:`GlobalLayout.prior_rows`. The sums scatter each sample's
+(q, q) block into the columns it touches (common globals and its segment's changes).
+
+:func:`solve_poses` solves every pose for fixed globals (a direct kinematics with all
+sensors): batched Levenberg-Marquardt per sample, stopped per sample on its Newton decrement
+``b_k^T H_k^-1 b_k < tol`` (the expected decrease of its chi-square, reachable on real
+data) or when no step decreases its cost. :func:`polish_poses` restarts samples that fell
+into another direct-kinematics branch from their time neighbours.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cdpr_pin.calibration.model import Problem, sample_costs
+from cdpr_pin.kinematics.spatial import wrap_angle
+
+MAX_STEP = (0.1, 0.25)  # [m, rad] largest pose change of one inner iteration
+TIKHONOV = 1e-12
+
+
+@dataclass(frozen=True, eq=False)
+class Linearization:
+    """Weighted residuals and the eliminated normal equations at (poses, g)."""
+
+    poses: np.ndarray  # (N, 6)
+    g: np.ndarray  # (G,)
+    r: np.ndarray  # (N, m) unweighted residuals
+    w: np.ndarray  # (N, m) weights
+    A: np.ndarray  # (N, m, 6) weighted
+    H_inv: np.ndarray  # (N, 6, 6)
+    X: np.ndarray  # (N, 6, q) H^-1 A^T B
+    x_r: np.ndarray  # (N, 6) H^-1 A^T r: the Gauss-Newton pose step is -(x_r + X dg)
+    B_reduced: np.ndarray  # (N, m, q) B~
+    columns: np.ndarray  # (N, q)
+    S: np.ndarray  # (G, G) reduced information (data + prior)
+    grad: np.ndarray  # (G,) reduced gradient (data + prior)
+    data_cost: float  # 0.5 sum (r w)^2
+    prior: tuple  # (residuals, columns, weights, names) of the prior rows
+
+    @property
+    def prior_cost(self) -> float:
+        return 0.5 * float(self.prior[0] @ self.prior[0])
+
+    @property
+    def cost(self) -> float:
+        return self.data_cost + self.prior_cost
+
+    @property
+    def r_weighted(self) -> np.ndarray:
+        return self.r * self.w
+
+    @property
+    def size(self) -> int:
+        return len(self.g)
+
+    def scores(self) -> np.ndarray:
+        """(N, q) per-sample reduced scores ``B~_k^T r_w,k`` (compact columns)."""
+        return np.einsum("kmi,km->ki", self.B_reduced, self.r_weighted)
+
+    def pose_step(self, dg) -> np.ndarray:
+        """(N, 6) predicted pose change for a step ``dg`` of the globals."""
+        ext = np.append(dg, 0.0)
+        return -(self.x_r + np.einsum("kiq,kq->ki", self.X, ext[self.columns]))
+
+
+def scatter_square(blocks, columns, size) -> np.ndarray:
+    """sum_k blocks_k (q, q) scattered to (size, size) by columns (N, q); dummy column
+    ``size`` dropped."""
+    if blocks.shape[0] == 0:
+        return np.zeros((size, size))
+    q = columns.shape[1]
+    if np.all(columns == columns[0]) and columns[0].max() < size:
+        out = np.zeros((size, size))
+        out[np.ix_(columns[0], columns[0])] = blocks.sum(0)
+        return out
+    side = size + 1
+    idx = columns[:, :, None] * side + columns[:, None, :]
+    flat = np.bincount(idx.ravel(), weights=blocks.reshape(-1, q * q).ravel(), minlength=side**2)
+    return flat.reshape(side, side)[:size, :size]
+
+
+def scatter_vector(vectors, columns, size) -> np.ndarray:
+    """sum_k vectors_k (q,) scattered to (size,) by columns (N, q)."""
+    flat = np.bincount(columns.ravel(), weights=vectors.ravel(), minlength=size + 1)
+    return flat[:size]
+
+
+def batched_inverse(H) -> np.ndarray:
+    """Inverses of (N, k, k) symmetric matrices with a tiny Tikhonov term (masked samples)."""
+    k = H.shape[-1]
+    tr = np.trace(H, axis1=1, axis2=2)[:, None, None]
+    return np.linalg.inv(H + (TIKHONOV * tr + TIKHONOV) * np.eye(k))
+
+
+def finite(x) -> np.ndarray:
+    """``x`` with NaN/inf replaced by 0 (checked first: the common case has none)."""
+    return x if np.isfinite(x).all() else np.nan_to_num(x, nan=0.0, posinf=0.0, neginf=0.0)
+
+
+def linearize(problem: Problem, poses, g) -> Linearization:
+    """The reduced system at (poses, g) (module docstring)."""
+    r, A, B = problem.evaluate(poses, g)
+    w = problem.weights()
+    rw = finite(r * w)
+    Aw = finite(A * w[..., None])
+    Bw = finite(B * w[..., None])
+    AT = np.swapaxes(Aw, 1, 2)
+    H_inv = batched_inverse(AT @ Aw)
+    X = H_inv @ (AT @ Bw)
+    x_r = (H_inv @ (AT @ rw[..., None]))[..., 0]
+    Bt = Bw - Aw @ X
+    G = problem.layout.size
+    cols = problem.columns
+    S = scatter_square(np.swapaxes(Bt, 1, 2) @ Bt, cols, G)
+    grad = scatter_vector(np.einsum("kmi,km->ki", Bt, rw), cols, G)
+    prior = problem.layout.prior_rows(g)
+    res, pcols, pw, _ = prior
+    if len(res):
+        np.add.at(S, (pcols, pcols), pw * pw)
+        np.add.at(grad, pcols, pw * res)
+    data_cost = 0.5 * float(np.einsum("km,km->", rw, rw))
+    return Linearization(np.array(poses, dtype=float), np.array(g, dtype=float), r, w, Aw,
+                         H_inv, X, x_r, Bt, cols, 0.5 * (S + S.T), grad, data_cost, prior)  # fmt: skip
+
+
+def profiled_cost(problem: Problem, poses, g) -> float:
+    """Data cost at (poses, g) plus the prior cost of g."""
+    _, c = sample_costs(problem, poses, g)
+    res = problem.layout.prior_rows(g)[0]
+    return float(np.sum(c)) + 0.5 * float(res @ res)
+
+
+def _clip(step) -> np.ndarray:
+    lin = np.linalg.norm(step[:, :3], axis=1, keepdims=True)
+    ang = np.linalg.norm(step[:, 3:], axis=1, keepdims=True)
+    scale = np.minimum(1.0, np.minimum(MAX_STEP[0] / np.maximum(lin, 1e-300),
+                                       MAX_STEP[1] / np.maximum(ang, 1e-300)))  # fmt: skip
+    return step * scale
+
+
+@dataclass(frozen=True)
+class PoseSolve:
+    """Outcome of :func:`solve_poses`: poses (N, 6), per-sample costs and stop flags."""
+
+    poses: np.ndarray
+    costs: np.ndarray  # (N,) 0.5 chi-square of each sample
+    stationary: np.ndarray  # (N,) bool: decrement below tol or no decreasing step
+    iterations: int
+
+
+def solve_poses(problem: Problem, g, poses, rows=None, iterations=30, tol=1e-9,
+                retract=True) -> PoseSolve:  # fmt: skip
+    """Per-sample damped Gauss-Newton of the poses for fixed globals (module docstring).
+
+    Every trial pose is also retracted onto its constant-length manifold
+    (:meth:`Problem.retract`) and the better of the two kept. A sample stops when its
+    Newton decrement is below ``tol``, or when its damping exceeds 1e6 (no step decreases
+    its cost: stationary within the clipping)."""
+    poses = np.array(poses, dtype=float)
+    N = len(poses)
+    idx = np.arange(problem.n_samples) if rows is None else np.asarray(rows)
+    lam = np.full(N, 1e-6)
+    done = np.zeros(N, dtype=bool)
+    _, cost = sample_costs(problem, poses, g, idx)
+    it = 0
+    eye = np.eye(6)
+    for it in range(1, iterations + 1):
+        todo = np.flatnonzero(~done)
+        if not len(todo):
+            break
+        sub = idx[todo]
+        r, A, _ = problem.evaluate(poses[todo], g, rows=sub, global_jacobian=False)
+        w = problem.weights(sub)
+        Aw, rw = finite(A * w[..., None]), finite(r * w)
+        AT = np.swapaxes(Aw, 1, 2)
+        H = AT @ Aw
+        b = (AT @ rw[..., None])[..., 0]
+        D = np.diagonal(H, axis1=1, axis2=2)
+        tr = D.sum(1)[:, None]
+        damped = H + (lam[todo, None] * D + TIKHONOV * (tr + 1.0))[:, :, None] * eye
+        try:
+            step = -np.linalg.solve(damped, b[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            step = -(batched_inverse(damped) @ b[..., None])[..., 0]
+        dec = -np.einsum("ki,ki->k", b, step)
+        small = ~(dec >= tol)  # NaN counts as done
+        step = _clip(step)
+        move = ~small
+        trial = poses[todo] + step
+        c_trial = np.full(len(todo), np.inf)
+        if move.any():
+            _, c_trial[move] = sample_costs(problem, trial[move], g, sub[move])
+            if retract:
+                moved = np.flatnonzero(move)
+                proj = problem.retract(trial[moved], g, sub[moved])
+                _, c_proj = sample_costs(problem, proj, g, sub[moved])
+                better = c_proj < c_trial[moved]
+                trial[moved[better]], c_trial[moved[better]] = proj[better], c_proj[better]
+        ok = move & np.isfinite(c_trial) & (c_trial <= cost[todo])
+        acc = todo[ok]
+        poses[acc], cost[acc] = trial[ok], c_trial[ok]
+        lam[acc] = np.maximum(lam[acc] / 5.0, 1e-12)
+        bad = todo[move & ~ok]
+        lam[bad] = np.maximum(lam[bad], 1e-4) * 10.0
+        done[todo[small]] = True
+        done[todo[lam[todo] > 1e6]] = True  # no decrease possible: stationary
+    return PoseSolve(canonical(problem.robot, poses), cost, done, it)
+
+
+def canonical(robot, poses) -> np.ndarray:
+    """Poses with their angles on the parametrization's principal branch (the same rotation:
+    a pose solve may wander to ``eps + 2 pi`` or, in RPY, ``(roll + pi, pi - pitch, yaw + pi)``)."""
+    poses = np.array(poses, dtype=float)
+    eps = wrap_angle(poses[:, 3:])
+    finite = np.all(np.isfinite(eps), axis=1)
+    if finite.any():
+        orient = robot.orientation
+        eps[finite] = orient.from_matrix(orient.matrix(eps[finite]))
+    poses[:, 3:] = eps
+    return poses
+
+
+def polish_poses(problem: Problem, g, poses, costs=None, sweeps=3, iterations=30, jump=5.0):
+    """Restart samples that jump away from both time neighbours (another direct-kinematics
+    branch) from the neighbours' poses; keep the better. A jump is a pose change above
+    ``jump`` x the median sample-to-sample change (per coordinate); samples of different
+    runs are not neighbours. Returns (poses, costs, number of samples improved)."""
+    poses = np.array(poses, dtype=float)
+    run = problem.data.run
+    if costs is None:
+        costs = sample_costs(problem, poses, g)[1]
+    costs = np.array(costs, dtype=float)
+    improved = 0
+    for _ in range(sweeps):
+        changed = 0
+        for shift in (1, -1):
+            nb = np.roll(poses, shift, axis=0)
+            same = run == np.roll(run, shift)
+            if not same.any():
+                continue
+            step = np.abs(poses - nb)
+            typical = np.median(step[same], axis=0) + 1e-9
+            odd = np.flatnonzero(same & np.any(step > jump * typical, axis=1))
+            if not len(odd):
+                continue
+            out = solve_poses(problem, g, nb[odd], odd, iterations)
+            better = np.isfinite(out.costs) & (out.costs < costs[odd] - 1e-9 * (1 + costs[odd]))
+            poses[odd[better]], costs[odd[better]] = out.poses[better], out.costs[better]
+            changed += int(better.sum())
+        improved += changed
+        if not changed:
+            break
+    return poses, costs, improved

@@ -1,0 +1,271 @@
+"""Data-driven initial guess of the globals and poses (the nominal home pose is one
+candidate among many, never the only one).
+
+A hanging UACDPR is below its pulleys. Candidate first-row poses: the platform level with
+roll/pitch of the first inclinometer reading, yaw from a short list, its reference point
+below the centroid of the pulley points at drops log-spaced from 5 % to 300 % of the pulley
+span, and offset by 0 or +-20 % of the span in x and y; plus the robot's home pose, the pose
+of the given ``initial_lengths`` and, for ``l_i`` logs, of the first readings. A candidate
+pose zeta_c gives ``l0 = l(zeta_c)`` and, with incremental encoders,
+``sigma0 = sigma(zeta_c) - dsigma_0``.
+
+* Stage 1 screens every candidate in ONE batched pose solve: the candidate globals are
+  folded into the readings of a few rows spread over the log (absolute lengths
+  ``l0_c + dl``, absolute swivel ``sigma0_c + dsigma``), tiled once per candidate, each row
+  started at the pose with its lengths (Eq. 2.92 fit) and solved for a few iterations.
+* Stage 2 runs the best few candidates to convergence (variable projection) on a larger
+  subset of rows and keeps the lowest cost: a short iteration cap picks wrong minima on
+  static-hold logs.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from cdpr_pin.calibration.layout import GlobalLayout
+from cdpr_pin.calibration.model import Problem, sample_costs
+from cdpr_pin.calibration.schur import solve_poses
+from cdpr_pin.calibration.varpro import solve
+from cdpr_pin.kinematics.orientation import get as get_orientation
+from cdpr_pin.model.length_fit import fit_controlled
+
+DROPS = np.geomspace(0.05, 3.0, 12)  # [pulley span]
+YAWS = (0.0, 0.5 * np.pi, np.pi, -0.5 * np.pi)
+OFFSETS = ((0.0, 0.0), (0.2, 0.0), (-0.2, 0.0), (0.0, 0.2), (0.0, -0.2))  # [pulley span]
+COARSE_ROWS = 12  # stage 1a: every candidate, a few rows, a few pose iterations
+COARSE_ITERATIONS = 4
+FINE_CANDIDATES = 24  # stage 1b: the best of 1a on more rows
+SCREEN_ROWS = 40
+SCREEN_ITERATIONS = 10
+REFINE_ROWS = 150  # stage 2: the best KEEP to convergence
+REFINE_ITERATIONS = 40
+REFINE_DECREMENT = 1e-2  # chi-square: enough to rank the candidates
+KEEP = 4
+SOFT_LENGTH_SD = 1e-4  # [m] length model of the guess stages
+LOG = logging.getLogger("cdpr_pin.calibration")
+
+
+@dataclass(frozen=True)
+class Guess:
+    """Initial globals and poses, and the screening report (cost per candidate)."""
+
+    g: np.ndarray
+    poses: np.ndarray
+    candidates: int
+    best_cost: float  # profiled cost of the chosen candidate on the refinement rows
+    refine_rows: int
+    elapsed_s: float
+
+
+def _pose(robot, xyz, rp, yaw) -> np.ndarray:
+    R = get_orientation("rpy").matrix(np.array([rp[0], rp[1], yaw]))
+    return np.r_[xyz, robot.orientation.from_matrix(R)]
+
+
+def candidate_poses(robot, data, extra=()) -> np.ndarray:
+    """(C, 6) candidate first-row poses (module docstring)."""
+    p_WD = robot.pulleys.p_WD
+    centre = p_WD.mean(0)
+    span = float(np.max(np.linalg.norm(p_WD - centre, axis=1))) or 1.0
+    up = -np.asarray(robot.platform.gravity, float)
+    up = up / np.linalg.norm(up)
+    rp0 = data.roll_pitch[0] if data.roll_pitch is not None else np.zeros(2)
+    out = [np.asarray(robot.home_pose, dtype=float)] + [np.asarray(p, float) for p in extra]
+    for yaw in YAWS:
+        for d in DROPS:
+            for ox, oy in OFFSETS:
+                xyz = centre - d * span * up + span * np.array([ox, oy, 0.0])
+                out.append(_pose(robot, xyz, rp0, yaw))
+    return np.array(out)
+
+
+def pose_for_lengths(robot, data, lengths) -> np.ndarray | None:
+    """The first-row pose with the given lengths, from the home pose (None if not found)."""
+    start = np.asarray(robot.home_pose, dtype=float).copy()
+    if data.roll_pitch is not None and robot.n_free == 2 and set(robot.free) == {3, 4}:
+        start[3:5] = data.roll_pitch[0]
+    fit = fit_controlled(robot, start[None], np.asarray(lengths, float)[None], max_iter=50)
+    return fit.zeta[0] if fit.converged[0] else None
+
+
+def candidate_globals(problem: Problem, pose, template) -> np.ndarray:
+    """Globals that make ``pose`` the first row's pose (l0, sigma0); others from template."""
+    lay, data = problem.layout, problem.data
+    ik = problem.robot.inverse_kinematics_batch(pose[None], check=False)
+    values = lay.unpack(template)
+    values["l0"] = ik.lengths[0]
+    if lay.has("sigma0") and data.swivel_kind == "incremental":
+        values["sigma0"] = ik.swivel[0] - data.swivel[0]
+    return lay.pack(values)
+
+
+def spread_rows(data, count: int) -> np.ndarray:
+    """About ``count`` rows spread over the log, at least the first row of every segment."""
+    N = data.n_samples
+    even = np.linspace(0, N - 1, min(count, N)).astype(int)
+    firsts = np.array([np.argmax(data.segment == s) for s in range(data.n_segments)])
+    return np.unique(np.concatenate([even, firsts, [0]]))
+
+
+def start_poses(problem: Problem, pose, rows, g) -> np.ndarray:
+    """Poses of ``rows`` at their lengths ``l0 + changes`` from ``pose`` (module docstring)."""
+    lengths = problem.length_terms(problem.layout.unpack(g), rows)
+    return fitted_poses(problem, np.tile(pose, (len(rows), 1)), rows, lengths)
+
+
+def fitted_poses(problem: Problem, poses, rows, lengths) -> np.ndarray:
+    """``poses`` (k, 6) of data rows ``rows`` moved to the given lengths (k, n) with each
+    row's inclinometer roll/pitch (one batched length fit; the start where it fails)."""
+    robot, data = problem.robot, problem.data
+    poses = np.array(poses, dtype=float)
+    if data.roll_pitch is not None and set(robot.free) == {3, 4} and robot.orientation.name == "rpy":
+        poses[:, 3:5] = data.roll_pitch[rows]
+    finite = np.all(np.isfinite(lengths), axis=1)
+    if finite.any():
+        fit = fit_controlled(robot, poses[finite], lengths[finite], max_iter=15, max_step=0.2)
+        good = np.all(np.isfinite(fit.zeta), axis=1)
+        poses[np.flatnonzero(finite)[good]] = fit.zeta[good]
+    return poses
+
+
+def spread_poses(problem: Problem, rows, sub_poses, g) -> np.ndarray:
+    """Poses of every row from the solved poses of ``rows``: the nearest solved row of the
+    same segment (in time), moved to the row's lengths."""
+    data = problem.data
+    N = data.n_samples
+    start = np.empty((N, 6))
+    for s in range(data.n_segments):
+        mine = np.flatnonzero(data.segment == s)
+        solved = np.flatnonzero(data.segment[rows] == s)
+        if not len(solved):
+            start[mine] = sub_poses[0]
+            continue
+        t_solved = data.t[rows[solved]]
+        nearest = np.abs(data.t[mine][:, None] - t_solved[None, :]).argmin(axis=1)
+        start[mine] = sub_poses[solved[nearest]]
+    lengths = problem.length_terms(problem.layout.unpack(g), np.arange(N))
+    return fitted_poses(problem, start, np.arange(N), lengths)
+
+
+def _folded(problem: Problem, rows, globals_list) -> Problem:
+    """A problem without globals whose readings hold the candidate globals (stage 1)."""
+    data, lay = problem.data, problem.layout
+    sub = data.subset(rows)
+    C = len(globals_list)
+    lengths, swivel = [], []
+    for g in globals_list:
+        values = lay.unpack(g)
+        lengths.append(problem.length_terms(values, rows))
+        sw = sub.swivel + (values["sigma0"] if "sigma0" in values else 0.0)
+        swivel.append(sw)
+    tile = lambda a: None if a is None else np.concatenate([a] * C)  # noqa: E731
+    N = len(rows) * C
+    tiled = replace(
+        sub, t=np.arange(N, dtype=float), segment=np.zeros(N, dtype=int),
+        run=np.arange(N), swivel=np.concatenate(swivel), length_changes=np.concatenate(lengths),
+        roll_pitch=tile(sub.roll_pitch), yaw=tile(sub.yaw), tensions=tile(sub.tensions),
+        valid=tile(sub.valid), length_source="l", segment_dl=None,
+    )  # fmt: skip
+    held = GlobalLayout((), data.n_cables, held={"l0": np.zeros(data.n_cables)})
+    flat = Problem(problem.robot, tiled, held, problem.sd, tau_ref=problem.tau_ref)
+    flat.dtau = np.zeros_like(flat.dtau)  # stretch already folded into the lengths
+    return flat
+
+
+def screen(problem: Problem, poses, gs, rows, iterations: int) -> list:
+    """[(cost, pose, g)] sorted by the profiled cost on ``rows`` after ``iterations`` pose
+    iterations of every candidate (one batched solve)."""
+    flat = _folded(problem, rows, gs)
+    tiled_rows = np.tile(rows, len(gs))
+    p0 = fitted_poses(problem, np.repeat(np.array(poses), len(rows), axis=0), tiled_rows,
+                      flat.data.length_changes)  # fmt: skip
+    out = solve_poses(flat, np.zeros(0), p0, iterations=iterations, retract=False)
+    total = np.nan_to_num(out.costs.reshape(len(gs), len(rows)).sum(1), nan=np.inf)
+    ranked = sorted(zip(total, range(len(gs))), key=lambda c: c[0])
+    return [(float(c), poses[j], gs[j]) for c, j in ranked if np.isfinite(c)]
+
+
+def _candidates(problem: Problem, template, extra, initial_lengths):
+    """Candidate (poses, globals): the grid of :func:`candidate_poses`, the extra poses and,
+    if given, the user's lengths (with the pose that has them)."""
+    robot, data = problem.robot, problem.data
+    poses, gs = [], []
+    for pose in candidate_poses(robot, data, extra):
+        g = candidate_globals(problem, pose, template)
+        if np.all(np.isfinite(g)):
+            poses.append(pose)
+            gs.append(g)
+    if initial_lengths is not None:
+        pose = pose_for_lengths(robot, data, initial_lengths)
+        pose = robot.home_pose if pose is None else pose
+        values = problem.layout.unpack(candidate_globals(problem, pose, template))
+        values["l0"] = np.asarray(initial_lengths, dtype=float)
+        poses.append(pose)
+        gs.append(problem.layout.pack(values))
+    return poses, gs
+
+
+def soft(problem: Problem) -> Problem:
+    """The same problem with a length model no tighter than SOFT_LENGTH_SD (the guess
+    stages: a stiff constant-length valley is hard to enter from afar)."""
+    sd = problem.sd.copy()
+    rows = problem.rows.lengths
+    if np.all(sd[rows] >= SOFT_LENGTH_SD):
+        return problem
+    sd[rows] = np.maximum(sd[rows], SOFT_LENGTH_SD)
+    out = Problem(problem.robot, problem.data, problem.layout, sd, problem.tau_ref,
+                  lag0=problem.lag0)  # fmt: skip
+    out.R0 = problem.R0
+    return out
+
+
+def initial_guess(problem: Problem, template, extra_poses=(), initial_lengths=None,
+                  deadline=None) -> Guess:  # fmt: skip
+    """(g, poses) from the candidate scan (module docstring)."""
+    from cdpr_pin.exceptions import ConvergenceError
+
+    t0 = time.perf_counter()
+    robot, data = problem.robot, problem.data
+    pr = soft(problem)
+    poses, gs = _candidates(pr, template, [p for p in extra_poses if p is not None],
+                            initial_lengths)  # fmt: skip
+    ranked = []
+    if gs:
+        coarse = screen(pr, poses, gs, spread_rows(data, COARSE_ROWS), COARSE_ITERATIONS)
+        best = coarse[:FINE_CANDIDATES]
+        ranked = screen(pr, [c[1] for c in best], [c[2] for c in best],
+                        spread_rows(data, SCREEN_ROWS), SCREEN_ITERATIONS)[:KEEP]  # fmt: skip
+    if initial_lengths is not None:  # the user's guess is always refined
+        ranked.append((np.nan, poses[-1], gs[-1]))
+    if not ranked:
+        raise ConvergenceError(
+            "no candidate pose gives finite residuals: is this log from this robot (pulley "
+            "positions, units)?"
+        )
+    LOG.debug("guess: screened %d candidates in %.3f s", len(gs), time.perf_counter() - t0)
+    rows = spread_rows(data, REFINE_ROWS)
+    sub = Problem(robot, data.subset(rows), pr.layout, pr.sd, pr.tau_ref, lag0=pr.lag0)
+    sub.R0 = pr.R0
+    best = None  # (cost, g, poses of the refinement rows)
+    for c, pose, g in ranked:
+        p0 = start_poses(pr, pose, rows, g)
+        out = solve(sub, g, p0, max_iterations=REFINE_ITERATIONS, inner_iterations=15,
+                    polish=False, deadline=deadline, decrement_tol=REFINE_DECREMENT)  # fmt: skip
+        LOG.debug("guess candidate (screen cost %.4g): l0 %s -> cost %.6g after %d its (%s)",
+                  c, np.round(sub.layout.unpack(g)["l0"], 4), out.lin.cost, out.iterations,
+                  out.message)  # fmt: skip
+        if np.isfinite(out.lin.cost) and (best is None or out.lin.cost < best[0]):
+            best = (out.lin.cost, out.g, out.poses)
+    if best is None:
+        raise ConvergenceError("every candidate start diverged on the refinement rows")
+    cost, g, sub_poses = best
+    poses = spread_poses(pr, rows, sub_poses, g)
+    full = solve_poses(pr, g, poses, iterations=40)
+    LOG.debug("guess: l0 %s, full poses cost %.6g (%d not settled)",
+              np.round(pr.layout.unpack(g)["l0"], 4), full.costs.sum(),
+              int((~full.stationary).sum()))  # fmt: skip
+    return Guess(g, full.poses, len(gs), float(cost), len(rows), time.perf_counter() - t0)
