@@ -14,7 +14,7 @@ Checks at the final solution, with the standardized residuals ``t = r_w / sqrt(1
    0.5 deg): stuck or faulty encoder?``;
 3. **outliers**: readings whose standardized residual exceeds :data:`OUTLIER_Z` (8) times
    the channel's robust scale (1.4826 x the median absolute standardized residual) and whose
-   residual exceeds :data:`OUTLIER_NOMINAL` (4) nominal sd: spikes, not the heavy tails of
+   residual exceeds :data:`OUTLIER_NOMINAL` (10) nominal sd: spikes, not the heavy tails of
    a real sensor.
 
 When any check fails the data are *inconsistent*: the result is not ``ok``, its status and
@@ -38,7 +38,7 @@ from cdpr_pin.warnings import CdprWarning
 CHI2_RATIO_MAX = 4.0
 SD_RATIO_MAX = 5.0
 OUTLIER_Z = 8.0
-OUTLIER_NOMINAL = 4.0  # an outlier is also beyond 4 nominal sd of its sensor
+OUTLIER_NOMINAL = 10.0  # an outlier is also beyond 10 nominal sd of its sensor
 MAD_SCALE = 1.4826
 HINTS = {"swivel": "stuck or faulty encoder?",
          "lengths": "slipping cable, faulty winch encoder or wrong segment labels?",

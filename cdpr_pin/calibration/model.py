@@ -228,28 +228,9 @@ class Problem:
         length model) Gauss-Newton steps are tangent to a curved valley; the retraction lets
         them be long."""
         sel = slice(None) if rows is None else rows
-        poses = np.array(poses, dtype=float)
-        cols = list(self.robot.controlled)
-        if len(cols) != self.data.n_cables:
-            return poses
         target = self.length_terms(self.layout.unpack(g), sel)
-        ik, jac = self.robot.kinematics_batch(poses, check=False, jacobians=("lengths",),
-                                              angles=False)  # fmt: skip
-        Jc = jac.lengths[:, :, cols]
-        err = ik.lengths - target
-        use = np.all(self.data.valid[sel, self.rows.lengths], axis=1) & np.all(np.isfinite(err), 1)
-        use &= np.all(np.isfinite(Jc), axis=(1, 2))
-        if not use.any():
-            return poses
-        try:
-            step = -np.linalg.solve(Jc[use], err[use][..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            return poses
-        step = np.clip(step, -0.05, 0.05)
-        out = poses[use]
-        out[:, cols] += step
-        poses[use] = out
-        return poses
+        use = np.all(self.data.valid[sel, self.rows.lengths], axis=1)
+        return newton_lengths(self.robot, poses, target, use, iterations=1)
 
     # -- statics -------------------------------------------------------------------------
     def _equilibrium(self, poses, values, sel):
@@ -268,6 +249,40 @@ class Problem:
 
         tau = np.nan_to_num(self.data.tensions[sel])
         return wrench.residual_jacobian(self.robot, terms, tau)
+
+
+def newton_lengths(robot, poses, target, use=None, iterations=1, max_step=0.05) -> np.ndarray:
+    """Batched Newton steps on the controlled coordinates towards the lengths ``target``
+    (N, n) with the free coordinates held (Eq. 2.92), steps clipped to ``max_step``; each
+    pose keeps its best iterate (smallest |l - target|). ``use`` (N,) bool: poses to move."""
+    poses = np.array(poses, dtype=float)
+    cols = list(robot.controlled)
+    if len(cols) != target.shape[1]:
+        return poses
+    use = np.ones(len(poses), dtype=bool) if use is None else np.asarray(use, dtype=bool)
+    use &= np.all(np.isfinite(target), axis=1)
+    best = np.full(len(poses), np.inf)
+    out = poses.copy()
+    for _ in range(iterations + 1):
+        ik, jac = robot.kinematics_batch(poses, check=False, jacobians=("lengths",), angles=False)
+        err = ik.lengths - target
+        size = np.max(np.abs(err), axis=1)
+        better = use & (size < best)
+        out[better], best[better] = poses[better], size[better]
+        if _ == iterations:
+            break
+        Jc = jac.lengths[:, :, cols]
+        ok = use & np.isfinite(size) & np.all(np.isfinite(Jc), axis=(1, 2))
+        if not ok.any():
+            break
+        try:
+            step = -np.linalg.solve(Jc[ok], err[ok][..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            break
+        moved = poses[ok]
+        moved[:, cols] += np.clip(step, -max_step, max_step)
+        poses[ok] = moved
+    return out
 
 
 def sample_costs(problem: Problem, poses, g, rows=None) -> tuple[np.ndarray, np.ndarray]:

@@ -196,7 +196,7 @@ def calibrate_ml(robot, log, method: str, swivel=None, use_inclinometer=True,
     extra = []
     if pr.data.first_lengths is not None:
         extra.append(pose_for_lengths(robot, pr.data, pr.data.first_lengths))
-    guess = initial_guess(pr, np.zeros(pr.layout.size), extra, initial_lengths, deadline)
+    guess = initial_guess(pr, extra, initial_lengths, deadline)
     state.g, state.poses = guess.g, guess.poses
     t_guess = time.perf_counter() - t0
     rows = float(np.sum(pr.data.valid))

@@ -28,6 +28,7 @@ from cdpr_pin.calibration.model import Problem, sample_costs
 from cdpr_pin.kinematics.spatial import wrap_angle
 
 MAX_STEP = (0.1, 0.25)  # [m, rad] largest pose change of one inner iteration
+RETRACT_SD = 2e-4  # [m] length models tighter than this get the manifold retraction
 TIKHONOV = 1e-12
 
 
@@ -162,16 +163,19 @@ class PoseSolve:
 
 
 def solve_poses(problem: Problem, g, poses, rows=None, iterations=30, tol=1e-9,
-                retract=True) -> PoseSolve:  # fmt: skip
+                retract=None) -> PoseSolve:  # fmt: skip
     """Per-sample damped Gauss-Newton of the poses for fixed globals (module docstring).
 
-    Every trial pose is also retracted onto its constant-length manifold
+    With ``retract`` (default: when the length model is stiff, sd below
+    :data:`RETRACT_SD`) every trial pose is also retracted onto its constant-length manifold
     (:meth:`Problem.retract`) and the better of the two kept. A sample stops when its
     Newton decrement is below ``tol``, or when its damping exceeds 1e6 (no step decreases
     its cost: stationary within the clipping)."""
     poses = np.array(poses, dtype=float)
     N = len(poses)
     idx = np.arange(problem.n_samples) if rows is None else np.asarray(rows)
+    if retract is None:
+        retract = bool(np.min(problem.sd[problem.rows.lengths]) < RETRACT_SD)
     lam = np.full(N, 1e-6)
     done = np.zeros(N, dtype=bool)
     _, cost = sample_costs(problem, poses, g, idx)

@@ -26,8 +26,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from cdpr_pin.calibration.layout import GlobalLayout
-from cdpr_pin.calibration.model import Problem, sample_costs
+from cdpr_pin.calibration.layout import LOCAL, GlobalLayout
+from cdpr_pin.calibration.model import Problem, newton_lengths
 from cdpr_pin.calibration.schur import solve_poses
 from cdpr_pin.calibration.varpro import solve
 from cdpr_pin.kinematics.orientation import get as get_orientation
@@ -41,10 +41,13 @@ COARSE_ITERATIONS = 4
 FINE_CANDIDATES = 24  # stage 1b: the best of 1a on more rows
 SCREEN_ROWS = 40
 SCREEN_ITERATIONS = 10
-REFINE_ROWS = 150  # stage 2: the best KEEP to convergence
-REFINE_ITERATIONS = 40
-REFINE_DECREMENT = 1e-2  # chi-square: enough to rank the candidates
-KEEP = 4
+REFINE_ROWS = 80  # stage 2: the best KEEP to convergence
+REFINE_ITERATIONS = 25
+REFINE_DECREMENT = 1e-6  # chi-square (a looser one stops on plateaus of far starts)
+GUESS_SEGMENTS = 8  # the guess uses at most this many segments (spread over the log)
+FIT_ITERATIONS = 8  # Newton steps that move a start pose to its lengths (Eq. 2.92)
+KEEP = 3
+DROP_SPREAD = 0.03  # stage 2 candidates differ by 3 % in mean length
 SOFT_LENGTH_SD = 1e-4  # [m] length model of the guess stages
 LOG = logging.getLogger("cdpr_pin.calibration")
 
@@ -117,13 +120,16 @@ def start_poses(problem: Problem, pose, rows, g) -> np.ndarray:
     return fitted_poses(problem, np.tile(pose, (len(rows), 1)), rows, lengths)
 
 
-def fitted_poses(problem: Problem, poses, rows, lengths) -> np.ndarray:
+def fitted_poses(problem: Problem, poses, rows, lengths, careful=True) -> np.ndarray:
     """``poses`` (k, 6) of data rows ``rows`` moved to the given lengths (k, n) with each
-    row's inclinometer roll/pitch (one batched length fit; the start where it fails)."""
+    row's inclinometer roll/pitch: one batched length fit with line search (``careful``,
+    the start where it fails), else a few plain Newton steps (the screening)."""
     robot, data = problem.robot, problem.data
     poses = np.array(poses, dtype=float)
     if data.roll_pitch is not None and set(robot.free) == {3, 4} and robot.orientation.name == "rpy":
         poses[:, 3:5] = data.roll_pitch[rows]
+    if not careful:
+        return newton_lengths(robot, poses, lengths, iterations=FIT_ITERATIONS, max_step=0.2)
     finite = np.all(np.isfinite(lengths), axis=1)
     if finite.any():
         fit = fit_controlled(robot, poses[finite], lengths[finite], max_iter=15, max_step=0.2)
@@ -133,8 +139,8 @@ def fitted_poses(problem: Problem, poses, rows, lengths) -> np.ndarray:
 
 
 def spread_poses(problem: Problem, rows, sub_poses, g) -> np.ndarray:
-    """Poses of every row from the solved poses of ``rows``: the nearest solved row of the
-    same segment (in time), moved to the row's lengths."""
+    """Poses of every row from the solved poses of ``rows``: the nearest solved row (in time)
+    of the same segment, or of any segment if it has none, moved to the row's lengths."""
     data = problem.data
     N = data.n_samples
     start = np.empty((N, 6))
@@ -142,13 +148,54 @@ def spread_poses(problem: Problem, rows, sub_poses, g) -> np.ndarray:
         mine = np.flatnonzero(data.segment == s)
         solved = np.flatnonzero(data.segment[rows] == s)
         if not len(solved):
-            start[mine] = sub_poses[0]
-            continue
+            solved = np.arange(len(rows))
         t_solved = data.t[rows[solved]]
         nearest = np.abs(data.t[mine][:, None] - t_solved[None, :]).argmin(axis=1)
         start[mine] = sub_poses[solved[nearest]]
     lengths = problem.length_terms(problem.layout.unpack(g), np.arange(N))
     return fitted_poses(problem, start, np.arange(N), lengths)
+
+
+def guess_segments(data, count: int) -> np.ndarray:
+    """Segment 0 and up to ``count - 1`` others spread over the log."""
+    S = data.n_segments
+    if S <= count:
+        return np.arange(S)
+    return np.unique(np.round(np.linspace(0, S - 1, count)).astype(int))
+
+
+def restricted(problem: Problem, segments) -> tuple[Problem, np.ndarray]:
+    """The problem on the rows of ``segments`` only (relabelled 0..k-1, their segment
+    changes kept), and those rows' indices: the guess's cost does not grow with S."""
+    data, lay = problem.data, problem.layout
+    if len(segments) == data.n_segments:
+        return problem, np.arange(data.n_samples)
+    rows = np.flatnonzero(np.isin(data.segment, segments))
+    sub = data.subset(rows)
+    relabel = np.full(data.n_segments, -1)
+    relabel[segments] = np.arange(len(segments))
+    seg_dl = None if data.segment_dl is None else data.segment_dl[segments]
+    sub = replace(sub, segment=relabel[sub.segment], segment_dl=seg_dl)
+    prior = lay.local_prior
+    if lay.local and prior is not None:
+        keep = np.asarray(segments[1:]) - 1
+        prior = (prior[0][keep], prior[1][keep])
+    sub_lay = replace(lay, n_segments=len(segments), local_prior=prior)
+    out = Problem(problem.robot, sub, sub_lay, problem.sd, problem.tau_ref, lag0=problem.lag0)
+    out.R0 = problem.R0
+    return out, rows
+
+
+def expand_globals(problem: Problem, sub: Problem, segments, g_sub) -> np.ndarray:
+    """Globals of ``problem`` from those of the restricted problem: the segment changes of
+    the other segments at their measured values."""
+    lay = problem.layout
+    values = sub.layout.unpack(g_sub)
+    if lay.local:
+        full = np.vstack([np.zeros(problem.data.n_cables), lay.local_prior[0]])
+        full[segments] = values[LOCAL]
+        values[LOCAL] = full
+    return lay.pack(values)
 
 
 def _folded(problem: Problem, rows, globals_list) -> Problem:
@@ -176,13 +223,14 @@ def _folded(problem: Problem, rows, globals_list) -> Problem:
     return flat
 
 
-def screen(problem: Problem, poses, gs, rows, iterations: int) -> list:
+def screen(problem: Problem, poses, gs, rows, iterations: int, careful: bool) -> list:
     """[(cost, pose, g)] sorted by the profiled cost on ``rows`` after ``iterations`` pose
-    iterations of every candidate (one batched solve)."""
+    iterations of every candidate (one batched solve; ``careful``: start poses by the
+    length fit with line search)."""
     flat = _folded(problem, rows, gs)
     tiled_rows = np.tile(rows, len(gs))
     p0 = fitted_poses(problem, np.repeat(np.array(poses), len(rows), axis=0), tiled_rows,
-                      flat.data.length_changes)  # fmt: skip
+                      flat.data.length_changes, careful=careful)  # fmt: skip
     out = solve_poses(flat, np.zeros(0), p0, iterations=iterations, retract=False)
     total = np.nan_to_num(out.costs.reshape(len(gs), len(rows)).sum(1), nan=np.inf)
     ranked = sorted(zip(total, range(len(gs))), key=lambda c: c[0])
@@ -192,10 +240,16 @@ def screen(problem: Problem, poses, gs, rows, iterations: int) -> list:
 def _candidates(problem: Problem, template, extra, initial_lengths):
     """Candidate (poses, globals): the grid of :func:`candidate_poses`, the extra poses and,
     if given, the user's lengths (with the pose that has them)."""
-    robot, data = problem.robot, problem.data
+    robot, data, lay = problem.robot, problem.data, problem.layout
+    cands = candidate_poses(robot, data, extra)
+    ik = robot.inverse_kinematics_batch(cands, check=False)
     poses, gs = [], []
-    for pose in candidate_poses(robot, data, extra):
-        g = candidate_globals(problem, pose, template)
+    for k, pose in enumerate(cands):
+        values = lay.unpack(template)
+        values["l0"] = ik.lengths[k]
+        if lay.has("sigma0") and data.swivel_kind == "incremental":
+            values["sigma0"] = ik.swivel[k] - data.swivel[0]
+        g = lay.pack(values)
         if np.all(np.isfinite(g)):
             poses.append(pose)
             gs.append(g)
@@ -207,6 +261,20 @@ def _candidates(problem: Problem, template, extra, initial_lengths):
         poses.append(pose)
         gs.append(problem.layout.pack(values))
     return poses, gs
+
+
+def diverse(layout, ranked, count: int, spread: float = DROP_SPREAD) -> list:
+    """The best ``count`` candidates whose mean length (the platform's drop, the main
+    unknown of a far start) differs by more than ``spread`` (relative) from those kept: the
+    best few of a screening often share one wrong basin."""
+    out = []
+    for c in ranked:
+        mean = float(np.mean(layout.unpack(c[2])["l0"]))
+        if all(abs(mean - m) > spread * m for m, _ in out):
+            out.append((mean, c))
+        if len(out) == count:
+            break
+    return [c for _, c in out]
 
 
 def soft(problem: Problem) -> Problem:
@@ -223,22 +291,28 @@ def soft(problem: Problem) -> Problem:
     return out
 
 
-def initial_guess(problem: Problem, template, extra_poses=(), initial_lengths=None,
+def initial_guess(problem: Problem, extra_poses=(), initial_lengths=None,
                   deadline=None) -> Guess:  # fmt: skip
     """(g, poses) from the candidate scan (module docstring)."""
     from cdpr_pin.exceptions import ConvergenceError
 
     t0 = time.perf_counter()
-    robot, data = problem.robot, problem.data
-    pr = soft(problem)
+    full_pr = soft(problem)
+    segments = guess_segments(problem.data, GUESS_SEGMENTS)
+    pr, sub_rows = restricted(full_pr, segments)
+    robot, data = pr.robot, pr.data
+    template = np.zeros(pr.layout.size)
     poses, gs = _candidates(pr, template, [p for p in extra_poses if p is not None],
                             initial_lengths)  # fmt: skip
     ranked = []
     if gs:
-        coarse = screen(pr, poses, gs, spread_rows(data, COARSE_ROWS), COARSE_ITERATIONS)
+        coarse = screen(pr, poses, gs, spread_rows(data, COARSE_ROWS), COARSE_ITERATIONS, False)
         best = coarse[:FINE_CANDIDATES]
-        ranked = screen(pr, [c[1] for c in best], [c[2] for c in best],
-                        spread_rows(data, SCREEN_ROWS), SCREEN_ITERATIONS)[:KEEP]  # fmt: skip
+        fine = screen(pr, [c[1] for c in best], [c[2] for c in best],
+                      spread_rows(data, SCREEN_ROWS), SCREEN_ITERATIONS, True)  # fmt: skip
+        ranked = diverse(pr.layout, fine, KEEP)
+        if not any(p is poses[0] for _, p, _ in ranked):  # the nominal home pose, too
+            ranked.append((np.nan, poses[0], gs[0]))
     if initial_lengths is not None:  # the user's guess is always refined
         ranked.append((np.nan, poses[-1], gs[-1]))
     if not ranked:
@@ -262,10 +336,11 @@ def initial_guess(problem: Problem, template, extra_poses=(), initial_lengths=No
             best = (out.lin.cost, out.g, out.poses)
     if best is None:
         raise ConvergenceError("every candidate start diverged on the refinement rows")
-    cost, g, sub_poses = best
-    poses = spread_poses(pr, rows, sub_poses, g)
-    full = solve_poses(pr, g, poses, iterations=40)
+    cost, g_sub, sub_poses = best
+    g = expand_globals(full_pr, pr, segments, g_sub)
+    start = spread_poses(full_pr, sub_rows[rows], sub_poses, g)
+    full = solve_poses(full_pr, g, start, iterations=40)
     LOG.debug("guess: l0 %s, full poses cost %.6g (%d not settled)",
-              np.round(pr.layout.unpack(g)["l0"], 4), full.costs.sum(),
+              np.round(full_pr.layout.unpack(g)["l0"], 4), full.costs.sum(),
               int((~full.stationary).sum()))  # fmt: skip
     return Guess(g, full.poses, len(gs), float(cost), len(rows), time.perf_counter() - t0)

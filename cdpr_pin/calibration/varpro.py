@@ -29,7 +29,7 @@ from cdpr_pin.calibration.schur import Linearization, linearize, polish_poses, s
 DECREMENT_TOL = 1e-6
 STEP_TOL = 1e-2
 MAX_DAMPING = 1e10
-TRIAL_INNER = 15  # pose iterations of a trial step (a step they cannot settle is rejected)
+TRIAL_INNER = 8  # pose iterations of a trial step (a step they cannot settle is rejected)
 
 
 @dataclass(frozen=True, eq=False)
