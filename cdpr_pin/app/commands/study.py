@@ -45,6 +45,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--dry-run", action="store_true",
                         help="list the task counts (total, checkpointed) and exit")  # fmt: skip
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--quiet", action="store_true", help="no progress or step messages on stderr"
+    )
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
 
 
@@ -128,7 +131,7 @@ def run(args) -> int:
                 executor=_executor(args),
                 table_format=args.format,
                 retry_failed=args.retry_failed,
-                progress=not args.no_progress,
+                progress=not (args.no_progress or args.quiet),
             )
     except KeyboardInterrupt:
         done = len(list((Path(args.out) / "tasks").glob("*.json")))
@@ -150,10 +153,10 @@ def _print_human(p: dict) -> None:
           f"{p['executor']}")  # fmt: skip
     for f in p["failures"]:
         print(f"  failed {f['task_id']}: {f['error']}")
-    from cdpr_pin.studies.summary import _cell
+    from cdpr_pin.studies.summary import format_cell
 
     for group in p.get("map", []):
-        print("  " + ", ".join(f"{k} {_cell(v)}" for k, v in group.items()))
+        print("  " + ", ".join(f"{k} {format_cell(v)}" for k, v in group.items()))
     print(f"  table: {p['table']}")
     print(f"  summary: {p['files']['summary']}")
     if p["files"].get("figures"):
