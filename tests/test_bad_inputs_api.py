@@ -1,7 +1,6 @@
 """Bad-input corpus (issue 10), Python API: experiments, outputs, robot loading, grids.
 
-Cases that today end in a non-CdprError exception in code owned by others are marked
-``xfail(strict=True)`` with the fix to make; they turn into failures once fixed.
+Each case asserts the exception class and that the message names the offending entry.
 """
 
 from __future__ import annotations
@@ -135,7 +134,7 @@ def test_grids():
            r"64,000,000 points, about [\d.]+ h of CPU and [\d.]+ GiB .*--max-points")  # fmt: skip
 
 
-# -- other owners' entry points: xfail until fixed -----------------------------------------
+# -- estimator entry points ---------------------------------------------------------------
 def test_calibrate_rejects_a_non_log(robot):
     from cdpr_pin.calibration import calibrate
 

@@ -66,9 +66,7 @@ _ML = {"ml_incremental": ("incremental", False), "ml_absolute": ("absolute", Fal
 
 def _check_iterations(max_iterations) -> int:
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)):
-        raise ConfigurationError(
-            f"max_iterations must be an integer >= 1, got {max_iterations!r}"
-        )
+        raise ConfigurationError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
     if max_iterations < 1:
         raise ConfigurationError(f"max_iterations must be >= 1, got {max_iterations}")
     return int(max_iterations)

@@ -207,8 +207,13 @@ def _reasons(channels, chi2, dof) -> tuple[list[str], list[str]]:
                     f"{c.max_z:.3g}): spikes or glitches?")  # fmt: skip
             scored.append((c.max_z / OUTLIER_Z, text))
     if chi2 / dof > CHI2_RATIO_MAX:
-        scored.append((chi2 / dof, f"misfit chi2/dof = {chi2 / dof:.3g} (> {CHI2_RATIO_MAX:g}): "
-                                   "the sensor model's sd are too small for these data"))  # fmt: skip
+        scored.append(
+            (
+                chi2 / dof,
+                f"misfit chi2/dof = {chi2 / dof:.3g} (> {CHI2_RATIO_MAX:g}): "
+                "the sensor model's sd are too small for these data",
+            )
+        )
     scored.sort(key=lambda s: -s[0])
     reasons = [text for _, text in scored]
     return reasons, faulty

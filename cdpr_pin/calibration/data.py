@@ -234,8 +234,14 @@ def excluded_rows(names, rows: RowLayout, exclude) -> np.ndarray:
     """(m,) True for the row types named (or grouped) in ``exclude``; tau_i: see validity."""
     groups = rows.groups()
     out = np.zeros(rows.m, dtype=bool)
-    aliases = {"inclinometer": "inclinometer", "roll_pitch": "inclinometer", "swivel": "swivel",
-               "lengths": "lengths", "equilibrium": "equilibrium", "statics": "equilibrium"}  # fmt: skip
+    aliases = {
+        "inclinometer": "inclinometer",
+        "roll_pitch": "inclinometer",
+        "swivel": "swivel",
+        "lengths": "lengths",
+        "equilibrium": "equilibrium",
+        "statics": "equilibrium",
+    }
     for name in exclude:
         if name in aliases:
             out |= groups == aliases[name]
@@ -250,7 +256,7 @@ def excluded_rows(names, rows: RowLayout, exclude) -> np.ndarray:
 
 def validity(data: CalibrationData, sensors: SensorModel, exclude=()) -> np.ndarray:
     """(N, m) usable rows: readings present, cable not slack, channel not excluded."""
-    rows, N, n = data.rows, data.n_samples, data.n_cables
+    rows, N, _n = data.rows, data.n_samples, data.n_cables
     valid = np.ones((N, rows.m), dtype=bool)
     valid[:, rows.lengths] = np.isfinite(data.length_changes)
     if data.roll_pitch is None:

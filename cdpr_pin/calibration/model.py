@@ -112,7 +112,7 @@ class Problem:
         B (N, m, q) (None without ``global_jacobian``) at ``poses`` (N, 6) of the samples
         ``rows`` (None: all)."""
         sel = slice(None) if rows is None else rows
-        R, n = self.rows, self.data.n_cables
+        R, _n = self.rows, self.data.n_cables
         values = self.layout.unpack(g)
         poses = np.asarray(poses, dtype=float)
         robot = self.robot

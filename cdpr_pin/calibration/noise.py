@@ -95,8 +95,19 @@ def _group_sums(values, labels, size):
     return np.bincount(labels, weights=values, minlength=size)
 
 
-def reestimate(lin: Linearization, valid, sd, floor, estimate, groups, dl_sd=None,
-               dl_floor=None, dl_estimate=None, n_cables=0, sensor_groups=None) -> Update:  # fmt: skip
+def reestimate(
+    lin: Linearization,
+    valid,
+    sd,
+    floor,
+    estimate,
+    groups,
+    dl_sd=None,
+    dl_floor=None,
+    dl_estimate=None,
+    n_cables=0,
+    sensor_groups=None,
+) -> Update:
     """New sd's (module docstring); groups whose flag ``estimate`` is False, or that are not
     redundant enough, keep their sd. ``sensor_groups`` (m,) sensor group names set the
     thresholds (:data:`MIN_REDUNDANCY_GROUP`)."""

@@ -48,7 +48,9 @@ class Observability:
         out = []
         for j in range(1, min(count, len(self.singular_values)) + 1):
             v = self.directions[:, -j]
-            out.append(f"s={self.singular_values[-j]:.3g}: {describe_direction(v, self.names, top)}")
+            out.append(
+                f"s={self.singular_values[-j]:.3g}: {describe_direction(v, self.names, top)}"
+            )
         return out
 
     def summary(self) -> str:

@@ -74,8 +74,10 @@ def plausibility(robot, layout):
         l0 = g[sl]
         if np.all((l0 > 0) & (l0 < bound)):
             return None
-        return (f"diverging: l0 = {np.round(l0, 3).tolist()} m left the plausible range (0, "
-                f"{bound:.3g}) m of robot {robot.name!r}: a log of another robot or units?")  # fmt: skip
+        return (
+            f"diverging: l0 = {np.round(l0, 3).tolist()} m left the plausible range (0, "
+            f"{bound:.3g}) m of robot {robot.name!r}: a log of another robot or units?"
+        )
 
     return plausible
 
@@ -116,8 +118,13 @@ def _solve(state: _State, opts, deadline, plausible, progress, polish: bool) -> 
                 plausible=plausible, callback=progress, polish=polish)  # fmt: skip
     state.g, state.poses, state.outcome = out.g, out.poses, out
     state.iterations += out.iterations
-    LOG.debug("solve: %d iterations, cost %.6g, %s; l0 %s", out.iterations, out.lin.cost,
-              out.message, np.round(pr.layout.unpack(out.g)["l0"], 5))
+    LOG.debug(
+        "solve: %d iterations, cost %.6g, %s; l0 %s",
+        out.iterations,
+        out.lin.cost,
+        out.message,
+        np.round(pr.layout.unpack(out.g)["l0"], 5),
+    )
 
 
 def _fit(state: _State, opts, deadline, plausible, progress) -> None:
@@ -259,7 +266,7 @@ def _implausible(method, state, guess, rows, t0, t_guess) -> CalibrationResult:
     warnings.warn(status, CalibrationWarning, stacklevel=3)
     state.outcome = solve(pr, state.g, state.poses, max_iterations=1)
     cons = _consistency(state)
-    cons = replace(cons, consistent=False, reasons=(status,) + cons.reasons)
+    cons = replace(cons, consistent=False, reasons=(status, *cons.reasons))
     return _result(method, state, cons, [], [status], t0, t_guess, 0.0, None, ok=False)
 
 

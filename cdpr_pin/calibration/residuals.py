@@ -12,8 +12,9 @@ negative log-likelihood under Gaussian errors of the same variance):
 
 Jacobians come from :meth:`Robot.kinematics_batch` (Eqs. 2.51-2.53). The G_k rows also need
 ``d(J_l v)/d zeta = (Hess l) v``: the Hessian of each length w.r.t. zeta is assembled from the
-twist second-order form ``xi'_l`` (Eq. 2.81, with the erratum of NOTES.md) and the derivative
-of H (Eq. 2.55): ``l_ddot = zeta_dot^T (D^T xi'_l D + [0, 0; 0, M]) zeta_dot + J_l zeta_ddot``
+twist second-order form ``xi'_l`` (Eq. 2.81, corrected as in docs/errata.md) and the
+derivative of H (Eq. 2.55):
+``l_ddot = zeta_dot^T (D^T xi'_l D + [0, 0; 0, M]) zeta_dot + J_l zeta_ddot``
 with ``M_kj = xi_l,omega . dH/deps_k[:, j]`` (symmetrized).
 """
 

@@ -36,7 +36,9 @@ class Estimate:
     labels: tuple[str, ...] = ()
 
     def display(self) -> str:
-        parts = [f"{v * self.scale:.4g} +- {s * self.scale:.2g}" for v, s in zip(self.value, self.std)]
+        parts = [
+            f"{v * self.scale:.4g} +- {s * self.scale:.2g}" for v, s in zip(self.value, self.std)
+        ]
         return f"{self.name} [{self.unit}]: " + ", ".join(parts)
 
 

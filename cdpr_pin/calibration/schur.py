@@ -133,8 +133,22 @@ def linearize(problem: Problem, poses, g) -> Linearization:
         np.add.at(S, (pcols, pcols), pw * pw)
         np.add.at(grad, pcols, pw * res)
     data_cost = 0.5 * float(np.einsum("km,km->", rw, rw))
-    return Linearization(np.array(poses, dtype=float), np.array(g, dtype=float), r, w, Aw,
-                         H_inv, X, x_r, Bt, cols, 0.5 * (S + S.T), grad, data_cost, prior)  # fmt: skip
+    return Linearization(
+        np.array(poses, dtype=float),
+        np.array(g, dtype=float),
+        r,
+        w,
+        Aw,
+        H_inv,
+        X,
+        x_r,
+        Bt,
+        cols,
+        0.5 * (S + S.T),
+        grad,
+        data_cost,
+        prior,
+    )
 
 
 def profiled_cost(problem: Problem, poses, g) -> float:
@@ -181,7 +195,7 @@ def solve_poses(problem: Problem, g, poses, rows=None, iterations=30, tol=1e-9,
     _, cost = sample_costs(problem, poses, g, idx)
     it = 0
     eye = np.eye(6)
-    for it in range(1, iterations + 1):
+    for it in range(1, iterations + 1):  # noqa: B007 (the count is returned)
         todo = np.flatnonzero(~done)
         if not len(todo):
             break

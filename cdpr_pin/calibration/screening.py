@@ -126,7 +126,11 @@ def fitted_poses(problem: Problem, poses, rows, lengths, careful=True) -> np.nda
     the start where it fails), else a few plain Newton steps (the screening)."""
     robot, data = problem.robot, problem.data
     poses = np.array(poses, dtype=float)
-    if data.roll_pitch is not None and set(robot.free) == {3, 4} and robot.orientation.name == "rpy":
+    if (
+        data.roll_pitch is not None
+        and set(robot.free) == {3, 4}
+        and robot.orientation.name == "rpy"
+    ):
         poses[:, 3:5] = data.roll_pitch[rows]
     if not careful:
         return newton_lengths(robot, poses, lengths, iterations=FIT_ITERATIONS, max_step=0.2)

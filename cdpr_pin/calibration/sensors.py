@@ -151,7 +151,9 @@ class SensorModel:
                 f"estimate_mount must be 0, 2 or 3 angles, got {self.estimate_mount!r}"
             )
         if not isinstance(self.estimate_lag, bool):
-            raise ConfigurationError(f"estimate_lag must be true or false, got {self.estimate_lag!r}")
+            raise ConfigurationError(
+                f"estimate_lag must be true or false, got {self.estimate_lag!r}"
+            )
         mount = np.asarray(self.mount, dtype=float)
         if mount.shape != (3,) or not np.all(np.isfinite(mount)):
             raise ConfigurationError(f"mount: expected 3 angles [rad], got {self.mount!r}")
@@ -220,9 +222,18 @@ def from_noise_model(noise) -> SensorModel:
 
 # -- YAML / dict input ----------------------------------------------------------------------
 _CHANNEL_KEYS = {"sd", "estimate", "distribution", "bias", "floor"}
-_EXTRA = {"inclinometer": {"mount", "estimate_mount", "mount_prior_sd", "lag", "estimate_lag",
-                           "lag_prior_sd"},
-          "yaw": {"estimate_offset"}, "equilibrium": {"moment_arm", "force_sd", "moment_sd"}}  # fmt: skip
+_EXTRA = {
+    "inclinometer": {
+        "mount",
+        "estimate_mount",
+        "mount_prior_sd",
+        "lag",
+        "estimate_lag",
+        "lag_prior_sd",
+    },
+    "yaw": {"estimate_offset"},
+    "equilibrium": {"moment_arm", "force_sd", "moment_sd"},
+}
 _TOP = set(GROUPS) | {"slack_tension", "channels"}
 
 
@@ -275,9 +286,7 @@ def sensor_model_from_dict(data, where: str = "sensors") -> SensorModel:
         mount = incl["mount"]
         if not isinstance(mount, (list, tuple)) or len(mount) not in (2, 3):
             raise ConfigurationError(f"{where}.inclinometer.mount: expected 2 or 3 angles")
-        kw["mount"] = tuple([quantity(a, f"{where}.inclinometer.mount") for a in mount] + [0.0])[
-            :3
-        ]
+        kw["mount"] = tuple([quantity(a, f"{where}.inclinometer.mount") for a in mount] + [0.0])[:3]
     for key in ("lag", "mount_prior_sd", "lag_prior_sd"):
         if key in incl:
             kw[key] = quantity(incl[key], f"{where}.inclinometer.{key}")

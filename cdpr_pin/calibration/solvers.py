@@ -166,5 +166,12 @@ def solve_trf(
         res = least_squares(fun, x0, jac=jac, **kwargs)
     else:
         res = least_squares(fun, x0, jac="2-point", jac_sparsity=sparsity, **kwargs)
-    return SparseOutcome(res.x, float(res.cost), int(res.nfev), bool(res.status > 0),
-                         str(res.message), jac(res.x), res.fun)
+    return SparseOutcome(
+        res.x,
+        float(res.cost),
+        int(res.nfev),
+        bool(res.status > 0),
+        str(res.message),
+        jac(res.x),
+        res.fun,
+    )

@@ -1,0 +1,103 @@
+"""Issue 10: injected sensor faults make the calibration loud (status, warning, exit 3).
+
+Every fault of :data:`cdpr_pin.calibration.faults.FAULTS` on a simulated config C log must
+end in a result that is not ``ok``, reports the data inconsistent, warns with a
+:class:`CalibrationWarning` naming a channel, and makes ``cdpr calibrate`` exit 3; the clean
+log must not be flagged. The false-alarm rate over many seeds and both configs is measured by
+``analysis/calibration_faults.py`` (docs/calibration_results.md), not here.
+"""
+
+from __future__ import annotations
+
+import re
+import warnings
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import cdpr_pin
+from cdpr_pin.app import exit_codes
+from cdpr_pin.app.cli import main
+from cdpr_pin.calibration import CalibrationWarning, calibrate
+from cdpr_pin.calibration.faults import FAULTS, inject
+from cdpr_pin.exceptions import ConfigurationError, LogFormatError
+from cdpr_pin.experiments.logs import write_log
+from cdpr_pin.experiments.runner import load_config, run_experiment
+
+#: the channel each fault must be blamed on (None: any channel or segment is named)
+BLAMED = {"stuck_swivel": r"dsigma_\d", "stuck_winch": r"(dl|dsigma|l)_\d",
+          "offset_segment": r"(dl|l|dsigma)_\d", "reused_segment": r"(dl|l|dsigma)_\d",
+          "swivel_spikes": r"dsigma_\d"}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def clean():
+    robot = cdpr_pin.thesis_robot()
+    config = load_config("C")
+    config = replace(config, samples_per_swing=np.full(config.n_segments, 80))
+    log, truth = run_experiment(robot, config, seed=1)
+    return robot, log, truth
+
+
+def test_faults_are_listed():
+    assert set(FAULTS) == set(BLAMED)
+    with pytest.raises(ConfigurationError, match="unknown fault"):
+        inject(None, "melted_cable")
+
+
+def test_clean_log_is_not_flagged(clean):
+    robot, log, truth = clean
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CalibrationWarning)
+        res = calibrate(robot, log)
+    assert res.ok and res.consistent, res.status
+    assert res.consistency.chi2_ratio < 2.0
+    err = np.abs(res.initial_lengths - truth.initial_lengths)
+    assert np.all(err < 3 * res.std), (err, res.std)
+
+
+@pytest.mark.parametrize("fault", sorted(FAULTS))
+def test_fault_is_flagged_and_named(clean, fault):
+    robot, log, truth = clean
+    bad = inject(log, fault, seed=2)
+    with pytest.warns(CalibrationWarning) as caught:
+        res = calibrate(robot, bad)
+    assert not res.ok and not res.consistent
+    assert res.status != "converged"
+    text = " ".join(str(w.message) for w in caught)
+    assert re.search(BLAMED[fault], res.status), res.status
+    assert re.search(BLAMED[fault], text), text
+    # never ok and wrong: a flagged result is allowed to be off, an ok one is not
+    err = np.abs(res.initial_lengths - truth.initial_lengths)
+    assert not (res.ok and np.any(err > 3 * res.std))
+
+
+def test_nonzero_dl_in_segment_0_is_refused(clean, tmp_path, capsys):
+    """Raw winch readings instead of changes: no log holds them (dk would read l0 + dl_i)."""
+    robot, log, _ = clean
+    with pytest.raises(LogFormatError, match=r"dl_\d = 0.05 m in the first segment \(0\)"):
+        inject(log, "nonzero_first_segment", seed=0)
+    path = tmp_path / "raw.csv"
+    write_log(path, log)
+    text = path.read_text().splitlines()
+    header = next(i for i, line in enumerate(text) if line.startswith("t,"))
+    cols = text[header].split(",")
+    j = cols.index("dl_2")
+    for i in range(header + 1, len(text)):
+        row = text[i].split(",")
+        row[j] = repr(float(row[j]) + 0.05)
+        text[i] = ",".join(row)
+    path.write_text("\n".join(text) + "\n")
+    assert main(["calibrate", str(path)]) == exit_codes.USAGE
+    assert "dl_2 = 0.05 m in the first segment" in capsys.readouterr().err
+
+
+def test_cli_exits_3_on_a_faulty_log(clean, tmp_path, capsys):
+    _robot, log, _ = clean
+    path = tmp_path / "stuck.csv"
+    write_log(path, inject(log, "stuck_swivel", seed=0))
+    with pytest.warns(CalibrationWarning):
+        code = main(["calibrate", str(path), "--json"])
+    assert code == exit_codes.INCONSISTENT
+    assert "dsigma_" in capsys.readouterr().out
