@@ -9,7 +9,6 @@ log must not be flagged. The false-alarm rate over many seeds and both configs i
 
 from __future__ import annotations
 
-import re
 import warnings
 from dataclasses import replace
 
@@ -25,10 +24,26 @@ from cdpr_pin.exceptions import ConfigurationError, LogFormatError
 from cdpr_pin.experiments.logs import write_log
 from cdpr_pin.experiments.runner import load_config, run_experiment
 
-#: the channel each fault must be blamed on (None: any channel or segment is named)
-BLAMED = {"stuck_swivel": r"dsigma_\d", "stuck_winch": r"(dl|dsigma|l)_\d",
-          "offset_segment": r"(dl|l|dsigma)_\d", "reused_segment": r"(dl|l|dsigma)_\d",
-          "swivel_spikes": r"dsigma_\d"}  # fmt: skip
+
+def culprit(log, bad) -> set[str]:
+    """The channels (and, for dl_i, segments) the fault changed: what must be named."""
+    names = set()
+    for field, prefix in (("swivel_increments", "dsigma"), ("swivel", "sigma"),
+                          ("length_changes", "dl")):  # fmt: skip
+        a, b = getattr(log, field), getattr(bad, field)
+        if a is not None and b is not None:
+            names |= {f"{prefix}_{i + 1}" for i in np.flatnonzero(np.any(a != b, axis=0))}
+    ids = list(dict.fromkeys(bad.segment.tolist()))
+    if log.length_changes is not None:
+        rows = np.any(log.length_changes != bad.length_changes, axis=1)
+        if rows.any() and not rows.all():  # one segment's dl_i
+            names |= {f"segment {ids.index(k)}" for k in np.unique(bad.segment[rows])}
+    if not np.array_equal(log.segment, bad.segment):
+        ids = list(dict.fromkeys(bad.segment.tolist()))
+        names |= {
+            f"segment {ids.index(k)}" for k in np.unique(bad.segment[log.segment != bad.segment])
+        }
+    return names
 
 
 @pytest.fixture(scope="module")
@@ -40,8 +55,7 @@ def clean():
     return robot, log, truth
 
 
-def test_faults_are_listed():
-    assert set(FAULTS) == set(BLAMED)
+def test_unknown_fault():
     with pytest.raises(ConfigurationError, match="unknown fault"):
         inject(None, "melted_cable")
 
@@ -64,10 +78,16 @@ def test_fault_is_flagged_and_named(clean, fault):
     with pytest.warns(CalibrationWarning) as caught:
         res = calibrate(robot, bad)
     assert not res.ok and not res.consistent
-    assert res.status != "converged"
+    assert res.status.startswith("data inconsistent") or "data inconsistent" in res.status
     text = " ".join(str(w.message) for w in caught)
-    assert re.search(BLAMED[fault], res.status), res.status
-    assert re.search(BLAMED[fault], text), text
+    flagged = " ".join(res.consistency.flagged)
+    named = [c for c in culprit(log, bad) if c in flagged]
+    assert named, (culprit(log, bad), res.consistency.flagged)
+    assert all(c in text and c in res.status for c in named)
+    if fault == "offset_segment":  # the segment is named too
+        row = int(np.flatnonzero(np.any(log.length_changes != bad.length_changes, 1))[0])
+        index = list(dict.fromkeys(log.segment.tolist())).index(log.segment[row])
+        assert f"segment {index}" in flagged, flagged
     # never ok and wrong: a flagged result is allowed to be off, an ok one is not
     err = np.abs(res.initial_lengths - truth.initial_lengths)
     assert not (res.ok and np.any(err > 3 * res.std))
@@ -75,7 +95,7 @@ def test_fault_is_flagged_and_named(clean, fault):
 
 def test_nonzero_dl_in_segment_0_is_refused(clean, tmp_path, capsys):
     """Raw winch readings instead of changes: no log holds them (dk would read l0 + dl_i)."""
-    robot, log, _ = clean
+    _, log, _ = clean
     with pytest.raises(LogFormatError, match=r"dl_\d = 0.05 m in the first segment \(0\)"):
         inject(log, "nonzero_first_segment", seed=0)
     path = tmp_path / "raw.csv"

@@ -94,16 +94,26 @@ def workspace_step(robot, shape=None, tension_limits=None):
     return ws, summary
 
 
-def calibration_step(robot, log, truth):
+def known_sensors(config) -> calibration.SensorModel:
+    """The sensor model of the simulated sensors of ``config`` (name, path or
+    ExperimentConfig; :func:`~cdpr_pin.calibration.sensors.from_sensor_suite`): a real log
+    is calibrated with the real-hardware defaults instead."""
+    if not isinstance(config, experiments.ExperimentConfig):
+        config = experiments.load_config(config)
+    return calibration.from_sensor_suite(config.sensors)
+
+
+def calibration_step(robot, log, truth, sensors=None):
     """Self-calibration of l0 with the best formulation for the log, scored; ``(None,
     {"skipped": True, "reason": ...})`` when the package refuses it for this robot.
+    ``sensors``: the sensor model (:func:`known_sensors`; None: real-hardware defaults).
 
     The inclinometer formulations are written in RPY angles: a robot of another
     parametrization is calibrated as its RPY twin (:meth:`Robot.with_orientation`; l0 does
     not depend on the parametrization).
     """
     try:
-        result = calibration.calibrate(robot.with_orientation("rpy"), log)
+        result = calibration.calibrate(robot.with_orientation("rpy"), log, sensors=sensors)
     except ConfigurationError as exc:
         return None, {"skipped": True, "reason": str(exc), "converged": False}
     score = score_initial_lengths(truth, result.initial_lengths)
@@ -118,6 +128,8 @@ def calibration_step(robot, log, truth):
         "max_abs_error": score["max_abs_error"],
         "max_abs_percent": score["max_abs_percent"],
         "iterations": int(result.iterations),
+        "ok": bool(result.ok),
+        "status": result.status,
     }
     return result, summary
 
@@ -258,7 +270,7 @@ def run_demo(
         "centres": truth.centres,
     }
     (cal, results["calibration"]), timings["calibration"] = timed_step(
-        "self-calibration", log_step, calibration_step, robot, log, truth
+        "self-calibration", log_step, calibration_step, robot, log, truth, known_sensors(config)
     )
     (series, dk_score, results["direct_kinematics"]), timings["direct_kinematics"] = timed_step(
         "direct kinematics of the log", log_step, dk_step, robot, log, truth, cal, seed

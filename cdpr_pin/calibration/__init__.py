@@ -33,6 +33,7 @@ from cdpr_pin.calibration.sensors import (
     Channel,
     SensorModel,
     from_noise_model,
+    from_sensor_suite,
     load_sensor_model,
     sensor_model_from_dict,
 )
@@ -55,6 +56,7 @@ __all__ = [
     "build",
     "calibrate",
     "formulation_for",
+    "from_sensor_suite",
     "load_sensor_model",
     "parse_length_reference",
     "sensor_model_from_dict",

@@ -15,7 +15,12 @@ Checks at the final solution, with the standardized residuals ``t = r_w / sqrt(1
 3. **outliers**: readings whose standardized residual exceeds :data:`OUTLIER_Z` (8) times
    the channel's robust scale (1.4826 x the median absolute standardized residual) and whose
    residual exceeds :data:`OUTLIER_NOMINAL` (10) nominal sd: spikes, not the heavy tails of
-   a real sensor.
+   a real sensor. The ``dl_i`` channels have one reading per segment, too few for a robust
+   scale: their scale is the larger of the fitted and the nominal sd.
+
+4. **segments**: a segment whose chi2 per redundant row exceeds :data:`CHI2_RATIO_MAX` and
+   :data:`SEGMENT_RATIO` (5) times that of the median segment is named with the channel
+   contributing most (a wrong ``dl_i`` over one segment, a reused segment id).
 
 When any check fails the data are *inconsistent*: the result is not ``ok``, its status and
 a :class:`CalibrationWarning` name the most suspicious channels, and the CLI exits with
@@ -27,11 +32,11 @@ that the reported values are the best the remaining data give; the result stays 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from cdpr_pin.calibration.noise import leverages
+from cdpr_pin.calibration.noise import leverages, prior_cable, prior_segment
 from cdpr_pin.calibration.schur import Linearization
 from cdpr_pin.warnings import CdprWarning
 
@@ -40,6 +45,7 @@ SD_RATIO_MAX = 5.0
 OUTLIER_Z = 8.0
 OUTLIER_NOMINAL = 10.0  # an outlier is also beyond 10 nominal sd of its sensor
 MAD_SCALE = 1.4826
+SEGMENT_RATIO = 5.0  # a segment's chi2/redundancy against the median segment
 HINTS = {"swivel": "stuck or faulty encoder?",
          "lengths": "slipping cable, faulty winch encoder or wrong segment labels?",
          "length_changes": "stuck or faulty winch encoder?",
@@ -69,6 +75,7 @@ class ChannelCheck:
     max_z: float  # largest |standardized residual| / robust scale
     outliers: int  # readings beyond OUTLIER_Z
     flags: tuple[str, ...]  # "scale", "siblings", "outliers"
+    worst: str = ""  # where its largest residual is (dl_i: "segment k", 0-based)
 
 
 @dataclass(frozen=True)
@@ -87,9 +94,21 @@ class Consistency:
     def chi2_ratio(self) -> float:
         return self.chi2 / self.dof
 
+    @property
+    def flagged(self) -> tuple[str, ...]:
+        """Names of the channels any check flags, the most suspicious first."""
+
+        def score(c):
+            return max(np.nan_to_num(c.sd_ratio), np.nan_to_num(c.sibling_ratio),
+                       c.max_z / OUTLIER_Z if c.outliers else 0.0)  # fmt: skip
+
+        bad = sorted((c for c in self.channels if c.flags), key=lambda c: -score(c))
+        return tuple(c.name + (f" ({c.worst})" if c.worst else "") for c in bad)
+
     def to_dict(self) -> dict:
         return {"consistent": self.consistent, "chi2": self.chi2, "dof": self.dof,
                 "chi2_ratio": self.chi2_ratio, "reasons": list(self.reasons),
+                "flagged": list(self.flagged),
                 "faulty": list(self.faulty),
                 "channels": {c.name: {"rows": c.rows, "sd": c.sd, "nominal_sd": c.nominal_sd,
                                       "sd_ratio": c.sd_ratio, "max_z": c.max_z,
@@ -125,9 +144,11 @@ def _channel(name, group, rows, sd, nominal, ssq, red, z, sibling_sd):
 
 
 def check(lin: Linearization, valid, names, groups, sd, nominal, dof: float,
-          dl_sd=None, dl_nominal=None, floor=None, dl_floor=None) -> Consistency:  # fmt: skip
+          dl_sd=None, dl_nominal=None, floor=None, dl_floor=None,
+          segment=None) -> Consistency:  # fmt: skip
     """Run the checks of the module docstring; ``sd``/``nominal``/``floor`` (m,) per row
-    type (an implied sd below the floor counts as the floor: exact data are consistent)."""
+    type (an implied sd below the floor counts as the floor: exact data are consistent);
+    ``segment`` (N,) segment index of every sample (check 4)."""
     h, h_prior = leverages(lin)
     rw = lin.r_weighted
     t = rw / np.sqrt(np.maximum(1.0 - h, 1e-6))
@@ -149,9 +170,51 @@ def check(lin: Linearization, valid, names, groups, sd, nominal, dof: float,
     channels += _prior_channels(lin, h_prior, dl_sd, dl_nominal, dl_floor)
     chi2 = 2.0 * lin.cost
     reasons, faulty = _reasons(channels, chi2, dof)
+    seg_channels, seg_reasons = _segments(segment, rw, valid, h, names)
+    channels += seg_channels
+    reasons = seg_reasons + reasons
     rows = np.argwhere(valid & (z > OUTLIER_Z))
     return Consistency(not reasons, chi2, dof, tuple(channels), tuple(reasons), tuple(faulty),
                        rows)  # fmt: skip
+
+
+def _segments(segment, rw, valid, h, names) -> tuple[list, list]:
+    """Check 4: segments whose chi2 / redundancy exceeds CHI2_RATIO_MAX and SEGMENT_RATIO
+    times the median over the segments, with the channel that contributes most."""
+    if segment is None or int(segment.max(initial=0)) < 2:
+        return [], []
+    S = int(segment.max()) + 1
+    q = valid * np.nan_to_num(rw) ** 2
+    r = valid * (1.0 - h)
+    chi2 = np.array([np.bincount(segment, q[:, j], S) for j in range(q.shape[1])]).T  # (S, m)
+    red = np.bincount(segment, r.sum(1), S)
+    ratio = chi2.sum(1) / np.maximum(red, 1e-12)
+    typical = float(np.median(ratio[red > 1]))
+    out, reasons = [], []
+    for k in np.flatnonzero((ratio > CHI2_RATIO_MAX) & (ratio > SEGMENT_RATIO * typical)):
+        worst = names[int(np.argmax(chi2[k]))]
+        flags = ("segment",)
+        out.append(
+            ChannelCheck(
+                f"segment {k}",
+                "segment",
+                int(valid[segment == k].any(1).sum()),
+                float("nan"),
+                float("nan"),
+                float("nan"),
+                float(ratio[k]),
+                float(ratio[k] / typical),
+                0.0,
+                0,
+                flags,
+                f"mostly {worst}",
+            )
+        )
+        reasons.append((ratio[k], f"segment {k} (0-based): chi2/redundancy {ratio[k]:.3g} "
+                                  f"against {typical:.3g} in a typical segment, mostly {worst}: "
+                                  "wrong dl_i or segment label, a slipping cable?"))  # fmt: skip
+    reasons.sort(key=lambda x: -x[0])
+    return out, [t for _, t in reasons]
 
 
 def _prior_channels(lin, h_prior, dl_sd, dl_nominal, dl_floor=None) -> list:
@@ -159,7 +222,8 @@ def _prior_channels(lin, h_prior, dl_sd, dl_nominal, dl_floor=None) -> list:
     res, _, pw, names = lin.prior
     if dl_sd is None or not len(names):
         return []
-    cable = np.array([int(nm.split("_")[1]) - 1 if nm.startswith("dl_") else -1 for nm in names])
+    cable = np.array([prior_cable(nm) if nm.startswith("dl_") else -1 for nm in names])
+    segment = np.array([prior_segment(nm) if nm.startswith("dl_") else -1 for nm in names])
     r_unw = np.where(cable >= 0, res / np.where(pw > 0, pw, 1.0), 0.0)
     n = len(dl_sd)
     red = np.array([np.sum(1.0 - h_prior[cable == i]) for i in range(n)])
@@ -175,9 +239,13 @@ def _prior_channels(lin, h_prior, dl_sd, dl_nominal, dl_floor=None) -> list:
         others = np.delete(implied, i)
         others = others[np.isfinite(others) & (np.delete(red, i) > 0.5)]
         sib = float(np.median(others) * dl_nominal[i]) if len(others) else 0.0
-        z = np.abs(r_unw[rows]) / dl_nominal[i]
-        out.append(_channel(f"dl_{i + 1}", "length_changes", int(rows.sum()), float(dl_sd[i]),
-                            float(dl_nominal[i]), ssq[i], red[i], z, sib))  # fmt: skip
+        r_i = np.abs(r_unw[rows])
+        z = r_i / max(float(dl_sd[i]), float(dl_nominal[i]))  # one reading per segment
+        z[r_i <= OUTLIER_NOMINAL * dl_nominal[i]] = 0.0
+        worst = int(segment[rows][np.argmax(r_i)])
+        out.append(replace(_channel(f"dl_{i + 1}", "length_changes", int(rows.sum()),
+                                    float(dl_sd[i]), float(dl_nominal[i]), ssq[i], red[i], z,
+                                    sib), worst=f"segment {worst}"))  # fmt: skip
     return out
 
 
@@ -195,16 +263,20 @@ def _reasons(channels, chi2, dof) -> tuple[list[str], list[str]]:
     for c in channels:
         if "scale" in c.flags or "siblings" in c.flags:
             ratio = max(np.nan_to_num(c.sd_ratio), np.nan_to_num(c.sibling_ratio))
-            text = (f"{c.name} residuals {ratio:.3g} x its sensor sd ({_fmt(c.implied_sd, c.group)}"
-                    f" against {_fmt(c.nominal_sd, c.group)}): {HINTS[c.group]}")  # fmt: skip
+            where = f", largest in {c.worst}" if c.worst else ""
+            text = (
+                f"{c.name} residuals {ratio:.3g} x its sensor sd ({_fmt(c.implied_sd, c.group)}"
+                f" against {_fmt(c.nominal_sd, c.group)}{where}): {HINTS[c.group]}"
+            )
             scored.append((ratio, text))
             siblings = by_group[c.group]
             bad = [s for s in siblings if "scale" in s.flags or "siblings" in s.flags]
             if len(siblings) > 1 and 2 * len(bad) < len(siblings) + 1 and "siblings" in c.flags:
                 faulty.append(c.name)
         if "outliers" in c.flags:
+            where = f" in {c.worst}" if c.worst else ""
             text = (f"{c.name}: {c.outliers} readings beyond {OUTLIER_Z:g} robust sd (up to "
-                    f"{c.max_z:.3g}): spikes or glitches?")  # fmt: skip
+                    f"{c.max_z:.3g}{where}): spikes or glitches?")  # fmt: skip
             scored.append((c.max_z / OUTLIER_Z, text))
     if chi2 / dof > CHI2_RATIO_MAX:
         scored.append(

@@ -167,7 +167,7 @@ class GlobalLayout:
             cols.append(np.arange(s.start, s.stop)[use])
             weights.append((1.0 / sd)[use])
             n = self.n_cables
-            names += [f"dl_{j % n + 1}" for j in np.flatnonzero(use)]
+            names += [f"dl_{j % n + 1}[s{j // n + 1}]" for j in np.flatnonzero(use)]
         if not res:
             return np.zeros(0), np.zeros(0, dtype=int), np.zeros(0), []
         return np.concatenate(res), np.concatenate(cols), np.concatenate(weights), names

@@ -21,6 +21,12 @@ UACDPR the inclinometer rows are almost the only information on two pose directi
 and re-estimating it anyway runs away (the poses absorb the length and swivel model errors
 into the inclinometer). Such a group keeps its start value and is reported "not estimable
 from this log".
+
+Ceiling: a re-estimated sd never exceeds ``ceiling`` (the calibration passes
+:data:`~.consistency.SD_RATIO_MAX` times the sensor model's nominal sd, the level at which the
+consistency check rejects the channel anyway). A faulty channel (a stuck encoder) would
+otherwise lose its weight round after round while the fit wanders off, and the rounds would
+run to their limit (60 s instead of 10 s on a stuck winch encoder).
 """
 
 from __future__ import annotations
@@ -91,6 +97,16 @@ class Update:
     dl_estimable: np.ndarray
 
 
+def prior_cable(name: str) -> int:
+    """Cable index (0-based) of a segment-change prior row ``dl_<i>[s<k>]``."""
+    return int(name[3:].split("[")[0]) - 1
+
+
+def prior_segment(name: str) -> int:
+    """Segment index (0-based, order of first appearance) of a prior row ``dl_<i>[s<k>]``."""
+    return int(name.split("[s")[1].rstrip("]"))
+
+
 def _group_sums(values, labels, size):
     return np.bincount(labels, weights=values, minlength=size)
 
@@ -107,10 +123,13 @@ def reestimate(
     dl_estimate=None,
     n_cables=0,
     sensor_groups=None,
+    ceiling=None,
+    dl_ceiling=None,
 ) -> Update:
     """New sd's (module docstring); groups whose flag ``estimate`` is False, or that are not
     redundant enough, keep their sd. ``sensor_groups`` (m,) sensor group names set the
-    thresholds (:data:`MIN_REDUNDANCY_GROUP`)."""
+    thresholds (:data:`MIN_REDUNDANCY_GROUP`); ``ceiling`` (m,) / ``dl_ceiling`` (n,) cap the
+    new sd's (module docstring)."""
     h, h_prior = leverages(lin)
     mask = valid.astype(float)
     red_rows = np.sum(mask * (1.0 - h), axis=0)
@@ -128,8 +147,13 @@ def reestimate(
     ok_g = (frac_g >= min_frac) & (red >= min_rows)
     ok = ok_g[groups]
     new = np.where(ok & estimate, np.maximum(new_g[groups], floor), sd)
-    dl = _reestimate_prior(lin, h_prior, dl_sd, dl_floor, dl_estimate, n_cables)
-    return Update(new, frac_g[groups], ok, *dl)
+    if ceiling is not None:
+        new = np.minimum(new, np.maximum(ceiling, sd))
+    dl_new, dl_frac, dl_ok = _reestimate_prior(lin, h_prior, dl_sd, dl_floor, dl_estimate,
+                                               n_cables)  # fmt: skip
+    if dl_ceiling is not None and len(dl_new) == len(dl_ceiling):
+        dl_new = np.minimum(dl_new, np.maximum(dl_ceiling, dl_sd))
+    return Update(new, frac_g[groups], ok, dl_new, dl_frac, dl_ok)
 
 
 def _reestimate_prior(lin, h_prior, sd, floor, estimate, n):
@@ -139,7 +163,7 @@ def _reestimate_prior(lin, h_prior, sd, floor, estimate, n):
     is_dl = np.array([nm.startswith("dl_") for nm in names], dtype=bool)
     if not is_dl.any():
         return np.asarray(sd, float), np.zeros(n), np.zeros(n, dtype=bool)
-    cable = np.array([int(nm.split("_")[1]) - 1 for nm, d in zip(names, is_dl) if d])
+    cable = np.array([prior_cable(nm) for nm, d in zip(names, is_dl) if d])
     r_unw = res[is_dl] / pw[is_dl]
     red = np.bincount(cable, weights=1.0 - h_prior[is_dl], minlength=n)
     ssq = np.bincount(cable, weights=r_unw**2, minlength=n)

@@ -23,9 +23,10 @@ import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from cdpr_pin.calibration import noise as noise_mod
-from cdpr_pin.calibration.consistency import CalibrationWarning, check
+from cdpr_pin.calibration.consistency import SD_RATIO_MAX, CalibrationWarning, check
 from cdpr_pin.calibration.data import build_data, n_cables_check
 from cdpr_pin.calibration.layout import LOCAL, UNITS
 from cdpr_pin.calibration.model import Problem
@@ -43,6 +44,9 @@ IMPLAUSIBLE_CHI2_PER_ROW = 1e4  # after the guess: residuals 100 sd on average
 #: homotopy: a length model tighter than this is first solved at this sd (the curved valley
 #: of a stiff constant-length model is hard to enter from afar; same minimizer at the end)
 HOMOTOPY_LENGTH_SD = 1e-4
+#: chi2/dof after the first solve beyond which the noise is not re-estimated: residuals five
+#: times the sensor sd's on average, which the consistency check rejects anyway
+GROSS_CHI2_RATIO = SD_RATIO_MAX**2
 LOG = logging.getLogger("cdpr_pin.calibration")
 
 
@@ -141,13 +145,17 @@ def _fit(state: _State, opts, deadline, plausible, progress) -> None:
         _solve(state, opts, deadline, plausible, progress, polish=True)
         pr.sd = final
     _solve(state, opts, deadline, plausible, progress, polish=True)
+    gross = _gross_misfit(state)
     for rnd in range(rounds):
         out = state.outcome
         upd = noise_mod.reestimate(out.lin, pr.data.valid, pr.sd, state.floor, state.estimate,
                                    groups, state.dl_sd, state.dl_floor, state.dl_estimate,
-                                   pr.data.n_cables, pr.rows.groups())  # fmt: skip
+                                   pr.data.n_cables, pr.rows.groups(),
+                                   SD_RATIO_MAX * state.nominal,
+                                   None if state.dl_nominal is None
+                                   else SD_RATIO_MAX * state.dl_nominal)  # fmt: skip
         state.update = upd
-        if out.failure or not any_est:
+        if out.failure or not any_est or gross:
             break
         change = max(noise_mod.relative_change(pr.sd, upd.sd),
                      noise_mod.relative_change(state.dl_sd if state.dl_sd is not None else [],
@@ -165,6 +173,19 @@ def _fit(state: _State, opts, deadline, plausible, progress) -> None:
             break
 
 
+def _gross_misfit(state: _State) -> bool:
+    """chi2/dof at the sensor model's sd beyond GROSS_CHI2_RATIO: no re-estimation (the
+    consistency check rejects these data whatever the sd's; fast failure)."""
+    from cdpr_pin.calibration.uncertainty import degrees_of_freedom
+
+    lin = state.outcome.lin
+    dof = degrees_of_freedom(lin, state.problem.data.valid)
+    ratio = 2.0 * lin.cost / max(dof, 1.0)
+    if ratio > GROSS_CHI2_RATIO:
+        LOG.debug("gross misfit chi2/dof = %.3g: noise kept at the sensor model", ratio)
+    return ratio > GROSS_CHI2_RATIO
+
+
 def _consistency(state: _State):
     pr, lin = state.problem, state.outcome.lin
     from cdpr_pin.calibration.uncertainty import degrees_of_freedom
@@ -172,7 +193,7 @@ def _consistency(state: _State):
     dof = degrees_of_freedom(lin, pr.data.valid)
     return check(lin, pr.data.valid, list(pr.data.names), pr.rows.groups(), pr.sd,
                  state.nominal, dof, state.dl_sd, state.dl_nominal, state.floor,
-                 state.dl_floor)  # fmt: skip
+                 state.dl_floor, pr.data.segment)  # fmt: skip
 
 
 def _transfer(old: _State, new: _State) -> None:
@@ -192,7 +213,17 @@ def _transfer(old: _State, new: _State) -> None:
 def calibrate_ml(robot, log, method: str, swivel=None, use_inclinometer=True,
                  sensors: SensorModel | None = None, options: CalibrationOptions | None = None,
                  initial_lengths=None, progress=None) -> CalibrationResult:  # fmt: skip
-    """The pipeline of the module docstring; see :func:`cdpr_pin.calibration.calibrate`."""
+    """The pipeline of the module docstring; see :func:`cdpr_pin.calibration.calibrate`.
+
+    BLAS is held to one thread (threadpoolctl): every dense solve is a batch of 6 x 6 pose
+    blocks or one G x G reduced system, where threads only cost (issue 12)."""
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _calibrate_ml(robot, log, method, swivel, use_inclinometer, sensors, options,
+                             initial_lengths, progress)  # fmt: skip
+
+
+def _calibrate_ml(robot, log, method, swivel, use_inclinometer, sensors, options,
+                  initial_lengths, progress) -> CalibrationResult:  # fmt: skip
     t0 = time.perf_counter()
     sensors = sensors or SensorModel()
     opts = options or CalibrationOptions()
@@ -350,6 +381,8 @@ def _status(out, cons, notes) -> tuple[str, list[str]]:
         parts.append(f"not converged: {out.message}")
     if not cons.consistent:
         text = "data inconsistent with the model: " + "; ".join(cons.reasons[:3])
+        if cons.flagged:
+            text += "; flagged channels: " + ", ".join(cons.flagged)
         if notes:
             text += " (" + "; ".join(notes) + ")"
         parts.append(text)

@@ -40,6 +40,18 @@ class NoiseModel:
     inclinometer_sd: float = np.radians(0.2)
     length_model_sd: float = 1e-5
 
+    @classmethod
+    def from_suite(cls, suite) -> NoiseModel:
+        """The noise of simulated sensors (an :class:`~cdpr_pin.experiments.sensors.
+        SensorSuite`; thesis values where the suite has none): what a simulation knows of its
+        sensors, as a data sheet would."""
+        default = cls()
+        return cls(
+            swivel_amplitude=suite.swivel_error or default.swivel_amplitude,
+            length_change_amplitude=suite.length_error or default.length_change_amplitude,
+            inclinometer_sd=suite.inclinometer_sd or default.inclinometer_sd,
+        )
+
     @property
     def swivel_sd(self) -> float:
         return self.swivel_amplitude / SQRT3

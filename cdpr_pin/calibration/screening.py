@@ -15,7 +15,11 @@ pose zeta_c gives ``l0 = l(zeta_c)`` and, with incremental encoders,
   started at the pose with its lengths (Eq. 2.92 fit) and solved for a few iterations.
 * Stage 2 runs the best few candidates to convergence (variable projection) on a larger
   subset of rows and keeps the lowest cost: a short iteration cap picks wrong minima on
-  static-hold logs.
+  static-hold logs. With a length model looser than SOFT_LENGTH_SD, stage 2 runs twice,
+  with the given and with a stiff (SOFT_LENGTH_SD) length model, and the stiff results
+  take a few steps on the given one before the costs are compared: each model alone
+  reaches the wrong basin on one of the embedded robots (``grab3`` loose, ``offset``
+  stiff).
 """
 
 from __future__ import annotations
@@ -47,6 +51,7 @@ REFINE_DECREMENT = 1e-6  # chi-square (a looser one stops on plateaus of far sta
 GUESS_SEGMENTS = 8  # the guess uses at most this many segments (spread over the log)
 FIT_ITERATIONS = 8  # Newton steps that move a start pose to its lengths (Eq. 2.92)
 KEEP = 3
+JUDGE_ITERATIONS = 5  # steps of a stiff-model refinement on the actual length model
 DROP_SPREAD = 0.03  # stage 2 candidates differ by 3 % in mean length
 SOFT_LENGTH_SD = 1e-4  # [m] length model of the guess stages
 LOG = logging.getLogger("cdpr_pin.calibration")
@@ -281,18 +286,41 @@ def diverse(layout, ranked, count: int, spread: float = DROP_SPREAD) -> list:
     return [c for _, c in out]
 
 
-def soft(problem: Problem) -> Problem:
+def soft(problem: Problem, stiff: bool = False) -> Problem:
     """The same problem with a length model no tighter than SOFT_LENGTH_SD (the guess
-    stages: a stiff constant-length valley is hard to enter from afar)."""
+    stages: a stiff constant-length valley is hard to enter from afar); ``stiff``: exactly
+    SOFT_LENGTH_SD (the second refinement of a loose length model, module docstring)."""
     sd = problem.sd.copy()
     rows = problem.rows.lengths
-    if np.all(sd[rows] >= SOFT_LENGTH_SD):
+    target = np.maximum(sd[rows], SOFT_LENGTH_SD)
+    if stiff:
+        target = np.full_like(target, SOFT_LENGTH_SD)
+    if np.array_equal(sd[rows], target):
         return problem
-    sd[rows] = np.maximum(sd[rows], SOFT_LENGTH_SD)
+    sd[rows] = target
     out = Problem(problem.robot, problem.data, problem.layout, sd, problem.tau_ref,
                   lag0=problem.lag0)  # fmt: skip
     out.R0 = problem.R0
     return out
+
+
+def _refine(pr: Problem, judge: Problem, ranked, deadline) -> tuple | None:
+    """Stage 2: every candidate of ``ranked`` solved on ``pr`` to convergence, then a few
+    steps on ``judge`` (the common length model), whose cost decides."""
+    best = None  # (cost, g, poses of the refinement rows)
+    for c, pose, g in ranked:
+        p0 = start_poses(pr, pose, np.arange(pr.n_samples), g)
+        out = solve(pr, g, p0, max_iterations=REFINE_ITERATIONS, inner_iterations=15,
+                    polish=False, deadline=deadline, decrement_tol=REFINE_DECREMENT)  # fmt: skip
+        if judge is not pr and np.isfinite(out.lin.cost):
+            out = solve(judge, out.g, out.poses, max_iterations=JUDGE_ITERATIONS,
+                        inner_iterations=15, polish=False, deadline=deadline)  # fmt: skip
+        LOG.debug("guess candidate (screen cost %.4g): l0 %s -> cost %.6g after %d its (%s)",
+                  c, np.round(pr.layout.unpack(g)["l0"], 4), out.lin.cost, out.iterations,
+                  out.message)  # fmt: skip
+        if np.isfinite(out.lin.cost) and (best is None or out.lin.cost < best[0]):
+            best = (out.lin.cost, out.g, out.poses)
+    return best
 
 
 def initial_guess(problem: Problem, extra_poses=(), initial_lengths=None,
@@ -328,16 +356,12 @@ def initial_guess(problem: Problem, extra_poses=(), initial_lengths=None,
     rows = spread_rows(data, REFINE_ROWS)
     sub = Problem(robot, data.subset(rows), pr.layout, pr.sd, pr.tau_ref, lag0=pr.lag0)
     sub.R0 = pr.R0
-    best = None  # (cost, g, poses of the refinement rows)
-    for c, pose, g in ranked:
-        p0 = start_poses(pr, pose, rows, g)
-        out = solve(sub, g, p0, max_iterations=REFINE_ITERATIONS, inner_iterations=15,
-                    polish=False, deadline=deadline, decrement_tol=REFINE_DECREMENT)  # fmt: skip
-        LOG.debug("guess candidate (screen cost %.4g): l0 %s -> cost %.6g after %d its (%s)",
-                  c, np.round(sub.layout.unpack(g)["l0"], 4), out.lin.cost, out.iterations,
-                  out.message)  # fmt: skip
-        if np.isfinite(out.lin.cost) and (best is None or out.lin.cost < best[0]):
-            best = (out.lin.cost, out.g, out.poses)
+    best = _refine(sub, sub, ranked, deadline)
+    stiff = soft(sub, stiff=True)
+    if stiff is not sub:
+        other = _refine(stiff, sub, ranked, deadline)
+        if other is not None and (best is None or other[0] < best[0]):
+            best = other
     if best is None:
         raise ConvergenceError("every candidate start diverged on the refinement rows")
     cost, g_sub, sub_poses = best

@@ -220,6 +220,23 @@ def from_noise_model(noise) -> SensorModel:
     ).fixed()
 
 
+def from_sensor_suite(suite) -> SensorModel:
+    """The sensor model of simulated sensors (an :class:`~cdpr_pin.experiments.sensors.
+    SensorSuite`): their swivel, winch-encoder and inclinometer noise known and held (a
+    simulation knows its sensors as a data sheet would), the length model (constant length
+    within a segment) at its default start value and re-estimated, mount and lag zero."""
+    from cdpr_pin.calibration.problem import NoiseModel
+
+    noise = NoiseModel.from_suite(suite)
+    return SensorModel(
+        length_changes=Channel(noise.length_change_sd, False, "uniform"),
+        swivel=Channel(noise.swivel_sd, False, "uniform"),
+        inclinometer=Channel(noise.inclinometer_sd, False),
+        estimate_mount=0,
+        estimate_lag=False,
+    )
+
+
 # -- YAML / dict input ----------------------------------------------------------------------
 _CHANNEL_KEYS = {"sd", "estimate", "distribution", "bias", "floor"}
 _EXTRA = {

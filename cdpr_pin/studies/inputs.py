@@ -90,12 +90,7 @@ def noise_model(suite):
     """Calibration weights matched to the sensors that made the log."""
     from cdpr_pin.calibration import NoiseModel
 
-    default = NoiseModel()
-    return NoiseModel(
-        swivel_amplitude=suite.swivel_error or default.swivel_amplitude,
-        length_change_amplitude=suite.length_error or default.length_change_amplitude,
-        inclinometer_sd=suite.inclinometer_sd or default.inclinometer_sd,
-    )
+    return NoiseModel.from_suite(suite)
 
 
 EXPERIMENT_KEYS = ("robot", "config", "sensors", "encoders", "noise_scale", "seed", "source")

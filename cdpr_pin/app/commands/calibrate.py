@@ -51,6 +51,19 @@ def add_arguments(parser) -> None:
         default=100,
         help="iteration limit of the solver (default 100)",
     )
+    parser.add_argument(
+        "--sensors",
+        metavar="YAML",
+        help="sensor model (noise start values, mount, lag, per-channel overrides; "
+        "docs/calibration.md); default: real-hardware defaults, noise re-estimated",
+    )
+    parser.add_argument(
+        "--exclude",
+        nargs="+",
+        default=(),
+        metavar="CHANNEL",
+        help="channels not used (e.g. dsigma_2, l_1, roll, swivel, inclinometer)",
+    )
     parser.add_argument("--poses", action="store_true", help="include every pose in the JSON")
 
 
@@ -70,7 +83,7 @@ def _initial_lengths(robot, values, log):
 
 
 def run(args) -> int:
-    from cdpr_pin.calibration import calibrate
+    from cdpr_pin.calibration import CalibrationOptions, calibrate, load_sensor_model
     from cdpr_pin.experiments.log_checks import check_log_for_robot
     from cdpr_pin.experiments.logs import read_log
 
@@ -79,6 +92,8 @@ def run(args) -> int:
     check_log_for_robot(log, robot)
     initial = _initial_lengths(robot, args.initial_lengths, log)
     ve = None if args.velocity_equations is None else args.velocity_equations == "on"
+    sensors = None if args.sensors is None else load_sensor_model(args.sensors)
+    options = CalibrationOptions(exclude=tuple(args.exclude)) if args.exclude else None
     bar = Progress("calibration iteration")
     try:
         result = calibrate(
@@ -87,6 +102,8 @@ def run(args) -> int:
             args.method,
             initial_lengths=initial,
             velocity_equations=ve,
+            sensors=sensors,
+            options=options,
             max_iterations=args.max_iterations,
             progress=lambda it, cost: bar.update(it, f"cost {cost:.6g}"),
         )
@@ -115,6 +132,15 @@ def _print_human(robot, result, log) -> None:
     )
     if not result.well_posed:
         print("WARNING: the initial lengths are not observable from this log (rank deficient)")
+    if not result.ok:
+        print(f"NOT OK: {result.status}")
+    obs = getattr(result, "observability", None)
+    if obs is not None:
+        for text in obs.weakest(2):
+            print(f"weak direction {text} (sd from the data, not the noise, when s < 1)")
+    for ch in getattr(result, "noise", ()):
+        state = "re-estimated" if ch.estimated else "held (not estimable from this log)"
+        print(f"noise {ch.name}: {ch.sd:.3g} (start {ch.start_sd:.3g}) {state}")
     print(f"{'cable':>10} {'l0 [mm]':>12} {'std [mm]':>9} {'sigma0 [deg]':>13}")
     for i, name in enumerate(robot.pulleys.names):
         s0 = f"{np.degrees(result.sigma0[i]):13.3f}" if result.sigma0 is not None else " " * 13
