@@ -13,6 +13,8 @@ Variants (all from the RAW increments, defaults only unless said):
 * ``incremental, raw inclinometer``: roll/pitch rotated back to the sensor frame and delayed
   by the fitted 10.3 ms lag, i.e. what the robot logs; the mount (3 angles) and the lag
   estimated (``SensorModel(estimate_mount=3, estimate_lag=True)``);
+* ``absolute, raw inclinometer, mount not modelled``: the same log with the defaults (the
+  1.9 deg mount and the lag unmodelled): does the consistency check notice?
 * ``... + episode blocks``: the jackknife over the six swing episodes
   (``CalibrationOptions(blocks=episodes)``) instead of the default 5 s time blocks;
 * ``absolute + tape``: one extra length reference (cable 1 to 0.5 mm, the Vicon value) as
@@ -107,6 +109,8 @@ def main(argv=None) -> None:
             "raw", args.rows, sensors=mount),
         run(robot, "absolute, raw inclinometer (mount + lag estimated)", "absolute", "raw",
             args.rows, sensors=mount),
+        run(robot, "absolute, raw inclinometer, mount not modelled (defaults)", "absolute", "raw",
+            args.rows),
         run(robot, "incremental + episode blocks", "incremental", "corrected", args.rows,
             options=CalibrationOptions(blocks=episodes)),
         run(robot, "absolute + episode blocks", "absolute", "corrected", args.rows,

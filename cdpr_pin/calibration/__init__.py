@@ -19,7 +19,10 @@ with absolute swivel angles, else ``ml_incremental``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
+from os import PathLike
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -38,7 +41,12 @@ from cdpr_pin.calibration.sensors import (
     sensor_model_from_dict,
 )
 from cdpr_pin.exceptions import ConfigurationError, LogFormatError
-from cdpr_pin.experiments.logs import as_log
+from cdpr_pin.experiments.logs import MeasurementLog, as_log
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.model.robot import Robot
 
 METHODS = thesis.THESIS_METHODS + improved.IMPROVED_METHODS
 SOLVERS = ("varpro", "schur", "trf")
@@ -92,22 +100,22 @@ def _check_lengths(robot, initial_lengths):
 
 
 def calibrate(
-    robot,
-    log,
-    method=None,
+    robot: Robot,
+    log: MeasurementLog | str | PathLike,
+    method: str | None = None,
     *,
-    initial_lengths=None,
+    initial_lengths: ArrayLike | None = None,
     sensors: SensorModel | None = None,
     options: CalibrationOptions | None = None,
     noise: NoiseModel | None = None,
-    velocity_equations=None,
-    order=7,
-    solver=None,
-    max_iterations=None,
-    formulation=None,
-    loss="linear",
-    progress=None,
-    raise_on_failure=False,
+    velocity_equations: bool | None = None,
+    order: int = 7,
+    solver: str | None = None,
+    max_iterations: int | None = None,
+    formulation: Formulation | None = None,
+    loss: str = "linear",
+    progress: Callable[[int, float], None] | None = None,
+    raise_on_failure: bool = False,
 ) -> CalibrationResult:
     """Estimate l0 (and sigma0, the nuisances, the noise, the poses) from a log.
 

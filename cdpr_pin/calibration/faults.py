@@ -23,13 +23,16 @@ from dataclasses import replace
 import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.experiments.logs import MeasurementLog
 
 
-def _swivel_field(log) -> str:
+def _swivel_field(log: MeasurementLog) -> str:
     return "swivel" if log.swivel is not None else "swivel_increments"
 
 
-def stuck_swivel(log, rng, cable: int | None = None):
+def stuck_swivel(
+    log: MeasurementLog, rng: np.random.Generator, cable: int | None = None
+) -> MeasurementLog:
     """Swivel encoder ``cable`` (random) reads its first value for ever."""
     name = _swivel_field(log)
     arr = np.array(getattr(log, name), dtype=float)
@@ -38,7 +41,9 @@ def stuck_swivel(log, rng, cable: int | None = None):
     return replace(log, **{name: arr})
 
 
-def stuck_winch(log, rng, cable: int | None = None):
+def stuck_winch(
+    log: MeasurementLog, rng: np.random.Generator, cable: int | None = None
+) -> MeasurementLog:
     """Winch encoder ``cable`` (random) never counts: its dl_i stay 0."""
     if log.length_changes is None:
         raise ConfigurationError("stuck_winch needs a log with dl_i columns")
@@ -47,7 +52,9 @@ def stuck_winch(log, rng, cable: int | None = None):
     return replace(log, length_changes=dl)
 
 
-def offset_segment(log, rng, offset: float = 0.5, cable: int | None = None):
+def offset_segment(
+    log: MeasurementLog, rng: np.random.Generator, offset: float = 0.5, cable: int | None = None
+) -> MeasurementLog:
     """dl_i of one cable off by ``offset`` [m] over one segment (not the first)."""
     if log.length_changes is None or len(log.segments) < 2:
         raise ConfigurationError("offset_segment needs dl_i and at least two segments")
@@ -57,7 +64,7 @@ def offset_segment(log, rng, offset: float = 0.5, cable: int | None = None):
     return replace(log, length_changes=dl)
 
 
-def reused_segment(log, rng):
+def reused_segment(log: MeasurementLog, rng: np.random.Generator) -> MeasurementLog:
     """The swing after a random segment is logged under that segment's id and dl_i."""
     segs = log.segments
     if len(segs) < 3:
@@ -73,7 +80,9 @@ def reused_segment(log, rng):
     return replace(log, **out)
 
 
-def swivel_spikes(log, rng, fraction: float = 0.02, cable: int | None = None):
+def swivel_spikes(
+    log: MeasurementLog, rng: np.random.Generator, fraction: float = 0.02, cable: int | None = None
+) -> MeasurementLog:
     """``fraction`` of one swivel column replaced by spikes of +-(5..20) deg."""
     name = _swivel_field(log)
     arr = np.array(getattr(log, name), dtype=float)
@@ -84,7 +93,9 @@ def swivel_spikes(log, rng, fraction: float = 0.02, cable: int | None = None):
     return replace(log, **{name: arr})
 
 
-def nonzero_first_segment(log, rng, offset: float = 0.05, cable: int | None = None):
+def nonzero_first_segment(
+    log: MeasurementLog, rng: np.random.Generator, offset: float = 0.05, cable: int | None = None
+) -> MeasurementLog:
     """dl_i of one cable offset by ``offset`` [m] in every row: not 0 in segment 0."""
     if log.length_changes is None:
         raise ConfigurationError("nonzero_first_segment needs a log with dl_i columns")
@@ -104,7 +115,7 @@ FAULTS = {
 REFUSED = {"nonzero_first_segment": nonzero_first_segment}
 
 
-def inject(log, fault: str, seed: int = 0):
+def inject(log: MeasurementLog, fault: str, seed: int = 0) -> MeasurementLog:
     """The log with the named fault (:data:`FAULTS`), reproducibly from ``seed``."""
     known = FAULTS | REFUSED
     if fault not in known:
