@@ -121,3 +121,24 @@ def test_cli_exits_3_on_a_faulty_log(clean, tmp_path, capsys):
         code = main(["calibrate", str(path), "--json"])
     assert code == exit_codes.INCONSISTENT
     assert "dsigma_" in capsys.readouterr().out
+
+
+def test_registered_method_is_called_with_the_documented_arguments(clean, monkeypatch):
+    """The hook another subpackage uses (e.g. method="ml_dynamic")."""
+    from cdpr_pin import calibration
+
+    robot, log, _ = clean
+    seen = {}
+
+    def entry(robot, log, *, initial_lengths, sensors, options, progress):
+        seen.update(initial_lengths=initial_lengths, sensors=sensors, options=options)
+        return calibrate(robot, log, "ml_inclinometer", sensors=sensors, options=options)
+
+    monkeypatch.setattr(calibration, "_REGISTERED", {})
+    calibration.register_method("ml_test", entry)
+    assert "ml_test" in calibration.available_methods()
+    res = calibrate(robot, log, "ml_test", max_iterations=50)
+    assert res.ok and seen["options"].max_iterations == 50 and seen["initial_lengths"] is None
+    assert isinstance(seen["sensors"], calibration.SensorModel)
+    with pytest.raises(ConfigurationError, match="built in"):
+        calibration.register_method("ml_absolute", entry)

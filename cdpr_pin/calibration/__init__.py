@@ -49,6 +49,32 @@ if TYPE_CHECKING:
     from cdpr_pin.model.robot import Robot
 
 METHODS = thesis.THESIS_METHODS + improved.IMPROVED_METHODS
+#: methods registered by other subpackages (:func:`register_method`), name -> entry point
+_REGISTERED: dict[str, Callable[..., CalibrationResult]] = {}
+
+
+def register_method(name: str, entry: Callable[..., CalibrationResult]) -> None:
+    """Make ``calibrate(robot, log, method=name)`` (and ``cdpr calibrate --method name``) call
+
+    ``entry(robot, log, *, initial_lengths, sensors, options, progress) -> CalibrationResult``
+
+    with the log read (:func:`~cdpr_pin.experiments.logs.as_log`), ``initial_lengths`` checked
+    ((n,) [m] or None), ``sensors`` a :class:`SensorModel` (defaults if not given),
+    ``options`` a :class:`CalibrationOptions` whose ``max_iterations`` is set, and
+    ``progress(iteration, cost)`` or None; ``raise_on_failure`` is applied to its result.
+    """
+    if name in METHODS:
+        raise ConfigurationError(f"calibration method {name!r} is built in")
+    if not callable(entry):
+        raise ConfigurationError(f"register_method({name!r}): the entry point must be callable")
+    _REGISTERED[name] = entry
+
+
+def available_methods() -> tuple[str, ...]:
+    """Built-in methods (:data:`METHODS`) and the registered ones."""
+    return METHODS + tuple(_REGISTERED)
+
+
 SOLVERS = ("varpro", "schur", "trf")
 
 __all__ = [
@@ -61,12 +87,14 @@ __all__ = [
     "Formulation",
     "NoiseModel",
     "SensorModel",
+    "available_methods",
     "build",
     "calibrate",
     "formulation_for",
     "from_sensor_suite",
     "load_sensor_model",
     "parse_length_reference",
+    "register_method",
     "sensor_model_from_dict",
 ]
 
@@ -123,7 +151,8 @@ def calibrate(
     ----------
     robot : cdpr_pin.Robot
     log : :class:`~cdpr_pin.experiments.logs.MeasurementLog`, or the path of a CSV log.
-    method : one of :data:`METHODS`, or None for the best one for the log's columns.
+    method : one of :data:`METHODS` or a registered method (:func:`register_method`), or
+        None for the best one for the log's columns.
     initial_lengths : (n,) a guess of l0 [m]: one more candidate of the data-driven guess
         (maximum likelihood), the start of the thesis methods (default: home pose).
     sensors : :class:`SensorModel` (noise start values, which are re-estimated, mount,
@@ -149,8 +178,16 @@ def calibrate(
         max_iterations = options.max_iterations if options is not None else 100
     max_iterations = _check_iterations(max_iterations)
     method = method or improved.best_method(log)
+    if method in _REGISTERED:
+        opts = replace(options or CalibrationOptions(), max_iterations=max_iterations)
+        result = _REGISTERED[method](robot, log, initial_lengths=_check_lengths(robot,
+                                     initial_lengths), sensors=sensors or SensorModel(),
+                                     options=opts, progress=progress)  # fmt: skip
+        return raise_if_failed(result, raise_on_failure)
     if method not in METHODS:
-        raise ConfigurationError(f"unknown calibration method {method!r}; use one of {METHODS}")
+        raise ConfigurationError(
+            f"unknown calibration method {method!r}; use one of {available_methods()}"
+        )
     if solver is not None and solver not in SOLVERS:
         raise ConfigurationError(f"solver must be one of {SOLVERS}, not {solver!r}")
     if loss != "linear" and solver != "trf":

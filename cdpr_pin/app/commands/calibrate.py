@@ -20,13 +20,13 @@ HELP = "self-calibration of the initial cable lengths from a free-motion log (th
 
 
 def add_arguments(parser) -> None:
-    from cdpr_pin.calibration import METHODS
+    from cdpr_pin.calibration import available_methods
 
     parser.add_argument("log", help="measurement log (CSV, docs/log_format.md)")
     add_robot_arguments(parser)
     parser.add_argument(
         "--method",
-        choices=METHODS,
+        choices=available_methods(),
         default=None,
         help="formulation (default: the most accurate one for the log's columns)",
     )
