@@ -31,20 +31,20 @@ YAW_OFFSET_PRIOR_SD = math.pi  # heading reference: anything
 class CalibrationOptions:
     """What is estimated jointly with l0 and how (``None``: automatic, see make_layout).
 
-    compliance : cable stretch per newton from the load cells (auto: when the log has tau_i).
-    length_scale : winch transmission-ratio error per cable (off).
-    swivel_offsets : absolute encoders' biases (off; incremental: sigma0 always estimated).
-    geometry : corrections of ("pulleys", "anchors") positions, prior ``geometry_sd``.
-    statics : equilibrium rows (static holds with load cells; off), with the COG offset.
-    segment_changes : "estimate" (unknowns with the measured dl_i as prior) or "exact".
-    noise : "estimate" (variance components from the residuals) or "fixed".
-    length_references : {cable index (0-based): (length [m], sd [m])}: tape measures of the
-        lengths at the first reading (priors on l0).
-    exclude : channel names whose rows are not used (``dsigma_2``, ``roll``, ``tau_1``, ...).
-    auto_exclude : re-estimate without a channel the consistency check finds clearly faulty.
-    blocks : (N,) labels of independent blocks for the jackknife (None: segments when there
-        are enough, else time blocks).
-    time_budget : [s] the calibration stops (not converged) after it.
+    * ``compliance``: cable stretch per newton from the load cells (auto: when the log has tau_i).
+    * ``length_scale``: winch transmission-ratio error per cable (off).
+    * ``swivel_offsets``: absolute encoders' biases (off; incremental: sigma0 always estimated).
+    * ``geometry``: corrections of ("pulleys", "anchors") positions, prior ``geometry_sd``.
+    * ``statics``: equilibrium rows (static holds with load cells; off), with the COG offset.
+    * ``segment_changes``: "estimate" (unknowns with the measured dl_i as prior) or "exact".
+    * ``noise``: "estimate" (variance components from the residuals) or "fixed".
+    * ``length_references``: {cable index (0-based): (length [m], sd [m])}: tape measures of the
+      lengths at the first reading (priors on l0).
+    * ``exclude``: channel names whose rows are not used (``dsigma_2``, ``roll``, ``tau_1``, ...).
+    * ``auto_exclude``: re-estimate without a channel the consistency check finds clearly faulty.
+    * ``blocks``: (N,) labels of independent blocks for the jackknife (None: segments when there
+      are enough, else time blocks).
+    * ``time_budget``: [s] the calibration stops (not converged) after it.
     """
 
     compliance: bool | None = None

@@ -294,7 +294,7 @@ def _implausible(method, state, guess, rows, t0, t_guess) -> CalibrationResult:
     status = (f"the log does not fit robot {pr.robot.name!r}: the best of {guess.candidates} "
               f"candidate starts leaves residuals of {np.sqrt(chi2):.3g} sd per reading (wrong "
               "robot, units or channels?)")  # fmt: skip
-    warnings.warn(status, CalibrationWarning, stacklevel=3)
+    warnings.warn(status, CalibrationWarning, stacklevel=5)
     state.outcome = solve(pr, state.g, state.poses, max_iterations=1)
     cons = _consistency(state)
     cons = replace(cons, consistent=False, reasons=(status, *cons.reasons))
@@ -346,7 +346,7 @@ def _result(method, state, cons, excluded, notes, t0, t_guess, t_solve, opts, ok
     status, warn = _status(out, cons, notes)
     is_ok = out.converged and cons.consistent and ok is not False
     for text in warn:
-        warnings.warn(text, CalibrationWarning, stacklevel=4)
+        warnings.warn(text, CalibrationWarning, stacklevel=5)
     n_rows = int(np.sum(pr.data.valid)) + len(lin.prior[0])
     timings = Timings(time.perf_counter() - t0, t_guess, t_solve, time.perf_counter() - t1)
     has_s0 = "sigma0" in sl

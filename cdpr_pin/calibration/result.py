@@ -68,15 +68,16 @@ class Timings:
 class CalibrationResult:
     """Outcome of :func:`cdpr_pin.calibration.calibrate` (module docstring).
 
-    initial_lengths : (n,) l0 [m], the lengths at the first reading (at the mean tension
-        when the compliance is estimated). std : (n,) its reported sd [m] (max of the
-        misfit-scaled, block-sandwich and block-jackknife sd's). std_variants : kind ->
-        (n,) ("naive", "scaled", "sandwich", "jackknife", "reported"). covariance : (G, G)
-        reported covariance of every global (names in ``global_names``).
-    sigma0, sigma0_std : (n,) swivel offsets [rad] (incremental encoders), else None.
-    nuisances : name -> :class:`Estimate` (mount, lag, yaw_offset, compliance, ...).
-    noise : one :class:`ChannelNoise` per channel. n_eff : (n,) effective sample size of l0.
-    poses : (N, 6) pose of every sample. segment_length_changes : (S, n) [m].
+    * ``initial_lengths``: (n,) l0 [m], the lengths at the first reading (at the mean
+      tension when the compliance is estimated); ``std``: (n,) its reported sd [m] (max of
+      the misfit-scaled, block-sandwich and block-jackknife sd's); ``std_variants``: kind
+      -> (n,) ("naive", "scaled", "sandwich", "jackknife", "cluster", "reported");
+      ``covariance``: (G, G) reported covariance of every global (``global_names``).
+    * ``sigma0``, ``sigma0_std``: (n,) swivel offsets [rad] (incremental encoders), else None.
+    * ``nuisances``: name -> :class:`Estimate` (mount, lag, yaw_offset, compliance, ...).
+    * ``noise``: one :class:`ChannelNoise` per channel; ``n_eff``: (n,) effective sample
+      size of l0.
+    * ``poses``: (N, 6) pose of every sample; ``segment_length_changes``: (S, n) [m].
     """
 
     method: str

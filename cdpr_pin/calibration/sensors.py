@@ -85,12 +85,12 @@ def quantity(value, where: str) -> float:
 class Channel:
     """Error model of one channel (or channel group).
 
-    sd : nominal (start) standard deviation of the reading error [SI].
-    estimate : re-estimate the sd from the residuals where the log makes it redundant.
-    distribution : "gaussian" or "uniform" (sd = amplitude / sqrt 3); sets the largest
-        residual that counts as plausible in the consistency check.
-    bias : known constant bias, subtracted from the readings [SI].
-    floor : smallest re-estimated sd [SI].
+    * ``sd``: nominal (start) standard deviation of the reading error [SI].
+    * ``estimate``: re-estimate the sd from the residuals where the log makes it redundant.
+    * ``distribution``: "gaussian" or "uniform" (sd = amplitude / sqrt 3); sets the largest
+      residual that counts as plausible in the consistency check.
+    * ``bias``: known constant bias, subtracted from the readings [SI].
+    * ``floor``: smallest re-estimated sd [SI].
     """
 
     sd: float
@@ -116,16 +116,16 @@ def _channel(group: str, **kwargs) -> Channel:
 class SensorModel:
     """Error models of every sensor of a calibration log (module docstring).
 
-    mount : known inclinometer mount, rotation vector [rad] of ``R_PI`` (``v_P = R_PI v_I``).
-    estimate_mount : number of mount angles estimated jointly with l0 (0, 2 or 3), around
-        ``mount`` with the prior sd ``mount_prior_sd`` (a raw, uncorrected inclinometer: 2
-        or 3; a mount estimated from near-level static holds trades with l0: estimate it on
-        a swing log and give it here for the holds).
-    lag : known inclinometer delay against the encoders [s]; estimate_lag : estimate it
-        (swing logs; a static hold has no time series to see it).
-    estimate_yaw_offset : the AHRS yaw offset (its heading reference) is a nuisance.
-    slack_tension : below it [N] (load cells) a cable's rows are not used.
-    channels : per-channel overrides by name (``dsigma_2``, ``l_1``, ``dl_3``, ``roll``).
+    * ``mount``: known inclinometer mount, rotation vector [rad] of ``R_PI`` (``v_P = R_PI v_I``).
+    * ``estimate_mount``: number of mount angles estimated jointly with l0 (0, 2 or 3), around
+      ``mount`` with the prior sd ``mount_prior_sd`` (a raw, uncorrected inclinometer: 2
+      or 3; a mount estimated from near-level static holds trades with l0: estimate it on
+      a swing log and give it here for the holds).
+    * ``lag``: known inclinometer delay against the encoders [s]; estimate_lag : estimate it
+      (swing logs; a static hold has no time series to see it).
+    * ``estimate_yaw_offset``: the AHRS yaw offset (its heading reference) is a nuisance.
+    * ``slack_tension``: below it [N] (load cells) a cable's rows are not used.
+    * ``channels``: per-channel overrides by name (``dsigma_2``, ``l_1``, ``dl_3``, ``roll``).
     """
 
     lengths: Channel = field(default_factory=lambda: _channel("lengths"))
