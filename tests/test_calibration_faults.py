@@ -142,3 +142,19 @@ def test_registered_method_is_called_with_the_documented_arguments(clean, monkey
     assert isinstance(seen["sensors"], calibration.SensorModel)
     with pytest.raises(ConfigurationError, match="built in"):
         calibration.register_method("ml_absolute", entry)
+
+
+def test_cli_exclude_removes_the_faulty_channel(clean, tmp_path, capsys):
+    """The remedy the status suggests: the same faulty log without the stuck encoder (and a
+    sensors file) is consistent again."""
+    from cdpr_pin.calibration.faults import stuck_swivel
+
+    _, log, _ = clean
+    path = tmp_path / "stuck.csv"
+    write_log(path, stuck_swivel(log, np.random.default_rng(0), cable=1))
+    sensors = tmp_path / "sensors.yaml"
+    sensors.write_text("swivel: {sd: 0.3 deg}\ninclinometer: {sd: 0.2 deg}\n")
+    code = main(["calibrate", str(path), "--exclude", "dsigma_2", "--sensors", str(sensors)])
+    out = capsys.readouterr().out
+    assert code == exit_codes.OK, out
+    assert "noise dsigma_1" in out and "noise dsigma_2" not in out and "weak direction" in out
