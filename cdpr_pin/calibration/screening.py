@@ -17,7 +17,7 @@ pose zeta_c gives ``l0 = l(zeta_c)`` and, with incremental encoders,
   subset of rows and keeps the lowest cost: a short iteration cap picks wrong minima on
   static-hold logs. With a length model looser than SOFT_LENGTH_SD, stage 2 runs twice,
   with the given and with a stiff (SOFT_LENGTH_SD) length model, and the stiff results
-  take a few steps on the given one before the costs are compared: each model alone
+  take a few steps on the given one; they win with a 10 % lower cost: each model alone
   reaches the wrong basin on one of the embedded robots (``grab3`` loose, ``offset``
   stiff).
 """
@@ -52,6 +52,7 @@ GUESS_SEGMENTS = 8  # the guess uses at most this many segments (spread over the
 FIT_ITERATIONS = 8  # Newton steps that move a start pose to its lengths (Eq. 2.92)
 KEEP = 3
 JUDGE_ITERATIONS = 5  # steps of a stiff-model refinement on the actual length model
+STIFF_GAIN = 0.9  # a stiff-model start replaces the given model's only with 10 % less cost
 DROP_SPREAD = 0.03  # stage 2 candidates differ by 3 % in mean length
 SOFT_LENGTH_SD = 1e-4  # [m] length model of the guess stages
 LOG = logging.getLogger("cdpr_pin.calibration")
@@ -360,7 +361,7 @@ def initial_guess(problem: Problem, extra_poses=(), initial_lengths=None,
     stiff = soft(sub, stiff=True)
     if stiff is not sub:
         other = _refine(stiff, sub, ranked, deadline)
-        if other is not None and (best is None or other[0] < best[0]):
+        if other is not None and (best is None or other[0] < STIFF_GAIN * best[0]):
             best = other
     if best is None:
         raise ConvergenceError("every candidate start diverged on the refinement rows")
