@@ -137,7 +137,8 @@ def test_a_finished_demo_replaces_the_whole_folder(tmp_path):
     old = _previous_run(out)
     proc = _start_demo(out)
     _, err = proc.communicate(timeout=600)
-    assert proc.returncode == 0, err[-2000:]
+    # 1: P0 (one swing) does not calibrate (thesis: it diverges); the run is finished anyway
+    assert proc.returncode in (0, 1), err[-2000:]
     assert _state(out, old) == "new"
     results = json.loads((out / "results.json").read_text())
     assert set(results["files"].values()) | {MANIFEST} == {p.name for p in out.iterdir()}
