@@ -1,7 +1,6 @@
 """Bad-input corpus (issue 10), Python API: experiments, outputs, robot loading, grids.
 
-Cases that today end in a non-CdprError exception in code owned by others are marked
-``xfail(strict=True)`` with the fix to make; they turn into failures once fixed.
+Each case asserts the exception class and that the message names the offending entry.
 """
 
 from __future__ import annotations
@@ -135,24 +134,13 @@ def test_grids():
            r"64,000,000 points, about [\d.]+ h of CPU and [\d.]+ GiB .*--max-points")  # fmt: skip
 
 
-# -- other owners' entry points: xfail until fixed -----------------------------------------
-@pytest.mark.xfail(
-    strict=True,
-    raises=AttributeError,
-    reason="calibration/__init__.py: calibrate() reads log.roll_pitch of a list; fix: "
-    "`log = as_log(log)` (cdpr_pin.experiments.logs) instead of the str/PathLike test",
-)
+# -- estimator entry points ---------------------------------------------------------------
 def test_calibrate_rejects_a_non_log(robot):
     from cdpr_pin.calibration import calibrate
 
     expect(lambda: calibrate(robot, [1, 2, 3]), LogFormatError, r"expected a MeasurementLog")
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="calibration: max_iterations=-1 runs 0 iterations and returns; fix: reject "
-    "max_iterations < 1 with ConfigurationError in calibrate()",
-)
 def test_calibrate_rejects_negative_max_iterations(robot, small_run):
     from cdpr_pin.calibration import calibrate
 

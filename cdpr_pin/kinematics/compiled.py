@@ -25,19 +25,20 @@ from cdpr_pin.kinematics.fast import tangent
 
 try:  # optional dependency
     import numba
+
+    AVAILABLE = True
 except ImportError:  # pragma: no cover (numba installed in the test environment)
-    numba = None
+    AVAILABLE = False
 
 __all__ = ["AVAILABLE", "jit", "tilt_rows", "yaw_rows_into"]
 
-AVAILABLE = numba is not None
 _PI, _TWO_PI = math.pi, 2.0 * math.pi
 
 
 def jit(function: Callable) -> Callable:
     """``numba.njit`` (cached on disk, NumPy error model: division by zero gives inf/nan as in
     the array code) when numba is installed, else the plain Python function."""
-    if numba is None:  # pragma: no cover
+    if not AVAILABLE:  # pragma: no cover
         return function
     return numba.njit(cache=True, error_model="numpy")(function)
 
