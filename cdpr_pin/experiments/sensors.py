@@ -31,7 +31,9 @@ import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.experiments.logs import MeasurementLog
+from cdpr_pin.kinematics import complex_step as cs
 from cdpr_pin.kinematics.orientation import get as get_orientation
+from cdpr_pin.kinematics.spatial import cross
 from cdpr_pin.model.validation import is_real
 
 DEG = np.pi / 180.0
@@ -80,22 +82,29 @@ def inclinometers(R_WP, sd, rng) -> np.ndarray:
     return rp + (rng.normal(0.0, sd, rp.shape) if sd > 0 else 0.0)
 
 
+def specific_force_angles(f_P) -> np.ndarray:
+    """Roll and pitch (..., 2) [rad] an inclinometer takes for the tilt when it senses the
+    specific force ``f_P`` (..., 3) (platform axes, taken for "up"): ``roll = atan2(f_y,
+    f_z)``, ``pitch = atan2(-f_x, hypot(f_y, f_z))``. At rest ``f_P = -R^T g`` and these are
+    the true roll and pitch. Complex-step safe (:mod:`cdpr_pin.kinematics.complex_step`)."""
+    fx, fy, fz = f_P[..., 0], f_P[..., 1], f_P[..., 2]
+    return np.stack([cs.atan2(fy, fz), cs.atan2(-fx, cs.hypot(fy, fz))], axis=-1)
+
+
 def specific_force_tilt(R_WP, v_body, v_body_dot, p_PS, gravity) -> np.ndarray:
-    """Roll and pitch (N, 2) [rad] an accelerometer at ``p_PS`` (3,) [m] (platform frame)
-    takes for the tilt: from the specific force ``f_P = R^T (a_S - g)``.
+    """Roll and pitch (..., 2) [rad] an accelerometer at ``p_PS`` (3,) [m] (platform frame)
+    takes for the tilt: :func:`specific_force_angles` of ``f_P = R^T (a_S - g)``.
 
     ``a_S = R (v_dot + omega x v + alpha x s + omega x (omega x s))`` is the classical
-    acceleration of S from the body twist ``v_body = [v; omega]`` (N, 6) and its derivative.
-    At rest ``f_P = -R^T g`` and the result is the true roll and pitch.
+    acceleration of S from the body twist ``v_body = [v; omega]`` (..., 6) and its derivative
+    (rotations ``R_WP`` (..., 3, 3)). Complex-step safe.
     """
-    v, w = v_body[:, :3], v_body[:, 3:]
-    vd, wd = v_body_dot[:, :3], v_body_dot[:, 3:]
-    s = np.broadcast_to(np.asarray(p_PS, dtype=float), v.shape)
-    a_body = vd + np.cross(w, v) + np.cross(wd, s) + np.cross(w, np.cross(w, s))
-    f = a_body - np.einsum("Nji,j->Ni", R_WP, np.asarray(gravity, dtype=float))
-    return np.column_stack(
-        [np.arctan2(f[:, 1], f[:, 2]), np.arctan2(-f[:, 0], np.hypot(f[:, 1], f[:, 2]))]
-    )
+    v, w = v_body[..., :3], v_body[..., 3:]
+    vd, wd = v_body_dot[..., :3], v_body_dot[..., 3:]
+    s = np.asarray(p_PS, dtype=float)
+    a_body = vd + cross(w, v) + cross(wd, s) + cross(w, cross(w, s))
+    f = a_body - np.einsum("...ji,j->...i", R_WP, np.asarray(gravity, dtype=float))
+    return specific_force_angles(f)
 
 
 def sample_indices(t, rate, count, start=0.0) -> np.ndarray:

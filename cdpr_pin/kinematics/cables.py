@@ -11,7 +11,8 @@ transcendental functions, only when asked for.
 Notation per cable: ``i, j, k`` pulley axes x_i, y_i, z_i (world); ``varrho = a - d``;
 ``u, w`` (Eqs. 2.3-2.4); ``n, t`` (Eqs. 2.5-2.6); ``rho = a - b = |rho| t``.
 The scalar single-pose kernel :mod:`cdpr_pin.kinematics.fast` implements the same formulas
-and is tested against this module.
+and is tested against this module. Complex-step safe (:mod:`.complex_step`): complex anchors
+carry exact tangents through every function here (used by the dynamic calibration).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cdpr_pin.exceptions import SingularPoseError
+from cdpr_pin.kinematics import complex_step as cs
 
 SINGULAR_TOL = 1e-9  # [m] distance of an anchor to the swivel axis / pulley circle
 
@@ -66,8 +68,8 @@ def tangency_angles(varrho_u, varrho_k, radius, dist_C=None):
     """
     e = varrho_u - radius
     if dist_C is None:
-        dist_C = np.hypot(e, varrho_k)
-    return np.arctan2(varrho_k, e) + np.arccos(radius / dist_C)
+        dist_C = cs.hypot(e, varrho_k)
+    return cs.atan2(varrho_k, e) + cs.arccos(radius / dist_C)
 
 
 def cable_lengths(tangency, rho_norm, radius):
@@ -83,7 +85,7 @@ def tangency_eq_2_18(varrho_u, varrho_k, radius):
 
 def components(points) -> np.ndarray:
     """Component-major copy (3, ..., n) of points (..., n, 3) (contiguous components)."""
-    return np.ascontiguousarray(np.moveaxis(np.asarray(points, dtype=float), -1, 0))
+    return np.ascontiguousarray(np.moveaxis(cs.as_float(points), -1, 0))
 
 
 def points(comps) -> np.ndarray:
@@ -123,12 +125,12 @@ def geometry_components(a, p_WD, R_WD, radius, check: bool = True, angles: bool 
     )
     radius = np.asarray(radius, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
-        vu = np.hypot(vi, vj)  # u . varrho >= 0
+        vu = cs.hypot(vi, vj)  # u . varrho >= 0
         e = vu - radius
         dist2 = e * e + vk * vk  # |A - C|^2, C the pulley centre
         dist = np.sqrt(dist2)
         if check:
-            _check_regular(vu, dist, radius)
+            _check_regular(np.real(vu), np.real(dist), radius)
         rho = np.sqrt(dist2 - radius * radius)
         inv_vu, inv_d2 = 1.0 / vu, 1.0 / dist2
         c_s, s_s = vi * inv_vu, vj * inv_vu
@@ -137,8 +139,8 @@ def geometry_components(a, p_WD, R_WD, radius, check: bool = True, angles: bool 
         wrapped = np.any(radius != 0.0)
         psi = tangency_angles(vu, vk, radius, dist) if angles or wrapped else None
         length = cable_lengths(psi, rho, radius) if wrapped else rho
-        sigma = np.arctan2(vj, vi) if angles else None
-    vec = np.empty((4, *a.shape))
+        sigma = cs.atan2(vj, vi) if angles else None
+    vec = np.empty((4, *a.shape), dtype=vi.dtype)
     for c in range(3):
         ex, ey, ez = R_WD[:, c, 0], R_WD[:, c, 1], R_WD[:, c, 2]
         u = vec[0, c]

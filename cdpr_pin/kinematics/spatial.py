@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.kinematics.complex_step import as_float
 
 sin, cos = math.sin, math.cos
 
@@ -47,9 +48,10 @@ def wrap_angle(angle):
 
 
 def cross(a, b) -> np.ndarray:
-    """``a x b`` over the last axis, (..., 3) broadcast (cheaper than numpy.cross)."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    """``a x b`` over the last axis, (..., 3) broadcast (cheaper than numpy.cross; complex-step
+    safe)."""
+    a, b = as_float(a), as_float(b)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b))
     out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
     out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
     out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
@@ -65,12 +67,12 @@ def skew(v) -> np.ndarray:
         ``v`` not numeric or without a trailing axis of 3.
     """
     try:
-        v = np.asarray(v, dtype=float)
+        v = as_float(v)  # complex-step safe
     except (TypeError, ValueError) as exc:
         raise ConfigurationError(f"skew: v must be numeric, got {v!r}") from exc
     if v.shape[-1:] != (3,):
         raise ConfigurationError(f"skew: v must have trailing shape (3,), got {v.shape}")
-    out = np.zeros((*v.shape, 3))
+    out = np.zeros((*v.shape, 3), dtype=v.dtype)
     out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
     out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
     out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]

@@ -104,6 +104,16 @@ class Platform:
         model = _lock_internal_joints(_build_model(urdf_path), dict(locked_joints or {}))
         return cls(model, _add_anchor_frames(model, anchors), gravity)
 
+    def with_mass_properties(self, p_PG=None, I_G=None) -> Platform:
+        """A copy whose rigid body has the COG ``p_PG`` (3,) [m] and the inertia about it
+        ``I_G`` (3, 3) [kg m^2] (None: unchanged); mass, anchors and gravity unchanged."""
+        model = pin.Model(self.model)
+        old = model.inertias[1]
+        lever = np.array(old.lever) if p_PG is None else np.asarray(p_PG, dtype=float)
+        inertia = np.array(old.inertia) if I_G is None else np.asarray(I_G, dtype=float)
+        model.inertias[1] = pin.Inertia(old.mass, lever, 0.5 * (inertia + inertia.T))
+        return Platform(model, self.anchor_ids, self.gravity)
+
     @property
     def gravity(self) -> np.ndarray:
         return np.array(self.model.gravity.linear)

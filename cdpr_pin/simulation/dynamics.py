@@ -46,10 +46,11 @@ from cdpr_pin.kinematics.spatial import cross
 
 
 def quaternion_matrix(q) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) from free-flyer configurations (..., 7) (xyzw)."""
+    """Rotation matrices (..., 3, 3) from free-flyer configurations (..., 7) (xyzw; complex-step
+    safe)."""
     x, y, z, w = (q[..., k] for k in range(3, 7))
     s = 2.0 / (x * x + y * y + z * z + w * w)
-    R = np.empty((*np.shape(x), 3, 3))
+    R = np.empty((*np.shape(x), 3, 3), dtype=np.result_type(s, float))
     R[..., 0, 0] = 1 - s * (y * y + z * z)
     R[..., 0, 1] = s * (x * y - z * w)
     R[..., 0, 2] = s * (x * z + y * w)
