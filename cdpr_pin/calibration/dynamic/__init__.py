@@ -1,0 +1,29 @@
+"""Dynamics-aware self-calibration ``ml_dynamic`` (thesis Sec. 5.2, issue 17).
+
+The kinematic methods fit a free pose to every sample; this one constrains every swing's
+trajectory by the locked-cable free-motion equations, so the unknowns are l0 (and sigma0),
+each swing's initial state and the platform's mass properties (COG, inertia, damping).
+Entry point :func:`calibrate_dynamic`; design and measurements in docs/dynamic_calibration.md.
+
+Modules (one concept each): :mod:`.body` (mass matrix and bias forces from the mass
+properties), :mod:`.dynamics` (KKT free motion), :mod:`.integrate` (RK4 with tangents),
+:mod:`.chart` (minimal coordinates on the constraint manifold), :mod:`.sensors`,
+:mod:`.problem` (options, data, layout), :mod:`.residuals` (residuals and the
+tangent-equation Jacobian), :mod:`.solver` (Schur Levenberg-Marquardt), :mod:`.start`
+(kinematic start), :mod:`.validation` (adequacy, swing frequencies), :mod:`.result`,
+:mod:`.method` (the pipeline) and :mod:`.bounds` (Cramer-Rao bounds, simulated truths).
+"""
+
+from cdpr_pin.calibration.dynamic.method import calibrate_dynamic
+from cdpr_pin.calibration.dynamic.problem import ESTIMABLE, DynamicOptions
+from cdpr_pin.calibration.dynamic.result import DynamicCalibrationResult
+from cdpr_pin.calibration.dynamic.validation import Adequacy, SegmentModes
+
+__all__ = [
+    "ESTIMABLE",
+    "Adequacy",
+    "DynamicCalibrationResult",
+    "DynamicOptions",
+    "SegmentModes",
+    "calibrate_dynamic",
+]

@@ -1,0 +1,108 @@
+"""Simulated truths and Cramer-Rao bounds of the dynamic self-calibration.
+
+* :func:`perturbed_robot`: the robot with other mass properties (the "truth" of a study
+  whose estimator starts from the nominal ones);
+* :func:`true_estimate`: the estimator's unknowns at the truth of a simulated experiment
+  (true initial states from :func:`cdpr_pin.simulation.initial_state`, lengths, mass
+  properties), in the chart of :mod:`.chart`;
+* :func:`cramer_rao`: the Gaussian Cramer-Rao bound of the globals from the tangent-equation
+  Jacobian at the truth: sd of l0 and the expected median of the largest |l0 error|.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cdpr_pin.calibration.dynamic import solver
+from cdpr_pin.calibration.dynamic.body import inertia_parameters
+from cdpr_pin.calibration.dynamic.chart import make_chart
+from cdpr_pin.calibration.dynamic.problem import ESTIMABLE, DynamicOptions, make_layout, swing_data
+from cdpr_pin.calibration.dynamic.residuals import DynamicModel, Estimate
+from cdpr_pin.calibration.problem import NoiseModel
+from cdpr_pin.model.robot import Robot
+from cdpr_pin.simulation import initial_state
+
+
+def perturbed_robot(robot, dp_PG=(0.0, 0.0, 0.0), inertia_scale=(1.0, 1.0, 1.0)) -> Robot:
+    """Copy of ``robot`` whose COG is moved by ``dp_PG`` (3,) [m] (platform axes) and whose
+    inertia about the COG is ``diag(s) I_G`` symmetrized, ``s = inertia_scale`` (3,)."""
+    pl = robot.platform
+    I_G = np.diag(inertia_scale) @ pl.I_G
+    platform = pl.with_mass_properties(pl.p_PG + np.asarray(dp_PG, dtype=float), I_G)
+    return Robot(
+        platform,
+        robot.pulleys,
+        robot.orientation.name,
+        controlled=robot.controlled,
+        name=robot.name + "_perturbed",
+        home_pose=robot.home_pose,
+        tension_limits=robot.tension_limits,
+        urdf_path=robot.urdf_path,
+    )
+
+
+def true_states(true_robot, truth) -> np.ndarray:
+    """True initial states (K, 13) of the swings of a ``run_experiment`` ground truth."""
+    fv = truth.metadata["free_velocity"]
+    out = []
+    for centre, L in zip(truth.centres, truth.segment_lengths):
+        s = initial_state(true_robot, centre, fv, locked_lengths=L)
+        out.append(np.concatenate([s.q, s.v_body]))
+    return np.array(out)
+
+
+def true_estimate(model: DynamicModel, true_robot, truth) -> Estimate:
+    """The estimator's unknowns at the truth (charts centred at the true initial states)."""
+    x0 = true_states(true_robot, truth)
+    chart = make_chart(model.cables, x0, model.W)
+    K, n = truth.segment_lengths.shape
+    pl = true_robot.platform
+    return Estimate(
+        chart,
+        chart.velocity_coordinates(x0[:, 7:]),
+        np.zeros((K, n)),
+        truth.length_changes.copy(),
+        truth.initial_lengths.copy(),
+        truth.swivel_0.copy() if model.layout.has_sigma0 else None,
+        np.array(pl.p_PG, dtype=float),
+        inertia_parameters(pl.I_G, "true platform inertia"),
+        0.0,
+    )
+
+
+def cramer_rao(
+    robot,
+    true_robot,
+    log,
+    truth,
+    estimate=ESTIMABLE,
+    options: DynamicOptions | None = None,
+    noise: NoiseModel | None = None,
+    draws: int = 20_000,
+    seed: int = 0,
+) -> dict:
+    """Gaussian CRB of the globals at the truth (priors of ``options`` included; the bound
+    of the issue has none: ``DynamicOptions(inertia_prior_sd=None)``).
+
+    Returns {"sd" (n,) [m] of l0, "cov" (n, n), "median_max" [m] (expected median of the
+    largest |l0 error|, ``draws`` Gaussian draws), "covariance" of all globals,
+    "cost_at_truth"}.
+    """
+    options = (options or DynamicOptions(inertia_prior_sd=None)).resolved(log)
+    noise = noise or NoiseModel()
+    data = swing_data(log, options, robot.n_cables)
+    layout = make_layout(options, estimate, robot.n_cables, data.n_swings)
+    model = DynamicModel(robot, data, options, layout, noise)
+    lin = model.linearize(true_estimate(model, true_robot, truth))
+    cov = np.linalg.inv(solver.reduced_information(solver.normal_equations(model, lin)))
+    sl = layout.global_slices()["l0"]
+    cov_l0 = cov[sl, sl]
+    rng = np.random.default_rng(seed)
+    e = rng.multivariate_normal(np.zeros(len(cov_l0)), cov_l0, size=draws)
+    return {
+        "sd": np.sqrt(np.diag(cov_l0)),
+        "cov": cov_l0,
+        "median_max": float(np.median(np.abs(e).max(axis=1))),
+        "covariance": cov,
+        "cost_at_truth": lin.cost,
+    }
