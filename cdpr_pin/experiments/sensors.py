@@ -33,7 +33,7 @@ from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.experiments.logs import MeasurementLog
 from cdpr_pin.kinematics import complex_step as cs
 from cdpr_pin.kinematics.orientation import get as get_orientation
-from cdpr_pin.kinematics.spatial import cross
+from cdpr_pin.kinematics.spatial import cross, wrap_angle
 from cdpr_pin.model.validation import is_real
 
 DEG = np.pi / 180.0
@@ -89,6 +89,17 @@ def specific_force_angles(f_P) -> np.ndarray:
     the true roll and pitch. Complex-step safe (:mod:`cdpr_pin.kinematics.complex_step`)."""
     fx, fy, fz = f_P[..., 0], f_P[..., 1], f_P[..., 2]
     return np.stack([cs.atan2(fy, fz), cs.atan2(-fx, cs.hypot(fy, fz))], axis=-1)
+
+
+def imu_attitude(R_WP, sd, rng) -> np.ndarray:
+    """IMU (AHRS) readings (N, 3) [rad]: the RPY roll, pitch and yaw of platform rotations
+    (N, 3, 3) plus N(0, sd^2) noise per angle (the ``attitude`` sensor of the DK), yaw wrapped
+    to (-pi, pi]."""
+    if not is_real(sd) or sd < 0 or not np.isfinite(sd):
+        raise ConfigurationError(f"IMU standard deviation must be >= 0, got {sd!r}")
+    rpy = get_orientation("rpy").from_matrix(np.asarray(R_WP))
+    noisy = rpy + (rng.normal(0.0, sd, rpy.shape) if sd > 0 else 0.0)
+    return wrap_angle(noisy)
 
 
 def specific_force_tilt(R_WP, v_body, v_body_dot, p_PS, gravity) -> np.ndarray:
