@@ -3,7 +3,8 @@
 The kinematic methods fit a free pose to every sample; this one constrains every swing's
 trajectory by the locked-cable free-motion equations, so the unknowns are l0 (and sigma0),
 each swing's initial state and the platform's mass properties (COG, inertia, damping).
-Entry point :func:`calibrate_dynamic`; design and measurements in docs/dynamic_calibration.md.
+Entry point :func:`calibrate_dynamic`; design in docs/dynamic_calibration.md, measurements in
+docs/dynamic_calibration_results.md.
 
 Modules (one concept each): :mod:`.body` (mass matrix and bias forces from the mass
 properties), :mod:`.dynamics` (KKT free motion), :mod:`.integrate` (RK4 with tangents),

@@ -16,8 +16,10 @@ Pipeline of :func:`calibrate_dynamic`, one function per step:
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from os import PathLike
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -38,20 +40,27 @@ from cdpr_pin.experiments.logs import read_log
 from cdpr_pin.kinematics import complex_step as cs
 from cdpr_pin.simulation.dynamics import quaternion_matrix
 
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.calibration.result import CalibrationResult
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.model.robot import Robot
+
 HELD_STAGE_ITERATIONS = 12  # LM iterations of every window but the last
 WEAK_SD = 1.0  # [1 mm COG, 10 % inertia] data-only sd beyond which a direction is "weak"
 
 
 def calibrate_dynamic(
-    robot,
-    log,
-    initial=None,
-    estimate=ESTIMABLE,
+    robot: Robot,
+    log: MeasurementLog | str | PathLike,
+    initial: CalibrationResult | ArrayLike | None = None,
+    estimate: Sequence[str] = ESTIMABLE,
     *,
     noise: NoiseModel | None = None,
     options: DynamicOptions | None = None,
     raise_on_failure: bool = False,
-    progress=None,
+    progress: Callable[[int, float], object] | None = None,
 ) -> DynamicCalibrationResult:
     """Estimate l0 (and sigma0, the mass properties) by fitting the free-motion model.
 
@@ -138,13 +147,14 @@ def fit(model: DynamicModel, est: Estimate, progress=None):
 
 def verdict(converged, solve_status, adequacy, start: Start) -> tuple[bool, bool, str, str]:
     """(ok, fallback, fallback_reason, status) of a fit (module docstring, step 4)."""
-    problem = None
+    problems = []
     if not converged:
-        problem = f"dynamic fit did not converge ({solve_status})"
-    elif not adequacy.adequate:
-        problem = f"dynamic model inadequate for the data: {adequacy.reason}"
-    if problem is None:
+        problems.append(f"dynamic fit did not converge ({solve_status})")
+    if not adequacy.adequate:
+        problems.append(f"dynamic model inadequate for the data: {adequacy.reason}")
+    if not problems:
         return True, False, "", f"converged ({solve_status})"
+    problem = "; ".join(problems)
     kinematic_ok = start.result is not None and bool(start.result.converged)
     if kinematic_ok:
         return True, True, problem, f"fallback to {start.method}: {problem}"

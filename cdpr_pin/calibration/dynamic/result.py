@@ -101,6 +101,16 @@ class DynamicCalibrationResult:
         return self.rank == self.n_globals
 
     @property
+    def l0(self) -> np.ndarray:
+        """Short name of ``initial_lengths`` (the reported l0 (n,) [m])."""
+        return self.initial_lengths
+
+    @property
+    def l0_std(self) -> np.ndarray:
+        """Short name of ``initial_lengths_std`` [m]."""
+        return self.initial_lengths_std
+
+    @property
     def message(self) -> str:
         """Same as ``status`` (the kinematic result's name)."""
         return self.status
