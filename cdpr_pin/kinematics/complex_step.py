@@ -55,7 +55,7 @@ def hypot(x, y):
 
 
 def arccos(x):
-    """``numpy.arccos(x)``; for complex input (|Re x| < 1) with the tangent
+    """``numpy.arccos(x)``; for complex input (``|Re x| < 1``) with the tangent
     ``-dx / sqrt(1 - x^2)``."""
     if not _is_complex(x):
         return np.arccos(x)

@@ -285,7 +285,7 @@ class Robot:
 
         Parameters
         ----------
-        zetas : (N, 6) poses [m, rad].
+        zetas : (N, 6) pose rows [m, rad].
         check : raise :class:`SingularPoseError` at a singular pose (else NaN there).
         jacobians : the variables whose Jacobians are computed (a subset of
             :data:`~cdpr_pin.kinematics.closed_forms.VARIABLES`); the others are None.

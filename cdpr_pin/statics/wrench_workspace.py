@@ -173,7 +173,7 @@ def wrench_feasible(
     Parameters
     ----------
     robot : a robot with n >= 6 cables.
-    zetas : (N, 6) poses [m, rad] in the robot's parametrization (:func:`pose_grid`).
+    zetas : (N, 6) pose rows [m, rad] in the robot's parametrization (:func:`pose_grid`).
     wrenches : (M, 6) vertices of W (:func:`box_wrenches`), or None.
     tension_limits : (tau_min, tau_max) [N]; default the robot's (or (1 N, inf)).
     include_weight : add the platform's weight wrench to every vertex.

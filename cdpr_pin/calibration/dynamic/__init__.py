@@ -6,13 +6,13 @@ each swing's initial state and the platform's mass properties (COG, inertia, dam
 Entry point :func:`calibrate_dynamic`; design in docs/dynamic_calibration.md, measurements in
 docs/dynamic_calibration_results.md.
 
-Modules (one concept each): :mod:`.body` (mass matrix and bias forces from the mass
-properties), :mod:`.dynamics` (KKT free motion), :mod:`.integrate` (RK4 with tangents),
-:mod:`.chart` (minimal coordinates on the constraint manifold), :mod:`.sensors`,
-:mod:`.problem` (options, data, layout), :mod:`.residuals` (residuals and the
-tangent-equation Jacobian), :mod:`.solver` (Schur Levenberg-Marquardt), :mod:`.start`
-(kinematic start), :mod:`.validation` (adequacy, swing frequencies), :mod:`.result`,
-:mod:`.method` (the pipeline) and :mod:`.bounds` (Cramer-Rao bounds, simulated truths).
+Modules (one concept each): ``body`` (mass matrix and bias forces from the mass
+properties), ``dynamics`` (KKT free motion), ``integrate`` (RK4 with tangents),
+``chart`` (minimal coordinates on the constraint manifold), ``sensors``,
+``problem`` (options, data, layout), ``residuals`` (residuals and the
+tangent-equation Jacobian), ``solver`` (Schur Levenberg-Marquardt), ``start``
+(kinematic start), ``validation`` (adequacy, swing frequencies), ``result``,
+``method`` (the pipeline) and ``bounds`` (Cramer-Rao bounds, simulated truths).
 """
 
 from cdpr_pin.calibration.dynamic.method import calibrate_dynamic

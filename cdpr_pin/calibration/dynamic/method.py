@@ -289,6 +289,8 @@ def _result(model, out, iterations, start: Start, elapsed) -> DynamicCalibration
         channels=model.channels,
         elapsed=elapsed + start.elapsed,
         elapsed_kinematic=start.elapsed,
+        n_equations=int(model.data.n_samples.sum()) * c,
+        n_unknowns=lay.n_unknowns,
         kinematic=kin,
     )
 

@@ -28,27 +28,43 @@ ESTIMABLE = ("cog", "inertia", "damping")
 class DynamicOptions:
     """What is measured and how the motion is fitted (defaults: the measured study).
 
-    swivel : "absolute", "incremental", "none" (channels unused), or None: absolute if the
-        log has ``sigma_i`` columns, else incremental.
-    inclinometer : "ideal", "accelerometer", "none", or None: "ideal" if the log has roll
-        and pitch, else "none". ``inclinometer_position`` (3,) [m] in P (accelerometer;
-        default the nominal COG).
-    length_changes : "prior" (``delta_k`` unknown, prior from the winch encoders) or "exact".
-    cog_prior_sd [m], inertia_prior_sd (relative, on the second moments of the mass),
-        damping_prior ``(value, sd)`` [1/s]: Gaussian priors about the nominal values, or
-        None. The weak default inertia prior (50 %) keeps weakly excited directions (e.g.
-        I_zz with little yaw) near the nominal value; it biases the estimate by design, so
-        noise-free recovery tests switch it off.
-    substeps : RK4 steps per sample (1 at 100 Hz: omega h ~ 0.15 for 2-2.5 Hz swings; l0
-        moves by 5e-5 mm from 1 to 2); baumgarte : constraint stabilization rate [1/s].
-    windows : durations [s] of the time-window continuation (None = whole swings); the
-        first window is fitted with the mass properties held.
-    max_iterations, cost_tolerance : Levenberg-Marquardt limits; converged when a step
-        lowers the cost (chi-square / 2) by less than ``cost_tolerance`` (0: to round-off).
-    start : "kinematic" (the kinematic method's result) or "guess" (poses from the guessed
-        lengths and the inclinometer, no kinematic calibration; e.g. for logs on which the
+    Attributes
+    ----------
+    swivel : "absolute", "incremental", "none" (channels unused), or None
+        None: absolute if the log has ``sigma_i`` columns, else incremental.
+    inclinometer : "ideal", "accelerometer", "none", or None
+        None: "ideal" if the log has roll and pitch, else "none".
+    inclinometer_position : (3,) [m] in P, or None
+        Position of the accelerometer-type inclinometer (default the nominal COG).
+    length_changes : "prior" or "exact"
+        "prior": ``delta_k`` unknown, prior from the winch encoders.
+    cog_prior_sd : [m] or None
+        Gaussian prior about the nominal COG.
+    inertia_prior_sd : relative, or None
+        Gaussian prior on the second moments of the mass about the nominal ones. The weak
+        default (50 %) keeps weakly excited directions (e.g. I_zz with little yaw) near the
+        nominal value; it biases the estimate by design, so noise-free recovery tests
+        switch it off.
+    damping_prior : (value, sd) [1/s], or None
+        Gaussian prior on the damping.
+    substeps : int
+        RK4 steps per sample (1 at 100 Hz: omega h ~ 0.15 for 2-2.5 Hz swings; l0 moves
+        by 5e-5 mm from 1 to 2).
+    baumgarte : [1/s]
+        Constraint stabilization rate.
+    windows : durations [s] or None
+        The time-window continuation (None = whole swings); the first window is fitted
+        with the mass properties held.
+    max_iterations : int
+        Levenberg-Marquardt iteration limit of the last window.
+    cost_tolerance : chi-square / 2 units
+        Converged when a step lowers the cost by less than this (0: to round-off).
+    start : "kinematic" or "guess"
+        "kinematic": the kinematic method's result; "guess": poses from the guessed
+        lengths and the inclinometer, no kinematic calibration (e.g. for logs on which the
         kinematic calibration is ill-posed).
-    modes : fit swing frequencies and decay per segment (:mod:`.validation`).
+    modes : bool
+        Fit swing frequencies and decay per segment (``validation.segment_modes``).
     """
 
     swivel: str | None = None

@@ -54,6 +54,10 @@ class DynamicCalibrationResult:
     poses : (N, 6) pose of every sample on the fitted motion (robot parametrization).
     residuals : (K, S, c) weighted residuals of the fit per swing, sample and channel
         (``channels``); rows beyond a swing's length are 0.
+    n_equations, n_unknowns : measurement residuals (samples x channels; the priors come on
+        top) and unknowns (swing blocks + globals) of the dynamic fit.
+    consistent : property, the dynamic model passed the adequacy check (False makes the CLI
+        exit with its "inconsistent" status, as for the DK).
     """
 
     ok: bool
@@ -89,6 +93,8 @@ class DynamicCalibrationResult:
     channels: tuple
     elapsed: float
     elapsed_kinematic: float
+    n_equations: int
+    n_unknowns: int
     method: str = "ml_dynamic"
     kinematic: object = field(default=None, repr=False, compare=False)
 
@@ -99,6 +105,17 @@ class DynamicCalibrationResult:
     @property
     def well_posed(self) -> bool:
         return self.rank == self.n_globals
+
+    @property
+    def condition(self) -> float:
+        """Ratio of the largest to the smallest singular value of the reduced information's
+        square root (inf if rank deficient)."""
+        sv = self.global_singular_values
+        return float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
+
+    @property
+    def consistent(self) -> bool:
+        return bool(self.adequacy.adequate)
 
     @property
     def l0(self) -> np.ndarray:
@@ -128,7 +145,8 @@ class DynamicCalibrationResult:
                 "fallback_reason", "initial_lengths", "initial_lengths_std", "dynamic_lengths",
                 "dynamic_lengths_std", "kinematic_lengths", "kinematic_method", "sigma0",
                 "segment_length_changes", "p_PG", "I_G", "damping", "estimated", "global_names",
-                "rank", "n_globals", "well_posed", "elapsed", "elapsed_kinematic",
+                "rank", "n_globals", "well_posed", "elapsed", "elapsed_kinematic", "n_equations",
+                "n_unknowns", "condition", "consistent",
             )
         }  # fmt: skip
         out["mass_std"] = {k: float(v) for k, v in self.mass_std.items()}
