@@ -9,9 +9,11 @@
    "exact"``), noise from the README (swivel 0.16 deg, inclinometer 0.4 deg sd), the JSON
    mass properties as the prior (COG 1 cm, second moments 20 %).
 3. The kinematic ``ml_inclinometer`` and ``ml_dynamic`` from (a) the data-only guess (round
-   pose below the frame), (b) the Vicon-fitted lengths +-5 mm (the DK start at the guess,
-   ``start="guess"``: the kinematic calibration is ill-posed on these stretches); errors
-   against the Vicon-fitted lengths ``L_offset + dl_raw`` (a few mm of limit, README).
+   pose below the frame), (b) the Vicon-fitted lengths + (5, -5, 5, -5) mm (``ml_dynamic``
+   from the kinematic result and from poses at the guess, ``start="guess"``: the kinematic
+   calibration is ill-posed on these stretches); errors against the Vicon-fitted lengths
+   ``L_offset + dl_raw`` (a few mm of limit, README). A start the method refuses
+   (ConvergenceError) is recorded with its message.
 
 Writes docs/dynamic_calibration_real.json and docs/figures/dynamic_calibration_real_*.png.
 Usage: python analysis/dynamic_calibration_real.py --data <FreeMotion02 folder>
@@ -35,6 +37,7 @@ from cdpr_pin.calibration import NoiseModel, calibrate
 from cdpr_pin.calibration.dynamic import DynamicOptions, calibrate_dynamic
 from cdpr_pin.calibration.dynamic.body import MassProperties, bias_forces
 from cdpr_pin.calibration.dynamic.dynamics import cable_model
+from cdpr_pin.exceptions import ConvergenceError
 from cdpr_pin.experiments.logs import MeasurementLog
 from cdpr_pin.kinematics.spatial import wrap_angle
 
@@ -177,7 +180,6 @@ def main(argv=None):
     guesses = {
         "data-only guess": robot.inverse_kinematics(np.array(NOMINAL_POSE)).lengths,
         "Vicon + (5, -5, 5, -5) mm": l_true + np.array([5e-3, -5e-3, 5e-3, -5e-3]),
-        "Vicon - (5, -5, 5, -5) mm": l_true - np.array([5e-3, -5e-3, 5e-3, -5e-3]),
     }
     fits = {}
     for label, guess in guesses.items():
@@ -192,13 +194,18 @@ def main(argv=None):
             starts.append(("DK start at the guess", guess))
         for start_label, initial in starts:
             opt = OPTIONS if start_label == "kinematic start" else replace(OPTIONS, start="guess")
-            res = calibrate_dynamic(robot, log, initial, noise=NOISE, options=opt)
             key = f"{label}: ml_dynamic, {start_label}"
+            try:
+                res = calibrate_dynamic(robot, log, initial, noise=NOISE, options=opt)
+            except ConvergenceError as exc:  # the method refuses loudly: record why
+                out["runs"][key] = {"refused": str(exc)}
+                print(key, "refused:", exc, file=sys.stderr)
+                continue
             out["runs"][key], fits[key] = dynamic_row(res, l_true), res
             print(key, np.round(out["runs"][key]["error_mm"], 2), res.status, file=sys.stderr)
+            Path(args.out).write_text(json.dumps(out, indent=1))
     Path(args.out).write_text(json.dumps(out, indent=1))
-    best = fits["Vicon + (5, -5, 5, -5) mm: ml_dynamic, DK start at the guess"]
-    figures(t, smooth, zeta, stretches, log, best)
+    figures(t, smooth, zeta, stretches, log, list(fits.values())[-1])
     print(json.dumps(out, indent=1))
     return 0
 

@@ -248,6 +248,10 @@ def real_section(real) -> list[str]:
     ]  # fmt: skip
     for key, r in real["runs"].items():
         start, method = key.split(": ", 1)
+        if "refused" in r:
+            lines.append(f"| {start} | {method} | - | - | - | none | raises ConvergenceError: "
+                         f"{r['refused']} |")  # fmt: skip
+            continue
         err = ", ".join(f"{v:+.1f}" for v in r["error_mm"])
         a = r.get("adequacy")
         adeq = "-" if a is None else (f"{a['F']:.3g} / {a['F_limit']:.3g}, "
@@ -262,9 +266,11 @@ def real_section(real) -> list[str]:
                      f"| {reported} | {status} |")  # fmt: skip
     dyn = [r for r in real["runs"].values() if "adequacy" in r]
     n_bad = sum(not r["adequacy"]["adequate"] for r in dyn)
+    n_refused = sum("refused" in r for r in real["runs"].values())
     lines += [
         "",
-        f"{n_bad} of {len(dyn)} dynamic fits fail the adequacy check, so `ml_dynamic` falls "
+        f"{n_bad} of {len(dyn)} dynamic fits fail the adequacy check ({n_refused} start(s) "
+        "refused with an exception), so `ml_dynamic` falls "
         "back to the kinematic result where there is one and otherwise returns `ok = False`: "
         "the locked-cable rigid-body model is too simple for these data (see "
         "[dynamic_calibration](dynamic_calibration.md), real data).",
@@ -274,8 +280,8 @@ def real_section(real) -> list[str]:
                 "(Newton-Euler with the JSON mass properties, bias at rest removed; top) and "
                 "the Vicon angles (bottom); green: the free stretches the calibration uses."),
         *figure("dynamic_calibration_real_fit", "FreeMotion02 dynamic fit",
-                "FreeMotion02, start at the Vicon-fitted lengths + (5, -5, 5, -5) mm (DK "
-                "poses at the guess): measured inclinometer roll/pitch and swivel angles "
+                "FreeMotion02, the last dynamic fit of the table: measured inclinometer "
+                "roll/pitch and swivel angles "
                 "(dots) against the prediction of the fitted free motion (lines) per free "
                 "stretch. The residuals are far above the sensor noise and coloured."),
     ]  # fmt: skip

@@ -75,7 +75,10 @@ def perturbed_c(thesis):
 def test_estimates_lie_within_their_reported_uncertainty(perturbed_c):
     truth_robot, _, truth, res, _ = perturbed_c
     assert res.ok and res.converged and not res.fallback and res.adequacy.adequate, res.status
-    assert res.estimated == ("cog", "inertia", "damping") and res.well_posed
+    assert res.estimated == ("cog", "inertia", "damping") and res.well_posed and res.consistent
+    assert res.n_equations == 4 * 200 * 6 and res.n_unknowns == 4 * 4 + 3 * 4 + 4 + 10
+    assert 1.0 < res.condition < np.inf
+    np.testing.assert_array_equal(res.l0, res.initial_lengths)
     err = res.dynamic_lengths - truth.initial_lengths
     assert np.all(np.abs(err) < 4 * res.dynamic_lengths_std)
     assert np.all(res.dynamic_lengths_std < 2e-3)

@@ -43,7 +43,7 @@ def _assert_inadequate(res):
     a = res.adequacy
     assert not a.adequate and a.F > 10 * a.F_limit, a
     assert a.ljung_box_median_p < 1e-3  # coloured residuals
-    assert "dynamic model inadequate for the data" in res.status
+    assert "dynamic model inadequate for the data" in res.status and not res.consistent
 
 
 def test_pushed_platform_falls_back_to_the_kinematic_result(pushed):
