@@ -52,7 +52,8 @@ def main_table(data, targets, factor) -> list[str]:
         lines.append(
             f"| {setup} | {len(sel)} | {sum(r['converged'] for r in sel)} "
             f"| {sum(r['fallback'] for r in sel)} | **{med:.2f}** | {dyn.max():.2f} "
-            f"| {_median(kin):.2f} | {b['mass_estimated']['sd_max_mm']:.2f} / {crb:.2f} "
+            f"| {f'{_median(kin):.2f}' if kin else '-'} "
+            f"| {b['mass_estimated']['sd_max_mm']:.2f} / {crb:.2f} "
             f"| {med / crb:.2f} | {b['mass_estimated_prior']['median_max_mm']:.2f} | {how} "
             f"| {'yes' if med <= target else 'NO'} | {b['inertia_known']['median_max_mm']:.2f} "
             f"| {_median([max(r['dyn_std_mm']) for r in sel]):.2f} "
@@ -226,7 +227,8 @@ def verdict_lines(data, targets, factor) -> list[str]:
         target, how = target_of(setup, bounds, targets, factor)
         crb = bounds[setup]["mass_estimated"]["median_max_mm"]
         word = "meets" if med <= target else "**misses**"
-        out.append(f"- {setup}: {med:.2f} mm {word} the target {how} mm "
+        how = how.replace(" (", " mm (", 1) if "(" in how else f"{how} mm"
+        out.append(f"- {setup}: {med:.2f} mm {word} the target {how} "
                    f"({med / crb:.2f} x the bound's expected median {crb:.2f} mm).")  # fmt: skip
     return out
 
@@ -296,7 +298,11 @@ def bench_section(bench) -> list[str]:
         kin = f"{r['kinematic_cpu_s']:.2f} / {r['kinematic_wall_s']:.2f}"
         dyn = f"{r['dynamic_total_cpu_s']:.2f} / {r['dynamic_total_wall_s']:.2f}"
         lines.append(f"| {r['encoders']} | {kin} | {dyn} | {r['cpu_ratio']:.1f} |")
-    return [*lines, "", "(`ml_dynamic` includes its kinematic start; target <= 30 s.)", ""]
+    load = bench.get("machine", {}).get("load_average")
+    note = "" if load is None else f" Load average of the 2-core machine: {load[0]:.1f}."
+    return [*lines, "", "`ml_dynamic` includes its kinematic start; target <= 30 s. The CPU "
+            "time is the figure that does not depend on the other processes on the machine."
+            + note, ""]  # fmt: skip
 
 
 REPRODUCE = """## Reproduce
@@ -304,8 +310,9 @@ REPRODUCE = """## Reproduce
 ```
 python analysis/dynamic_calibration_study.py --seeds 10     # Monte Carlo, bounds, tables, figures
 python analysis/dynamic_calibration_study.py --seeds 0      # this page again from the JSON
-python analysis/dynamic_calibration_real.py --data <FreeMotion02 folder>   # then --seeds 0
-python benchmarks/bench_calibration_dynamic.py --repeats 2  # then --seeds 0
+python analysis/dynamic_calibration_real.py --data <FreeMotion02 folder>  # real-data section
+python benchmarks/bench_calibration_dynamic.py --repeats 2  # speed section
+python analysis/dynamic_calibration_study.py --seeds 0      # the page with both sections
 ```
 
 (with `OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1`; raw results in
@@ -335,7 +342,9 @@ def write_report(data, robot, targets: dict, factor: float) -> str:
         "|l0 error| over the 4 cables; *CRB* = Gaussian Cramer-Rao bound at the truth of seed 0",
         "(COG, inertia, damping unknown, no prior; expected median of the largest |error| by",
         "20,000 draws); *ratio* = median / CRB expected median; *perturbed*: truth COG moved by",
-        "(1, -1, 1) mm and inertia x (1.01, 1.01, 0.99), estimator from the nominal values.",
+        "(1, -1, 1) mm and inertia x (1.01, 1.01, 0.99), estimator from the nominal values;",
+        "*CPU / wall* per run, measured while up to four studies shared the 2-core machine",
+        "(the wall time is mostly waiting; speed: the benchmark below).",
         "",
         *main_table(data, targets, factor),
         "",
