@@ -251,8 +251,9 @@ def real_section(real) -> list[str]:
     for key, r in real["runs"].items():
         start, method = key.split(": ", 1)
         if "refused" in r:
+            why = r["refused"].replace("|", "\\|")
             lines.append(f"| {start} | {method} | - | - | - | none | raises ConvergenceError: "
-                         f"{r['refused']} |")  # fmt: skip
+                         f"{why} |")  # fmt: skip
             continue
         err = ", ".join(f"{v:+.1f}" for v in r["error_mm"])
         a = r.get("adequacy")
@@ -268,14 +269,17 @@ def real_section(real) -> list[str]:
                      f"| {reported} | {status} |")  # fmt: skip
     dyn = [r for r in real["runs"].values() if "adequacy" in r]
     n_bad = sum(not r["adequacy"]["adequate"] for r in dyn)
+    n_conv = sum(r["converged"] for r in dyn)
+    n_ok = sum(r["ok"] for r in dyn)
     n_refused = sum("refused" in r for r in real["runs"].values())
     lines += [
         "",
-        f"{n_bad} of {len(dyn)} dynamic fits fail the adequacy check ({n_refused} start(s) "
-        "refused with an exception), so `ml_dynamic` falls "
-        "back to the kinematic result where there is one and otherwise returns `ok = False`: "
-        "the locked-cable rigid-body model is too simple for these data (see "
-        "[dynamic_calibration](dynamic_calibration.md), real data).",
+        f"Of {len(dyn)} dynamic fits, {n_conv} converged and {len(dyn) - n_bad} passed the "
+        f"adequacy check; {n_refused} start(s) were refused with an exception; {n_ok} "
+        "result(s) reported `ok = True` (a fallback needs a converged kinematic result). "
+        "Dynamics are therefore not shown to help on this log, and `ml_dynamic` says so "
+        "instead of returning lengths (reasons: [dynamic_calibration](dynamic_calibration.md), "
+        "real data).",
         "",
         *figure("dynamic_calibration_real_contact", "FreeMotion02 contact force",
                 "FreeMotion02: contact force from the Vicon poses and the load cells "
@@ -307,7 +311,7 @@ def bench_section(bench) -> list[str]:
 
 REPRODUCE = """## Reproduce
 
-```
+```text
 python analysis/dynamic_calibration_study.py --seeds 10     # Monte Carlo, bounds, tables, figures
 python analysis/dynamic_calibration_study.py --seeds 0      # this page again from the JSON
 python analysis/dynamic_calibration_real.py --data <FreeMotion02 folder>  # real-data section
