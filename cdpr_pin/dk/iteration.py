@@ -7,8 +7,10 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.linalg.lapack import dgesv as _gesv
 
 from cdpr_pin.dk.options import SolverOptions
@@ -20,7 +22,7 @@ __all__ = ["converged_step", "gauss_newton", "iterate", "linear_solve"]
 _SQRT3 = math.sqrt(3.0)
 
 
-def _clip(dx: list, max_step) -> list:
+def _clip(dx: list, max_step: Any) -> list:
     """Scale the step into the trust region ``|dp| <= max_step[0], |d angles| <= max_step[1]``
     (position = first 3 unknowns, angles = the others); ``dx`` itself when inside."""
     dp, da = math.hypot(*dx[:3]), math.hypot(*dx[3:])
@@ -28,7 +30,7 @@ def _clip(dx: list, max_step) -> list:
     return [v * scale for v in dx] if scale < 1.0 else dx
 
 
-def linear_solve(A, b, negate: bool = False):
+def linear_solve(A: Any, b: Any, negate: bool = False) -> list[float] | None:
     """Solution of A x = b (LAPACK gesv) as a list (of -x with ``negate``), None if singular."""
     x, info = _gesv(A, b)[2:]
     x = x.tolist()
@@ -37,7 +39,7 @@ def linear_solve(A, b, negate: bool = False):
     return [-v for v in x] if negate else x
 
 
-def _evaluate(problem, x: list, square: bool):
+def _evaluate(problem: DKProblem, x: list, square: bool) -> tuple[Any, ...] | None:
     """``(M, cost, G)``: weighted ``M = [J_w | r_w]``, the cost and (not ``square``)
     ``G = M^T M`` (holding ``J^T J``, ``J^T r``, ``r^T r``); None at a singular pose."""
     try:
@@ -51,7 +53,9 @@ def _evaluate(problem, x: list, square: bool):
     return M, 0.5 * G.item(-1), G
 
 
-def gauss_newton(M, G):
+def gauss_newton(
+    M: NDArray[np.float64], G: NDArray[np.float64] | None
+) -> tuple[list[float] | None, float]:
     """Undamped step and its squared size in sd, ``||J_w dx||^2``; (None, inf) if singular."""
     if G is None:  # square: J_w dx = -r_w, so ||J_w dx|| = ||r_w||
         dx = linear_solve(M[:, :-1], M[:, -1], True)
@@ -63,7 +67,7 @@ def gauss_newton(M, G):
     return dx, -sum(a * b for a, b in zip(dx, G[:-1, -1].tolist()))
 
 
-def _damped(M, G, lam):
+def _damped(M: NDArray[np.float64], G: Any, lam: Any) -> Any:
     """Levenberg-Marquardt step ``(A + lam diag(A)) dx = -g``; a list, None if not solvable."""
     J, rw = M[:, :-1], M[:, -1]
     A, g = (J.T @ J, J.T @ rw) if G is None else (G[:-1, :-1], G[:-1, -1])
@@ -81,7 +85,9 @@ def _into_bounds(x: list, dx: list, bounds: list) -> list:
     return out
 
 
-def converged_step(dec2, cost, step, prev_step, opts: SolverOptions) -> bool:
+def converged_step(
+    dec2: float, cost: float, step: float, prev_step: float, opts: SolverOptions
+) -> bool:
     """The stopping rule (step 2 of the module doc) on the Gauss-Newton step of size ``step``
     (``max |dx|``) and ``dec2 = ||J_w dx||^2``: the step is below ``tolerance`` sd, and, if the
     residual itself is below that (a zero-residual problem: square systems, noise-free data,
@@ -98,7 +104,12 @@ def converged_step(dec2, cost, step, prev_step, opts: SolverOptions) -> bool:
     return step * step * (step / (prev_step * prev_step)) <= opts.step_tol
 
 
-def iterate(problem: DKProblem, x0: list, opts: SolverOptions, bounds=None) -> tuple:
+def iterate(
+    problem: DKProblem,
+    x0: list,
+    opts: SolverOptions,
+    bounds: list[Any] | None = None,
+) -> tuple:
     """The Gauss-Newton / Levenberg-Marquardt loop (module doc, steps 1-4).
 
     Returns ``(x, M, G, dx, iterations, converged, status)``: the unknowns (list), the last

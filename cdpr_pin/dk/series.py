@@ -26,8 +26,11 @@ absolute swivel angles ``sigma_i`` (or ``sigma_0 + dsigma_i`` given ``initial_sw
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.dk import checks
 from cdpr_pin.dk.assess import bounds_reason, offset, offset_reason
@@ -40,6 +43,13 @@ from cdpr_pin.dk.solver import DKSolver, rpy_guess
 from cdpr_pin.exceptions import CdprError, ConfigurationError
 from cdpr_pin.kinematics.orientation import convert_pose
 
+if TYPE_CHECKING:
+    from cdpr_pin.dk.problem import DKProblem
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.reporting import ProgressCallback
+
+
 __all__ = [
     "direct_kinematics_log",
     "direct_kinematics_series",
@@ -48,7 +58,7 @@ __all__ = [
 ]
 
 
-def _starts(segment, n_samples: int) -> np.ndarray:
+def _starts(segment: Any, n_samples: int) -> np.ndarray:
     """Indices of the first sample of every segment (a change of the segment id)."""
     if segment is None:
         return np.array([0] if n_samples else [], int)
@@ -59,21 +69,21 @@ def _starts(segment, n_samples: int) -> np.ndarray:
 
 
 def direct_kinematics_series(
-    robot,
-    guess,
-    lengths=None,
-    swivel=None,
-    roll_pitch=None,
-    weights=None,
+    robot: Robot,
+    guess: ArrayLike,
+    lengths: ArrayLike | None = None,
+    swivel: ArrayLike | None = None,
+    roll_pitch: ArrayLike | None = None,
+    weights: Mapping[str, Any] | None = None,
     *,
-    attitude=None,
-    roll_pitch_mode="fixed",
-    raise_on_failure=False,
-    progress=None,
-    t=None,
-    segment=None,
+    attitude: ArrayLike | None = None,
+    roll_pitch_mode: str = "fixed",
+    raise_on_failure: bool = False,
+    progress: ProgressCallback | None = None,
+    t: ArrayLike | None = None,
+    segment: ArrayLike | None = None,
     branch_window: float | None = math.pi / 2,
-    **options,
+    **options: Any,
 ) -> DKSeriesResult:
     """Solve samples (N, n) / (N, 2) / (N, 3) in order, each warm-started from the previous
     pose, with the restarts, retries and branch check of the module doc.
@@ -147,7 +157,7 @@ def direct_kinematics_series(
     return result
 
 
-def _solve(robot, problem, guess, opts) -> tuple:
+def _solve(robot: Robot, problem: DKProblem, guess: Any, opts: Any) -> tuple:
     """One sample: the solver loop from ``guess`` and the checks a warm start depends on
     (within max_offset of the guess, inside the bounds); the others run vectorized after the
     series (:func:`~cdpr_pin.dk.batch.finish_batch`). Returns ``(x, [J_w | r_w + J_w dx],
@@ -168,7 +178,7 @@ def _solve(robot, problem, guess, opts) -> tuple:
     return x, M, it, g, zeta, reason
 
 
-def _branch_bounds(robot, reference, window):
+def _branch_bounds(robot: Robot, reference: Any, window: Any) -> dict[str, Any] | None:
     """``{"yaw": (psi_ref - window, psi_ref + window)}`` around the RPY yaw of the reference."""
     if window is None or reference is None:
         return None
@@ -176,7 +186,12 @@ def _branch_bounds(robot, reference, window):
     return {"yaw": (psi - window, psi + window)}
 
 
-def log_measurements(log, initial_lengths=None, initial_swivel=None, sensors=None) -> dict:
+def log_measurements(
+    log: MeasurementLog,
+    initial_lengths: ArrayLike | None = None,
+    initial_swivel: ArrayLike | None = None,
+    sensors: Sequence[str] | None = None,
+) -> dict:
     """Measurement arrays of a :class:`MeasurementLog` (lengths = l_0 + dl, absolute swivel).
 
     ``sensors`` selects among ("lengths", "swivel", "roll_pitch"); default: all available.
@@ -216,7 +231,12 @@ def log_measurements(log, initial_lengths=None, initial_swivel=None, sensors=Non
     return out
 
 
-def segment_guesses(robot, log, lengths=None, guess=None) -> np.ndarray:
+def segment_guesses(
+    robot: Robot,
+    log: MeasurementLog,
+    lengths: NDArray[np.float64] | None = None,
+    guess: ArrayLike | None = None,
+) -> np.ndarray:
     """One guess per segment (S, 6): the geometrico-static equilibrium of the segment's first
     lengths (the centre the platform swings about: a stable equilibrium) when lengths are
     measured, else NaN (the series then continues from the last good pose); ``guess``
@@ -241,7 +261,14 @@ def segment_guesses(robot, log, lengths=None, guess=None) -> np.ndarray:
 
 
 def direct_kinematics_log(
-    robot, log, initial_lengths=None, guess=None, *, initial_swivel=None, sensors=None, **kwargs
+    robot: Robot,
+    log: MeasurementLog,
+    initial_lengths: ArrayLike | None = None,
+    guess: ArrayLike | None = None,
+    *,
+    initial_swivel: ArrayLike | None = None,
+    sensors: Sequence[str] | None = None,
+    **kwargs: Any,
 ) -> DKSeriesResult:
     """Poses of every sample of a measurement log: :func:`direct_kinematics_series` restarted
     at every segment from :func:`segment_guesses` (``guess``, default the equilibrium or

@@ -26,8 +26,10 @@ import warnings
 from dataclasses import dataclass, field, fields, replace
 from os import PathLike
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import LogFormatError
 from cdpr_pin.experiments.log_checks import check_values, timing_runs
@@ -69,7 +71,7 @@ class MeasurementLog:
     line_numbers: np.ndarray | None = field(default=None, compare=False, repr=False)
     dl_relative_to_first: bool = field(default=True, compare=False, repr=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _validate(self)
 
     @property
@@ -79,7 +81,7 @@ class MeasurementLog:
     @property
     def n_cables(self) -> int:
         swivel = self.swivel if self.swivel is not None else self.swivel_increments
-        return swivel.shape[1]
+        return swivel.shape[1]  # type: ignore[union-attr]
 
     @property
     def channels(self) -> tuple[str, ...]:
@@ -101,13 +103,13 @@ class MeasurementLog:
             raise LogFormatError(f"{self._where()}the log has no dl_i columns")
         return np.array([self.length_changes[rows[0]] for rows in self.segments])
 
-    def subset(self, rows) -> MeasurementLog:
+    def subset(self, rows: ArrayLike | slice) -> MeasurementLog:
         """The log restricted to sample indices ``rows`` (e.g. one segment)."""
-        changes = {}
+        changes: dict[str, Any] = {}
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, np.ndarray):
-                changes[f.name] = value[rows]
+                changes[f.name] = value[rows]  # type: ignore[index]
         first = self.segment[0] if self.n_samples else None
         starts_first = len(changes["t"]) > 0 and changes["segment"][0] == first
         changes["dl_relative_to_first"] = self.dl_relative_to_first and bool(starts_first)
@@ -156,14 +158,14 @@ class MeasurementLog:
             if name not in arrays or arrays[name] is None:
                 raise LogFormatError(f"{self._where()}the log has no {name!r} channel")
             arr = arrays[name]
-            ok &= np.isfinite(arr).reshape(self.n_samples, -1).all(axis=1)
+            ok &= np.isfinite(arr).reshape(self.n_samples, -1).all(axis=1)  # type: ignore[arg-type]
         return np.flatnonzero(ok)
 
     def _where(self) -> str:
         return f"{self.source}: " if self.source else ""
 
 
-def _as_float(arr, name, where, ndim):
+def _as_float(arr: Any, name: str, where: str, ndim: int) -> Any:
     try:
         out = np.asarray(arr, dtype=float)
     except (TypeError, ValueError):
@@ -187,7 +189,7 @@ def _validate(log: MeasurementLog) -> None:
         if value is not None:
             arrays[name] = _as_float(value, name, where, ndim)
     n = len(arrays["t"])
-    n_cables = (arrays.get("swivel", arrays.get("swivel_increments"))).shape[1]
+    n_cables = (arrays.get("swivel", arrays.get("swivel_increments"))).shape[1]  # type: ignore[union-attr]
     for name, arr in arrays.items():
         if len(arr) != n:
             raise LogFormatError(f"{where}{name}: {len(arr)} rows, expected {n} (one per t)")
@@ -207,7 +209,7 @@ def _validate(log: MeasurementLog) -> None:
             object.__setattr__(log, name, arr.astype(int) if name == "segment" else arr)
 
 
-def _locator(log):
+def _locator(log: MeasurementLog) -> Any:
     where, lines = log._where(), log.line_numbers
 
     def at(row: int) -> str:
@@ -222,7 +224,7 @@ _COLUMN = re.compile(r"(sigma|dsigma|dl|l|tau)_(\d+)")
 _NAN_OK = {"l", "tau", "yaw"}  # channels that may be empty / nan
 
 
-def _columns(header: list[str], where: str):
+def _columns(header: list[str], where: str) -> tuple[Any, ...]:
     """Map the header to {group: {cable: column}}, {scalar: column} and unknown names."""
     if len(set(header)) != len(header):
         dup = sorted({h for h in header if header.count(h) > 1})
@@ -240,7 +242,7 @@ def _columns(header: list[str], where: str):
     return groups, scalars, extra
 
 
-def _parse(rows, header, where) -> np.ndarray:
+def _parse(rows: Any, header: list[str], where: str) -> np.ndarray:
     groups = [m.group(1) if (m := _COLUMN.fullmatch(h)) else h for h in header]
     nan_ok = [g in _NAN_OK for g in groups]
     data = np.empty((len(rows), len(header)))
@@ -265,7 +267,7 @@ def _parse(rows, header, where) -> np.ndarray:
     return data
 
 
-def _group(data, cols: dict[int, int], name: str, where: str):
+def _group(data: Any, cols: dict[int, int], name: str, where: str) -> Any:
     if not cols:
         return None
     if sorted(cols) != list(range(1, len(cols) + 1)):
@@ -304,7 +306,7 @@ def _sidecar_comments(path: Path) -> list[str]:
     return [str(c) for c in comments]
 
 
-def read_log(path) -> MeasurementLog:
+def read_log(path: str | Path) -> MeasurementLog:
     """Read a CSV log; raise :class:`LogFormatError` naming the file, line and column."""
     path = Path(path)
     comments, rows, header, header_line = _sidecar_comments(path), [], None, 0
@@ -355,7 +357,7 @@ def read_log(path) -> MeasurementLog:
     )
 
 
-def as_log(value, where: str = "log") -> MeasurementLog:
+def as_log(value: MeasurementLog | str | Path, where: str = "log") -> MeasurementLog:
     """A :class:`MeasurementLog` from a log or the path of a CSV log (else LogFormatError)."""
     if isinstance(value, MeasurementLog):
         return value
@@ -385,7 +387,7 @@ def _log_columns(log: MeasurementLog) -> tuple[list[str], list[np.ndarray]]:
     return names, blocks
 
 
-def write_log(path, log: MeasurementLog) -> Path:
+def write_log(path: str | Path, log: MeasurementLog) -> Path:
     """Write ``log`` in the format read by :func:`read_log`, atomically, at full precision.
 
     The header is the first line (pandas and numpy read the file as is); the comments go

@@ -12,11 +12,14 @@ documented in docs/dynamics.md.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
+from numpy.typing import ArrayLike
 
 from cdpr_pin import simulation, statics
 from cdpr_pin.exceptions import CdprError, ConfigurationError
@@ -25,6 +28,13 @@ from cdpr_pin.experiments.sensors import SensorSuite, sample_indices
 from cdpr_pin.experiments.truth import GroundTruth
 from cdpr_pin.model.validation import real_array, real_number
 from cdpr_pin.resources import experiment_configs_dir
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.reporting import ProgressCallback
+    from cdpr_pin.statics.equilibrium import Equilibrium
+    from cdpr_pin.statics.workspace import Workspace
+
 
 SHIPPED = ("P0", "A", "B", "C", "D")
 KEYS = {
@@ -67,13 +77,13 @@ class ExperimentConfig:
         return len(self.centres)
 
 
-def _number(value, name, where, positive=True) -> float:
+def _number(value: Any, name: str, where: str, positive: bool = True) -> float:
     if positive:
         return real_number(value, f"{where}: {name}", positive=True, error=ConfigurationError)
     return real_number(value, f"{where}: {name}", minimum=0.0, error=ConfigurationError)
 
 
-def _centres(value, where) -> np.ndarray:
+def _centres(value: Any, where: str) -> np.ndarray:
     rows = value if isinstance(value, list) and value and isinstance(value[0], list) else [value]
     if not all(isinstance(r, list) and len(r) == len(rows[0]) for r in rows):
         raise ConfigurationError(f"{where}: centres must be a (K, n) list of number lists")
@@ -81,7 +91,7 @@ def _centres(value, where) -> np.ndarray:
     return flat.reshape(len(rows), -1)
 
 
-def _samples(value, count, where) -> np.ndarray:
+def _samples(value: Any, count: int, where: str) -> np.ndarray:
     values = value if isinstance(value, list) else [value] * count
     ok = len(values) == count and all(
         isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 2 for v in values
@@ -113,7 +123,7 @@ def config_from_dict(data: dict, where: str = "experiment config") -> Experiment
         if key in data:
             options[key] = _number(data[key], f"{key} [Hz or s]", where, key != "pause")
     if "free_velocity" in excitation:
-        options["free_velocity"] = real_array(
+        options["free_velocity"] = real_array(  # type: ignore[assignment]
             excitation["free_velocity"], f"{where}: excitation.free_velocity", None,
             " [rad/s or m/s]", error=ConfigurationError,
         )  # fmt: skip
@@ -124,11 +134,11 @@ def config_from_dict(data: dict, where: str = "experiment config") -> Experiment
         sensors=SensorSuite.from_dict(data.get("sensors")),
         description=str(data.get("description", "")),
         robot=data.get("robot"),
-        **options,
+        **options,  # type: ignore[arg-type]
     )
 
 
-def load_config(name_or_path) -> ExperimentConfig:
+def load_config(name_or_path: str | Path) -> ExperimentConfig:
     """A shipped configuration (``"P0"``, ``"A"`` ... ``"D"``) or a YAML file."""
     path = Path(name_or_path)
     if str(name_or_path) in SHIPPED:
@@ -146,7 +156,12 @@ def load_config(name_or_path) -> ExperimentConfig:
     return config_from_dict(data, str(path))
 
 
-def swing_centre(robot, controlled, guess=None, tension_limits=None):
+def swing_centre(
+    robot: Robot,
+    controlled: ArrayLike,
+    guess: ArrayLike | None = None,
+    tension_limits: Sequence[float] | None = None,
+) -> Equilibrium:
     """Equilibrium of a swing centre; :class:`ConfigurationError` outside the workspace
     (``tension_limits`` (tau_min, tau_max) [N], default the robot's)."""
     eq = statics.inverse_geometrico_static(
@@ -154,14 +169,14 @@ def swing_centre(robot, controlled, guess=None, tension_limits=None):
     )
     if not eq.converged or not eq.stable or eq.slack or eq.over_limit:
         raise ConfigurationError(
-            f"swing centre {np.round(controlled, 4).tolist()} is not in the static workspace "
+            f"swing centre {np.round(controlled, 4).tolist()} is not in the static workspace "  # type: ignore[arg-type]
             f"(converged={eq.converged}, stable={eq.stable}, tensions {np.round(eq.tensions, 3)}"
             f" N): {eq.message}"
         )
     return eq
 
 
-def _check_config(robot, config: ExperimentConfig) -> None:
+def _check_config(robot: Robot, config: ExperimentConfig) -> None:
     if config.centres.shape[1] != robot.n_cables:
         raise ConfigurationError(
             f"config {config.name!r}: centres have {config.centres.shape[1]} coordinates, the "
@@ -181,7 +196,12 @@ GENERATED_COUNT = 7  # grid counts per open interval of the workspace a config i
 
 
 def workspace_config(
-    robot, ws=None, swings: int = 6, samples_per_swing: int = 200, *, tension_margin=0.5
+    robot: Robot,
+    ws: Workspace | None = None,
+    swings: int = 6,
+    samples_per_swing: int = 200,
+    *,
+    tension_margin: float = 0.5,
 ) -> ExperimentConfig:
     """A free-motion experiment for any under-actuated robot: ``swings`` swing centres chosen
     in its static workspace ``ws`` (default: :func:`cdpr_pin.statics.static_workspace` of
@@ -244,7 +264,7 @@ def workspace_config(
     )
 
 
-def _swings_taut(robot, controlled, free_velocity, duration) -> bool:
+def _swings_taut(robot: Robot, controlled: Any, free_velocity: Any, duration: float) -> bool:
     """Whether the swing about the equilibrium of ``controlled`` keeps every cable taut."""
     try:
         eq = swing_centre(robot, controlled)
@@ -254,14 +274,21 @@ def _swings_taut(robot, controlled, free_velocity, duration) -> bool:
     return True
 
 
-def check_seed(seed) -> int:
+def check_seed(seed: Any) -> int:
     """A noise seed: an integer >= 0 (numpy's ``default_rng`` rejects negative seeds)."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ConfigurationError(f"seed: expected an integer >= 0, got {seed!r}")
     return int(seed)
 
 
-def run_experiment(robot, config, seed=0, encoders=None, progress=None, tension_limits=None):
+def run_experiment(
+    robot: Robot,
+    config: ExperimentConfig | str | Path,
+    seed: int = 0,
+    encoders: str | None = None,
+    progress: ProgressCallback | None = None,
+    tension_limits: Sequence[float] | None = None,
+) -> tuple[MeasurementLog, GroundTruth]:
     """Simulate ``config`` (name, path or :class:`ExperimentConfig`) on ``robot``.
 
     Returns ``(MeasurementLog, GroundTruth)``. ``encoders`` ("absolute"/"incremental")
@@ -277,7 +304,14 @@ def run_experiment(robot, config, seed=0, encoders=None, progress=None, tension_
     if encoders is not None:
         suite = replace(suite, encoders=encoders)
     rng = np.random.default_rng(seed)
-    rows = {"t": [], "segment": [], "zeta": [], "tensions": [], "v": [], "v_dot": []}
+    rows: dict[str, list[Any]] = {
+        "t": [],
+        "segment": [],
+        "zeta": [],
+        "tensions": [],
+        "v": [],
+        "v_dot": [],
+    }
     centres, lengths, guess, t0 = [], [], None, 0.0
     for k, (controlled, count) in enumerate(zip(config.centres, config.samples_per_swing)):
         try:
@@ -304,21 +338,29 @@ def run_experiment(robot, config, seed=0, encoders=None, progress=None, tension_
         if progress is not None:
             progress(k + 1, config.n_segments)
     t, segment, zeta, tensions, v_body, v_body_dot = (np.concatenate(rows[k]) for k in rows)
-    lengths = np.array(lengths)
+    lengths = np.array(lengths)  # type: ignore[assignment]
     comments = (
         f"simulated experiment {config.name!r} on robot {robot.name!r}, seed {seed}",
         f"sensors: {suite.describe()}",
         f"{config.n_segments} swing centres, {len(t)} samples at {config.sampling_rate:g} Hz",
     )
     log = suite.measure(
-        robot, t, segment, zeta, lengths, rng, comments, (v_body, v_body_dot), tensions
+        robot,
+        t,
+        segment,
+        zeta,
+        lengths,  # type: ignore[arg-type]
+        rng,
+        comments,
+        (v_body, v_body_dot),
+        tensions,
     )
     truth = GroundTruth(
         t=t,
         segment=segment,
         zeta=zeta,
-        segment_lengths=lengths,
-        swivel_0=robot.inverse_kinematics(zeta[0]).swivel,
+        segment_lengths=lengths,  # type: ignore[arg-type]
+        swivel_0=robot.inverse_kinematics(zeta[0]).swivel,  # type: ignore[arg-type]
         centres=np.array(centres),
         tensions=tensions,
         orientation=robot.orientation.name,
@@ -334,7 +376,7 @@ def run_experiment(robot, config, seed=0, encoders=None, progress=None, tension_
     return log, truth
 
 
-def summarize(robot, log: MeasurementLog, truth: GroundTruth) -> dict:
+def summarize(robot: Robot, log: MeasurementLog, truth: GroundTruth) -> dict:
     """Per-segment summary: centre, samples, natural frequencies [Hz], tension range [N]."""
     segments = []
     for k, rows in enumerate(log.segments):

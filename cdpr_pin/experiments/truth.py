@@ -12,8 +12,10 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import LogFormatError
 from cdpr_pin.outputs import write_text
@@ -44,7 +46,7 @@ class GroundTruth:
     orientation: str = "rpy"
     metadata: dict = field(default_factory=dict)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         n_rows = len(self.t)
         for name in ("segment", "zeta", "tensions"):
             if len(getattr(self, name)) != n_rows:
@@ -65,14 +67,14 @@ class GroundTruth:
         return self.segment_lengths - self.segment_lengths[0]
 
 
-def _floats(value, name) -> np.ndarray:
+def _floats(value: Any, name: str) -> np.ndarray:
     try:
         return np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise LogFormatError(f"{name}: expected numbers, got {value!r:.80}") from None
 
 
-def score_initial_lengths(truth: GroundTruth, estimate) -> dict:
+def score_initial_lengths(truth: GroundTruth, estimate: ArrayLike) -> dict:
     """Errors of an estimate of ``l^0`` (n,) [m], as in the thesis's Figs. 3.2-3.18:
     ``error`` = estimate - true [m], ``percent`` = 100 error / true, and their max moduli."""
     estimate = _floats(estimate, "estimate")
@@ -88,7 +90,7 @@ def score_initial_lengths(truth: GroundTruth, estimate) -> dict:
     }
 
 
-def score_poses(truth: GroundTruth, zeta, rows=None) -> dict:
+def score_poses(truth: GroundTruth, zeta: ArrayLike, rows: NDArray[np.intp] | None = None) -> dict:
     """Position error norms [m] and rotation angles of ``R_true^T R_est`` [rad] per sample.
 
     ``zeta`` (M, 6) estimated poses of the samples ``rows`` (default: all), in the truth's
@@ -116,7 +118,7 @@ def score_poses(truth: GroundTruth, zeta, rows=None) -> dict:
     }
 
 
-def write_truth(path, truth: GroundTruth) -> None:
+def write_truth(path: str | Path, truth: GroundTruth) -> None:
     """Write ``truth`` as JSON (full float precision)."""
     payload = {"format": FORMAT, "orientation": truth.orientation, "metadata": truth.metadata}
     for name in ARRAYS:
@@ -125,7 +127,7 @@ def write_truth(path, truth: GroundTruth) -> None:
     write_text(path, json.dumps(payload, indent=1))
 
 
-def read_truth(path) -> GroundTruth:
+def read_truth(path: str | Path) -> GroundTruth:
     """Read a ground-truth JSON written by :func:`write_truth`."""
     path = Path(path)
     try:

@@ -37,14 +37,20 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
+from numpy.typing import NDArray
 
 from cdpr_pin.exceptions import RobotDescriptionError
 from cdpr_pin.importers.grab_json import platform_urdf
 from cdpr_pin.kinematics.orientation import get as get_parametrization
 from cdpr_pin.model.pulley_check import default_axes
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 __all__ = [
     "CasprImport",
@@ -127,7 +133,7 @@ class CasprImport:
 
 
 # -- reading ---------------------------------------------------------------------------------
-def _numbers(text, where: str, size: int | None = 3) -> np.ndarray:
+def _numbers(text: str, where: str, size: int | None = 3) -> np.ndarray:
     try:
         arr = np.array([float(v) for v in str(text).split()])
     except ValueError as exc:
@@ -137,7 +143,7 @@ def _numbers(text, where: str, size: int | None = 3) -> np.ndarray:
     return arr
 
 
-def _text(elem, tag: str, where: str) -> str:
+def _text(elem: Any, tag: str, where: str) -> str:
     child = elem.find(tag)
     if child is None or child.text is None:
         raise CasprImportError(f"{where}: missing <{tag}>")
@@ -151,7 +157,9 @@ def _parse(path: Path) -> ET.Element:
         raise CasprImportError(f"cannot read CASPR file {path}: {exc}") from exc
 
 
-def _inertia_about_cog(inertia, mass: float, p_PG, where: str) -> np.ndarray:
+def _inertia_about_cog(
+    inertia: ET.Element, mass: float, p_PG: NDArray[np.float64], where: str
+) -> np.ndarray:
     I = np.zeros((3, 3))
     for tag, (i, j) in _INERTIA_TAGS.items():
         I[i, j] = I[j, i] = _numbers(_text(inertia, tag, where), f"{where}.{tag}", 1)[0]
@@ -163,7 +171,7 @@ def _inertia_about_cog(inertia, mass: float, p_PG, where: str) -> np.ndarray:
     return I
 
 
-def _body(link, where: str) -> CasprBody:
+def _body(link: Any, where: str) -> CasprBody:
     if link.tag != "link_rigid":
         raise CasprImportError(f"{where}: unsupported link type <{link.tag}>")
     joint, physical, parent = (link.find(t) for t in ("joint", "physical", "parent"))
@@ -188,7 +196,7 @@ def _body(link, where: str) -> CasprBody:
     )
 
 
-def read_bodies(path) -> tuple[CasprBody, ...]:
+def read_bodies(path: str | Path) -> tuple[CasprBody, ...]:
     """Rigid links of a ``*_bodies.xml`` (``<bodies_system><links>`` or ``<links>`` root)."""
     path = Path(path)
     root = _parse(path)
@@ -198,7 +206,7 @@ def read_bodies(path) -> tuple[CasprBody, ...]:
     return tuple(_body(link, f"{path.name}: links[{k}]") for k, link in enumerate(links))
 
 
-def _cable(elem, where: str) -> CasprCable:
+def _cable(elem: Any, where: str) -> CasprCable:
     props = elem.find("properties")
     values = {} if props is None else {c.tag: (c.text or "").strip() for c in props}
     limits = []
@@ -222,7 +230,9 @@ def _cable(elem, where: str) -> CasprCable:
     )
 
 
-def read_cables(path, cable_set: str | None = None) -> tuple[str, tuple[CasprCable, ...]]:
+def read_cables(
+    path: str | Path, cable_set: str | None = None
+) -> tuple[str, tuple[CasprCable, ...]]:
     """``(set id, cables)`` of a ``*_cables.xml`` (default: its ``default_cable_set``)."""
     path = Path(path)
     root = _parse(path)
@@ -231,19 +241,23 @@ def read_cables(path, cable_set: str | None = None) -> tuple[str, tuple[CasprCab
     wanted = cable_set or root.get("default_cable_set")
     sets = {s.get("id"): s for s in root.findall("cable_set")}
     if wanted not in sets:
-        raise CasprImportError(f"{path}: cable set {wanted!r} not found; have {sorted(sets)}")
+        raise CasprImportError(f"{path}: cable set {wanted!r} not found; have {sorted(sets)}")  # type: ignore[type-var]
     where = f"{path.name}[{wanted}]"
-    return wanted, tuple(_cable(e, f"{where} cable {k + 1}") for k, e in enumerate(sets[wanted]))
+    return wanted, tuple(_cable(e, f"{where} cable {k + 1}") for k, e in enumerate(sets[wanted]))  # type: ignore[return-value]
 
 
-def read_model(bodies_xml, cables_xml, cable_set: str | None = None) -> CasprModel:
+def read_model(
+    bodies_xml: str | Path, cables_xml: str | Path, cable_set: str | None = None
+) -> CasprModel:
     """A CASPR model from its bodies and cables XML files."""
     set_id, cables = read_cables(cables_xml, cable_set)
     name = Path(bodies_xml).name.removesuffix(".xml").removesuffix("_bodies")
     return CasprModel(name, read_bodies(bodies_xml), set_id, cables)
 
 
-def find_model(models_list_csv, name: str, root=None) -> tuple[Path, Path]:
+def find_model(
+    models_list_csv: str | Path, name: str, root: str | Path | None = None
+) -> tuple[Path, Path]:
     """(bodies XML, cables XML) of model ``name`` listed in CASPR's ``models_list.csv``.
 
     ``root``: folder the CSV's paths are relative to (default: the CSV's folder). Model,
@@ -298,7 +312,7 @@ def platform_body(model: CasprModel) -> CasprBody:
     return body
 
 
-def _chain(cable: CasprCable, body: CasprBody, notes: list, allow_elastic: bool):
+def _chain(cable: CasprCable, body: CasprBody, notes: list, allow_elastic: bool) -> tuple[Any, ...]:
     """(D (3,), a' (3,), constant length [m]) of one cable."""
     if cable.kind != IDEAL:
         if cable.kind not in ELASTIC or not allow_elastic:
@@ -326,10 +340,10 @@ def _chain(cable: CasprCable, body: CasprBody, notes: list, allow_elastic: bool)
     return base[-1], plat[0], offset
 
 
-def _urdf_text(name: str, body: CasprBody, p_PA, header: str) -> str:
+def _urdf_text(name: str, body: CasprBody, p_PA: NDArray[np.float64], header: str) -> str:
     """The platform URDF (the writer of the Bologna import, with this file's header)."""
     fields = SimpleNamespace(name=name, mass=body.mass, p_PG=body.p_PG, I_G=body.I_G, p_PA=p_PA)
-    lines = platform_urdf(fields).splitlines()
+    lines = platform_urdf(fields).splitlines()  # type: ignore[arg-type]
     comment = ["<!--", *[f"  {h}" for h in header.splitlines()], "-->"]
     return "\n".join([lines[0], *comment, *lines[2:], ""])
 
@@ -350,11 +364,11 @@ def _tension_limits(force_limits: np.ndarray, notes: list) -> tuple[float, float
     return limits
 
 
-def _rounded(v) -> list[float]:
+def _rounded(v: NDArray[np.float64]) -> list[float]:
     return [round(float(x), 12) + 0.0 for x in v]  # + 0.0: no negative zeros
 
 
-def _yaml_text(name: str, D, axes, home, limits, header: str) -> str:
+def _yaml_text(name: str, D: Any, axes: Any, home: Any, limits: Any, header: str) -> str:
     cables = [
         {
             "name": f"cable_{i + 1}",
@@ -381,7 +395,11 @@ def _yaml_text(name: str, D, axes, home, limits, header: str) -> str:
 
 
 def convert(
-    model: CasprModel, out_dir, name: str | None = None, source: str = "", allow_elastic=False
+    model: CasprModel,
+    out_dir: str | Path,
+    name: str | None = None,
+    source: str = "",
+    allow_elastic: bool = False,
 ) -> CasprImport:
     """Write ``platform.urdf`` and ``pulleys.yaml`` of ``model`` into ``out_dir``.
 
@@ -416,7 +434,13 @@ def convert(
     return CasprImport(urdf, yaml_path, home, limits, force_limits, offsets, tuple(notes))
 
 
-def load_caspr(bodies_xml, cables_xml, out_dir, cable_set=None, **options):
+def load_caspr(
+    bodies_xml: str | Path,
+    cables_xml: str | Path,
+    out_dir: str | Path,
+    cable_set: str | None = None,
+    **options: Any,
+) -> tuple[Robot, CasprImport]:
     """Convert a CASPR model into ``out_dir`` and load it: ``(Robot, CasprImport)``.
 
     ``options``: ``name``, ``source``, ``allow_elastic`` of :func:`convert`.

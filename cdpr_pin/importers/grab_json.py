@@ -33,15 +33,22 @@ import json
 import re
 import tempfile
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
+from numpy.typing import ArrayLike
 
 from cdpr_pin.exceptions import CdprError, RobotDescriptionError
 from cdpr_pin.model.description import name_source
 from cdpr_pin.model.validation import check_inertia, real_array, real_number
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 GRAVITY = 9.80665  # [m/s^2], cdpr_matlab's g
 PARAMETRIZATIONS = {
@@ -80,11 +87,11 @@ class GrabJsonWarning(UserWarning):
     """A Bologna JSON entry that cannot be used as given (e.g. winch l0 with no equilibrium)."""
 
 
-def _vector(value, where: str) -> np.ndarray:
+def _vector(value: Any, where: str) -> np.ndarray:
     return real_array(value, where, 3, " as [[x], [y], [z]]")
 
 
-def _get(data, key, where):
+def _get(data: Any, key: str, where: str) -> Any:
     if not isinstance(data, dict):
         raise RobotDescriptionError(f"{where}: expected an object, got {type(data).__name__}")
     if key not in data:
@@ -92,11 +99,11 @@ def _get(data, key, where):
     return data[key]
 
 
-def _number(value, where, minimum=None) -> float:
+def _number(value: Any, where: str, minimum: float | None = None) -> float:
     return real_number(value, where, minimum=minimum)
 
 
-def _gravity_axis(p, where) -> tuple[str, np.ndarray]:
+def _gravity_axis(p: Any, where: str) -> tuple[str, np.ndarray]:
     """(key, axis): ``gravity_axis`` (cdpr_matlab's PlatformParameters.m) or ``grav_ax``."""
     given = {k: _vector(p[k], f"{where}.{k}") for k in ("gravity_axis", "grav_ax") if k in p}
     if len(given) == 2 and np.abs(given["gravity_axis"] - given["grav_ax"]).max() > 1e-12:
@@ -109,7 +116,7 @@ def _gravity_axis(p, where) -> tuple[str, np.ndarray]:
     return next(iter(given.items()))
 
 
-def _platform(p) -> dict:
+def _platform(p: Any) -> dict:
     where = "platform"
     mass = _number(_get(p, "mass", where), f"{where}.mass")
     if mass <= 0:
@@ -140,10 +147,17 @@ def _platform(p) -> dict:
     }
 
 
-def _actuators(actuators) -> dict:
+def _actuators(actuators: Any) -> dict:
     if not isinstance(actuators, list) or not actuators:
         raise RobotDescriptionError("'actuator' must be a non-empty list")
-    rows = {"p_WD": [], "axes": [], "radius": [], "p_PA": [], "l0": [], "idx": []}
+    rows: dict[str, list[Any]] = {
+        "p_WD": [],
+        "axes": [],
+        "radius": [],
+        "p_PA": [],
+        "l0": [],
+        "idx": [],
+    }
     for k, act in enumerate(actuators):
         where = f"actuator[{k}]"
         active = _get(act, "active", where)
@@ -176,7 +190,7 @@ def _actuators(actuators) -> dict:
     return rows
 
 
-def read_grab_json(path) -> GrabDescription:
+def read_grab_json(path: str | Path) -> GrabDescription:
     """Parse and validate a cdpr_matlab robot JSON file."""
     path = Path(path)
     try:
@@ -242,7 +256,9 @@ def platform_urdf(desc: GrabDescription) -> str:
     return "\n".join([*lines, "</robot>", ""])
 
 
-def pulley_yaml(desc: GrabDescription, urdf_name: str = "platform.urdf", far_side_wrap=()) -> dict:
+def pulley_yaml(
+    desc: GrabDescription, urdf_name: str = "platform.urdf", far_side_wrap: Sequence[str] = ()
+) -> dict:
     """The pulley YAML mapping (docs/yaml_schema.md) of the description; ``far_side_wrap``:
     names of the cables marked ``far_side_wrap: true``."""
     cables = [
@@ -268,8 +284,13 @@ def pulley_yaml(desc: GrabDescription, urdf_name: str = "platform.urdf", far_sid
 
 
 def load_grab_json(
-    path, out_dir=None, orientation=None, controlled=None, home_pose=None, far_side_wrap=()
-):
+    path: str | Path,
+    out_dir: str | Path | None = None,
+    orientation: str | None = None,
+    controlled: Sequence[int | str] | None = None,
+    home_pose: ArrayLike | None = None,
+    far_side_wrap: Sequence[str] | bool = (),
+) -> Robot:
     """Build a :class:`~cdpr_pin.model.robot.Robot` from a cdpr_matlab robot JSON.
 
     ``out_dir``: keep the generated ``platform.urdf`` and ``pulleys.yaml`` there (default: a
@@ -297,7 +318,7 @@ def load_grab_json(
             "part of a Robot; use read_grab_json(path).external_wrench_local with the statics"
         )
 
-    def build(folder: Path, home=None, check_frames=True):
+    def build(folder: Path, home: Any = None, check_frames: bool = True) -> Any:
         spec = pulley_yaml(desc, far_side_wrap=far_side_wrap)
         if home is not None:
             spec["home_pose"] = real_array(home, "home_pose", 6, " [m, rad]").tolist()
@@ -306,7 +327,7 @@ def load_grab_json(
         return load_robot(None, folder / "pulleys.yaml", orientation=orientation,
                           controlled=controlled, check_frames=check_frames)  # fmt: skip
 
-    def build_with_home(folder: Path):
+    def build_with_home(folder: Path) -> Any:
         home = home_pose
         if home is None:  # the provisional robot's home is arbitrary: no frame check there
             home = default_home_pose(build(folder, check_frames=False), desc.l0, str(path))
@@ -327,7 +348,7 @@ def load_grab_json(
         raise
 
 
-def default_home_pose(robot, l0, where: str = "robot JSON") -> np.ndarray:
+def default_home_pose(robot: Robot, l0: ArrayLike | None, where: str = "robot JSON") -> np.ndarray:
     """Home pose inside the static workspace (see the module docstring).
 
     The equilibrium at the centre of ``statics.default_box``; when the winch lengths ``l0``
@@ -362,13 +383,13 @@ def default_home_pose(robot, l0, where: str = "robot JSON") -> np.ndarray:
     return centre.zeta
 
 
-def grab_angles_to_eps(parametrization: str, angles) -> np.ndarray:
+def grab_angles_to_eps(parametrization: str, angles: ArrayLike) -> np.ndarray:
     """cdpr_matlab orientation angles (..., 3) -> our ``eps`` (RPY: [yaw, pitch, roll] reversed)."""
     angles = np.asarray(angles, dtype=float)
     return angles[..., ::-1].copy() if _mapped(parametrization) == "rpy" else angles.copy()
 
 
-def eps_to_grab_angles(parametrization: str, eps) -> np.ndarray:
+def eps_to_grab_angles(parametrization: str, eps: ArrayLike) -> np.ndarray:
     """Our ``eps`` (..., 3) -> cdpr_matlab angles (inverse of :func:`grab_angles_to_eps`)."""
     return grab_angles_to_eps(parametrization, eps)
 

@@ -22,8 +22,10 @@ import math
 from abc import ABC, abstractmethod
 from functools import reduce
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ParametrizationError
 from cdpr_pin.kinematics.spatial import rpy_entries, skew
@@ -40,7 +42,7 @@ _M = SimpleNamespace(cos=math.cos, sin=math.sin, atan2=math.atan2, hypot=math.hy
 _N = SimpleNamespace(cos=np.cos, sin=np.sin, atan2=np.arctan2, hypot=np.hypot, where=np.where)
 
 
-def _as_array(x, tail: tuple, what: str) -> np.ndarray:
+def _as_array(x: Any, tail: tuple, what: str) -> np.ndarray:
     """Float array of shape (..., *tail), else ParametrizationError."""
     try:
         a = np.asarray(x, dtype=float)
@@ -51,7 +53,7 @@ def _as_array(x, tail: tuple, what: str) -> np.ndarray:
     return a
 
 
-def _assemble(lead, rows, shape: tuple) -> np.ndarray:
+def _assemble(lead: Any, rows: Any, shape: tuple) -> np.ndarray:
     """Nested lists of floats (lead None) or of arrays of shape lead -> array (*lead, *shape)."""
     if lead is None:
         return np.array(rows, dtype=float)
@@ -61,10 +63,10 @@ def _assemble(lead, rows, shape: tuple) -> np.ndarray:
     return np.ascontiguousarray(out.reshape(math.prod(shape), -1).T).reshape(lead + shape)
 
 
-def _elementary(axis: int):
+def _elementary(axis: int) -> Any:
     i, j = (axis + 1) % 3, (axis + 2) % 3  # rotation plane
 
-    def rot(angle) -> np.ndarray:
+    def rot(angle: ArrayLike) -> np.ndarray:
         a = np.asarray(angle, dtype=float)
         out = np.tile(np.eye(3), (*a.shape, 1, 1))
         out[..., i, i] = out[..., j, j] = np.cos(a)
@@ -96,7 +98,7 @@ class Parametrization(ABC):
     name: str = ""
     _shift = False  # trig of (eps0, eps1, eps2 - eps0) instead of eps (tilt-and-torsion)
 
-    def _trig(self, eps):
+    def _trig(self, eps: ArrayLike) -> tuple[Any, ...]:
         eps = _as_array(eps, (3,), "eps")
         if eps.ndim == 1:
             a, b, c = eps.tolist()
@@ -109,27 +111,27 @@ class Parametrization(ABC):
         return eps.shape[:-1], np.cos(t), np.sin(t)
 
     @abstractmethod
-    def _R(self, c, s): ...
+    def _R(self, c: Any, s: Any) -> Any: ...
     @abstractmethod
-    def _H(self, c, s): ...
+    def _H(self, c: Any, s: Any) -> Any: ...
     @abstractmethod
-    def _dH(self, c, s): ...
+    def _dH(self, c: Any, s: Any) -> Any: ...
     @abstractmethod
-    def _det(self, c, s): ...
+    def _det(self, c: Any, s: Any) -> Any: ...
     @abstractmethod
-    def _inv(self, r, m): ...
+    def _inv(self, r: Any, m: Any) -> Any: ...
 
-    def matrix(self, eps) -> np.ndarray:
+    def matrix(self, eps: ArrayLike) -> np.ndarray:
         """Rotation matrix R(eps), shape (..., 3, 3)."""
         lead, c, s = self._trig(eps)
         return _assemble(lead, self._R(c, s), (3, 3))
 
-    def H(self, eps) -> np.ndarray:
+    def H(self, eps: ArrayLike) -> np.ndarray:
         """H(eps) with omega_world = H eps_dot (Eq. 2.26 for tilt-and-torsion), (..., 3, 3)."""
         lead, c, s = self._trig(eps)
         return _assemble(lead, self._H(c, s), (3, 3))
 
-    def matrix_and_H(self, eps) -> tuple[np.ndarray, np.ndarray]:
+    def matrix_and_H(self, eps: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """``(matrix(eps), H(eps))`` from one evaluation of the sines and cosines."""
         lead, c, s = self._trig(eps)
         return _assemble(lead, self._R(c, s), (3, 3)), _assemble(lead, self._H(c, s), (3, 3))
@@ -142,29 +144,29 @@ class Parametrization(ABC):
         s = (math.sin(e0), math.sin(e1), math.sin(c2))
         return self._R(c, s), self._H(c, s)
 
-    def H_entries(self, eps) -> tuple:
+    def H_entries(self, eps: ArrayLike) -> tuple:
         """``(lead, rows)``: H(eps) as a nested 3 x 3 list of floats (eps (3,), lead None) or of
         arrays of shape lead (eps ``(*lead, 3)``); structural zeros and ones are the floats 0.0 and
         1.0, so component-wise products can skip them (no (..., 3, 3) array is built)."""
         lead, c, s = self._trig(eps)
         return lead, self._H(c, s)
 
-    def entries(self, eps) -> tuple:
+    def entries(self, eps: ArrayLike) -> tuple:
         """``(lead, R rows, H rows)``: :meth:`H_entries` and the same for R(eps), from one
         evaluation of the sines and cosines."""
         lead, c, s = self._trig(eps)
         return lead, self._R(c, s), self._H(c, s)
 
-    def D(self, eps) -> np.ndarray:
+    def D(self, eps: ArrayLike) -> np.ndarray:
         """``D(eps) = blockdiag(I, H(eps))`` (..., 6, 6), ``v = D zeta_dot`` (Eq. 2.27)."""
         return block_D(*self.H_entries(eps))
 
-    def dH(self, eps) -> np.ndarray:
+    def dH(self, eps: ArrayLike) -> np.ndarray:
         """Partial derivatives, ``dH[..., k, :, :] = dH/deps_k`` (Eq. 2.55), (..., 3, 3, 3)."""
         lead, c, s = self._trig(eps)
         return _assemble(lead, self._dH(c, s), (3, 3, 3))
 
-    def H_dot(self, eps, eps_dot) -> np.ndarray:
+    def H_dot(self, eps: ArrayLike, eps_dot: ArrayLike) -> np.ndarray:
         """H_dot = sum_k dH/deps_k eps_dot_k (thesis Eq. 2.54), shape (..., 3, 3).
 
         Parameters
@@ -178,12 +180,12 @@ class Parametrization(ABC):
             return (ed @ dH.reshape(3, 9)).reshape(3, 3)
         return np.einsum("...k,...kij->...ij", ed, dH)
 
-    def is_singular(self, eps, tol: float = 1e-9):
+    def is_singular(self, eps: ArrayLike, tol: float = 1e-9) -> NDArray[np.bool_]:
         """Bool (...) array: ``abs(det H(eps)) < tol`` (det H = +-cos or +-sin of eps_1)."""
         _, c, s = self._trig(eps)
         return np.abs(self._det(c, s)) < tol
 
-    def from_matrix(self, R) -> np.ndarray:
+    def from_matrix(self, R: ArrayLike) -> np.ndarray:
         """Inverse map: angles eps with matrix(eps) = R (branch documented per class).
 
         Parameters
@@ -217,11 +219,11 @@ class RPY(Parametrization):
 
     _R = staticmethod(rpy_entries)
 
-    def _H(self, c, s):
+    def _H(self, c: Any, s: Any) -> list[Any]:
         (_, ct, cp), (_, st, sp) = c, s
         return [[cp * ct, -sp, 0.0], [sp * ct, cp, 0.0], [-st, 0.0, 1.0]]
 
-    def _dH(self, c, s):
+    def _dH(self, c: Any, s: Any) -> list[Any]:
         (_, ct, cp), (_, st, sp) = c, s
         return [_Z3,
                 [[-cp * st, 0.0, 0.0], [-sp * st, 0.0, 0.0], [-ct, 0.0, 0.0]],
@@ -229,7 +231,7 @@ class RPY(Parametrization):
 
     _det = staticmethod(lambda c, s: c[1])
 
-    def _inv(self, r, m):
+    def _inv(self, r: Any, m: Any) -> tuple[Any, ...]:
         ct_ = m.hypot(r[0][0], r[1][0])
         th = m.atan2(-r[2][0], ct_)
         ct, st = m.cos(th), m.sin(th)
@@ -249,17 +251,17 @@ class TaitBryan(Parametrization):
 
     name = "tait_bryan"
 
-    def _R(self, c, s):
+    def _R(self, c: Any, s: Any) -> list[Any]:
         (ca, cb, cc), (sa, sb, sc) = c, s
         return [[cb * cc, -cb * sc, sb],
                 [ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -sa * cb],
                 [sa * sc - ca * sb * cc, sa * cc + ca * sb * sc, ca * cb]]  # fmt: skip
 
-    def _H(self, c, s):
+    def _H(self, c: Any, s: Any) -> list[Any]:
         (ca, cb, _), (sa, sb, _) = c, s
         return [[1.0, 0.0, sb], [0.0, ca, -sa * cb], [0.0, sa, ca * cb]]
 
-    def _dH(self, c, s):
+    def _dH(self, c: Any, s: Any) -> list[Any]:
         (ca, cb, _), (sa, sb, _) = c, s
         return [[[0.0, 0.0, 0.0], [0.0, -sa, -ca * cb], [0.0, ca, -sa * cb]],
                 [[0.0, 0.0, cb], [0.0, 0.0, sa * sb], [0.0, 0.0, -ca * sb]],
@@ -267,7 +269,7 @@ class TaitBryan(Parametrization):
 
     _det = staticmethod(lambda c, s: c[1])
 
-    def _inv(self, r, m):
+    def _inv(self, r: Any, m: Any) -> tuple[Any, ...]:
         cb_ = m.hypot(r[1][2], r[2][2])
         b = m.atan2(r[0][2], cb_)
         a = m.where(cb_ < BRANCH_TOL, 0.0, m.atan2(-r[1][2], r[2][2]))
@@ -284,17 +286,17 @@ class EulerZYZ(Parametrization):
 
     name = "euler_zyz"
 
-    def _R(self, c, s):
+    def _R(self, c: Any, s: Any) -> list[Any]:
         (ca, cb, cc), (sa, sb, sc) = c, s
         return [[ca * cb * cc - sa * sc, -ca * cb * sc - sa * cc, ca * sb],
                 [sa * cb * cc + ca * sc, -sa * cb * sc + ca * cc, sa * sb],
                 [-sb * cc, sb * sc, cb]]  # fmt: skip
 
-    def _H(self, c, s):
+    def _H(self, c: Any, s: Any) -> list[Any]:
         (ca, cb, _), (sa, sb, _) = c, s
         return [[0.0, -sa, ca * sb], [0.0, ca, sa * sb], [1.0, 0.0, cb]]
 
-    def _dH(self, c, s):
+    def _dH(self, c: Any, s: Any) -> list[Any]:
         (ca, cb, _), (sa, sb, _) = c, s
         return [[[0.0, -ca, -sa * sb], [0.0, -sa, ca * sb], [0.0, 0.0, 0.0]],
                 [[0.0, 0.0, ca * cb], [0.0, 0.0, sa * cb], [0.0, 0.0, -sb]],
@@ -302,7 +304,7 @@ class EulerZYZ(Parametrization):
 
     _det = staticmethod(lambda c, s: -s[1])
 
-    def _inv(self, r, m):
+    def _inv(self, r: Any, m: Any) -> tuple[Any, ...]:
         sb_ = m.hypot(r[0][2], r[1][2])
         b = m.atan2(sb_, r[2][2])
         a = m.where(sb_ < BRANCH_TOL, 0.0, m.atan2(r[1][2], r[0][2]))
@@ -323,22 +325,22 @@ class TiltTorsion(EulerZYZ):
     name = "tilt_torsion"
     _shift = True  # c[2], s[2] are cos/sin(sigma - phi): matrix() reuses the ZYZ formula
 
-    def _H(self, c, s):  # Eq. 2.26
+    def _H(self, c: Any, s: Any) -> list[Any]:  # Eq. 2.26
         (cf, ct, _), (sf, st, _) = c, s
         return [[-cf * st, -sf, cf * st], [-sf * st, cf, sf * st], [1.0 - ct, 0.0, ct]]
 
-    def _dH(self, c, s):  # Eq. 2.55
+    def _dH(self, c: Any, s: Any) -> list[Any]:  # Eq. 2.55
         (cf, ct, _), (sf, st, _) = c, s
         return [[[sf * st, -cf, -sf * st], [-cf * st, -sf, cf * st], [0.0, 0.0, 0.0]],
                 [[-cf * ct, 0.0, cf * ct], [-sf * ct, 0.0, sf * ct], [st, 0.0, -st]],
                 _Z3]  # fmt: skip
 
-    def _inv(self, r, m):
+    def _inv(self, r: Any, m: Any) -> tuple[Any, ...]:
         phi, th, g = super()._inv(r, m)
         return phi, th, m.atan2(m.sin(phi + g), m.cos(phi + g))
 
 
-def block_D(lead, H_rows) -> np.ndarray:
+def block_D(lead: tuple[int, ...] | None, H_rows: Any) -> np.ndarray:
     """``D = blockdiag(I, H)`` ``(*lead, 6, 6)`` (Eq. 2.27) from the entries of
     :meth:`Parametrization.H_entries` (lead None: one pose)."""
     out = np.zeros((6, 6) if lead is None else (*lead, 6, 6))
@@ -358,7 +360,7 @@ def names() -> tuple:
     return tuple(_REGISTRY)
 
 
-def get(name) -> Parametrization:
+def get(name: str | Parametrization) -> Parametrization:
     """Look up a parametrization.
 
     Parameters
@@ -381,7 +383,12 @@ def get(name) -> Parametrization:
     return _REGISTRY[key]
 
 
-def convert(eps, from_name, to_name, reference=None) -> np.ndarray:
+def convert(
+    eps: ArrayLike,
+    from_name: str | Parametrization,
+    to_name: str | Parametrization,
+    reference: NDArray[np.float64] | None = None,
+) -> np.ndarray:
     """Angles (..., 3) of the parametrization ``from_name`` as angles of ``to_name`` (same
     rotation, through the matrix; the branch of ``to_name``'s ``from_matrix``).
 
@@ -397,7 +404,12 @@ def convert(eps, from_name, to_name, reference=None) -> np.ndarray:
     return out
 
 
-def convert_pose(zeta, from_name, to_name, reference=None) -> np.ndarray:
+def convert_pose(
+    zeta: ArrayLike,
+    from_name: str | Parametrization,
+    to_name: str | Parametrization,
+    reference: NDArray[np.float64] | None = None,
+) -> np.ndarray:
     """Poses (..., 6) with the angles converted by :func:`convert` (positions copied)."""
     zeta = _as_array(zeta, (6,), "zeta")
     out = zeta.copy()
@@ -406,11 +418,13 @@ def convert_pose(zeta, from_name, to_name, reference=None) -> np.ndarray:
     return out
 
 
-def to_rpy(eps, name) -> np.ndarray:
+def to_rpy(eps: ArrayLike, name: str | Parametrization) -> np.ndarray:
     """Angles (..., 3) of parametrization ``name`` as roll-pitch-yaw angles."""
     return convert(eps, name, "rpy")
 
 
-def from_rpy(eps_rpy, name, reference=None) -> np.ndarray:
+def from_rpy(
+    eps_rpy: ArrayLike, name: str | Parametrization, reference: NDArray[np.float64] | None = None
+) -> np.ndarray:
     """Roll-pitch-yaw angles (..., 3) as angles of ``name`` (nearest to ``reference``)."""
     return convert(eps_rpy, "rpy", name, reference)

@@ -8,8 +8,10 @@ frame ``A_i`` on the platform, the pulley point ``D_i`` (world), the pulley axes
 from __future__ import annotations
 
 import contextlib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -89,10 +91,10 @@ class RobotSpec:
     controlled: tuple | None = None
     home_pose: np.ndarray | None = None
     locked_joints: dict = field(default_factory=dict)
-    tension_limits: tuple[float, float] | None = None
+    tension_limits: Sequence[float] | None = None
 
 
-def _vector(value, where: str, size: int = 3, unit: str = "m") -> np.ndarray:
+def _vector(value: Any, where: str, size: int = 3, unit: str = "m") -> np.ndarray:
     return real_array(value, where, size, f" [{unit}]")
 
 
@@ -103,7 +105,7 @@ def name_source(exc: RobotDescriptionError, source: str) -> RobotDescriptionErro
     return exc
 
 
-def _string(value, where: str) -> str:
+def _string(value: Any, where: str) -> str:
     if not isinstance(value, str) or not value:
         raise RobotDescriptionError(f"{where}: expected a non-empty string, got {value!r}")
     return value
@@ -167,7 +169,7 @@ def _parse_anchor(cable: dict, where: str) -> AnchorSpec:
     )
 
 
-def parse_pulleys(cables, tolerance: float = DEFAULT_AXES_TOLERANCE) -> PulleySpec:
+def parse_pulleys(cables: Any, tolerance: float = DEFAULT_AXES_TOLERANCE) -> PulleySpec:
     """Validate the ``cables`` list of the YAML into a :class:`PulleySpec`."""
     if not isinstance(cables, list) or not cables:
         raise RobotDescriptionError(f"cables: expected a non-empty list, got {cables!r}")
@@ -203,10 +205,10 @@ def parse_pulleys(cables, tolerance: float = DEFAULT_AXES_TOLERANCE) -> PulleySp
     )
 
 
-def _check_duplicates(names, anchors, points) -> None:
+def _check_duplicates(names: Sequence[str], anchors: Any, points: Any) -> None:
     if len(set(names)) != len(names):
         raise RobotDescriptionError(f"duplicated cable names: {names}")
-    seen = {}
+    seen: dict[Any, Any] = {}
     for name, anchor, point in zip(names, anchors, points):
         key = (anchor.frame, tuple(np.round(point, 9)))
         if key in seen:
@@ -216,7 +218,7 @@ def _check_duplicates(names, anchors, points) -> None:
         seen[key] = name
 
 
-def load_yaml(path) -> dict:
+def load_yaml(path: str | Path) -> dict:
     """Read a UTF-8 YAML mapping with a clear error on I/O, encoding or syntax problems."""
     path = Path(path)
     try:
@@ -236,7 +238,7 @@ def load_yaml(path) -> dict:
     return data
 
 
-def read_robot_spec(path) -> RobotSpec:
+def read_robot_spec(path: str | Path) -> RobotSpec:
     """Load and validate a pulley YAML file; errors name the file."""
     path = Path(path)
     data = load_yaml(path)
@@ -247,7 +249,7 @@ def read_robot_spec(path) -> RobotSpec:
         raise
 
 
-def _orientation(value) -> str:
+def _orientation(value: Any) -> str:
     if isinstance(value, str):
         with contextlib.suppress(ParametrizationError):
             return orientations.get(value).name
@@ -257,7 +259,7 @@ def _orientation(value) -> str:
     )
 
 
-def _controlled(value) -> tuple:
+def _controlled(value: Any) -> tuple:
     if not isinstance(value, list) or not all(
         isinstance(c, str) or (is_real(c) and float(c).is_integer()) for c in value
     ):
@@ -268,7 +270,7 @@ def _controlled(value) -> tuple:
     return tuple(value)
 
 
-def _locked_joints(value) -> dict:
+def _locked_joints(value: Any) -> dict:
     if not isinstance(value, dict):
         raise RobotDescriptionError(
             f"locked_joints: expected a mapping joint: angle, got {value!r}"
@@ -276,7 +278,7 @@ def _locked_joints(value) -> dict:
     return {str(k): real_number(v, f"locked_joints.{k} [rad or m]") for k, v in value.items()}
 
 
-def _axes_tolerance(data) -> float:
+def _axes_tolerance(data: Any) -> float:
     value = data.get("axes_tolerance", DEFAULT_AXES_TOLERANCE)
     return real_number(value, "axes_tolerance (largest deviation from a rotation)", positive=True)
 
@@ -308,4 +310,4 @@ def parse_robot_spec(data: dict, base_dir: Path | None = None) -> RobotSpec:
                 f"tension_limits: need 0 <= min < max [N], got [{lo:g}, {hi:g}]"
             )
         spec["tension_limits"] = (float(lo), float(hi))
-    return RobotSpec(**spec)
+    return RobotSpec(**spec)  # type: ignore[arg-type]

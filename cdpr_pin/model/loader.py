@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
 
 from cdpr_pin.exceptions import RobotDescriptionError
 from cdpr_pin.model import coordinates
@@ -32,7 +36,7 @@ def embedded_names() -> tuple[str, ...]:
     return tuple(EMBEDDED)
 
 
-def embedded_paths(name: str) -> tuple[Path, Path]:
+def embedded_paths(name: str) -> tuple[Path | None, Path]:
     """(URDF, pulley YAML) paths of an embedded robot."""
     if name not in EMBEDDED:
         raise RobotDescriptionError(f"unknown embedded robot {name!r}; have {embedded_names()}")
@@ -41,14 +45,14 @@ def embedded_paths(name: str) -> tuple[Path, Path]:
 
 
 def load_robot(
-    urdf_path=None,
-    pulleys_yaml_path=None,
-    orientation=None,
-    controlled=None,
-    home_pose=None,
+    urdf_path: str | Path | None = None,
+    pulleys_yaml_path: str | Path | None = None,
+    orientation: str | None = None,
+    controlled: Sequence[int | str] | None = None,
+    home_pose: NDArray[np.float64] | None = None,
     *,
     check_frames: bool = True,
-):
+) -> Robot:
     """Build a :class:`Robot` from a platform URDF and a pulley YAML.
 
     ``urdf_path`` may be None when the YAML names its URDF (``urdf:``, relative to the
@@ -102,7 +106,7 @@ def load_robot(
     return robot
 
 
-def embedded_robot(name: str = "thesis", orientation=None) -> Robot:
+def embedded_robot(name: str = "thesis", orientation: str | None = None) -> Robot:
     """One of the robots shipped with the package (see :func:`embedded_names`)."""
     urdf, yaml_path = embedded_paths(name)
     return load_robot(urdf, yaml_path, orientation=orientation)

@@ -17,13 +17,18 @@ the lengths, docs/dynamics.md) the free coordinates reach a fold after a small o
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError
 from cdpr_pin.model.length_fit import fit_controlled
 from cdpr_pin.model.platform import Platform
 from cdpr_pin.simulation.dynamics import LockedCableDynamics
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
 
 
 @dataclass(frozen=True)
@@ -37,7 +42,7 @@ class InitialState:
     twist: np.ndarray  # initial world twist [p_dot; omega] (6,)
 
 
-def _free_vector(robot, value, name):
+def _free_vector(robot: Robot, value: Any, name: str) -> Any:
     if value is None:
         return np.zeros(robot.n_free)
     arr = np.asarray(value, dtype=float).reshape(-1)
@@ -47,14 +52,14 @@ def _free_vector(robot, value, name):
 
 
 def initial_state(
-    robot,
-    zeta_center,
-    free_velocity=None,
-    free_offset=None,
-    locked_lengths=None,
-    twist=None,
-    impulse=None,
-):
+    robot: Robot,
+    zeta_center: ArrayLike,
+    free_velocity: ArrayLike | None = None,
+    free_offset: ArrayLike | None = None,
+    locked_lengths: ArrayLike | None = None,
+    twist: NDArray[np.float64] | None = None,
+    impulse: NDArray[np.float64] | None = None,
+) -> InitialState:
     """Initial state of a swing about ``zeta_center`` (usually an equilibrium pose).
 
     Parameters
@@ -96,14 +101,16 @@ def initial_state(
     return InitialState(q, v_body, locked_lengths, zeta, v_world)
 
 
-def _six(value, name):
+def _six(value: Any, name: str) -> Any:
     arr = np.asarray(value, dtype=float).reshape(-1)
     if arr.shape != (6,) or not np.all(np.isfinite(arr)):
         raise ConfigurationError(f"{name}: need 6 finite values, got {value}")
     return arr
 
 
-def _impulse_response(robot, q, R, lengths, impulse):
+def _impulse_response(
+    robot: Robot, q: NDArray[np.float64], R: Any, lengths: Any, impulse: Any
+) -> Any:
     """Body-twist jump of the locked-cable platform under a world impulse about P."""
     dyn = LockedCableDynamics(robot, lengths)
     iota_body = np.concatenate([R.T @ impulse[:3], R.T @ impulse[3:]])
@@ -113,7 +120,9 @@ def _impulse_response(robot, q, R, lengths, impulse):
     return dv - MiJt @ np.linalg.solve(J @ MiJt, J @ dv)
 
 
-def _hold_free(robot, zeta, lengths, tol=1e-13, max_iter=50):
+def _hold_free(
+    robot: Robot, zeta: NDArray[np.float64], lengths: Any, tol: float = 1e-13, max_iter: int = 50
+) -> Any:
     """Controlled coordinates back onto the locked lengths (free ones held):
     :func:`~cdpr_pin.model.length_fit.fit_controlled`; ConvergenceError at a fold."""
     fit = fit_controlled(robot, zeta, lengths, tol=tol, max_iter=max_iter)

@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError
 
 
-def _fft_peaks(t, signals, count, pad=16):
+def _fft_peaks(
+    t: NDArray[np.float64], signals: NDArray[np.float64], count: int, pad: int = 16
+) -> np.ndarray:
     dt = t[1] - t[0]
     x = signals - signals.mean(axis=0)
     window = np.hanning(len(t))[:, None]
@@ -21,7 +26,7 @@ def _fft_peaks(t, signals, count, pad=16):
     return np.sort(freqs[order[:count]])
 
 
-def _residual(params, t, signals, count):
+def _residual(params: Any, t: NDArray[np.float64], signals: NDArray[np.float64], count: int) -> Any:
     freqs = params[:count]
     phase = 2.0 * np.pi * t[:, None] * freqs[None, :]
     basis = np.concatenate([np.cos(phase), np.sin(phase), np.ones((len(t), 1))], axis=1)
@@ -29,7 +34,7 @@ def _residual(params, t, signals, count):
     return (basis @ coef - signals).ravel()
 
 
-def dominant_frequencies(t, signals, count):
+def dominant_frequencies(t: ArrayLike, signals: ArrayLike, count: int) -> NDArray[np.float64]:
     """The ``count`` strongest frequencies [Hz] of ``signals`` (N,) or (N, k), ascending.
 
     Peaks of a zero-padded, Hann-windowed FFT (summed over channels) start a variable

@@ -13,16 +13,22 @@ constraint manifold (mass-weighted, :meth:`LockedCableDynamics.project`).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SlackCableError
 from cdpr_pin.simulation import adaptive
 from cdpr_pin.simulation.dynamics import LockedCableDynamics, quaternion_matrix
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.reporting import ProgressCallback
 
-def _ad(x, y):
+
+def _ad(x: Any, y: Any) -> list[Any]:
     """Lie bracket of se(3) body twists ``[x, y]`` (linear first), as a list of floats."""
     vx, vy, vz, wx, wy, wz = x
     ux, uy, uz, ox, oy, oz = y
@@ -36,7 +42,7 @@ def _ad(x, y):
     ]
 
 
-def _dexp_inv(xi, v):
+def _dexp_inv(xi: Any, v: NDArray[np.float64]) -> Any:
     """``dexp^-1_{-xi}(v) = v + [xi, v]/2 + [xi, [xi, v]]/12`` (order-4 truncation)."""
     x = xi.tolist()
     ad1 = _ad(x, v.tolist())
@@ -87,7 +93,14 @@ class Trajectory:
         return f"stopped: cable {self.slack[1] + 1} went slack at t = {self.slack[0]:.4f} s"
 
 
-def _rk4_step(dyn, q, v, a1, dt, model):
+def _rk4_step(
+    dyn: LockedCableDynamics,
+    q: NDArray[np.float64],
+    v: NDArray[np.float64],
+    a1: Any,
+    dt: float,
+    model: Any,
+) -> tuple[Any, ...]:
     dxi1 = v
     v2 = v + 0.5 * dt * a1
     xi2 = 0.5 * dt * dxi1
@@ -106,22 +119,22 @@ def _rk4_step(dyn, q, v, a1, dt, model):
 
 
 def simulate(
-    robot,
-    q0,
-    v_body0,
-    locked_lengths,
-    duration,
-    dt=1e-3,
-    damping=0.0,
-    min_tension=0.0,
-    on_slack="raise",
-    tol_length=1e-11,
-    tol_rate=1e-10,
-    progress=None,
+    robot: Robot,
+    q0: ArrayLike,
+    v_body0: ArrayLike,
+    locked_lengths: ArrayLike,
+    duration: float,
+    dt: float = 1e-3,
+    damping: float = 0.0,
+    min_tension: float = 0.0,
+    on_slack: str = "raise",
+    tol_length: float = 1e-11,
+    tol_rate: float = 1e-10,
+    progress: ProgressCallback | None = None,
     method: str = "dop853",
     rtol: float = 1e-10,
     atol: float = 1e-14,
-):
+) -> Trajectory:
     """Integrate the locked-winch free motion from (q0, v_body0) for ``duration`` [s].
 
     Parameters
@@ -176,7 +189,17 @@ def simulate(
     return traj
 
 
-def _rkmk4(dyn, q, v, n_steps, dt, min_tension, tol_length, tol_rate, progress):
+def _rkmk4(
+    dyn: LockedCableDynamics,
+    q: NDArray[np.float64],
+    v: NDArray[np.float64],
+    n_steps: Any,
+    dt: float,
+    min_tension: Any,
+    tol_length: Any,
+    tol_rate: Any,
+    progress: ProgressCallback | None,
+) -> tuple[Any, ...]:
     """The fixed-step RKMK4 loop: the sample arrays up to the last step, slack, projections."""
     model, n = dyn.platform.model, len(dyn.locked_lengths)
     Q = np.empty((n_steps + 1, 7))
@@ -215,7 +238,17 @@ def _rkmk4(dyn, q, v, n_steps, dt, min_tension, tol_length, tol_rate, progress):
     return Q[sl], V[sl], A[sl], tau[sl], lengths[sl], slack, projections
 
 
-def _trajectory(robot, dyn, dt, Q, V, A, tau, lengths, slack) -> Trajectory:
+def _trajectory(
+    robot: Robot,
+    dyn: LockedCableDynamics,
+    dt: float,
+    Q: Any,
+    V: NDArray[np.float64],
+    A: NDArray[np.float64],
+    tau: NDArray[np.float64],
+    lengths: Any,
+    slack: Any,
+) -> Trajectory:
     R = quaternion_matrix(Q)
     twist = np.concatenate(
         [np.einsum("Nij,Nj->Ni", R, V[:, :3]), np.einsum("Nij,Nj->Ni", R, V[:, 3:])], axis=1

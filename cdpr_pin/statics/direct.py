@@ -17,8 +17,11 @@ solution nearest the home pose is kept.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.kinematics.spatial import as_pose, wrap_angle
@@ -26,14 +29,18 @@ from cdpr_pin.model.length_fit import fit_controlled
 from cdpr_pin.statics import equilibrium, newton, wrench
 from cdpr_pin.statics.equilibrium import Equilibrium
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
+
 START_TILTS = (-0.4, 0.0, 0.4)  # [rad or m] free coordinates of the fallback's start poses
 
 
-def _length_scale(robot) -> float:
+def _length_scale(robot: Robot) -> float:
     return max(1.0, robot.platform.mass * float(np.linalg.norm(robot.platform.gravity)))
 
 
-def validate_lengths(robot, lengths) -> np.ndarray:
+def validate_lengths(robot: Robot, lengths: ArrayLike) -> np.ndarray:
     """Cable lengths (n,) [m]: numbers, finite, positive; else :class:`ConfigurationError`."""
     try:
         arr = np.asarray(lengths, dtype=float).reshape(-1)
@@ -48,14 +55,21 @@ def validate_lengths(robot, lengths) -> np.ndarray:
     return arr
 
 
-def geometric_guess(robot, lengths, zeta0) -> np.ndarray:
+def geometric_guess(robot: Robot, lengths: ArrayLike, zeta0: ArrayLike) -> np.ndarray:
     """Pose with the free coordinates of ``zeta0`` and controlled ones fitting the lengths
     (:func:`~cdpr_pin.model.length_fit.fit_controlled`; its last iterate if not converged)."""
     fit = fit_controlled(robot, zeta0, lengths, tol=1e-12, max_iter=50)
     return fit.zeta[0] if np.isfinite(fit.residual[0]) else np.array(zeta0, dtype=float)
 
 
-def equations(robot, x, lengths, external=None, jacobian=True, scale=None):
+def equations(
+    robot: Robot,
+    x: NDArray[np.float64],
+    lengths: NDArray[np.float64],
+    external: NDArray[np.float64] | None = None,
+    jacobian: bool = True,
+    scale: float | None = None,
+) -> NDArray[np.float64] | tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Residuals (N, 6 + n) ``[W; s (l - L)]`` and their Jacobian w.r.t. ``x = [zeta, tau]``.
 
     ``s`` = ``scale`` [N/m] (default ``m |g|`` per metre).
@@ -75,11 +89,11 @@ def equations(robot, x, lengths, external=None, jacobian=True, scale=None):
 
 
 def direct_geometrico_static(
-    robot,
-    lengths,
-    guess=None,
-    external_wrench=None,
-    tension_limits=None,
+    robot: Robot,
+    lengths: ArrayLike,
+    guess: NDArray[np.float64] | None = None,
+    external_wrench: NDArray[np.float64] | None = None,
+    tension_limits: Sequence[float] | None = None,
     *,
     raise_on_failure: bool = False,
     tol: float | None = None,
@@ -111,7 +125,7 @@ def direct_geometrico_static(
         x0 = np.concatenate([zeta0[None], tau0], axis=1)
     k = _length_scale(robot)
 
-    def fun(rows, x, jacobian):
+    def fun(rows: Any, x: Any, jacobian: bool) -> Any:
         return equations(robot, x, L, ext, jacobian, k)
 
     tol = equilibrium.default_tolerance(robot) if tol is None else float(tol)
@@ -124,7 +138,7 @@ def direct_geometrico_static(
     return equilibrium.enforce(eq, raise_on_failure)
 
 
-def _physical(robot, result, limits, ext) -> bool:
+def _physical(robot: Robot, result: Any, limits: Any, ext: NDArray[np.float64] | None) -> bool:
     """Converged to a stable equilibrium with every cable pulling."""
     if not result.converged[0]:
         return False
@@ -133,7 +147,14 @@ def _physical(robot, result, limits, ext) -> bool:
     return bool(c.stable[0] and np.all(x[0, 6:] > 0.0))
 
 
-def _multistart(robot, L, ext, scale, tol, max_iter):
+def _multistart(
+    robot: Robot,
+    L: NDArray[np.float64],
+    ext: NDArray[np.float64] | None,
+    scale: Any,
+    tol: float,
+    max_iter: int,
+) -> Any:
     """The direct Newton from :data:`START_TILTS`-combinations of the free coordinates (one
     batch), controlled coordinates fitted to the lengths: the result of the stable,
     all-pulling solution nearest the home pose, or None."""
@@ -149,7 +170,7 @@ def _multistart(robot, L, ext, scale, tol, max_iter):
     ext0 = None if ext is None else np.repeat(ext, len(zeta0), axis=0)
     tau0, _ = wrench.least_squares_tensions(wrench.pose_terms(robot, zeta0), ext0)
 
-    def fun(rows, x, jacobian):
+    def fun(rows: Any, x: Any, jacobian: bool) -> Any:
         return equations(robot, x, L, None if ext0 is None else ext0[rows], jacobian, scale)
 
     result = newton.damped_newton(fun, np.concatenate([zeta0, tau0], axis=1), tol, max_iter)

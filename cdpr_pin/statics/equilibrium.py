@@ -12,18 +12,27 @@ a real cable that carries (almost) nothing is not taut enough to be modelled as 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SlackCableError
 from cdpr_pin.statics import newton, stability, wrench
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 DEFAULT_TENSION_LIMITS = (1.0, np.inf)  # [N]
 PACKAGE_DEFAULT_LIMITS = (0.0, np.inf)  # what Robot uses when the YAML sets none
 
 
-def resolve_tension_limits(robot, tension_limits=None) -> tuple[float, float]:
+def resolve_tension_limits(
+    robot: Robot, tension_limits: Sequence[float] | None = None
+) -> tuple[float, float]:
     """``(tau_min, tau_max)`` [N]: explicit, else the robot's if set, else the default."""
     if tension_limits is None:
         limits = tuple(float(x) for x in robot.tension_limits)
@@ -39,7 +48,7 @@ def resolve_tension_limits(robot, tension_limits=None) -> tuple[float, float]:
     return low, high
 
 
-def default_tolerance(robot) -> float:
+def default_tolerance(robot: Robot) -> float:
     """Newton tolerance on the equilibrium residual [N, N m]: 1e-10 of the weight."""
     return 1e-10 * max(1.0, robot.platform.mass * float(np.linalg.norm(robot.platform.gravity)))
 
@@ -64,7 +73,7 @@ class Equilibrium:
     lengths: np.ndarray = field(repr=False)  # (n,) [m]
     slack: bool = False
     over_limit: bool = False
-    stiffness_eigenvalues: np.ndarray = field(default=None, repr=False)  # (n_free,)
+    stiffness_eigenvalues: np.ndarray | None = field(default=None, repr=False)  # (n_free,)
     tension_limits: tuple = DEFAULT_TENSION_LIMITS
     length_residual: float = 0.0  # direct problem: max |l - L| [m]
 
@@ -96,7 +105,13 @@ class Classification:
     lengths: np.ndarray
 
 
-def classify(robot, zeta, tensions, limits, external=None) -> Classification:
+def classify(
+    robot: Robot,
+    zeta: NDArray[np.float64],
+    tensions: NDArray[np.float64],
+    limits: tuple[float, float],
+    external: NDArray[np.float64] | None = None,
+) -> Classification:
     """Residual, slack/overload flags and stability of poses (N, 6) with tensions (N, n)."""
     terms = wrench.pose_terms(robot, zeta)
     res = np.linalg.norm(wrench.residual(terms, tensions, external), axis=-1)
@@ -106,10 +121,18 @@ def classify(robot, zeta, tensions, limits, external=None) -> Classification:
         stable = np.isfinite(eig).all(axis=1) & (eig[:, 0] > 0.0)
     slack = (tensions <= 0.0).any(axis=1) | (tensions < limits[0]).any(axis=1)
     over = (tensions > limits[1]).any(axis=1)
-    return Classification(res, slack, over, stable, eig, terms.lengths)
+    return Classification(res, slack, over, stable, eig, terms.lengths)  # type: ignore[arg-type]
 
 
-def build(robot, zeta, tensions, result: newton.NewtonResult, limits, external=None, **extra):
+def build(
+    robot: Robot,
+    zeta: NDArray[np.float64],
+    tensions: NDArray[np.float64],
+    result: newton.NewtonResult,
+    limits: tuple[float, float],
+    external: NDArray[np.float64] | None = None,
+    **extra: Any,
+) -> list[Equilibrium]:
     """Equilibrium objects (list) from a batch solution."""
     c = classify(robot, zeta, tensions, limits, external)
     out = []
@@ -144,7 +167,7 @@ def build(robot, zeta, tensions, result: newton.NewtonResult, limits, external=N
     return out
 
 
-def _cables(mask) -> list[int]:
+def _cables(mask: Any) -> list[int]:
     return [int(i) + 1 for i in np.flatnonzero(mask)]
 
 

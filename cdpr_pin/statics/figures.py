@@ -11,11 +11,19 @@ with the Agg canvas (no pyplot, no display needed).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.statics.workspace import Workspace
+
 
 MM = 1000.0
 
@@ -25,7 +33,13 @@ def _on_grid(value: float, lo: float, hi: float, count: int) -> bool:
     return abs(step - round(step)) < 1e-9 and 0 <= round(step) <= count - 1
 
 
-def shape_through(robot, box=None, shape=None, pose=None, max_extra: int = 10) -> tuple:
+def shape_through(
+    robot: Robot,
+    box: ArrayLike | None = None,
+    shape: Sequence[int] | None = None,
+    pose: ArrayLike | None = None,
+    max_extra: int = 10,
+) -> tuple:
     """Grid counts (n,) for ``workspace_grid(robot, box, counts)`` whose grid holds ``pose``.
 
     For every controlled coordinate with a count > 1 whose range contains the pose's value,
@@ -52,19 +66,19 @@ def shape_through(robot, box=None, shape=None, pose=None, max_extra: int = 10) -
     return tuple(out)
 
 
-def _nearest_level(values, target: float) -> float:
+def _nearest_level(values: Any, target: float) -> float:
     """The grid level of ``values`` nearest ``target``."""
     levels = np.unique(np.round(values, 9))
     return float(levels[np.argmin(np.abs(levels - target))])
 
 
-def _default_levels(values, home: float) -> np.ndarray:
+def _default_levels(values: Any, home: float) -> np.ndarray:
     """Lowest grid level, the one nearest the home pose, highest."""
     levels = np.unique(np.round(values, 9))
     return np.unique([levels[0], _nearest_level(levels, home), levels[-1]])
 
 
-def _section(points, values, x, y) -> np.ndarray:
+def _section(points: NDArray[np.float64], values: Any, x: Any, y: Any) -> np.ndarray:
     """Values on the (x, y) grid of one section (NaN where no point or no value)."""
     grid = np.full((len(x), len(y)), np.nan)
     i = np.searchsorted(x, np.round(points[:, 0], 9))
@@ -73,7 +87,7 @@ def _section(points, values, x, y) -> np.ndarray:
     return grid
 
 
-def _lowest_frequencies(robot, ws, mask) -> np.ndarray:
+def _lowest_frequencies(robot: Robot, ws: Workspace, mask: NDArray[np.bool_]) -> np.ndarray:
     from cdpr_pin.exceptions import CdprError
     from cdpr_pin.statics.vibrations import natural_frequencies
 
@@ -86,7 +100,14 @@ def _lowest_frequencies(robot, ws, mask) -> np.ndarray:
     return out
 
 
-def workspace_figure(robot, ws, path, levels=None, frequency: bool = False, title=None) -> Path:
+def workspace_figure(
+    robot: Robot,
+    ws: Workspace,
+    path: str | Path,
+    levels: Sequence[float] | None = None,
+    frequency: bool = False,
+    title: str | None = None,
+) -> Path:
     """Minimum tension [N] (and lowest natural frequency [Hz]) on sections z = const.
 
     Parameters

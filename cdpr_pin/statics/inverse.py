@@ -12,15 +12,23 @@ parametrizations singular at zero tilt (tilt-and-torsion, Euler ZYZ) give a gues
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.statics import equilibrium, newton, wrench
 from cdpr_pin.statics.equilibrium import Equilibrium
 from cdpr_pin.statics.tensions import pose_equilibrium
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.statics.newton import NewtonResult
 
-def validate_controlled(robot, controlled) -> np.ndarray:
+
+def validate_controlled(robot: Robot, controlled: ArrayLike) -> np.ndarray:
     """Controlled coordinates as an (N, n) finite array [m, rad]."""
     arr = np.asarray(controlled, dtype=float)
     if arr.ndim == 1:
@@ -34,7 +42,9 @@ def validate_controlled(robot, controlled) -> np.ndarray:
     return arr
 
 
-def assemble_poses(robot, controlled, free) -> np.ndarray:
+def assemble_poses(
+    robot: Robot, controlled: NDArray[np.float64], free: NDArray[np.float64]
+) -> np.ndarray:
     """Poses (N, 6) from controlled (N, n) and free (N, n_free) coordinates."""
     zeta = np.empty((len(controlled), 6))
     zeta[:, list(robot.controlled)] = controlled
@@ -42,7 +52,13 @@ def assemble_poses(robot, controlled, free) -> np.ndarray:
     return zeta
 
 
-def equations(robot, zeta, tau, external, jacobian: bool):
+def equations(
+    robot: Robot,
+    zeta: NDArray[np.float64],
+    tau: NDArray[np.float64],
+    external: NDArray[np.float64] | None,
+    jacobian: bool,
+) -> NDArray[np.float64] | tuple[NDArray[np.float64], NDArray[np.float64]]:
     """W (N, 6) and, if asked, its Jacobian (N, 6, 6) w.r.t. ``[zeta_f, tau]``."""
     if not jacobian:
         return wrench.residual_at(robot, zeta, tau, external)
@@ -53,7 +69,9 @@ def equations(robot, zeta, tau, external, jacobian: bool):
     return F, J
 
 
-def default_guess(robot, controlled, external=None) -> np.ndarray:
+def default_guess(
+    robot: Robot, controlled: NDArray[np.float64], external: NDArray[np.float64] | None = None
+) -> np.ndarray:
     """Unknowns (N, n_free + n): free coordinates 0, least-squares tensions."""
     free = np.zeros((len(controlled), robot.n_free))
     terms = wrench.pose_terms(robot, assemble_poses(robot, controlled, free))
@@ -61,7 +79,14 @@ def default_guess(robot, controlled, external=None) -> np.ndarray:
     return np.concatenate([free, tau], axis=1)
 
 
-def solve_batch(robot, controlled, guess=None, external_wrench=None, tol=None, max_iter=50):
+def solve_batch(
+    robot: Robot,
+    controlled: ArrayLike,
+    guess: NDArray[np.float64] | None = None,
+    external_wrench: NDArray[np.float64] | None = None,
+    tol: float | None = None,
+    max_iter: int = 50,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NewtonResult]:
     """Solve N inverse problems at once.
 
     Parameters
@@ -76,14 +101,14 @@ def solve_batch(robot, controlled, guess=None, external_wrench=None, tol=None, m
     robot.require_under_actuated("the inverse geometrico-static problem")
     controlled = validate_controlled(robot, controlled)
     ext = wrench.external_wrench_array(external_wrench, len(controlled))
-    ext = None if external_wrench is None else ext
+    ext = None if external_wrench is None else ext  # type: ignore[assignment]
     x0 = default_guess(robot, controlled, ext) if guess is None else np.asarray(guess, float)
     if x0.shape != (len(controlled), 6) or not np.isfinite(x0).all():
         raise ConfigurationError(f"guess: expected finite (N, 6) [zeta_f, tau], got {x0.shape}")
     tol = equilibrium.default_tolerance(robot) if tol is None else float(tol)
     nf = robot.n_free
 
-    def fun(rows, x, jacobian):
+    def fun(rows: Any, x: Any, jacobian: bool) -> Any:
         zeta = assemble_poses(robot, controlled[rows], x[:, :nf])
         return equations(robot, zeta, x[:, nf:], None if ext is None else ext[rows], jacobian)
 
@@ -92,7 +117,9 @@ def solve_batch(robot, controlled, guess=None, external_wrench=None, tol=None, m
     return zeta, result.x[:, nf:], result
 
 
-def _guess_vector(robot, controlled, guess, external):
+def _guess_vector(
+    robot: Robot, controlled: Any, guess: Any, external: NDArray[np.float64] | None
+) -> Any:
     """One point's unknowns from a guess: Equilibrium, pose (6,) or free coordinates."""
     if guess is None:
         return None
@@ -115,11 +142,11 @@ def _guess_vector(robot, controlled, guess, external):
 
 
 def inverse_geometrico_static(
-    robot,
-    controlled,
-    guess=None,
-    external_wrench=None,
-    tension_limits=None,
+    robot: Robot,
+    controlled: ArrayLike,
+    guess: ArrayLike | None = None,
+    external_wrench: NDArray[np.float64] | None = None,
+    tension_limits: Sequence[float] | None = None,
     *,
     raise_on_failure: bool = False,
     tol: float | None = None,
@@ -163,7 +190,7 @@ def inverse_geometrico_static(
     return equilibrium.enforce(eq, raise_on_failure)
 
 
-def _whole_pose(robot, controlled) -> np.ndarray:
+def _whole_pose(robot: Robot, controlled: Any) -> np.ndarray:
     """The pose (6,) a robot with n >= 6 cables controls, validated."""
     try:
         zeta = np.asarray(controlled, dtype=float)

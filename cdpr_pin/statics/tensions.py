@@ -29,13 +29,20 @@ least-squares tensions ``min ||A tau - w||, tau_min <= tau <= tau_max``
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import linprog, lsq_linear, nnls
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.statics import equilibrium, wrench
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 __all__ = [
     "OBJECTIVES",
@@ -68,12 +75,14 @@ class TensionDistribution:
     rank: np.ndarray
 
 
-def structure_matrix(robot, zetas) -> np.ndarray:
+def structure_matrix(robot: Robot, zetas: ArrayLike) -> np.ndarray:
     """``A = Xi_l^T`` (N, 6, n) at poses (N, 6) (or (6,)): ``A tau = w`` is the equilibrium."""
     return np.swapaxes(wrench.pose_terms(robot, zetas).xi, -1, -2)
 
 
-def applied_wrench(robot, zetas, external_wrench=None) -> np.ndarray:
+def applied_wrench(
+    robot: Robot, zetas: NDArray[np.float64], external_wrench: NDArray[np.float64] | None = None
+) -> np.ndarray:
     """``w`` (N, 6) [N, N m]: the weight wrench about P plus a constant external wrench
     ``[f; m_P]`` (world axes)."""
     zetas = np.asarray(zetas, dtype=float).reshape(-1, 6)
@@ -83,7 +92,7 @@ def applied_wrench(robot, zetas, external_wrench=None) -> np.ndarray:
     )
 
 
-def min_norm_tensions(A, w) -> tuple[np.ndarray, np.ndarray]:
+def min_norm_tensions(A: ArrayLike, w: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Unbounded minimum-norm tensions ``A^+ w`` (N, n) and residuals ``|A tau - w|`` (N,)."""
     A = np.asarray(A, dtype=float)
     w = np.asarray(w, dtype=float)
@@ -91,7 +100,7 @@ def min_norm_tensions(A, w) -> tuple[np.ndarray, np.ndarray]:
     return tau, np.linalg.norm(np.einsum("...kn,...n->...k", A, tau) - w, axis=-1)
 
 
-def least_distance(G, h) -> np.ndarray | None:
+def least_distance(G: NDArray[np.float64], h: NDArray[np.float64]) -> np.ndarray | None:
     """``min ||x||_2 s.t. G x >= h`` (Lawson-Hanson LDP via NNLS); None when infeasible.
 
     The dual ``min ||E u - f||, u >= 0`` with ``E = [G^T; h^T]``, ``f = e_{k+1}`` has residual
@@ -108,22 +117,35 @@ def least_distance(G, h) -> np.ndarray | None:
     return -r[:k] / r[k]
 
 
-def _bounds(value, n: int, name: str) -> np.ndarray:
+def _bounds(value: Any, n: int, name: str) -> np.ndarray:
     arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
     if np.isnan(arr).any():
         raise ConfigurationError(f"{name}: NaN in the tension bounds")
     return arr
 
 
-def _within(tau, lo, hi, tol) -> bool:
+def _within(
+    tau: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64], tol: float
+) -> bool:
     return bool(np.all(tau >= lo - tol) and np.all(tau <= hi + tol))
 
 
-def _bounded_least_squares(A, w, lo, hi) -> np.ndarray:
+def _bounded_least_squares(
+    A: NDArray[np.float64], w: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
+) -> np.ndarray:
     return np.clip(lsq_linear(A, w, bounds=(lo, hi), method="bvls", tol=1e-12).x, lo, hi)
 
 
-def _two_norm(A, w, tau0, N, lo, hi, ref, tol) -> np.ndarray | None:
+def _two_norm(
+    A: NDArray[np.float64],
+    w: NDArray[np.float64],
+    tau0: Any,
+    N: Any,
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    ref: Any,
+    tol: float,
+) -> np.ndarray | None:
     """Tensions ``tau0 + N lam`` within the bounds nearest to ``ref`` (None: infeasible)."""
     finite_hi = np.isfinite(hi)
     G = np.vstack([N, -N[finite_hi]])
@@ -139,7 +161,15 @@ def _two_norm(A, w, tau0, N, lo, hi, ref, tol) -> np.ndarray | None:
     return _polish(A, w, tau, lo, hi, ref, tol) if _within(tau, lo, hi, tol) else None
 
 
-def _polish(A, w, tau, lo, hi, ref, tol) -> np.ndarray:
+def _polish(
+    A: NDArray[np.float64],
+    w: NDArray[np.float64],
+    tau: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    ref: Any,
+    tol: float,
+) -> np.ndarray:
     """The projection of ``ref`` onto the face of the bounds active at ``tau`` (the exact
     optimum of the least-distance problem, to rounding), if it stays within the bounds."""
     at_lo, at_hi = np.abs(tau - lo) <= tol, np.abs(tau - hi) <= tol
@@ -153,15 +183,24 @@ def _polish(A, w, tau, lo, hi, ref, tol) -> np.ndarray:
     return np.clip(tau, lo, hi)
 
 
-def _one_norm(A, w, lo, hi) -> np.ndarray | None:
+def _one_norm(
+    A: NDArray[np.float64], w: NDArray[np.float64], lo: NDArray[np.float64], hi: Any
+) -> np.ndarray | None:
     bounds = list(zip(lo, np.where(np.isfinite(hi), hi, None)))
-    sol = linprog(
+    sol = linprog(  # type: ignore[call-overload]
         np.ones(A.shape[1]), A_eq=A, b_eq=w, bounds=bounds, method="highs", options=_HIGHS
     )
     return sol.x if sol.status == 0 else None
 
 
-def _distribute_one(A, w, lo, hi, objective, ref):
+def _distribute_one(
+    A: NDArray[np.float64],
+    w: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    objective: str,
+    ref: Any,
+) -> tuple[Any, ...]:
     """(tensions, ok, status, residual, rank) at one pose."""
     if not np.all(np.isfinite(A)) or not np.all(np.isfinite(w)):
         return np.full(A.shape[1], np.nan), False, "singular", np.inf, 0
@@ -176,11 +215,11 @@ def _distribute_one(A, w, lo, hi, objective, ref):
         tau = _bounded_least_squares(A, w, lo, hi)
         return tau, False, "no equilibrium", float(np.linalg.norm(A @ tau - w)), rank
     if N.shape[1] == 0:
-        tau = np.clip(tau0, lo, hi) if _within(tau0, lo, hi, tol) else None
+        tau = np.clip(tau0, lo, hi) if _within(tau0, lo, hi, tol) else None  # type: ignore[assignment]
     elif objective == "2-norm":
-        tau = _two_norm(A, w, tau0, N, lo, hi, ref, tol)
+        tau = _two_norm(A, w, tau0, N, lo, hi, ref, tol)  # type: ignore[assignment]
     else:
-        tau = _one_norm(A, w, lo, hi)
+        tau = _one_norm(A, w, lo, hi)  # type: ignore[assignment]
         tau = None if tau is None else _polish(A, w, tau, lo, hi, np.zeros_like(tau), tol)
     if tau is None:
         tau = _bounded_least_squares(A, w, lo, hi)
@@ -189,7 +228,12 @@ def _distribute_one(A, w, lo, hi, objective, ref):
 
 
 def distribute(
-    A, w, tau_min=0.0, tau_max=np.inf, objective: str = "2-norm", reference=None
+    A: ArrayLike,
+    w: ArrayLike,
+    tau_min: float = 0.0,
+    tau_max: float = np.inf,
+    objective: str = "2-norm",
+    reference: NDArray[np.float64] | None = None,
 ) -> TensionDistribution:
     """Tensions within bounds that balance the wrenches ``w`` (N, 6) with A (N, 6, n).
 
@@ -231,7 +275,12 @@ def distribute(
 
 
 def tension_distribution(
-    robot, zetas, external_wrench=None, tension_limits=None, objective="2-norm", reference=None
+    robot: Robot,
+    zetas: ArrayLike,
+    external_wrench: NDArray[np.float64] | None = None,
+    tension_limits: Sequence[float] | None = None,
+    objective: str = "2-norm",
+    reference: NDArray[np.float64] | None = None,
 ) -> TensionDistribution:
     """:func:`distribute` at robot poses (N, 6); bounds from
     :func:`~cdpr_pin.statics.equilibrium.resolve_tension_limits` (the robot's or (1 N, inf))."""
@@ -243,7 +292,12 @@ def tension_distribution(
 
 
 def pose_equilibrium(
-    robot, zeta, external_wrench=None, tension_limits=None, *, raise_on_failure=False
+    robot: Robot,
+    zeta: ArrayLike,
+    external_wrench: NDArray[np.float64] | None = None,
+    tension_limits: Sequence[float] | None = None,
+    *,
+    raise_on_failure: bool = False,
 ) -> equilibrium.Equilibrium:
     """Statics of a robot with n >= 6 cables at a given pose, as an
     :class:`~cdpr_pin.statics.equilibrium.Equilibrium`.

@@ -17,12 +17,20 @@ yaw is 0 unless the box centre is infeasible at yaw 0 (then :func:`natural_yaw`)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
 from cdpr_pin.statics import equilibrium, inverse
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.reporting import ProgressCallback
+    from cdpr_pin.statics.newton import NewtonResult
 
 
 @dataclass(frozen=True)
@@ -52,7 +60,7 @@ class Workspace:
         """Equilibrium poses (K, 6) of the feasible points."""
         return self.zeta[self.feasible]
 
-    def subset(self, mask) -> Workspace:
+    def subset(self, mask: ArrayLike) -> Workspace:
         """The workspace restricted to the points selected by ``mask`` (bool or indices)."""
         fields = ("controlled", "zeta", "tensions", "converged", "stable", "feasible",
                   "residual", "iterations", "stiffness_eigenvalues")  # fmt: skip
@@ -61,7 +69,7 @@ class Workspace:
         )
 
 
-def default_box(robot) -> np.ndarray:
+def default_box(robot: Robot) -> np.ndarray:
     """Box (n, 2) [low, high] of the controlled coordinates [m, rad] (see module doc)."""
     robot.require_under_actuated("the static workspace box")
     p_WD = robot.pulleys.p_WD
@@ -85,7 +93,9 @@ def default_box(robot) -> np.ndarray:
     return box
 
 
-def natural_yaw(robot, controlled, index, span: float = 0.5, count: int = 201) -> float:
+def natural_yaw(
+    robot: Robot, controlled: ArrayLike, index: int, span: float = 0.5, count: int = 201
+) -> float:
     """Yaw [rad] for the box: 0 if the equilibrium at ``controlled`` with yaw 0 is feasible,
     else the yaw in [-span, span] that maximizes the smallest tension (stable points only).
 
@@ -106,14 +116,16 @@ def natural_yaw(robot, controlled, index, span: float = 0.5, count: int = 201) -
     return float(yaws[best]) if score[best] > 0 else 0.0
 
 
-def default_shape(robot, box) -> tuple[int, ...]:
+def default_shape(robot: Robot, box: NDArray[np.float64]) -> tuple[int, ...]:
     """10,000 points for the thesis robot: (25, 20, 20, 1); 11 per open interval otherwise."""
     if robot.controlled == (0, 1, 2, 5):
         return tuple(1 if lo == hi else s for (lo, hi), s in zip(box, (25, 20, 20, 11)))
     return tuple(1 if lo == hi else 11 for lo, hi in box)
 
 
-def workspace_grid(robot, box=None, shape=None) -> np.ndarray:
+def workspace_grid(
+    robot: Robot, box: ArrayLike | None = None, shape: Sequence[int] | None = None
+) -> np.ndarray:
     """Regular grid (M, n) of controlled coordinates in ``box`` (n, 2), 'ij' order."""
     box = default_box(robot) if box is None else np.asarray(box, dtype=float)
     if box.shape != (robot.n_cables, 2) or not np.isfinite(box).all():
@@ -128,7 +140,7 @@ def workspace_grid(robot, box=None, shape=None) -> np.ndarray:
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, robot.n_cables)
 
 
-def _grid_steps(grid) -> np.ndarray:
+def _grid_steps(grid: NDArray[np.float64]) -> np.ndarray:
     """Per-axis grid spacing (1 where an axis has a single value)."""
     steps = np.ones(grid.shape[1])
     for k in range(grid.shape[1]):
@@ -138,7 +150,15 @@ def _grid_steps(grid) -> np.ndarray:
     return steps
 
 
-def _solve_chunked(robot, grid, guess, kw, max_iter, chunk, progress=None):
+def _solve_chunked(
+    robot: Robot,
+    grid: NDArray[np.float64],
+    guess: Any,
+    kw: dict[str, Any],
+    max_iter: int,
+    chunk: int,
+    progress: ProgressCallback | None = None,
+) -> tuple[Any, ...]:
     """:func:`inverse.solve_batch` of the points ``grid`` (K, n) chunk by chunk (bounded
     memory): zeta (K, 6), tensions (K, n), status, iterations, residual (K,)."""
     K = len(grid)
@@ -151,10 +171,17 @@ def _solve_chunked(robot, grid, guess, kw, max_iter, chunk, progress=None):
         status[sl], iters[sl], res[sl] = r.status, r.iterations, r.residual
         if progress is not None:
             progress(sl.stop, K, "static workspace")
-    return zeta, tau, inverse.newton.NewtonResult(None, res, status, iters)
+    return zeta, tau, inverse.newton.NewtonResult(None, res, status, iters)  # type: ignore[arg-type]
 
 
-def _classify_chunked(robot, zeta, tau, limits, external, chunk) -> equilibrium.Classification:
+def _classify_chunked(
+    robot: Robot,
+    zeta: NDArray[np.float64],
+    tau: NDArray[np.float64],
+    limits: Any,
+    external: Any,
+    chunk: int,
+) -> equilibrium.Classification:
     """:func:`equilibrium.classify` chunk by chunk (its pose terms are ~4 KB per point)."""
     parts = []
     for start in range(0, len(zeta), chunk):
@@ -167,7 +194,16 @@ def _classify_chunked(robot, zeta, tau, limits, external, chunk) -> equilibrium.
     )
 
 
-def _retry_from_neighbours(robot, grid, zeta, tau, result, kw, max_iter, chunk) -> int:
+def _retry_from_neighbours(
+    robot: Robot,
+    grid: NDArray[np.float64],
+    zeta: NDArray[np.float64],
+    tau: NDArray[np.float64],
+    result: NewtonResult,
+    kw: dict[str, Any],
+    max_iter: int,
+    chunk: int,
+) -> int:
     """One continuation wave: re-solve the failed points that lie within 1.5 grid steps of
     a converged point, from that point's solution. Returns the number newly converged."""
     from scipy.spatial import cKDTree
@@ -179,7 +215,7 @@ def _retry_from_neighbours(robot, grid, zeta, tau, result, kw, max_iter, chunk) 
     failed = np.flatnonzero(~ok)
     dist, nearest = cKDTree(grid[ok] / steps).query(grid[failed] / steps)
     near = dist <= 1.5
-    failed, nearest = failed[near], nearest[near]
+    failed, nearest = failed[near], nearest[near]  # type: ignore[index]
     if failed.size == 0:
         return 0
     src = np.flatnonzero(ok)[nearest]
@@ -195,13 +231,13 @@ def _retry_from_neighbours(robot, grid, zeta, tau, result, kw, max_iter, chunk) 
 
 
 def static_workspace(
-    robot,
-    grid,
-    tension_limits=None,
-    progress=None,
+    robot: Robot,
+    grid: ArrayLike,
+    tension_limits: Sequence[float] | None = None,
+    progress: ProgressCallback | None = None,
     chunk: int = 2500,
     retries: int = 10,
-    external_wrench=None,
+    external_wrench: ArrayLike | None = None,
     max_iter: int = 30,
 ) -> Workspace:
     """Solve the inverse geometrico-static problem on every grid point (M, n).
@@ -235,7 +271,14 @@ def static_workspace(
                      iters, c.eigenvalues, limits)  # fmt: skip
 
 
-def random_equilibria(robot, count, rng, yaw_spread=0.3, inner=0.6, max_tries=None):
+def random_equilibria(
+    robot: Robot,
+    count: int,
+    rng: np.random.Generator,
+    yaw_spread: float = 0.3,
+    inner: float = 0.6,
+    max_tries: int | None = None,
+) -> NDArray[np.float64]:
     """``count`` equilibrium poses (count, 6) with all tensions > 0, at random controlled
     coordinates in the central ``inner`` fraction of :func:`default_box` (yaw within
     ``+-yaw_spread`` [rad] of the box's yaw). Raises ConfigurationError after ``max_tries``

@@ -18,6 +18,8 @@ from __future__ import annotations
 import hashlib
 import logging
 from collections import Counter
+from collections.abc import Iterable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Literal
 
 from cdpr_pin.exceptions import CdprError, ConfigurationError
 from cdpr_pin.studies.inputs import experiment_key
@@ -28,6 +30,10 @@ from cdpr_pin.studies.tasks import (
     run_task,
     worker_name,
 )
+
+if TYPE_CHECKING:
+    from cdpr_pin.studies.spec import Task
+
 
 #: Environment of local workers: one BLAS/OpenMP thread per process.
 SINGLE_THREAD_ENV = {
@@ -48,13 +54,13 @@ class SerialExecutor:
     workers = 1
     description = "serial (in-process)"
 
-    def __enter__(self):
+    def __enter__(self) -> Any:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> Literal[False]:
         return False
 
-    def run(self, tasks):
+    def run(self, tasks: Iterable[Task]) -> Iterator[tuple[Task, dict[str, Any]]]:
         for task in tasks:
             yield task, run_task(task.kind, task.params, task.id)
 
@@ -67,7 +73,13 @@ class DaskExecutor:
     the cluster's threads).
     """
 
-    def __init__(self, workers=None, scheduler=None, window=None, timeout: float = 20.0):
+    def __init__(
+        self,
+        workers: int | None = None,
+        scheduler: str | None = None,
+        window: int | None = None,
+        timeout: float = 20.0,
+    ) -> None:
         if (workers is None) == (scheduler is None):
             raise ConfigurationError("give either a number of workers or a scheduler address")
         if workers is not None and int(workers) < 1:
@@ -76,7 +88,8 @@ class DaskExecutor:
         self.scheduler = scheduler
         self.window = window
         self.timeout = timeout  # [s] to connect to an existing scheduler
-        self.cluster = self.client = None
+        self.cluster: Any = None
+        self.client: Any = None
 
     @property
     def description(self) -> str:
@@ -91,7 +104,7 @@ class DaskExecutor:
             return self.n_workers or 1
         return max(1, sum(self.client.nthreads().values()))
 
-    def __enter__(self):
+    def __enter__(self) -> Any:
         import dask
         from distributed import Client, LocalCluster
 
@@ -122,7 +135,7 @@ class DaskExecutor:
                 ) from exc
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> Literal[False]:
         if self.client is not None:
             self.client.close()
         if self.cluster is not None:
@@ -130,7 +143,7 @@ class DaskExecutor:
         self.client = self.cluster = None
         return False
 
-    def run(self, tasks):
+    def run(self, tasks: Iterable[Task]) -> Iterator[tuple[Task, dict[str, Any]]]:
         """Keep at most ``window`` tasks in flight; yield them as they finish.
 
         The default window, twice the cluster's threads, is re-read after every task, so
@@ -142,10 +155,11 @@ class DaskExecutor:
 
         tasks = list(tasks)
         pending = iter(tasks)
-        futures, shared = {}, SharedExperiments(self.client, tasks)
+        futures: dict[Any, Any] = {}
+        shared = SharedExperiments(self.client, tasks)
         queue = as_completed()
 
-        def top_up():
+        def top_up() -> None:
             window = self.window or 2 * self.workers
             while len(futures) < window:
                 task = next(pending, None)
@@ -171,12 +185,12 @@ class DaskExecutor:
 class SharedExperiments:
     """One Dask task per distinct simulated experiment of the calibration tasks."""
 
-    def __init__(self, client, tasks):
+    def __init__(self, client: Any, tasks: Sequence[Task]) -> None:
         self.client = client
         self.users = Counter(experiment_key(t.params) for t in tasks if t.kind == "calibration")
-        self.futures = {}
+        self.futures: dict[Any, Any] = {}
 
-    def acquire(self, task) -> dict:
+    def acquire(self, task: Task) -> dict:
         """``{"experiment": future}`` for a calibration task, else ``{}``."""
         if task.kind != "calibration":
             return {}
@@ -188,7 +202,7 @@ class SharedExperiments:
             )
         return {"experiment": self.futures[key]}
 
-    def release(self, task) -> None:
+    def release(self, task: Task) -> None:
         if task.kind != "calibration":
             return
         key = experiment_key(task.params)
@@ -197,7 +211,7 @@ class SharedExperiments:
             self.futures.pop(key).release()
 
 
-def _result_of(future, task) -> dict:
+def _result_of(future: Any, task: Task) -> dict:
     """The future's result, or a failure row when the task could not run (worker lost)."""
     try:
         return future.result()

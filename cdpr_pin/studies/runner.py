@@ -6,12 +6,19 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from cdpr_pin.studies.executors import SerialExecutor
 from cdpr_pin.studies.spec import StudySpec, load_spec
 from cdpr_pin.studies.store import TaskStore
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from cdpr_pin.studies.executors import DaskExecutor
+    from cdpr_pin.studies.spec import Task
 
 
 @dataclass(frozen=True)
@@ -26,7 +33,7 @@ class StudyResult:
     kind: str
     out: Path
     table_path: Path
-    table: object  # pandas.DataFrame
+    table: pd.DataFrame
     n_tasks: int
     n_run: int
     n_reused: int
@@ -59,7 +66,9 @@ class StudyResult:
         }
 
 
-def pending_tasks(spec: StudySpec, out, retry_failed: bool = False):
+def pending_tasks(
+    spec: StudySpec, out: str | Path, retry_failed: bool = False
+) -> tuple[list[Task], list[str]]:
     """(tasks to run, ids of the tasks reused from checkpoints) of ``spec`` in ``out``."""
     tasks = spec.tasks()
     done = TaskStore(out).finished()
@@ -70,9 +79,9 @@ def pending_tasks(spec: StudySpec, out, retry_failed: bool = False):
 
 
 def run_study(
-    spec,
-    out,
-    executor=None,
+    spec: StudySpec | str | Path,
+    out: str | Path,
+    executor: SerialExecutor | DaskExecutor | None = None,
     table_format: str = "parquet",
     retry_failed: bool = False,
     progress: bool = True,
@@ -126,7 +135,7 @@ def run_study(
     )
 
 
-def _progress_bar(name: str, total: int, done: int, enabled: bool):
+def _progress_bar(name: str, total: int, done: int, enabled: bool) -> Any:
     """tqdm bar on stderr: counts, rate and ETA (refreshed every 30 s when not a terminal)."""
     from tqdm import tqdm
 

@@ -19,18 +19,24 @@ import hashlib
 import itertools
 import json
 import math
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.resources import study_specs_dir
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
+
 KINDS = ("calibration", "workspace", "sensitivity_map")
 TOP_KEYS = {"name", "kind", "description", "fixed", "axes"}
 #: Parameters of each kind and their defaults; :data:`REQUIRED` ones have none.
-PARAMETERS = {
+PARAMETERS: dict[str, dict[str, Any]] = {
     "calibration": {
         "robot": "thesis",
         "config": None,
@@ -102,11 +108,11 @@ class StudySpec:
         }
 
 
-def _where(source) -> str:
+def _where(source: Any) -> str:
     return f"study spec {source}" if source else "study spec"
 
 
-def resolve_spec_path(name_or_path) -> Path:
+def resolve_spec_path(name_or_path: str | Path) -> Path:
     """A spec file, or the name of a shipped spec (``calibration_study``)."""
     path = Path(name_or_path)
     if path.is_file():
@@ -118,7 +124,7 @@ def resolve_spec_path(name_or_path) -> Path:
     raise ConfigurationError(f"study spec {name_or_path!r}: no such file; shipped specs: {names}")
 
 
-def load_spec(name_or_path) -> StudySpec:
+def load_spec(name_or_path: str | Path) -> StudySpec:
     """Read and validate a study spec (a YAML file or the name of a shipped spec)."""
     path = resolve_spec_path(name_or_path)
     try:
@@ -128,7 +134,9 @@ def load_spec(name_or_path) -> StudySpec:
     return spec_from_dict(data, source=str(path), base=path.parent)
 
 
-def spec_from_dict(data, source=None, base=None) -> StudySpec:
+def spec_from_dict(
+    data: Mapping[str, Any], source: str | None = None, base: str | Path | None = None
+) -> StudySpec:
     """Validate a spec mapping; relative file paths are resolved against ``base``."""
     where = _where(source)
     if not isinstance(data, dict):
@@ -156,7 +164,7 @@ def spec_from_dict(data, source=None, base=None) -> StudySpec:
     return spec
 
 
-def _axis_values(name, values, where) -> list:
+def _axis_values(name: str, values: Any, where: str) -> list:
     """An axis: a non-empty list, or ``{range: [start, stop]}`` of integers."""
     if isinstance(values, dict) and set(values) == {"range"}:
         bounds = values["range"]
@@ -172,7 +180,7 @@ def _axis_values(name, values, where) -> list:
     return values
 
 
-def _as_params(kind: str, axis: str, value) -> dict:
+def _as_params(kind: str, axis: str, value: Any) -> dict:
     """The parameters an axis value sets: ``{axis: value}`` for an axis named after a
     parameter (even a mapping: an inline config, a robot variant), else the mapping."""
     if axis in PARAMETERS[kind] or not isinstance(value, dict):
@@ -180,13 +188,13 @@ def _as_params(kind: str, axis: str, value) -> dict:
     return dict(value)
 
 
-def _resolve_axis_value(kind: str, axis: str, value, base):
+def _resolve_axis_value(kind: str, axis: str, value: Any, base: Any) -> Any:
     """An axis value with its file paths made relative to the spec file."""
     params = _resolve_paths(_as_params(kind, axis, value), base)
     return params[axis] if axis in PARAMETERS[kind] else params
 
 
-def _resolve_paths(params: dict, base) -> dict:
+def _resolve_paths(params: dict, base: Any) -> dict:
     """Make the file paths of robot (urdf, pulleys) and config relative to the spec file."""
     if base is None:
         return params
@@ -222,7 +230,7 @@ def _check_parameters(spec: StudySpec, where: str) -> None:
         _check_values(spec.kind, task_params, where)
 
 
-def _check_robot(robot, where: str) -> None:
+def _check_robot(robot: Robot, where: str) -> None:
     from cdpr_pin.model.loader import embedded_names
 
     if isinstance(robot, str):
@@ -285,7 +293,7 @@ def _check_values(kind: str, params: dict, where: str) -> None:
             raise ConfigurationError(f"{where}: {exc}") from exc
 
 
-def _combinations(spec: StudySpec):
+def _combinations(spec: StudySpec) -> Iterator[Any]:
     """Parameter dicts (defaults, fixed, then the axes' values) of the grid, in order."""
     names = list(spec.axes)
     for combo in itertools.product(*(spec.axes[n] for n in names)):
@@ -307,7 +315,7 @@ def task_id(kind: str, params: dict) -> str:
     return f"{safe}-{digest}" if safe else digest
 
 
-def _id_part(value) -> str:
+def _id_part(value: Any) -> str:
     if isinstance(value, dict):  # an inline config or a robot variant: its name
         return str(value.get("name", "inline"))
     return str(value)
@@ -315,7 +323,8 @@ def _id_part(value) -> str:
 
 def expand(spec: StudySpec) -> list[Task]:
     """Every task of the study, in grid order; map kinds split each grid into chunks."""
-    tasks, seen = [], set()
+    tasks: list[Task] = []
+    seen: set[Any] = set()
     for params in _combinations(spec):
         for p in _chunks(spec.kind, params) if spec.kind != "calibration" else [params]:
             tid = task_id(spec.kind, p)
@@ -326,7 +335,7 @@ def expand(spec: StudySpec) -> list[Task]:
     return tasks
 
 
-def _chunks(kind: str, params: dict):
+def _chunks(kind: str, params: dict) -> Iterator[Any]:
     """One parameter dict per chunk of the pose grid: ``start``/``stop`` grid indices."""
     from cdpr_pin.studies.grids import grid_size
 

@@ -17,11 +17,18 @@ import socket
 import time
 import traceback
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
 from cdpr_pin.studies import inputs
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.sensitivity.maps import SensitivityMap
+    from cdpr_pin.statics.workspace import Workspace
+
 
 RUN_COLUMNS = ("elapsed_s", "cpu_s", "calibrate_s", "worker", "traceback")
 MAP_STATS = ("position_error", "yaw_error", "condition")
@@ -35,7 +42,7 @@ class Failure:
     traceback: str
 
 
-def run_task(kind: str, params: dict, task_id: str, experiment=None) -> dict:
+def run_task(kind: str, params: dict, task_id: str, experiment: Any = None) -> dict:
     """Run one task; returns ``{"row": dict, "points": dict of arrays or None}``.
 
     ``experiment``: the result of :func:`prepare_experiment` for a calibration task when an
@@ -62,7 +69,7 @@ def run_task(kind: str, params: dict, task_id: str, experiment=None) -> dict:
     return {"row": row, "points": points}
 
 
-def prepare_experiment(params: dict):
+def prepare_experiment(params: dict) -> Any:
     """The simulated log of a calibration task (shared by the tasks of equal
     :func:`~cdpr_pin.studies.inputs.experiment_key`), or a :class:`Failure`."""
     try:
@@ -102,7 +109,7 @@ def input_columns(kind: str, params: dict) -> dict:
     return cols
 
 
-def calibration_outputs(params: dict, experiment=None) -> dict:
+def calibration_outputs(params: dict, experiment: Any = None) -> dict:
     """Simulate the experiment (unless given; memoized), calibrate, compare with the true
     l0 [m]."""
     from cdpr_pin.calibration import calibrate
@@ -145,7 +152,7 @@ def calibration_outputs(params: dict, experiment=None) -> dict:
     return out
 
 
-def map_outputs(kind: str, params: dict):
+def map_outputs(kind: str, params: dict) -> tuple[dict[str, Any], dict[str, Any] | None]:
     """Static workspace (and sensitivity map) of one grid chunk: summary and points."""
     from cdpr_pin.statics import static_workspace
     from cdpr_pin.studies.grids import grid_chunk
@@ -166,7 +173,7 @@ def map_outputs(kind: str, params: dict):
     return _sensitivity(robot, ws, index, params, summary)
 
 
-def _workspace_points(robot, ws, index) -> dict:
+def _workspace_points(robot: Robot, ws: Workspace, index: Any) -> dict:
     cols = {"grid_index": index}
     for k, c in enumerate(robot.controlled):
         cols[f"{robot.coordinate_names[c]}_controlled"] = ws.controlled[:, k]
@@ -177,7 +184,9 @@ def _workspace_points(robot, ws, index) -> dict:
     return cols
 
 
-def _sensitivity(robot, ws, index, params, summary):
+def _sensitivity(
+    robot: Robot, ws: Any, index: Any, params: Any, summary: dict[str, Any]
+) -> tuple[Any, ...]:
     from cdpr_pin.sensitivity import sensitivity_map
 
     feasible = np.asarray(ws.feasible, bool)
@@ -194,7 +203,7 @@ def _sensitivity(robot, ws, index, params, summary):
     return {**summary, "singular": int(smap.singular.sum()), **_stats(smap)}, cols
 
 
-def _stats(smap) -> dict:
+def _stats(smap: SensitivityMap | None) -> dict:
     """min/max over the chunk's regular points of the accuracy bounds and the condition."""
     out = {}
     for name in MAP_STATS:

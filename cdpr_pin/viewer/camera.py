@@ -11,8 +11,10 @@ test can find the pixel of any world point in a screenshot.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 FOV_Y = np.radians(75.0)  # meshcat's default PerspectiveCamera
 ASPECT = 4.0 / 3.0  # width / height the view is fitted for (1024 x 768)
@@ -34,7 +36,7 @@ class CameraView:
     target: np.ndarray  # (3,) orbit centre, drawn at meshcat's origin
     fov_y: float = FOV_Y  # [rad]
 
-    def basis(self):
+    def basis(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """(right, up, forward) unit vectors of the camera in world axes."""
         forward = self.target - self.position
         forward = forward / np.linalg.norm(forward)
@@ -42,7 +44,7 @@ class CameraView:
         right = right / np.linalg.norm(right)
         return right, np.cross(right, forward), forward
 
-    def ndc(self, points, aspect: float = ASPECT) -> np.ndarray:
+    def ndc(self, points: ArrayLike, aspect: float = ASPECT) -> np.ndarray:
         """(N, 2) normalized device coordinates ([-1, 1], y up) of world points (N, 3)."""
         right, up, forward = self.basis()
         rel = np.atleast_2d(np.asarray(points, dtype=float)) - self.position
@@ -51,13 +53,13 @@ class CameraView:
         return np.column_stack([(rel @ right) / (depth * t * aspect), (rel @ up) / (depth * t)])
 
 
-def project(view: CameraView, points, width: int, height: int) -> np.ndarray:
+def project(view: CameraView, points: ArrayLike, width: int, height: int) -> np.ndarray:
     """(N, 2) pixel coordinates (column, row; row 0 at the top) of world points (N, 3)."""
     ndc = view.ndc(points, width / height)
     return np.column_stack([(ndc[:, 0] + 1) * 0.5 * width, (1 - ndc[:, 1]) * 0.5 * height])
 
 
-def _pan(coord, depth, scale, centre) -> float:
+def _pan(coord: Any, depth: Any, scale: Any, centre: Any) -> float:
     """Camera shift along one image axis that centres the extreme points on ``centre``.
 
     A point at camera coordinate ``coord`` and ``depth`` has NDC ``(coord - s) / (depth
@@ -69,7 +71,9 @@ def _pan(coord, depth, scale, centre) -> float:
     return float((a - 2.0 * scale * centre) / (1.0 / depth[i] + 1.0 / depth[j]))
 
 
-def _centred(points, target, distance, direction, box, aspect):
+def _centred(
+    points: NDArray[np.float64], target: Any, distance: Any, direction: Any, box: Any, aspect: Any
+) -> Any:
     """The view at ``distance`` whose image of ``points`` is centred in ``box``."""
     view = CameraView(target + distance * direction, target)
     t = np.tan(0.5 * view.fov_y)
@@ -86,7 +90,7 @@ def _centred(points, target, distance, direction, box, aspect):
     return view
 
 
-def _fits(view, points, box, aspect) -> bool:
+def _fits(view: Any, points: NDArray[np.float64], box: Any, aspect: Any) -> bool:
     ndc = view.ndc(points, aspect)
     return bool(
         np.ptp(ndc[:, 0]) <= box["x"][1] - box["x"][0]
@@ -94,13 +98,18 @@ def _fits(view, points, box, aspect) -> bool:
     )
 
 
-def bounding_radius(points) -> float:
+def bounding_radius(points: NDArray[np.float64]) -> float:
     """Radius [m] of the sphere about the bounding-box centre holding every point (>= 0.1)."""
     centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
     return max(float(np.max(np.linalg.norm(points - centre, axis=1))), 0.1)
 
 
-def fit(points, legend: bool = False, direction=DIRECTION, aspect: float = ASPECT) -> CameraView:
+def fit(
+    points: ArrayLike,
+    legend: bool = False,
+    direction: ArrayLike = DIRECTION,
+    aspect: float = ASPECT,
+) -> CameraView:
     """The closest view along ``direction`` whose image holds every point (N, 3) [m].
 
     The image is fitted into :data:`NDC_BOX` (or :data:`NDC_BOX_LEGEND`, leaving the right
@@ -122,7 +131,7 @@ def fit(points, legend: bool = False, direction=DIRECTION, aspect: float = ASPEC
     return _centred(points, centre, far, direction, box, aspect)
 
 
-def apply(vis, view: CameraView) -> None:
+def apply(vis: Any, view: CameraView) -> None:
     """Set Meshcat's camera to ``view`` (shifts ``/cdpr`` by minus the target)."""
     from cdpr_pin.viewer.scene import ROOT, homogeneous
 

@@ -11,12 +11,18 @@ inside the cloud stays visible.
 from __future__ import annotations
 
 import logging
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.model.robot import as_pose
 from cdpr_pin.viewer.colors import ColorScale
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 log = logging.getLogger(__name__)
 
@@ -31,7 +37,7 @@ MIN_PULLEY_RADIUS = 0.04
 POINT_OPACITY = 0.35
 
 
-def _g():
+def _g() -> Any:
     from cdpr_pin.viewer.recorder import import_meshcat
 
     import_meshcat()
@@ -40,7 +46,9 @@ def _g():
     return g
 
 
-def homogeneous(R=None, p=None) -> np.ndarray:
+def homogeneous(
+    R: NDArray[np.float64] | None = None, p: NDArray[np.float64] | None = None
+) -> np.ndarray:
     """4x4 transform of rotation R (default identity) and translation p [m] (default 0)."""
     T = np.eye(4)
     if R is not None:
@@ -50,7 +58,7 @@ def homogeneous(R=None, p=None) -> np.ndarray:
     return T
 
 
-def platform_box(robot) -> tuple[np.ndarray, np.ndarray]:
+def platform_box(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """(centre in P, size) [m] of a box through the anchors and their mirror about the COG."""
     pts = np.vstack([robot.p_PA, 2.0 * robot.platform.p_PG - robot.p_PA])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -58,12 +66,12 @@ def platform_box(robot) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * (lo + hi), size
 
 
-def _hex(rgba) -> int:
+def _hex(rgba: Any) -> int:
     r, g, b = (round(255 * min(max(float(c), 0.0), 1.0)) for c in rgba[:3])
     return (r << 16) | (g << 8) | b
 
 
-def _draw_visuals(body, robot) -> bool:
+def _draw_visuals(body: Any, robot: Robot) -> bool:
     """The URDF visuals under ``body`` (platform frame); False (logged) when unavailable."""
     from cdpr_pin.viewer.visuals import VisualsUnavailable, platform_visuals
 
@@ -85,7 +93,7 @@ def _draw_visuals(body, robot) -> bool:
     return True
 
 
-def draw_platform(vis, robot, zeta) -> None:
+def draw_platform(vis: Any, robot: Robot, zeta: ArrayLike) -> None:
     """The platform's URDF visuals (else a box through the anchors) at pose zeta, and anchors."""
     g = _g()
     zeta = as_pose(zeta)
@@ -103,12 +111,12 @@ def draw_platform(vis, robot, zeta) -> None:
         node[f"anchor_{i}"].set_transform(homogeneous(p=a))
 
 
-def _segments(starts, ends) -> np.ndarray:
+def _segments(starts: Any, ends: Any) -> np.ndarray:
     """(3, 2n) float32 vertex array of n segments for LineSegments."""
     return np.stack([starts, ends], axis=1).reshape(-1, 3).T.astype(np.float32)
 
 
-def draw_cables(vis, robot, zeta) -> None:
+def draw_cables(vis: Any, robot: Robot, zeta: ArrayLike) -> None:
     """Straight cable parts from the exit points B_i to the anchors A_i (Eq. 2.12)."""
     g = _g()
     ik = robot.inverse_kinematics(as_pose(zeta))
@@ -121,7 +129,9 @@ def draw_cables(vis, robot, zeta) -> None:
     )
 
 
-def _ring(centre, e1, e2, radius, width, count=48):
+def _ring(
+    centre: Any, e1: Any, e2: Any, radius: Any, width: Any, count: int = 48
+) -> tuple[Any, ...]:
     """Flat annulus (vertices (2 count, 3), faces) in the plane of e1, e2."""
     a = np.linspace(0.0, 2.0 * np.pi, count, endpoint=False)
     rim = np.cos(a)[:, None] * e1 + np.sin(a)[:, None] * e2
@@ -134,12 +144,12 @@ def _ring(centre, e1, e2, radius, width, count=48):
     return vertices.astype(np.float32), faces.astype(np.uint32)
 
 
-def pulley_span(robot) -> float:
+def pulley_span(robot: Robot) -> float:
     """Largest extent of the pulley points [m] (sets the size of markers and axes)."""
     return max(float(np.max(np.ptp(robot.pulleys.p_WD, axis=0))), 0.2)
 
 
-def draw_pulleys(vis, robot, zeta) -> None:
+def draw_pulleys(vis: Any, robot: Robot, zeta: ArrayLike) -> None:
     """Each pulley as a ring in its plane (spanned by u_i and z_i) and a sphere at D_i."""
     g = _g()
     pul = robot.pulleys
@@ -161,7 +171,7 @@ def draw_pulleys(vis, robot, zeta) -> None:
         vis[f"{ROOT}/pulleys/D_{i}"].set_transform(homogeneous(p=pul.p_WD[i]))
 
 
-def _axis_transform(origin, direction, length) -> np.ndarray:
+def _axis_transform(origin: Any, direction: Any, length: Any) -> np.ndarray:
     """Pose of a meshcat Cylinder (axis y, centred) from ``origin`` along ``direction``."""
     y = direction / np.linalg.norm(direction)
     helper = np.array([1.0, 0.0, 0.0]) if abs(y[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
@@ -170,12 +180,12 @@ def _axis_transform(origin, direction, length) -> np.ndarray:
     return homogeneous(np.column_stack([x, y, np.cross(x, y)]), origin + 0.5 * length * y)
 
 
-def frame_axis_length(robot) -> float:
+def frame_axis_length(robot: Robot) -> float:
     """Drawn length of the pulley frame axes [m]: 8 % of the pulley span."""
     return 0.08 * pulley_span(robot)
 
 
-def draw_pulley_frames(vis, robot) -> None:
+def draw_pulley_frames(vis: Any, robot: Robot) -> None:
     """The pulley frames: x_i, y_i, z_i (columns of ``R_WD``) from D_i, red, green, blue."""
     g = _g()
     pul = robot.pulleys
@@ -191,17 +201,17 @@ def draw_pulley_frames(vis, robot) -> None:
 class _TransparentPoints:
     """``PointsMaterial`` with per-vertex colours, opacity and no depth writes."""
 
-    def __init__(self, size: float, opacity: float):
+    def __init__(self, size: float, opacity: float) -> None:
         import uuid
 
         self.uuid = str(uuid.uuid1())
         self.size, self.opacity = size, opacity
 
-    def lower_in_object(self, object_data):
+    def lower_in_object(self, object_data: Any) -> Any:
         object_data.setdefault("materials", []).append(self.lower(object_data))
         return self.uuid
 
-    def lower(self, object_data):
+    def lower(self, object_data: Any) -> dict[str, Any]:
         return {
             "uuid": self.uuid,
             "type": "PointsMaterial",
@@ -214,7 +224,9 @@ class _TransparentPoints:
         }
 
 
-def draw_points(vis, points, values, scale: ColorScale, size: float = 0.03) -> None:
+def draw_points(
+    vis: Any, points: ArrayLike, values: ArrayLike, scale: ColorScale, size: float = 0.03
+) -> None:
     """Workspace points (N, 3) [m] coloured by ``values`` (N,) on ``scale``, semi-transparent."""
     g = _g()
     points = np.asarray(points, dtype=float)
@@ -227,7 +239,9 @@ def draw_points(vis, points, values, scale: ColorScale, size: float = 0.03) -> N
     vis[f"{ROOT}/points"].set_object(g.Points(geometry, _TransparentPoints(size, POINT_OPACITY)))
 
 
-def key_points(robot, zeta, points=None) -> np.ndarray:
+def key_points(
+    robot: Robot, zeta: ArrayLike, points: NDArray[np.float64] | None = None
+) -> np.ndarray:
     """World points [m] the camera must see: pulleys with their frames, platform, points."""
     zeta = as_pose(zeta)
     pul = robot.pulleys

@@ -23,12 +23,20 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import CdprError, ConfigurationError
 from cdpr_pin.viewer import camera, overlay, scene
 from cdpr_pin.viewer.colors import ColorScale
 from cdpr_pin.viewer.recorder import SceneRecorder, import_meshcat
 from cdpr_pin.viewer.server import OVERLAY_COMMAND
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 DEFAULT_HOST = "127.0.0.1"
 START_TIMEOUT = 60.0  # [s] for the server process to report its URLs (loaded machines)
@@ -39,7 +47,7 @@ class ViewerError(CdprError):
     """The Meshcat server could not be started or reached."""
 
 
-def _visualizer(window):
+def _visualizer(window: Any) -> Any:
     import_meshcat()
     import meshcat
 
@@ -53,17 +61,17 @@ class _Stop(Exception):
 class _LiveWindow:
     """A meshcat window that sends every command to the server and to a local recorder."""
 
-    def __init__(self, zmq_url: str, recorder: SceneRecorder):
+    def __init__(self, zmq_url: str, recorder: SceneRecorder) -> None:
         import zmq
 
         self.recorder = recorder
-        self.context = zmq.Context.instance()
+        self.context: Any = zmq.Context.instance()
         self.socket = self.context.socket(zmq.REQ)
         self.socket.setsockopt(zmq.LINGER, 0)
         self.socket.setsockopt(zmq.RCVTIMEO, int(START_TIMEOUT * 1000))
         self.socket.connect(zmq_url)
 
-    def _request(self, frames) -> bytes:
+    def _request(self, frames: Any) -> bytes:
         import zmq
 
         try:
@@ -72,7 +80,7 @@ class _LiveWindow:
         except zmq.ZMQError as exc:
             raise ViewerError(f"the Meshcat server does not answer: {exc}") from exc
 
-    def send(self, command) -> None:
+    def send(self, command: Any) -> None:
         import umsgpack
 
         data = command.lower()
@@ -93,7 +101,7 @@ class _LiveWindow:
         self.socket.close(linger=0)
 
 
-def _kill(proc, *files) -> None:
+def _kill(proc: Any, *files: Any) -> None:
     proc.kill()
     proc.wait()
     for f in (proc.stdin, proc.stdout, *files):
@@ -103,7 +111,8 @@ def _kill(proc, *files) -> None:
 def _read_urls(fd: int, deadline: float) -> dict:
     """``{"zmq_url": ..., "web_url": ...}`` from the server's first stdout lines (unbuffered
     reads, so that no line waits in a buffer while ``select`` waits on the pipe)."""
-    urls, buffer = {}, b""
+    urls: dict[str, str] = {}
+    buffer = b""
     while len(urls) < 2:
         if b"\n" in buffer:
             line, buffer = buffer.split(b"\n", 1)
@@ -121,7 +130,9 @@ def _read_urls(fd: int, deadline: float) -> dict:
     return urls
 
 
-def start_server(host: str = DEFAULT_HOST, port: int | None = None):
+def start_server(
+    host: str = DEFAULT_HOST, port: int | None = None
+) -> tuple[subprocess.Popen[bytes], str, str]:
     """Start the server process; returns ``(process, zmq_url, web_url)``.
 
     The server file runs in an isolated interpreter (``-I``: no current directory, user site
@@ -139,7 +150,7 @@ def start_server(host: str = DEFAULT_HOST, port: int | None = None):
         stderr=log,
         start_new_session=True,
     )
-    urls = _read_urls(proc.stdout.fileno(), time.monotonic() + START_TIMEOUT)
+    urls = _read_urls(proc.stdout.fileno(), time.monotonic() + START_TIMEOUT)  # type: ignore[union-attr]
     if len(urls) < 2:
         log.seek(0)
         detail = log.read().decode("utf-8", "replace").strip().splitlines()[-3:]
@@ -164,7 +175,9 @@ class Viewer:
         stderr (once, here).
     """
 
-    def __init__(self, host: str = DEFAULT_HOST, port: int | None = None, announce: bool = True):
+    def __init__(
+        self, host: str = DEFAULT_HOST, port: int | None = None, announce: bool = True
+    ) -> None:
         self.recorder = SceneRecorder()
         self._proc, zmq_url, self._url = start_server(host, port)
         self._closed = False
@@ -201,7 +214,7 @@ class Viewer:
     def wait(self, seconds: float | None = None) -> None:
         """Block until Ctrl-C, SIGTERM or ``seconds`` [s], then close the viewer."""
 
-        def stop(signum, frame):
+        def stop(signum: int, frame: Any) -> None:
             raise _Stop
 
         deadline = None if seconds is None else time.monotonic() + seconds
@@ -220,7 +233,7 @@ class Viewer:
         """The scene as one standalone HTML page (three.js, scene and overlay inlined)."""
         return self.recorder.html()
 
-    def save_html(self, path) -> Path:
+    def save_html(self, path: str | Path) -> Path:
         path = Path(path)
         path.write_text(self.static_html(), encoding="utf-8")
         return path
@@ -234,7 +247,7 @@ class Viewer:
             self.window.close()
         proc = self._proc
         with contextlib.suppress(Exception):
-            proc.stdin.close()  # the server exits on end of file
+            proc.stdin.close()  # type: ignore[union-attr]  # the server exits on end of file
         try:
             proc.wait(timeout=5)
         except subprocess.TimeoutExpired:
@@ -246,26 +259,26 @@ class Viewer:
     def __enter__(self) -> Viewer:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: Any) -> None:
         self.close()
 
-    def __del__(self):
+    def __del__(self) -> None:
         with contextlib.suppress(Exception):
             self.close()
 
 
 def draw(
-    robot,
-    zeta,
-    points=None,
-    values=None,
+    robot: Robot,
+    zeta: ArrayLike,
+    points: NDArray[np.float64] | None = None,
+    values: NDArray[np.float64] | None = None,
     label: str = "",
     cmap: str = "viridis",
     scale: ColorScale | None = None,
-    target=None,
+    target: Viewer | SceneRecorder | None = None,
     point_size: float = 0.03,
     title: str | None = None,
-):
+) -> Viewer | SceneRecorder:
     """Draw the robot at pose ``zeta`` and optional points coloured by ``values``.
 
     Parameters
@@ -296,8 +309,8 @@ def draw(
     scene.draw_pulleys(vis, robot, zeta)
     scene.draw_pulley_frames(vis, robot)
     if points is not None:
-        scale = scale or ColorScale.of(values, label, cmap)
-        scene.draw_points(vis, points, values, scale, size=point_size)
+        scale = scale or ColorScale.of(values, label, cmap)  # type: ignore[arg-type]
+        scene.draw_points(vis, points, values, scale, size=point_size)  # type: ignore[arg-type]
     else:
         scale = None
         vis[f"{scene.ROOT}/points"].delete()
@@ -312,14 +325,14 @@ def draw(
 
 
 def show(
-    robot,
-    zeta,
-    points=None,
-    values=None,
+    robot: Robot,
+    zeta: ArrayLike,
+    points: NDArray[np.float64] | None = None,
+    values: NDArray[np.float64] | None = None,
     label: str = "",
     viewer: Viewer | None = None,
     host: str = DEFAULT_HOST,
-    **kwargs,
+    **kwargs: Any,
 ) -> Viewer:
     """:func:`draw` into a served :class:`Viewer` (a new one on ``host`` if none is given)."""
     viewer = viewer if viewer is not None else Viewer(host)
@@ -327,11 +340,19 @@ def show(
     return viewer
 
 
-def export_html(robot, zeta, path, points=None, values=None, label: str = "", **kwargs) -> Path:
+def export_html(
+    robot: Robot,
+    zeta: ArrayLike,
+    path: str | Path,
+    points: NDArray[np.float64] | None = None,
+    values: NDArray[np.float64] | None = None,
+    label: str = "",
+    **kwargs: Any,
+) -> Path:
     """Standalone HTML of :func:`draw` written to ``path`` (no server is started)."""
     recorder = draw(robot, zeta, points, values, label, **kwargs)
     path = Path(path)
-    path.write_text(recorder.html(), encoding="utf-8")
+    path.write_text(recorder.html(), encoding="utf-8")  # type: ignore[union-attr]
     return path
 
 

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from cdpr_pin.app import exit_codes
@@ -15,11 +18,16 @@ from cdpr_pin.app.commands import (
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.reporting import Progress
 
+if TYPE_CHECKING:
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.model.robot import Robot
+
+
 NAME = "calibrate"
 HELP = "self-calibration of the initial cable lengths from a free-motion log (thesis Ch. 3)"
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     from cdpr_pin.calibration import METHODS
 
     parser.add_argument("log", help="measurement log (CSV, docs/log_format.md)")
@@ -54,7 +62,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--poses", action="store_true", help="include every pose in the JSON")
 
 
-def _initial_lengths(robot, values, log):
+def _initial_lengths(robot: Robot, values: Any, log: MeasurementLog) -> Any:
     if values is None:
         if log.lengths is None:
             return None
@@ -69,7 +77,7 @@ def _initial_lengths(robot, values, log):
     return np.array(values)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from cdpr_pin.calibration import calibrate
     from cdpr_pin.experiments.log_checks import check_log_for_robot
     from cdpr_pin.experiments.logs import read_log
@@ -103,7 +111,7 @@ def run(args) -> int:
     return exit_codes.for_result(result)
 
 
-def _print_human(robot, result, log) -> None:
+def _print_human(robot: Robot, result: Any, log: MeasurementLog) -> None:
     status = "converged" if result.converged else "NOT converged"
     print(
         f"method {result.method}: {status} after {result.iterations} iterations "

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -26,7 +28,7 @@ HELP = (
 )
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_robot_arguments(parser)
     add_output_arguments(parser, "folder", default="cdpr_demo",
                          help="output folder (default: cdpr_demo)")  # fmt: skip
@@ -42,13 +44,13 @@ def add_arguments(parser) -> None:
     add_tension_arguments(parser)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from cdpr_pin.app.demo import run_demo
 
     robot = robot_from_args(args)
     t0 = time.perf_counter()
 
-    def say(msg):
+    def say(msg: str) -> None:
         print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
     results = run_demo(
@@ -74,7 +76,7 @@ def run(args) -> int:
     return 0 if calibrated and failed == 0 else 1
 
 
-def _summary_fully_constrained(r: dict, out) -> None:
+def _summary_fully_constrained(r: dict, out: Path) -> None:
     ws, dk, sens = r["workspace"], r["direct_kinematics"], r["sensitivity"]
     print(f"cdpr demo: robot {r['robot']!r} (fully constrained: no free motion to calibrate)")
     low, high = ws["tension_limits"]
@@ -106,7 +108,7 @@ def _summary_fully_constrained(r: dict, out) -> None:
     print(f"total time {r['elapsed_s']:.1f} s")
 
 
-def _summary(r: dict, out) -> None:
+def _summary(r: dict, out: Path) -> None:
     ws, cal, dk, sens = r["workspace"], r["calibration"], r["direct_kinematics"], r["sensitivity"]
     print(f"cdpr demo: robot {r['robot']!r}, experiment {r['config']}, seed {r['seed']}")
     print(

@@ -12,6 +12,10 @@ Exit status: 0 every sample ok; 1 some sample did not converge (or is near-singu
 
 from __future__ import annotations
 
+import argparse
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from cdpr_pin.app.commands import (
@@ -24,13 +28,19 @@ from cdpr_pin.app.commands import (
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.reporting import progress
 
+if TYPE_CHECKING:
+    from cdpr_pin.dk.result import DKSeriesResult
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.model.robot import Robot
+
+
 NAME = "dk"
 HELP = "direct kinematics of a measurement log: poses from lengths, swivel and roll/pitch"
 FLAGS = ("converged", "residual_norm", "iterations", "condition", "ok")
 EXIT_FAILED, EXIT_FLAGGED = 1, 3
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("log", help="measurement log (CSV, see docs/log_format.md)")
     add_robot_arguments(parser)
     parser.add_argument(
@@ -95,13 +105,13 @@ def add_arguments(parser) -> None:
                          ".meta.json sidecar)")  # fmt: skip
 
 
-def _weights(args):
+def _weights(args: argparse.Namespace) -> Any:
     if args.std is None:
         return None
     return dict(zip(("lengths", "swivel", "roll_pitch"), args.std))
 
 
-def _check_out(args):
+def _check_out(args: argparse.Namespace) -> Any:
     from cdpr_pin.outputs import check_output_file
 
     if not args.out:
@@ -112,7 +122,7 @@ def _check_out(args):
     return path
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from cdpr_pin.dk.series import direct_kinematics_log
     from cdpr_pin.experiments.log_checks import check_log_for_robot
     from cdpr_pin.experiments.logs import read_log
@@ -151,8 +161,8 @@ def run(args) -> int:
     return EXIT_FLAGGED if res.n_failed else 0
 
 
-def _options(args) -> dict:
-    out = {}
+def _options(args: argparse.Namespace) -> dict:
+    out: dict[str, Any] = {}
     if args.max_offset is not None:
         out["max_offset"] = tuple(args.max_offset)
     if args.branch_window is not None:
@@ -160,7 +170,7 @@ def _options(args) -> dict:
     return out
 
 
-def poses_table(robot, res) -> tuple[dict, dict]:
+def poses_table(robot: Robot, res: DKSeriesResult) -> tuple[dict, dict]:
     """Columns (name -> (N,)) and units of the poses table (module doc)."""
     from cdpr_pin.tables import column_name
 
@@ -176,7 +186,9 @@ def poses_table(robot, res) -> tuple[dict, dict]:
     return cols, units
 
 
-def _summary(robot, path, log, res, out) -> dict:
+def _summary(
+    robot: Robot, path: str | Path, log: MeasurementLog, res: Any, out: str | Path | None
+) -> dict:
     ok = res.ok
     return {
         "robot": robot.name,

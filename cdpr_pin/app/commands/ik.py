@@ -2,15 +2,23 @@
 
 from __future__ import annotations
 
+import argparse
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+from numpy.typing import NDArray
 
 from cdpr_pin.app.commands import add_robot_arguments, print_json, robot_from_args
+
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 
 NAME = "ik"
 HELP = "inverse kinematics: lengths, swivel/tangency angles and Jacobians at a pose"
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_robot_arguments(parser)
     parser.add_argument(
         "--pose",
@@ -21,7 +29,7 @@ def add_arguments(parser) -> None:
     )
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     robot = robot_from_args(args)
     zeta = np.array(args.pose) if args.pose is not None else robot.home_pose
     ik, jac = robot.kinematics(zeta)
@@ -45,7 +53,7 @@ def run(args) -> int:
     return 0
 
 
-def _print_human(robot, zeta, ik, jac) -> None:
+def _print_human(robot: Robot, zeta: NDArray[np.float64], ik: Any, jac: Any) -> None:
     names = robot.coordinate_names
     print(f"robot {robot.name!r}: {robot.n_cables} cables, orientation {robot.orientation.name}")
     print(

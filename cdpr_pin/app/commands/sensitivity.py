@@ -13,11 +13,15 @@ prints its URL. Bounds are SI: ``--measurement-bound`` in m (lengths) or rad (sw
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from cdpr_pin.app.commands import (
     add_grid_arguments,
@@ -36,6 +40,13 @@ from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
 from cdpr_pin.reporting import labelled, progress
 from cdpr_pin.sensitivity.maps import FIELDS
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.sensitivity.maps import SensitivityMap
+    from cdpr_pin.statics.workspace import Workspace
+    from cdpr_pin.statics.wrench_workspace import WrenchWorkspace
+
+
 __all__ = ["parse_grid"]  # kept here for callers of release 0.1
 
 NAME = "sensitivity"
@@ -47,7 +58,7 @@ SI_UNITS = {"position_error": "m", "yaw_error": "rad", "condition": "-"}
 DEFAULT_BOUNDS = {"lengths": 0.02, "swivel": float(np.radians(0.5))}  # thesis Secs. 3.1, 4.2
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_robot_arguments(parser)
     add_grid_arguments(parser)
     add_tension_arguments(parser)
@@ -89,7 +100,7 @@ def add_arguments(parser) -> None:
     )  # fmt: skip
 
 
-def measured_angles(robot, args) -> tuple[int, ...]:
+def measured_angles(robot: Robot, args: argparse.Namespace) -> tuple[int, ...]:
     """RPY indices of the measured angles: ``--angles``, else the fewest that make the 6
     measurements of a pose (roll, pitch, yaw for 3 cables); checked before any work."""
     from cdpr_pin.sensitivity.linearization import check_robot
@@ -100,11 +111,12 @@ def measured_angles(robot, args) -> tuple[int, ...]:
     return check_robot(robot, None if angles is None else tuple(angles))
 
 
-def _workspace(robot, args):
+def _workspace(robot: Robot, args: argparse.Namespace) -> tuple[Any, ...]:
     """The mapped poses: the static workspace (n < 6) or the wrench-feasible poses of a pose
     grid (n >= 6: the weight alone, the tension limits)."""
     box, shape, grid = grid_from_args(robot, args)
     limits = tension_limits_from_args(robot, args)
+    ws: Workspace | WrenchWorkspace
     if robot.under_actuated:
         from cdpr_pin.statics import static_workspace
 
@@ -117,7 +129,7 @@ def _workspace(robot, args):
     return box, shape, grid, ws
 
 
-def _centre_pose(robot, grid, smap):
+def _centre_pose(robot: Robot, grid: NDArray[np.float64], smap: SensitivityMap) -> Any:
     """Equilibrium at the centre of the grid box (nearest mapped point if it fails)."""
     from cdpr_pin.statics import inverse_geometrico_static
 
@@ -129,13 +141,15 @@ def _centre_pose(robot, grid, smap):
     return smap.zeta[k]
 
 
-def _angle_names(indices) -> list[str]:
+def _angle_names(indices: Sequence[int]) -> list[str]:
     from cdpr_pin.sensitivity.linearization import ANGLE_NAMES
 
     return [ANGLE_NAMES[i - 3] for i in indices]
 
 
-def _summary(robot, smap, ws, centre, seconds) -> dict:
+def _summary(
+    robot: Robot, smap: SensitivityMap, ws: Workspace | WrenchWorkspace, centre: Any, seconds: float
+) -> dict:
     from cdpr_pin.sensitivity import max_errors
     from cdpr_pin.sensitivity.units import REPORT, to_report
 
@@ -177,7 +191,7 @@ def _summary(robot, smap, ws, centre, seconds) -> dict:
     }
 
 
-def _print_human(summary) -> None:
+def _print_human(summary: dict[str, Any]) -> None:
     print(
         f"{summary['robot']}: {summary['feasible_points']} feasible of {summary['grid_points']} "
         f"grid points, measured {summary['measured']} ({summary['singular_points']} singular), "
@@ -197,7 +211,15 @@ def _print_human(summary) -> None:
         print(f"  wrote {name}: {path}")
 
 
-def _write(smap, out: Path, figures: bool, robot, centre, color, meta) -> dict:
+def _write(
+    smap: SensitivityMap,
+    out: Path,
+    figures: bool,
+    robot: Robot,
+    centre: Any,
+    color: Any,
+    meta: dict[str, Any],
+) -> dict:
     from cdpr_pin.sensitivity.figures import accuracy_figure, sensitivity_figures
     from cdpr_pin.sensitivity.units import label, to_report
     from cdpr_pin.tables import sidecar_path
@@ -222,7 +244,7 @@ def _write(smap, out: Path, figures: bool, robot, centre, color, meta) -> dict:
     return {k: Path(v).name for k, v in files.items()}
 
 
-def _start_viewer(robot, centre, smap, color, host):
+def _start_viewer(robot: Robot, centre: Any, smap: SensitivityMap, color: Any, host: str) -> Any:
     from cdpr_pin.sensitivity.units import label, to_report
     from cdpr_pin.viewer import show
 
@@ -230,7 +252,7 @@ def _start_viewer(robot, centre, smap, color, host):
     return show(robot, centre, smap.points, values, label(smap.measured, color), host=host)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from cdpr_pin.outputs import RunFolder, write_json
     from cdpr_pin.sensitivity import sensitivity_map
 

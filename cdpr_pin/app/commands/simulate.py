@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
 import time
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,11 +20,16 @@ from cdpr_pin.app.commands import (
 )
 from cdpr_pin.reporting import labelled
 
+if TYPE_CHECKING:
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.model.robot import Robot
+
+
 NAME = "simulate"
 HELP = "simulate a free-motion experiment (P0, A-D or a YAML): writes log.csv and truth.json"
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("config", help="shipped configuration (P0, A, B, C, D) or a YAML path")
     add_output_arguments(parser, "folder", required=True,
                          help="output folder (created if needed)")  # fmt: skip
@@ -39,7 +46,7 @@ def add_arguments(parser) -> None:
     add_robot_arguments(parser)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from cdpr_pin.experiments.logs import write_log
     from cdpr_pin.experiments.runner import load_config, run_experiment, summarize
     from cdpr_pin.experiments.truth import write_truth
@@ -75,7 +82,7 @@ def run(args) -> int:
     return 0
 
 
-def _print_human(robot, config, log, summary) -> None:
+def _print_human(robot: Robot, config: Any, log: MeasurementLog, summary: dict[str, Any]) -> None:
     names = [robot.coordinate_names[i] for i in robot.controlled]
     print(f"experiment {config.name!r} on robot {robot.name!r} (seed {summary['seed']})")
     print(f"  {config.description}")

@@ -8,19 +8,26 @@ tasks are checkpointed in ``DIR/tasks/``: rerunning an interrupted study complet
 
 from __future__ import annotations
 
+import argparse
 import signal
 import sys
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from cdpr_pin.app.commands import print_json
 from cdpr_pin.exceptions import ConfigurationError
+
+if TYPE_CHECKING:
+    from cdpr_pin.studies.runner import StudyResult
+
 
 NAME = "study"
 HELP = "run a study spec (calibration grid or chunked map), serially or on a Dask cluster"
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("spec", help="study spec YAML, or a shipped spec (calibration_study)")
     parser.add_argument("--out", required=True, metavar="DIR",
                         help="output directory (checkpoints, table)")  # fmt: skip
@@ -51,7 +58,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
 
 
-def _executor(args):
+def _executor(args: argparse.Namespace) -> Any:
     from cdpr_pin.studies import DaskExecutor, SerialExecutor
 
     if args.workers is None and args.scheduler is None:
@@ -60,10 +67,10 @@ def _executor(args):
 
 
 @contextmanager
-def _sigterm_interrupts():
+def _sigterm_interrupts() -> Iterator[None]:
     """SIGTERM raises KeyboardInterrupt, so a terminated study closes its cluster cleanly."""
 
-    def handler(signum, frame):
+    def handler(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, handler)
@@ -73,12 +80,13 @@ def _sigterm_interrupts():
         signal.signal(signal.SIGTERM, previous)
 
 
-def write_summary(result, figures: bool = True) -> dict:
+def write_summary(result: StudyResult, figures: bool = True) -> dict:
     """``summary.md`` (and figures) of a finished study; returns what it wrote."""
     from cdpr_pin.studies import summary
 
     out = Path(result.out)
-    files, extra = {}, {}
+    files: dict[str, Any] = {}
+    extra: Any = {}
     table = result.table
     if result.kind == "calibration":
         ok = table[table["status"] == "ok"] if len(table) else table
@@ -95,12 +103,12 @@ def write_summary(result, figures: bool = True) -> dict:
     return {"files": files, "map": extra} if extra else {"files": files}
 
 
-def _failures(table, limit: int = 5) -> list[dict]:
+def _failures(table: Any, limit: int = 5) -> list[dict]:
     bad = table[table["status"] != "ok"] if len(table) else table
     return [{"task_id": r.task_id, "error": r.error} for r in bad.head(limit).itertuples()]
 
 
-def _dry_run(args) -> int:
+def _dry_run(args: argparse.Namespace) -> int:
     from cdpr_pin.studies import load_spec, pending_tasks
 
     spec = load_spec(args.spec)
@@ -115,7 +123,7 @@ def _dry_run(args) -> int:
     return 0
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from cdpr_pin.studies import load_spec, run_study
 
     if args.workers is not None and args.workers < 1:

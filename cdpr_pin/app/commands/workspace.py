@@ -3,8 +3,11 @@
 
 from __future__ import annotations
 
+import argparse
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,6 +26,12 @@ from cdpr_pin.app.commands import (
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.reporting import labelled, progress
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+    from cdpr_pin.statics.workspace import Workspace
+    from cdpr_pin.statics.wrench_workspace import WrenchWorkspace
+
+
 NAME = "workspace"
 HELP = (
     "static workspace: feasible equilibria over a grid of controlled coordinates "
@@ -30,7 +39,7 @@ HELP = (
 )
 
 
-def add_arguments(parser) -> None:
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_robot_arguments(parser)
     add_grid_arguments(parser)
     add_tension_arguments(parser)
@@ -58,7 +67,7 @@ def add_arguments(parser) -> None:
     )  # fmt: skip
 
 
-def _check_out(args):
+def _check_out(args: argparse.Namespace) -> Any:
     from cdpr_pin.outputs import check_output_file
 
     if not args.out:
@@ -69,7 +78,7 @@ def _check_out(args):
     return path
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from cdpr_pin.statics import static_workspace
 
     t0 = time.perf_counter()
@@ -98,7 +107,9 @@ def run(args) -> int:
     return _finish(args, summary, _print_human)
 
 
-def _finish(args, summary: dict, show) -> int:
+def _finish(
+    args: argparse.Namespace, summary: dict, show: Callable[[dict[str, Any]], object]
+) -> int:
     if args.json:
         print_json(summary)
     else:
@@ -106,7 +117,7 @@ def _finish(args, summary: dict, show) -> int:
     return 0
 
 
-def _run_wrench(robot, args, t0) -> int:
+def _run_wrench(robot: Robot, args: argparse.Namespace, t0: float) -> int:
     """n >= 6 cables: the wrench-feasible workspace over a grid of poses."""
     from cdpr_pin.statics.wrench_workspace import box_wrenches, wrench_feasible
 
@@ -144,7 +155,7 @@ def _run_wrench(robot, args, t0) -> int:
     return _finish(args, summary, _print_wrench)
 
 
-def _ranges(values, names, angle_mask):
+def _ranges(values: Any, names: Sequence[str], angle_mask: Any) -> Any:
     out = {}
     for k, name in enumerate(names):
         col = values[:, k] if len(values) else np.array([np.nan])
@@ -153,7 +164,7 @@ def _ranges(values, names, angle_mask):
     return out
 
 
-def _summary(robot, ws) -> dict:
+def _summary(robot: Robot, ws: Workspace) -> dict:
     names = robot.coordinate_names
     f = ws.feasible
     return {
@@ -216,14 +227,14 @@ def coordinate_unit(index: int) -> str:
     return "m" if index < 3 else "rad"
 
 
-def table_columns(robot, ws) -> tuple[dict, dict]:
+def table_columns(robot: Robot, ws: Workspace) -> tuple[dict, dict]:
     """Columns (name -> values) and units of the workspace table (docs/log_format.md)."""
     from cdpr_pin.tables import column_name
 
     names = robot.coordinate_names
     cols, units = {}, {}
 
-    def add(quantity, unit, values):
+    def add(quantity: str, unit: str | None, values: Any) -> None:
         name = column_name(quantity, unit)
         cols[name], units[name] = values, unit
 
@@ -241,7 +252,7 @@ def table_columns(robot, ws) -> tuple[dict, dict]:
     return cols, units
 
 
-def wrench_table_columns(robot, ws) -> tuple[dict, dict]:
+def wrench_table_columns(robot: Robot, ws: WrenchWorkspace) -> tuple[dict, dict]:
     """Columns and units of the wrench-feasible workspace table (docs/log_format.md)."""
     from cdpr_pin.tables import column_name
 
@@ -255,7 +266,7 @@ def wrench_table_columns(robot, ws) -> tuple[dict, dict]:
     return cols, units
 
 
-def _write(path: Path, robot, ws, meta) -> None:
+def _write(path: Path, robot: Robot, ws: Workspace, meta: dict[str, Any]) -> None:
     cols, units = table_columns(robot, ws)
     arrays = dict(controlled=ws.controlled, zeta=ws.zeta, tensions=ws.tensions,
                   converged=ws.converged, stable=ws.stable, feasible=ws.feasible,
@@ -265,21 +276,28 @@ def _write(path: Path, robot, ws, meta) -> None:
     _write_arrays(path, robot, ws, meta, (cols, units), (arrays, array_units))
 
 
-def _write_wrench(path: Path, robot, ws, meta) -> None:
+def _write_wrench(path: Path, robot: Robot, ws: WrenchWorkspace, meta: dict[str, Any]) -> None:
     arrays = dict(zeta=ws.zeta, feasible=ws.feasible, margin=ws.margin, rank=ws.rank,
                   wrenches=ws.wrenches)  # fmt: skip
     array_units = {"zeta": "m, rad", "margin": "N", "wrenches": "N, N m"}
     _write_arrays(path, robot, ws, meta, wrench_table_columns(robot, ws), (arrays, array_units))
 
 
-def _write_arrays(path: Path, robot, ws, meta, table, arrays) -> None:
+def _write_arrays(
+    path: Path,
+    robot: Robot,
+    ws: Workspace | WrenchWorkspace,
+    meta: dict[str, Any],
+    table: Any,
+    arrays: Any,
+) -> None:
     """``path`` as a .csv table (columns, units) with its sidecar, or as an .npz of
     ``arrays`` (name -> array, name -> unit) with a JSON sidecar of the units."""
     from cdpr_pin.outputs import atomic_path, write_json
     from cdpr_pin.tables import sidecar_path, write_table
 
     if path.suffix == ".csv":
-        write_table(path, *table, meta)
+        write_table(path, *table, meta)  # type: ignore[call-arg]
         return
     values, units = arrays
     with atomic_path(path) as tmp:
