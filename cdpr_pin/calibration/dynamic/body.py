@@ -26,11 +26,17 @@ fixed (free motion under gravity cannot see a common scale of m and I_G).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.kinematics.spatial import cross, skew
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.model.robot import Robot
 
 COG_NAMES = ("c_x", "c_y", "c_z")
 INERTIA_NAMES = ("I_xx", "I_yy", "I_zz", "I_xy", "I_xz", "I_yz")
@@ -38,21 +44,21 @@ INERTIA_PARAMETERS = ("log_L11", "log_L22", "log_L33", "L21", "L31", "L32")
 _LOWER = ((1, 0), (2, 0), (2, 1))
 
 
-def inertia_vector(I_G) -> np.ndarray:
+def inertia_vector(I_G: ArrayLike) -> np.ndarray:
     """``[I_xx, I_yy, I_zz, I_xy, I_xz, I_yz]`` (..., 6) of inertias (..., 3, 3)."""
     I_G = np.asarray(I_G)
     idx = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
     return np.stack([I_G[..., i, j] for i, j in idx], axis=-1)
 
 
-def second_moments(I_G) -> np.ndarray:
+def second_moments(I_G: ArrayLike) -> np.ndarray:
     """``Sigma = tr(I_G) / 2 - I_G`` (..., 3, 3): second moments of the mass about the COG."""
     I_G = np.asarray(I_G)
     half_trace = 0.5 * np.trace(I_G, axis1=-2, axis2=-1)
     return half_trace[..., None, None] * np.eye(3) - I_G
 
 
-def inertia_parameters(I_G, where: str = "inertia") -> np.ndarray:
+def inertia_parameters(I_G: ArrayLike, where: str = "inertia") -> np.ndarray:
     """Log-Cholesky parameters (6,) of a physical inertia ``I_G`` (3, 3) (module docstring).
 
     Raises
@@ -75,7 +81,7 @@ def inertia_parameters(I_G, where: str = "inertia") -> np.ndarray:
     return np.array([*np.log(np.diag(L)), *(L[i, j] for i, j in _LOWER)])
 
 
-def inertia_from_parameters(params) -> np.ndarray:
+def inertia_from_parameters(params: ArrayLike) -> np.ndarray:
     """Inertias ``I_G`` (..., 3, 3) of log-Cholesky parameters (..., 6) (complex-step safe)."""
     params = np.asarray(params)
     L = np.zeros((*params.shape[:-1], 3, 3), dtype=params.dtype)
@@ -88,7 +94,7 @@ def inertia_from_parameters(params) -> np.ndarray:
     return trace[..., None, None] * np.eye(3) - sigma
 
 
-def spatial_inertia(mass, p_PG, I_G) -> np.ndarray:
+def spatial_inertia(mass: float, p_PG: ArrayLike, I_G: ArrayLike) -> np.ndarray:
     """Mass matrix ``M`` (..., 6, 6) about P in body coordinates (module docstring) from the
     COG ``p_PG`` (..., 3) [m] and the inertia about it ``I_G`` (..., 3, 3) [kg m^2]."""
     S = skew(p_PG)
@@ -98,7 +104,9 @@ def spatial_inertia(mass, p_PG, I_G) -> np.ndarray:
     return np.concatenate([top, bottom], axis=-2)
 
 
-def bias_forces(mass, p_PG, M, v_b, g_P) -> np.ndarray:
+def bias_forces(
+    mass: float, p_PG: ArrayLike, M: np.ndarray, v_b: np.ndarray, g_P: np.ndarray
+) -> np.ndarray:
     """Bias forces ``h`` (..., 6) of body twists ``v_b`` (..., 6) (module docstring).
 
     ``p_PG`` (..., 3) COG, ``M`` (..., 6, 6) of :func:`spatial_inertia`, ``g_P`` (..., 3)
@@ -122,7 +130,7 @@ class MassProperties:
     I_G: np.ndarray
 
     @classmethod
-    def of_robot(cls, robot) -> MassProperties:
+    def of_robot(cls, robot: Robot) -> MassProperties:
         pl = robot.platform
         return cls(float(pl.mass), np.array(pl.p_PG, dtype=float), np.array(pl.I_G, dtype=float))
 

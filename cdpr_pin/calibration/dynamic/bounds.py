@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from cdpr_pin.calibration.dynamic import solver
@@ -22,8 +24,20 @@ from cdpr_pin.calibration.problem import NoiseModel
 from cdpr_pin.model.robot import Robot
 from cdpr_pin.simulation import initial_state
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
-def perturbed_robot(robot, dp_PG=(0.0, 0.0, 0.0), inertia_scale=(1.0, 1.0, 1.0)) -> Robot:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.experiments.truth import GroundTruth
+
+
+def perturbed_robot(
+    robot: Robot,
+    dp_PG: ArrayLike = (0.0, 0.0, 0.0),
+    inertia_scale: ArrayLike = (1.0, 1.0, 1.0),
+) -> Robot:
     """Copy of ``robot`` whose COG is moved by ``dp_PG`` (3,) [m] (platform axes) and whose
     inertia about the COG is ``diag(s) I_G`` symmetrized, ``s = inertia_scale`` (3,)."""
     pl = robot.platform
@@ -41,7 +55,7 @@ def perturbed_robot(robot, dp_PG=(0.0, 0.0, 0.0), inertia_scale=(1.0, 1.0, 1.0))
     )
 
 
-def true_states(true_robot, truth) -> np.ndarray:
+def true_states(true_robot: Robot, truth: GroundTruth) -> np.ndarray:
     """True initial states (K, 13) of the swings of a ``run_experiment`` ground truth."""
     fv = truth.metadata["free_velocity"]
     out = []
@@ -51,7 +65,7 @@ def true_states(true_robot, truth) -> np.ndarray:
     return np.array(out)
 
 
-def true_estimate(model: DynamicModel, true_robot, truth) -> Estimate:
+def true_estimate(model: DynamicModel, true_robot: Robot, truth: GroundTruth) -> Estimate:
     """The estimator's unknowns at the truth (charts centred at the true initial states)."""
     x0 = true_states(true_robot, truth)
     chart = make_chart(model.cables, x0, model.W)
@@ -71,11 +85,11 @@ def true_estimate(model: DynamicModel, true_robot, truth) -> Estimate:
 
 
 def cramer_rao(
-    robot,
-    true_robot,
-    log,
-    truth,
-    estimate=ESTIMABLE,
+    robot: Robot,
+    true_robot: Robot,
+    log: MeasurementLog,
+    truth: GroundTruth,
+    estimate: Sequence[str] = ESTIMABLE,
     options: DynamicOptions | None = None,
     noise: NoiseModel | None = None,
     draws: int = 20_000,

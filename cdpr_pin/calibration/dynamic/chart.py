@@ -44,12 +44,12 @@ class Chart:
     W: np.ndarray
     W_inv: np.ndarray
 
-    def velocity_coordinates(self, v_b) -> np.ndarray:
+    def velocity_coordinates(self, v_b: np.ndarray) -> np.ndarray:
         """``u_dot = B^T W v_b`` (K, f) of body twists (K, 6) at the reference poses."""
         return np.einsum("kif,ij,kj->kf", self.B, self.W, v_b)
 
 
-def make_chart(cables: LockedCableDynamics, x_ref, W) -> Chart:
+def make_chart(cables: LockedCableDynamics, x_ref: np.ndarray, W: np.ndarray) -> Chart:
     """Chart at reference states ``x_ref`` (K, 13) (only their poses are used)."""
     x_ref = np.array(x_ref, dtype=float)
     W = np.asarray(W, dtype=float)
@@ -64,7 +64,7 @@ def make_chart(cables: LockedCableDynamics, x_ref, W) -> Chart:
     return Chart(x_ref, np.array(B), N, W, W_inv)
 
 
-def retract(x_ref, delta):
+def retract(x_ref: np.ndarray, delta: np.ndarray) -> np.ndarray:
     """Poses ``q_ref (+) delta`` (..., 7) for body perturbations ``delta`` (..., 6)."""
     R_ref = quaternion_matrix(x_ref[..., :7])
     p = x_ref[..., :3] + (R_ref @ delta[..., :3, None])[..., 0]
@@ -74,7 +74,17 @@ def retract(x_ref, delta):
     return np.concatenate([p, quat], axis=-1)
 
 
-def initial_states(cables, chart: Chart, rows, u, u_dot, L, w0=None, tol=1e-13, max_iter=60):
+def initial_states(
+    cables: LockedCableDynamics,
+    chart: Chart,
+    rows: np.ndarray,
+    u: np.ndarray,
+    u_dot: np.ndarray,
+    L: np.ndarray,
+    w0: np.ndarray | None = None,
+    tol: float = 1e-13,
+    max_iter: int = 60,
+) -> tuple[np.ndarray, np.ndarray]:
     """States (B, 13) on the manifolds ``l = L`` (B, n) of chart rows ``rows`` (B,).
 
     ``u``, ``u_dot`` (B, f) chart coordinates (any dtype: tangents pass). Returns the states
@@ -116,7 +126,9 @@ def initial_states(cables, chart: Chart, rows, u, u_dot, L, w0=None, tol=1e-13, 
     return np.concatenate([q, v], axis=-1), np.real(w)
 
 
-def recentre(cables, chart: Chart, x_new) -> tuple[Chart, np.ndarray]:
+def recentre(
+    cables: LockedCableDynamics, chart: Chart, x_new: np.ndarray
+) -> tuple[Chart, np.ndarray]:
     """The chart re-centred at states ``x_new`` (K, 13) on their manifolds, and the velocity
     coordinates ``u_dot`` (K, f) of their velocities in it (``u = 0`` there)."""
     x_new = np.real(x_new)

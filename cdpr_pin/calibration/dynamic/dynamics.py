@@ -22,6 +22,7 @@ tangents (:mod:`cdpr_pin.kinematics.complex_step`).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -29,10 +30,13 @@ from cdpr_pin.calibration.dynamic.body import bias_forces, spatial_inertia
 from cdpr_pin.kinematics.spatial import cross
 from cdpr_pin.simulation.dynamics import LockedCableDynamics, quaternion_matrix
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import Robot
+
 BAUMGARTE = 20.0  # [1/s] default stabilization rate
 
 
-def cable_model(robot) -> LockedCableDynamics:
+def cable_model(robot: Robot) -> LockedCableDynamics:
     """The robot's cable reference for batches of states (its locked lengths are unused)."""
     return LockedCableDynamics(robot, np.ones(robot.n_cables))
 
@@ -50,7 +54,7 @@ class MotionParameters:
     gravity: np.ndarray
 
 
-def quaternion_product(q1, q2):
+def quaternion_product(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
     """Hamilton products ``q1 q2`` (..., 4) of quaternions ``[x, y, z, w]`` (complex-safe)."""
     v1, w1 = q1[..., :3], q1[..., 3:]
     v2, w2 = q2[..., :3], q2[..., 3:]
@@ -64,12 +68,14 @@ class FreeMotion:
     The mass matrix is constant in body coordinates: formed and inverted once per batch.
     """
 
-    def __init__(self, cables: LockedCableDynamics, params: MotionParameters, baumgarte=BAUMGARTE):
+    def __init__(
+        self, cables: LockedCableDynamics, params: MotionParameters, baumgarte: float = BAUMGARTE
+    ) -> None:
         self.cables, self.params, self.alpha = cables, params, float(baumgarte)
         self.M = spatial_inertia(params.mass, params.p_PG, params.I_G)
         self.M_inv = np.linalg.inv(self.M)
 
-    def accelerations(self, x, R=None):
+    def accelerations(self, x: np.ndarray, R: np.ndarray | None = None) -> tuple:
         """Body accelerations (B, 6), tensions (B, n) [N] and the cable state at states ``x``
         (B, 13); ``R`` (B, 3, 3) their rotations if already known."""
         par = self.params
@@ -87,7 +93,7 @@ class FreeMotion:
         tau = np.linalg.solve(cs.J @ MiJt, rhs[..., None])[..., 0]
         return a_free - (MiJt @ tau[..., None])[..., 0], tau, cs
 
-    def rate(self, x):
+    def rate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``x_dot`` (B, 13) and the body accelerations (B, 6) at states ``x`` (B, 13)."""
         R = quaternion_matrix(x[:, :7])
         v_b = x[:, 7:]

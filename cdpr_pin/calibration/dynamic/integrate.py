@@ -23,7 +23,9 @@ class Samples(NamedTuple):
     v_dot: np.ndarray
 
 
-def sample(rhs: FreeMotion, x0, n_samples: int, dt: float, substeps: int = 1) -> Samples:
+def sample(
+    rhs: FreeMotion, x0: np.ndarray, n_samples: int, dt: float, substeps: int = 1
+) -> Samples:
     """Integrate from ``x0`` (B, 13) and return the states at ``n_samples`` sample times
     ``dt`` [s] apart."""
     h = dt / substeps

@@ -41,6 +41,9 @@ from cdpr_pin.kinematics import complex_step as cs
 from cdpr_pin.simulation.dynamics import quaternion_matrix
 
 if TYPE_CHECKING:
+    from cdpr_pin.calibration.dynamic.problem import Layout
+
+if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
     from cdpr_pin.calibration.result import CalibrationResult
@@ -95,7 +98,14 @@ def calibrate_dynamic(
     return result
 
 
-def initial_estimate(robot, log, options, estimate, noise, start: Start):
+def initial_estimate(
+    robot: Robot,
+    log: MeasurementLog,
+    options: DynamicOptions,
+    estimate: Sequence[str],
+    noise: NoiseModel,
+    start: Start,
+) -> tuple[DynamicModel, Estimate]:
     """The model and the starting point (steps 1-2 of the pipeline)."""
     data = swing_data(log, options, robot.n_cables)
     layout = make_layout(options, estimate, robot.n_cables, data.n_swings)
@@ -123,7 +133,9 @@ def _held(model: DynamicModel) -> DynamicModel:
     return DynamicModel(model.robot, model.data, model.options, lay, model.noise)
 
 
-def fit(model: DynamicModel, est: Estimate, progress=None):
+def fit(
+    model: DynamicModel, est: Estimate, progress: Callable[[int, float], object] | None = None
+) -> tuple[solver.SolveResult, int]:
     """Time-window continuation (step 3): the last :class:`~.solver.SolveResult` and the
     total number of iterations."""
     opt = model.options
@@ -145,7 +157,9 @@ def fit(model: DynamicModel, est: Estimate, progress=None):
     return out, iterations
 
 
-def verdict(converged, solve_status, adequacy, start: Start) -> tuple[bool, bool, str, str]:
+def verdict(
+    converged: bool, solve_status: str, adequacy: validation.Adequacy, start: Start
+) -> tuple[bool, bool, str, str]:
     """(ok, fallback, fallback_reason, status) of a fit (module docstring, step 4)."""
     problems = []
     if not converged:
@@ -198,7 +212,9 @@ def _mass_block(model: DynamicModel, est: Estimate):
     return np.asarray(idx, dtype=int), names, G, np.array(scale)
 
 
-def mass_diagnostics(model: DynamicModel, est: Estimate, S, cov):
+def mass_diagnostics(
+    model: DynamicModel, est: Estimate, S: np.ndarray, cov: np.ndarray
+) -> tuple[dict, list]:
     """({name: sd} of the estimated mass properties, weak directions) (result docstring)."""
     idx, names, G, scale = _mass_block(model, est)
     if not names:
@@ -295,7 +311,7 @@ def _result(model, out, iterations, start: Start, elapsed) -> DynamicCalibration
     )
 
 
-def global_names(layout) -> tuple:
+def global_names(layout: Layout) -> tuple:
     """Names of the global unknowns, in the order of the covariance."""
     n, names = layout.n_cables, [f"l0_{i + 1}" for i in range(layout.n_cables)]
     if layout.has_sigma0:

@@ -15,11 +15,17 @@ Locked lengths of swing k: ``L_k = l0 + delta_k`` (``delta_0 = 0``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_pin.calibration.dynamic.sensors import INCLINOMETERS, SWIVELS
 from cdpr_pin.exceptions import ConfigurationError, LogFormatError
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from cdpr_pin.experiments.logs import MeasurementLog
 
 ESTIMABLE = ("cog", "inertia", "damping")
 
@@ -103,7 +109,7 @@ class DynamicOptions:
                 f"DynamicOptions.windows: durations > 0 [s] or None, got {self.windows}"
             )
 
-    def resolved(self, log) -> DynamicOptions:
+    def resolved(self, log: MeasurementLog) -> DynamicOptions:
         """The options with ``swivel`` and ``inclinometer`` chosen from the log's columns."""
         from dataclasses import replace
 
@@ -137,7 +143,7 @@ class SwingData:
     def s_max(self) -> int:
         return int(self.n_samples.max())
 
-    def mask(self, n_use) -> np.ndarray:
+    def mask(self, n_use: int) -> np.ndarray:
         """(K, n_use) True where a sample exists (within the first ``n_use`` of a swing)."""
         return np.arange(n_use)[None, :] < self.n_samples[:, None]
 
@@ -150,7 +156,7 @@ def _pad(log, values, width):
     return out
 
 
-def swing_data(log, options: DynamicOptions, n_cables: int) -> SwingData:
+def swing_data(log: MeasurementLog, options: DynamicOptions, n_cables: int) -> SwingData:
     """Split a :class:`~cdpr_pin.experiments.logs.MeasurementLog` into its swings and check
     that it has what the (resolved) options need (:class:`LogFormatError` otherwise)."""
     segments = log.segments
@@ -236,7 +242,9 @@ class Layout:
         return self.n_swings * 2 * self.n_free + deltas + self.n_globals
 
 
-def make_layout(options: DynamicOptions, estimate, n_cables: int, n_swings: int) -> Layout:
+def make_layout(
+    options: DynamicOptions, estimate: Sequence[str], n_cables: int, n_swings: int
+) -> Layout:
     """The layout of a log with ``n_swings`` swings; ``estimate`` a subset of ESTIMABLE."""
     estimate = tuple(estimate)
     unknown = sorted(set(estimate) - set(ESTIMABLE))

@@ -17,6 +17,7 @@ columns; ``sigma0`` enters the incremental swivel rows with the coefficient -1 /
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,6 +28,10 @@ from cdpr_pin.calibration.dynamic.dynamics import FreeMotion, MotionParameters, 
 from cdpr_pin.calibration.dynamic.problem import DynamicOptions, Layout, SwingData
 from cdpr_pin.kinematics import complex_step as cs
 from cdpr_pin.kinematics.spatial import wrap_angle
+
+if TYPE_CHECKING:
+    from cdpr_pin.calibration.problem import NoiseModel
+    from cdpr_pin.model.robot import Robot
 
 
 @dataclass(frozen=True)
@@ -78,7 +83,14 @@ class DynamicModel:
     chart metric and the prior's centre, ``noise`` a
     :class:`~cdpr_pin.calibration.NoiseModel` (residual weights)."""
 
-    def __init__(self, robot, data: SwingData, options: DynamicOptions, layout: Layout, noise):
+    def __init__(
+        self,
+        robot: Robot,
+        data: SwingData,
+        options: DynamicOptions,
+        layout: Layout,
+        noise: NoiseModel,
+    ) -> None:
         self.robot, self.data, self.options, self.layout = robot, data, options, layout
         self.noise = noise
         self.cables = cable_model(robot)
@@ -98,13 +110,24 @@ class DynamicModel:
             out += ["roll", "pitch"]
         return tuple(out)
 
-    def n_use(self, window) -> int:
+    def n_use(self, window: float | None) -> int:
         """Samples per swing fitted in a time window [s] (None: all)."""
         s_max = self.data.s_max
         return s_max if window is None else min(s_max, round(window / self.data.dt) + 1)
 
     # -- simulation -----------------------------------------------------------------------
-    def simulate(self, est: Estimate, rows, u, u_dot, L, p_PG, inertia, damping, n_use):
+    def simulate(
+        self,
+        est: Estimate,
+        rows: np.ndarray,
+        u: np.ndarray,
+        u_dot: np.ndarray,
+        L: np.ndarray,
+        p_PG: np.ndarray,
+        inertia: np.ndarray,
+        damping: float | np.ndarray,
+        n_use: int,
+    ) -> tuple:
         """Initial states (B, 13), chart ``w`` (B, n), predicted signals {channel group: (B,
         S, c)} and sampled states of B motions (any dtype: tangents pass)."""
         opt = self.options
@@ -122,7 +145,7 @@ class DynamicModel:
             out["tilt"] = sensors.tilt(s.x, s.v_dot, opt.inclinometer, self.p_PS, self.gravity)
         return x0, w, out, s
 
-    def simulate_at(self, est: Estimate, u, n_use):
+    def simulate_at(self, est: Estimate, u: np.ndarray | None, n_use: int) -> tuple:
         """:meth:`simulate` of the K swings at ``est`` moved by chart steps ``u`` (K, f)."""
         K = self.data.n_swings
         return self.simulate(
@@ -138,7 +161,7 @@ class DynamicModel:
         )
 
     # -- residuals ------------------------------------------------------------------------
-    def weighted(self, est: Estimate, out, n_use) -> np.ndarray:
+    def weighted(self, est: Estimate, out: dict, n_use: int) -> np.ndarray:
         """Weighted residual channels (K, S, c) of real predictions ``out``."""
         d, parts = self.data, []
         if "swivel" in out:
@@ -187,7 +210,9 @@ class DynamicModel:
             return np.zeros((self.data.n_swings, 0))
         return (est.deltas - self.data.dl) / self.noise.length_change_sd
 
-    def cost(self, est: Estimate, window=None, u=None):
+    def cost(
+        self, est: Estimate, window: float | None = None, u: np.ndarray | None = None
+    ) -> float:
         """Cost (chi-square / 2) at ``est`` moved by chart steps ``u`` (K, f), and the initial
         states and chart ``w`` reached (real arithmetic only)."""
         n_use = self.n_use(window)
@@ -206,7 +231,7 @@ class DynamicModel:
         sizes = {"cog": 3, "inertia": 6, "damping": 1}
         return dirs + [(name, sizes[name]) for name in lay.estimate]
 
-    def linearize(self, est: Estimate, window=None) -> Linearization:
+    def linearize(self, est: Estimate, window: float | None = None) -> Linearization:
         """Residuals and Jacobians at ``est`` (the tangent equations in one complex batch)."""
         K, lay, h = self.data.n_swings, self.layout, cs.STEP
         dirs = self.directions()
@@ -278,7 +303,7 @@ class DynamicModel:
         return Linearization(r, Jb, Jg, r_g, J_g, self._delta_prior(est), x0)
 
     # -- updates --------------------------------------------------------------------------
-    def apply(self, est: Estimate, db, dg) -> tuple[Estimate, np.ndarray]:
+    def apply(self, est: Estimate, db: np.ndarray, dg: np.ndarray) -> tuple[Estimate, np.ndarray]:
         """The point moved by block steps ``db`` (K, nb) and global steps ``dg`` (ng,), not
         yet re-centred, and the chart steps ``u`` (K, f)."""
         lay, f = self.layout, self.layout.n_free
@@ -302,12 +327,12 @@ class DynamicModel:
         )
         return new, db[:, :f]
 
-    def recentre(self, est: Estimate, x0) -> Estimate:
+    def recentre(self, est: Estimate, x0: np.ndarray) -> Estimate:
         """The estimate with its chart moved to the initial states ``x0`` (K, 13)."""
         chart, u_dot = chart_mod.recentre(self.cables, est.chart, x0)
         return replace(est, chart=chart, u_dot=u_dot, w=np.zeros_like(est.w))
 
-    def prediction(self, est: Estimate):
+    def prediction(self, est: Estimate) -> tuple[dict, np.ndarray, np.ndarray]:
         """Real predicted signals {group: (K, S, c)}, states (K, S, 13) and body accelerations
         (K, S, 6) of the whole swings at ``est``."""
         u = np.zeros((self.data.n_swings, self.layout.n_free))

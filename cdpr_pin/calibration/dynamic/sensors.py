@@ -12,17 +12,24 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from cdpr_pin.experiments.sensors import specific_force_angles, specific_force_tilt
 from cdpr_pin.kinematics import cables
 from cdpr_pin.simulation.dynamics import quaternion_matrix
 
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.model.robot import Robot
+
 INCLINOMETERS = ("ideal", "accelerometer", "none")
 SWIVELS = ("absolute", "incremental", "none")
 
 
-def swivel_angles(robot, x) -> np.ndarray:
+def swivel_angles(robot: Robot, x: np.ndarray) -> np.ndarray:
     """Swivel angles (..., n) [rad] at states ``x`` (..., 13)."""
     R = quaternion_matrix(x[..., :7])
     p_WA = x[..., None, :3] + np.einsum("...ij,nj->...ni", R, robot.p_PA)
@@ -30,7 +37,9 @@ def swivel_angles(robot, x) -> np.ndarray:
     return cables.geometry(p_WA, pul.p_WD, pul.R_WD, pul.radius, check=False).swivel
 
 
-def tilt(x, v_dot, kind: str, p_PS, gravity) -> np.ndarray:
+def tilt(
+    x: np.ndarray, v_dot: np.ndarray, kind: str, p_PS: ArrayLike, gravity: ArrayLike
+) -> np.ndarray:
     """Inclinometer roll and pitch (..., 2) [rad] at states ``x`` (..., 13).
 
     ``kind`` "ideal" or "accelerometer"; the latter uses the body accelerations ``v_dot``

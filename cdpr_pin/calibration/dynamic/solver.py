@@ -13,11 +13,15 @@ increments). ``S^-1`` at the solution is the Gaussian covariance of the globals.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_pin.calibration.dynamic.residuals import DynamicModel, Estimate, Linearization
 from cdpr_pin.exceptions import CdprError
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
 
 MU_START, MU_MAX = 1e-4, 1e10
 
@@ -50,7 +54,7 @@ def normal_equations(model: DynamicModel, lin: Linearization) -> NormalEquations
     return NormalEquations(Hbb, Hbg, Hgg, gb, gg)
 
 
-def schur_step(ne: NormalEquations, mu: float):
+def schur_step(ne: NormalEquations, mu: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Damped Gauss-Newton step: block steps (K, nb), global steps (ng,) and the reduced
     matrix ``S`` (ng, ng)."""
     Hbb = ne.Hbb + mu * np.einsum("kii->ki", ne.Hbb)[:, :, None] * np.eye(ne.Hbb.shape[1])
@@ -84,12 +88,12 @@ class SolveResult:
 def solve(
     model: DynamicModel,
     est: Estimate,
-    window=None,
-    max_iterations=30,
-    ftol=1e-10,
-    atol=0.0,
-    xtol=1e-12,
-    progress=None,
+    window: float | None = None,
+    max_iterations: int = 30,
+    ftol: float = 1e-10,
+    atol: float = 0.0,
+    xtol: float = 1e-12,
+    progress: Callable[[int, float], object] | None = None,
 ) -> SolveResult:
     """Minimize the cost over blocks and globals from ``est`` on the time ``window`` [s].
 

@@ -18,12 +18,19 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.model.length_fit import fit_controlled
 from cdpr_pin.model.platform import Platform
+
+if TYPE_CHECKING:
+    from cdpr_pin.calibration.dynamic.problem import DynamicOptions
+    from cdpr_pin.calibration.problem import NoiseModel
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.model.robot import Robot
 
 FIT_SAMPLES = 7  # poses of the quadratic fit of a swing's initial rate
 
@@ -41,7 +48,7 @@ class Start:
     result: object = None  # the kinematic CalibrationResult, if any
 
 
-def kinematic_method(options) -> str | None:
+def kinematic_method(options: DynamicOptions) -> str | None:
     """The kinematic method for the (resolved) options' channels, None without swivel."""
     if options.swivel == "none":
         return None
@@ -57,7 +64,13 @@ def _check_lengths(robot, value) -> np.ndarray:
     return l0
 
 
-def start_from(robot, log, options, noise, initial=None) -> Start:
+def start_from(
+    robot: Robot,
+    log: MeasurementLog,
+    options: DynamicOptions,
+    noise: NoiseModel,
+    initial: object = None,
+) -> Start:
     """The starting point (module docstring); ``initial`` None, a kinematic
     CalibrationResult or a guess of l0 (n,) [m] (default: the lengths at the home pose)."""
     from cdpr_pin.calibration import calibrate
@@ -98,7 +111,14 @@ def _circular_mean(angles):
     return np.arctan2(np.sin(angles).mean(axis=0), np.cos(angles).mean(axis=0))
 
 
-def guess_start(robot, log, options, noise, l0, t0=None) -> Start:
+def guess_start(
+    robot: Robot,
+    log: MeasurementLog,
+    options: DynamicOptions,
+    noise: NoiseModel,
+    l0: np.ndarray,
+    t0: float | None = None,
+) -> Start:
     """Start from the guessed lengths ``l0`` (n,) and the inclinometer (module docstring)."""
     from cdpr_pin.calibration.guess import fit_poses
 
@@ -133,7 +153,9 @@ def guess_start(robot, log, options, noise, l0, t0=None) -> Start:
     return Start(l0.copy(), sigma0, dl, poses, "guess", time.perf_counter() - t0, None)
 
 
-def swing_start_states(robot, log, poses, fit_samples: int = FIT_SAMPLES) -> np.ndarray:
+def swing_start_states(
+    robot: Robot, log: MeasurementLog, poses: np.ndarray, fit_samples: int = FIT_SAMPLES
+) -> np.ndarray:
     """States (K, 13) at each swing's first sample: its pose and the body twist of a
     quadratic fit to the poses of its first ``fit_samples`` samples."""
     out = []

@@ -21,6 +21,7 @@ on noise-free logs) never fail the check.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import stats
@@ -29,6 +30,13 @@ from scipy.optimize import least_squares
 from cdpr_pin.exceptions import CdprError
 from cdpr_pin.kinematics.spatial import wrap_angle
 from cdpr_pin.simulation import dominant_frequencies
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.calibration.dynamic.problem import SwingData
+    from cdpr_pin.calibration.dynamic.residuals import DynamicModel, Linearization
+    from cdpr_pin.calibration.dynamic.start import Start
 
 F_SIGMAS = 5.0
 RMS_FLOOR = 0.5  # [noise sd] residuals below half the assumed noise never fail the check
@@ -54,7 +62,7 @@ class Adequacy:
         return asdict(self)
 
 
-def ljung_box(x, lags: int = LAGS) -> tuple[float, float]:
+def ljung_box(x: ArrayLike, lags: int = LAGS) -> tuple[float, float]:
     """Ljung-Box statistic Q and its p-value (chi-square, ``lags`` dof) of a series (T,)."""
     x = np.asarray(x, dtype=float) - np.mean(x)
     T, denom = len(x), float((x * x).sum())
@@ -65,7 +73,7 @@ def ljung_box(x, lags: int = LAGS) -> tuple[float, float]:
     return float(Q), float(stats.chi2.sf(Q, lags))
 
 
-def kinematic_chi2(model, start) -> tuple[float, int] | None:
+def kinematic_chi2(model: DynamicModel, start: Start) -> tuple[float, int] | None:
     """(chi2 / dof_kin, dof_kin) of the kinematic fit ``start`` on the dynamic fit's
     channels, or None (no kinematic fit, or an accelerometer-type inclinometer, which the
     kinematic model cannot predict)."""
@@ -88,7 +96,7 @@ def kinematic_chi2(model, start) -> tuple[float, int] | None:
     return (float((r**2).sum() / dof), int(dof)) if dof > 0 else None
 
 
-def adequacy(model, lin, start) -> Adequacy:
+def adequacy(model: DynamicModel, lin: Linearization, start: Start) -> Adequacy:
     """Chi-square, whiteness and the verdict of the fit ``lin`` (module docstring)."""
     d, c = model.data, len(model.channels)
     r = lin.r.reshape(d.n_swings, -1, c)
@@ -139,7 +147,13 @@ def _damped(params, t, y, count):
     return (B @ coef - y).ravel()
 
 
-def swing_modes(t, signals, count: int = 2, guess=None, width=None) -> np.ndarray:
+def swing_modes(
+    t: np.ndarray,
+    signals: np.ndarray,
+    count: int = 2,
+    guess: np.ndarray | None = None,
+    width: float | None = None,
+) -> np.ndarray:
     """Frequencies [Hz] and decay rates [1/s] (count, 2) of ``count`` damped sinusoids shared
     by the channels of ``signals`` (T, c) (variable projection; start: ``guess`` or
     :func:`~cdpr_pin.simulation.dominant_frequencies`; with ``width`` [Hz] the frequencies
@@ -190,7 +204,7 @@ class SegmentModes:
         return gap.min(axis=2) > self.resolution[:, None]
 
 
-def segment_modes(data, predicted, count: int = 2) -> SegmentModes:
+def segment_modes(data: SwingData, predicted: dict, count: int = 2) -> SegmentModes:
     """:class:`SegmentModes` of the inclinometer channels (or the swivel angles without
     inclinometer) from the swings ``data`` and the predicted signals {group: (K, S, c)}."""
     channel = "tilt" if "tilt" in predicted else "swivel"
