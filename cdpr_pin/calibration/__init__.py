@@ -10,6 +10,9 @@ consistency check. Methods:
 * maximum likelihood, variable projection with per-sample Schur elimination
   (:mod:`.pipeline`, the default): ``"ml_incremental"``, ``"ml_absolute"``,
   ``"ml_inclinometer"``;
+* dynamics-aware maximum likelihood (:mod:`.dynamic`, issue 17): ``"ml_dynamic"`` (the
+  free-motion equations of motion also constrain l0; falls back to the kinematic estimate
+  when the log does not fit free motion);
 * thesis, as published (:mod:`.legacy`): ``"incremental_swivel"`` (Sec. 3.1),
   ``"absolute_swivel"`` (Sec. 3.2), ``"swivel_inclinometer"`` (Sec. 3.3), SciPy TRF.
 
@@ -73,6 +76,30 @@ def register_method(name: str, entry: Callable[..., CalibrationResult]) -> None:
 def available_methods() -> tuple[str, ...]:
     """Built-in methods (:data:`METHODS`) and the registered ones."""
     return METHODS + tuple(_REGISTERED)
+
+
+def _ml_dynamic(
+    robot: Robot,
+    log: MeasurementLog,
+    *,
+    initial_lengths: np.ndarray | None,
+    sensors: SensorModel,
+    options: CalibrationOptions,
+    progress: Callable[[int, float], None] | None,
+) -> CalibrationResult:
+    """``method="ml_dynamic"``: :func:`cdpr_pin.calibration.dynamic.calibrate_dynamic`
+    (imported on first use; its result has the fields of :class:`CalibrationResult` the
+    callers read: ``ok``, ``status``, ``converged``, ``initial_lengths``, ``std`` ...)."""
+    from cdpr_pin.calibration.dynamic import DynamicOptions, calibrate_dynamic
+
+    dyn_options = DynamicOptions(max_iterations=options.max_iterations)
+    result: CalibrationResult = calibrate_dynamic(  # duck-typed: DynamicCalibrationResult
+        robot, log, initial_lengths, options=dyn_options, progress=progress
+    )
+    return result
+
+
+_REGISTERED["ml_dynamic"] = _ml_dynamic
 
 
 SOLVERS = ("varpro", "schur", "trf")

@@ -34,8 +34,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.experiments.logs import MeasurementLog
+from cdpr_pin.kinematics import complex_step as cs
 from cdpr_pin.kinematics.orientation import get as get_orientation
-from cdpr_pin.kinematics.spatial import wrap_angle
+from cdpr_pin.kinematics.spatial import cross, wrap_angle
 from cdpr_pin.model.validation import is_real
 
 if TYPE_CHECKING:
@@ -94,6 +95,15 @@ def inclinometers(R_WP: ArrayLike, sd: float, rng: np.random.Generator) -> np.nd
     return rp + (rng.normal(0.0, sd, rp.shape) if sd > 0 else 0.0)
 
 
+def specific_force_angles(f_P: NDArray) -> np.ndarray:
+    """Roll and pitch (..., 2) [rad] an inclinometer takes for the tilt when it senses the
+    specific force ``f_P`` (..., 3) (platform axes, taken for "up"): ``roll = atan2(f_y,
+    f_z)``, ``pitch = atan2(-f_x, hypot(f_y, f_z))``. At rest ``f_P = -R^T g`` and these are
+    the true roll and pitch. Complex-step safe (:mod:`cdpr_pin.kinematics.complex_step`)."""
+    fx, fy, fz = f_P[..., 0], f_P[..., 1], f_P[..., 2]
+    return np.stack([cs.atan2(fy, fz), cs.atan2(-fx, cs.hypot(fy, fz))], axis=-1)
+
+
 def imu_attitude(R_WP: ArrayLike, sd: float, rng: np.random.Generator) -> np.ndarray:
     """IMU (AHRS) readings (N, 3) [rad]: the RPY roll, pitch and yaw of platform rotations
     (N, 3, 3) plus N(0, sd^2) noise per angle (the ``attitude`` sensor of the DK), yaw wrapped
@@ -106,27 +116,25 @@ def imu_attitude(R_WP: ArrayLike, sd: float, rng: np.random.Generator) -> np.nda
 
 
 def specific_force_tilt(
-    R_WP: NDArray[np.float64],
-    v_body: NDArray[np.float64],
-    v_body_dot: NDArray[np.float64],
+    R_WP: NDArray,
+    v_body: NDArray,
+    v_body_dot: NDArray,
     p_PS: ArrayLike,
     gravity: ArrayLike,
 ) -> np.ndarray:
-    """Roll and pitch (N, 2) [rad] an accelerometer at ``p_PS`` (3,) [m] (platform frame)
-    takes for the tilt: from the specific force ``f_P = R^T (a_S - g)``.
+    """Roll and pitch (..., 2) [rad] an accelerometer at ``p_PS`` (3,) [m] (platform frame)
+    takes for the tilt: :func:`specific_force_angles` of ``f_P = R^T (a_S - g)``.
 
     ``a_S = R (v_dot + omega x v + alpha x s + omega x (omega x s))`` is the classical
-    acceleration of S from the body twist ``v_body = [v; omega]`` (N, 6) and its derivative.
-    At rest ``f_P = -R^T g`` and the result is the true roll and pitch.
+    acceleration of S from the body twist ``v_body = [v; omega]`` (..., 6) and its derivative
+    (rotations ``R_WP`` (..., 3, 3)). Complex-step safe.
     """
-    v, w = v_body[:, :3], v_body[:, 3:]
-    vd, wd = v_body_dot[:, :3], v_body_dot[:, 3:]
-    s = np.broadcast_to(np.asarray(p_PS, dtype=float), v.shape)
-    a_body = vd + np.cross(w, v) + np.cross(wd, s) + np.cross(w, np.cross(w, s))
-    f = a_body - np.einsum("Nji,j->Ni", R_WP, np.asarray(gravity, dtype=float))
-    return np.column_stack(
-        [np.arctan2(f[:, 1], f[:, 2]), np.arctan2(-f[:, 0], np.hypot(f[:, 1], f[:, 2]))]
-    )
+    v, w = v_body[..., :3], v_body[..., 3:]
+    vd, wd = v_body_dot[..., :3], v_body_dot[..., 3:]
+    s = np.asarray(p_PS, dtype=float)
+    a_body = vd + cross(w, v) + cross(wd, s) + cross(w, cross(w, s))
+    f = a_body - np.einsum("...ji,j->...i", R_WP, np.asarray(gravity, dtype=float))
+    return specific_force_angles(f)
 
 
 def sample_indices(

@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.kinematics.complex_step import as_float
 
 sin, cos = math.sin, math.cos
 
@@ -55,10 +56,11 @@ def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
     return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)
 
 
-def cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> np.ndarray:
-    """``a x b`` over the last axis, (..., 3) broadcast (cheaper than numpy.cross)."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+def cross(a: NDArray, b: NDArray) -> np.ndarray:
+    """``a x b`` over the last axis, (..., 3) broadcast (cheaper than numpy.cross; complex-step
+    safe)."""
+    a, b = as_float(a), as_float(b)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape), dtype=np.result_type(a, b))
     out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
     out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
     out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
@@ -74,12 +76,12 @@ def skew(v: ArrayLike) -> np.ndarray:
         ``v`` not numeric or without a trailing axis of 3.
     """
     try:
-        v = np.asarray(v, dtype=float)
+        v = as_float(v)  # complex-step safe
     except (TypeError, ValueError) as exc:
         raise ConfigurationError(f"skew: v must be numeric, got {v!r}") from exc
     if v.shape[-1:] != (3,):
         raise ConfigurationError(f"skew: v must have trailing shape (3,), got {v.shape}")
-    out = np.zeros((*v.shape, 3))
+    out = np.zeros((*v.shape, 3), dtype=v.dtype)
     out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
     out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
     out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
