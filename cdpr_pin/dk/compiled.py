@@ -338,7 +338,7 @@ def _run(start, params, bounds, C, meas_l, meas_s, out, M_out):
 class Precomputed:
     """What :func:`cdpr_pin.dk.assess.finish` takes from the compiled solve: ``lam`` (a list,
     ascending), arrays ``sv`` (singular values, descending), ``std``, ``rw``, ``z``; floats
-    ``s_min``, ``curvature``, ``delta``, ``chi2``; ``worst`` (int, channel of largest |z|)."""
+    ``s_min``, ``curvature``, ``delta``, ``chi2``; ``worst`` (int, channel of largest ``|z|``)."""
 
     __slots__ = ("chi2", "curvature", "delta", "lam", "rw", "s_min", "std", "sv", "worst", "z")
     chi2: float
