@@ -129,7 +129,7 @@ _ML = {"ml_incremental": ("incremental", False), "ml_absolute": ("absolute", Fal
        "ml_inclinometer": (None, True)}  # fmt: skip
 
 
-def _check_iterations(max_iterations) -> int:
+def _check_iterations(max_iterations: object) -> int:
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)):
         raise ConfigurationError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
     if max_iterations < 1:
@@ -137,7 +137,7 @@ def _check_iterations(max_iterations) -> int:
     return int(max_iterations)
 
 
-def _check_lengths(robot, initial_lengths):
+def _check_lengths(robot: Robot, initial_lengths: ArrayLike | None) -> np.ndarray | None:
     if initial_lengths is None:
         return None
     try:

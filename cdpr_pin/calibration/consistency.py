@@ -32,13 +32,18 @@ that the reported values are the best the remaining data give; the result stays 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_pin.calibration.noise import leverages, prior_cable, prior_segment
 from cdpr_pin.calibration.schur import Linearization
 from cdpr_pin.warnings import CdprWarning
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 CHI2_RATIO_MAX = 4.0
 SD_RATIO_MAX = 5.0
@@ -98,7 +103,7 @@ class Consistency:
     def flagged(self) -> tuple[str, ...]:
         """Names of the channels any check flags, the most suspicious first."""
 
-        def score(c):
+        def score(c: ChannelCheck) -> float:
             return max(np.nan_to_num(c.sd_ratio), np.nan_to_num(c.sibling_ratio),
                        c.max_z / OUTLIER_Z if c.outliers else 0.0)  # fmt: skip
 
@@ -116,7 +121,7 @@ class Consistency:
                              for c in self.channels}}  # fmt: skip
 
 
-def _robust_z(t, valid, r, nominal):
+def _robust_z(t: np.ndarray, valid: np.ndarray, r: np.ndarray, nominal: np.ndarray) -> np.ndarray:
     """|t| / robust scale per column, 0 where the reading is within OUTLIER_NOMINAL nominal
     sd (heavy tails of real sensors are not spikes)."""
     z = np.zeros_like(t)
@@ -132,7 +137,8 @@ def _robust_z(t, valid, r, nominal):
     return z
 
 
-def _channel(name, group, rows, sd, nominal, ssq, red, z, sibling_sd):
+def _channel(name: str, group: str, rows: int, sd: float, nominal: float, ssq: float,
+             red: float, z: np.ndarray, sibling_sd: float) -> ChannelCheck:  # fmt: skip
     implied = float(np.sqrt(ssq / red)) if red > 0.5 else float("nan")
     ratio = implied / nominal if np.isfinite(implied) else float("nan")
     sib = implied / sibling_sd if sibling_sd and np.isfinite(implied) else float("nan")
@@ -143,9 +149,11 @@ def _channel(name, group, rows, sd, nominal, ssq, red, z, sibling_sd):
     return ChannelCheck(name, group, rows, sd, nominal, implied, ratio, sib, zmax, count, flags)
 
 
-def check(lin: Linearization, valid, names, groups, sd, nominal, dof: float,
-          dl_sd=None, dl_nominal=None, floor=None, dl_floor=None,
-          segment=None) -> Consistency:  # fmt: skip
+def check(lin: Linearization, valid: np.ndarray, names: Sequence[str], groups: np.ndarray,
+          sd: np.ndarray, nominal: np.ndarray, dof: float, dl_sd: np.ndarray | None = None,
+          dl_nominal: np.ndarray | None = None, floor: ArrayLike | None = None,
+          dl_floor: ArrayLike | None = None,
+          segment: np.ndarray | None = None) -> Consistency:  # fmt: skip
     """Run the checks of the module docstring; ``sd``/``nominal``/``floor`` (m,) per row
     type (an implied sd below the floor counts as the floor: exact data are consistent);
     ``segment`` (N,) segment index of every sample (check 4)."""
@@ -178,7 +186,8 @@ def check(lin: Linearization, valid, names, groups, sd, nominal, dof: float,
                        rows)  # fmt: skip
 
 
-def _segments(segment, rw, valid, h, names) -> tuple[list, list]:
+def _segments(segment: np.ndarray | None, rw: np.ndarray, valid: np.ndarray, h: np.ndarray,
+              names: Sequence[str]) -> tuple[list[ChannelCheck], list[str]]:  # fmt: skip
     """Check 4: segments whose chi2 / redundancy exceeds CHI2_RATIO_MAX and SEGMENT_RATIO
     times the median over the segments, with the channel that contributes most."""
     if segment is None or int(segment.max(initial=0)) < 2:
@@ -217,7 +226,9 @@ def _segments(segment, rw, valid, h, names) -> tuple[list, list]:
     return out, [t for _, t in reasons]
 
 
-def _prior_channels(lin, h_prior, dl_sd, dl_nominal, dl_floor=None) -> list:
+def _prior_channels(lin: Linearization, h_prior: np.ndarray, dl_sd: np.ndarray | None,
+                    dl_nominal: np.ndarray | None,
+                    dl_floor: ArrayLike | None = None) -> list[ChannelCheck]:  # fmt: skip
     """dl_i channels: the segment-change priors (outliers against the nominal sd)."""
     res, _, pw, names = lin.prior
     if dl_sd is None or not len(names):
@@ -249,12 +260,14 @@ def _prior_channels(lin, h_prior, dl_sd, dl_nominal, dl_floor=None) -> list:
     return out
 
 
-def _fmt(value, group) -> str:
+def _fmt(value: float, group: str) -> str:
     scale, unit = UNIT.get(group, (1.0, ""))
     return f"{value * scale:.3g} {unit}".strip()
 
 
-def _reasons(channels, chi2, dof) -> tuple[list[str], list[str]]:
+def _reasons(
+    channels: Sequence[ChannelCheck], chi2: float, dof: float
+) -> tuple[list[str], list[str]]:
     reasons, faulty = [], []
     by_group: dict[str, list[ChannelCheck]] = {}
     for c in channels:

@@ -21,12 +21,20 @@ A row whose reading is missing (NaN) or excluded, or whose cable is slack (load 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_pin.calibration.sensors import SensorModel
 from cdpr_pin.exceptions import ConfigurationError, LogFormatError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.model.robot import Robot
 
 SWIVEL_KINDS = ("absolute", "incremental")
 
@@ -107,7 +115,7 @@ class CalibrationData:
         """Some run has several rows (a swing, not only static holds of one sample)."""
         return bool(np.any(np.bincount(self.run) >= 3))
 
-    def subset(self, rows) -> CalibrationData:
+    def subset(self, rows: ArrayLike) -> CalibrationData:
         """The rows ``rows`` (indices); readings keep their references (l0, sigma0 unchanged)."""
         rows = np.asarray(rows)
         pick = {k: (None if getattr(self, k) is None else getattr(self, k)[rows])
@@ -115,7 +123,7 @@ class CalibrationData:
                           "yaw", "tensions", "valid")}  # fmt: skip
         return replace(self, **pick)
 
-    def with_valid(self, valid) -> CalibrationData:
+    def with_valid(self, valid: ArrayLike) -> CalibrationData:
         return replace(self, valid=np.asarray(valid, dtype=bool))
 
 
@@ -128,7 +136,7 @@ def channel_names(rows: RowLayout, swivel_column: str) -> tuple[str, ...]:
     return tuple(names)
 
 
-def _swivel(log, kind: str | None):
+def _swivel(log: MeasurementLog, kind: str | None) -> tuple[np.ndarray, str, str]:
     if kind is None:
         kind = "absolute" if log.swivel is not None else "incremental"
     if kind not in SWIVEL_KINDS:
@@ -145,11 +153,13 @@ def _swivel(log, kind: str | None):
     return log.swivel - log.swivel[0], kind, "sigma"  # absolute encoders give increments too
 
 
-def _where(log) -> str:
+def _where(log: MeasurementLog) -> str:
     return f"{log.source}: " if getattr(log, "source", "") else ""
 
 
-def _lengths(log, segment, n_segments):
+def _lengths(
+    log: MeasurementLog, segment: np.ndarray, n_segments: int
+) -> tuple[np.ndarray, str, np.ndarray | None, np.ndarray | None]:
     n = log.n_cables
     if log.lengths is not None:
         L = np.asarray(log.lengths, dtype=float)
@@ -171,15 +181,17 @@ def _lengths(log, segment, n_segments):
     return np.zeros((log.n_samples, n)), "none", None, None
 
 
-def _runs(log, segment) -> np.ndarray:
+def _runs(log: MeasurementLog, segment: np.ndarray) -> np.ndarray:
     run = np.empty(log.n_samples, dtype=int)
     for k, rows in enumerate(log.uniform_runs()):
         run[rows] = k
     return run
 
 
-def build_data(log, swivel=None, sensors: SensorModel | None = None, statics=False,
-               exclude=(), use_inclinometer=True, use_yaw=True) -> CalibrationData:  # fmt: skip
+def build_data(log: MeasurementLog, swivel: str | None = None,
+               sensors: SensorModel | None = None, statics: bool = False,
+               exclude: Sequence[str] = (), use_inclinometer: bool = True,
+               use_yaw: bool = True) -> CalibrationData:  # fmt: skip
     """The :class:`CalibrationData` of ``log``.
 
     swivel : "absolute", "incremental" or None (absolute if the log has sigma_i).
@@ -230,7 +242,7 @@ def _apply_biases(data: CalibrationData, sensors: SensorModel) -> CalibrationDat
     return replace(data, **out)
 
 
-def excluded_rows(names, rows: RowLayout, exclude) -> np.ndarray:
+def excluded_rows(names: Sequence[str], rows: RowLayout, exclude: Sequence[str]) -> np.ndarray:
     """(m,) True for the row types named (or grouped) in ``exclude``; tau_i: see validity."""
     groups = rows.groups()
     out = np.zeros(rows.m, dtype=bool)
@@ -254,7 +266,9 @@ def excluded_rows(names, rows: RowLayout, exclude) -> np.ndarray:
     return out
 
 
-def validity(data: CalibrationData, sensors: SensorModel, exclude=()) -> np.ndarray:
+def validity(
+    data: CalibrationData, sensors: SensorModel, exclude: Sequence[str] = ()
+) -> np.ndarray:
     """(N, m) usable rows: readings present, cable not slack, channel not excluded."""
     rows, N, _n = data.rows, data.n_samples, data.n_cables
     valid = np.ones((N, rows.m), dtype=bool)
@@ -278,7 +292,7 @@ def validity(data: CalibrationData, sensors: SensorModel, exclude=()) -> np.ndar
     return valid
 
 
-def n_cables_check(data: CalibrationData, robot) -> None:
+def n_cables_check(data: CalibrationData, robot: Robot) -> None:
     if data.n_cables != robot.n_cables:
         raise LogFormatError(
             f"{data.source + ': ' if data.source else ''}the log has {data.n_cables} cables, "

@@ -18,11 +18,15 @@ from __future__ import annotations
 
 from fractions import Fraction
 from math import comb
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
 
 from cdpr_pin.exceptions import ConfigurationError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "backward_coefficients",
@@ -33,13 +37,13 @@ __all__ = [
 ]
 
 
-def _check_order(order) -> int:
+def _check_order(order: object) -> int:
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
         raise ConfigurationError(f"order must be an integer >= 1, got {order!r}")
     return int(order)
 
 
-def _check_dt(dt) -> float:
+def _check_dt(dt: object) -> float:
     try:
         value = float(dt)
     except (TypeError, ValueError) as exc:
@@ -116,7 +120,7 @@ def backward_coefficients(order: int) -> np.ndarray:
     return np.array([float(c) for c in backward_coefficients_exact(order)])
 
 
-def backward_derivative(samples, dt, order: int) -> np.ndarray:
+def backward_derivative(samples: ArrayLike, dt: float, order: int) -> np.ndarray:
     """First derivative by backward differences at every sample ``k >= order``.
 
     Parameters
@@ -151,7 +155,7 @@ def backward_derivative(samples, dt, order: int) -> np.ndarray:
     return out / h
 
 
-def backward_difference_matrix(n_samples: int, dt, order: int) -> sp.csr_matrix:
+def backward_difference_matrix(n_samples: int, dt: float, order: int) -> sp.csr_matrix:
     """Sparse backward-difference operator: ``D @ f == backward_derivative(f, dt, order)``.
 
     Parameters

@@ -11,16 +11,28 @@ encoders the swivel offsets sigma^0 are estimated as the circular mean of
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from cdpr_pin.calibration.problem import Data, Layout, pack
+from cdpr_pin.calibration.problem import Data, Formulation, Layout, pack
 from cdpr_pin.exceptions import ConvergenceError
 from cdpr_pin.model.length_fit import fit_controlled
 
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.model.robot import Robot
+
 
 def solve_controlled(
-    robot, poses, lengths, iterations: int = 20, tol: float = 1e-12, strict: bool = True
-):
+    robot: Robot,
+    poses: ArrayLike,
+    lengths: ArrayLike,
+    iterations: int = 20,
+    tol: float = 1e-12,
+    strict: bool = True,
+) -> np.ndarray:
     """Adjust the controlled coordinates of ``poses`` (N, 6) so that l(zeta) = ``lengths``.
 
     :func:`~cdpr_pin.model.length_fit.fit_controlled` (Eq. 2.92, free coordinates held, steps
@@ -35,7 +47,9 @@ def solve_controlled(
     return fit.zeta
 
 
-def fit_poses(robot, poses, swivel, lengths, swivel_sd, length_sd, free_fixed, iterations=8):
+def fit_poses(robot: Robot, poses: ArrayLike, swivel: np.ndarray, lengths: np.ndarray,
+              swivel_sd: float, length_sd: float, free_fixed: bool,
+              iterations: int = 8) -> np.ndarray:  # fmt: skip
     """Per-sample weighted Gauss-Newton of the pose on ``[sigma; l]`` (Eqs. 2.10, 2.23)."""
     poses = np.array(poses, dtype=float)
     cols = list(robot.controlled) if free_fixed else list(range(6))
@@ -53,11 +67,13 @@ def fit_poses(robot, poses, swivel, lengths, swivel_sd, length_sd, free_fixed, i
     return poses
 
 
-def circular_mean(angles, axis=0):
+def circular_mean(angles: np.ndarray, axis: int = 0) -> np.ndarray:
     return np.arctan2(np.sin(angles).mean(axis), np.cos(angles).mean(axis))
 
 
-def initial_guess(robot, data: Data, layout: Layout, formulation, initial_lengths=None, rounds=4):
+def initial_guess(robot: Robot, data: Data, layout: Layout, formulation: Formulation,
+                  initial_lengths: ArrayLike | None = None,
+                  rounds: int = 4) -> np.ndarray:  # fmt: skip
     """X_guess (layout.size,) from the data, the nominal home pose and ``initial_lengths``."""
     if initial_lengths is None:
         initial_lengths = robot.inverse_kinematics(robot.home_pose).lengths

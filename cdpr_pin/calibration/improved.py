@@ -20,12 +20,18 @@ Differences from the thesis (Ch. 3), each motivated by what carries information:
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from cdpr_pin.calibration.problem import Formulation, NoiseModel
+
+if TYPE_CHECKING:
+    from cdpr_pin.experiments.logs import MeasurementLog
 
 IMPROVED_METHODS = ("ml_incremental", "ml_absolute", "ml_inclinometer")
 
 
-def formulation(method: str, noise: NoiseModel, log, velocity_equations=False, order=7):
+def formulation(method: str, noise: NoiseModel, log: MeasurementLog,
+                velocity_equations: bool = False, order: int = 7) -> Formulation:  # fmt: skip
     """The :class:`Formulation` of an improved method; ``ml_inclinometer`` uses absolute
     swivel angles when the log has them, increments otherwise."""
     common = dict(
@@ -41,7 +47,7 @@ def formulation(method: str, noise: NoiseModel, log, velocity_equations=False, o
     raise KeyError(method)
 
 
-def best_method(log) -> str:
+def best_method(log: MeasurementLog) -> str:
     """Most accurate formulation for the columns present in ``log``."""
     if log.roll_pitch is not None:
         return "ml_inclinometer"

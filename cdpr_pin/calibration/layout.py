@@ -110,7 +110,7 @@ class GlobalLayout:
             out += [f"{LOCAL}[s{s}, {i}]" for s in range(1, self.n_segments) for i in range(n)]
         return out
 
-    def unpack(self, g) -> dict:
+    def unpack(self, g: np.ndarray) -> dict:
         """name -> value (held blocks included; segment changes as (S, n) with row 0 = 0)."""
         out = dict(self.held)
         for name, sl in self.slices().items():
@@ -144,7 +144,7 @@ class GlobalLayout:
             out.append(np.full(self.local_size, 1e-3))
         return np.concatenate(out) if out else np.zeros(0)
 
-    def prior_rows(self, g):
+    def prior_rows(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]]:
         """Weighted prior residuals (k,), their Jacobian (k, G) (diagonal: as values and
         column indices) and the prior row names."""
         res, cols, weights, names = [], [], [], []

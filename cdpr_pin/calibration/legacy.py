@@ -8,6 +8,8 @@ solver and for robust SciPy losses).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -15,17 +17,38 @@ from cdpr_pin.calibration import improved, thesis
 from cdpr_pin.calibration.consistency import CHI2_RATIO_MAX, Consistency
 from cdpr_pin.calibration.guess import initial_guess, solve_controlled
 from cdpr_pin.calibration.observability import Observability
-from cdpr_pin.calibration.problem import Formulation, NoiseModel, check_log, make_layout, unpack
+from cdpr_pin.calibration.problem import (
+    Data,
+    Formulation,
+    Layout,
+    NoiseModel,
+    check_log,
+    make_layout,
+    unpack,
+)
 from cdpr_pin.calibration.residuals import Residuals
 from cdpr_pin.calibration.result import CalibrationResult, Timings
-from cdpr_pin.calibration.solvers import global_diagnostics, solve_schur, solve_trf
+from cdpr_pin.calibration.solvers import (
+    SparseOutcome,
+    global_diagnostics,
+    solve_schur,
+    solve_trf,
+)
 from cdpr_pin.exceptions import CdprError, ConfigurationError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.model.robot import Robot
 
 STAGES = (1e-4,)  # [m] intermediate length-model tolerances (homotopy)
 FALLBACK_STAGES = (None, 1e-4)  # None: the length-change sd; tried if STAGES fails
 
 
-def formulation_for(method, log, noise=None, velocity_equations=None, order=7) -> Formulation:
+def formulation_for(method: str, log: MeasurementLog, noise: NoiseModel | None = None,
+                    velocity_equations: bool | None = None,
+                    order: int = 7) -> Formulation:  # fmt: skip
     """The :class:`Formulation` of a named method."""
     noise = noise or NoiseModel()
     if method in thesis.THESIS_METHODS:
@@ -37,14 +60,16 @@ def formulation_for(method, log, noise=None, velocity_equations=None, order=7) -
     raise ConfigurationError(f"unknown calibration method {method!r}")
 
 
-def build(robot, log, formulation: Formulation):
+def build(
+    robot: Robot, log: MeasurementLog, formulation: Formulation
+) -> tuple[Data, Layout, Residuals]:
     """Check the log and build (data, layout, residuals) for a formulation."""
     data = check_log(robot, log, formulation)
     layout = make_layout(robot, data, formulation)
     return data, layout, Residuals(robot, data, layout, formulation)
 
 
-def project_poses(robot, data, layout, x):
+def project_poses(robot: Robot, data: Data, layout: Layout, x: np.ndarray) -> np.ndarray:
     """Return every pose of X onto l(zeta_k) = l^0 + delta_s(k), free coordinates held."""
     u = unpack(x, layout, data)
     lengths = u.l0 + u.segment_changes[data.segment_index]
@@ -59,7 +84,9 @@ def project_poses(robot, data, layout, x):
     return out
 
 
-def _continuation(robot, data, layout, form, x0, max_iterations, options):
+def _continuation(robot: Robot, data: Data, layout: Layout, form: Formulation, x0: np.ndarray,
+                  max_iterations: int,
+                  options: dict[str, Any]) -> tuple[SparseOutcome, Residuals, int]:  # fmt: skip
     """Solve, tightening the length-model tolerance from the dl noise to its final value
     (homotopy on the weights; thesis formulations: a single stage)."""
     final = form.length_sd or form.noise.length_model_sd
@@ -82,8 +109,10 @@ def _continuation(robot, data, layout, form, x0, max_iterations, options):
     return out, res, total
 
 
-def calibrate_legacy(robot, log, method, form, initial_lengths, solver, max_iterations, loss,
-                     progress) -> CalibrationResult:  # fmt: skip
+def calibrate_legacy(robot: Robot, log: MeasurementLog, method: str, form: Formulation,
+                     initial_lengths: ArrayLike | None, solver: str, max_iterations: int,
+                     loss: str, progress: Callable[..., object] | None,
+                     ) -> CalibrationResult:  # fmt: skip
     """Solve one formulation on the sparse unknown vector (module docstring)."""
     data, layout, res = build(robot, log, form)
     x0 = initial_guess(robot, data, layout, form, initial_lengths)
@@ -100,7 +129,7 @@ def calibrate_legacy(robot, log, method, form, initial_lengths, solver, max_iter
     return _result(method, out, total, data, layout, res, time.perf_counter() - start)
 
 
-def _names(layout) -> tuple[str, ...]:
+def _names(layout: Layout) -> tuple[str, ...]:
     n = layout.n_cables
     names = [f"sigma0[{i + 1}]" for i in range(n)] if layout.has_sigma0 else []
     names += [f"l0[{i + 1}]" for i in range(n)]
@@ -110,7 +139,8 @@ def _names(layout) -> tuple[str, ...]:
     return tuple(names)
 
 
-def _result(method, out, iterations, data, layout, res, elapsed) -> CalibrationResult:
+def _result(method: str, out: SparseOutcome, iterations: int, data: Data, layout: Layout,
+            res: Residuals, elapsed: float) -> CalibrationResult:  # fmt: skip
     u = unpack(out.x, layout, data)
     sv, rank, cov, V = global_diagnostics(out.jac, layout.n_pose_unknowns, res.n_rows, out.cost)
     g0 = layout.l0_slice.start - layout.n_pose_unknowns

@@ -15,20 +15,27 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from cdpr_pin.kinematics.spatial import skew
 
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.model.robot import Robot
+
 E_X = np.array([1.0, 0.0, 0.0])
 
 
-def up_vector(robot) -> np.ndarray:
+def up_vector(robot: Robot) -> np.ndarray:
     """(3,) the unit vector opposite to gravity, world axes."""
     g = np.asarray(robot.platform.gravity, dtype=float)
     return -g / np.linalg.norm(g)
 
 
-def rotation_from_vector(a) -> np.ndarray:
+def rotation_from_vector(a: np.ndarray) -> np.ndarray:
     """Rodrigues' formula ``exp([a]x)`` (3, 3) of a rotation vector (3,) [rad]."""
     a = np.asarray(a, dtype=float)
     th = float(np.linalg.norm(a))
@@ -38,7 +45,7 @@ def rotation_from_vector(a) -> np.ndarray:
     return np.eye(3) + np.sin(th) / th * K + (1.0 - np.cos(th)) / th**2 * (K @ K)
 
 
-def right_jacobian(a) -> np.ndarray:
+def right_jacobian(a: np.ndarray) -> np.ndarray:
     """Right Jacobian J_r (3, 3) of SO(3): ``exp([a + da]x) ~ exp([a]x) exp([J_r da]x)``."""
     a = np.asarray(a, dtype=float)
     th = float(np.linalg.norm(a))
@@ -48,7 +55,7 @@ def right_jacobian(a) -> np.ndarray:
     return np.eye(3) - (1.0 - np.cos(th)) / th**2 * K + (th - np.sin(th)) / th**3 * (K @ K)
 
 
-def tilt_angles(g) -> np.ndarray:
+def tilt_angles(g: np.ndarray) -> np.ndarray:
     """(N, 2) roll and pitch of up directions ``g`` (N, 3) in a sensor frame (any norm)."""
     g = np.asarray(g, dtype=float)
     return np.column_stack(
@@ -56,7 +63,7 @@ def tilt_angles(g) -> np.ndarray:
     )
 
 
-def tilt_jacobian(g) -> np.ndarray:
+def tilt_jacobian(g: np.ndarray) -> np.ndarray:
     """d(roll, pitch) / d g (N, 2, 3) of :func:`tilt_angles`."""
     g = np.asarray(g, dtype=float)
     gx, gy, gz = g.T
@@ -70,13 +77,13 @@ def tilt_jacobian(g) -> np.ndarray:
     return J
 
 
-def tilt_from_roll_pitch(roll_pitch) -> np.ndarray:
+def tilt_from_roll_pitch(roll_pitch: ArrayLike) -> np.ndarray:
     """(N, 3) unit up direction in the sensor frame whose tilt angles are ``roll_pitch``."""
     r, p = np.asarray(roll_pitch, dtype=float).T
     return np.column_stack([-np.sin(p), np.cos(p) * np.sin(r), np.cos(p) * np.cos(r)])
 
 
-def heading(R_WI) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def heading(R_WI: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """AHRS yaw of rotations (N, 3, 3) and its derivatives (N, 3) for the left perturbation
     ``R -> (I + [w]x) R`` and for the right one ``R -> R (I + [d]x)``."""
     c = R_WI[:, :, 0]
@@ -92,7 +99,7 @@ class ShiftedSignal:
     """Readings y(t) (N, k) read at ``t + lag`` by linear interpolation inside gap-free runs
     (held at the run's ends), and the exact derivative of that reading w.r.t. ``lag``."""
 
-    def __init__(self, t, values, run):
+    def __init__(self, t: ArrayLike, values: ArrayLike, run: ArrayLike) -> None:
         self.t = np.asarray(t, dtype=float)
         self.values = np.asarray(values, dtype=float).reshape(len(self.t), -1)
         run = np.asarray(run)
@@ -112,7 +119,7 @@ class ShiftedSignal:
         self._cache = (lag, out)
         return out
 
-    def _interpolate(self, lag: float):
+    def _interpolate(self, lag: float) -> tuple[np.ndarray, np.ndarray]:
         t, y, first, last = self.t, self.values, self.first, self.last
         if lag == 0.0 or len(t) < 2:
             slope = self._slope_at_zero() if len(t) >= 2 else np.zeros_like(y)

@@ -41,7 +41,8 @@ from cdpr_pin.kinematics import complex_step as cs
 from cdpr_pin.simulation.dynamics import quaternion_matrix
 
 if TYPE_CHECKING:
-    from cdpr_pin.calibration.dynamic.problem import Layout
+    from cdpr_pin.calibration.dynamic.problem import Layout, SwingData
+    from cdpr_pin.calibration.dynamic.solver import SolveResult
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
@@ -175,7 +176,7 @@ def verdict(
     return False, False, "", problem
 
 
-def _covariance(S):
+def _covariance(S: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     S = 0.5 * (S + S.T)
     sv = np.sqrt(np.clip(np.linalg.eigvalsh(S)[::-1], 0.0, None))
     rank = int(np.sum(sv > sv[0] * 1e-7)) if sv[0] > 0 else 0
@@ -183,13 +184,15 @@ def _covariance(S):
     return cov, sv, rank
 
 
-def _inertia_jacobian(params) -> np.ndarray:
+def _inertia_jacobian(params: np.ndarray) -> np.ndarray:
     """d [I_xx .. I_yz] / d (log-Cholesky parameters) (6, 6), by complex step."""
     z = cs.seed(params, np.eye(6))
     return cs.tangent(body.inertia_vector(body.inertia_from_parameters(z))).T
 
 
-def _mass_block(model: DynamicModel, est: Estimate):
+def _mass_block(
+    model: DynamicModel, est: Estimate
+) -> tuple[np.ndarray, list[str], np.ndarray, np.ndarray]:
     """Indices of the estimated mass globals, their physical names, the Jacobian of the
     physical quantities w.r.t. the parameters and the scales of :data:`WEAK_SD`."""
     sl = model.layout.global_slices()
@@ -246,7 +249,7 @@ def _prior_information(model: DynamicModel) -> np.ndarray:
     return out
 
 
-def _sample_poses(robot, data, states) -> np.ndarray:
+def _sample_poses(robot: Robot, data: SwingData, states: np.ndarray) -> np.ndarray:
     poses = np.empty((sum(len(r) for r in data.rows), 6))
     for k, rows in enumerate(data.rows):
         x = states[k, : len(rows)]
@@ -256,7 +259,8 @@ def _sample_poses(robot, data, states) -> np.ndarray:
     return poses
 
 
-def _result(model, out, iterations, start: Start, elapsed) -> DynamicCalibrationResult:
+def _result(model: DynamicModel, out: SolveResult, iterations: int, start: Start,
+            elapsed: float) -> DynamicCalibrationResult:  # fmt: skip
     est, lay = out.estimate, model.layout
     S = solver.reduced_information(out.ne)
     cov, sv, rank = _covariance(S)

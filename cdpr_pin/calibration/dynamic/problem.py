@@ -88,7 +88,7 @@ class DynamicOptions:
     start: str = "kinematic"
     modes: bool = True
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name, allowed in (
             ("swivel", SWIVELS),
             ("inclinometer", INCLINOMETERS),
@@ -148,7 +148,7 @@ class SwingData:
         return np.arange(n_use)[None, :] < self.n_samples[:, None]
 
 
-def _pad(log, values, width):
+def _pad(log: MeasurementLog, values: np.ndarray, width: int) -> np.ndarray:
     segments = log.segments
     out = np.zeros((len(segments), max(len(r) for r in segments), width))
     for k, rows in enumerate(segments):

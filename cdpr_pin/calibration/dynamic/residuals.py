@@ -188,7 +188,7 @@ class DynamicModel:
             out["damping"] = np.array([float(opt.damping_prior[1])])
         return out
 
-    def _prior_rows(self, est: Estimate):
+    def _prior_rows(self, est: Estimate) -> tuple[np.ndarray, np.ndarray]:
         sl, ng = self.layout.global_slices(), self.layout.n_globals
         damping = self.options.damping_prior
         centre = {
@@ -242,7 +242,7 @@ class DynamicModel:
             col += size
         zeros = {"cog": (3,), "inertia": (6,), "damping": ()}
 
-        def seeded(name, value):
+        def seeded(name: str, value: np.ndarray) -> np.ndarray:
             value = np.broadcast_to(value, (K, C, *zeros.get(name, value.shape[-1:])))
             if name not in E:
                 return value.astype(complex)
@@ -266,7 +266,7 @@ class DynamicModel:
         tang = self._tangent_channels(out, n_use)  # (K, m, C)
         return self._assemble(est, r.reshape(K, -1), tang, dirs, np.real(x0[::C]))
 
-    def _tangent_channels(self, out, n_use) -> np.ndarray:
+    def _tangent_channels(self, out: dict[str, np.ndarray], n_use: int) -> np.ndarray:
         parts = []
         if "swivel" in out:
             parts.append(cs.tangent(out["swivel"]) / self.noise.swivel_sd)
@@ -276,7 +276,8 @@ class DynamicModel:
         K, C = t.shape[:2]
         return np.moveaxis(t.reshape(K, C, -1), 1, 2)
 
-    def _assemble(self, est, r, tang, dirs, x0) -> Linearization:
+    def _assemble(self, est: Estimate, r: np.ndarray, tang: np.ndarray,
+                  dirs: list[tuple[str, int]], x0: np.ndarray) -> Linearization:  # fmt: skip
         lay = self.layout
         K, m, _ = tang.shape
         f, n = lay.n_free, lay.n_cables
@@ -312,7 +313,7 @@ class DynamicModel:
         if lay.block_size > 2 * f:
             deltas[1:] += db[1:, 2 * f :]
 
-        def moved(name, value):
+        def moved(name: str, value: np.ndarray) -> np.ndarray:
             return value + dg[sl[name]] if name in sl else value
 
         new = replace(

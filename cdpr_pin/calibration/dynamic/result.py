@@ -135,7 +135,7 @@ class DynamicCalibrationResult:
     def to_dict(self) -> dict:
         """JSON-friendly summary (arrays as lists; SI units)."""
 
-        def plain(x):
+        def plain(x: object) -> object:
             return x.tolist() if isinstance(x, np.ndarray) else x
 
         out = {

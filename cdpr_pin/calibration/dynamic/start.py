@@ -27,6 +27,8 @@ from cdpr_pin.model.length_fit import fit_controlled
 from cdpr_pin.model.platform import Platform
 
 if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
     from cdpr_pin.calibration.dynamic.problem import DynamicOptions
     from cdpr_pin.calibration.problem import NoiseModel
     from cdpr_pin.experiments.logs import MeasurementLog
@@ -57,7 +59,7 @@ def kinematic_method(options: DynamicOptions) -> str | None:
     return "ml_absolute" if options.swivel == "absolute" else "ml_incremental"
 
 
-def _check_lengths(robot, value) -> np.ndarray:
+def _check_lengths(robot: Robot, value: ArrayLike) -> np.ndarray:
     l0 = np.asarray(value, dtype=float)
     if l0.shape != (robot.n_cables,) or not np.all(np.isfinite(l0)) or np.any(l0 <= 0):
         raise ConfigurationError(f"initial: expected {robot.n_cables} positive lengths [m]")
@@ -107,7 +109,7 @@ def start_from(
     )
 
 
-def _circular_mean(angles):
+def _circular_mean(angles: np.ndarray) -> np.ndarray:
     return np.arctan2(np.sin(angles).mean(axis=0), np.cos(angles).mean(axis=0))
 
 

@@ -136,7 +136,7 @@ def adequacy(model: DynamicModel, lin: Linearization, start: Start) -> Adequacy:
     )
 
 
-def _damped(params, t, y, count):
+def _damped(params: np.ndarray, t: np.ndarray, y: np.ndarray, count: int) -> np.ndarray:
     f, a = params[:count], params[count:]
     basis = [np.ones_like(t)]
     for fk, ak in zip(f, a):
