@@ -21,6 +21,8 @@ corrections, first order: the model error is ``|d|^2 / l``, 14 um for 5 mm at 1.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any, Literal, overload
+
 import numpy as np
 
 from cdpr_pin.calibration.data import CalibrationData
@@ -36,6 +38,11 @@ from cdpr_pin.calibration.measurement import (
 )
 from cdpr_pin.kinematics.spatial import skew, wrap_angle
 
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.model.robot import Robot
+
 
 class Problem:
     """One log, one robot, the estimated globals and the current noise model.
@@ -45,8 +52,9 @@ class Problem:
     ``lag0`` the known inclinometer mount and delay around which the nuisances are estimated.
     """
 
-    def __init__(self, robot, data: CalibrationData, layout: GlobalLayout, sd, tau_ref=None,
-                 mount0=(0.0, 0.0, 0.0), lag0=0.0):  # fmt: skip
+    def __init__(self, robot: Robot, data: CalibrationData, layout: GlobalLayout, sd: ArrayLike,
+                 tau_ref: ArrayLike | None = None, mount0: ArrayLike = (0.0, 0.0, 0.0),
+                 lag0: float = 0.0) -> None:  # fmt: skip
         self.robot, self.data, self.layout = robot, data, layout
         self.rows = data.rows
         self.sd = np.asarray(sd, dtype=float).copy()
@@ -78,23 +86,23 @@ class Problem:
     def n_samples(self) -> int:
         return self.data.n_samples
 
-    def weights(self, rows=None) -> np.ndarray:
+    def weights(self, rows: np.ndarray | None = None) -> np.ndarray:
         """(N, m) row weights ``valid / sd``."""
         w = self.data.valid / self.sd[None, :]
         return w if rows is None else w[rows]
 
     # -- residuals -----------------------------------------------------------------------
-    def _mount(self, values):
+    def _mount(self, values: dict) -> tuple[np.ndarray, np.ndarray]:
         a = np.zeros(3)
         if "mount" in values:
             m = np.asarray(values["mount"], dtype=float)
             a[: len(m)] = m
         return a, self.R0 @ rotation_from_vector(a)
 
-    def _lag(self, values) -> float:
+    def _lag(self, values: dict) -> float:
         return self.lag0 + (float(values["lag"][0]) if "lag" in values else 0.0)
 
-    def length_terms(self, values, sel):
+    def length_terms(self, values: dict, sel: np.ndarray | slice) -> np.ndarray:
         """The data-and-nuisance part subtracted from l(zeta) in the length rows."""
         out = values["l0"][None, :] + np.zeros((len(self.dl[sel]), 1))
         if LOCAL in values and self.layout.local:
@@ -107,7 +115,19 @@ class Problem:
             out = out + values["length_scale"] * self.dl[sel]
         return out
 
-    def evaluate(self, poses, g, jacobians=True, rows=None, global_jacobian=True):
+    @overload
+    def evaluate(self, poses: ArrayLike, g: np.ndarray, jacobians: Literal[False],
+                 rows: np.ndarray | None = None,
+                 global_jacobian: bool = True) -> np.ndarray: ...  # fmt: skip
+
+    @overload
+    def evaluate(self, poses: ArrayLike, g: np.ndarray, jacobians: Literal[True] = True,
+                 rows: np.ndarray | None = None, global_jacobian: bool = True,
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]: ...  # fmt: skip
+
+    def evaluate(self, poses: ArrayLike, g: np.ndarray, jacobians: bool = True,
+                 rows: np.ndarray | None = None, global_jacobian: bool = True,
+                 ) -> np.ndarray | tuple[np.ndarray, np.ndarray, np.ndarray | None]:  # fmt: skip
         """Unweighted residuals r (N, m) and, with ``jacobians``, A (N, m, 6) and the compact
         B (N, m, q) (None without ``global_jacobian``) at ``poses`` (N, 6) of the samples
         ``rows`` (None: all)."""
@@ -164,7 +184,8 @@ class Problem:
             return r, A, None
         return r, A, self._global_jacobian(N, sel, jac, Rw, ctx)
 
-    def _global_jacobian(self, N, sel, jac, Rw, ctx):
+    def _global_jacobian(self, N: int, sel: np.ndarray | slice, jac: Any, Rw: np.ndarray,
+                         ctx: dict) -> np.ndarray:  # fmt: skip
         R, n, lay = self.rows, self.data.n_cables, self.layout
         B = np.zeros((N, R.m, lay.q))
         sl = lay.slices()
@@ -206,7 +227,9 @@ class Problem:
             B[:, mom, sl["cog"]] = -skew(weight)[None] @ Rw
         return B
 
-    def _geometry_columns(self, B, sl, jac, Rw) -> None:
+    def _geometry_columns(
+        self, B: np.ndarray, sl: dict[str, slice], jac: Any, Rw: np.ndarray
+    ) -> None:
         """First-order pulley (world) and anchor (platform) position corrections."""
         R, n = self.rows, self.data.n_cables
         for name, sign in (("pulleys", -1.0), ("anchors", 1.0)):
@@ -221,7 +244,9 @@ class Problem:
                 B[:, R.lengths.start + i, cols] = sign * t_l
                 B[:, R.swivel.start + i, cols] = sign * t_s
 
-    def retract(self, poses, g, rows=None) -> np.ndarray:
+    def retract(
+        self, poses: np.ndarray, g: np.ndarray, rows: np.ndarray | None = None
+    ) -> np.ndarray:
         """Poses moved back onto their constant-length manifolds ``l(zeta) = l0 + d + ...``:
         one Newton step on the controlled coordinates, free ones held (Eq. 2.92); samples
         with a missing length reading are left as they are. With stiff length rows (a tight
@@ -233,7 +258,9 @@ class Problem:
         return newton_lengths(self.robot, poses, target, use, iterations=1)
 
     # -- statics -------------------------------------------------------------------------
-    def _equilibrium(self, poses, values, sel):
+    def _equilibrium(
+        self, poses: np.ndarray, values: dict, sel: np.ndarray | slice
+    ) -> tuple[np.ndarray, Any]:
         from cdpr_pin.statics import wrench
 
         terms = wrench.pose_terms(self.robot, poses)
@@ -244,14 +271,16 @@ class Problem:
             W[:, 3:] += np.cross(terms.R @ values["cog"], weight)
         return W, terms
 
-    def _equilibrium_jacobian(self, terms, sel):
+    def _equilibrium_jacobian(self, terms: Any, sel: np.ndarray | slice) -> np.ndarray:
         from cdpr_pin.statics import wrench
 
         tau = np.nan_to_num(self.data.tensions[sel])
         return wrench.residual_jacobian(self.robot, terms, tau)
 
 
-def newton_lengths(robot, poses, target, use=None, iterations=1, max_step=0.05) -> np.ndarray:
+def newton_lengths(robot: Robot, poses: ArrayLike, target: np.ndarray,
+                   use: ArrayLike | None = None, iterations: int = 1,
+                   max_step: float = 0.05) -> np.ndarray:  # fmt: skip
     """Batched Newton steps on the controlled coordinates towards the lengths ``target``
     (N, n) with the free coordinates held (Eq. 2.92), steps clipped to ``max_step``; each
     pose keeps its best iterate (smallest |l - target|). ``use`` (N,) bool: poses to move."""
@@ -285,7 +314,8 @@ def newton_lengths(robot, poses, target, use=None, iterations=1, max_step=0.05) 
     return out
 
 
-def sample_costs(problem: Problem, poses, g, rows=None) -> tuple[np.ndarray, np.ndarray]:
+def sample_costs(problem: Problem, poses: ArrayLike, g: np.ndarray,
+                 rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Unweighted residuals (N, m) and per-sample costs ``0.5 |r w|^2`` (N,) (inf if NaN)."""
     r = problem.evaluate(poses, g, jacobians=False, rows=rows)
     z = r * problem.weights(rows)

@@ -31,11 +31,16 @@ run to their limit (60 s instead of 10 s on a stuck winch encoder).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_pin.calibration.schur import Linearization
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 MIN_REDUNDANCY = 0.2
 #: per sensor group: the length rows are a model (constant length, stretch) whose
@@ -48,7 +53,7 @@ TOLERANCE = 0.02  # relative change of every sd that ends the rounds
 MAX_ROUNDS = 8
 
 
-def default_groups(names, groups) -> np.ndarray:
+def default_groups(names: Sequence[str], groups: Sequence[str]) -> np.ndarray:
     """(m,) variance-group label of each row type: one per length and swivel channel, one
     shared by roll and pitch, one for yaw, one each for the equilibrium forces and moments."""
     labels, out = {}, []
@@ -60,14 +65,14 @@ def default_groups(names, groups) -> np.ndarray:
     return np.array(out)
 
 
-def inverse_or_pinv(S) -> np.ndarray:
+def inverse_or_pinv(S: np.ndarray) -> np.ndarray:
     try:
         return np.linalg.inv(S)
     except np.linalg.LinAlgError:
         return np.linalg.pinv(S)
 
 
-def leverages(lin: Linearization, S_inv=None) -> tuple[np.ndarray, np.ndarray]:
+def leverages(lin: Linearization, S_inv: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Leverages (N, m) of the data rows and (k,) of the prior rows."""
     S_inv = inverse_or_pinv(lin.S) if S_inv is None else S_inv
     A = lin.A
@@ -107,24 +112,24 @@ def prior_segment(name: str) -> int:
     return int(name.split("[s")[1].rstrip("]"))
 
 
-def _group_sums(values, labels, size):
+def _group_sums(values: np.ndarray, labels: np.ndarray, size: int) -> np.ndarray:
     return np.bincount(labels, weights=values, minlength=size)
 
 
 def reestimate(
     lin: Linearization,
-    valid,
-    sd,
-    floor,
-    estimate,
-    groups,
-    dl_sd=None,
-    dl_floor=None,
-    dl_estimate=None,
-    n_cables=0,
-    sensor_groups=None,
-    ceiling=None,
-    dl_ceiling=None,
+    valid: np.ndarray,
+    sd: np.ndarray,
+    floor: np.ndarray,
+    estimate: np.ndarray,
+    groups: np.ndarray,
+    dl_sd: np.ndarray | None = None,
+    dl_floor: np.ndarray | None = None,
+    dl_estimate: np.ndarray | bool | None = None,
+    n_cables: int = 0,
+    sensor_groups: Sequence[str] | np.ndarray | None = None,
+    ceiling: np.ndarray | None = None,
+    dl_ceiling: np.ndarray | None = None,
 ) -> Update:
     """New sd's (module docstring); groups whose flag ``estimate`` is False, or that are not
     redundant enough, keep their sd. ``sensor_groups`` (m,) sensor group names set the
@@ -156,7 +161,9 @@ def reestimate(
     return Update(new, frac_g[groups], ok, dl_new, dl_frac, dl_ok)
 
 
-def _reestimate_prior(lin, h_prior, sd, floor, estimate, n):
+def _reestimate_prior(lin: Linearization, h_prior: np.ndarray, sd: np.ndarray | None,
+                      floor: np.ndarray | None, estimate: np.ndarray | bool | None,
+                      n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     if sd is None or not n:
         return np.zeros(0), np.zeros(0), np.zeros(0, dtype=bool)
     res, _, pw, names = lin.prior
@@ -174,7 +181,7 @@ def _reestimate_prior(lin, h_prior, sd, floor, estimate, n):
     return new, frac, ok
 
 
-def relative_change(old, new) -> float:
+def relative_change(old: ArrayLike, new: ArrayLike) -> float:
     old, new = np.asarray(old, float), np.asarray(new, float)
     if not len(old):
         return 0.0

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,6 +18,11 @@ from cdpr_pin.calibration.data import CalibrationData
 from cdpr_pin.calibration.layout import Block, GlobalLayout
 from cdpr_pin.calibration.sensors import SensorModel, quantity
 from cdpr_pin.exceptions import ConfigurationError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.model.robot import Robot
 
 GEOMETRY = ("pulleys", "anchors")
 GEOMETRY_PRIOR_SD = 5e-3  # [m] a pulley or anchor is within millimetres of its drawing
@@ -62,7 +68,7 @@ class CalibrationOptions:
     time_budget: float = 300.0
     max_iterations: int = 100
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         bad = sorted(set(self.geometry) - set(GEOMETRY))
         if bad:
             raise ConfigurationError(f"geometry: unknown {bad}; use a subset of {GEOMETRY}")
@@ -107,7 +113,7 @@ def _unit(text: str) -> str:
     return text if re.search(r"[A-Za-z]", text) else text + " m"
 
 
-def _prior(mean, sd, size):
+def _prior(mean: ArrayLike, sd: ArrayLike, size: int) -> tuple[np.ndarray, np.ndarray]:
     return (np.broadcast_to(np.asarray(mean, float), (size,)).copy(),
             np.broadcast_to(np.asarray(sd, float), (size,)).copy())  # fmt: skip
 
@@ -120,7 +126,7 @@ def estimates_lag(data: CalibrationData, sensors: SensorModel) -> bool:
     return data.roll_pitch is not None and bool(sensors.estimate_lag)
 
 
-def make_layout(robot, data: CalibrationData, sensors: SensorModel,
+def make_layout(robot: Robot, data: CalibrationData, sensors: SensorModel,
                 opts: CalibrationOptions) -> GlobalLayout:  # fmt: skip
     """The estimated globals for ``data`` (module docstring of :mod:`.layout`)."""
     n = data.n_cables
@@ -162,7 +168,7 @@ def make_layout(robot, data: CalibrationData, sensors: SensorModel,
     return GlobalLayout(tuple(blocks), n, data.n_segments, local, local_prior)
 
 
-def _l0_prior(opts: CalibrationOptions, n: int):
+def _l0_prior(opts: CalibrationOptions, n: int) -> tuple[np.ndarray, np.ndarray] | None:
     if not opts.length_references:
         return None
     mean, sd = np.zeros(n), np.full(n, np.inf)

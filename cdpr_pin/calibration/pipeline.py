@@ -20,25 +20,33 @@ from __future__ import annotations
 import logging
 import time
 import warnings
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
 from cdpr_pin.calibration import noise as noise_mod
-from cdpr_pin.calibration.consistency import SD_RATIO_MAX, CalibrationWarning, check
+from cdpr_pin.calibration.consistency import SD_RATIO_MAX, CalibrationWarning, Consistency, check
 from cdpr_pin.calibration.data import build_data, n_cables_check
-from cdpr_pin.calibration.layout import LOCAL, UNITS
+from cdpr_pin.calibration.layout import LOCAL, UNITS, GlobalLayout
 from cdpr_pin.calibration.model import Problem
 from cdpr_pin.calibration.observability import observability
 from cdpr_pin.calibration.options import CalibrationOptions, make_layout, start_sd
 from cdpr_pin.calibration.result import CalibrationResult, ChannelNoise, Estimate, Timings
-from cdpr_pin.calibration.screening import initial_guess, pose_for_lengths
+from cdpr_pin.calibration.screening import Guess, initial_guess, pose_for_lengths
 from cdpr_pin.calibration.sensors import SensorModel
 from cdpr_pin.calibration.uncertainty import covariances, effective_sample_size
-from cdpr_pin.calibration.varpro import solve
+from cdpr_pin.calibration.varpro import SolveOutcome, solve
 from cdpr_pin.experiments.log_checks import LENGTH_FACTOR, robot_size
 from cdpr_pin.kinematics.spatial import wrap_angle
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.model.robot import Robot
 
 IMPLAUSIBLE_CHI2_PER_ROW = 1e4  # after the guess: residuals 100 sd on average
 #: homotopy: a length model tighter than this is first solved at this sd (the curved valley
@@ -48,6 +56,9 @@ HOMOTOPY_LENGTH_SD = 1e-4
 #: times the sensor sd's on average, which the consistency check rejects anyway
 GROSS_CHI2_RATIO = SD_RATIO_MAX**2
 LOG = logging.getLogger("cdpr_pin.calibration")
+#: ``plausible(g)``: None, or why the globals ``g`` are implausible
+Plausible = Callable[[np.ndarray], str | None]
+Progress = Callable[[int, float], None]
 
 
 @dataclass
@@ -69,12 +80,12 @@ class _State:
     update: object = None
 
 
-def plausibility(robot, layout):
+def plausibility(robot: Robot, layout: GlobalLayout) -> Plausible:
     """``plausible(g)``: a reason when l0 leaves (0, LENGTH_FACTOR x robot size)."""
     bound = LENGTH_FACTOR * robot_size(robot)
     sl = layout.slices()["l0"]
 
-    def plausible(g):
+    def plausible(g: np.ndarray) -> str | None:
         l0 = g[sl]
         if np.all((l0 > 0) & (l0 < bound)):
             return None
@@ -86,7 +97,9 @@ def plausibility(robot, layout):
     return plausible
 
 
-def _dl_model(layout, sensors: SensorModel, n: int):
+def _dl_model(
+    layout: GlobalLayout, sensors: SensorModel, n: int
+) -> tuple[np.ndarray | None, np.ndarray | None, np.ndarray | None, np.ndarray | None]:
     if not (layout.local and layout.local_prior is not None):
         return (None,) * 4
     chans = [sensors.channel("length_changes", f"dl_{i + 1}") for i in range(n)]
@@ -97,13 +110,15 @@ def _dl_model(layout, sensors: SensorModel, n: int):
     return sd, nominal, floor, est
 
 
-def _with_dl_sd(layout, sd):
+def _with_dl_sd(layout: GlobalLayout, sd: ArrayLike) -> GlobalLayout:
     mean, old = layout.local_prior
     new = np.where(np.isfinite(old), np.broadcast_to(sd, old.shape), old)
     return replace(layout, local_prior=(mean, new))
 
 
-def _setup(robot, log, swivel, use_inclinometer, sensors, opts, exclude):
+def _setup(robot: Robot, log: MeasurementLog, swivel: str | None, use_inclinometer: bool,
+           sensors: SensorModel, opts: CalibrationOptions,
+           exclude: Sequence[str]) -> tuple[Any, ...]:  # fmt: skip
     data = build_data(log, swivel, sensors, opts.statics, exclude, use_inclinometer)
     n_cables_check(data, robot)
     layout = make_layout(robot, data, sensors, replace(opts, exclude=tuple(exclude)))
@@ -116,7 +131,9 @@ def _setup(robot, log, swivel, use_inclinometer, sensors, opts, exclude):
     return problem, floor, est, sd.copy(), dl[0], dl[1], dl[2], dl_est
 
 
-def _solve(state: _State, opts, deadline, plausible, progress, polish: bool) -> None:
+def _solve(state: _State, opts: CalibrationOptions, deadline: float | None,
+           plausible: Plausible | None, progress: Progress | None,
+           polish: bool) -> None:  # fmt: skip
     pr = state.problem
     out = solve(pr, state.g, state.poses, max_iterations=opts.max_iterations, deadline=deadline,
                 plausible=plausible, callback=progress, polish=polish)  # fmt: skip
@@ -131,7 +148,8 @@ def _solve(state: _State, opts, deadline, plausible, progress, polish: bool) -> 
     )
 
 
-def _fit(state: _State, opts, deadline, plausible, progress) -> None:
+def _fit(state: _State, opts: CalibrationOptions, deadline: float | None,
+         plausible: Plausible | None, progress: Progress | None) -> None:  # fmt: skip
     """Rounds of solve / noise re-estimation (module docstring, step 3); the neighbour
     restarts of the poses (polish) run in the first and the last solve."""
     pr = state.problem
@@ -186,7 +204,7 @@ def _gross_misfit(state: _State) -> bool:
     return ratio > GROSS_CHI2_RATIO
 
 
-def _consistency(state: _State):
+def _consistency(state: _State) -> Consistency:
     pr, lin = state.problem, state.outcome.lin
     from cdpr_pin.calibration.uncertainty import degrees_of_freedom
 
@@ -210,9 +228,11 @@ def _transfer(old: _State, new: _State) -> None:
         new.problem.sd = old.problem.sd.copy()
 
 
-def calibrate_ml(robot, log, method: str, swivel=None, use_inclinometer=True,
-                 sensors: SensorModel | None = None, options: CalibrationOptions | None = None,
-                 initial_lengths=None, progress=None) -> CalibrationResult:  # fmt: skip
+def calibrate_ml(robot: Robot, log: MeasurementLog, method: str, swivel: str | None = None,
+                 use_inclinometer: bool = True, sensors: SensorModel | None = None,
+                 options: CalibrationOptions | None = None,
+                 initial_lengths: ArrayLike | None = None,
+                 progress: Progress | None = None) -> CalibrationResult:  # fmt: skip
     """The pipeline of the module docstring; see :func:`cdpr_pin.calibration.calibrate`.
 
     BLAS is held to one thread (threadpoolctl): every dense solve is a batch of 6 x 6 pose
@@ -222,8 +242,10 @@ def calibrate_ml(robot, log, method: str, swivel=None, use_inclinometer=True,
                              initial_lengths, progress)  # fmt: skip
 
 
-def _calibrate_ml(robot, log, method, swivel, use_inclinometer, sensors, options,
-                  initial_lengths, progress) -> CalibrationResult:  # fmt: skip
+def _calibrate_ml(robot: Robot, log: MeasurementLog, method: str, swivel: str | None,
+                  use_inclinometer: bool, sensors: SensorModel | None,
+                  options: CalibrationOptions | None, initial_lengths: ArrayLike | None,
+                  progress: Progress | None) -> CalibrationResult:  # fmt: skip
     t0 = time.perf_counter()
     sensors = sensors or SensorModel()
     opts = options or CalibrationOptions()
@@ -251,15 +273,20 @@ def _calibrate_ml(robot, log, method, swivel, use_inclinometer, sensors, options
     return _result(method, state, cons, excluded, notes, t0, t_guess, t_solve, opts)
 
 
-def _new_state(robot, log, swivel, use_inclinometer, sensors, opts, exclude):
+def _new_state(robot: Robot, log: MeasurementLog, swivel: str | None, use_inclinometer: bool,
+               sensors: SensorModel, opts: CalibrationOptions,
+               exclude: Sequence[str]) -> tuple[Any, ...]:  # fmt: skip
     problem, floor, est, nominal, dl_sd, dl_nom, dl_floor, dl_est = _setup(
         robot, log, swivel, use_inclinometer, sensors, opts, exclude)  # fmt: skip
     g0 = np.zeros(problem.layout.size)
     return (problem, g0, None, floor, est, nominal, dl_sd, dl_nom, dl_floor, dl_est)
 
 
-def _refit_without_faults(robot, log, swivel, use_incl, sensors, opts, state, cons, deadline,
-                          plausible, progress):  # fmt: skip
+def _refit_without_faults(robot: Robot, log: MeasurementLog, swivel: str | None,
+                          use_incl: bool, sensors: SensorModel, opts: CalibrationOptions,
+                          state: _State, cons: Consistency, deadline: float | None,
+                          plausible: Plausible | None, progress: Progress | None,
+                          ) -> tuple[_State, Consistency, list[str], list[str]]:  # fmt: skip
     """Exclude the clearly faulty channels and mask the outliers, refit (warm start)."""
     excluded = list(opts.exclude) + [c for c in cons.faulty if c not in opts.exclude]
     new = _State(*_new_state(robot, log, swivel, use_incl, sensors, opts, excluded))
@@ -287,7 +314,8 @@ def _refit_without_faults(robot, log, swivel, use_incl, sensors, opts, state, co
     return new, flagged, excluded, notes
 
 
-def _implausible(method, state, guess, rows, t0, t_guess) -> CalibrationResult:
+def _implausible(method: str, state: _State, guess: Guess, rows: float, t0: float,
+                 t_guess: float) -> CalibrationResult:  # fmt: skip
     """A result without solve: the log does not fit this robot (fast failure)."""
     pr = state.problem
     chi2 = 2.0 * guess.best_cost / max(guess.refine_rows * pr.m, 1)
@@ -321,7 +349,10 @@ def _noise_report(state: _State) -> tuple[ChannelNoise, ...]:
     return tuple(out)
 
 
-def _result(method, state, cons, excluded, notes, t0, t_guess, t_solve, opts, ok=None):
+def _result(method: str, state: _State, cons: Consistency, excluded: Sequence[str],
+            notes: Sequence[str], t0: float, t_guess: float, t_solve: float,
+            opts: CalibrationOptions | None,
+            ok: bool | None = None) -> CalibrationResult:  # fmt: skip
     t1 = time.perf_counter()
     pr, out = state.problem, state.outcome
     lin, lay = out.lin, pr.layout
@@ -375,7 +406,7 @@ def _measured_changes(pr: Problem) -> np.ndarray:
     return np.zeros((max(data.n_segments, 1), data.n_cables))
 
 
-def _status(out, cons, notes) -> tuple[str, list[str]]:
+def _status(out: SolveOutcome, cons: Consistency, notes: Sequence[str]) -> tuple[str, list[str]]:
     parts, warn = [], []
     if not out.converged:
         parts.append(f"not converged: {out.message}")

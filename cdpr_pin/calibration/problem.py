@@ -16,11 +16,19 @@ N + 1 blocks of its finite-difference stencil) and on a few globals: the Jacobia
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from cdpr_pin.calibration.finite_differences import backward_coefficients
 from cdpr_pin.exceptions import ConfigurationError, LogFormatError
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.experiments.sensors import SensorSuite
+    from cdpr_pin.model.robot import Robot
 
 SQRT3 = np.sqrt(3.0)
 
@@ -41,7 +49,7 @@ class NoiseModel:
     length_model_sd: float = 1e-5
 
     @classmethod
-    def from_suite(cls, suite) -> NoiseModel:
+    def from_suite(cls, suite: SensorSuite) -> NoiseModel:
         """The noise of simulated sensors (an :class:`~cdpr_pin.experiments.sensors.
         SensorSuite`; thesis values where the suite has none): what a simulation knows of its
         sensors, as a data sheet would."""
@@ -84,7 +92,7 @@ class Formulation:
     length_sd: float | None = None  # default: noise.length_model_sd
     velocity_sd: float | None = None  # [m/s]; default from length_sd and the stencil
 
-    def with_options(self, **kwargs) -> Formulation:
+    def with_options(self, **kwargs: Any) -> Formulation:
         return replace(self, **kwargs)
 
 
@@ -149,7 +157,7 @@ class Data:
     coefficients: np.ndarray  # (N+1,) c_0..c_N / h [1/s] (Eq. A.9)
 
 
-def check_log(robot, log, formulation: Formulation) -> Data:
+def check_log(robot: Robot, log: MeasurementLog, formulation: Formulation) -> Data:
     """Validate ``log`` for ``formulation`` and extract the arrays (clear errors)."""
     n = robot.n_cables
     if formulation.swivel == "incremental":
@@ -205,7 +213,7 @@ def _stencils(segment_index: np.ndarray, order: int) -> np.ndarray:
     return k[:, None] - np.arange(order + 1)[None, :]
 
 
-def make_layout(robot, data: Data, formulation: Formulation) -> Layout:
+def make_layout(robot: Robot, data: Data, formulation: Formulation) -> Layout:
     pose_cols = robot.controlled if formulation.fixed_roll_pitch else tuple(range(6))
     if formulation.fixed_roll_pitch and set(robot.free) != {3, 4}:
         raise ConfigurationError("fixed roll/pitch needs the free coordinates (roll, pitch)")
@@ -231,7 +239,7 @@ class Unknowns:
     segment_changes: np.ndarray  # (S, n), row 0 = 0
 
 
-def unpack(x, layout: Layout, data: Data) -> Unknowns:
+def unpack(x: np.ndarray, layout: Layout, data: Data) -> Unknowns:
     """Split X; fixed roll/pitch are filled in from the inclinometer data."""
     poses = np.empty((layout.n_samples, 6))
     poses[:, list(layout.pose_cols)] = x[: layout.n_pose_unknowns].reshape(layout.n_samples, -1)
@@ -247,7 +255,8 @@ def unpack(x, layout: Layout, data: Data) -> Unknowns:
     return Unknowns(poses, sigma0, x[layout.l0_slice], changes)
 
 
-def pack(layout: Layout, poses, l0, sigma0=None, segment_changes=None) -> np.ndarray:
+def pack(layout: Layout, poses: ArrayLike, l0: ArrayLike, sigma0: ArrayLike | None = None,
+         segment_changes: ArrayLike | None = None) -> np.ndarray:  # fmt: skip
     """Build X from its parts (inverse of :func:`unpack`)."""
     x = np.empty(layout.size)
     x[: layout.n_pose_unknowns] = np.asarray(poses)[:, list(layout.pose_cols)].ravel()

@@ -20,14 +20,21 @@ with ``M_kj = xi_l,omega . dH/deps_k[:, j]`` (symmetrized).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import scipy.sparse as sp
 
 from cdpr_pin.calibration.problem import Data, Formulation, Layout, unpack
 from cdpr_pin.kinematics.closed_forms import xi_prime
 
+if TYPE_CHECKING:
+    from cdpr_pin.model.robot import InverseKinematics, Jacobians, Robot
 
-def length_hessians(robot, poses, ik, jac) -> np.ndarray:
+
+def length_hessians(
+    robot: Robot, poses: np.ndarray, ik: InverseKinematics, jac: Jacobians
+) -> np.ndarray:
     """Hessians of the cable lengths w.r.t. zeta, (N, n, 6, 6), symmetric."""
     a_rel = ik.p_WA - poses[:, None, :3]
     _, _, xl_p = xi_prime(ik.geometry, a_rel, robot.pulleys.radius)
@@ -42,7 +49,7 @@ def length_hessians(robot, poses, ik, jac) -> np.ndarray:
 class Residuals:
     """Residual vector r(X) and sparse Jacobian dr/dX for one log and formulation."""
 
-    def __init__(self, robot, data: Data, layout: Layout, formulation: Formulation):
+    def __init__(self, robot: Robot, data: Data, layout: Layout, formulation: Formulation) -> None:
         self.robot, self.data, self.layout, self.formulation = robot, data, layout, formulation
         noise = formulation.noise
         self.length_sd = formulation.length_sd or noise.length_model_sd
@@ -58,7 +65,9 @@ class Residuals:
         self._pattern = self._build_pattern()
 
     # -- residuals ---------------------------------------------------------------------
-    def evaluate(self, x, kin=None) -> np.ndarray:
+    def evaluate(
+        self, x: np.ndarray, kin: tuple[InverseKinematics, Jacobians] | None = None
+    ) -> np.ndarray:
         lay, dat = self.layout, self.data
         u = unpack(x, lay, dat)
         ik, jac = kin if kin is not None else self.robot.kinematics_batch(u.poses, check=False)
@@ -76,13 +85,15 @@ class Residuals:
             parts.append(prior / self.dl_sd)
         return np.concatenate(parts)
 
-    def _velocity(self, poses, jac) -> np.ndarray:
+    def _velocity(self, poses: np.ndarray, jac: Jacobians) -> np.ndarray:
         st = self.data.stencils
         v = np.einsum("j,Kjc->Kc", self.data.coefficients, poses[st])
         return np.einsum("Kic,Kc->Ki", jac.lengths[st[:, 0]], v)
 
     # -- Jacobian ----------------------------------------------------------------------
-    def jacobian(self, x, kin=None) -> sp.csr_matrix:
+    def jacobian(
+        self, x: np.ndarray, kin: tuple[InverseKinematics, Jacobians] | None = None
+    ) -> sp.csr_matrix:
         lay = self.layout
         u = unpack(x, lay, self.data)
         ik, jac = kin if kin is not None else self.robot.kinematics_batch(u.poses, check=False)
@@ -98,7 +109,9 @@ class Residuals:
         data = np.concatenate(values)
         return sp.csr_matrix((data, (rows, columns)), shape=(self.n_rows, lay.size))
 
-    def _velocity_values(self, poses, ik, jac, cols) -> np.ndarray:
+    def _velocity_values(
+        self, poses: np.ndarray, ik: InverseKinematics, jac: Jacobians, cols: np.ndarray
+    ) -> np.ndarray:
         st, c = self.data.stencils, self.data.coefficients
         k = st[:, 0]
         v = np.einsum("j,Kjc->Kc", c, poses[st])
@@ -122,7 +135,7 @@ class Residuals:
             vals.append(np.full(self.n_prior, 1.0 / self.dl_sd))
         return np.concatenate(vals)
 
-    def _build_pattern(self):
+    def _build_pattern(self) -> tuple[np.ndarray, np.ndarray]:
         """Row and column indices of every Jacobian entry, in the order of the values."""
         lay, dat = self.layout, self.data
         n, N, m, R = lay.n_cables, lay.n_samples, lay.m, self.rows_per_sample
@@ -164,7 +177,7 @@ class Residuals:
         return np.concatenate(rows), np.concatenate(cols)
 
 
-def _take(ik, k):
+def _take(ik: InverseKinematics, k: int | np.ndarray) -> InverseKinematics:
     from cdpr_pin.model.robot import InverseKinematics
 
     g = ik.geometry
@@ -172,5 +185,5 @@ def _take(ik, k):
     return InverseKinematics(ik.lengths[k], ik.swivel[k], ik.tangency[k], ik.p_WA[k], geo)
 
 
-def _take_jac(jac, k):
+def _take_jac(jac: Jacobians, k: int | np.ndarray) -> Jacobians:
     return type(jac)(*(getattr(jac, f)[k] for f in jac.__dataclass_fields__))

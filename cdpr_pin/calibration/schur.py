@@ -21,11 +21,17 @@ into another direct-kinematics branch from their time neighbours.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_pin.calibration.model import Problem, sample_costs
 from cdpr_pin.kinematics.spatial import wrap_angle
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.model.robot import Robot
 
 MAX_STEP = (0.1, 0.25)  # [m, rad] largest pose change of one inner iteration
 RETRACT_SD = 2e-4  # [m] length models tighter than this get the manifold retraction
@@ -71,13 +77,13 @@ class Linearization:
         """(N, q) per-sample reduced scores ``B~_k^T r_w,k`` (compact columns)."""
         return np.einsum("kmi,km->ki", self.B_reduced, self.r_weighted)
 
-    def pose_step(self, dg) -> np.ndarray:
+    def pose_step(self, dg: np.ndarray) -> np.ndarray:
         """(N, 6) predicted pose change for a step ``dg`` of the globals."""
         ext = np.append(dg, 0.0)
         return -(self.x_r + np.einsum("kiq,kq->ki", self.X, ext[self.columns]))
 
 
-def scatter_square(blocks, columns, size) -> np.ndarray:
+def scatter_square(blocks: np.ndarray, columns: np.ndarray, size: int) -> np.ndarray:
     """sum_k blocks_k (q, q) scattered to (size, size) by columns (N, q); dummy column
     ``size`` dropped."""
     if blocks.shape[0] == 0:
@@ -93,25 +99,25 @@ def scatter_square(blocks, columns, size) -> np.ndarray:
     return flat.reshape(side, side)[:size, :size]
 
 
-def scatter_vector(vectors, columns, size) -> np.ndarray:
+def scatter_vector(vectors: np.ndarray, columns: np.ndarray, size: int) -> np.ndarray:
     """sum_k vectors_k (q,) scattered to (size,) by columns (N, q)."""
     flat = np.bincount(columns.ravel(), weights=vectors.ravel(), minlength=size + 1)
     return flat[:size]
 
 
-def batched_inverse(H) -> np.ndarray:
+def batched_inverse(H: np.ndarray) -> np.ndarray:
     """Inverses of (N, k, k) symmetric matrices with a tiny Tikhonov term (masked samples)."""
     k = H.shape[-1]
     tr = np.trace(H, axis1=1, axis2=2)[:, None, None]
     return np.linalg.inv(H + (TIKHONOV * tr + TIKHONOV) * np.eye(k))
 
 
-def finite(x) -> np.ndarray:
+def finite(x: np.ndarray) -> np.ndarray:
     """``x`` with NaN/inf replaced by 0 (checked first: the common case has none)."""
     return x if np.isfinite(x).all() else np.nan_to_num(x, nan=0.0, posinf=0.0, neginf=0.0)
 
 
-def linearize(problem: Problem, poses, g) -> Linearization:
+def linearize(problem: Problem, poses: np.ndarray, g: np.ndarray) -> Linearization:
     """The reduced system at (poses, g) (module docstring)."""
     r, A, B = problem.evaluate(poses, g)
     w = problem.weights()
@@ -151,14 +157,14 @@ def linearize(problem: Problem, poses, g) -> Linearization:
     )
 
 
-def profiled_cost(problem: Problem, poses, g) -> float:
+def profiled_cost(problem: Problem, poses: np.ndarray, g: np.ndarray) -> float:
     """Data cost at (poses, g) plus the prior cost of g."""
     _, c = sample_costs(problem, poses, g)
     res = problem.layout.prior_rows(g)[0]
     return float(np.sum(c)) + 0.5 * float(res @ res)
 
 
-def _clip(step) -> np.ndarray:
+def _clip(step: np.ndarray) -> np.ndarray:
     lin = np.linalg.norm(step[:, :3], axis=1, keepdims=True)
     ang = np.linalg.norm(step[:, 3:], axis=1, keepdims=True)
     scale = np.minimum(1.0, np.minimum(MAX_STEP[0] / np.maximum(lin, 1e-300),
@@ -176,8 +182,9 @@ class PoseSolve:
     iterations: int
 
 
-def solve_poses(problem: Problem, g, poses, rows=None, iterations=30, tol=1e-9,
-                retract=None) -> PoseSolve:  # fmt: skip
+def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
+                rows: ArrayLike | None = None, iterations: int = 30, tol: float = 1e-9,
+                retract: bool | None = None) -> PoseSolve:  # fmt: skip
     """Per-sample damped Gauss-Newton of the poses for fixed globals (module docstring).
 
     With ``retract`` (default: when the length model is stiff, sd below
@@ -238,7 +245,7 @@ def solve_poses(problem: Problem, g, poses, rows=None, iterations=30, tol=1e-9,
     return PoseSolve(canonical(problem.robot, poses), cost, done, it)
 
 
-def canonical(robot, poses) -> np.ndarray:
+def canonical(robot: Robot, poses: ArrayLike) -> np.ndarray:
     """Poses with their angles on the parametrization's principal branch (the same rotation:
     a pose solve may wander to ``eps + 2 pi`` or, in RPY, ``(roll + pi, pi - pitch, yaw + pi)``)."""
     poses = np.array(poses, dtype=float)
@@ -251,7 +258,9 @@ def canonical(robot, poses) -> np.ndarray:
     return poses
 
 
-def polish_poses(problem: Problem, g, poses, costs=None, sweeps=3, iterations=30, jump=5.0):
+def polish_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
+                 costs: ArrayLike | None = None, sweeps: int = 3, iterations: int = 30,
+                 jump: float = 5.0) -> tuple[np.ndarray, np.ndarray, int]:  # fmt: skip
     """Restart samples that jump away from both time neighbours (another direct-kinematics
     branch) from the neighbours' poses; keep the better. A jump is a pose change above
     ``jump`` x the median sample-to-sample change (per coordinate); samples of different

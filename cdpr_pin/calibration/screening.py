@@ -26,7 +26,9 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -36,6 +38,12 @@ from cdpr_pin.calibration.schur import solve_poses
 from cdpr_pin.calibration.varpro import solve
 from cdpr_pin.kinematics.orientation import get as get_orientation
 from cdpr_pin.model.length_fit import fit_controlled
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.calibration.data import CalibrationData
+    from cdpr_pin.model.robot import Robot
 
 DROPS = np.geomspace(0.05, 3.0, 12)  # [pulley span]
 YAWS = (0.0, 0.5 * np.pi, np.pi, -0.5 * np.pi)
@@ -58,6 +66,10 @@ SOFT_LENGTH_SD = 1e-4  # [m] length model of the guess stages
 LOG = logging.getLogger("cdpr_pin.calibration")
 
 
+#: a screened candidate: (profiled cost, first-row pose (6,), globals (G,))
+Candidate = tuple[float, np.ndarray, np.ndarray]
+
+
 @dataclass(frozen=True)
 class Guess:
     """Initial globals and poses, and the screening report (cost per candidate)."""
@@ -70,12 +82,14 @@ class Guess:
     elapsed_s: float
 
 
-def _pose(robot, xyz, rp, yaw) -> np.ndarray:
+def _pose(robot: Robot, xyz: ArrayLike, rp: ArrayLike, yaw: float) -> np.ndarray:
     R = get_orientation("rpy").matrix(np.array([rp[0], rp[1], yaw]))
     return np.r_[xyz, robot.orientation.from_matrix(R)]
 
 
-def candidate_poses(robot, data, extra=()) -> np.ndarray:
+def candidate_poses(
+    robot: Robot, data: CalibrationData, extra: Sequence[ArrayLike] = ()
+) -> np.ndarray:
     """(C, 6) candidate first-row poses (module docstring)."""
     p_WD = robot.pulleys.p_WD
     centre = p_WD.mean(0)
@@ -92,7 +106,7 @@ def candidate_poses(robot, data, extra=()) -> np.ndarray:
     return np.array(out)
 
 
-def pose_for_lengths(robot, data, lengths) -> np.ndarray | None:
+def pose_for_lengths(robot: Robot, data: CalibrationData, lengths: ArrayLike) -> np.ndarray | None:
     """The first-row pose with the given lengths, from the home pose (None if not found)."""
     start = np.asarray(robot.home_pose, dtype=float).copy()
     if data.roll_pitch is not None and robot.n_free == 2 and set(robot.free) == {3, 4}:
@@ -101,7 +115,7 @@ def pose_for_lengths(robot, data, lengths) -> np.ndarray | None:
     return fit.zeta[0] if fit.converged[0] else None
 
 
-def candidate_globals(problem: Problem, pose, template) -> np.ndarray:
+def candidate_globals(problem: Problem, pose: np.ndarray, template: np.ndarray) -> np.ndarray:
     """Globals that make ``pose`` the first row's pose (l0, sigma0); others from template."""
     lay, data = problem.layout, problem.data
     ik = problem.robot.inverse_kinematics_batch(pose[None], check=False)
@@ -112,7 +126,7 @@ def candidate_globals(problem: Problem, pose, template) -> np.ndarray:
     return lay.pack(values)
 
 
-def spread_rows(data, count: int) -> np.ndarray:
+def spread_rows(data: CalibrationData, count: int) -> np.ndarray:
     """About ``count`` rows spread over the log, at least the first row of every segment."""
     N = data.n_samples
     even = np.linspace(0, N - 1, min(count, N)).astype(int)
@@ -120,13 +134,14 @@ def spread_rows(data, count: int) -> np.ndarray:
     return np.unique(np.concatenate([even, firsts, [0]]))
 
 
-def start_poses(problem: Problem, pose, rows, g) -> np.ndarray:
+def start_poses(problem: Problem, pose: np.ndarray, rows: np.ndarray, g: np.ndarray) -> np.ndarray:
     """Poses of ``rows`` at their lengths ``l0 + changes`` from ``pose`` (module docstring)."""
     lengths = problem.length_terms(problem.layout.unpack(g), rows)
     return fitted_poses(problem, np.tile(pose, (len(rows), 1)), rows, lengths)
 
 
-def fitted_poses(problem: Problem, poses, rows, lengths, careful=True) -> np.ndarray:
+def fitted_poses(problem: Problem, poses: ArrayLike, rows: np.ndarray, lengths: np.ndarray,
+                 careful: bool = True) -> np.ndarray:  # fmt: skip
     """``poses`` (k, 6) of data rows ``rows`` moved to the given lengths (k, n) with each
     row's inclinometer roll/pitch: one batched length fit with line search (``careful``,
     the start where it fails), else a few plain Newton steps (the screening)."""
@@ -148,7 +163,9 @@ def fitted_poses(problem: Problem, poses, rows, lengths, careful=True) -> np.nda
     return poses
 
 
-def spread_poses(problem: Problem, rows, sub_poses, g) -> np.ndarray:
+def spread_poses(
+    problem: Problem, rows: np.ndarray, sub_poses: np.ndarray, g: np.ndarray
+) -> np.ndarray:
     """Poses of every row from the solved poses of ``rows``: the nearest solved row (in time)
     of the same segment, or of any segment if it has none, moved to the row's lengths."""
     data = problem.data
@@ -166,7 +183,7 @@ def spread_poses(problem: Problem, rows, sub_poses, g) -> np.ndarray:
     return fitted_poses(problem, start, np.arange(N), lengths)
 
 
-def guess_segments(data, count: int) -> np.ndarray:
+def guess_segments(data: CalibrationData, count: int) -> np.ndarray:
     """Segment 0 and up to ``count - 1`` others spread over the log."""
     S = data.n_segments
     if S <= count:
@@ -174,7 +191,7 @@ def guess_segments(data, count: int) -> np.ndarray:
     return np.unique(np.round(np.linspace(0, S - 1, count)).astype(int))
 
 
-def restricted(problem: Problem, segments) -> tuple[Problem, np.ndarray]:
+def restricted(problem: Problem, segments: np.ndarray) -> tuple[Problem, np.ndarray]:
     """The problem on the rows of ``segments`` only (relabelled 0..k-1, their segment
     changes kept), and those rows' indices: the guess's cost does not grow with S."""
     data, lay = problem.data, problem.layout
@@ -196,7 +213,9 @@ def restricted(problem: Problem, segments) -> tuple[Problem, np.ndarray]:
     return out, rows
 
 
-def expand_globals(problem: Problem, sub: Problem, segments, g_sub) -> np.ndarray:
+def expand_globals(
+    problem: Problem, sub: Problem, segments: np.ndarray, g_sub: np.ndarray
+) -> np.ndarray:
     """Globals of ``problem`` from those of the restricted problem: the segment changes of
     the other segments at their measured values."""
     lay = problem.layout
@@ -208,7 +227,7 @@ def expand_globals(problem: Problem, sub: Problem, segments, g_sub) -> np.ndarra
     return lay.pack(values)
 
 
-def _folded(problem: Problem, rows, globals_list) -> Problem:
+def _folded(problem: Problem, rows: np.ndarray, globals_list: Sequence[np.ndarray]) -> Problem:
     """A problem without globals whose readings hold the candidate globals (stage 1)."""
     data, lay = problem.data, problem.layout
     sub = data.subset(rows)
@@ -233,7 +252,8 @@ def _folded(problem: Problem, rows, globals_list) -> Problem:
     return flat
 
 
-def screen(problem: Problem, poses, gs, rows, iterations: int, careful: bool) -> list:
+def screen(problem: Problem, poses: Sequence[np.ndarray], gs: Sequence[np.ndarray],
+           rows: np.ndarray, iterations: int, careful: bool) -> list[Candidate]:  # fmt: skip
     """[(cost, pose, g)] sorted by the profiled cost on ``rows`` after ``iterations`` pose
     iterations of every candidate (one batched solve; ``careful``: start poses by the
     length fit with line search)."""
@@ -247,7 +267,9 @@ def screen(problem: Problem, poses, gs, rows, iterations: int, careful: bool) ->
     return [(float(c), poses[j], gs[j]) for c, j in ranked if np.isfinite(c)]
 
 
-def _candidates(problem: Problem, template, extra, initial_lengths):
+def _candidates(problem: Problem, template: np.ndarray, extra: Sequence[ArrayLike],
+                initial_lengths: ArrayLike | None,
+                ) -> tuple[list[np.ndarray], list[np.ndarray]]:  # fmt: skip
     """Candidate (poses, globals): the grid of :func:`candidate_poses`, the extra poses and,
     if given, the user's lengths (with the pose that has them)."""
     robot, data, lay = problem.robot, problem.data, problem.layout
@@ -273,7 +295,8 @@ def _candidates(problem: Problem, template, extra, initial_lengths):
     return poses, gs
 
 
-def diverse(layout, ranked, count: int, spread: float = DROP_SPREAD) -> list:
+def diverse(layout: GlobalLayout, ranked: Sequence[Candidate], count: int,
+            spread: float = DROP_SPREAD) -> list[Candidate]:  # fmt: skip
     """The best ``count`` candidates whose mean length (the platform's drop, the main
     unknown of a far start) differs by more than ``spread`` (relative) from those kept: the
     best few of a screening often share one wrong basin."""
@@ -305,7 +328,8 @@ def soft(problem: Problem, stiff: bool = False) -> Problem:
     return out
 
 
-def _refine(pr: Problem, judge: Problem, ranked, deadline) -> tuple | None:
+def _refine(pr: Problem, judge: Problem, ranked: Sequence[Candidate],
+            deadline: float | None) -> tuple | None:  # fmt: skip
     """Stage 2: every candidate of ``ranked`` solved on ``pr`` to convergence, then a few
     steps on ``judge`` (the common length model), whose cost decides."""
     best = None  # (cost, g, poses of the refinement rows)
@@ -324,8 +348,9 @@ def _refine(pr: Problem, judge: Problem, ranked, deadline) -> tuple | None:
     return best
 
 
-def initial_guess(problem: Problem, extra_poses=(), initial_lengths=None,
-                  deadline=None) -> Guess:  # fmt: skip
+def initial_guess(problem: Problem, extra_poses: Sequence[ArrayLike] = (),
+                  initial_lengths: ArrayLike | None = None,
+                  deadline: float | None = None) -> Guess:  # fmt: skip
     """(g, poses) from the candidate scan (module docstring)."""
     from cdpr_pin.exceptions import ConvergenceError
 

@@ -33,12 +33,19 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Collection
 from dataclasses import dataclass, field, fields, replace
+from os import PathLike
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError
+
+if TYPE_CHECKING:
+    from cdpr_pin.calibration.problem import NoiseModel
+    from cdpr_pin.experiments.sensors import SensorSuite
 
 DEG = math.pi / 180.0
 DISTRIBUTIONS = ("gaussian", "uniform")
@@ -58,7 +65,7 @@ _UNITS = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "cm": 1e-2, "rad": 1.0, "deg": DEG, 
 _QUANTITY = re.compile(r"^\s*([-+0-9.eE]+)\s*([A-Za-z/ ]*)\s*$")
 
 
-def quantity(value, where: str) -> float:
+def quantity(value: object, where: str) -> float:
     """A number in SI from a number or a string with a unit (``"0.5 deg"``)."""
     if isinstance(value, bool):
         raise ConfigurationError(f"{where}: expected a number, got {value!r}")
@@ -99,7 +106,7 @@ class Channel:
     bias: float = 0.0
     floor: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not (self.sd > 0 and math.isfinite(self.sd)):
             raise ConfigurationError(f"sensor sd must be positive and finite, got {self.sd!r}")
         if self.distribution not in DISTRIBUTIONS:
@@ -108,7 +115,7 @@ class Channel:
             )
 
 
-def _channel(group: str, **kwargs) -> Channel:
+def _channel(group: str, **kwargs: Any) -> Channel:
     return Channel(DEFAULT_SD[group], floor=FLOOR_SD[group], **kwargs)
 
 
@@ -145,7 +152,7 @@ class SensorModel:
     slack_tension: float = SLACK_TENSION
     channels: dict = field(default_factory=dict)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if isinstance(self.estimate_mount, bool) or self.estimate_mount not in (0, 2, 3):
             raise ConfigurationError(
                 f"estimate_mount must be 0, 2 or 3 angles, got {self.estimate_mount!r}"
@@ -168,7 +175,7 @@ class SensorModel:
         """The model of channel ``name`` of ``group`` (a per-channel override if given)."""
         return self.channels.get(name, getattr(self, group))
 
-    def with_sd(self, **sds) -> SensorModel:
+    def with_sd(self, **sds: float) -> SensorModel:
         """A copy with new start sd's per group or channel name (SI), e.g. ``swivel=0.003``."""
         out = self
         for key, sd in sds.items():
@@ -206,7 +213,7 @@ class SensorModel:
         return out
 
 
-def from_noise_model(noise) -> SensorModel:
+def from_noise_model(noise: NoiseModel) -> SensorModel:
     """The fixed sensor model of a legacy :class:`~cdpr_pin.calibration.problem.NoiseModel`
     (thesis weights: uniform swivel and length-change errors, Gaussian inclinometers, the
     length-model tolerance; mount and lag known to be zero)."""
@@ -220,7 +227,7 @@ def from_noise_model(noise) -> SensorModel:
     ).fixed()
 
 
-def from_sensor_suite(suite) -> SensorModel:
+def from_sensor_suite(suite: SensorSuite) -> SensorModel:
     """The sensor model of simulated sensors (an :class:`~cdpr_pin.experiments.sensors.
     SensorSuite`): their swivel, winch-encoder and inclinometer noise known and held (a
     simulation knows its sensors as a data sheet would), the length model (constant length
@@ -254,13 +261,13 @@ _EXTRA = {
 _TOP = set(GROUPS) | {"slack_tension", "channels"}
 
 
-def _bool(value, where: str):
+def _bool(value: object, where: str) -> bool | None:
     if value is None or isinstance(value, bool):
         return value
     raise ConfigurationError(f"{where}: expected true or false, got {value!r}")
 
 
-def _read_channel(data, base: Channel, where: str, extra=()) -> Channel:
+def _read_channel(data: object, base: Channel, where: str, extra: Collection[str] = ()) -> Channel:
     if not isinstance(data, dict):
         raise ConfigurationError(f"{where}: expected a mapping, got {data!r}")
     unknown = sorted(set(data) - _CHANNEL_KEYS - set(extra))
@@ -282,7 +289,7 @@ def _read_channel(data, base: Channel, where: str, extra=()) -> Channel:
         raise ConfigurationError(f"{where}: {exc}") from None
 
 
-def sensor_model_from_dict(data, where: str = "sensors") -> SensorModel:
+def sensor_model_from_dict(data: object, where: str = "sensors") -> SensorModel:
     """A :class:`SensorModel` from a mapping (the sensors YAML, module docstring)."""
     if data is None:
         return SensorModel()
@@ -354,7 +361,7 @@ def _channel_base(name: str, kw: dict, model: SensorModel) -> Channel:
     return kw.get(group, getattr(model, group))
 
 
-def load_sensor_model(path) -> SensorModel:
+def load_sensor_model(path: str | PathLike) -> SensorModel:
     """Read a sensors YAML file (module docstring); errors name the file and the entry."""
     import yaml
 

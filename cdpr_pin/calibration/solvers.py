@@ -13,6 +13,7 @@ of S (rank of the problem in l^0), their directions and the covariance of the gl
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,7 +37,9 @@ class SparseOutcome:
     fun: np.ndarray
 
 
-def _split_normal(J, n_pose, damping=0.0):
+def _split_normal(
+    J: sp.spmatrix, n_pose: int, damping: float = 0.0
+) -> tuple[sp.csc_matrix, sp.csr_matrix, np.ndarray]:
     H = (J.T @ J).tocsc()
     A = H[:n_pose, :n_pose]
     B = H[:n_pose, n_pose:].tocsr()  # sparse: B^T (A^-1 B) is much faster than dense BLAS
@@ -47,7 +50,9 @@ def _split_normal(J, n_pose, damping=0.0):
     return A.tocsc(), B, C
 
 
-def schur_solve(J, rhs, n_pose, damping=0.0):
+def schur_solve(
+    J: sp.spmatrix, rhs: np.ndarray, n_pose: int, damping: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Solve ``(J^T J + damping diag) dx = rhs`` by elimination of the pose block."""
     A, B, C = _split_normal(J, n_pose, damping)
     lu = spla.splu(A)
@@ -58,7 +63,9 @@ def schur_solve(J, rhs, n_pose, damping=0.0):
     return np.concatenate([Aib - AiB @ dg, dg]), S
 
 
-def global_diagnostics(J, n_pose, n_dof_rows, cost):
+def global_diagnostics(
+    J: sp.spmatrix, n_pose: int, n_dof_rows: int, cost: float
+) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
     """Singular values (descending) of the reduced Jacobian of the globals, their rank, the
     covariance of the globals and the singular directions (columns)."""
     A, B, C = _split_normal(J, n_pose)
@@ -83,16 +90,16 @@ def global_diagnostics(J, n_pose, n_dof_rows, cost):
 
 
 def solve_schur(
-    fun,
-    jac,
-    x0,
-    n_pose,
-    max_iterations=100,
-    xtol=1e-10,
-    ftol=1e-10,
-    callback=None,
-    project=None,
-):
+    fun: Callable[[np.ndarray], np.ndarray],
+    jac: Callable[[np.ndarray], sp.spmatrix],
+    x0: np.ndarray,
+    n_pose: int,
+    max_iterations: int = 100,
+    xtol: float = 1e-10,
+    ftol: float = 1e-10,
+    callback: Callable[[int, float], object] | None = None,
+    project: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> SparseOutcome:
     """Levenberg-Marquardt with Schur-complement steps (a :class:`SparseOutcome`).
 
     ``project(x)`` (optional) is a retraction applied to every trial point, here the return
@@ -135,7 +142,11 @@ def solve_schur(
     return SparseOutcome(x, float(cost), it, converged, message, jac(x), r)
 
 
-def _trial(fun, x, project):
+def _trial(
+    fun: Callable[[np.ndarray], np.ndarray],
+    x: np.ndarray,
+    project: Callable[[np.ndarray], np.ndarray] | None,
+) -> tuple[np.ndarray, np.ndarray, float]:
     """Residual at ``x`` and at its projection; keep the better one."""
     r = fun(x)
     cost = 0.5 * r @ r
@@ -149,8 +160,15 @@ def _trial(fun, x, project):
 
 
 def solve_trf(
-    fun, jac, x0, sparsity=None, max_nfev=200, tol=1e-12, jac_mode="analytic", loss="linear"
-):
+    fun: Callable[[np.ndarray], np.ndarray],
+    jac: Callable[[np.ndarray], sp.spmatrix],
+    x0: np.ndarray,
+    sparsity: sp.spmatrix | None = None,
+    max_nfev: int = 200,
+    tol: float = 1e-12,
+    jac_mode: str = "analytic",
+    loss: str = "linear",
+) -> SparseOutcome:
     """SciPy TRF with the sparse analytic Jacobian (or '2-point' with ``sparsity``)."""
     kwargs = dict(
         method="trf",

@@ -11,12 +11,17 @@ constant-length manifold of each segment, which is all the calibration equations
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_pin.calibration.guess import solve_controlled
 from cdpr_pin.calibration.problem import NoiseModel
 from cdpr_pin.experiments.logs import MeasurementLog
+
+if TYPE_CHECKING:
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.model.robot import Robot
 
 # Swing centres (offsets from the home pose [m]) of the thesis's Figs. 3.1-3.9.
 CONFIG_CENTRES = {
@@ -47,7 +52,9 @@ class SyntheticTruth:
     initial_swivel: np.ndarray  # (n,) swivel angles at row 0 [rad]
 
 
-def swing_poses(robot, centre, n_samples, dt, amplitude, rng, damping=0.3):
+def swing_poses(robot: Robot, centre: np.ndarray, n_samples: int, dt: float, amplitude: float,
+                rng: np.random.Generator,
+                damping: float = 0.3) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Poses (n_samples, 6) swinging about ``centre`` at constant lengths, and the lengths."""
     lengths = robot.inverse_kinematics(centre).lengths
     t = np.arange(n_samples) * dt
@@ -65,16 +72,16 @@ def swing_poses(robot, centre, n_samples, dt, amplitude, rng, damping=0.3):
 
 
 def make_log(
-    robot,
-    config="C",
-    seed=0,
+    robot: Robot,
+    config: str = "C",
+    seed: int = 0,
     noise: NoiseModel | None = THESIS_NOISE,
-    swivel="incremental",
-    inclinometers=True,
-    n_samples=None,
-    dt=0.01,
-    amplitude=SWING_AMPLITUDE,
-):
+    swivel: str = "incremental",
+    inclinometers: bool = True,
+    n_samples: int | None = None,
+    dt: float = 0.01,
+    amplitude: float = SWING_AMPLITUDE,
+) -> tuple[MeasurementLog, SyntheticTruth]:
     """A synthetic log of one thesis configuration and its ground truth.
 
     Parameters

@@ -24,7 +24,9 @@ from cdpr_pin.calibration.problem import Formulation, NoiseModel
 THESIS_METHODS = ("incremental_swivel", "absolute_swivel", "swivel_inclinometer")
 
 
-def formulation(method: str, noise: NoiseModel, velocity_equations: bool = True, order: int = 7):
+def formulation(
+    method: str, noise: NoiseModel, velocity_equations: bool = True, order: int = 7
+) -> Formulation:
     """The :class:`Formulation` of one published algorithm."""
     common = dict(
         length_changes="exact",

@@ -29,11 +29,17 @@ correlation. ``n_eff = N var_naive / var_reported`` is the effective sample size
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_pin.calibration.noise import inverse_or_pinv
 from cdpr_pin.calibration.schur import Linearization, scatter_square
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from cdpr_pin.calibration.data import CalibrationData
 
 MIN_BLOCKS = 5
 TIME_BLOCKS = 8
@@ -60,7 +66,8 @@ class Covariances:
         return np.sqrt(np.abs(np.diag(getattr(self, kind))))
 
 
-def time_blocks(t, run, count: int = TIME_BLOCKS, length: float | None = None) -> np.ndarray:
+def time_blocks(t: ArrayLike, run: np.ndarray, count: int = TIME_BLOCKS,
+                length: float | None = None) -> np.ndarray:  # fmt: skip
     """(N,) labels of consecutive time blocks (``length`` [s], default the log's span /
     ``count``) that never straddle a run boundary."""
     t = np.asarray(t, dtype=float)
@@ -77,7 +84,9 @@ def time_blocks(t, run, count: int = TIME_BLOCKS, length: float | None = None) -
     return labels
 
 
-def resampling_blocks(data, given=None) -> tuple[np.ndarray, str]:
+def resampling_blocks(
+    data: CalibrationData, given: ArrayLike | None = None
+) -> tuple[np.ndarray, str]:
     """Labels of the jackknife blocks and their kind (module docstring)."""
     if given is not None:
         given = np.asarray(given)
@@ -93,13 +102,15 @@ def resampling_blocks(data, given=None) -> tuple[np.ndarray, str]:
     return time_blocks(data.t, data.run), "time"
 
 
-def _block_sums(lin: Linearization, labels):
+def _block_sums(
+    lin: Linearization, labels: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     u = lin.scores()
     ids, inv = np.unique(labels, return_inverse=True)
     return u, ids, inv
 
 
-def block_scores(lin: Linearization, labels) -> np.ndarray:
+def block_scores(lin: Linearization, labels: np.ndarray) -> np.ndarray:
     """(B, G) summed scores U_b of every block."""
     u, ids, inv = _block_sums(lin, labels)
     side = lin.size + 1
@@ -108,7 +119,7 @@ def block_scores(lin: Linearization, labels) -> np.ndarray:
     return flat.reshape(len(ids), side)[:, : lin.size]
 
 
-def sandwich(lin: Linearization, labels, S_inv) -> np.ndarray:
+def sandwich(lin: Linearization, labels: np.ndarray, S_inv: np.ndarray) -> np.ndarray:
     U = block_scores(lin, labels)
     nb = len(U)
     U = U - U.mean(0)
@@ -116,7 +127,7 @@ def sandwich(lin: Linearization, labels, S_inv) -> np.ndarray:
     return S_inv @ M @ S_inv
 
 
-def linearized_jackknife(lin: Linearization, labels) -> tuple[np.ndarray, np.ndarray,
+def linearized_jackknife(lin: Linearization, labels: np.ndarray) -> tuple[np.ndarray, np.ndarray,
                                                             np.ndarray]:  # fmt: skip
     """Delete-one-block jackknife (G, G), its bias-reduced cluster variant (G, G) and the
     jackknife shifts (B, G).
@@ -150,7 +161,7 @@ def linearized_jackknife(lin: Linearization, labels) -> tuple[np.ndarray, np.nda
     return (B - 1) / B * d.T @ d, (B - 1) / B * c.T @ c, jk
 
 
-def autocorrelation_time(x, max_lag=None) -> float:
+def autocorrelation_time(x: ArrayLike, max_lag: int | None = None) -> float:
     """Integrated autocorrelation time [samples] (Geyer's initial positive sequence)."""
     x = np.asarray(x, dtype=float) - np.mean(x)
     n = len(x)
@@ -169,7 +180,8 @@ def autocorrelation_time(x, max_lag=None) -> float:
     return tau
 
 
-def block_length(lin: Linearization, data, S_inv, factor=BLOCK_FACTOR, minimum=0.5) -> float:
+def block_length(lin: Linearization, data: CalibrationData, S_inv: np.ndarray,
+                 factor: float = BLOCK_FACTOR, minimum: float = 0.5) -> float:  # fmt: skip
     """Sandwich block length [s]: ``factor`` x the largest integrated autocorrelation time of
     the influence series of the common globals, per run (pooled), at least ``minimum``."""
     u = lin.scores()
@@ -186,14 +198,15 @@ def block_length(lin: Linearization, data, S_inv, factor=BLOCK_FACTOR, minimum=0
     return max(minimum, factor * float(max(taus, default=1.0)) * dt)
 
 
-def degrees_of_freedom(lin: Linearization, valid) -> float:
+def degrees_of_freedom(lin: Linearization, valid: np.ndarray) -> float:
     """Rows (data + prior) minus unknowns (6 per sample with data, globals)."""
     rows = float(np.sum(valid)) + len(lin.prior[0])
     poses = 6.0 * float(np.sum(np.any(valid, axis=1)))
     return max(rows - poses - lin.size, 1.0)
 
 
-def covariances(lin: Linearization, data, valid, blocks=None) -> Covariances:
+def covariances(lin: Linearization, data: CalibrationData, valid: np.ndarray,
+                blocks: ArrayLike | None = None) -> Covariances:  # fmt: skip
     """Every covariance of the module docstring at the final linearization."""
     S_inv = inverse_or_pinv(lin.S)
     chi2 = 2.0 * lin.cost

@@ -19,12 +19,17 @@ globals leave their plausible range (``plausible(g)`` returns a reason: e.g. a l
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_pin.calibration.model import Problem
 from cdpr_pin.calibration.schur import Linearization, linearize, polish_poses, solve_poses
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 DECREMENT_TOL = 1e-6
 STEP_TOL = 1e-2
@@ -46,7 +51,7 @@ class SolveOutcome:
     failure: str | None = None  # reason of a fast failure (budget, implausible globals)
 
 
-def _solve_sym(S, b, damping) -> np.ndarray:
+def _solve_sym(S: np.ndarray, b: np.ndarray, damping: float) -> np.ndarray:
     d = np.diag(S).copy()
     d = np.where(d > 0, d, 1.0)
     M = S + damping * np.diag(d) + 1e-14 * np.diag(d)
@@ -56,7 +61,7 @@ def _solve_sym(S, b, damping) -> np.ndarray:
         return np.linalg.lstsq(M, b, rcond=None)[0]
 
 
-def global_sd(S) -> np.ndarray:
+def global_sd(S: np.ndarray) -> np.ndarray:
     """sqrt(diag(S^-1)) (pseudo-inverse where singular)."""
     try:
         return np.sqrt(np.abs(np.diag(np.linalg.inv(S))))
@@ -64,9 +69,12 @@ def global_sd(S) -> np.ndarray:
         return np.sqrt(np.abs(np.diag(np.linalg.pinv(S))))
 
 
-def solve(problem: Problem, g0, poses0, max_iterations: int = 100, decrement_tol=DECREMENT_TOL,
-          step_tol=STEP_TOL, inner_iterations: int = 30, deadline: float | None = None,
-          plausible=None, callback=None, polish: bool = True) -> SolveOutcome:  # fmt: skip
+def solve(problem: Problem, g0: np.ndarray, poses0: ArrayLike, max_iterations: int = 100,
+          decrement_tol: float = DECREMENT_TOL, step_tol: float = STEP_TOL,
+          inner_iterations: int = 30, deadline: float | None = None,
+          plausible: Callable[[np.ndarray], str | None] | None = None,
+          callback: Callable[[int, float], object] | None = None,
+          polish: bool = True) -> SolveOutcome:  # fmt: skip
     """Minimize the profiled cost over the globals from (g0, poses0) (module docstring).
 
     deadline : ``time.monotonic()`` value at which the solve stops (time budget).
@@ -137,6 +145,6 @@ def solve(problem: Problem, g0, poses0, max_iterations: int = 100, decrement_tol
     return SolveOutcome(g, poses, lin, converged, it, message, tuple(history), failure)
 
 
-def _prior_cost(problem: Problem, g) -> float:
+def _prior_cost(problem: Problem, g: np.ndarray) -> float:
     res = problem.layout.prior_rows(g)[0]
     return 0.5 * float(res @ res)
