@@ -3,8 +3,8 @@
 Every public callable defined in a ``cdpr_pin`` module (module-level functions, classes,
 their public methods, ``__init__``/``__call__`` and properties) must annotate each parameter
 and its return, so coverage cannot regress; ``mypy`` (configured in ``pyproject.toml``, run by
-``.ci/run``) checks that the annotations are right. ``cdpr_pin.calibration`` is excluded
-while it is rewritten (see the mypy override in ``pyproject.toml``).
+``.ci/run``) checks that the annotations are right. The whole package is covered,
+``cdpr_pin.calibration`` (with ``calibration.dynamic``) included.
 
 ``python tests/test_typing.py`` prints the fraction of public parameters and returns typed.
 """
@@ -20,14 +20,13 @@ from types import ModuleType
 
 import cdpr_pin
 
-EXCLUDED = ("cdpr_pin.calibration",)
 _DUNDERS_CHECKED = ("__init__", "__call__")
 
 
 def _modules() -> Iterator[ModuleType]:
     for info in pkgutil.walk_packages(cdpr_pin.__path__, "cdpr_pin."):
         name = info.name
-        if name.startswith(EXCLUDED) or any(p.startswith("_") for p in name.split(".")[1:]):
+        if any(p.startswith("_") for p in name.split(".")[1:]):
             continue
         yield importlib.import_module(name)
 
@@ -97,7 +96,8 @@ def test_the_walk_finds_the_public_api() -> None:
     names = {name for name, _ in public_callables()}
     assert "cdpr_pin.model.loader.thesis_robot" in names
     assert "cdpr_pin.dk.solver.direct_kinematics" in names
-    assert not any(name.startswith(EXCLUDED) for name in names)
+    assert "cdpr_pin.calibration.calibrate" in names
+    assert "cdpr_pin.calibration.dynamic.method.calibrate_dynamic" in names
     assert len(names) > 300
 
 

@@ -43,7 +43,7 @@ def _check_order(order: object) -> int:
     return int(order)
 
 
-def _check_dt(dt: object) -> float:
+def _check_dt(dt: float) -> float:
     try:
         value = float(dt)
     except (TypeError, ValueError) as exc:

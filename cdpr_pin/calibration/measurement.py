@@ -35,7 +35,7 @@ def up_vector(robot: Robot) -> np.ndarray:
     return -g / np.linalg.norm(g)
 
 
-def rotation_from_vector(a: np.ndarray) -> np.ndarray:
+def rotation_from_vector(a: ArrayLike) -> np.ndarray:
     """Rodrigues' formula ``exp([a]x)`` (3, 3) of a rotation vector (3,) [rad]."""
     a = np.asarray(a, dtype=float)
     th = float(np.linalg.norm(a))

@@ -16,14 +16,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_pin.calibration.layout import GlobalLayout
-
-if TYPE_CHECKING:
-    from numpy.typing import ArrayLike
 
 RANK_RTOL = 1e-6
 
@@ -69,7 +65,7 @@ class Observability:
                 "weakest": self.weakest()}  # fmt: skip
 
 
-def describe_direction(v: ArrayLike, names: Sequence[str], top: int = 4) -> str:
+def describe_direction(v: np.ndarray, names: Sequence[str], top: int = 4) -> str:
     """``l0 (+0.53, +0.53, -0.47, -0.46), compliance[4] +0.05``: a block whose components
     all matter is printed as a vector, else its largest components by name."""
     v = np.asarray(v, dtype=float)

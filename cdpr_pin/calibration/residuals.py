@@ -110,7 +110,7 @@ class Residuals:
         return sp.csr_matrix((data, (rows, columns)), shape=(self.n_rows, lay.size))
 
     def _velocity_values(
-        self, poses: np.ndarray, ik: InverseKinematics, jac: Jacobians, cols: np.ndarray
+        self, poses: np.ndarray, ik: InverseKinematics, jac: Jacobians, cols: list[int]
     ) -> np.ndarray:
         st, c = self.data.stencils, self.data.coefficients
         k = st[:, 0]

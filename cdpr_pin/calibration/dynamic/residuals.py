@@ -212,7 +212,7 @@ class DynamicModel:
 
     def cost(
         self, est: Estimate, window: float | None = None, u: np.ndarray | None = None
-    ) -> float:
+    ) -> tuple[float, np.ndarray, np.ndarray]:
         """Cost (chi-square / 2) at ``est`` moved by chart steps ``u`` (K, f), and the initial
         states and chart ``w`` reached (real arithmetic only)."""
         n_use = self.n_use(window)
