@@ -24,6 +24,14 @@ if TYPE_CHECKING:
 
 
 NAME = "calibrate"
+#: Report units of the noise groups (SI value x scale): lengths in mm, angles in degrees.
+_NOISE_UNITS = {
+    "lengths": (1e3, "mm"),
+    "length_changes": (1e3, "mm"),
+    "swivel": (180.0 / np.pi, "deg"),
+    "inclinometer": (180.0 / np.pi, "deg"),
+    "yaw": (180.0 / np.pi, "deg"),
+}
 HELP = "self-calibration of the initial cable lengths from a free-motion log (thesis Ch. 3)"
 
 
@@ -148,7 +156,9 @@ def _print_human(robot: Robot, result: Any, log: MeasurementLog) -> None:
             print(f"weak direction {text} (sd from the data, not the noise, when s < 1)")
     for ch in getattr(result, "noise", ()):
         state = "re-estimated" if ch.estimated else "held (not estimable from this log)"
-        print(f"noise {ch.name}: {ch.sd:.3g} (start {ch.start_sd:.3g}) {state}")
+        scale, unit = _NOISE_UNITS.get(ch.group, (1.0, ""))
+        sd, start = scale * ch.sd, scale * ch.start_sd
+        print(f"noise {ch.name}: {sd:.3g} {unit} (start {start:.3g} {unit}) {state}")
     print(f"{'cable':>10} {'l0 [mm]':>12} {'std [mm]':>9} {'sigma0 [deg]':>13}")
     for i, name in enumerate(robot.pulleys.names):
         s0 = f"{np.degrees(result.sigma0[i]):13.3f}" if result.sigma0 is not None else " " * 13
