@@ -209,3 +209,14 @@ def test_calibrate_dispatches_ml_dynamic(monkeypatch):
     np.testing.assert_allclose(seen["initial"], l0)
     with pytest.raises(calibration.CalibrationError, match="fake"):
         calibration.calibrate(robot, log, "ml_dynamic", raise_on_failure=True)
+
+
+def test_ml_dynamic_refuses_options_it_does_not_use():
+    import cdpr_pin.calibration as calibration
+
+    robot = cdpr_pin.thesis_robot()
+    log, _ = run_experiment(robot, _config("C", 2, 20), seed=0, encoders="absolute")
+    with pytest.raises(ConfigurationError, match="velocity_equations"):
+        calibration.calibrate(robot, log, "ml_dynamic", velocity_equations=True)
+    with pytest.raises(ConfigurationError, match="solver"):
+        calibration.calibrate(robot, log, "ml_dynamic", solver="trf")

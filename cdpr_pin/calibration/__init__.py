@@ -206,6 +206,12 @@ def calibrate(
     max_iterations = _check_iterations(max_iterations)
     method = method or improved.best_method(log)
     if method in _REGISTERED:
+        ignored = {"noise": noise is not None, "velocity_equations": velocity_equations is not None,
+                   "order": order != 7, "solver": solver is not None,
+                   "formulation": formulation is not None, "loss": loss != "linear"}  # fmt: skip
+        if any(ignored.values()):
+            names = ", ".join(k for k, v in ignored.items() if v)
+            raise ConfigurationError(f"method {method!r} does not take {names}")
         opts = replace(options or CalibrationOptions(), max_iterations=max_iterations)
         result = _REGISTERED[method](robot, log, initial_lengths=_check_lengths(robot,
                                      initial_lengths), sensors=sensors or SensorModel(),
