@@ -220,3 +220,17 @@ def test_ml_dynamic_refuses_options_it_does_not_use():
         calibration.calibrate(robot, log, "ml_dynamic", velocity_equations=True)
     with pytest.raises(ConfigurationError, match="solver"):
         calibration.calibrate(robot, log, "ml_dynamic", solver="trf")
+
+
+def test_ml_dynamic_refuses_a_sensor_model_or_options_it_would_ignore():
+    import cdpr_pin.calibration as calibration
+
+    robot = cdpr_pin.thesis_robot()
+    log, _ = run_experiment(robot, _config("C", 2, 20), seed=0, encoders="absolute")
+    with pytest.raises(ConfigurationError, match="estimate_mount"):
+        calibration.calibrate(
+            robot, log, "ml_dynamic", sensors=calibration.SensorModel(estimate_mount=2)
+        )
+    with pytest.raises(ConfigurationError, match="exclude"):
+        options = calibration.CalibrationOptions(exclude=("dsigma_2",))
+        calibration.calibrate(robot, log, "ml_dynamic", options=options)

@@ -23,7 +23,7 @@ with absolute swivel angles, else ``ml_incremental``.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import fields, replace
 from os import PathLike
 from typing import TYPE_CHECKING
 
@@ -78,6 +78,20 @@ def available_methods() -> tuple[str, ...]:
     return METHODS + tuple(_REGISTERED)
 
 
+def _changed(value: object, default: object) -> list[str]:
+    """Names of the dataclass fields of ``value`` that differ from ``default`` (arrays by
+    value)."""
+
+    def differs(a: object, b: object) -> bool:
+        if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+            return not np.array_equal(a, b)
+        return bool(a != b)
+
+    return [
+        f.name for f in fields(value) if differs(getattr(value, f.name), getattr(default, f.name))
+    ]
+
+
 def _ml_dynamic(
     robot: Robot,
     log: MeasurementLog,
@@ -89,9 +103,15 @@ def _ml_dynamic(
 ) -> CalibrationResult:
     """``method="ml_dynamic"``: :func:`cdpr_pin.calibration.dynamic.calibrate_dynamic`
     (imported on first use; its result has the fields of :class:`CalibrationResult` the
-    callers read: ``ok``, ``status``, ``converged``, ``initial_lengths``, ``std`` ...)."""
+    callers read: ``ok``, ``status``, ``converged``, ``initial_lengths``,
+    ``initial_lengths_std`` ...). A sensor model or options it would not use are refused."""
     from cdpr_pin.calibration.dynamic import DynamicOptions, calibrate_dynamic
 
+    unused = _changed(sensors, SensorModel()) + _changed(
+        options, replace(CalibrationOptions(), max_iterations=options.max_iterations)
+    )
+    if unused:
+        raise ConfigurationError(f"method 'ml_dynamic' does not take {', '.join(unused)}")
     dyn_options = DynamicOptions(max_iterations=options.max_iterations)
     result: CalibrationResult = calibrate_dynamic(  # duck-typed: DynamicCalibrationResult
         robot, log, initial_lengths, options=dyn_options, progress=progress
