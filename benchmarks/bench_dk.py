@@ -23,7 +23,7 @@ import warnings
 from functools import partial
 
 import numpy as np
-from common import RESULTS, machine
+from common import RESULTS, machine, trajectory
 from scipy.optimize import least_squares
 
 import cdpr_pin
@@ -47,18 +47,6 @@ CASES = [
 def log(msg):
     sys.stderr.write(msg + "\n")
     sys.stderr.flush()
-
-
-def trajectory(robot, n=N_TRAJ, dt=0.01):
-    t = np.arange(n) * dt
-    z = np.tile(robot.home_pose, (n, 1))
-    z[:, 0] += 0.2 * np.sin(0.7 * t)
-    z[:, 1] += 0.1 * np.sin(1.3 * t)
-    z[:, 2] += 0.1 * np.sin(0.5 * t)
-    z[:, 3] += 0.05 * np.sin(2.0 * t)
-    z[:, 4] += 0.05 * np.cos(1.7 * t)
-    z[:, 5] += 0.1 * np.sin(1.1 * t)
-    return z
 
 
 def meas(robot, zetas, sensors):

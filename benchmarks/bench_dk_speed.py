@@ -37,7 +37,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from bench_dk import trajectory
+from common import trajectory
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -68,11 +68,10 @@ def measurements(robot, zetas, sensors):
 def worker() -> dict:
     """Times of the items 1-3 with the cdpr_pin on sys.path (old or new)."""
     import cdpr_pin
-    import cdpr_pin.dk.solver as solver_module
-    from cdpr_pin.dk.batch import direct_kinematics_batch, direct_kinematics_series
-    from cdpr_pin.dk.solver import DKSolver, direct_kinematics
-    from cdpr_pin.kinematics.fast import LeanKinematics
 
+    solver_module, direct_kinematics_batch, direct_kinematics_series = _dk_modules()
+    DKSolver, LeanKinematics = solver_module.DKSolver, _lean_kinematics()
+    direct_kinematics = solver_module.direct_kinematics
     out = {"package": str(Path(cdpr_pin.__file__).parent)}
     out["compiled"] = bool(getattr(solver_module, "COMPILED", False))  # the numba solve
     for name, sensors in CASES:
@@ -112,15 +111,49 @@ def worker() -> dict:
     return out
 
 
+def _dk_modules():
+    """``(solver module, direct_kinematics_batch, direct_kinematics_series)`` of the package on
+    sys.path: the layout of issue 11 (``cdpr_pin.dk.solver``, ``cdpr_pin.dk.batch``) or the
+    flat one before it (``cdpr_pin.dk``, ``cdpr_pin.dk_batch``, e.g. d9e0cb2)."""
+    import importlib
+
+    try:
+        solver = importlib.import_module("cdpr_pin.dk.solver")
+        batch = importlib.import_module("cdpr_pin.dk.batch")
+    except ModuleNotFoundError:  # pre-layout tree: dk.py, dk_batch.py at the top level
+        solver = importlib.import_module("cdpr_pin.dk")
+        batch = importlib.import_module("cdpr_pin.dk_batch")
+    return solver, batch.direct_kinematics_batch, batch.direct_kinematics_series
+
+
+def _lean_kinematics():
+    """The scalar DK kernel class: ``kinematics.fast.LeanKinematics`` or, before issue 11,
+    ``dk_problem.LeanKinematics``."""
+    try:
+        from cdpr_pin.kinematics.fast import LeanKinematics
+    except ModuleNotFoundError:
+        from cdpr_pin.dk_problem import LeanKinematics
+    return LeanKinematics
+
+
+def _accepts_kinematics(direct_kinematics) -> bool:
+    import inspect
+
+    return "kinematics" in inspect.signature(direct_kinematics).parameters
+
+
 def single_times(robot, zetas, m, solver, kin) -> tuple[dict, int]:
     """Per-solve CPU times of the three single-solve variants, each in its own pass over the
-    trajectory (as in a control loop), and the number of ok ``DKSolver`` solves."""
-    from cdpr_pin.dk.solver import direct_kinematics
-
+    trajectory (as in a control loop), and the number of ok ``DKSolver`` solves. A tree whose
+    ``direct_kinematics`` takes no ``kinematics=`` (its kernel cached on the robot) times the
+    one-shot call without it in both one-shot variants."""
+    solver_module = _dk_modules()[0]
+    direct_kinematics = solver_module.direct_kinematics
+    extra = {"kinematics": kin} if _accepts_kinematics(direct_kinematics) else {}
     samples = [{key: arr[k] for key, arr in m.items()} for k in range(len(zetas))]
     variants = {
         "one_shot": lambda k: direct_kinematics(robot, zetas[k - 1], **samples[k],
-                                                kinematics=kin).ok,
+                                                **extra).ok,
         "solver": lambda k: solver.solve(zetas[k - 1], **samples[k]).ok,
         "one_shot_no_kernel": lambda k: direct_kinematics(robot, zetas[k - 1], **samples[k]).ok,
     }  # fmt: skip

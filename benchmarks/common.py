@@ -9,6 +9,8 @@ import statistics
 import time
 from pathlib import Path
 
+import numpy as np
+
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
@@ -56,3 +58,17 @@ def write_report(name: str, payload: dict, rows: list[tuple], header: tuple) -> 
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     (RESULTS / f"{name}.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
+
+
+def trajectory(robot, n=300, dt=0.01):
+    """A smooth (n, 6) pose trajectory around the home pose sampled at 1 / dt [Hz] (the
+    warm-started DK benchmarks; no cdpr_pin import, so old checkouts can use it)."""
+    t = np.arange(n) * dt
+    z = np.tile(robot.home_pose, (n, 1))
+    z[:, 0] += 0.2 * np.sin(0.7 * t)
+    z[:, 1] += 0.1 * np.sin(1.3 * t)
+    z[:, 2] += 0.1 * np.sin(0.5 * t)
+    z[:, 3] += 0.05 * np.sin(2.0 * t)
+    z[:, 4] += 0.05 * np.cos(1.7 * t)
+    z[:, 5] += 0.1 * np.sin(1.1 * t)
+    return z
