@@ -88,7 +88,10 @@ def _probe(
     opts: SolverOptions,
 ) -> float:
     """:func:`checks.root_distance` of the solution ``x`` (one extra evaluation)."""
-    s, v = math.sqrt(lam[0]), weakest_sign(V[:, 0]).tolist()
+    s, v = math.sqrt(lam[0]), V[:, 0].tolist()
+    hi, lo = max(v), min(v)
+    if -lo > hi or (-lo == hi and v.index(lo) < v.index(hi)):  # weakest_sign on the list
+        v = [-a for a in v]
     dp = math.hypot(*(v[i] for i in problem.position_index))
     da = math.hypot(*(v[i] for i in problem.angle_index))
     delta = min(opts.max_step[0] / dp if dp > 0 else math.inf,
@@ -98,9 +101,9 @@ def _probe(
         M1 = problem.weighted_stacked([a + eps * b for a, b in zip(x, v)])
     except SingularPoseError:  # the probe left the regular workspace: no information
         return math.inf
-    v = np.array(v)
-    J = M[:, :-1]
-    curvature = float(J.dot(v).dot(M1[:, :-1].dot(v) - J.dot(v))) / (s * eps)
+    v.append(0.0)  # [v, 0]: M [v, 0] = J v
+    Jv = M.dot(v)
+    curvature = float(Jv.dot(M1.dot(v) - Jv)) / (s * eps)
     return checks.root_distance(s, curvature, delta, opts.root_sd)
 
 

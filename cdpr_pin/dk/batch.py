@@ -174,7 +174,7 @@ def _iterate(
         finite = np.isfinite(dx).all(1)
         dec2 = np.where(finite, -np.einsum("nk,nk->n", dx, np.where(finite[:, None], g, 0)), np.inf)
         step = np.where(finite, np.abs(np.nan_to_num(dx)).max(1), np.inf)
-        small = finite & _converged_step(dec2, cost[act], step, prev[act], opts)
+        small = finite & _converged_step(dec2, cost[act], step, prev[act], opts, M.shape[1] == k)
         fin = act[small]
         if every and small.all():  # the last iteration of a well-posed batch: no copies
             X += dx
@@ -242,14 +242,19 @@ def _iterate(
     return X, M, iterations, code
 
 
-def _converged_step(dec2: Any, cost: Any, step: Any, prev_step: Any, opts: SolverOptions) -> Any:
+def _converged_step(
+    dec2: Any, cost: Any, step: Any, prev_step: Any, opts: SolverOptions, square: bool
+) -> Any:
     """:func:`cdpr_pin.dk.solver.converged_step`, vectorized (the same rule)."""
     tol2 = opts.tolerance * opts.tolerance
     noise_limited = (2.0 * cost > tol2) | (step <= opts.step_tol)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         quadratic = (step <= 1e-4) & (step <= 0.1 * prev_step)
         quadratic &= step * step * (step / (prev_step * prev_step)) <= opts.step_tol
-    return (dec2 <= tol2) & (noise_limited | quadratic)
+        q = step / prev_step
+        linear_left = (q / (1.0 - q)) ** 2 * dec2 <= tol2
+    small = dec2 <= tol2
+    return (small & noise_limited) | (quadratic & (small | (square & linear_left)))
 
 
 _STATUS = {

@@ -189,17 +189,21 @@ def spectral_one(
     lam, V, info = _syev(A)
     if info != 0:
         return spectral(A)
-    lam = np.maximum(lam, 0.0)
-    inv = [1.0 / v if v > lam[-1] * 1e-24 else math.inf for v in lam.tolist()]
+    lam_l = [v if not v < 0.0 else 0.0 for v in lam.tolist()]  # clipped at 0 (NaN kept)
+    floor = lam_l[-1] * 1e-24
+    inv = [1.0 / v if v > floor else math.inf for v in lam_l]
     std = np.sqrt((V * V).dot(inv))
-    return lam, V, std
+    return np.array(lam_l), V, std
 
 
 def ambiguity_reason(
     std: NDArray[np.float64], unknowns: Sequence[str], distance: float, opts: SolverOptions
 ) -> str | None:
     """The reason (str) why one solution is not locally unique, or None (see module doc)."""
-    for name, sd in zip(unknowns, std.tolist()):
+    sds = std.tolist()
+    if max(sds) <= min(opts.max_angle_sd, opts.max_position_sd) and distance == math.inf:
+        return None  # every sd below both limits, no root predicted (the common case)
+    for name, sd in zip(unknowns, sds):
         angle = name not in ("x", "y", "z")
         limit = opts.max_angle_sd if angle else opts.max_position_sd
         if sd > limit:

@@ -83,16 +83,21 @@ def _clip(dx, max_p, max_a):
 
 
 @jit
-def _converged(dec2, cost, step, prev, tolerance, step_tol):
+def _converged(dec2, cost, step, prev, tolerance, step_tol, square):
     """:func:`cdpr_pin.dk.iteration.converged_step`."""
     tol2 = tolerance * tolerance
-    if not dec2 <= tol2:
-        return False
-    if 2.0 * cost > tol2 or step <= step_tol:
+    if dec2 <= tol2 and (2.0 * cost > tol2 or step <= step_tol):
         return True
     if step > 1e-4 or step > 0.1 * prev:
         return False
-    return step * step * (step / (prev * prev)) <= step_tol
+    if step * step * (step / (prev * prev)) > step_tol:
+        return False
+    if dec2 <= tol2:
+        return True
+    if not square:
+        return False
+    q = step / prev
+    return (q / (1.0 - q)) ** 2 * dec2 <= tol2
 
 
 @jit
@@ -206,7 +211,8 @@ def _solve(x0, T, meas_l, meas_s, use_l, use_s, m, params, bounds):
     lam, prev, it, pressed = 0.0, np.inf, 0, 0
     for it in range(1, max_it + 1):
         dx, dec2, solvable = _step(M, A, g, square)
-        if solvable and _converged(dec2, cost, np.max(np.abs(dx)), prev, tolerance, step_tol):
+        size = np.max(np.abs(dx))
+        if solvable and _converged(dec2, cost, size, prev, tolerance, step_tol, square):
             return x + dx, M, dx, it, _CONVERGED
         is_dx = False
         if lam > 0.0 or not solvable:

@@ -54,17 +54,19 @@ def _evaluate(problem: DKProblem, x: list, square: bool) -> tuple[Any, ...] | No
 
 
 def gauss_newton(
-    M: NDArray[np.float64], G: NDArray[np.float64] | None
+    M: NDArray[np.float64], G: NDArray[np.float64] | None, cost: float | None = None
 ) -> tuple[list[float] | None, float]:
-    """Undamped step and its squared size in sd, ``||J_w dx||^2``; (None, inf) if singular."""
+    """Undamped step and its squared size in sd, ``||J_w dx||^2``; (None, inf) if singular.
+    ``cost``: ``1/2 ||r_w||^2`` if known (square systems: ``||J_w dx||^2 = 2 cost``)."""
     if G is None:  # square: J_w dx = -r_w, so ||J_w dx|| = ||r_w||
-        dx = linear_solve(M[:, :-1], M[:, -1], True)
         rw = M[:, -1]
-        return dx, float(rw.dot(rw))
-    dx = linear_solve(G[:-1, :-1], G[:-1, -1], True)
+        dx = linear_solve(M[:, :-1], rw, True)
+        return dx, (2.0 * cost if cost is not None else float(rw.dot(rw)))
+    g = G[:-1, -1]
+    dx = linear_solve(G[:-1, :-1], g, True)
     if dx is None:
         return None, math.inf
-    return dx, -sum(a * b for a, b in zip(dx, G[:-1, -1].tolist()))
+    return dx, -sum(a * b for a, b in zip(dx, g.tolist()))
 
 
 def _damped(M: NDArray[np.float64], G: Any, lam: Any) -> Any:
@@ -86,22 +88,43 @@ def _into_bounds(x: list, dx: list, bounds: list) -> list:
 
 
 def converged_step(
-    dec2: float, cost: float, step: float, prev_step: float, opts: SolverOptions
+    dec2: float,
+    cost: float,
+    step: float,
+    prev_step: float,
+    opts: SolverOptions,
+    square: bool = False,
 ) -> bool:
     """The stopping rule (step 2 of the module doc) on the Gauss-Newton step of size ``step``
-    (``max |dx|``) and ``dec2 = ||J_w dx||^2``: the step is below ``tolerance`` sd, and, if the
-    residual itself is below that (a zero-residual problem: square systems, noise-free data,
-    where Newton converges quadratically), the error left after it is below ``step_tol``:
-    ``step <= step_tol`` or ``C step^2 <= step_tol`` with ``C = step / prev_step^2`` from the
-    last full step (``step <= 1e-4``, ``step <= prev_step / 10``)."""
+    (``max |dx|``) and ``dec2 = ||J_w dx||^2``.
+
+    * The step is below ``tolerance`` sd: converged if the residual is above that too
+      (noise-limited: further steps change the estimate by < tolerance sd) or the step is
+      below ``step_tol``; otherwise (a zero-residual problem: square systems, noise-free data,
+      where Newton converges quadratically) if the error left after it is below ``step_tol``:
+      ``C step^2 <= step_tol`` with ``C = step / prev_step^2`` from the last full step
+      (quadratic regime: ``step <= 1e-4``, ``step <= prev_step / 10``).
+    * A larger step of a ``square`` system (``J_w dx = -r_w``: the reported residual
+      ``r_w + J_w dx`` vanishes whatever the step) converges only in that quadratic regime
+      with ``C step^2 <= step_tol`` and the error left after it also below ``tolerance`` sd
+      under a merely linear rate ``q = step / prev_step``: ``(q / (1 - q))^2 dec2 <=
+      tolerance^2`` (the step that finishes a quadratically converging Newton solve is not
+      followed by one more evaluation). Over-determined systems take that evaluation: their
+      reported residual is linearized and must be as exact as the pose.
+    """
     tol2 = opts.tolerance * opts.tolerance
-    if not dec2 <= tol2:
-        return False
-    if 2.0 * cost > tol2 or step <= opts.step_tol:
-        return True  # noise-limited: further steps change the estimate by < tolerance sd
+    if dec2 <= tol2 and (2.0 * cost > tol2 or step <= opts.step_tol):
+        return True
     if step > 1e-4 or step > 0.1 * prev_step:
         return False
-    return step * step * (step / (prev_step * prev_step)) <= opts.step_tol
+    if step * step * (step / (prev_step * prev_step)) > opts.step_tol:
+        return False
+    if dec2 <= tol2:
+        return True
+    if not square:
+        return False
+    q = step / prev_step
+    return (q / (1.0 - q)) ** 2 * dec2 <= tol2
 
 
 def iterate(
@@ -118,7 +141,8 @@ def iterate(
     """
     budget, max_step = opts.time_budget, opts.max_step
     start = time.perf_counter() if budget is not None else 0.0
-    bounds = opts.bound_triples(problem.unknowns) if bounds is None else bounds
+    if bounds is None:
+        bounds = opts.bound_triples(problem.unknowns) if opts.bound_index else []
     x, lam, it, status, prev, pressed = list(x0), 0.0, 0, None, math.inf, 0
     square = problem.n_measurements == len(x)
     first = _evaluate(problem, x, square)
@@ -128,8 +152,9 @@ def iterate(
     min_step = min(max_step)
     diverged = 3.0 * opts.max_offset[0] if opts.max_offset is not None else math.inf
     for it in range(1, opts.max_iterations + 1):
-        dx, dec2 = gauss_newton(M, G)
-        if dx is not None and converged_step(dec2, cost, max(map(abs, dx)), prev, opts):
+        dx, dec2 = gauss_newton(M, G, cost)
+        size = max(map(abs, dx)) if dx is not None else math.inf  # max |dx_i|
+        if dx is not None and converged_step(dec2, cost, size, prev, opts, square):
             return [a + b for a, b in zip(x, dx)], M, G, dx, it, True, "converged"
         if budget is not None and time.perf_counter() - start > budget:
             status = f"time budget of {budget:g} s exceeded"
@@ -142,7 +167,7 @@ def iterate(
                 break
             step = _clip(step, max_step)
         else:  # inside the trust region for sure when sqrt(3) max|dx_i| <= min(max_step)
-            step = dx if max(map(abs, dx)) * _SQRT3 <= min_step else _clip(dx, max_step)
+            step = dx if size * _SQRT3 <= min_step else _clip(dx, max_step)
         if bounds:
             inside = _into_bounds(x, step, bounds)
             pressed = pressed + 1 if inside is not step else 0
@@ -154,7 +179,7 @@ def iterate(
         trial_x = [a + b for a, b in zip(x, step)]
         trial = _evaluate(problem, trial_x, square)
         if trial is not None and trial[1] <= cost * (1.0 + 1e-12) + 1e-300:
-            prev = max(map(abs, dx)) if lam == 0.0 and step is dx else math.inf
+            prev = size if lam == 0.0 and step is dx else math.inf
             x, (M, cost, G) = trial_x, trial
             lam = 0.0 if lam < 1e-7 else lam / 10.0
             if math.dist(x[:3], x0[:3]) > diverged:

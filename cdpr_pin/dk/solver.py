@@ -15,8 +15,9 @@ Steps (:func:`iterate`):
    (1e-4 sd; ``||J_w dx||`` is the step's size in standard deviations of the estimate). Where
    the residual is below that too (square systems, noise-free data: Newton converges
    quadratically) the error left after the step must also be below ``step_tol`` (1e-12 m or
-   rad; :func:`converged_step`). The step is applied; the reported residual is
-   ``r_w + J_w dx``.
+   rad); in that quadratic regime a larger step converges too when the error it leaves is
+   below both ``step_tol`` and ``tolerance`` sd (:func:`converged_step`). The step is
+   applied; the reported residual is ``r_w + J_w dx``.
 3. Otherwise the step (Levenberg-Marquardt ``(A + lam diag A) dx = -g`` once a step failed)
    is clipped to the trust region (``max_step``: 0.1 m, 0.25 rad) and into ``bounds``, and
    accepted if the cost does not increase. When damping is exhausted the solve stops; it
