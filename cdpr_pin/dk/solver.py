@@ -201,6 +201,32 @@ class DKSolver:
         return result
 
 
+def _one_shot_problem(
+    robot: Robot,
+    lengths: ArrayLike | None,
+    swivel: ArrayLike | None,
+    roll_pitch: ArrayLike | None,
+    weights: Mapping[str, Any] | None,
+    mode: str,
+    kinematics: FastKinematics | None,
+    attitude: ArrayLike | None,
+) -> DKProblem:
+    """``DKProblem(...)``; with default weights, these measurements in the problem template of
+    the sensor set kept in the kernel's ``templates`` (built and validated once per sensor set
+    and mode, as :class:`DKSolver` does; the kernel is the robot's read-only prepared state)."""
+    kin = kinematics if kinematics is not None else kernel(robot)
+    if weights is not None:
+        return DKProblem(robot, lengths, swivel, roll_pitch, weights, mode, kin, attitude)
+    given = (lengths is not None, swivel is not None, roll_pitch is not None)
+    key = ("dk_problem", *given, attitude is not None, mode)
+    template = kin.templates.get(key)
+    if template is None or template.robot is not robot:
+        template = DKProblem(robot, lengths, swivel, roll_pitch, None, mode, kin, attitude)
+        kin.templates[key] = template  # valid: DKProblem raised otherwise
+        return template.with_measurements(lengths, swivel, roll_pitch, attitude)
+    return template.with_measurements(lengths, swivel, roll_pitch, attitude)
+
+
 def direct_kinematics(
     robot: Robot,
     guess: ArrayLike,
@@ -234,7 +260,7 @@ def direct_kinematics(
     **options : fields of :class:`SolverOptions`.
     """
     opts = SolverOptions(**options) if options else DEFAULTS
-    problem = DKProblem(
+    problem = _one_shot_problem(
         robot, lengths, swivel, roll_pitch, weights, roll_pitch_mode, kinematics, attitude
     )
     result = solve_problem(robot, problem, guess, opts)
