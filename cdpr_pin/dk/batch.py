@@ -184,6 +184,8 @@ def _iterate(
         X[fin] += dx[small]
         M[fin, :, -1] += np.einsum("nmk,nk->nm", M[fin, :, :k], dx[small])  # r_w + J_w dx
         code[fin], done[fin] = 0, True
+        if small.all():  # the last samples converged: no empty evaluation
+            break
         keep = ~small
         act, A, g, dx, dec2 = act[keep], A[keep], g[keep], dx[keep], dec2[keep]
         step = step[keep]
