@@ -17,13 +17,17 @@ Items (thesis and offset robots, 100 Hz trajectories, CPU time of one thread,
 4. a numba prototype of the single warm-started solve (Newton, lengths + roll/pitch, same
    closed forms, no checks), if numba is importable (it is not a dependency).
 
-"Old" runs a checkout of another commit in a subprocess (``--baseline DIR``, e.g. ``git
-archive e388bdc | tar -x -C /tmp/dkbase``); old and new workers alternate ``--rounds`` times
-and the median over the rounds counts (the machine is shared).
+"Old" runs a checkout of another commit in a subprocess (``--baseline DIR``); old and new
+workers alternate ``--rounds`` times and the median over the rounds counts (the machine is
+shared). The worker imports the layout of issue 11 (``cdpr_pin.dk.solver``,
+``cdpr_pin.dk.batch``, ``cdpr_pin.kinematics.fast``) or, failing that, the flat modules before
+it (``cdpr_pin.dk``, ``cdpr_pin.dk_batch``, ``cdpr_pin.dk_problem``), so the pre-layout commit
+d9e0cb2 is the baseline of the issue-11 no-regression rule: ``git archive d9e0cb2 | tar -x -C
+/tmp/base11``.
 
-Run: ``python benchmarks/bench_dk_speed.py --baseline /tmp/dkbase`` (writes
+Run: ``python benchmarks/bench_dk_speed.py --baseline /tmp/base11 --rounds 3`` (writes
 results/dk_speed.{json,md}); ``CDPR_PIN_NUMBA=0 python benchmarks/bench_dk_speed.py --baseline
-/tmp/dkbase --name dk_speed_python`` times the pure-Python solve (numba not used).
+/tmp/base11 --rounds 3 --name dk_speed_python`` times the pure-Python solve (numba not used).
 """
 
 from __future__ import annotations

@@ -124,7 +124,7 @@ def finish(
     J = M[:, :-1]
     if pre is None:
         rw = M[:, -1] if dx is None else M.dot([*dx, 1.0])  # r_w + J_w dx
-        lam, V, std = checks.spectral_one(G[:-1, :-1] if G is not None else J.T @ J)
+        lam, V, std = checks.spectral_one((G if G is not None else M.T.dot(M))[:-1, :-1])
         sv, lam_list = np.sqrt(lam[::-1]), lam.tolist()
     else:
         rw, lam_list, V, std, sv = pre.rw, pre.lam, None, pre.std, pre.sv

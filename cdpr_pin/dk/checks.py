@@ -189,11 +189,14 @@ def spectral_one(
     lam, V, info = _syev(A)
     if info != 0:
         return spectral(A)
-    lam_l = [v if not v < 0.0 else 0.0 for v in lam.tolist()]  # clipped at 0 (NaN kept)
+    lam_l = lam.tolist()
+    if not lam_l[0] >= 0.0:  # ascending: a negative (rounding) or NaN entry; clipped at 0
+        lam = np.maximum(lam, 0.0)
+        lam_l = lam.tolist()
     floor = lam_l[-1] * 1e-24
     inv = [1.0 / v if v > floor else math.inf for v in lam_l]
     std = np.sqrt((V * V).dot(inv))
-    return np.array(lam_l), V, std
+    return lam, V, std
 
 
 def ambiguity_reason(
