@@ -147,7 +147,11 @@ def finish(
     if converged and not singular:
         if dof > 0:
             if pre is None:
-                chi2, z, worst = float(rw.dot(rw)), checks.standardized(J, rw, V, lam), None
+                if lam[0] > 0.0:
+                    z, worst = checks.standardized_one(J, rw, V, lam)
+                else:
+                    z, worst = checks.standardized(J, rw, V, lam), None
+                chi2 = float(rw.dot(rw))
             else:
                 chi2, z, worst = pre.chi2, pre.z, pre.worst
             reason = checks.consistency_reason(

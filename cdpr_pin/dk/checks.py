@@ -54,6 +54,7 @@ __all__ = [
     "spectral_one",
     "standardized",
     "standardized_cov",
+    "standardized_one",
     "weakest",
 ]
 
@@ -125,6 +126,25 @@ def standardized(
         U2 = np.where(lam[..., None, :] > 0, (J @ V) ** 2 / lam[..., None, :], 0.0)
         one_minus_h = 1.0 - U2.sum(-1)
         return np.where(one_minus_h > 1e-10, rw / np.sqrt(np.abs(one_minus_h)), 0.0)
+
+
+def standardized_one(
+    J: NDArray[np.float64], rw: NDArray[np.float64], V: NDArray[np.float64], lam: Any
+) -> tuple[NDArray[np.float64], int]:
+    """:func:`standardized` of one sample from the eigen-decomposition ``(lam, V)`` of ``J^T
+    J`` (``lam[0] > 0``), and the index of the largest ``|z|`` (the first one), with fewer
+    numpy calls (the single-solve hot path)."""
+    U = J @ V
+    U *= U
+    h = U.dot([1.0 / v for v in lam.tolist()]).tolist()  # h_ii = sum_c (J_i . V_c)^2 / lam_c
+    z, worst, top = [], 0, -1.0
+    for i, (hi, r) in enumerate(zip(h, rw.tolist())):
+        one_minus_h = 1.0 - hi
+        zi = r / math.sqrt(one_minus_h) if one_minus_h > 1e-10 else 0.0
+        z.append(zi)
+        if abs(zi) > top:
+            worst, top = i, abs(zi)
+    return np.array(z), worst
 
 
 def consistency_reason(
