@@ -147,6 +147,7 @@ def finish(
     if converged and not singular:
         if dof > 0:
             if pre is None:
+                assert V is not None  # computed above when there is no compiled solve
                 if lam[0] > 0.0:
                     z, worst = checks.standardized_one(J, rw, V, lam)
                 else:
