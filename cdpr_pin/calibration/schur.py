@@ -183,23 +183,28 @@ class PoseSolve:
 
 
 def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
-                rows: ArrayLike | None = None, iterations: int = 30, tol: float = 1e-9,
+                rows: ArrayLike | None = None, iterations: int = 30,
+                tol: float | np.ndarray = 1e-9,
                 retract: bool | None = None) -> PoseSolve:  # fmt: skip
     """Per-sample damped Gauss-Newton of the poses for fixed globals (module docstring).
 
     With ``retract`` (default: when the length model is stiff, sd below
     :data:`RETRACT_SD`) every trial pose is also retracted onto its constant-length manifold
     (:meth:`Problem.retract`) and the better of the two kept. A sample stops when its
-    Newton decrement is below ``tol``, or when its damping exceeds 1e6 (no step decreases
-    its cost: stationary within the clipping)."""
+    Newton decrement is below ``tol`` (a float, or one per pose), or when its damping
+    exceeds 1e6 (no step decreases its cost: stationary within the clipping). Each trial is
+    evaluated once, with its pose Jacobian: an accepted trial needs no re-evaluation."""
     poses = np.array(poses, dtype=float)
     N = len(poses)
     idx = np.arange(problem.n_samples) if rows is None else np.asarray(rows)
+    tol = np.broadcast_to(np.asarray(tol, dtype=float), (N,))
     if retract is None:
         retract = bool(np.min(problem.sd[problem.rows.lengths]) < RETRACT_SD)
     lam = np.full(N, 1e-6)
     done = np.zeros(N, dtype=bool)
-    _, cost = sample_costs(problem, poses, g, idx)
+    w_all = problem.weights(idx)
+    r_all, A_all = _residuals(problem, poses, g, idx)
+    cost = _costs(r_all, w_all)
     it = 0
     eye = np.eye(6)
     for it in range(1, iterations + 1):  # noqa: B007 (the count is returned)
@@ -207,9 +212,8 @@ def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
         if not len(todo):
             break
         sub = idx[todo]
-        r, A, _ = problem.evaluate(poses[todo], g, rows=sub, global_jacobian=False)
-        w = problem.weights(sub)
-        Aw, rw = finite(A * w[..., None]), finite(r * w)
+        w = w_all[todo]
+        Aw, rw = finite(A_all[todo] * w[..., None]), finite(r_all[todo] * w)
         AT = np.swapaxes(Aw, 1, 2)
         H = AT @ Aw
         b = (AT @ rw[..., None])[..., 0]
@@ -221,28 +225,55 @@ def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
         except np.linalg.LinAlgError:
             step = -(batched_inverse(damped) @ b[..., None])[..., 0]
         dec = -np.einsum("ki,ki->k", b, step)
-        small = ~(dec >= tol)  # NaN counts as done
+        small = ~(dec >= tol[todo])  # NaN counts as done
         step = _clip(step)
-        move = ~small
-        trial = poses[todo] + step
-        c_trial = np.full(len(todo), np.inf)
-        if move.any():
-            _, c_trial[move] = sample_costs(problem, trial[move], g, sub[move])
-            if retract:
-                moved = np.flatnonzero(move)
-                proj = problem.retract(trial[moved], g, sub[moved])
-                _, c_proj = sample_costs(problem, proj, g, sub[moved])
-                better = c_proj < c_trial[moved]
-                trial[moved[better]], c_trial[moved[better]] = proj[better], c_proj[better]
-        ok = move & np.isfinite(c_trial) & (c_trial <= cost[todo])
+        moved = np.flatnonzero(~small)
+        ok = np.zeros(len(todo), dtype=bool)
+        if len(moved):
+            trial, r_t, A_t, c_t = _trial(problem, g, poses[todo[moved]] + step[moved],
+                                          sub[moved], w[moved], retract)  # fmt: skip
+            good = np.isfinite(c_t) & (c_t <= cost[todo[moved]])
+            ok[moved[good]] = True
+            acc = todo[moved[good]]
+            poses[acc], cost[acc] = trial[good], c_t[good]
+            r_all[acc], A_all[acc] = r_t[good], A_t[good]
         acc = todo[ok]
-        poses[acc], cost[acc] = trial[ok], c_trial[ok]
         lam[acc] = np.maximum(lam[acc] / 5.0, 1e-12)
-        bad = todo[move & ~ok]
+        bad = todo[~small & ~ok]
         lam[bad] = np.maximum(lam[bad], 1e-4) * 10.0
         done[todo[small]] = True
         done[todo[lam[todo] > 1e6]] = True  # no decrease possible: stationary
     return PoseSolve(canonical(problem.robot, poses), cost, done, it)
+
+
+def _residuals(problem: Problem, poses: np.ndarray, g: np.ndarray,
+               rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Unweighted residuals (k, m) and pose Jacobians (k, m, 6) of ``poses`` of ``rows``."""
+    r, A, _ = problem.evaluate(poses, g, rows=rows, global_jacobian=False)
+    return r, A
+
+
+def _costs(r: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Per-sample costs ``0.5 |r w|^2`` (inf if NaN), as :func:`.model.sample_costs`."""
+    z = r * w
+    cost = 0.5 * np.einsum("km,km->k", z, z)
+    return np.where(np.isfinite(cost), cost, np.inf)
+
+
+def _trial(problem: Problem, g: np.ndarray, trial: np.ndarray, rows: np.ndarray,
+           w: np.ndarray, retract: bool) -> tuple[np.ndarray, ...]:  # fmt: skip
+    """Trial poses, their residuals, Jacobians and costs; with ``retract`` the better of each
+    trial and its retraction onto the constant-length manifold."""
+    r, A = _residuals(problem, trial, g, rows)
+    c = _costs(r, w)
+    if retract:
+        proj = problem.retract(trial, g, rows)
+        r_p, A_p = _residuals(problem, proj, g, rows)
+        c_p = _costs(r_p, w)
+        better = c_p < c
+        trial[better], r[better], A[better], c[better] = (proj[better], r_p[better],
+                                                         A_p[better], c_p[better])  # fmt: skip
+    return trial, r, A, c
 
 
 def canonical(robot: Robot, poses: ArrayLike) -> np.ndarray:
