@@ -35,7 +35,7 @@ import numpy as np
 from cdpr_pin.calibration.layout import LOCAL, GlobalLayout
 from cdpr_pin.calibration.model import Problem, newton_lengths
 from cdpr_pin.calibration.schur import solve_poses
-from cdpr_pin.calibration.varpro import solve
+from cdpr_pin.calibration.varpro import solve_many
 from cdpr_pin.kinematics.orientation import get as get_orientation
 from cdpr_pin.model.length_fit import fit_controlled
 
@@ -134,10 +134,16 @@ def spread_rows(data: CalibrationData, count: int) -> np.ndarray:
     return np.unique(np.concatenate([even, firsts, [0]]))
 
 
-def start_poses(problem: Problem, pose: np.ndarray, rows: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """Poses of ``rows`` at their lengths ``l0 + changes`` from ``pose`` (module docstring)."""
-    lengths = problem.length_terms(problem.layout.unpack(g), rows)
-    return fitted_poses(problem, np.tile(pose, (len(rows), 1)), rows, lengths)
+def many_start_poses(problem: Problem, poses: Sequence[np.ndarray], rows: np.ndarray,
+                     gs: Sequence[np.ndarray]) -> list[np.ndarray]:  # fmt: skip
+    """Per candidate (pose, g): the poses of ``rows`` at their lengths ``l0 + changes``
+    from ``pose`` (module docstring); one batched length fit for all candidates."""
+    if not len(gs):
+        return []
+    lengths = np.concatenate([problem.length_terms(problem.layout.unpack(g), rows) for g in gs])
+    start = np.repeat(np.array(poses, dtype=float), len(rows), axis=0)
+    fitted = fitted_poses(problem, start, np.tile(rows, len(gs)), lengths)
+    return list(fitted.reshape(len(gs), len(rows), 6))
 
 
 def fitted_poses(problem: Problem, poses: ArrayLike, rows: np.ndarray, lengths: np.ndarray,
@@ -331,15 +337,23 @@ def soft(problem: Problem, stiff: bool = False) -> Problem:
 def _refine(pr: Problem, judge: Problem, ranked: Sequence[Candidate],
             deadline: float | None) -> tuple | None:  # fmt: skip
     """Stage 2: every candidate of ``ranked`` solved on ``pr`` to convergence, then a few
-    steps on ``judge`` (the common length model), whose cost decides."""
+    steps on ``judge`` (the common length model), whose cost decides. The candidates run in
+    lockstep (:func:`~cdpr_pin.calibration.varpro.solve_many`: each as alone, one batched
+    pose solve for all)."""
+    rows = np.arange(pr.n_samples)
+    starts = many_start_poses(pr, [c[1] for c in ranked], rows, [c[2] for c in ranked])
+    outs = solve_many(pr, [c[2] for c in ranked], starts, max_iterations=REFINE_ITERATIONS,
+                      inner_iterations=15, polish=False, deadline=deadline,
+                      decrement_tol=REFINE_DECREMENT)  # fmt: skip
+    if judge is not pr:
+        fin = [j for j, o in enumerate(outs) if np.isfinite(o.lin.cost)]
+        judged = solve_many(judge, [outs[j].g for j in fin], [outs[j].poses for j in fin],
+                            max_iterations=JUDGE_ITERATIONS, inner_iterations=15,
+                            polish=False, deadline=deadline)  # fmt: skip
+        for j, o in zip(fin, judged):
+            outs[j] = o
     best = None  # (cost, g, poses of the refinement rows)
-    for c, pose, g in ranked:
-        p0 = start_poses(pr, pose, np.arange(pr.n_samples), g)
-        out = solve(pr, g, p0, max_iterations=REFINE_ITERATIONS, inner_iterations=15,
-                    polish=False, deadline=deadline, decrement_tol=REFINE_DECREMENT)  # fmt: skip
-        if judge is not pr and np.isfinite(out.lin.cost):
-            out = solve(judge, out.g, out.poses, max_iterations=JUDGE_ITERATIONS,
-                        inner_iterations=15, polish=False, deadline=deadline)  # fmt: skip
+    for (c, _, g), out in zip(ranked, outs):
         LOG.debug("guess candidate (screen cost %.4g): l0 %s -> cost %.6g after %d its (%s)",
                   c, np.round(pr.layout.unpack(g)["l0"], 4), out.lin.cost, out.iterations,
                   out.message)  # fmt: skip

@@ -19,14 +19,15 @@ globals leave their plausible range (``plausible(g)`` returns a reason: e.g. a l
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from cdpr_pin.calibration.model import Problem
-from cdpr_pin.calibration.schur import Linearization, linearize, polish_poses, solve_poses
+from cdpr_pin.calibration.schur import Linearization, PoseSolve, linearize, polish_poses
+from cdpr_pin.calibration.stacked import PoseBatch
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
@@ -81,68 +82,148 @@ def solve(problem: Problem, g0: np.ndarray, poses0: ArrayLike, max_iterations: i
     plausible : ``plausible(g) -> str | None``, a reason when g is implausible.
     callback : ``callback(iteration, cost)`` after every accepted step.
     """
-    g = np.array(g0, dtype=float)
-    ps = solve_poses(problem, g, poses0, iterations=inner_iterations)
-    poses, costs = ps.poses, ps.costs
-    if polish:
-        poses, costs, _ = polish_poses(problem, g, poses, costs)
-    lin = linearize(problem, poses, g)
-    history = [lin.cost]
-    mu, step_ok, it = 1e-4, False, 0
-    message, converged, failure = "iteration limit reached", False, None
-    polished = not polish
+    return solve_many(problem, [g0], [poses0], max_iterations, decrement_tol, step_tol,
+                      inner_iterations, deadline, plausible, callback, polish)[0]  # fmt: skip
+
+
+@dataclass(eq=False)
+class _Start:
+    """Mutable state of one start of :func:`solve_many` (the locals of one solve)."""
+
+    g: np.ndarray
+    poses: np.ndarray
+    lin: Linearization
+    history: list
+    polished: bool
+    mu: float = 1e-4
+    step_ok: bool = False
+    it: int = 0
+    message: str = "iteration limit reached"
+    converged: bool = False
+    failure: str | None = None
+    stopped: bool = False
+    trial: tuple | None = None  # (dg, g_t, decrement) of the pending step
+
+    def stop(self, message: str, failure: str | None = None, converged: bool = False) -> None:
+        self.message, self.failure, self.converged, self.stopped = (message, failure, converged,
+                                                                    True)  # fmt: skip
+
+    def outcome(self) -> SolveOutcome:
+        return SolveOutcome(self.g, self.poses, self.lin, self.converged, self.it, self.message,
+                            tuple(self.history), self.failure)  # fmt: skip
+
+
+def solve_many(problem: Problem, g0s: Sequence[np.ndarray], poses0s: Sequence[ArrayLike],
+               max_iterations: int = 100, decrement_tol: float = DECREMENT_TOL,
+               step_tol: float = STEP_TOL, inner_iterations: int = 30,
+               deadline: float | None = None,
+               plausible: Callable[[np.ndarray], str | None] | None = None,
+               callback: Callable[[int, float], object] | None = None,
+               polish: bool = True) -> list[SolveOutcome]:  # fmt: skip
+    """:func:`solve` from several starts in lockstep: every start takes the same steps as
+    alone, their pose solves batched (:class:`~cdpr_pin.calibration.stacked.PoseBatch`)."""
+    batch = PoseBatch(problem, len(g0s))
+    gs = [np.array(g, dtype=float) for g in g0s]
+    first = batch.solve([(k, g, np.asarray(p, dtype=float), 1e-9)
+                         for k, (g, p) in enumerate(zip(gs, poses0s))],
+                        iterations=inner_iterations)  # fmt: skip
+    starts = []
+    for g, ps in zip(gs, first):
+        poses, costs = ps.poses, ps.costs
+        if polish:
+            poses, costs, _ = polish_poses(problem, g, poses, costs)
+        lin = linearize(problem, poses, g)
+        starts.append(_Start(g, poses, lin, [lin.cost], polished=not polish))
+    inner = min(TRIAL_INNER, inner_iterations)
     for it in range(1, max_iterations + 1):
-        if deadline is not None and time.monotonic() > deadline:
-            message = failure = "time budget exceeded"
+        live = [s for s in starts if not s.stopped]
+        if not live:
             break
-        if not np.isfinite(lin.cost):
-            message = failure = "the cost is not finite (singular poses or invalid data)"
-            break
-        S, b = lin.S, lin.grad
-        decrement = float(b @ _solve_sym(S, b, 0.0))
-        if decrement < decrement_tol and (step_ok or decrement < 1e-3 * decrement_tol):
-            if not polished:  # one last neighbour restart: continue if it found better poses
-                polished = True
-                poses, _, moved = polish_poses(problem, g, poses, sweeps=2)
-                if moved:
-                    lin = linearize(problem, poses, g)
-                    history.append(lin.cost)
-                    step_ok = False
-                    continue
-            message, converged = "Newton decrement below tolerance", True
-            break
-        dg = -_solve_sym(S, b, mu)
-        g_t = g + dg
-        reason = plausible(g_t) if plausible is not None else None
-        if reason is not None and mu > 1e4:
-            message = failure = reason
-            break
-        if reason is None:
-            tol = float(np.clip(1e-3 * decrement / max(problem.n_samples, 1), 1e-10, 1e-4))
-            ps = solve_poses(problem, g_t, poses + lin.pose_step(dg),
-                             iterations=min(TRIAL_INNER, inner_iterations), tol=tol)  # fmt: skip
-            cost_t = float(np.sum(ps.costs)) + _prior_cost(problem, g_t)
-        else:
-            cost_t = np.inf
-        if np.isfinite(cost_t) and cost_t <= lin.cost:
-            sd = global_sd(S)
-            step_ok = bool(np.all(np.abs(dg) <= step_tol * sd + 1e-15))
-            g, poses = g_t, ps.poses
-            lin = linearize(problem, poses, g)
-            history.append(lin.cost)
-            mu = max(mu / 3.0, 1e-9)
-            if callback is not None:
-                callback(it, lin.cost)
-        else:
-            mu *= 5.0
-            step_ok = False
-            if mu > MAX_DAMPING:
-                converged = decrement < 1e3 * decrement_tol
-                message = "no decrease of the cost at the largest damping" + (
-                    " (stationary)" if converged else ""
-                )
-                break
-    return SolveOutcome(g, poses, lin, converged, it, message, tuple(history), failure)
+        requests = []
+        for k, s in enumerate(starts):
+            if s.stopped:
+                continue
+            s.it = it
+            req = _propose(problem, s, decrement_tol, deadline, plausible)
+            if req is not None:
+                requests.append((k, *req))
+        solved = batch.solve(requests, iterations=inner) if requests else []
+        done = {k: ps for (k, *_), ps in zip(requests, solved)}
+        for k, s in enumerate(starts):
+            if s.trial is not None:
+                _settle(problem, s, done.get(k), step_tol, decrement_tol, callback)
+    return [s.outcome() for s in starts]
+
+
+def _propose(problem: Problem, s: _Start, decrement_tol: float, deadline: float | None,
+             plausible: Callable[[np.ndarray], str | None] | None,
+             ) -> tuple[np.ndarray, np.ndarray, float] | None:  # fmt: skip
+    """One iteration of start ``s`` up to its trial pose solve: (g_t, start poses, tol) of
+    that solve, or None (stopped, polished, or implausible trial: ``s.trial`` says which)."""
+    s.trial = None
+    if deadline is not None and time.monotonic() > deadline:
+        s.stop("time budget exceeded", "time budget exceeded")
+        return None
+    lin = s.lin
+    if not np.isfinite(lin.cost):
+        reason = "the cost is not finite (singular poses or invalid data)"
+        s.stop(reason, reason)
+        return None
+    S, b = lin.S, lin.grad
+    decrement = float(b @ _solve_sym(S, b, 0.0))
+    if decrement < decrement_tol and (s.step_ok or decrement < 1e-3 * decrement_tol):
+        if not s.polished:  # one last neighbour restart: continue if it found better poses
+            s.polished = True
+            s.poses, _, moved = polish_poses(problem, s.g, s.poses, sweeps=2)
+            if moved:
+                s.lin = linearize(problem, s.poses, s.g)
+                s.history.append(s.lin.cost)
+                s.step_ok = False
+                return None
+        s.stop("Newton decrement below tolerance", converged=True)
+        return None
+    dg = -_solve_sym(S, b, s.mu)
+    g_t = s.g + dg
+    reason = plausible(g_t) if plausible is not None else None
+    if reason is not None and s.mu > 1e4:
+        s.stop(reason, reason)
+        return None
+    s.trial = (dg, g_t, decrement)
+    if reason is not None:
+        return None
+    tol = float(np.clip(1e-3 * decrement / max(problem.n_samples, 1), 1e-10, 1e-4))
+    return g_t, s.poses + lin.pose_step(dg), tol
+
+
+def _settle(
+    problem: Problem,
+    s: _Start,
+    ps: PoseSolve | None,
+    step_tol: float,
+    decrement_tol: float,
+    callback: Callable[[int, float], object] | None,
+) -> None:
+    """Accept or reject the pending step of ``s`` from its pose solve ``ps`` (None: the
+    trial globals were implausible)."""
+    dg, g_t, decrement = s.trial
+    s.trial = None
+    cost_t = np.inf if ps is None else float(np.sum(ps.costs)) + _prior_cost(problem, g_t)
+    if np.isfinite(cost_t) and cost_t <= s.lin.cost:
+        sd = global_sd(s.lin.S)
+        s.step_ok = bool(np.all(np.abs(dg) <= step_tol * sd + 1e-15))
+        s.g, s.poses = g_t, ps.poses
+        s.lin = linearize(problem, s.poses, s.g)
+        s.history.append(s.lin.cost)
+        s.mu = max(s.mu / 3.0, 1e-9)
+        if callback is not None:
+            callback(s.it, s.lin.cost)
+        return
+    s.mu *= 5.0
+    s.step_ok = False
+    if s.mu > MAX_DAMPING:
+        converged = decrement < 1e3 * decrement_tol
+        s.stop("no decrease of the cost at the largest damping"
+               + (" (stationary)" if converged else ""), converged=converged)  # fmt: skip
 
 
 def _prior_cost(problem: Problem, g: np.ndarray) -> float:

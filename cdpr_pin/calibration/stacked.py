@@ -1,0 +1,101 @@
+"""The pose solves of several candidate globals of one problem as one batched solve.
+
+A multi-start (the guess refines a few candidate globals in lockstep, :func:`.varpro.solve_many`)
+asks at every iteration for :func:`~cdpr_pin.calibration.schur.solve_poses` of each candidate.
+The poses of different candidates are independent, so when every estimated global enters the
+residuals as a reading offset (``l0``, segment changes, ``compliance``, ``length_scale``: the
+length terms; ``sigma0``: the swivel readings; ``lag``: the inclinometer and yaw readings at
+the shifted time) the candidates' globals are folded into K copies of the readings and one
+batched solve serves them all: one set of array calls instead of K (the cost of a small
+problem is the number of calls, not the arithmetic). Other globals (mount, geometry, COG)
+enter the model itself: the candidates are then solved one after the other.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from cdpr_pin.calibration.layout import GlobalLayout
+from cdpr_pin.calibration.measurement import ShiftedSignal
+from cdpr_pin.calibration.model import Problem
+from cdpr_pin.calibration.schur import PoseSolve, solve_poses
+
+#: blocks that enter the residuals as offsets of the readings (module docstring)
+FOLDABLE = frozenset({"l0", "sigma0", "compliance", "length_scale", "lag"})
+
+#: one pose-solve request: (candidate slot, globals (G,), start poses (N, 6), tolerance)
+Request = tuple[int, np.ndarray, np.ndarray, float]
+
+
+class PoseBatch:
+    """Pose solves of up to ``slots`` candidate globals of ``problem`` (module docstring)."""
+
+    def __init__(self, problem: Problem, slots: int) -> None:
+        self.problem, self.slots = problem, slots
+        names = {b.name for b in problem.layout.blocks}
+        self.folds = slots > 1 and names <= FOLDABLE
+        self._stack = self._stacked() if self.folds else None
+
+    def _stacked(self) -> Problem:
+        pr, K = self.problem, self.slots
+        data, N = pr.data, pr.n_samples
+        tile = lambda a: None if a is None else np.concatenate([a] * K)  # noqa: E731
+        run = np.concatenate([np.asarray(data.run) + k * (int(np.max(data.run)) + 1)
+                              for k in range(K)])  # fmt: skip
+        tiled = replace(
+            data, t=np.arange(N * K, dtype=float), segment=np.zeros(N * K, dtype=int), run=run,
+            swivel=tile(data.swivel).astype(float), length_changes=np.zeros((N * K, data.n_cables)),
+            roll_pitch=tile(data.roll_pitch), yaw=tile(data.yaw), tensions=tile(data.tensions),
+            valid=tile(data.valid), length_source="l", segment_dl=None,
+        )  # fmt: skip
+        held = GlobalLayout((), data.n_cables, held={"l0": np.zeros(data.n_cables)})
+        out = Problem(pr.robot, tiled, held, pr.sd, tau_ref=pr.tau_ref)
+        out.R0 = pr.R0
+        out.dtau = np.zeros_like(out.dtau)  # the stretch is folded into the length terms
+        return out
+
+    def solve(self, requests: Sequence[Request], iterations: int,
+              retract: bool | None = None) -> list[PoseSolve]:  # fmt: skip
+        """One :class:`PoseSolve` per request, as ``solve_poses(problem, g, poses, ...)``."""
+        pr = self.problem
+        if not self.folds or len(requests) == 1:
+            return [solve_poses(pr, g, p, iterations=iterations, tol=tol, retract=retract)
+                    for _, g, p, tol in requests]  # fmt: skip
+        st, N = self._stack, pr.n_samples
+        self._fold(requests)
+        rows = np.concatenate([k * N + np.arange(N) for k, *_ in requests])
+        poses = np.concatenate([p for _, _, p, _ in requests])
+        tols = np.repeat([tol for *_, tol in requests], N)
+        out = solve_poses(st, np.zeros(0), poses, rows=rows, iterations=iterations, tol=tols,
+                          retract=retract)  # fmt: skip
+        parts = []
+        for j in range(len(requests)):
+            sl = slice(j * N, (j + 1) * N)
+            parts.append(PoseSolve(out.poses[sl], out.costs[sl], out.stationary[sl],
+                                   out.iterations))  # fmt: skip
+        return parts
+
+    def _fold(self, requests: Sequence[Request]) -> None:
+        """Write each request's globals into its copy of the readings."""
+        pr, st, N = self.problem, self._stack, self.problem.n_samples
+        rp = None if pr.incl is None else st.incl.values.copy()
+        yaw = None if pr.yaw_signal is None else st.yaw_signal.values.copy()
+        for k, g, _, _ in requests:
+            values = pr.layout.unpack(g)
+            sl = slice(k * N, (k + 1) * N)
+            st.dl[sl] = pr.length_terms(values, slice(None))
+            sigma0 = values.get("sigma0", 0.0)
+            st.data.swivel[sl] = pr.data.swivel + sigma0
+            lag = pr.lag0 + (float(values["lag"][0]) if "lag" in values else 0.0)
+            if rp is not None:
+                rp[sl] = pr.incl.at(lag)[0]
+            if yaw is not None:
+                yaw[sl] = pr.yaw_signal.at(lag)[0]
+        zeros = np.zeros(len(st.data.t), dtype=int)
+        if rp is not None:
+            st.incl = ShiftedSignal(st.data.t, rp, zeros)
+        if yaw is not None:
+            st.yaw_signal = ShiftedSignal(st.data.t, yaw, zeros)
