@@ -135,6 +135,7 @@ def _solve(state: _State, opts: CalibrationOptions, deadline: float | None,
            plausible: Plausible | None, progress: Progress | None,
            polish: bool) -> None:  # fmt: skip
     pr = state.problem
+    state.outcome = None  # its linearization is not needed any more (memory, issue 12)
     out = solve(pr, state.g, state.poses, max_iterations=opts.max_iterations, deadline=deadline,
                 plausible=plausible, callback=progress, polish=polish)  # fmt: skip
     state.g, state.poses, state.outcome = out.g, out.poses, out
@@ -186,6 +187,7 @@ def _fit(state: _State, opts: CalibrationOptions, deadline: float | None,
         if change == 0.0:
             break
         last = change < noise_mod.TOLERANCE or rnd == rounds - 1
+        del out  # the previous linearization (memory, issue 12)
         _solve(state, opts, deadline, plausible, progress, polish=last)
         if last:
             break

@@ -117,44 +117,46 @@ def finite(x: np.ndarray) -> np.ndarray:
     return x if np.isfinite(x).all() else np.nan_to_num(x, nan=0.0, posinf=0.0, neginf=0.0)
 
 
+#: samples per chunk of :func:`linearize`: bounds its (chunk, m, q) temporaries (issue 12)
+CHUNK = 2048
+
+
 def linearize(problem: Problem, poses: np.ndarray, g: np.ndarray) -> Linearization:
-    """The reduced system at (poses, g) (module docstring)."""
-    r, A, B = problem.evaluate(poses, g)
-    w = problem.weights()
-    rw = finite(r * w)
-    Aw = finite(A * w[..., None])
-    Bw = finite(B * w[..., None])
-    AT = np.swapaxes(Aw, 1, 2)
-    H_inv = batched_inverse(AT @ Aw)
-    X = H_inv @ (AT @ Bw)
-    x_r = (H_inv @ (AT @ rw[..., None]))[..., 0]
-    Bt = Bw - Aw @ X
-    G = problem.layout.size
+    """The reduced system at (poses, g) (module docstring), assembled over chunks of
+    :data:`CHUNK` samples (memory O(N) for the stored per-sample blocks only)."""
+    poses = np.array(poses, dtype=float)
+    N, m, G = len(poses), problem.m, problem.layout.size
     cols = problem.columns
-    S = scatter_square(np.swapaxes(Bt, 1, 2) @ Bt, cols, G)
-    grad = scatter_vector(np.einsum("kmi,km->ki", Bt, rw), cols, G)
+    q = cols.shape[1]
+    w = problem.weights()
+    r = np.empty((N, m))
+    A, H_inv = np.empty((N, m, 6)), np.empty((N, 6, 6))
+    X, x_r, Bt = np.empty((N, 6, q)), np.empty((N, 6)), np.empty((N, m, q))
+    S, grad = np.zeros((G, G)), np.zeros(G)
+    data_cost = 0.0
+    for k in range(0, N, CHUNK):
+        c = slice(k, min(k + CHUNK, N))
+        rows = np.arange(c.start, c.stop)
+        r_c, A_c, B_c = problem.evaluate(poses[c], g, rows=rows)
+        r[c] = r_c
+        rw = finite(r_c * w[c])
+        Aw = A[c] = finite(A_c * w[c][..., None])
+        Bw = finite(np.multiply(B_c, w[c][..., None], out=B_c))
+        AT = np.swapaxes(Aw, 1, 2)
+        Hi = H_inv[c] = batched_inverse(AT @ Aw)
+        Xc = X[c] = Hi @ (AT @ Bw)
+        x_r[c] = (Hi @ (AT @ rw[..., None]))[..., 0]
+        Btc = Bt[c] = Bw - Aw @ Xc
+        S += scatter_square(np.swapaxes(Btc, 1, 2) @ Btc, cols[c], G)
+        grad += scatter_vector(np.einsum("kmi,km->ki", Btc, rw), cols[c], G)
+        data_cost += float(np.einsum("km,km->", rw, rw))
     prior = problem.layout.prior_rows(g)
     res, pcols, pw, _ = prior
     if len(res):
         np.add.at(S, (pcols, pcols), pw * pw)
         np.add.at(grad, pcols, pw * res)
-    data_cost = 0.5 * float(np.einsum("km,km->", rw, rw))
-    return Linearization(
-        np.array(poses, dtype=float),
-        np.array(g, dtype=float),
-        r,
-        w,
-        Aw,
-        H_inv,
-        X,
-        x_r,
-        Bt,
-        cols,
-        0.5 * (S + S.T),
-        grad,
-        data_cost,
-        prior,
-    )
+    return Linearization(poses, np.array(g, dtype=float), r, w, A, H_inv, X, x_r, Bt, cols,
+                         0.5 * (S + S.T), grad, 0.5 * data_cost, prior)  # fmt: skip
 
 
 def profiled_cost(problem: Problem, poses: np.ndarray, g: np.ndarray) -> float:
@@ -248,9 +250,16 @@ def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
 
 def _residuals(problem: Problem, poses: np.ndarray, g: np.ndarray,
                rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """Unweighted residuals (k, m) and pose Jacobians (k, m, 6) of ``poses`` of ``rows``."""
-    r, A, _ = problem.evaluate(poses, g, rows=rows, global_jacobian=False)
-    return r, A
+    """Unweighted residuals (k, m) and pose Jacobians (k, m, 6) of ``poses`` of ``rows``
+    (chunks of :data:`CHUNK` poses: bounded temporaries)."""
+    if len(poses) <= CHUNK:
+        r, A, _ = problem.evaluate(poses, g, rows=rows, global_jacobian=False)
+        return r, A
+    parts = [
+        problem.evaluate(poses[k : k + CHUNK], g, rows=rows[k : k + CHUNK], global_jacobian=False)
+        for k in range(0, len(poses), CHUNK)
+    ]
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 
 
 def _costs(r: np.ndarray, w: np.ndarray) -> np.ndarray:

@@ -176,6 +176,7 @@ def _propose(problem: Problem, s: _Start, decrement_tol: float, deadline: float 
             s.polished = True
             s.poses, _, moved = polish_poses(problem, s.g, s.poses, sweeps=2)
             if moved:
+                s.lin = None  # type: ignore[assignment]  # (memory: one linearization alive)
                 s.lin = linearize(problem, s.poses, s.g)
                 s.history.append(s.lin.cost)
                 s.step_ok = False
@@ -212,6 +213,7 @@ def _settle(
         sd = global_sd(s.lin.S)
         s.step_ok = bool(np.all(np.abs(dg) <= step_tol * sd + 1e-15))
         s.g, s.poses = g_t, ps.poses
+        s.lin = None  # type: ignore[assignment]  # (memory: one linearization alive)
         s.lin = linearize(problem, s.poses, s.g)
         s.history.append(s.lin.cost)
         s.mu = max(s.mu / 3.0, 1e-9)
