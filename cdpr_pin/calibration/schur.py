@@ -99,6 +99,22 @@ def scatter_square(blocks: np.ndarray, columns: np.ndarray, size: int) -> np.nda
     return flat.reshape(side, side)[:size, :size]
 
 
+def gram_sum(Bt: np.ndarray, columns: np.ndarray, size: int) -> np.ndarray:
+    """``sum_k Bt_k^T Bt_k`` (Bt (N, m, q)) scattered to (size, size) by columns (N, q):
+    one matrix product per run of samples with the same columns (a segment), instead of
+    (N, q, q) blocks."""
+    N, _, q = Bt.shape
+    out = np.zeros((size + 1, size + 1))
+    if N == 0:
+        return out[:size, :size]
+    change = np.flatnonzero(np.any(columns[1:] != columns[:-1], axis=1)) + 1
+    for a, b in zip(np.r_[0, change], np.r_[change, N]):
+        flat = Bt[a:b].reshape(-1, q)
+        c = columns[a]
+        out[np.ix_(c, c)] += flat.T @ flat
+    return out[:size, :size]
+
+
 def scatter_vector(vectors: np.ndarray, columns: np.ndarray, size: int) -> np.ndarray:
     """sum_k vectors_k (q,) scattered to (size,) by columns (N, q)."""
     flat = np.bincount(columns.ravel(), weights=vectors.ravel(), minlength=size + 1)
@@ -147,7 +163,7 @@ def linearize(problem: Problem, poses: np.ndarray, g: np.ndarray) -> Linearizati
         Xc = X[c] = Hi @ (AT @ Bw)
         x_r[c] = (Hi @ (AT @ rw[..., None]))[..., 0]
         Btc = Bt[c] = Bw - Aw @ Xc
-        S += scatter_square(np.swapaxes(Btc, 1, 2) @ Btc, cols[c], G)
+        S += gram_sum(Btc, cols[c], G)
         grad += scatter_vector(np.einsum("kmi,km->ki", Btc, rw), cols[c], G)
         data_cost += float(np.einsum("km,km->", rw, rw))
     prior = problem.layout.prior_rows(g)

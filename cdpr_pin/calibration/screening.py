@@ -58,6 +58,7 @@ REFINE_ITERATIONS = 25
 REFINE_DECREMENT = 1e-6  # chi-square (a looser one stops on plateaus of far starts)
 GUESS_SEGMENTS = 8  # the guess uses at most this many segments (spread over the log)
 FIT_ITERATIONS = 8  # Newton steps that move a start pose to its lengths (Eq. 2.92)
+FIT_HALVINGS = 8  # step halvings of the careful length fit (a start pose, not a solution)
 KEEP = 3
 JUDGE_ITERATIONS = 5  # steps of a stiff-model refinement on the actual length model
 STIFF_GAIN = 0.9  # a stiff-model start replaces the given model's only with 10 % less cost
@@ -163,7 +164,8 @@ def fitted_poses(problem: Problem, poses: ArrayLike, rows: np.ndarray, lengths: 
         return newton_lengths(robot, poses, lengths, iterations=FIT_ITERATIONS, max_step=0.2)
     finite = np.all(np.isfinite(lengths), axis=1)
     if finite.any():
-        fit = fit_controlled(robot, poses[finite], lengths[finite], max_iter=15, max_step=0.2)
+        fit = fit_controlled(robot, poses[finite], lengths[finite], max_iter=15, max_step=0.2,
+                             max_halvings=FIT_HALVINGS)  # fmt: skip
         good = np.all(np.isfinite(fit.zeta), axis=1)
         poses[np.flatnonzero(finite)[good]] = fit.zeta[good]
     return poses
