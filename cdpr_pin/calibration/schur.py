@@ -190,6 +190,11 @@ def _clip(step: np.ndarray) -> np.ndarray:
     return step * scale
 
 
+def stiff(sd: np.ndarray, problem: Problem) -> bool:
+    """Whether the length model ``sd`` (m,) of ``problem``'s rows gets the retraction."""
+    return bool(np.min(sd[problem.rows.lengths]) < RETRACT_SD)
+
+
 @dataclass(frozen=True)
 class PoseSolve:
     """Outcome of :func:`solve_poses`: poses (N, 6), per-sample costs and stop flags."""
@@ -203,12 +208,13 @@ class PoseSolve:
 def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
                 rows: ArrayLike | None = None, iterations: int = 30,
                 tol: float | np.ndarray = 1e-9,
-                retract: bool | None = None) -> PoseSolve:  # fmt: skip
+                retract: bool | np.ndarray | None = None) -> PoseSolve:  # fmt: skip
     """Per-sample damped Gauss-Newton of the poses for fixed globals (module docstring).
 
     With ``retract`` (default: when the length model is stiff, sd below
     :data:`RETRACT_SD`) every trial pose is also retracted onto its constant-length manifold
-    (:meth:`Problem.retract`) and the better of the two kept. A sample stops when its
+    (:meth:`Problem.retract`) and the better of the two kept (a bool, or one per pose). A
+    sample stops when its
     Newton decrement is below ``tol`` (a float, or one per pose), or when its damping
     exceeds 1e6 (no step decreases its cost: stationary within the clipping). Each trial is
     evaluated once, with its pose Jacobian: an accepted trial needs no re-evaluation."""
@@ -217,7 +223,8 @@ def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
     idx = np.arange(problem.n_samples) if rows is None else np.asarray(rows)
     tol = np.broadcast_to(np.asarray(tol, dtype=float), (N,))
     if retract is None:
-        retract = bool(np.min(problem.sd[problem.rows.lengths]) < RETRACT_SD)
+        retract = stiff(problem.sd, problem)
+    retract = np.broadcast_to(np.asarray(retract, dtype=bool), (N,))
     lam = np.full(N, 1e-6)
     done = np.zeros(N, dtype=bool)
     w_all = problem.weights(idx)
@@ -249,7 +256,7 @@ def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
         ok = np.zeros(len(todo), dtype=bool)
         if len(moved):
             trial, r_t, A_t, c_t = _trial(problem, g, poses[todo[moved]] + step[moved],
-                                          sub[moved], w[moved], retract)  # fmt: skip
+                                          sub[moved], w[moved], retract[todo[moved]])  # fmt: skip
             good = np.isfinite(c_t) & (c_t <= cost[todo[moved]])
             ok[moved[good]] = True
             acc = todo[moved[good]]
@@ -286,18 +293,19 @@ def _costs(r: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 
 def _trial(problem: Problem, g: np.ndarray, trial: np.ndarray, rows: np.ndarray,
-           w: np.ndarray, retract: bool) -> tuple[np.ndarray, ...]:  # fmt: skip
-    """Trial poses, their residuals, Jacobians and costs; with ``retract`` the better of each
-    trial and its retraction onto the constant-length manifold."""
+           w: np.ndarray, retract: np.ndarray) -> tuple[np.ndarray, ...]:  # fmt: skip
+    """Trial poses, their residuals, Jacobians and costs; where ``retract`` (per pose) the
+    better of each trial and its retraction onto the constant-length manifold."""
     r, A = _residuals(problem, trial, g, rows)
     c = _costs(r, w)
-    if retract:
-        proj = problem.retract(trial, g, rows)
-        r_p, A_p = _residuals(problem, proj, g, rows)
-        c_p = _costs(r_p, w)
-        better = c_p < c
-        trial[better], r[better], A[better], c[better] = (proj[better], r_p[better],
-                                                         A_p[better], c_p[better])  # fmt: skip
+    if retract.any():
+        on = np.flatnonzero(retract)
+        proj = problem.retract(trial[on], g, rows[on])
+        r_p, A_p = _residuals(problem, proj, g, rows[on])
+        c_p = _costs(r_p, w[on])
+        better = c_p < c[on]
+        b = on[better]
+        trial[b], r[b], A[b], c[b] = proj[better], r_p[better], A_p[better], c_p[better]
     return trial, r, A, c
 
 

@@ -336,32 +336,38 @@ def soft(problem: Problem, stiff: bool = False) -> Problem:
     return out
 
 
-def _refine(pr: Problem, judge: Problem, ranked: Sequence[Candidate],
-            deadline: float | None) -> tuple | None:  # fmt: skip
-    """Stage 2: every candidate of ``ranked`` solved on ``pr`` to convergence, then a few
-    steps on ``judge`` (the common length model), whose cost decides. The candidates run in
-    lockstep (:func:`~cdpr_pin.calibration.varpro.solve_many`: each as alone, one batched
-    pose solve for all)."""
-    rows = np.arange(pr.n_samples)
-    starts = many_start_poses(pr, [c[1] for c in ranked], rows, [c[2] for c in ranked])
-    outs = solve_many(pr, [c[2] for c in ranked], starts, max_iterations=REFINE_ITERATIONS,
+def _refine(models: Sequence[Problem], judge: Problem, ranked: Sequence[Candidate],
+            deadline: float | None) -> list[tuple | None]:  # fmt: skip
+    """Stage 2: every candidate of ``ranked`` solved to convergence on each problem of
+    ``models`` (the same rows, different length models), then, off ``judge``, a few steps on
+    ``judge`` (the common length model), whose cost decides: the best (cost, g, poses) per
+    model. All run in lockstep (:func:`~cdpr_pin.calibration.varpro.solve_many`: each as
+    alone, one batched pose solve for all)."""
+    rows = np.arange(judge.n_samples)
+    gs = [c[2] for c in ranked]
+    starts = many_start_poses(judge, [c[1] for c in ranked], rows, gs)
+    outs = solve_many([m for m in models for _ in ranked], gs * len(models),
+                      starts * len(models), max_iterations=REFINE_ITERATIONS,
                       inner_iterations=15, polish=False, deadline=deadline,
                       decrement_tol=REFINE_DECREMENT)  # fmt: skip
-    if judge is not pr:
-        fin = [j for j, o in enumerate(outs) if np.isfinite(o.lin.cost)]
-        judged = solve_many(judge, [outs[j].g for j in fin], [outs[j].poses for j in fin],
-                            max_iterations=JUDGE_ITERATIONS, inner_iterations=15,
-                            polish=False, deadline=deadline)  # fmt: skip
-        for j, o in zip(fin, judged):
-            outs[j] = o
-    best = None  # (cost, g, poses of the refinement rows)
-    for (c, _, g), out in zip(ranked, outs):
-        LOG.debug("guess candidate (screen cost %.4g): l0 %s -> cost %.6g after %d its (%s)",
-                  c, np.round(pr.layout.unpack(g)["l0"], 4), out.lin.cost, out.iterations,
-                  out.message)  # fmt: skip
-        if np.isfinite(out.lin.cost) and (best is None or out.lin.cost < best[0]):
-            best = (out.lin.cost, out.g, out.poses)
-    return best
+    off = [j for j, o in enumerate(outs)
+           if models[j // len(ranked)] is not judge and np.isfinite(o.lin.cost)]  # fmt: skip
+    judged = solve_many(judge, [outs[j].g for j in off], [outs[j].poses for j in off],
+                        max_iterations=JUDGE_ITERATIONS, inner_iterations=15, polish=False,
+                        deadline=deadline) if off else []  # fmt: skip
+    for j, o in zip(off, judged):
+        outs[j] = o
+    bests: list[tuple | None] = []
+    for i, model in enumerate(models):
+        best = None  # (cost, g, poses of the refinement rows)
+        for (c, _, g), out in zip(ranked, outs[i * len(ranked) : (i + 1) * len(ranked)]):
+            LOG.debug("guess candidate (screen cost %.4g): l0 %s -> cost %.6g after %d its "
+                      "(%s)", c, np.round(model.layout.unpack(g)["l0"], 4), out.lin.cost,
+                      out.iterations, out.message)  # fmt: skip
+            if np.isfinite(out.lin.cost) and (best is None or out.lin.cost < best[0]):
+                best = (out.lin.cost, out.g, out.poses)
+        bests.append(best)
+    return bests
 
 
 def initial_guess(problem: Problem, extra_poses: Sequence[ArrayLike] = (),
@@ -398,12 +404,10 @@ def initial_guess(problem: Problem, extra_poses: Sequence[ArrayLike] = (),
     rows = spread_rows(data, REFINE_ROWS)
     sub = Problem(robot, data.subset(rows), pr.layout, pr.sd, pr.tau_ref, lag0=pr.lag0)
     sub.R0 = pr.R0
-    best = _refine(sub, sub, ranked, deadline)
     stiff = soft(sub, stiff=True)
-    if stiff is not sub:
-        other = _refine(stiff, sub, ranked, deadline)
-        if other is not None and (best is None or other[0] < STIFF_GAIN * best[0]):
-            best = other
+    best, *other = _refine([sub] + ([stiff] if stiff is not sub else []), sub, ranked, deadline)
+    if other and other[0] is not None and (best is None or other[0][0] < STIFF_GAIN * best[0]):
+        best = other[0]
     if best is None:
         raise ConvergenceError("every candidate start diverged on the refinement rows")
     cost, g_sub, sub_poses = best

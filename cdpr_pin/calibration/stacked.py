@@ -21,7 +21,7 @@ import numpy as np
 from cdpr_pin.calibration.layout import GlobalLayout
 from cdpr_pin.calibration.measurement import ShiftedSignal
 from cdpr_pin.calibration.model import Problem
-from cdpr_pin.calibration.schur import PoseSolve, solve_poses
+from cdpr_pin.calibration.schur import PoseSolve, solve_poses, stiff
 
 #: blocks that enter the residuals as offsets of the readings (module docstring)
 FOLDABLE = frozenset({"l0", "sigma0", "compliance", "length_scale", "lag"})
@@ -30,17 +30,36 @@ FOLDABLE = frozenset({"l0", "sigma0", "compliance", "length_scale", "lag"})
 Request = tuple[int, np.ndarray, np.ndarray, float]
 
 
-class PoseBatch:
-    """Pose solves of up to ``slots`` candidate globals of ``problem`` (module docstring)."""
+class _Stack(Problem):
+    """K copies of a problem's rows with the candidates' globals folded into the readings;
+    each copy keeps its own row weights (its problem's noise model)."""
 
-    def __init__(self, problem: Problem, slots: int) -> None:
-        self.problem, self.slots = problem, slots
-        names = {b.name for b in problem.layout.blocks}
-        self.folds = slots > 1 and names <= FOLDABLE
+    row_weights: np.ndarray  # (K N, m)
+
+    def weights(self, rows: np.ndarray | None = None) -> np.ndarray:
+        return self.row_weights if rows is None else self.row_weights[rows]
+
+
+def _same_model(a: Problem, b: Problem) -> bool:
+    """Same data, globals and sensor geometry (the noise model may differ)."""
+    return (a.data is b.data and a.layout is b.layout and a.lag0 == b.lag0
+            and np.array_equal(a.R0, b.R0) and a.robot is b.robot)  # fmt: skip
+
+
+class PoseBatch:
+    """Pose solves of candidate globals, one slot per problem of ``problems`` (copies of one
+    problem, possibly with different noise models; module docstring)."""
+
+    def __init__(self, problems: Sequence[Problem]) -> None:
+        self.problems = list(problems)
+        first = self.problems[0]
+        names = {b.name for b in first.layout.blocks}
+        self.folds = (len(self.problems) > 1 and names <= FOLDABLE
+                      and all(_same_model(first, p) for p in self.problems))  # fmt: skip
         self._stack = self._stacked() if self.folds else None
 
-    def _stacked(self) -> Problem:
-        pr, K = self.problem, self.slots
+    def _stacked(self) -> _Stack:
+        pr, K = self.problems[0], len(self.problems)
         data, N = pr.data, pr.n_samples
         tile = lambda a: None if a is None else np.concatenate([a] * K)  # noqa: E731
         run = np.concatenate([np.asarray(data.run) + k * (int(np.max(data.run)) + 1)
@@ -52,25 +71,25 @@ class PoseBatch:
             valid=tile(data.valid), length_source="l", segment_dl=None,
         )  # fmt: skip
         held = GlobalLayout((), data.n_cables, held={"l0": np.zeros(data.n_cables)})
-        out = Problem(pr.robot, tiled, held, pr.sd, tau_ref=pr.tau_ref)
+        out = _Stack(pr.robot, tiled, held, pr.sd, tau_ref=pr.tau_ref)
         out.R0 = pr.R0
         out.dtau = np.zeros_like(out.dtau)  # the stretch is folded into the length terms
+        out.row_weights = np.concatenate([p.weights() for p in self.problems])
+        self._retract = np.repeat([stiff(p.sd, p) for p in self.problems], N)
         return out
 
-    def solve(self, requests: Sequence[Request], iterations: int,
-              retract: bool | None = None) -> list[PoseSolve]:  # fmt: skip
-        """One :class:`PoseSolve` per request, as ``solve_poses(problem, g, poses, ...)``."""
-        pr = self.problem
+    def solve(self, requests: Sequence[Request], iterations: int) -> list[PoseSolve]:
+        """One :class:`PoseSolve` per request, as ``solve_poses(problems[k], g, poses, ...)``."""
         if not self.folds or len(requests) == 1:
-            return [solve_poses(pr, g, p, iterations=iterations, tol=tol, retract=retract)
-                    for _, g, p, tol in requests]  # fmt: skip
-        st, N = self._stack, pr.n_samples
+            return [solve_poses(self.problems[k], g, p, iterations=iterations, tol=tol)
+                    for k, g, p, tol in requests]  # fmt: skip
+        st, N = self._stack, self.problems[0].n_samples
         self._fold(requests)
         rows = np.concatenate([k * N + np.arange(N) for k, *_ in requests])
         poses = np.concatenate([p for _, _, p, _ in requests])
         tols = np.repeat([tol for *_, tol in requests], N)
         out = solve_poses(st, np.zeros(0), poses, rows=rows, iterations=iterations, tol=tols,
-                          retract=retract)  # fmt: skip
+                          retract=self._retract[rows])  # fmt: skip
         parts = []
         for j in range(len(requests)):
             sl = slice(j * N, (j + 1) * N)
@@ -80,7 +99,8 @@ class PoseBatch:
 
     def _fold(self, requests: Sequence[Request]) -> None:
         """Write each request's globals into its copy of the readings."""
-        pr, st, N = self.problem, self._stack, self.problem.n_samples
+        pr, st = self.problems[0], self._stack
+        N = pr.n_samples
         rp = None if pr.incl is None else st.incl.values.copy()
         yaw = None if pr.yaw_signal is None else st.yaw_signal.values.copy()
         for k, g, _, _ in requests:

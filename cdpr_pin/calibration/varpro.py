@@ -90,6 +90,7 @@ def solve(problem: Problem, g0: np.ndarray, poses0: ArrayLike, max_iterations: i
 class _Start:
     """Mutable state of one start of :func:`solve_many` (the locals of one solve)."""
 
+    problem: Problem
     g: np.ndarray
     poses: np.ndarray
     lin: Linearization
@@ -113,7 +114,8 @@ class _Start:
                             tuple(self.history), self.failure)  # fmt: skip
 
 
-def solve_many(problem: Problem, g0s: Sequence[np.ndarray], poses0s: Sequence[ArrayLike],
+def solve_many(problem: Problem | Sequence[Problem], g0s: Sequence[np.ndarray],
+               poses0s: Sequence[ArrayLike],
                max_iterations: int = 100, decrement_tol: float = DECREMENT_TOL,
                step_tol: float = STEP_TOL, inner_iterations: int = 30,
                deadline: float | None = None,
@@ -121,19 +123,22 @@ def solve_many(problem: Problem, g0s: Sequence[np.ndarray], poses0s: Sequence[Ar
                callback: Callable[[int, float], object] | None = None,
                polish: bool = True) -> list[SolveOutcome]:  # fmt: skip
     """:func:`solve` from several starts in lockstep: every start takes the same steps as
-    alone, their pose solves batched (:class:`~cdpr_pin.calibration.stacked.PoseBatch`)."""
-    batch = PoseBatch(problem, len(g0s))
+    alone, their pose solves batched (:class:`~cdpr_pin.calibration.stacked.PoseBatch`).
+    ``problem``: one for all starts, or one per start (the same data and globals, e.g. with
+    different noise models)."""
+    problems = [problem] * len(g0s) if isinstance(problem, Problem) else list(problem)
+    batch = PoseBatch(problems)
     gs = [np.array(g, dtype=float) for g in g0s]
     first = batch.solve([(k, g, np.asarray(p, dtype=float), 1e-9)
                          for k, (g, p) in enumerate(zip(gs, poses0s))],
                         iterations=inner_iterations)  # fmt: skip
     starts = []
-    for g, ps in zip(gs, first):
+    for pr, g, ps in zip(problems, gs, first):
         poses, costs = ps.poses, ps.costs
         if polish:
-            poses, costs, _ = polish_poses(problem, g, poses, costs)
-        lin = linearize(problem, poses, g)
-        starts.append(_Start(g, poses, lin, [lin.cost], polished=not polish))
+            poses, costs, _ = polish_poses(pr, g, poses, costs)
+        lin = linearize(pr, poses, g)
+        starts.append(_Start(pr, g, poses, lin, [lin.cost], polished=not polish))
     inner = min(TRIAL_INNER, inner_iterations)
     for it in range(1, max_iterations + 1):
         live = [s for s in starts if not s.stopped]
@@ -144,23 +149,23 @@ def solve_many(problem: Problem, g0s: Sequence[np.ndarray], poses0s: Sequence[Ar
             if s.stopped:
                 continue
             s.it = it
-            req = _propose(problem, s, decrement_tol, deadline, plausible)
+            req = _propose(s, decrement_tol, deadline, plausible)
             if req is not None:
                 requests.append((k, *req))
         solved = batch.solve(requests, iterations=inner) if requests else []
         done = {k: ps for (k, *_), ps in zip(requests, solved)}
         for k, s in enumerate(starts):
             if s.trial is not None:
-                _settle(problem, s, done.get(k), step_tol, decrement_tol, callback)
+                _settle(s, done.get(k), step_tol, decrement_tol, callback)
     return [s.outcome() for s in starts]
 
 
-def _propose(problem: Problem, s: _Start, decrement_tol: float, deadline: float | None,
+def _propose(s: _Start, decrement_tol: float, deadline: float | None,
              plausible: Callable[[np.ndarray], str | None] | None,
              ) -> tuple[np.ndarray, np.ndarray, float] | None:  # fmt: skip
     """One iteration of start ``s`` up to its trial pose solve: (g_t, start poses, tol) of
     that solve, or None (stopped, polished, or implausible trial: ``s.trial`` says which)."""
-    s.trial = None
+    s.trial, problem = None, s.problem
     if deadline is not None and time.monotonic() > deadline:
         s.stop("time budget exceeded", "time budget exceeded")
         return None
@@ -196,18 +201,12 @@ def _propose(problem: Problem, s: _Start, decrement_tol: float, deadline: float 
     return g_t, s.poses + lin.pose_step(dg), tol
 
 
-def _settle(
-    problem: Problem,
-    s: _Start,
-    ps: PoseSolve | None,
-    step_tol: float,
-    decrement_tol: float,
-    callback: Callable[[int, float], object] | None,
-) -> None:
+def _settle(s: _Start, ps: PoseSolve | None, step_tol: float, decrement_tol: float,
+            callback: Callable[[int, float], object] | None) -> None:  # fmt: skip
     """Accept or reject the pending step of ``s`` from its pose solve ``ps`` (None: the
     trial globals were implausible)."""
     dg, g_t, decrement = s.trial
-    s.trial = None
+    s.trial, problem = None, s.problem
     cost_t = np.inf if ps is None else float(np.sum(ps.costs)) + _prior_cost(problem, g_t)
     if np.isfinite(cost_t) and cost_t <= s.lin.cost:
         sd = global_sd(s.lin.S)
