@@ -235,7 +235,7 @@ def static_workspace(
     grid: ArrayLike,
     tension_limits: Sequence[float] | None = None,
     progress: ProgressCallback | None = None,
-    chunk: int = 2500,
+    chunk: int = 5000,
     retries: int = 10,
     external_wrench: ArrayLike | None = None,
     max_iter: int = 30,
