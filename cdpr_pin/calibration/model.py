@@ -244,18 +244,18 @@ class Problem:
                 B[:, R.lengths.start + i, cols] = sign * t_l
                 B[:, R.swivel.start + i, cols] = sign * t_s
 
-    def retract(
-        self, poses: np.ndarray, g: np.ndarray, rows: np.ndarray | None = None
-    ) -> np.ndarray:
+    def retract(self, poses: np.ndarray, g: np.ndarray, rows: np.ndarray | None = None,
+                first: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:  # fmt: skip
         """Poses moved back onto their constant-length manifolds ``l(zeta) = l0 + d + ...``:
         one Newton step on the controlled coordinates, free ones held (Eq. 2.92); samples
         with a missing length reading are left as they are. With stiff length rows (a tight
         length model) Gauss-Newton steps are tangent to a curved valley; the retraction lets
-        them be long."""
+        them be long. ``first``: the length residuals and their Jacobian at ``poses`` if
+        known (as :func:`newton_lengths`)."""
         sel = slice(None) if rows is None else rows
         target = self.length_terms(self.layout.unpack(g), sel)
         use = np.all(self.data.valid[sel, self.rows.lengths], axis=1)
-        return newton_lengths(self.robot, poses, target, use, iterations=1)
+        return newton_lengths(self.robot, poses, target, use, iterations=1, first=first)
 
     # -- statics -------------------------------------------------------------------------
     def _equilibrium(
@@ -279,11 +279,13 @@ class Problem:
 
 
 def newton_lengths(robot: Robot, poses: ArrayLike, target: np.ndarray,
-                   use: ArrayLike | None = None, iterations: int = 1,
-                   max_step: float = 0.05) -> np.ndarray:  # fmt: skip
+                   use: ArrayLike | None = None, iterations: int = 1, max_step: float = 0.05,
+                   first: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:  # fmt: skip
     """Batched Newton steps on the controlled coordinates towards the lengths ``target``
     (N, n) with the free coordinates held (Eq. 2.92), steps clipped to ``max_step``; each
-    pose keeps its best iterate (smallest |l - target|). ``use`` (N,) bool: poses to move."""
+    pose keeps its best iterate (smallest |l - target|). ``use`` (N,) bool: poses to move.
+    ``first``: ``(l - target, dl/dzeta)`` (N, n), (N, n, 6) at ``poses``, known to the
+    caller: one step from them, returned without evaluating it (the caller judges it)."""
     poses = np.array(poses, dtype=float)
     cols = list(robot.controlled)
     if len(cols) != target.shape[1]:
@@ -293,14 +295,18 @@ def newton_lengths(robot: Robot, poses: ArrayLike, target: np.ndarray,
     best = np.full(len(poses), np.inf)
     out = poses.copy()
     for _ in range(iterations + 1):
-        ik, jac = robot.kinematics_batch(poses, check=False, jacobians=("lengths",), angles=False)
-        err = ik.lengths - target
+        if first is not None and _ == 0:
+            err, J = first
+        else:
+            ik, jac = robot.kinematics_batch(poses, check=False, jacobians=("lengths",),
+                                             angles=False)  # fmt: skip
+            err, J = ik.lengths - target, jac.lengths
         size = np.max(np.abs(err), axis=1)
         better = use & (size < best)
         out[better], best[better] = poses[better], size[better]
         if _ == iterations:
             break
-        Jc = jac.lengths[:, :, cols]
+        Jc = J[:, :, cols]
         ok = use & np.isfinite(size) & np.all(np.isfinite(Jc), axis=(1, 2))
         if not ok.any():
             break
@@ -311,6 +317,8 @@ def newton_lengths(robot: Robot, poses: ArrayLike, target: np.ndarray,
         moved = poses[ok]
         moved[:, cols] += np.clip(step, -max_step, max_step)
         poses[ok] = moved
+        if first is not None:
+            return poses
     return out
 
 

@@ -300,10 +300,13 @@ def _trial(problem: Problem, g: np.ndarray, trial: np.ndarray, rows: np.ndarray,
     c = _costs(r, w)
     if retract.any():
         on = np.flatnonzero(retract)
-        proj = problem.retract(trial[on], g, rows[on])
+        L = problem.rows.lengths
+        proj = problem.retract(trial[on], g, rows[on], first=(r[on][:, L], A[on][:, L]))
         r_p, A_p = _residuals(problem, proj, g, rows[on])
         c_p = _costs(r_p, w[on])
-        better = c_p < c[on]
+        size_t = np.max(np.abs(r[on][:, L]), axis=1)
+        size_p = np.max(np.abs(r_p[:, L]), axis=1)  # the retraction's own test (Newton)
+        better = (size_p < np.where(np.isfinite(size_t), size_t, np.inf)) & (c_p < c[on])
         b = on[better]
         trial[b], r[b], A[b], c[b] = proj[better], r_p[better], A_p[better], c_p[better]
     return trial, r, A, c
