@@ -35,7 +35,7 @@ import numpy as np
 from cdpr_pin.calibration.layout import LOCAL, GlobalLayout
 from cdpr_pin.calibration.model import Problem, newton_lengths
 from cdpr_pin.calibration.schur import solve_poses
-from cdpr_pin.calibration.varpro import solve_many
+from cdpr_pin.calibration.varpro import DROPPED, solve_many
 from cdpr_pin.kinematics.orientation import get as get_orientation
 from cdpr_pin.model.length_fit import fit_controlled
 
@@ -60,6 +60,7 @@ GUESS_SEGMENTS = 8  # the guess uses at most this many segments (spread over the
 FIT_ITERATIONS = 8  # Newton steps that move a start pose to its lengths (Eq. 2.92)
 FIT_HALVINGS = 8  # step halvings of the careful length fit (a start pose, not a solution)
 KEEP = 3
+DROP_RATIO = 2.0  # stage 2 drops a start that cannot reach half a converged start's cost
 JUDGE_ITERATIONS = 5  # steps of a stiff-model refinement on the actual length model
 STIFF_GAIN = 0.9  # a stiff-model start replaces the given model's only with 10 % less cost
 DROP_SPREAD = 0.03  # stage 2 candidates differ by 3 % in mean length
@@ -349,9 +350,9 @@ def _refine(models: Sequence[Problem], judge: Problem, ranked: Sequence[Candidat
     outs = solve_many([m for m in models for _ in ranked], gs * len(models),
                       starts * len(models), max_iterations=REFINE_ITERATIONS,
                       inner_iterations=15, polish=False, deadline=deadline,
-                      decrement_tol=REFINE_DECREMENT)  # fmt: skip
-    off = [j for j, o in enumerate(outs)
-           if models[j // len(ranked)] is not judge and np.isfinite(o.lin.cost)]  # fmt: skip
+                      decrement_tol=REFINE_DECREMENT, drop_ratio=DROP_RATIO)  # fmt: skip
+    off = [j for j, o in enumerate(outs) if models[j // len(ranked)] is not judge
+           and np.isfinite(o.lin.cost) and o.message != DROPPED]  # fmt: skip
     judged = solve_many(judge, [outs[j].g for j in off], [outs[j].poses for j in off],
                         max_iterations=JUDGE_ITERATIONS, inner_iterations=15, polish=False,
                         deadline=deadline) if off else []  # fmt: skip

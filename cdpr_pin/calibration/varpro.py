@@ -35,6 +35,8 @@ if TYPE_CHECKING:
 DECREMENT_TOL = 1e-6
 STEP_TOL = 1e-2
 MAX_DAMPING = 1e10
+#: message of a start stopped by ``drop_ratio`` (:func:`solve_many`)
+DROPPED = "dropped: a converged start has a clearly lower cost"
 TRIAL_INNER = 8  # pose iterations of a trial step (a step they cannot settle is rejected)
 
 
@@ -104,6 +106,7 @@ class _Start:
     failure: str | None = None
     stopped: bool = False
     trial: tuple | None = None  # (dg, g_t, decrement) of the pending step
+    decrement: float | None = None  # Newton decrement at the current globals
 
     def stop(self, message: str, failure: str | None = None, converged: bool = False) -> None:
         self.message, self.failure, self.converged, self.stopped = (message, failure, converged,
@@ -121,11 +124,18 @@ def solve_many(problem: Problem | Sequence[Problem], g0s: Sequence[np.ndarray],
                deadline: float | None = None,
                plausible: Callable[[np.ndarray], str | None] | None = None,
                callback: Callable[[int, float], object] | None = None,
-               polish: bool = True) -> list[SolveOutcome]:  # fmt: skip
+               polish: bool = True,
+               drop_ratio: float | None = None) -> list[SolveOutcome]:  # fmt: skip
     """:func:`solve` from several starts in lockstep: every start takes the same steps as
     alone, their pose solves batched (:class:`~cdpr_pin.calibration.stacked.PoseBatch`).
     ``problem``: one for all starts, or one per start (the same data and globals, e.g. with
-    different noise models)."""
+    different noise models).
+
+    drop_ratio : early exit of a multi-start: a running start stops (message
+        :data:`DROPPED`) once a converged start of the same problem has a cost below
+        ``1 / drop_ratio`` times what the running one could still reach by its local
+        quadratic model (its cost minus its Newton decrement, twice the predicted decrease).
+    """
     problems = [problem] * len(g0s) if isinstance(problem, Problem) else list(problem)
     batch = PoseBatch(problems)
     gs = [np.array(g, dtype=float) for g in g0s]
@@ -157,7 +167,20 @@ def solve_many(problem: Problem | Sequence[Problem], g0s: Sequence[np.ndarray],
         for k, s in enumerate(starts):
             if s.trial is not None:
                 _settle(s, done.get(k), step_tol, decrement_tol, callback)
+        if drop_ratio is not None:
+            _drop(starts, drop_ratio)
     return [s.outcome() for s in starts]
+
+
+def _drop(starts: Sequence[_Start], ratio: float) -> None:
+    """Stop the starts that cannot catch up with a converged one (``drop_ratio``)."""
+    for s in starts:
+        if s.stopped or s.decrement is None:
+            continue
+        best = min((o.lin.cost for o in starts if o.converged and o.problem is s.problem),
+                   default=np.inf)  # fmt: skip
+        if ratio * best < s.lin.cost - s.decrement:
+            s.stop(DROPPED)
 
 
 def _propose(s: _Start, decrement_tol: float, deadline: float | None,
@@ -175,7 +198,7 @@ def _propose(s: _Start, decrement_tol: float, deadline: float | None,
         s.stop(reason, reason)
         return None
     S, b = lin.S, lin.grad
-    decrement = float(b @ _solve_sym(S, b, 0.0))
+    decrement = s.decrement = float(b @ _solve_sym(S, b, 0.0))
     if decrement < decrement_tol and (s.step_ok or decrement < 1e-3 * decrement_tol):
         if not s.polished:  # one last neighbour restart: continue if it found better poses
             s.polished = True
