@@ -20,6 +20,7 @@ into another direct-kinematics branch from their time neighbours.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -133,25 +134,37 @@ def finite(x: np.ndarray) -> np.ndarray:
     return x if np.isfinite(x).all() else np.nan_to_num(x, nan=0.0, posinf=0.0, neginf=0.0)
 
 
-#: samples per chunk of :func:`linearize`: bounds its (chunk, m, q) temporaries (issue 12)
-CHUNK = 2048
+#: most samples per chunk of :func:`linearize` and of the pose-solve evaluations: bounds
+#: their (chunk, m, q) temporaries (issue 12); N is split into equal chunks
+CHUNK = 4096
 
 
-def linearize(problem: Problem, poses: np.ndarray, g: np.ndarray) -> Linearization:
+def chunks(N: int) -> list[slice]:
+    """At most :data:`CHUNK` consecutive samples each, of equal sizes, covering 0..N-1."""
+    bounds = np.linspace(0, N, -(-N // CHUNK) + 1).astype(int) if N else np.zeros(1, int)
+    return [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
+
+
+def linearize(problem: Problem, poses: np.ndarray, g: np.ndarray,
+              reuse: Linearization | None = None) -> Linearization:  # fmt: skip
     """The reduced system at (poses, g) (module docstring), assembled over chunks of
-    :data:`CHUNK` samples (memory O(N) for the stored per-sample blocks only)."""
+    :data:`CHUNK` samples (memory O(N) for the stored per-sample blocks only). ``reuse``: a
+    linearization of the same problem that is discarded: its per-sample arrays are
+    overwritten (no fresh memory pages to fault in)."""
     poses = np.array(poses, dtype=float)
     N, m, G = len(poses), problem.m, problem.layout.size
     cols = problem.columns
     q = cols.shape[1]
     w = problem.weights()
-    r = np.empty((N, m))
-    A, H_inv = np.empty((N, m, 6)), np.empty((N, 6, 6))
-    X, x_r, Bt = np.empty((N, 6, q)), np.empty((N, 6)), np.empty((N, m, q))
+    if reuse is not None and reuse.B_reduced.shape == (N, m, q):
+        r, A, H_inv, X, x_r, Bt = reuse.r, reuse.A, reuse.H_inv, reuse.X, reuse.x_r, reuse.B_reduced
+    else:
+        r = np.empty((N, m))
+        A, H_inv = np.empty((N, m, 6)), np.empty((N, 6, 6))
+        X, x_r, Bt = np.empty((N, 6, q)), np.empty((N, 6)), np.empty((N, m, q))
     S, grad = np.zeros((G, G)), np.zeros(G)
     data_cost = 0.0
-    for k in range(0, N, CHUNK):
-        c = slice(k, min(k + CHUNK, N))
+    for c in chunks(N):
         rows = np.arange(c.start, c.stop)
         r_c, A_c, B_c = problem.evaluate(poses[c], g, rows=rows)
         r[c] = r_c
@@ -279,8 +292,8 @@ def _residuals(problem: Problem, poses: np.ndarray, g: np.ndarray,
         r, A, _ = problem.evaluate(poses, g, rows=rows, global_jacobian=False)
         return r, A
     parts = [
-        problem.evaluate(poses[k : k + CHUNK], g, rows=rows[k : k + CHUNK], global_jacobian=False)
-        for k in range(0, len(poses), CHUNK)
+        problem.evaluate(poses[c], g, rows=rows[c], global_jacobian=False)
+        for c in chunks(len(poses))
     ]
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 

@@ -204,8 +204,7 @@ def _propose(s: _Start, decrement_tol: float, deadline: float | None,
             s.polished = True
             s.poses, _, moved = polish_poses(problem, s.g, s.poses, sweeps=2)
             if moved:
-                s.lin = None  # type: ignore[assignment]  # (memory: one linearization alive)
-                s.lin = linearize(problem, s.poses, s.g)
+                s.lin = linearize(problem, s.poses, s.g, reuse=s.lin)
                 s.history.append(s.lin.cost)
                 s.step_ok = False
                 return None
@@ -235,8 +234,7 @@ def _settle(s: _Start, ps: PoseSolve | None, step_tol: float, decrement_tol: flo
         sd = global_sd(s.lin.S)
         s.step_ok = bool(np.all(np.abs(dg) <= step_tol * sd + 1e-15))
         s.g, s.poses = g_t, ps.poses
-        s.lin = None  # type: ignore[assignment]  # (memory: one linearization alive)
-        s.lin = linearize(problem, s.poses, s.g)
+        s.lin = linearize(problem, s.poses, s.g, reuse=s.lin)  # the old one's arrays
         s.history.append(s.lin.cost)
         s.mu = max(s.mu / 3.0, 1e-9)
         if callback is not None:
