@@ -106,9 +106,11 @@ class ShiftedSignal:
         N = len(self.t)
         self.first = np.zeros(N, dtype=int)
         self.last = np.zeros(N, dtype=int)
-        for r in np.unique(run):
-            rows = np.flatnonzero(run == r)
-            self.first[rows], self.last[rows] = rows[0], rows[-1]
+        if N:  # first and last row of each row's run (vectorized: O(N log N) for N runs)
+            _, first, label = np.unique(run, return_index=True, return_inverse=True)
+            _, last_reversed = np.unique(run[::-1], return_index=True)
+            label = label.reshape(-1)
+            self.first[:], self.last[:] = first[label], (N - 1 - last_reversed)[label]
         self._cache: tuple = (None, None)
 
     def at(self, lag: float) -> tuple[np.ndarray, np.ndarray]:
