@@ -300,7 +300,7 @@ def newton_lengths(robot: Robot, poses: ArrayLike, target: np.ndarray,
         else:
             ik, jac = robot.kinematics_batch(poses, check=False, jacobians=("lengths",),
                                              angles=False)  # fmt: skip
-            err, J = ik.lengths - target, jac.lengths
+            err, J = ik.lengths - target, np.asarray(jac.lengths)
         size = np.max(np.abs(err), axis=1)
         better = use & (size < best)
         out[better], best[better] = poses[better], size[better]

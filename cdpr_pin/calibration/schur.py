@@ -170,6 +170,7 @@ def linearize(problem: Problem, poses: np.ndarray, g: np.ndarray,
         r[c] = r_c
         rw = finite(r_c * w[c])
         Aw = A[c] = finite(A_c * w[c][..., None])
+        B_c = np.asarray(B_c)  # (the global Jacobian is computed)
         Bw = finite(np.multiply(B_c, w[c][..., None], out=B_c))
         AT = np.swapaxes(Aw, 1, 2)
         Hi = H_inv[c] = batched_inverse(AT @ Aw)

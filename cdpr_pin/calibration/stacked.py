@@ -66,9 +66,10 @@ class PoseBatch:
                               for k in range(K)])  # fmt: skip
         tiled = replace(
             data, t=np.arange(N * K, dtype=float), segment=np.zeros(N * K, dtype=int), run=run,
-            swivel=tile(data.swivel).astype(float), length_changes=np.zeros((N * K, data.n_cables)),
-            roll_pitch=tile(data.roll_pitch), yaw=tile(data.yaw), tensions=tile(data.tensions),
-            valid=tile(data.valid), length_source="l", segment_dl=None,
+            swivel=np.concatenate([data.swivel] * K).astype(float),
+            length_changes=np.zeros((N * K, data.n_cables)), roll_pitch=tile(data.roll_pitch),
+            yaw=tile(data.yaw), tensions=tile(data.tensions),
+            valid=np.concatenate([data.valid] * K), length_source="l", segment_dl=None,
         )  # fmt: skip
         held = GlobalLayout((), data.n_cables, held={"l0": np.zeros(data.n_cables)})
         out = _Stack(pr.robot, tiled, held, pr.sd, tau_ref=pr.tau_ref)
@@ -80,11 +81,11 @@ class PoseBatch:
 
     def solve(self, requests: Sequence[Request], iterations: int) -> list[PoseSolve]:
         """One :class:`PoseSolve` per request, as ``solve_poses(problems[k], g, poses, ...)``."""
-        if not self.folds or len(requests) == 1:
+        st, N = self._stack, self.problems[0].n_samples
+        if st is None or len(requests) == 1:
             return [solve_poses(self.problems[k], g, p, iterations=iterations, tol=tol)
                     for k, g, p, tol in requests]  # fmt: skip
-        st, N = self._stack, self.problems[0].n_samples
-        self._fold(requests)
+        self._fold(st, requests)
         rows = np.concatenate([k * N + np.arange(N) for k, *_ in requests])
         poses = np.concatenate([p for _, _, p, _ in requests])
         tols = np.repeat([tol for *_, tol in requests], N)
@@ -97,12 +98,13 @@ class PoseBatch:
                                    out.iterations))  # fmt: skip
         return parts
 
-    def _fold(self, requests: Sequence[Request]) -> None:
-        """Write each request's globals into its copy of the readings."""
-        pr, st = self.problems[0], self._stack
+    def _fold(self, st: _Stack, requests: Sequence[Request]) -> None:
+        """Write each request's globals into its copy of the readings of ``st``."""
+        pr = self.problems[0]
         N = pr.n_samples
-        rp = None if pr.incl is None else st.incl.values.copy()
-        yaw = None if pr.yaw_signal is None else st.yaw_signal.values.copy()
+        incl, ysig = pr.incl, pr.yaw_signal
+        rp = None if incl is None or st.incl is None else st.incl.values.copy()
+        yaw = None if ysig is None or st.yaw_signal is None else st.yaw_signal.values.copy()
         for k, g, _, _ in requests:
             values = pr.layout.unpack(g)
             sl = slice(k * N, (k + 1) * N)
@@ -110,11 +112,11 @@ class PoseBatch:
             sigma0 = values.get("sigma0", 0.0)
             st.data.swivel[sl] = pr.data.swivel + sigma0
             lag = pr.lag0 + (float(values["lag"][0]) if "lag" in values else 0.0)
-            if rp is not None:
-                rp[sl] = pr.incl.at(lag)[0]
-            if yaw is not None:
-                yaw[sl] = pr.yaw_signal.at(lag)[0]
-        zeros = np.zeros(len(st.data.t), dtype=int)
+            if rp is not None and incl is not None:
+                rp[sl] = incl.at(lag)[0]
+            if yaw is not None and ysig is not None:
+                yaw[sl] = ysig.at(lag)[0]
+        zeros = np.zeros(len(st.data.t), dtype=np.int64)
         if rp is not None:
             st.incl = ShiftedSignal(st.data.t, rp, zeros)
         if yaw is not None:

@@ -194,8 +194,8 @@ def _propose(s: _Start, decrement_tol: float, deadline: float | None,
         return None
     lin = s.lin
     if not np.isfinite(lin.cost):
-        reason = "the cost is not finite (singular poses or invalid data)"
-        s.stop(reason, reason)
+        why = "the cost is not finite (singular poses or invalid data)"
+        s.stop(why, why)
         return None
     S, b = lin.S, lin.grad
     decrement = s.decrement = float(b @ _solve_sym(S, b, 0.0))
@@ -227,10 +227,12 @@ def _settle(s: _Start, ps: PoseSolve | None, step_tol: float, decrement_tol: flo
             callback: Callable[[int, float], object] | None) -> None:  # fmt: skip
     """Accept or reject the pending step of ``s`` from its pose solve ``ps`` (None: the
     trial globals were implausible)."""
+    if s.trial is None:
+        return
     dg, g_t, decrement = s.trial
     s.trial, problem = None, s.problem
     cost_t = np.inf if ps is None else float(np.sum(ps.costs)) + _prior_cost(problem, g_t)
-    if np.isfinite(cost_t) and cost_t <= s.lin.cost:
+    if ps is not None and np.isfinite(cost_t) and cost_t <= s.lin.cost:
         sd = global_sd(s.lin.S)
         s.step_ok = bool(np.all(np.abs(dg) <= step_tol * sd + 1e-15))
         s.g, s.poses = g_t, ps.poses
