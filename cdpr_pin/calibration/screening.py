@@ -19,7 +19,9 @@ pose zeta_c gives ``l0 = l(zeta_c)`` and, with incremental encoders,
   with the given and with a stiff (SOFT_LENGTH_SD) length model, and the stiff results
   take a few steps on the given one; they win with a 10 % lower cost: each model alone
   reaches the wrong basin on one of the embedded robots (``grab3`` loose, ``offset``
-  stiff).
+  stiff). All stage-2 runs go in lockstep (:func:`~.varpro.solve_many`, one batched pose
+  solve for all); a run that cannot reach 1/DROP_RATIO of the cost of a converged run of
+  the same model (its cost minus its Newton decrement) is dropped.
 """
 
 from __future__ import annotations
