@@ -20,6 +20,7 @@ into another direct-kinematics branch from their time neighbours.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -99,6 +100,22 @@ def scatter_square(blocks: np.ndarray, columns: np.ndarray, size: int) -> np.nda
     return flat.reshape(side, side)[:size, :size]
 
 
+def gram_sum(Bt: np.ndarray, columns: np.ndarray, size: int) -> np.ndarray:
+    """``sum_k Bt_k^T Bt_k`` (Bt (N, m, q)) scattered to (size, size) by columns (N, q):
+    one matrix product per run of samples with the same columns (a segment), instead of
+    (N, q, q) blocks."""
+    N, _, q = Bt.shape
+    out = np.zeros((size + 1, size + 1))
+    if N == 0:
+        return out[:size, :size]
+    change = np.flatnonzero(np.any(columns[1:] != columns[:-1], axis=1)) + 1
+    for a, b in zip(np.r_[0, change], np.r_[change, N]):
+        flat = Bt[a:b].reshape(-1, q)
+        c = columns[a]
+        out[np.ix_(c, c)] += flat.T @ flat
+    return out[:size, :size]
+
+
 def scatter_vector(vectors: np.ndarray, columns: np.ndarray, size: int) -> np.ndarray:
     """sum_k vectors_k (q,) scattered to (size,) by columns (N, q)."""
     flat = np.bincount(columns.ravel(), weights=vectors.ravel(), minlength=size + 1)
@@ -117,44 +134,59 @@ def finite(x: np.ndarray) -> np.ndarray:
     return x if np.isfinite(x).all() else np.nan_to_num(x, nan=0.0, posinf=0.0, neginf=0.0)
 
 
-def linearize(problem: Problem, poses: np.ndarray, g: np.ndarray) -> Linearization:
-    """The reduced system at (poses, g) (module docstring)."""
-    r, A, B = problem.evaluate(poses, g)
-    w = problem.weights()
-    rw = finite(r * w)
-    Aw = finite(A * w[..., None])
-    Bw = finite(B * w[..., None])
-    AT = np.swapaxes(Aw, 1, 2)
-    H_inv = batched_inverse(AT @ Aw)
-    X = H_inv @ (AT @ Bw)
-    x_r = (H_inv @ (AT @ rw[..., None]))[..., 0]
-    Bt = Bw - Aw @ X
-    G = problem.layout.size
+#: most samples per chunk of :func:`linearize` and of the pose-solve evaluations: bounds
+#: their (chunk, m, q) temporaries (issue 12); N is split into equal chunks
+CHUNK = 4096
+
+
+def chunks(N: int) -> list[slice]:
+    """At most :data:`CHUNK` consecutive samples each, of equal sizes, covering 0..N-1."""
+    bounds = np.linspace(0, N, -(-N // CHUNK) + 1).astype(int) if N else np.zeros(1, int)
+    return [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
+
+
+def linearize(problem: Problem, poses: np.ndarray, g: np.ndarray,
+              reuse: Linearization | None = None) -> Linearization:  # fmt: skip
+    """The reduced system at (poses, g) (module docstring), assembled over chunks of
+    :data:`CHUNK` samples (memory O(N) for the stored per-sample blocks only). ``reuse``: a
+    linearization of the same problem that is discarded: its per-sample arrays are
+    overwritten (no fresh memory pages to fault in)."""
+    poses = np.array(poses, dtype=float)
+    N, m, G = len(poses), problem.m, problem.layout.size
     cols = problem.columns
-    S = scatter_square(np.swapaxes(Bt, 1, 2) @ Bt, cols, G)
-    grad = scatter_vector(np.einsum("kmi,km->ki", Bt, rw), cols, G)
+    q = cols.shape[1]
+    w = problem.weights()
+    if reuse is not None and reuse.B_reduced.shape == (N, m, q):
+        r, A, H_inv, X, x_r, Bt = reuse.r, reuse.A, reuse.H_inv, reuse.X, reuse.x_r, reuse.B_reduced
+    else:
+        r = np.empty((N, m))
+        A, H_inv = np.empty((N, m, 6)), np.empty((N, 6, 6))
+        X, x_r, Bt = np.empty((N, 6, q)), np.empty((N, 6)), np.empty((N, m, q))
+    S, grad = np.zeros((G, G)), np.zeros(G)
+    data_cost = 0.0
+    for c in chunks(N):
+        rows = np.arange(c.start, c.stop)
+        r_c, A_c, B_c = problem.evaluate(poses[c], g, rows=rows)
+        r[c] = r_c
+        rw = finite(r_c * w[c])
+        Aw = A[c] = finite(A_c * w[c][..., None])
+        B_c = np.asarray(B_c)  # (the global Jacobian is computed)
+        Bw = finite(np.multiply(B_c, w[c][..., None], out=B_c))
+        AT = np.swapaxes(Aw, 1, 2)
+        Hi = H_inv[c] = batched_inverse(AT @ Aw)
+        Xc = X[c] = Hi @ (AT @ Bw)
+        x_r[c] = (Hi @ (AT @ rw[..., None]))[..., 0]
+        Btc = Bt[c] = Bw - Aw @ Xc
+        S += gram_sum(Btc, cols[c], G)
+        grad += scatter_vector(np.einsum("kmi,km->ki", Btc, rw), cols[c], G)
+        data_cost += float(np.einsum("km,km->", rw, rw))
     prior = problem.layout.prior_rows(g)
     res, pcols, pw, _ = prior
     if len(res):
         np.add.at(S, (pcols, pcols), pw * pw)
         np.add.at(grad, pcols, pw * res)
-    data_cost = 0.5 * float(np.einsum("km,km->", rw, rw))
-    return Linearization(
-        np.array(poses, dtype=float),
-        np.array(g, dtype=float),
-        r,
-        w,
-        Aw,
-        H_inv,
-        X,
-        x_r,
-        Bt,
-        cols,
-        0.5 * (S + S.T),
-        grad,
-        data_cost,
-        prior,
-    )
+    return Linearization(poses, np.array(g, dtype=float), r, w, A, H_inv, X, x_r, Bt, cols,
+                         0.5 * (S + S.T), grad, 0.5 * data_cost, prior)  # fmt: skip
 
 
 def profiled_cost(problem: Problem, poses: np.ndarray, g: np.ndarray) -> float:
@@ -172,6 +204,11 @@ def _clip(step: np.ndarray) -> np.ndarray:
     return step * scale
 
 
+def stiff(sd: np.ndarray, problem: Problem) -> bool:
+    """Whether the length model ``sd`` (m,) of ``problem``'s rows gets the retraction."""
+    return bool(np.min(sd[problem.rows.lengths]) < RETRACT_SD)
+
+
 @dataclass(frozen=True)
 class PoseSolve:
     """Outcome of :func:`solve_poses`: poses (N, 6), per-sample costs and stop flags."""
@@ -183,23 +220,30 @@ class PoseSolve:
 
 
 def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
-                rows: ArrayLike | None = None, iterations: int = 30, tol: float = 1e-9,
-                retract: bool | None = None) -> PoseSolve:  # fmt: skip
+                rows: ArrayLike | None = None, iterations: int = 30,
+                tol: float | np.ndarray = 1e-9,
+                retract: bool | np.ndarray | None = None) -> PoseSolve:  # fmt: skip
     """Per-sample damped Gauss-Newton of the poses for fixed globals (module docstring).
 
     With ``retract`` (default: when the length model is stiff, sd below
     :data:`RETRACT_SD`) every trial pose is also retracted onto its constant-length manifold
-    (:meth:`Problem.retract`) and the better of the two kept. A sample stops when its
-    Newton decrement is below ``tol``, or when its damping exceeds 1e6 (no step decreases
-    its cost: stationary within the clipping)."""
+    (:meth:`Problem.retract`) and the better of the two kept (a bool, or one per pose). A
+    sample stops when its
+    Newton decrement is below ``tol`` (a float, or one per pose), or when its damping
+    exceeds 1e6 (no step decreases its cost: stationary within the clipping). Each trial is
+    evaluated once, with its pose Jacobian: an accepted trial needs no re-evaluation."""
     poses = np.array(poses, dtype=float)
     N = len(poses)
     idx = np.arange(problem.n_samples) if rows is None else np.asarray(rows)
+    tol = np.broadcast_to(np.asarray(tol, dtype=float), (N,))
     if retract is None:
-        retract = bool(np.min(problem.sd[problem.rows.lengths]) < RETRACT_SD)
+        retract = stiff(problem.sd, problem)
+    retract = np.broadcast_to(np.asarray(retract, dtype=bool), (N,))
     lam = np.full(N, 1e-6)
     done = np.zeros(N, dtype=bool)
-    _, cost = sample_costs(problem, poses, g, idx)
+    w_all = problem.weights(idx)
+    r_all, A_all = _residuals(problem, poses, g, idx)
+    cost = _costs(r_all, w_all)
     it = 0
     eye = np.eye(6)
     for it in range(1, iterations + 1):  # noqa: B007 (the count is returned)
@@ -207,9 +251,8 @@ def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
         if not len(todo):
             break
         sub = idx[todo]
-        r, A, _ = problem.evaluate(poses[todo], g, rows=sub, global_jacobian=False)
-        w = problem.weights(sub)
-        Aw, rw = finite(A * w[..., None]), finite(r * w)
+        w = w_all[todo]
+        Aw, rw = finite(A_all[todo] * w[..., None]), finite(r_all[todo] * w)
         AT = np.swapaxes(Aw, 1, 2)
         H = AT @ Aw
         b = (AT @ rw[..., None])[..., 0]
@@ -221,28 +264,66 @@ def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
         except np.linalg.LinAlgError:
             step = -(batched_inverse(damped) @ b[..., None])[..., 0]
         dec = -np.einsum("ki,ki->k", b, step)
-        small = ~(dec >= tol)  # NaN counts as done
+        small = ~(dec >= tol[todo])  # NaN counts as done
         step = _clip(step)
-        move = ~small
-        trial = poses[todo] + step
-        c_trial = np.full(len(todo), np.inf)
-        if move.any():
-            _, c_trial[move] = sample_costs(problem, trial[move], g, sub[move])
-            if retract:
-                moved = np.flatnonzero(move)
-                proj = problem.retract(trial[moved], g, sub[moved])
-                _, c_proj = sample_costs(problem, proj, g, sub[moved])
-                better = c_proj < c_trial[moved]
-                trial[moved[better]], c_trial[moved[better]] = proj[better], c_proj[better]
-        ok = move & np.isfinite(c_trial) & (c_trial <= cost[todo])
+        moved = np.flatnonzero(~small)
+        ok = np.zeros(len(todo), dtype=bool)
+        if len(moved):
+            trial, r_t, A_t, c_t = _trial(problem, g, poses[todo[moved]] + step[moved],
+                                          sub[moved], w[moved], retract[todo[moved]])  # fmt: skip
+            good = np.isfinite(c_t) & (c_t <= cost[todo[moved]])
+            ok[moved[good]] = True
+            acc = todo[moved[good]]
+            poses[acc], cost[acc] = trial[good], c_t[good]
+            r_all[acc], A_all[acc] = r_t[good], A_t[good]
         acc = todo[ok]
-        poses[acc], cost[acc] = trial[ok], c_trial[ok]
         lam[acc] = np.maximum(lam[acc] / 5.0, 1e-12)
-        bad = todo[move & ~ok]
+        bad = todo[~small & ~ok]
         lam[bad] = np.maximum(lam[bad], 1e-4) * 10.0
         done[todo[small]] = True
         done[todo[lam[todo] > 1e6]] = True  # no decrease possible: stationary
     return PoseSolve(canonical(problem.robot, poses), cost, done, it)
+
+
+def _residuals(problem: Problem, poses: np.ndarray, g: np.ndarray,
+               rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Unweighted residuals (k, m) and pose Jacobians (k, m, 6) of ``poses`` of ``rows``
+    (chunks of :data:`CHUNK` poses: bounded temporaries)."""
+    if len(poses) <= CHUNK:
+        r, A, _ = problem.evaluate(poses, g, rows=rows, global_jacobian=False)
+        return r, A
+    parts = [
+        problem.evaluate(poses[c], g, rows=rows[c], global_jacobian=False)
+        for c in chunks(len(poses))
+    ]
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def _costs(r: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Per-sample costs ``0.5 |r w|^2`` (inf if NaN), as :func:`.model.sample_costs`."""
+    z = r * w
+    cost = 0.5 * np.einsum("km,km->k", z, z)
+    return np.where(np.isfinite(cost), cost, np.inf)
+
+
+def _trial(problem: Problem, g: np.ndarray, trial: np.ndarray, rows: np.ndarray,
+           w: np.ndarray, retract: np.ndarray) -> tuple[np.ndarray, ...]:  # fmt: skip
+    """Trial poses, their residuals, Jacobians and costs; where ``retract`` (per pose) the
+    better of each trial and its retraction onto the constant-length manifold."""
+    r, A = _residuals(problem, trial, g, rows)
+    c = _costs(r, w)
+    if retract.any():
+        on = np.flatnonzero(retract)
+        L = problem.rows.lengths
+        proj = problem.retract(trial[on], g, rows[on], first=(r[on][:, L], A[on][:, L]))
+        r_p, A_p = _residuals(problem, proj, g, rows[on])
+        c_p = _costs(r_p, w[on])
+        size_t = np.max(np.abs(r[on][:, L]), axis=1)
+        size_p = np.max(np.abs(r_p[:, L]), axis=1)  # the retraction's own test (Newton)
+        better = (size_p < np.where(np.isfinite(size_t), size_t, np.inf)) & (c_p < c[on])
+        b = on[better]
+        trial[b], r[b], A[b], c[b] = proj[better], r_p[better], A_p[better], c_p[better]
+    return trial, r, A, c
 
 
 def canonical(robot: Robot, poses: ArrayLike) -> np.ndarray:

@@ -19,7 +19,9 @@ pose zeta_c gives ``l0 = l(zeta_c)`` and, with incremental encoders,
   with the given and with a stiff (SOFT_LENGTH_SD) length model, and the stiff results
   take a few steps on the given one; they win with a 10 % lower cost: each model alone
   reaches the wrong basin on one of the embedded robots (``grab3`` loose, ``offset``
-  stiff).
+  stiff). All stage-2 runs go in lockstep (:func:`~.varpro.solve_many`, one batched pose
+  solve for all); a run that cannot reach 1/DROP_RATIO of the cost of a converged run of
+  the same model (its cost minus its Newton decrement) is dropped.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ import numpy as np
 from cdpr_pin.calibration.layout import LOCAL, GlobalLayout
 from cdpr_pin.calibration.model import Problem, newton_lengths
 from cdpr_pin.calibration.schur import solve_poses
-from cdpr_pin.calibration.varpro import solve
+from cdpr_pin.calibration.varpro import DROPPED, solve_many
 from cdpr_pin.kinematics.orientation import get as get_orientation
 from cdpr_pin.model.length_fit import fit_controlled
 
@@ -58,7 +60,9 @@ REFINE_ITERATIONS = 25
 REFINE_DECREMENT = 1e-6  # chi-square (a looser one stops on plateaus of far starts)
 GUESS_SEGMENTS = 8  # the guess uses at most this many segments (spread over the log)
 FIT_ITERATIONS = 8  # Newton steps that move a start pose to its lengths (Eq. 2.92)
+FIT_HALVINGS = 8  # step halvings of the careful length fit (a start pose, not a solution)
 KEEP = 3
+DROP_RATIO = 2.0  # stage 2 drops a start that cannot reach half a converged start's cost
 JUDGE_ITERATIONS = 5  # steps of a stiff-model refinement on the actual length model
 STIFF_GAIN = 0.9  # a stiff-model start replaces the given model's only with 10 % less cost
 DROP_SPREAD = 0.03  # stage 2 candidates differ by 3 % in mean length
@@ -134,10 +138,16 @@ def spread_rows(data: CalibrationData, count: int) -> np.ndarray:
     return np.unique(np.concatenate([even, firsts, [0]]))
 
 
-def start_poses(problem: Problem, pose: np.ndarray, rows: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """Poses of ``rows`` at their lengths ``l0 + changes`` from ``pose`` (module docstring)."""
-    lengths = problem.length_terms(problem.layout.unpack(g), rows)
-    return fitted_poses(problem, np.tile(pose, (len(rows), 1)), rows, lengths)
+def many_start_poses(problem: Problem, poses: Sequence[np.ndarray], rows: np.ndarray,
+                     gs: Sequence[np.ndarray]) -> list[np.ndarray]:  # fmt: skip
+    """Per candidate (pose, g): the poses of ``rows`` at their lengths ``l0 + changes``
+    from ``pose`` (module docstring); one batched length fit for all candidates."""
+    if not len(gs):
+        return []
+    lengths = np.concatenate([problem.length_terms(problem.layout.unpack(g), rows) for g in gs])
+    start = np.repeat(np.array(poses, dtype=float), len(rows), axis=0)
+    fitted = fitted_poses(problem, start, np.tile(rows, len(gs)), lengths)
+    return list(fitted.reshape(len(gs), len(rows), 6))
 
 
 def fitted_poses(problem: Problem, poses: ArrayLike, rows: np.ndarray, lengths: np.ndarray,
@@ -157,7 +167,8 @@ def fitted_poses(problem: Problem, poses: ArrayLike, rows: np.ndarray, lengths: 
         return newton_lengths(robot, poses, lengths, iterations=FIT_ITERATIONS, max_step=0.2)
     finite = np.all(np.isfinite(lengths), axis=1)
     if finite.any():
-        fit = fit_controlled(robot, poses[finite], lengths[finite], max_iter=15, max_step=0.2)
+        fit = fit_controlled(robot, poses[finite], lengths[finite], max_iter=15, max_step=0.2,
+                             max_halvings=FIT_HALVINGS)  # fmt: skip
         good = np.all(np.isfinite(fit.zeta), axis=1)
         poses[np.flatnonzero(finite)[good]] = fit.zeta[good]
     return poses
@@ -328,24 +339,38 @@ def soft(problem: Problem, stiff: bool = False) -> Problem:
     return out
 
 
-def _refine(pr: Problem, judge: Problem, ranked: Sequence[Candidate],
-            deadline: float | None) -> tuple | None:  # fmt: skip
-    """Stage 2: every candidate of ``ranked`` solved on ``pr`` to convergence, then a few
-    steps on ``judge`` (the common length model), whose cost decides."""
-    best = None  # (cost, g, poses of the refinement rows)
-    for c, pose, g in ranked:
-        p0 = start_poses(pr, pose, np.arange(pr.n_samples), g)
-        out = solve(pr, g, p0, max_iterations=REFINE_ITERATIONS, inner_iterations=15,
-                    polish=False, deadline=deadline, decrement_tol=REFINE_DECREMENT)  # fmt: skip
-        if judge is not pr and np.isfinite(out.lin.cost):
-            out = solve(judge, out.g, out.poses, max_iterations=JUDGE_ITERATIONS,
-                        inner_iterations=15, polish=False, deadline=deadline)  # fmt: skip
-        LOG.debug("guess candidate (screen cost %.4g): l0 %s -> cost %.6g after %d its (%s)",
-                  c, np.round(pr.layout.unpack(g)["l0"], 4), out.lin.cost, out.iterations,
-                  out.message)  # fmt: skip
-        if np.isfinite(out.lin.cost) and (best is None or out.lin.cost < best[0]):
-            best = (out.lin.cost, out.g, out.poses)
-    return best
+def _refine(models: Sequence[Problem], judge: Problem, ranked: Sequence[Candidate],
+            deadline: float | None) -> list[tuple | None]:  # fmt: skip
+    """Stage 2: every candidate of ``ranked`` solved to convergence on each problem of
+    ``models`` (the same rows, different length models), then, off ``judge``, a few steps on
+    ``judge`` (the common length model), whose cost decides: the best (cost, g, poses) per
+    model. All run in lockstep (:func:`~cdpr_pin.calibration.varpro.solve_many`: each as
+    alone, one batched pose solve for all)."""
+    rows = np.arange(judge.n_samples)
+    gs = [c[2] for c in ranked]
+    starts = many_start_poses(judge, [c[1] for c in ranked], rows, gs)
+    outs = solve_many([m for m in models for _ in ranked], gs * len(models),
+                      starts * len(models), max_iterations=REFINE_ITERATIONS,
+                      inner_iterations=15, polish=False, deadline=deadline,
+                      decrement_tol=REFINE_DECREMENT, drop_ratio=DROP_RATIO)  # fmt: skip
+    off = [j for j, o in enumerate(outs) if models[j // len(ranked)] is not judge
+           and np.isfinite(o.lin.cost) and o.message != DROPPED]  # fmt: skip
+    judged = solve_many(judge, [outs[j].g for j in off], [outs[j].poses for j in off],
+                        max_iterations=JUDGE_ITERATIONS, inner_iterations=15, polish=False,
+                        deadline=deadline) if off else []  # fmt: skip
+    for j, o in zip(off, judged):
+        outs[j] = o
+    bests: list[tuple | None] = []
+    for i, model in enumerate(models):
+        best = None  # (cost, g, poses of the refinement rows)
+        for (c, _, g), out in zip(ranked, outs[i * len(ranked) : (i + 1) * len(ranked)]):
+            LOG.debug("guess candidate (screen cost %.4g): l0 %s -> cost %.6g after %d its "
+                      "(%s)", c, np.round(model.layout.unpack(g)["l0"], 4), out.lin.cost,
+                      out.iterations, out.message)  # fmt: skip
+            if np.isfinite(out.lin.cost) and (best is None or out.lin.cost < best[0]):
+                best = (out.lin.cost, out.g, out.poses)
+        bests.append(best)
+    return bests
 
 
 def initial_guess(problem: Problem, extra_poses: Sequence[ArrayLike] = (),
@@ -382,12 +407,10 @@ def initial_guess(problem: Problem, extra_poses: Sequence[ArrayLike] = (),
     rows = spread_rows(data, REFINE_ROWS)
     sub = Problem(robot, data.subset(rows), pr.layout, pr.sd, pr.tau_ref, lag0=pr.lag0)
     sub.R0 = pr.R0
-    best = _refine(sub, sub, ranked, deadline)
     stiff = soft(sub, stiff=True)
-    if stiff is not sub:
-        other = _refine(stiff, sub, ranked, deadline)
-        if other is not None and (best is None or other[0] < STIFF_GAIN * best[0]):
-            best = other
+    best, *other = _refine([sub] + ([stiff] if stiff is not sub else []), sub, ranked, deadline)
+    if other and other[0] is not None and (best is None or other[0][0] < STIFF_GAIN * best[0]):
+        best = other[0]
     if best is None:
         raise ConvergenceError("every candidate start diverged on the refinement rows")
     cost, g_sub, sub_poses = best
