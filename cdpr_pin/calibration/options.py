@@ -41,7 +41,8 @@ class CalibrationOptions:
     * ``length_scale``: winch transmission-ratio error per cable (off).
     * ``swivel_offsets``: absolute encoders' biases (off; incremental: sigma0 always estimated).
     * ``geometry``: corrections of ("pulleys", "anchors") positions, prior ``geometry_sd``.
-    * ``statics``: equilibrium rows (static holds with load cells; off), with the COG offset.
+    * ``statics``: equilibrium rows with the COG offset (auto: on for static holds with load
+      cells, :mod:`.static_holds`).
     * ``segment_changes``: "estimate" (unknowns with the measured dl_i as prior) or "exact".
     * ``noise``: "estimate" (variance components from the residuals) or "fixed".
     * ``length_references``: {cable index (0-based): (length [m], sd [m])}: tape measures of the
@@ -58,7 +59,7 @@ class CalibrationOptions:
     swivel_offsets: bool = False
     geometry: tuple[str, ...] = ()
     geometry_sd: float = GEOMETRY_PRIOR_SD
-    statics: bool = False
+    statics: bool | None = None
     segment_changes: str = "estimate"
     noise: str = "estimate"
     length_references: dict = field(default_factory=dict)

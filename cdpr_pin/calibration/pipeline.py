@@ -37,6 +37,7 @@ from cdpr_pin.calibration.options import CalibrationOptions, make_layout, start_
 from cdpr_pin.calibration.result import CalibrationResult, ChannelNoise, Estimate, Timings
 from cdpr_pin.calibration.screening import Guess, initial_guess, pose_for_lengths
 from cdpr_pin.calibration.sensors import SensorModel
+from cdpr_pin.calibration.static_holds import use_equilibrium
 from cdpr_pin.calibration.uncertainty import covariances, effective_sample_size
 from cdpr_pin.calibration.varpro import SolveOutcome, solve
 from cdpr_pin.experiments.log_checks import LENGTH_FACTOR, robot_size
@@ -119,9 +120,11 @@ def _with_dl_sd(layout: GlobalLayout, sd: ArrayLike) -> GlobalLayout:
 def _setup(robot: Robot, log: MeasurementLog, swivel: str | None, use_inclinometer: bool,
            sensors: SensorModel, opts: CalibrationOptions,
            exclude: Sequence[str]) -> tuple[Any, ...]:  # fmt: skip
-    data = build_data(log, swivel, sensors, opts.statics, exclude, use_inclinometer)
+    statics = use_equilibrium(log, opts.statics)
+    data = build_data(log, swivel, sensors, statics, exclude, use_inclinometer)
     n_cables_check(data, robot)
-    layout = make_layout(robot, data, sensors, replace(opts, exclude=tuple(exclude)))
+    layout = make_layout(robot, data, sensors, replace(opts, exclude=tuple(exclude),
+                                                       statics=statics))  # fmt: skip
     sd, floor, est = start_sd(data, sensors)
     if opts.noise == "fixed":
         est = np.zeros_like(est)

@@ -1,0 +1,105 @@
+"""Static-hold self-calibration of IRMA4U on simulated experiments (issue 16).
+
+Simulates 8 and 27 equilibrium holds (``cdpr_pin.experiments.static_holds``, 5-30 samples
+per hold at 10 Hz, IRMA4U noise and model errors) with absolute and incremental swivel
+encoders, with and without load cells, and calibrates each log from the defaults
+(``calibrate(robot, log)``, the path of ``cdpr calibrate LOG --robot-json robot.json``).
+Writes ``analysis/results/static_holds.{md,json}``: per case the worst l0 error over the
+seeds, the median, how many runs have every cable within 2 reported sd, and flags.
+
+    CDPR_REAL_DATA=<IRMA4U FreeMotion02 folder> python analysis/static_holds_study.py
+        [--seeds 10] [--cases 8:absolute:lc ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+import cdpr_pin
+from cdpr_pin.calibration import calibrate
+from cdpr_pin.experiments.static_holds import simulate_static_holds
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "analysis" / "results"
+DEFAULT_DATA = ROOT.parent.parent / "shared" / "data" / "irma4u_freemotion02"
+CASES = [f"{h}:{s}:{lc}" for h in (8, 27) for s in ("absolute", "incremental")
+         for lc in ("lc", "nolc")]  # fmt: skip
+
+
+def robot() -> cdpr_pin.Robot:
+    folder = Path(os.environ.get("CDPR_REAL_DATA", DEFAULT_DATA))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the IRMA4U pulley-frame warning (docs/bologna_json.md)
+        return cdpr_pin.load_grab_json(folder / "robot.json")
+
+
+def run_case(rob: cdpr_pin.Robot, case: str, seed: int) -> dict:
+    holds, swivel, lc = case.split(":")
+    rng = np.random.default_rng(1000 + seed)
+    samples = rng.integers(5, 31, int(holds))
+    log, truth = simulate_static_holds(rob, int(holds), samples, seed=seed, swivel=swivel,
+                                       load_cells=lc == "lc")  # fmt: skip
+    t0 = time.process_time()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = calibrate(rob, log)
+    cpu = time.process_time() - t0
+    err = res.initial_lengths - truth.initial_lengths
+    z = np.abs(err) / res.initial_lengths_std
+    return {"case": case, "seed": seed, "samples": int(log.n_samples), "ok": bool(res.ok),
+            "converged": bool(res.converged), "iterations": int(res.iterations),
+            "error_mm": (1e3 * err).tolist(), "sd_mm": (1e3 * res.initial_lengths_std).tolist(),
+            "max_error_mm": float(1e3 * np.abs(err).max()), "max_z": float(z.max()),
+            "covered": bool(np.all(z <= 2.0)), "cpu_s": cpu, "status": res.status,
+            "warnings": len(caught), "statics": "force_x" in res.extra["sensor_sd"]}  # fmt: skip
+
+
+def table(rows: list[dict]) -> str:
+    out = ["| holds | swivel | load cells | runs | ok | worst l0 error [mm] | median max "
+           "error [mm] | median max sd [mm] | all cables within 2 sd | worst error/sd | "
+           "median CPU [s] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for case in dict.fromkeys(r["case"] for r in rows):
+        rs = [r for r in rows if r["case"] == case]
+        h, s, lc = case.split(":")
+        mx = [r["max_error_mm"] for r in rs]
+        sd = [max(r["sd_mm"]) for r in rs]
+        out.append(
+            f"| {h} | {s} | {'yes' if lc == 'lc' else 'no'} | {len(rs)} | "
+            f"{sum(r['ok'] for r in rs)} | {max(mx):.2f} | {np.median(mx):.2f} | "
+            f"{np.median(sd):.2f} | {sum(r['covered'] for r in rs)} of {len(rs)} | "
+            f"{max(r['max_z'] for r in rs):.2f} | {np.median([r['cpu_s'] for r in rs]):.1f} |"
+        )
+    return "\n".join(out)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--cases", nargs="+", default=CASES)
+    ap.add_argument("--out", default=str(OUT / "static_holds"))
+    args = ap.parse_args()
+    rob = robot()
+    rows = []
+    for case in args.cases:
+        for seed in range(args.seeds):
+            rows.append(run_case(rob, case, seed))
+            r = rows[-1]
+            print(f"{case} seed {seed}: max error {r['max_error_mm']:.2f} mm, error/sd "
+                  f"{r['max_z']:.2f}, ok {r['ok']}, {r['cpu_s']:.1f} s", flush=True)  # fmt: skip
+    md = ("Static-hold self-calibration of IRMA4U, simulated (analysis/static_holds_study.py, "
+          f"{args.seeds} seeds per case, 5-30 samples per hold, defaults)\n\n" + table(rows))
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out + ".md").write_text(md + "\n")
+    Path(args.out + ".json").write_text(json.dumps(rows, indent=1) + "\n")
+    print(md)
+
+
+if __name__ == "__main__":
+    main()

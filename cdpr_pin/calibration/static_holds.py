@@ -1,0 +1,86 @@
+"""Static holds in a calibration log: detection and what the calibration does with them.
+
+A static-hold experiment (issue 16; the Bologna IRMA4U self-calibration) drives the
+platform through a few equilibrium poses (8, 27) and samples each a few times (10 Hz,
+one sample allowed) with the platform at rest. Each hold is a segment of the log; nothing
+moves within it but the slow drift of tension-controlled winches (a few mm, in the
+per-row ``l_i``) and the noise. With load cells the equilibrium of every sample
+(:func:`cdpr_pin.statics.wrench.residual`, the statics model) adds six rows that tie the
+free coordinates to the measured tensions; the pose of every sample stays unknown.
+
+:func:`detect` says whether every segment is at rest: the spread of the swivel angles
+within a segment below :data:`SWIVEL_SPREAD` and of roll/pitch below :data:`TILT_SPREAD`
+(noise of real encoders and an AHRS over 30 samples stays well below; a hand swing of the
+thesis moves by tens of degrees). ``CalibrationOptions(statics=None)`` (the default)
+switches the equilibrium block on exactly when the log is a static-hold log with load
+cells; the jackknife then resamples whole holds (the segments), so errors that are
+constant within a hold (AHRS drift, geometry errors at that pose) count once per hold.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from cdpr_pin.experiments.logs import MeasurementLog
+
+SWIVEL_SPREAD = math.radians(3.0)  # [rad] peak-to-peak within a hold
+TILT_SPREAD = math.radians(5.0)  # [rad] peak-to-peak roll/pitch within a hold
+MIN_HOLDS = 2
+
+
+@dataclass(frozen=True)
+class HoldReport:
+    """Static holds of a log: whether every segment is at rest, and their sizes."""
+
+    static: bool
+    holds: int
+    samples: tuple[int, ...]  # samples per segment
+    swivel_spread: float  # [rad] largest peak-to-peak swivel angle within a segment
+    tilt_spread: float  # [rad] largest peak-to-peak roll/pitch within a segment (nan: none)
+    load_cells: bool
+
+    @property
+    def equilibrium(self) -> bool:
+        """The equilibrium block applies: static holds with load cells."""
+        return self.static and self.load_cells
+
+    def describe(self) -> str:
+        kind = "static holds" if self.static else "not static holds (motion within a segment)"
+        return (f"{self.holds} segments, {min(self.samples)}-{max(self.samples)} samples each: "
+                f"{kind}; swivel spread {math.degrees(self.swivel_spread):.2f} deg, tilt "
+                f"spread {math.degrees(self.tilt_spread):.2f} deg")  # fmt: skip
+
+
+def _spread(values: np.ndarray, segments: tuple[np.ndarray, ...]) -> float:
+    out = 0.0
+    for rows in segments:
+        part = values[rows]
+        if len(part) > 1:
+            out = max(out, float(np.nanmax(np.ptp(part, axis=0))))
+    return out
+
+
+def detect(log: MeasurementLog) -> HoldReport:
+    """The :class:`HoldReport` of ``log`` (module docstring)."""
+    segments = log.segments
+    sw = log.swivel if log.swivel is not None else log.swivel_increments
+    swivel = _spread(np.asarray(sw, dtype=float), segments)
+    tilt = math.nan if log.roll_pitch is None else _spread(np.asarray(log.roll_pitch), segments)
+    still = swivel <= SWIVEL_SPREAD and (math.isnan(tilt) or tilt <= TILT_SPREAD)
+    tau = log.tensions
+    return HoldReport(
+        static=bool(still and len(segments) >= MIN_HOLDS), holds=len(segments),
+        samples=tuple(len(r) for r in segments), swivel_spread=swivel, tilt_spread=tilt,
+        load_cells=tau is not None and bool(np.isfinite(tau).all(axis=1).any()),
+    )  # fmt: skip
+
+
+def use_equilibrium(log: MeasurementLog, requested: bool | None) -> bool:
+    """Whether the calibration adds the equilibrium rows: ``requested`` if given, else
+    static holds with load cells (:func:`detect`)."""
+    return bool(requested) if requested is not None else detect(log).equilibrium

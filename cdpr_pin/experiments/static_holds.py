@@ -1,0 +1,245 @@
+"""Simulated static-hold self-calibration experiments (issue 16): the platform is driven
+through a grid of equilibrium poses and held at each for a few samples.
+
+What a tension-controlled UACDPR lab logs in such an experiment (University of Bologna,
+IRMA4U): at every hold the winch encoders (absolute lengths from a homing value: an
+unknown offset), the swivel encoders (absolute or incremental), the load cells and an AHRS
+(roll, pitch and a yaw with an arbitrary heading reference), sampled at 10 Hz. The
+winches hold tensions, not lengths, so the lengths drift by millimetres during a hold and
+the platform follows quasi-statically.
+
+The simulation: target poses on an x-y-z grid around the home pose (yaw 0), their
+equilibrium (inverse geometrico-static problem on the *nominal* robot) gives the commanded
+lengths; the *true* robot (pulleys and COG moved by small geometry errors, cables that
+stretch ``c tau``) then hangs at the direct geometrico-static solution of the commanded
+unstretched lengths plus the drift, row by row (Newton on the equilibrium and the
+stretched length equations, warm-started from the hold's first row). Readings get the
+noise of :class:`HoldNoise`. The truth of ``l0`` is the true geometric length of the first
+row at the mean true tension (the quantity the calibration's compliance model estimates:
+``l(zeta_k) = l0 + (l_k - l_0) + c (tau_k - mean tau)``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from cdpr_pin.exceptions import ConfigurationError, ConvergenceError
+from cdpr_pin.experiments.logs import MeasurementLog
+from cdpr_pin.model.robot import Robot
+from cdpr_pin.statics import inverse_geometrico_static, newton, wrench
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+DEG = math.pi / 180.0
+SWIVEL_KINDS = ("absolute", "incremental")
+
+
+@dataclass(frozen=True)
+class HoldNoise:
+    """Sensor noise and model errors of a simulated static-hold experiment (SI units).
+
+    Defaults: measured or data-sheet values of the IRMA4U hardware (issue 16).
+    """
+
+    swivel_sd: float = 0.16 * DEG  # white, per sample
+    ahrs_sd: float = 0.25 * DEG  # roll/pitch, white per sample
+    ahrs_hold_sd: float = 0.3 * DEG  # roll/pitch, constant within a hold (slow AHRS error)
+    yaw_sd: float = 1.0 * DEG  # white, per sample
+    yaw_offset: float | None = None  # heading reference [rad]; None: drawn in [-pi, pi)
+    length_sd: float = 2e-5  # winch encoder reading, per sample [m]
+    length_offset_sd: float = 0.02  # homing error of the absolute l_i readings [m]
+    drift: float = 3e-3  # largest length drift of a cable during a hold [m]
+    load_cell_sd: float = 1.0  # [N] per sample
+    load_cell_bias_sd: float = 1.0  # [N] per cable
+    load_cell_scale_sd: float = 0.005  # relative, per cable
+    compliance: float = 2.5e-5  # cable stretch [m/N] (2.5 mm per 100 N)
+    compliance_spread: float = 0.1  # relative, per cable
+    pulley_sd: float = 1e-3  # pulley point errors of the true robot [m] per coordinate
+    cog_sd: float = 2e-3  # COG error of the true robot [m] per coordinate
+
+    def exact(self) -> HoldNoise:
+        """No noise, no drift, no model error (stretch kept at 0 too)."""
+        zero = {f.name: 0.0 for f in dataclasses.fields(self) if f.name != "yaw_offset"}
+        return dataclasses.replace(self, yaw_offset=0.0, **zero)
+
+
+@dataclass(frozen=True)
+class HoldTruth:
+    """Ground truth of a simulated static-hold log (for scoring only)."""
+
+    poses: np.ndarray  # (N, 6) true poses
+    tensions: np.ndarray  # (N, n) true tensions [N]
+    unstretched: np.ndarray  # (N, n) true unstretched lengths [m]
+    geometric: np.ndarray  # (N, n) true geometric lengths l(zeta) [m]
+    initial_lengths: np.ndarray  # (n,) l0 at the mean true tension [m]
+    compliance: np.ndarray  # (n,) [m/N]
+    yaw_offset: float  # [rad] heading of the AHRS reference: yaw reading = yaw - offset
+    true_robot: Robot = field(repr=False)
+
+
+def hold_grid(robot: Robot, holds: int, half_width: float = 0.3,
+              z_range: tuple[float, float] = (-0.3, 0.0)) -> np.ndarray:  # fmt: skip
+    """Controlled coordinates (holds, 4) of an x-y-z grid about the home pose (8: 2x2x2,
+    27: 3x3x3; other counts: the first ``holds`` points of the 3x3x3 grid), yaw 0."""
+    side = {8: 2, 27: 3}.get(holds, 3)
+    if not 1 <= holds <= side**3:
+        raise ConfigurationError(f"holds must be 1..27, got {holds!r}")
+    home = np.asarray(robot.home_pose, dtype=float)
+    xs = np.linspace(-half_width, half_width, side)
+    zs = np.linspace(z_range[1], z_range[0], side)
+    pts = [(home[0] + x, home[1] + y, home[2] + z, 0.0) for z, y, x in
+           itertools.product(zs, xs, xs)]  # fmt: skip
+    return np.array(pts[:holds])
+
+
+def true_robot(robot: Robot, noise: HoldNoise, rng: np.random.Generator) -> Robot:
+    """``robot`` with its pulley points and COG moved by the model errors of ``noise``."""
+    pul = robot.pulleys
+    p_WD = np.asarray(pul.p_WD) + rng.normal(0.0, noise.pulley_sd, np.shape(pul.p_WD))
+    pulleys = dataclasses.replace(pul, p_WD=p_WD)
+    pl = robot.platform
+    platform = pl.with_mass_properties(pl.p_PG + rng.normal(0.0, noise.cog_sd, 3))
+    return Robot(platform, pulleys, robot.orientation.name, controlled=robot.controlled,
+                 name=robot.name + "_true", home_pose=robot.home_pose,
+                 tension_limits=robot.tension_limits)  # fmt: skip
+
+
+def commanded_lengths(robot: Robot, targets: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Equilibrium poses (K, 6) of the nominal robot at the controlled ``targets`` (K, 4)
+    and their lengths (K, n) (inverse geometrico-static problem); raises when a target has
+    no equilibrium with every cable pulling."""
+    poses, lengths = [], []
+    guess = None
+    for c in np.asarray(targets, dtype=float):
+        eq = inverse_geometrico_static(robot, c, guess=guess)
+        if not eq.converged or np.any(eq.tensions <= 0):
+            raise ConvergenceError(f"no pulling equilibrium at the hold target {c.tolist()}")
+        poses.append(eq.zeta)
+        lengths.append(robot.inverse_kinematics(eq.zeta).lengths)
+        guess = eq
+    return np.array(poses), np.array(lengths)
+
+
+def hanging_poses(robot: Robot, unstretched: np.ndarray, compliance: np.ndarray,
+                  guess: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Equilibrium poses (N, 6) and tensions (N, n) of cables of unstretched lengths
+    ``unstretched`` (N, n) stretching ``compliance * tau``: Newton on ``[W; s (l - L -
+    c tau)]`` (the direct geometrico-static problem of :mod:`cdpr_pin.statics.direct` with
+    stretch) from ``guess`` (6,), one batch."""
+    N, n = unstretched.shape
+    zeta0 = np.tile(guess, (N, 1))
+    tau0, _ = wrench.least_squares_tensions(wrench.pose_terms(robot, zeta0))
+    scale = robot.platform.mass * float(np.linalg.norm(robot.platform.gravity))
+
+    def fun(rows: np.ndarray, x: np.ndarray, jacobian: bool) -> object:
+        terms = wrench.pose_terms(robot, x[:, :6])
+        f = x[:, 6:]
+        stretch = terms.lengths - unstretched[rows] - compliance * f
+        F = np.concatenate([wrench.residual(terms, f), scale * stretch], axis=1)
+        if not jacobian:
+            return F
+        J = np.zeros((len(x), 6 + n, 6 + n))
+        J[:, :6, :6] = wrench.residual_jacobian(robot, terms, f)
+        J[:, :6, 6:] = -np.swapaxes(terms.xi, -1, -2)
+        J[:, 6:, :6] = scale * terms.J_lengths
+        J[:, 6:, 6:] = -scale * np.diag(compliance)[None]
+        return F, J
+
+    tol = 1e-9 * scale
+    result = newton.damped_newton(fun, np.concatenate([zeta0, tau0], axis=1), tol, 60)
+    if not np.all(result.converged) or np.any(result.x[:, 6:] <= 0):
+        raise ConvergenceError("the simulated platform found no pulling equilibrium")
+    return result.x[:, :6], result.x[:, 6:]
+
+
+def _drift(rng: np.random.Generator, count: int, n: int, size: float) -> np.ndarray:
+    """(count, n) drift of the lengths during a hold: a ramp and a random walk, |.| <= size."""
+    if count == 1 or size == 0.0:
+        return np.zeros((count, n))
+    s = np.linspace(0.0, 1.0, count)[:, None]
+    walk = np.cumsum(rng.normal(0.0, 1.0, (count, n)), axis=0)
+    walk -= walk[0]
+    walk /= max(np.abs(walk).max(), 1e-12)
+    out = rng.uniform(-0.7, 0.7, n) * s + 0.3 * walk
+    return size * out
+
+
+def simulate_static_holds(robot: Robot, holds: int = 8, samples: int | ArrayLike = 10,
+                          seed: int = 0, swivel: str = "incremental", load_cells: bool = True,
+                          noise: HoldNoise | None = None, rate: float = 10.0,
+                          travel: float = 20.0, half_width: float = 0.3,
+                          z_range: tuple[float, float] = (-0.3, 0.0),
+                          ) -> tuple[MeasurementLog, HoldTruth]:  # fmt: skip
+    """A static-hold log of ``robot`` (module docstring) and its ground truth.
+
+    holds : number of equilibrium poses (8: 2x2x2 grid, 27: 3x3x3).
+    samples : samples per hold (an int, or one per hold: 1 allowed) at ``rate`` [Hz].
+    swivel : "absolute" (``sigma_i``) or "incremental" (``dsigma_i``) encoders.
+    load_cells : write ``tau_i`` columns.
+    travel : [s] between the holds. Columns: t, segment (one per hold), sigma_i/dsigma_i,
+    l_i (absolute, with the homing offset), tau_i, roll, pitch, yaw.
+    """
+    if swivel not in SWIVEL_KINDS:
+        raise ConfigurationError(f"swivel must be one of {SWIVEL_KINDS}, not {swivel!r}")
+    noise = HoldNoise() if noise is None else noise
+    rng = np.random.default_rng(seed)
+    counts = np.broadcast_to(np.asarray(samples, dtype=int), (holds,))
+    if np.any(counts < 1):
+        raise ConfigurationError(f"samples per hold must be >= 1, got {samples!r}")
+    n = robot.n_cables
+    truth_robot = true_robot(robot, noise, rng)
+    c = noise.compliance * (1.0 + noise.compliance_spread * rng.standard_normal(n))
+    centres, L_cmd = commanded_lengths(robot, hold_grid(robot, holds, half_width, z_range))
+    poses, tau, L_u, seg, t = [], [], [], [], []
+    for k, count in enumerate(counts):
+        eq_tau = inverse_geometrico_static(robot, centres[k][list(robot.controlled)],
+                                           guess=centres[k]).tensions  # fmt: skip
+        unstretched = L_cmd[k] - noise.compliance * eq_tau + _drift(rng, count, n, noise.drift)
+        p, f = hanging_poses(truth_robot, unstretched, c, centres[k])
+        poses.append(p), tau.append(f), L_u.append(unstretched)
+        seg.append(np.full(count, k))
+        t.append(k * travel + np.arange(count) / rate)
+    poses, tau, L_u = np.vstack(poses), np.vstack(tau), np.vstack(L_u)
+    seg, t = np.concatenate(seg), np.concatenate(t)
+    log, yaw_offset = _readings(robot, truth_robot, poses, tau, L_u, seg, t, swivel,
+                                load_cells, noise, rng)  # fmt: skip
+    geometric = truth_robot.inverse_kinematics_batch(poses).lengths
+    l0 = L_u[0] + c * tau.mean(axis=0)
+    truth = HoldTruth(poses, tau, L_u, geometric, l0, c, yaw_offset, truth_robot)
+    return log, truth
+
+
+def _readings(robot: Robot, truth_robot: Robot, poses: np.ndarray, tau: np.ndarray,
+              L_u: np.ndarray, seg: np.ndarray, t: np.ndarray, swivel: str, load_cells: bool,
+              noise: HoldNoise, rng: np.random.Generator) -> tuple[MeasurementLog, float]:  # fmt: skip
+    N, n = L_u.shape
+    ik = truth_robot.inverse_kinematics_batch(poses)
+    sw = ik.swivel + rng.normal(0.0, noise.swivel_sd, (N, n))
+    lengths = L_u + rng.normal(0.0, noise.length_offset_sd, n) + rng.normal(0.0, noise.length_sd, (N, n))
+    per_hold = rng.normal(0.0, noise.ahrs_hold_sd, (int(seg.max()) + 1, 2))
+    rp = poses[:, 3:5] + per_hold[seg] + rng.normal(0.0, noise.ahrs_sd, (N, 2))
+    offset = rng.uniform(-np.pi, np.pi) if noise.yaw_offset is None else float(noise.yaw_offset)
+    yaw = np.angle(np.exp(1j * (poses[:, 5] - offset + rng.normal(0.0, noise.yaw_sd, N))))
+    scale = 1.0 + rng.normal(0.0, noise.load_cell_scale_sd, n)
+    bias = rng.normal(0.0, noise.load_cell_bias_sd, n)
+    tau_meas = scale * tau + bias + rng.normal(0.0, noise.load_cell_sd, (N, n))
+    if swivel == "absolute":
+        kw = {"swivel": sw}
+    else:
+        inc = sw - sw[0]
+        kw = {"swivel_increments": np.unwrap(inc, axis=0) if N > 1 else inc}
+    log = MeasurementLog(
+        t=t, segment=seg, roll_pitch=rp, lengths=lengths, yaw=yaw,
+        tensions=tau_meas if load_cells else None,
+        comments=(f"simulated static holds of robot {robot.name!r}: {int(seg.max()) + 1} holds, "
+                  f"{N} samples, {swivel} swivel, load cells {'on' if load_cells else 'off'}",),
+        **kw,
+    )  # fmt: skip
+    return log, offset
