@@ -86,19 +86,25 @@ def main() -> None:
     ap.add_argument("--out", default=str(OUT / "static_holds"))
     args = ap.parse_args()
     rob = robot()
-    rows = []
+    rows: list[dict] = []
     for case in args.cases:
         for seed in range(args.seeds):
             rows.append(run_case(rob, case, seed))
             r = rows[-1]
             print(f"{case} seed {seed}: max error {r['max_error_mm']:.2f} mm, error/sd "
                   f"{r['max_z']:.2f}, ok {r['ok']}, {r['cpu_s']:.1f} s", flush=True)  # fmt: skip
-    md = ("Static-hold self-calibration of IRMA4U, simulated (analysis/static_holds_study.py, "
-          f"{args.seeds} seeds per case, 5-30 samples per hold, defaults)\n\n" + table(rows))
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out + ".md").write_text(md + "\n")
-    Path(args.out + ".json").write_text(json.dumps(rows, indent=1) + "\n")
+            md = write(rows, args.out, args.seeds)
     print(md)
+
+
+def write(rows: list[dict], out: str, seeds: int) -> str:
+    """The markdown table and the JSON of ``rows`` (rewritten after every run)."""
+    md = ("Static-hold self-calibration of IRMA4U, simulated (analysis/static_holds_study.py, "
+          f"up to {seeds} seeds per case, 5-30 samples per hold, defaults)\n\n" + table(rows))
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    Path(out + ".md").write_text(md + "\n")
+    Path(out + ".json").write_text(json.dumps(rows, indent=1) + "\n")
+    return md
 
 
 if __name__ == "__main__":

@@ -37,7 +37,9 @@ from cdpr_pin.calibration.options import CalibrationOptions, make_layout, start_
 from cdpr_pin.calibration.result import CalibrationResult, ChannelNoise, Estimate, Timings
 from cdpr_pin.calibration.screening import Guess, initial_guess, pose_for_lengths
 from cdpr_pin.calibration.sensors import SensorModel
+from cdpr_pin.calibration.static_holds import detect as detect_holds
 from cdpr_pin.calibration.static_holds import use_equilibrium
+from cdpr_pin.calibration.systematic import geometry_covariance, with_systematic
 from cdpr_pin.calibration.uncertainty import covariances, effective_sample_size
 from cdpr_pin.calibration.varpro import SolveOutcome, solve
 from cdpr_pin.experiments.log_checks import LENGTH_FACTOR, robot_size
@@ -79,6 +81,7 @@ class _State:
     iterations: int = 0
     outcome: object = None
     update: object = None
+    static_holds: bool = False  # add the geometry's systematic covariance (.systematic)
 
 
 def plausibility(robot: Robot, layout: GlobalLayout) -> Plausible:
@@ -254,6 +257,7 @@ def _calibrate_ml(robot: Robot, log: MeasurementLog, method: str, swivel: str | 
     opts = options or CalibrationOptions()
     deadline = time.monotonic() + opts.time_budget
     state = _State(*_new_state(robot, log, swivel, use_inclinometer, sensors, opts, opts.exclude))
+    state.static_holds = detect_holds(log).static
     pr = state.problem
     plausible = plausibility(robot, pr.layout)
     extra = []
@@ -303,6 +307,7 @@ def _refit_without_faults(robot: Robot, log: MeasurementLog, swivel: str | None,
     if not cons.faulty and not len(outliers):
         return state, cons, list(opts.exclude), []
     new.problem.data = new.problem.data.with_valid(valid)
+    new.static_holds = state.static_holds
     _transfer(state, new)
     notes = []
     if cons.faulty:
@@ -360,6 +365,8 @@ def _result(method: str, state: _State, cons: Consistency, excluded: Sequence[st
     pr, out = state.problem, state.outcome
     lin, lay = out.lin, pr.layout
     cov = covariances(lin, pr.data, pr.data.valid, None if opts is None else opts.blocks)
+    if state.static_holds:
+        cov = with_systematic(cov, geometry_covariance(pr, state.poses, state.g))
     obs = observability(lay, lin.S)
     values = lay.unpack(state.g)
     for name in ("sigma0", "yaw_offset"):  # angles: report on (-pi, pi]
