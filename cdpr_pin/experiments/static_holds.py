@@ -8,11 +8,11 @@ unknown offset), the swivel encoders (absolute or incremental), the load cells a
 winches hold tensions, not lengths, so the lengths drift by millimetres during a hold and
 the platform follows quasi-statically.
 
-The simulation: target poses on an x-y-z grid around the home pose (yaw 0), their
-equilibrium (inverse geometrico-static problem on the *nominal* robot) gives the commanded
-lengths; the *true* robot (pulleys and COG moved by small geometry errors, cables that
-stretch ``c tau``) then hangs at the direct geometrico-static solution of the commanded
-unstretched lengths plus the drift, row by row (Newton on the equilibrium and the
+The simulation: target poses on an x-y-z grid around the home pose (yaw 0); the *true*
+robot (pulleys and COG moved by small geometry errors, cables that stretch ``c tau``)
+reaches their equilibrium (inverse geometrico-static problem: the tension loop settles at
+the real robot's equilibrium, whose unstretched lengths are the commanded ones) and then
+hangs at the direct geometrico-static solution of these lengths plus the drift, row by row (Newton on the equilibrium and the
 stretched length equations, warm-started from the hold's first row). Readings get the
 noise of :class:`HoldNoise`. The truth of ``l0`` is the true geometric length of the first
 row at the mean true tension (the quantity the calibration's compliance model estimates:
@@ -39,6 +39,7 @@ if TYPE_CHECKING:
 
 DEG = math.pi / 180.0
 SWIVEL_KINDS = ("absolute", "incremental")
+RETRIES = 4  # drift draws per hold (halved each time) before giving up
 
 
 @dataclass(frozen=True)
@@ -55,7 +56,7 @@ class HoldNoise:
     yaw_offset: float | None = None  # heading reference [rad]; None: drawn in [-pi, pi)
     length_sd: float = 2e-5  # winch encoder reading, per sample [m]
     length_offset_sd: float = 0.02  # homing error of the absolute l_i readings [m]
-    drift: float = 3e-3  # largest length drift of a cable during a hold [m]
+    drift: float = 2e-3  # largest length drift of a cable during a hold [m]
     load_cell_sd: float = 1.0  # [N] per sample
     load_cell_bias_sd: float = 1.0  # [N] per cable
     load_cell_scale_sd: float = 0.005  # relative, per cable
@@ -118,7 +119,9 @@ def commanded_lengths(robot: Robot, targets: ArrayLike) -> tuple[np.ndarray, np.
     poses, lengths = [], []
     guess = None
     for c in np.asarray(targets, dtype=float):
-        eq = inverse_geometrico_static(robot, c, guess=guess)
+        eq = inverse_geometrico_static(robot, c)
+        if (not eq.converged or np.any(eq.tensions <= 0)) and guess is not None:
+            eq = inverse_geometrico_static(robot, c, guess=guess)
         if not eq.converged or np.any(eq.tensions <= 0):
             raise ConvergenceError(f"no pulling equilibrium at the hold target {c.tolist()}")
         poses.append(eq.zeta)
@@ -159,6 +162,21 @@ def hanging_poses(robot: Robot, unstretched: np.ndarray, compliance: np.ndarray,
     return result.x[:, :6], result.x[:, 6:]
 
 
+def _hold(robot: Robot, commanded: np.ndarray, compliance: np.ndarray, centre: np.ndarray,
+          rng: np.random.Generator, count: int,
+          drift: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """Poses, tensions and unstretched lengths of one hold; a drift that would slacken a
+    cable (this robot's yaw moves ~20 deg per mm of length) is drawn again at half size."""
+    for attempt in range(RETRIES):
+        unstretched = commanded + _drift(rng, count, len(commanded), drift * 0.5**attempt)
+        try:
+            return (*hanging_poses(robot, unstretched, compliance, centre), unstretched)
+        except ConvergenceError:
+            if attempt == RETRIES - 1:
+                raise
+    raise AssertionError("unreachable")
+
+
 def _drift(rng: np.random.Generator, count: int, n: int, size: float) -> np.ndarray:
     """(count, n) drift of the lengths during a hold: a ramp and a random walk, |.| <= size."""
     if count == 1 or size == 0.0:
@@ -196,13 +214,14 @@ def simulate_static_holds(robot: Robot, holds: int = 8, samples: int | ArrayLike
     n = robot.n_cables
     truth_robot = true_robot(robot, noise, rng)
     c = noise.compliance * (1.0 + noise.compliance_spread * rng.standard_normal(n))
-    centres, L_cmd = commanded_lengths(robot, hold_grid(robot, holds, half_width, z_range))
+    # tension-controlled winches reach the target equilibrium of the robot as built
+    centres, L_cmd = commanded_lengths(truth_robot, hold_grid(robot, holds, half_width, z_range))
     poses, tau, L_u, seg, t = [], [], [], [], []
     for k, count in enumerate(counts):
-        eq_tau = inverse_geometrico_static(robot, centres[k][list(robot.controlled)],
-                                           guess=centres[k]).tensions  # fmt: skip
-        unstretched = L_cmd[k] - noise.compliance * eq_tau + _drift(rng, count, n, noise.drift)
-        p, f = hanging_poses(truth_robot, unstretched, c, centres[k])
+        eq_tau = inverse_geometrico_static(truth_robot, centres[k][list(robot.controlled)],
+                                           guess=centres[k][list(robot.free)]).tensions  # fmt: skip
+        p, f, unstretched = _hold(truth_robot, L_cmd[k] - c * eq_tau, c,
+                                  centres[k], rng, int(count), noise.drift)  # fmt: skip
         poses.append(p), tau.append(f), L_u.append(unstretched)
         seg.append(np.full(count, k))
         t.append(k * travel + np.arange(count) / rate)
