@@ -39,7 +39,7 @@ from cdpr_pin.calibration.screening import Guess, initial_guess, pose_for_length
 from cdpr_pin.calibration.sensors import SensorModel
 from cdpr_pin.calibration.static_holds import detect as detect_holds
 from cdpr_pin.calibration.static_holds import use_equilibrium
-from cdpr_pin.calibration.systematic import geometry_covariance, with_systematic
+from cdpr_pin.calibration.systematic import systematic_covariance, with_systematic
 from cdpr_pin.calibration.uncertainty import covariances, effective_sample_size
 from cdpr_pin.calibration.varpro import SolveOutcome, solve
 from cdpr_pin.experiments.log_checks import LENGTH_FACTOR, robot_size
@@ -81,7 +81,7 @@ class _State:
     iterations: int = 0
     outcome: object = None
     update: object = None
-    static_holds: bool = False  # add the geometry's systematic covariance (.systematic)
+    static_holds: bool = False  # add the systematic covariance (.systematic)
 
 
 def plausibility(robot: Robot, layout: GlobalLayout) -> Plausible:
@@ -366,7 +366,7 @@ def _result(method: str, state: _State, cons: Consistency, excluded: Sequence[st
     lin, lay = out.lin, pr.layout
     cov = covariances(lin, pr.data, pr.data.valid, None if opts is None else opts.blocks)
     if state.static_holds:
-        cov = with_systematic(cov, geometry_covariance(pr, state.poses, state.g))
+        cov = with_systematic(cov, systematic_covariance(pr, lin))
     obs = observability(lay, lin.S)
     values = lay.unpack(state.g)
     for name in ("sigma0", "yaw_offset"):  # angles: report on (-pi, pi]

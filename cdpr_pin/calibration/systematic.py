@@ -1,18 +1,26 @@
-"""Systematic uncertainty of the globals from geometry errors that no resampling can see.
+"""Systematic uncertainty of the globals from errors no resampling can see (consider
+parameters).
 
-A pulley point or an anchor off by a millimetre biases every sample of a static-hold log
-the same way (the holds are few and the error is common to all of them), so neither the
-misfit scale nor the jackknife over holds sees it: on simulated IRMA4U holds with 1 mm
-pulley errors the reported sd was 3-9 times smaller than the l0 error. Here the pulley
-and anchor positions are *consider* parameters: with the information matrix ``S_aug`` of
-the globals augmented by their first-order columns (:mod:`.model`,
-``Problem._geometry_columns``) and a prior ``sd`` each, the covariance of the globals as if
-they were estimated jointly is ``(S_aug^-1)_gg``; its excess over ``S^-1``
+A pulley point or an anchor off by a millimetre, or a load cell with a small bias or scale
+error, biases every sample of a static-hold log the same way: the holds are few and the
+error is common to all of them, so neither the misfit scale nor the jackknife over holds
+sees it (on simulated IRMA4U holds with 1 mm pulley errors the reported sd was 3-9 times
+smaller than the l0 error). These errors ``c`` are *consider* parameters: not estimated
+(estimating 24 geometry corrections from 8 holds converges slowly and does not make l0
+better), but with a prior sd each, their first-order effect on the estimate is
 
-.. math:: C_{sys} = (S_{aug}^{-1})_{gg} - S^{-1}
+.. math:: \\delta g = -S^{-1} S_{gc}\\, c, \\qquad C_{sys} = K P K^T,\\quad K = S^{-1} S_{gc},
 
-is added to the reported covariance. The estimate itself is unchanged (estimating 24
-geometry corrections from 8 holds converges slowly and does not make l0 better).
+with ``S`` the reduced information of the globals (poses profiled out, :mod:`.schur`),
+``S_gc = sum_k B~_k^T C~_k`` the reduced cross information of the consider columns ``C_k``
+(weighted, with the pose directions projected out like ``B~_k``) and ``P = diag(sd^2)``.
+``C_sys`` is added to the reported covariance.
+
+Columns: pulley points (world) and anchors (platform axes) in the length and swivel rows
+(first order, :meth:`~.model.Problem.evaluate` with the geometry blocks) and, with the
+equilibrium rows, through the cable directions ``dt = (I - t t^T) dA / |rho|`` and the
+moment arms of ``W = weight - sum tau_i [t_i; a'_i x t_i]`` (statics.wrench); load-cell
+biases and scale errors ``dW/db_i = xi_i``, ``dW/ds_i = tau_i xi_i``.
 """
 
 from __future__ import annotations
@@ -25,50 +33,99 @@ import numpy as np
 
 from cdpr_pin.calibration.layout import Block
 from cdpr_pin.calibration.noise import inverse_or_pinv
-from cdpr_pin.calibration.schur import linearize
 
 if TYPE_CHECKING:
     from cdpr_pin.calibration.model import Problem
+    from cdpr_pin.calibration.schur import Linearization
     from cdpr_pin.calibration.uncertainty import Covariances
 
 #: [m] prior sd of the pulley points (world) and anchors (platform) of a robot as built
-HOLD_GEOMETRY_SD = 1.5e-3
-CONSIDERED = ("pulleys", "anchors")
+GEOMETRY_SD = 1.5e-3
+LOAD_CELL_BIAS_SD = 2.0  # [N]
+LOAD_CELL_SCALE_SD = 0.01  # relative
+GEOMETRY = ("pulleys", "anchors")
 
 
-def geometry_covariance(problem: Problem, poses: np.ndarray, g: np.ndarray,
-                        sd: float = HOLD_GEOMETRY_SD) -> np.ndarray:  # fmt: skip
-    """(G, G) excess covariance of the globals ``g`` of ``problem`` from pulley and anchor
-    errors of prior ``sd`` [m] (module docstring); zeros when all are estimated already."""
+def _geometry_kinematic(problem: Problem, poses: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """(N, m, 6n) columns of the pulley and anchor positions in the length/swivel rows."""
     lay = problem.layout
     n = lay.n_cables
-    extra = tuple(Block(name, 3 * n, (np.zeros(3 * n), np.full(3 * n, sd)))
-                  for name in CONSIDERED if not lay.has(name))  # fmt: skip
-    if not extra:
-        return np.zeros((lay.size, lay.size))
-    aug = replace(lay, blocks=lay.blocks + extra)
+    extra = tuple(Block(name, 3 * n) for name in GEOMETRY)
+    base = replace(lay, blocks=tuple(b for b in lay.blocks if b.name not in GEOMETRY))
+    aug = replace(base, blocks=base.blocks + extra)
     pr = copy.copy(problem)
     pr.layout, pr.columns = aug, aug.columns(problem.data.segment)
     values = lay.unpack(g)
     values.update({b.name: np.zeros(b.size) for b in extra})
-    old, new = lay.slices(), aug.slices()
-    index = np.concatenate([np.arange(new[k].start, new[k].stop) for k in old])
-    order = np.concatenate([np.arange(old[k].start, old[k].stop) for k in old])
-    lin_aug = linearize(pr, poses, aug.pack(values))
-    lin = linearize(problem, poses, g)
-    sub = inverse_or_pinv(lin_aug.S)[np.ix_(index, index)]
-    out = np.zeros((lay.size, lay.size))
-    out[np.ix_(order, order)] = sub
-    excess = out - inverse_or_pinv(lin.S)
-    return 0.5 * (excess + excess.T)
+    _, _, B = pr.evaluate(poses, aug.pack(values))
+    start = base.common_size
+    return B[:, :, start : start + 6 * n]
+
+
+def _equilibrium_columns(problem: Problem, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Geometry (N, 6, 6n) and load-cell (N, 6, 2n) columns of the equilibrium rows."""
+    from cdpr_pin.statics import wrench
+
+    terms = wrench.pose_terms(problem.robot, poses)
+    n = problem.data.n_cables
+    tau = np.nan_to_num(problem.data.tensions)
+    t, a = terms.t, terms.a_rel
+    rho = terms.bend_weights[:, :n]  # |rho_i|, straight part of the cable
+    P = (np.eye(3)[None, None] - t[..., :, None] * t[..., None, :]) / rho[..., None, None]
+    N = len(poses)
+    geo = np.zeros((N, 6, 6 * n))
+    for i in range(n):
+        for name, sign, k in (("pulleys", -1.0, 0), ("anchors", 1.0, 1)):
+            dA = np.eye(3)[None] if name == "pulleys" else terms.R  # d(point)/d(parameter)
+            dt = sign * P[:, i] @ dA  # (N, 3, 3)
+            moment = np.cross(a[:, i, :, None], dt, axis=1)
+            if name == "anchors":
+                moment = moment + np.cross(dA, t[:, i, :, None], axis=1)
+            cols = slice(3 * n * k + 3 * i, 3 * n * k + 3 * i + 3)
+            geo[:, :3, cols] = -tau[:, i, None, None] * dt
+            geo[:, 3:, cols] = -tau[:, i, None, None] * moment
+    xi = terms.xi  # (N, n, 6)
+    cells = np.concatenate([np.swapaxes(xi, 1, 2), np.swapaxes(xi * tau[..., None], 1, 2)], 2)
+    return geo, cells
+
+
+def consider_columns(problem: Problem, poses: np.ndarray,
+                     g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """(N, m, p) unweighted consider columns and their prior sd's (p,) (module docstring)."""
+    n = problem.data.n_cables
+    C = _geometry_kinematic(problem, poses, g)
+    sd = [np.full(6 * n, GEOMETRY_SD)]
+    rows = problem.rows
+    if rows.statics:
+        geo, cells = _equilibrium_columns(problem, poses)
+        C[:, rows.equilibrium] += geo
+        full = np.zeros((*C.shape[:2], 2 * n))
+        full[:, rows.equilibrium] = cells
+        C = np.concatenate([C, full], axis=2)
+        sd += [np.full(n, LOAD_CELL_BIAS_SD), np.full(n, LOAD_CELL_SCALE_SD)]
+    return C, np.concatenate(sd)
+
+
+def consider_covariance(lin: Linearization, C: np.ndarray, sd: np.ndarray) -> np.ndarray:
+    """(G, G) ``K P K^T`` of the module docstring for columns ``C`` (N, m, p)."""
+    Cw = np.nan_to_num(C * lin.w[..., None])
+    AT = np.swapaxes(lin.A, 1, 2)
+    Ct = Cw - lin.A @ (lin.H_inv @ (AT @ Cw))
+    M = np.swapaxes(lin.B_reduced, 1, 2) @ Ct  # (N, q, p)
+    G = lin.size
+    S_gc = np.zeros((G + 1, C.shape[2]))
+    np.add.at(S_gc, lin.columns, M)
+    K = inverse_or_pinv(lin.S) @ S_gc[:G]
+    out = (K * sd**2) @ K.T
+    return 0.5 * (out + out.T)
+
+
+def systematic_covariance(problem: Problem, lin: Linearization) -> np.ndarray:
+    """(G, G) systematic covariance of the globals at the final linearization ``lin``."""
+    C, sd = consider_columns(problem, lin.poses, lin.g)
+    return consider_covariance(lin, C, sd)
 
 
 def with_systematic(cov: Covariances, excess: np.ndarray) -> Covariances:
-    """``cov`` with ``excess`` added to its reported covariance (diagonal kept >= 0)."""
-    reported = cov.reported + excess
-    d = np.diag(reported).copy()
-    bad = d < np.diag(cov.reported)
-    if np.any(bad):  # numerical noise of the difference: keep the statistical part there
-        idx = np.flatnonzero(bad)
-        reported[idx, idx] = np.diag(cov.reported)[idx]
-    return replace(cov, reported=reported)
+    """``cov`` with ``excess`` added to its reported covariance."""
+    return replace(cov, reported=cov.reported + excess)

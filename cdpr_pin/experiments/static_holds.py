@@ -9,7 +9,7 @@ winches hold tensions, not lengths, so the lengths drift by millimetres during a
 the platform follows quasi-statically.
 
 The simulation: target poses on an x-y-z grid around the home pose (yaw 0); the *true*
-robot (pulleys and COG moved by small geometry errors, cables that stretch ``c tau``)
+robot (pulleys, anchors and COG moved by small geometry errors, cables that stretch ``c tau``)
 reaches their equilibrium (inverse geometrico-static problem: the tension loop settles at
 the real robot's equilibrium, whose unstretched lengths are the commanded ones) and then
 hangs at the direct geometrico-static solution of these lengths plus the drift, row by row (Newton on the equilibrium and the
@@ -31,6 +31,7 @@ import numpy as np
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError
 from cdpr_pin.experiments.logs import MeasurementLog
+from cdpr_pin.model.platform import Platform
 from cdpr_pin.model.robot import Robot
 from cdpr_pin.statics import inverse_geometrico_static, newton, wrench
 
@@ -63,6 +64,7 @@ class HoldNoise:
     compliance: float = 2.5e-5  # cable stretch [m/N] (2.5 mm per 100 N)
     compliance_spread: float = 0.1  # relative, per cable
     pulley_sd: float = 1e-3  # pulley point errors of the true robot [m] per coordinate
+    anchor_sd: float = 1e-3  # anchor errors of the true robot [m] per coordinate (P axes)
     cog_sd: float = 2e-3  # COG error of the true robot [m] per coordinate
 
     def exact(self) -> HoldNoise:
@@ -101,12 +103,21 @@ def hold_grid(robot: Robot, holds: int, half_width: float = 0.3,
 
 
 def true_robot(robot: Robot, noise: HoldNoise, rng: np.random.Generator) -> Robot:
-    """``robot`` with its pulley points and COG moved by the model errors of ``noise``."""
+    """``robot`` with its pulley points, anchors and COG moved by the errors of ``noise``."""
     pul = robot.pulleys
     p_WD = np.asarray(pul.p_WD) + rng.normal(0.0, noise.pulley_sd, np.shape(pul.p_WD))
     pulleys = dataclasses.replace(pul, p_WD=p_WD)
     pl = robot.platform
     platform = pl.with_mass_properties(pl.p_PG + rng.normal(0.0, noise.cog_sd, 3))
+    if noise.anchor_sd > 0:
+        model = platform.model  # a copy (with_mass_properties)
+        for fid in platform.anchor_ids:
+            frame = model.frames[fid]
+            placement = frame.placement
+            placement.translation = placement.translation + rng.normal(0.0, noise.anchor_sd, 3)
+            frame.placement = placement
+            model.frames[fid] = frame
+        platform = Platform(model, platform.anchor_ids, platform.gravity)
     return Robot(platform, pulleys, robot.orientation.name, controlled=robot.controlled,
                  name=robot.name + "_true", home_pose=robot.home_pose,
                  tension_limits=robot.tension_limits)  # fmt: skip
