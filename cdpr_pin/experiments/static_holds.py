@@ -40,7 +40,10 @@ if TYPE_CHECKING:
 
 DEG = math.pi / 180.0
 SWIVEL_KINDS = ("absolute", "incremental")
-RETRIES = 4  # drift draws per hold (halved each time) before giving up
+RETRIES = 4  # drift draws per hold (halved each time), target shrinks, before giving up
+SHRINK = 0.8  # a hold target the robot as built cannot reach moves towards the home pose
+YAW_STEPS = tuple(np.radians([0.0, 5.0, -5.0, 15.0, -15.0]))
+MAX_TILT = 0.5  # [rad] a hold equilibrium tilted more than this is another branch
 
 
 @dataclass(frozen=True)
@@ -123,21 +126,40 @@ def true_robot(robot: Robot, noise: HoldNoise, rng: np.random.Generator) -> Robo
                  tension_limits=robot.tension_limits)  # fmt: skip
 
 
-def commanded_lengths(robot: Robot, targets: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    """Equilibrium poses (K, 6) of the nominal robot at the controlled ``targets`` (K, 4)
-    and their lengths (K, n) (inverse geometrico-static problem); raises when a target has
-    no equilibrium with every cable pulling."""
+def _pulling(robot: Robot, c: np.ndarray, guess: np.ndarray | None) -> object:
+    """The equilibrium at the controlled ``c`` if every cable pulls there, else None."""
+    for start in ((guess,) if guess is not None else ()) + (None,):
+        eq = inverse_geometrico_static(robot, c, guess=start)
+        tilt = np.abs(eq.zeta[list(robot.free)]).max() if robot.free else 0.0
+        if eq.converged and np.all(eq.tensions > 0) and eq.stable and tilt < MAX_TILT:
+            return eq
+    return None
+
+
+def commanded_lengths(robot: Robot, targets: ArrayLike, guesses: ArrayLike | None = None,
+                      shrink: float = SHRINK) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Equilibrium poses (K, 6) of ``robot`` at the controlled ``targets`` (K, 4) and their
+    lengths (K, n) (inverse geometrico-static problem, from the poses ``guesses`` (K, 6),
+    e.g. the nominal robot's, else the default guess). Where no equilibrium has every
+    cable pulling, the yaw is changed by :data:`YAW_STEPS` (a tension loop settles at some
+    yaw) and the target moved towards the home pose by ``shrink`` (a lab picks reachable
+    targets), up to :data:`RETRIES` times; then it raises."""
     poses, lengths = [], []
-    guess = None
-    for c in np.asarray(targets, dtype=float):
-        eq = inverse_geometrico_static(robot, c)
-        if (not eq.converged or np.any(eq.tensions <= 0)) and guess is not None:
-            eq = inverse_geometrico_static(robot, c, guess=guess)
-        if not eq.converged or np.any(eq.tensions <= 0):
-            raise ConvergenceError(f"no pulling equilibrium at the hold target {c.tolist()}")
+    home = np.asarray(robot.home_pose, dtype=float)[list(robot.controlled)]
+    yaw = list(robot.controlled).index(5) if 5 in robot.controlled else None
+    for k, target in enumerate(np.asarray(targets, dtype=float)):
+        guess = None if guesses is None else np.asarray(guesses)[k][list(robot.free)]
+        eq = None
+        for attempt, dyaw in itertools.product(range(RETRIES), YAW_STEPS):
+            c = home + shrink**attempt * (target - home)
+            if yaw is not None:
+                c[yaw] += dyaw
+            if (eq := _pulling(robot, c, guess)) is not None:
+                break
+        if eq is None:
+            raise ConvergenceError(f"no pulling equilibrium near the hold target {target.tolist()}")
         poses.append(eq.zeta)
         lengths.append(robot.inverse_kinematics(eq.zeta).lengths)
-        guess = eq
     return np.array(poses), np.array(lengths)
 
 
@@ -223,10 +245,17 @@ def simulate_static_holds(robot: Robot, holds: int = 8, samples: int | ArrayLike
     if np.any(counts < 1):
         raise ConfigurationError(f"samples per hold must be >= 1, got {samples!r}")
     n = robot.n_cables
-    truth_robot = true_robot(robot, noise, rng)
     c = noise.compliance * (1.0 + noise.compliance_spread * rng.standard_normal(n))
-    # tension-controlled winches reach the target equilibrium of the robot as built
-    centres, L_cmd = commanded_lengths(truth_robot, hold_grid(robot, holds, half_width, z_range))
+    targets = hold_grid(robot, holds, half_width, z_range)
+    nominal, _ = commanded_lengths(robot, targets)
+    for attempt in range(RETRIES):  # a robot as built that cannot hold the grid: redrawn
+        truth_robot = true_robot(robot, noise, rng)
+        try:  # tension-controlled winches reach the equilibrium of the robot as built
+            centres, L_cmd = commanded_lengths(truth_robot, targets, nominal)
+            break
+        except ConvergenceError:
+            if attempt == RETRIES - 1:
+                raise
     poses, tau, L_u, seg, t = [], [], [], [], []
     for k, count in enumerate(counts):
         eq_tau = inverse_geometrico_static(truth_robot, centres[k][list(robot.controlled)],
