@@ -62,9 +62,12 @@ def run_case(rob: cdpr_pin.Robot, case: str, seed: int) -> dict:
 
 
 def table(rows: list[dict]) -> str:
-    out = ["| holds | swivel | load cells | runs | ok | worst l0 error [mm] | median max "
-           "error [mm] | median max sd [mm] | all cables within 2 sd | worst error/sd | "
-           "median CPU [s] |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = [
+        "| holds | swivel | load cells | runs | ok | worst l0 error [mm] | median max "
+        "error [mm] | median max sd [mm] | all cables within 2 sd | worst error/sd | "
+        "median CPU [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for case in dict.fromkeys(r["case"] for r in rows):
         rs = [r for r in rows if r["case"] == case]
         h, s, lc = case.split(":")
@@ -99,8 +102,10 @@ def main() -> None:
 
 def write(rows: list[dict], out: str, seeds: int) -> str:
     """The markdown table and the JSON of ``rows`` (rewritten after every run)."""
-    md = ("Static-hold self-calibration of IRMA4U, simulated (analysis/static_holds_study.py, "
-          f"up to {seeds} seeds per case, 5-30 samples per hold, defaults)\n\n" + table(rows))
+    md = (
+        "Static-hold self-calibration of IRMA4U, simulated (analysis/static_holds_study.py, "
+        f"up to {seeds} seeds per case, 5-30 samples per hold, defaults)\n\n" + table(rows)
+    )
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     Path(out + ".md").write_text(md + "\n")
     Path(out + ".json").write_text(json.dumps(rows, indent=1) + "\n")

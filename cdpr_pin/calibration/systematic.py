@@ -58,6 +58,7 @@ def _geometry_kinematic(problem: Problem, poses: np.ndarray, g: np.ndarray) -> n
     values = lay.unpack(g)
     values.update({b.name: np.zeros(b.size) for b in extra})
     _, _, B = pr.evaluate(poses, aug.pack(values))
+    assert B is not None
     start = base.common_size
     return B[:, :, start : start + 6 * n]
 
@@ -68,7 +69,9 @@ def _equilibrium_columns(problem: Problem, poses: np.ndarray) -> tuple[np.ndarra
 
     terms = wrench.pose_terms(problem.robot, poses)
     n = problem.data.n_cables
-    tau = np.nan_to_num(problem.data.tensions)
+    n_rows = len(poses)
+    tensions = problem.data.tensions
+    tau = np.zeros((n_rows, n)) if tensions is None else np.nan_to_num(tensions)
     t, a = terms.t, terms.a_rel
     rho = terms.bend_weights[:, :n]  # |rho_i|, straight part of the cable
     P = (np.eye(3)[None, None] - t[..., :, None] * t[..., None, :]) / rho[..., None, None]

@@ -34,6 +34,10 @@ if TYPE_CHECKING:
 DECREMENT_TOL = 1e-6
 STEP_TOL = 1e-2
 MAX_DAMPING = 1e10
+#: a stall at the largest damping is convergence when the Newton step left is this small
+#: in the metric of S (0.1: below 0.32 naive sd, far inside the reported uncertainty);
+#: static holds of IRMA4U stall there (the pose solves cannot settle smaller steps)
+STATIONARY_DECREMENT = 0.1
 TRIAL_INNER = 8  # pose iterations of a trial step (a step they cannot settle is rejected)
 
 
@@ -137,7 +141,7 @@ def solve(problem: Problem, g0: np.ndarray, poses0: ArrayLike, max_iterations: i
             mu *= 5.0
             step_ok = False
             if mu > MAX_DAMPING:
-                converged = decrement < 1e3 * decrement_tol
+                converged = decrement < max(1e3 * decrement_tol, STATIONARY_DECREMENT)
                 message = "no decrease of the cost at the largest damping" + (
                     " (stationary)" if converged else ""
                 )

@@ -9,11 +9,12 @@ winches hold tensions, not lengths, so the lengths drift by millimetres during a
 the platform follows quasi-statically.
 
 The simulation: target poses on an x-y-z grid around the home pose (yaw 0); the *true*
-robot (pulleys, anchors and COG moved by small geometry errors, cables that stretch ``c tau``)
-reaches their equilibrium (inverse geometrico-static problem: the tension loop settles at
-the real robot's equilibrium, whose unstretched lengths are the commanded ones) and then
-hangs at the direct geometrico-static solution of these lengths plus the drift, row by row (Newton on the equilibrium and the
-stretched length equations, warm-started from the hold's first row). Readings get the
+robot (pulleys, anchors and COG moved by small geometry errors, cables that stretch
+``c tau``) reaches their equilibrium (inverse geometrico-static problem: the tension loop
+settles at the real robot's equilibrium, whose unstretched lengths are the commanded
+ones) and then hangs at the direct geometrico-static solution of these lengths plus the
+drift, row by row (Newton on the equilibrium and the stretched length equations,
+warm-started from the hold's first row). Readings get the
 noise of :class:`HoldNoise`. The truth of ``l0`` is the true geometric length of the first
 row at the mean true tension (the quantity the calibration's compliance model estimates:
 ``l(zeta_k) = l0 + (l_k - l_0) + c (tau_k - mean tau)``).
@@ -34,6 +35,7 @@ from cdpr_pin.experiments.logs import MeasurementLog
 from cdpr_pin.model.platform import Platform
 from cdpr_pin.model.robot import Robot
 from cdpr_pin.statics import inverse_geometrico_static, newton, wrench
+from cdpr_pin.statics.equilibrium import Equilibrium
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
@@ -126,7 +128,7 @@ def true_robot(robot: Robot, noise: HoldNoise, rng: np.random.Generator) -> Robo
                  tension_limits=robot.tension_limits)  # fmt: skip
 
 
-def _pulling(robot: Robot, c: np.ndarray, guess: np.ndarray | None) -> object:
+def _pulling(robot: Robot, c: np.ndarray, guess: np.ndarray | None) -> Equilibrium | None:
     """The equilibrium at the controlled ``c`` if every cable pulls there, else None."""
     for start in ((guess,) if guess is not None else ()) + (None,):
         eq = inverse_geometrico_static(robot, c, guess=start)
@@ -247,26 +249,10 @@ def simulate_static_holds(robot: Robot, holds: int = 8, samples: int | ArrayLike
     n = robot.n_cables
     c = noise.compliance * (1.0 + noise.compliance_spread * rng.standard_normal(n))
     targets = hold_grid(robot, holds, half_width, z_range)
-    nominal, _ = commanded_lengths(robot, targets)
-    for attempt in range(RETRIES):  # a robot as built that cannot hold the grid: redrawn
-        truth_robot = true_robot(robot, noise, rng)
-        try:  # tension-controlled winches reach the equilibrium of the robot as built
-            centres, L_cmd = commanded_lengths(truth_robot, targets, nominal)
-            break
-        except ConvergenceError:
-            if attempt == RETRIES - 1:
-                raise
-    poses, tau, L_u, seg, t = [], [], [], [], []
-    for k, count in enumerate(counts):
-        eq_tau = inverse_geometrico_static(truth_robot, centres[k][list(robot.controlled)],
-                                           guess=centres[k][list(robot.free)]).tensions  # fmt: skip
-        p, f, unstretched = _hold(truth_robot, L_cmd[k] - c * eq_tau, c,
-                                  centres[k], rng, int(count), noise.drift)  # fmt: skip
-        poses.append(p), tau.append(f), L_u.append(unstretched)
-        seg.append(np.full(count, k))
-        t.append(k * travel + np.arange(count) / rate)
-    poses, tau, L_u = np.vstack(poses), np.vstack(tau), np.vstack(L_u)
-    seg, t = np.concatenate(seg), np.concatenate(t)
+    truth_robot, centres, L_cmd = _robot_as_built(robot, targets, noise, rng)
+    poses, tau, L_u = _holds(truth_robot, centres, L_cmd, c, counts, noise, rng)
+    seg = np.repeat(np.arange(holds), counts)
+    t = np.concatenate([k * travel + np.arange(m) / rate for k, m in enumerate(counts)])
     log, yaw_offset = _readings(robot, truth_robot, poses, tau, L_u, seg, t, swivel,
                                 load_cells, noise, rng)  # fmt: skip
     geometric = truth_robot.inverse_kinematics_batch(poses).lengths
@@ -275,13 +261,49 @@ def simulate_static_holds(robot: Robot, holds: int = 8, samples: int | ArrayLike
     return log, truth
 
 
+def _robot_as_built(robot: Robot, targets: np.ndarray, noise: HoldNoise,
+                    rng: np.random.Generator) -> tuple[Robot, np.ndarray, np.ndarray]:  # fmt: skip
+    """The true robot, its hold equilibria (K, 6) and commanded lengths (K, n); a robot as
+    built that cannot hold the grid is drawn again."""
+    nominal, _ = commanded_lengths(robot, targets)
+    for attempt in range(RETRIES):
+        truth_robot = true_robot(robot, noise, rng)
+        try:  # tension-controlled winches reach the equilibrium of the robot as built
+            centres, L_cmd = commanded_lengths(truth_robot, targets, nominal)
+            return truth_robot, centres, L_cmd
+        except ConvergenceError:
+            if attempt == RETRIES - 1:
+                raise
+    raise AssertionError("unreachable")
+
+
+def _holds(robot: Robot, centres: np.ndarray, L_cmd: np.ndarray, c: np.ndarray,
+           counts: np.ndarray, noise: HoldNoise,
+           rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+    """Poses, tensions and unstretched lengths of every row of every hold (stacked)."""
+    poses, tau, L_u = [], [], []
+    for k, count in enumerate(counts):
+        eq_tau = inverse_geometrico_static(robot, centres[k][list(robot.controlled)],
+                                           guess=centres[k][list(robot.free)]).tensions  # fmt: skip
+        p, f, unstretched = _hold(robot, L_cmd[k] - c * eq_tau, c, centres[k], rng, int(count),
+                                  noise.drift)  # fmt: skip
+        poses.append(p)
+        tau.append(f)
+        L_u.append(unstretched)
+    return np.vstack(poses), np.vstack(tau), np.vstack(L_u)
+
+
 def _readings(robot: Robot, truth_robot: Robot, poses: np.ndarray, tau: np.ndarray,
               L_u: np.ndarray, seg: np.ndarray, t: np.ndarray, swivel: str, load_cells: bool,
-              noise: HoldNoise, rng: np.random.Generator) -> tuple[MeasurementLog, float]:  # fmt: skip
+              noise: HoldNoise,
+              rng: np.random.Generator) -> tuple[MeasurementLog, float]:  # fmt: skip
     N, n = L_u.shape
-    ik = truth_robot.inverse_kinematics_batch(poses)
-    sw = ik.swivel + rng.normal(0.0, noise.swivel_sd, (N, n))
-    lengths = L_u + rng.normal(0.0, noise.length_offset_sd, n) + rng.normal(0.0, noise.length_sd, (N, n))
+    swivel_true = truth_robot.inverse_kinematics_batch(poses).swivel
+    assert swivel_true is not None
+    sw = swivel_true + rng.normal(0.0, noise.swivel_sd, (N, n))
+    lengths = (
+        L_u + rng.normal(0.0, noise.length_offset_sd, n) + rng.normal(0.0, noise.length_sd, (N, n))
+    )
     per_hold = rng.normal(0.0, noise.ahrs_hold_sd, (int(seg.max()) + 1, 2))
     rp = poses[:, 3:5] + per_hold[seg] + rng.normal(0.0, noise.ahrs_sd, (N, 2))
     offset = rng.uniform(-np.pi, np.pi) if noise.yaw_offset is None else float(noise.yaw_offset)
