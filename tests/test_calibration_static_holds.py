@@ -115,3 +115,16 @@ def test_malformed_hold_logs_are_rejected(irma4u, tmp_path):
     empty[:, 1:] = log.lengths[:, 1:]
     with pytest.raises(LogFormatError, match="l_1"):
         calibrate(irma4u, dataclasses.replace(log, lengths=empty))
+
+
+def test_example_log_is_what_the_generator_writes():
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "analysis" / "static_holds_example.py"
+    spec = importlib.util.spec_from_file_location("static_holds_example", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    log, _ = module.example()
+    committed = read_log(Path(__file__).parent / "data" / "irma4u_static_holds8.csv")
+    for name in ("t", "segment", "swivel_increments", "lengths", "tensions", "roll_pitch", "yaw"):
+        np.testing.assert_array_equal(getattr(committed, name), getattr(log, name))
