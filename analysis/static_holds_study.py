@@ -90,8 +90,8 @@ def main() -> None:
     args = ap.parse_args()
     rob = robot()
     rows: list[dict] = []
-    for case in args.cases:
-        for seed in range(args.seeds):
+    for seed in range(args.seeds):  # seed-major: a partial run covers every case
+        for case in args.cases:
             rows.append(run_case(rob, case, seed))
             r = rows[-1]
             print(f"{case} seed {seed}: max error {r['max_error_mm']:.2f} mm, error/sd "

@@ -11,9 +11,10 @@ free coordinates to the measured tensions; the pose of every sample stays unknow
 :func:`detect` says whether every segment is at rest: the spread of the swivel angles
 within a segment below :data:`SWIVEL_SPREAD` and of roll/pitch below :data:`TILT_SPREAD`
 (noise of real encoders and an AHRS over 30 samples stays well below; a hand swing of the
-thesis moves by tens of degrees). ``CalibrationOptions(statics=None)`` (the default)
-switches the equilibrium block on exactly when the log is a static-hold log with load
-cells; the jackknife then resamples whole holds (the segments), so errors that are
+thesis moves by tens of degrees), and the readings within a segment not smooth in time
+(:func:`smoothness`: a short or small swing is smooth, noise about a rest pose is white).
+``CalibrationOptions(statics=None)`` (the default) switches the equilibrium block on
+exactly when the log is a static-hold log with load cells; the jackknife then resamples whole holds (the segments), so errors that are
 constant within a hold (AHRS drift, geometry errors at that pose) count once per hold.
 """
 
@@ -31,6 +32,9 @@ if TYPE_CHECKING:
 SWIVEL_SPREAD = math.radians(3.0)  # [rad] peak-to-peak within a hold
 TILT_SPREAD = math.radians(5.0)  # [rad] peak-to-peak roll/pitch within a hold
 MIN_HOLDS = 2
+MIN_ROWS = 6  # rows of a segment that enter the smoothness test
+MIN_PAIRS = 20  # pooled sample pairs the smoothness test needs
+MAX_SMOOTHNESS = 0.5  # pooled lag-1 autocorrelation above it: motion, not noise
 
 
 @dataclass(frozen=True)
@@ -65,13 +69,36 @@ def _spread(values: np.ndarray, segments: tuple[np.ndarray, ...]) -> float:
     return out
 
 
+def smoothness(t: np.ndarray, values: np.ndarray, segments: tuple[np.ndarray, ...]) -> float:
+    """Pooled lag-1 autocorrelation of ``values`` (N, k) within segments of at least
+    :data:`MIN_ROWS` rows, each channel detrended linearly in time: ~0 for sensor noise
+    about a rest pose (or a slow drift), near 1 for a swing sampled faster than it moves;
+    nan without enough rows."""
+    num = den = 0.0
+    pairs = 0
+    for rows in segments:
+        if len(rows) < MIN_ROWS:
+            continue
+        tt = t[rows] - t[rows].mean()
+        basis = np.stack([np.ones_like(tt), tt], axis=1)
+        v = values[rows]
+        r = v - basis @ np.linalg.lstsq(basis, v, rcond=None)[0]
+        num += float(np.sum(r[1:] * r[:-1]))
+        den += float(np.sum(r * r))
+        pairs += (len(rows) - 1) * v.shape[1]
+    return num / den if pairs >= MIN_PAIRS and den > 0 else math.nan
+
+
 def detect(log: MeasurementLog) -> HoldReport:
     """The :class:`HoldReport` of ``log`` (module docstring)."""
     segments = log.segments
-    sw = log.swivel if log.swivel is not None else log.swivel_increments
-    swivel = _spread(np.asarray(sw, dtype=float), segments)
+    sw = np.asarray(log.swivel if log.swivel is not None else log.swivel_increments, float)
+    swivel = _spread(sw, segments)
     tilt = math.nan if log.roll_pitch is None else _spread(np.asarray(log.roll_pitch), segments)
     still = swivel <= SWIVEL_SPREAD and (math.isnan(tilt) or tilt <= TILT_SPREAD)
+    channels = sw if log.roll_pitch is None else np.hstack([sw, log.roll_pitch])
+    smooth = smoothness(np.asarray(log.t, dtype=float), channels, segments)
+    still = still and not (smooth > MAX_SMOOTHNESS)  # a small swing is smooth, noise is not
     tau = log.tensions
     return HoldReport(
         static=bool(still and len(segments) >= MIN_HOLDS), holds=len(segments),
