@@ -8,7 +8,7 @@ Writes ``analysis/results/static_holds.{md,json}``: per case the worst l0 error 
 seeds, the median, how many runs have every cable within 2 reported sd, and flags.
 
     CDPR_REAL_DATA=<IRMA4U FreeMotion02 folder> python analysis/static_holds_study.py
-        [--seeds 10] [--cases 8:absolute:lc ...]
+        [--seeds 10] [--first-seed 0] [--cases 8:absolute:lc ...] [--merge earlier.json ...]
 """
 
 from __future__ import annotations
@@ -85,12 +85,14 @@ def table(rows: list[dict]) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--first-seed", type=int, default=0)
+    ap.add_argument("--merge", nargs="*", default=(), help="JSON files of earlier runs to add")
     ap.add_argument("--cases", nargs="+", default=CASES)
     ap.add_argument("--out", default=str(OUT / "static_holds"))
     args = ap.parse_args()
     rob = robot()
-    rows: list[dict] = []
-    for seed in range(args.seeds):  # seed-major: a partial run covers every case
+    rows: list[dict] = [r for f in args.merge for r in json.loads(Path(f).read_text())]
+    for seed in range(args.first_seed, args.seeds):  # seed-major: a partial run covers every case
         for case in args.cases:
             rows.append(run_case(rob, case, seed))
             r = rows[-1]

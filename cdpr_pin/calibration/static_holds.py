@@ -14,8 +14,9 @@ within a segment below :data:`SWIVEL_SPREAD` and of roll/pitch below :data:`TILT
 thesis moves by tens of degrees), and the readings within a segment not smooth in time
 (:func:`smoothness`: a short or small swing is smooth, noise about a rest pose is white).
 ``CalibrationOptions(statics=None)`` (the default) switches the equilibrium block on
-exactly when the log is a static-hold log with load cells; the jackknife then resamples whole holds (the segments), so errors that are
-constant within a hold (AHRS drift, geometry errors at that pose) count once per hold.
+exactly when the log is a static-hold log with load cells; the jackknife then resamples
+whole holds (the segments), so errors that are constant within a hold (AHRS drift,
+geometry errors at that pose) count once per hold.
 """
 
 from __future__ import annotations

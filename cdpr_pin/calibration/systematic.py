@@ -20,7 +20,9 @@ Columns: pulley points (world) and anchors (platform axes) in the length and swi
 (first order, :meth:`~.model.Problem.evaluate` with the geometry blocks) and, with the
 equilibrium rows, through the cable directions ``dt = (I - t t^T) dA / |rho|`` and the
 moment arms of ``W = weight - sum tau_i [t_i; a'_i x t_i]`` (statics.wrench); load-cell
-biases and scale errors ``dW/db_i = xi_i``, ``dW/ds_i = tau_i xi_i``.
+biases and scale errors ``dW/db_i = xi_i``, ``dW/ds_i = tau_i xi_i``; without load cells the
+cable stretch the model leaves out, ``-(tau_i - mean tau_i)`` per unit compliance in the
+length rows with the tensions of the statics at the estimated poses.
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ if TYPE_CHECKING:
 GEOMETRY_SD = 1.5e-3
 LOAD_CELL_BIAS_SD = 2.0  # [N]
 LOAD_CELL_SCALE_SD = 0.01  # relative
+STRETCH_SD = 2.5e-5  # [m/N] stretch of cables whose tensions are not measured (2.5 mm/100 N)
 GEOMETRY = ("pulleys", "anchors")
 
 
@@ -92,6 +95,22 @@ def _equilibrium_columns(problem: Problem, poses: np.ndarray) -> tuple[np.ndarra
     return geo, cells
 
 
+def _stretch_columns(problem: Problem, poses: np.ndarray) -> np.ndarray:
+    """(N, m, n) columns of the cable stretch ``c_i (tau_i - mean tau_i)`` in the length
+    rows of a log without load cells, with the least-squares tensions of the equilibrium
+    at the estimated poses (statics.wrench)."""
+    from cdpr_pin.statics import wrench
+
+    tau, _ = wrench.least_squares_tensions(wrench.pose_terms(problem.robot, poses))
+    rows, n = problem.rows, problem.data.n_cables
+    use = problem.data.valid[:, rows.lengths]
+    mean = np.sum(tau * use, axis=0) / np.maximum(np.sum(use, axis=0), 1)
+    C = np.zeros((len(poses), rows.m, n))
+    idx = np.arange(n)
+    C[:, rows.lengths.start + idx, idx] = -(tau - mean)
+    return C
+
+
 def consider_columns(problem: Problem, poses: np.ndarray,
                      g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(N, m, p) unweighted consider columns and their prior sd's (p,) (module docstring)."""
@@ -99,6 +118,9 @@ def consider_columns(problem: Problem, poses: np.ndarray,
     C = _geometry_kinematic(problem, poses, g)
     sd = [np.full(6 * n, GEOMETRY_SD)]
     rows = problem.rows
+    if problem.data.tensions is None:  # unmeasured stretch: tensions of the statics model
+        C = np.concatenate([C, _stretch_columns(problem, poses)], axis=2)
+        sd.append(np.full(n, STRETCH_SD))
     if rows.statics:
         geo, cells = _equilibrium_columns(problem, poses)
         C[:, rows.equilibrium] += geo
