@@ -35,6 +35,10 @@ if TYPE_CHECKING:
 DECREMENT_TOL = 1e-6
 STEP_TOL = 1e-2
 MAX_DAMPING = 1e10
+#: a stall at the largest damping is convergence when the Newton step left is this small
+#: in the metric of S (0.1: below 0.32 naive sd, far inside the reported uncertainty);
+#: static holds of IRMA4U stall there (the pose solves cannot settle smaller steps)
+STATIONARY_DECREMENT = 0.1
 #: message of a start stopped by ``drop_ratio`` (:func:`solve_many`)
 DROPPED = "dropped: a converged start has a clearly lower cost"
 TRIAL_INNER = 8  # pose iterations of a trial step (a step they cannot settle is rejected)
@@ -245,7 +249,7 @@ def _settle(s: _Start, ps: PoseSolve | None, step_tol: float, decrement_tol: flo
     s.mu *= 5.0
     s.step_ok = False
     if s.mu > MAX_DAMPING:
-        converged = decrement < 1e3 * decrement_tol
+        converged = decrement < max(1e3 * decrement_tol, STATIONARY_DECREMENT)
         s.stop("no decrease of the cost at the largest damping"
                + (" (stationary)" if converged else ""), converged=converged)  # fmt: skip
 
