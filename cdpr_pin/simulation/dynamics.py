@@ -148,7 +148,7 @@ class LockedCableDynamics:
         if baumgarte is not None:
             alpha, beta = baumgarte
             error = cs.lengths - self.locked_lengths
-            gamma = gamma + 2.0 * alpha * (cs.J @ v_b) + beta**2 * error  # type: ignore[operator]
+            gamma = gamma + 2.0 * alpha * (cs.J @ v_b) + beta**2 * error  # type: ignore[operator,unused-ignore]
         a_free = self.M_inv @ f
         _, tau, info = lapack.dposv(A, cs.J @ a_free + gamma)
         if info != 0:
