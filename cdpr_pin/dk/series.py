@@ -54,6 +54,7 @@ __all__ = [
     "direct_kinematics_series",
     "log_measurements",
     "segment_guesses",
+    "segment_starts",
 ]
 
 
@@ -65,6 +66,12 @@ def _starts(segment: Any, n_samples: int) -> np.ndarray:
     if segment.shape != (n_samples,):
         raise ConfigurationError(f"segment: expected shape ({n_samples},), got {segment.shape}")
     return np.flatnonzero(np.r_[True, segment[1:] != segment[:-1]]) if n_samples else segment
+
+
+def segment_starts(segment: ArrayLike | None, n_samples: int) -> NDArray[np.intp]:
+    """Indices of the first sample of every segment (where the id ``segment`` (N,) changes;
+    None: one segment)."""
+    return _starts(segment, n_samples)
 
 
 def direct_kinematics_series(

@@ -1,0 +1,69 @@
+"""Result of the fixed-interval smoother (:func:`cdpr_pin.dk.smoother.direct_kinematics_smooth`)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from cdpr_pin.dk.result import DKError, DKSeriesResult
+
+__all__ = ["DKSmoothResult"]
+
+
+@dataclass(frozen=True)
+class DKSmoothResult:
+    """Smoothed poses of a series, one row per sample (N).
+
+    ``std`` (N, 6): RPY standard deviations from the smoothed covariance (the inverse of the
+    Gauss-Newton Hessian of the whole segment); ``velocity_rpy`` (N, 6) the smoothed rates;
+    ``restarts`` the first sample of every segment, ``iterations`` and ``segment_status`` per
+    segment; ``process_std`` (6,) ``sqrt(q)`` of the constant-velocity model [m/s^1.5,
+    rad/s^1.5] (given or estimated); ``compliance`` (n,) [m/N] the stretch model used (None:
+    none); ``per_sample`` the warm-started series the smoother started from; ``failures``
+    {sample: reason} for every sample that is not ok.
+    """
+
+    zeta: np.ndarray  # (N, 6) robot parametrization
+    zeta_rpy: np.ndarray  # (N, 6)
+    velocity_rpy: np.ndarray  # (N, 6) [m/s, rad/s]
+    std: np.ndarray  # (N, 6) [m, rad]
+    ok: np.ndarray  # (N,) bool
+    converged: np.ndarray  # (N,) bool (the sample's segment converged)
+    consistent: np.ndarray  # (N,) bool (chi-square test of the smoothed residual)
+    weighted_residual: np.ndarray  # (N, m)
+    sensor_std: np.ndarray  # (m,)
+    channels: tuple[str, ...]
+    sensors: tuple[str, ...]
+    t: np.ndarray
+    restarts: tuple[int, ...]
+    iterations: tuple[int, ...]
+    segment_status: tuple[str, ...]
+    process_std: np.ndarray
+    compliance: np.ndarray | None
+    failures: Mapping[int, str]
+    per_sample: DKSeriesResult
+
+    @property
+    def residual(self) -> np.ndarray:
+        """(N, m) unweighted residuals [m, rad]."""
+        return self.weighted_residual * self.sensor_std
+
+    @property
+    def residual_norm(self) -> np.ndarray:
+        """(N,) 2-norm of the weighted residual."""
+        return np.sqrt(np.einsum("nm,nm->n", self.weighted_residual, self.weighted_residual))
+
+    @property
+    def n_failed(self) -> int:
+        return int(np.count_nonzero(~self.ok))
+
+    def raise_if_failed(self, where: str = "smoother") -> None:
+        """:class:`~cdpr_pin.dk.result.DKError` naming the first failed sample, unless all ok."""
+        if self.n_failed:
+            k = min(self.failures)
+            raise DKError(
+                f"{where}: {self.n_failed} samples not ok; sample {k}: {self.failures[k]}",
+                diagnostics=self,
+            )
