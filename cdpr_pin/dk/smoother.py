@@ -43,12 +43,13 @@ from cdpr_pin.dk.series import direct_kinematics_series, segment_starts
 from cdpr_pin.dk.smooth_result import DKSmoothResult
 from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
 from cdpr_pin.kinematics.orientation import convert_pose
+from cdpr_pin.kinematics.spatial import wrap_angle
 
 if TYPE_CHECKING:
     from cdpr_pin.model.robot import Robot
     from cdpr_pin.reporting import ProgressCallback
 
-__all__ = ["HARDWARE_STD", "direct_kinematics_smooth", "process_matrices"]
+__all__ = ["HARDWARE_STD", "HEADING_STD", "direct_kinematics_smooth", "process_matrices"]
 
 #: Sensor standard deviations of a real robot (IRMA4U, FreeMotion02) [m, rad]: length model
 #: error (stretch and geometry) 0.5 mm, swivel 0.16 deg, inclinometer 0.4 deg; the default of
@@ -59,46 +60,76 @@ HARDWARE_STD = {
     "roll_pitch": math.radians(0.4),
     "attitude": math.radians(0.5),
 }
+#: White-noise sd of a heading (inclinometer/AHRS yaw) about its drifting bias [rad].
+HEADING_STD = math.radians(0.1)
 _TOL = 1e-6  # Gauss-Newton: predicted decrease of the cost per sample [chi2 / 2]
 
 
 def process_matrices(
-    dt: NDArray[np.float64], q: NDArray[np.float64]
+    dt: NDArray[np.float64], q: NDArray[np.float64], order: int = 1
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``(F, Q^-1)`` (K-1, 12, 12) of the constant-velocity model (module doc) for steps
-    ``dt`` (K-1,) [s] and intensities ``q`` (6,) [m^2/s^3, rad^2/s^3]."""
-    n = len(dt)
-    F = np.tile(np.eye(12), (n, 1, 1))
-    F[:, range(6), range(6, 12)] = dt[:, None]
-    det = dt**4 / 12.0
-    unit = np.empty((n, 2, 2))  # inverse of [[dt^3/3, dt^2/2], [dt^2/2, dt]]
-    unit[:, 0, 0], unit[:, 1, 1] = dt / det, dt**3 / 3.0 / det
-    unit[:, 0, 1] = unit[:, 1, 0] = -(dt**2) / 2.0 / det
-    Qi = np.einsum("kab,ij->kaibj", unit, np.diag(1.0 / q)).reshape(n, 12, 12)
-    return F, Qi
+    """``(F, Q^-1)`` (K-1, d, d), ``d = 6 (order + 1)``, of the constant-velocity (``order``
+    1) or constant-acceleration (2) model (module doc) for steps ``dt`` (K-1,) [s] and
+    intensities ``q`` (6,) of the white velocity-rate (resp. acceleration-rate) noise."""
+    n, m = len(dt), order + 1
+    i, j = np.indices((m, m))
+    p = (j - i)[None]  # F_ij = dt^(j-i) / (j-i)!  (j >= i)
+    fact = np.vectorize(math.factorial)
+    Fu = np.where(p >= 0, dt[:, None, None] ** np.maximum(p, 0) / fact(np.maximum(p, 0)), 0.0)
+    e = (2 * order + 1 - i - j)[None]  # Q_ij = dt^e / (e (order-i)! (order-j)!)
+    Qu = dt[:, None, None] ** e / (e * fact(order - i) * fact(order - j))
+    F = np.einsum("kab,ij->kaibj", Fu, np.eye(6)).reshape(n, 6 * m, 6 * m)
+    Qi = np.einsum("kab,ij->kaibj", np.linalg.inv(Qu), np.diag(1.0 / q))
+    return F, Qi.reshape(n, 6 * m, 6 * m)
 
 
 class _Segment:
-    """One segment: its measurement rows (BatchProblem) and process model."""
+    """One segment: its measurement rows (BatchProblem, optional heading with a drifting
+    bias) and process model; state ``[zeta, rates, (bias)]``."""
 
-    def __init__(self, bp: BatchProblem, t: NDArray[np.float64]) -> None:
-        self.bp, self.dt = bp, np.diff(t)
+    def __init__(self, bp: BatchProblem, t: Any, order: int, heading: Any = None,
+                 heading_std: float = 1.0) -> None:  # fmt: skip
+        self.bp, self.dt, self.order = bp, np.diff(t), order
+        self.heading, self.w_h = heading, 1.0 / heading_std
+        self.d = 6 * (order + 1) + (heading is not None)
         if np.any(~(self.dt > 0)):
             raise ConfigurationError("t: times must increase strictly within a segment")
+
+    def process(self, q: Any) -> tuple:
+        """``(F, Q^-1)`` of the state (the pose model plus a random-walk heading bias)."""
+        F, Qi = process_matrices(self.dt, q[:6], self.order)
+        if self.heading is None:
+            return F, Qi
+        n, m = len(self.dt), self.d
+        Fb, Qb = np.zeros((n, m, m)), np.zeros((n, m, m))
+        Fb[:, :-1, :-1], Qb[:, :-1, :-1] = F, Qi
+        Fb[:, -1, -1], Qb[:, -1, -1] = 1.0, 1.0 / (q[6] * self.dt)
+        return Fb, Qb
+
+    def _heading_residual(self, S: Any) -> Any:
+        return self.w_h * wrap_angle(S[:, 5] + S[:, -1] - self.heading)
 
     def cost(self, S: NDArray[np.float64], F: Any, Qi: Any) -> float:
         rw, c = self.bp.evaluate(S[:, :6], None, jacobian=False)
         e = S[1:] - np.einsum("kij,kj->ki", F, S[:-1])
-        return float(c.sum() + 0.5 * np.einsum("ki,kij,kj->", e, Qi, e))
+        extra = 0.0 if self.heading is None else 0.5 * float(np.sum(self._heading_residual(S) ** 2))
+        return float(c.sum() + 0.5 * np.einsum("ki,kij,kj->", e, Qi, e)) + extra
 
     def normal_equations(self, S: NDArray[np.float64], F: Any, Qi: Any) -> tuple:
-        """``(A, B, g, cost)`` of the Gauss-Newton step at states S (K, 12)."""
+        """``(A, B, g, cost)`` of the Gauss-Newton step at states S (K, d)."""
         M, c = self.bp.evaluate(S[:, :6], None)
         J, r = M[..., :6], M[..., 6]
         K = len(S)
-        A, g = np.zeros((K, 12, 12)), np.zeros((K, 12))
+        A, g = np.zeros((K, self.d, self.d)), np.zeros((K, self.d))
         A[:, :6, :6] = np.einsum("kmi,kmj->kij", J, J)
         g[:, :6] = np.einsum("kmi,km->ki", J, r)
+        cost = float(c.sum())
+        if self.heading is not None:  # r_h = (psi + b - h) / sd: rows at yaw and bias
+            rh, idx = self._heading_residual(S), np.ix_(range(K), [5, -1], [5, -1])
+            A[idx] += self.w_h**2
+            g[:, 5] += self.w_h * rh
+            g[:, -1] += self.w_h * rh
+            cost += 0.5 * float(rh @ rh)
         e = S[1:] - np.einsum("kij,kj->ki", F, S[:-1])
         FtQi = np.einsum("kji,kjl->kil", F, Qi)
         A[1:] += Qi
@@ -106,19 +137,18 @@ class _Segment:
         Qe = np.einsum("kij,kj->ki", Qi, e)
         g[1:] += Qe
         g[:-1] -= np.einsum("kij,kj->ki", FtQi, e)
-        cost = float(c.sum() + 0.5 * np.einsum("ki,ki->", e, Qe))
-        return A, -FtQi, g, cost
+        return A, -FtQi, g, cost + 0.5 * float(np.einsum("ki,ki->", e, Qe))
 
     def smooth(self, S: NDArray[np.float64], q: Any, max_iterations: int) -> tuple:
         """Gauss-Newton from S: ``(S, factor, iterations, converged, status)``."""
-        F, Qi = process_matrices(self.dt, q)
+        F, Qi = self.process(q)
         lam, K = 0.0, len(S)
         for it in range(1, max_iterations + 1):
             A, B, g, cost = self.normal_equations(S, F, Qi)
             if not math.isfinite(cost):
                 return S, None, it, False, "singular pose in the trajectory"
             while True:
-                Ad = A + lam * np.einsum("kii->ki", A)[:, :, None] * np.eye(12) if lam else A
+                Ad = A + lam * np.einsum("kii->ki", A)[:, :, None] * np.eye(self.d) if lam else A
                 try:
                     dS = -blocktri.banded_solve(Ad, B, g)
                 except SingularPoseError as exc:
@@ -138,26 +168,34 @@ class _Segment:
         return S, None, max_iterations, False, f"not converged after {max_iterations} iterations"
 
     def process_statistics(self, S: Any, Sigma: Any, C: Any) -> tuple:
-        """EM statistics of q: ``(sum_k tr(Q_unit,k^-1 E[e_kj e_kj^T]) per coordinate j,
-        K - 1)`` under the smoothed posterior."""
-        F, Qi = process_matrices(self.dt, np.ones(6))
+        """EM statistics of q (7,): ``E[e_j^T Q_unit^-1 e_j]`` summed over the steps, per
+        pose coordinate j (and the bias), divided by the dimension of ``e_j``; and K - 1."""
+        F, Qi = self.process(np.ones(7))
         e = S[1:] - np.einsum("kij,kj->ki", F, S[:-1])
         FC = F @ C
         E = (np.einsum("ki,kj->kij", e, e) + Sigma[1:] + F @ Sigma[:-1] @ np.swapaxes(F, 1, 2)
              - FC - np.swapaxes(FC, 1, 2))  # fmt: skip
-        return np.einsum("kij,kji->ki", Qi, E).reshape(-1, 2, 6).sum(axis=(0, 1)), len(e)
+        per = np.einsum("kij,kji->ki", Qi, E)
+        m = 6 * (self.order + 1)
+        pose = per[:, :m].reshape(-1, self.order + 1, 6).sum(axis=(0, 1)) / (self.order + 1)
+        bias = per[:, m:].sum(axis=0)
+        return np.r_[pose, bias if len(bias) else [0.0]], len(e)
 
 
-def _initial_q(Z: NDArray[np.float64], t: NDArray[np.float64], starts: Any) -> Any:
-    """Noise-inflated guess of q from second differences of the per-sample poses."""
-    num, den = np.zeros(6), 0.0
-    for a, b in zip(starts, [*starts[1:], len(Z)]):
-        if b - a >= 3:
+def _initial_q(Z: Any, t: Any, bounds: list, order: int, head: Any) -> Any:
+    """Noise-inflated guess of q from differences of the per-sample poses (and heading)."""
+    num, den, nb, db = np.zeros(6), 0.0, 0.0, 0.0
+    c = 2.0 / 3.0 if order == 1 else 11.0 / 20.0  # var of the (order+1)-th difference / q dt^..
+    for a, b in bounds:
+        if b - a >= order + 2:
             dt = np.diff(t[a:b])
-            d2 = np.diff(Z[a:b], 2, axis=0)
-            num += np.sum(d2**2, axis=0)
-            den += float(np.sum(2.0 / 3.0 * dt[1:] ** 3))
-    return np.maximum(num / den if den else np.ones(6), 1e-12)
+            num += np.sum(np.diff(Z[a:b], order + 1, axis=0) ** 2, axis=0)
+            den += float(np.sum(c * dt[order:] ** (2 * order + 1)))
+            if head is not None:
+                nb += float(np.sum(np.diff(wrap_angle(head[a:b] - Z[a:b, 5])) ** 2))
+                db += float(np.sum(dt))
+    q = np.maximum(num / den if den else np.ones(6), 1e-12)
+    return q if head is None else np.r_[q, max(nb / db if db else 1e-6, 1e-12)]
 
 
 def direct_kinematics_smooth(
@@ -172,9 +210,12 @@ def direct_kinematics_smooth(
     attitude: ArrayLike | None = None,
     segment: ArrayLike | None = None,
     process_std: ArrayLike | None = None,
+    heading: ArrayLike | None = None,
+    heading_std: float = HEADING_STD,
     tensions: ArrayLike | None = None,
     compliance: ArrayLike | str | None = None,
     reference_tension: ArrayLike | None = None,
+    order: int = 1,
     max_iterations: int = 30,
     em_iterations: int = 30,
     progress: ProgressCallback | None = None,
@@ -184,79 +225,104 @@ def direct_kinematics_smooth(
 
     ``guess`` and ``segment`` as :func:`~cdpr_pin.dk.series.direct_kinematics_series` (the
     start); ``t`` (N,) sample times [s]; ``weights`` sensor sd's (default
-    :data:`HARDWARE_STD`); ``process_std`` (6,) ``sqrt(q)`` [m/s^1.5, rad/s^1.5] (default:
-    estimated by EM, at most ``em_iterations`` rounds); ``tensions`` (N, n) [N] with
-    ``compliance`` ((n,) or scalar [m/N], or "estimate") and ``reference_tension`` (n,)
-    (default: the series' mean tension, right when the lengths were calibrated on this series
-    without a stretch model; 0 for unstretched lengths). Other keywords go to the series.
+    :data:`HARDWARE_STD`); ``process_std`` (6,) ``sqrt(q)`` [m/s^1.5, rad/s^1.5] (or 7 with a
+    heading: the bias's random walk [rad/s^0.5]; default: estimated by EM, at most
+    ``em_iterations`` rounds); ``heading`` (N,) [rad]: a drifting yaw measurement (the yaw
+    of an inclinometer or AHRS, any zero) ``psi + b(t)`` with a random-walk bias ``b`` and
+    white noise of sd ``heading_std``; ``tensions`` (N, n) [N] with ``compliance`` ((n,) or
+    scalar [m/N], or "estimate") and ``reference_tension`` (n,) (default: the series' mean
+    tension, right when the lengths were calibrated on this series without a stretch model;
+    0 for unstretched lengths); ``order`` 1 (constant velocity) or 2 (constant
+    acceleration). Other keywords go to the series.
     """
     n_samples, data = measurement_arrays(
         robot.n_cables, lengths=lengths, swivel=swivel, roll_pitch=roll_pitch, attitude=attitude
     )
     t = _times(t, n_samples)
+    if order not in (1, 2):
+        raise ConfigurationError(f"order: 1 (constant velocity) or 2 (constant acceleration), "
+                                 f"got {order!r}")  # fmt: skip
+    head = None if heading is None else _times(heading, n_samples, "heading")
     std = {**HARDWARE_STD, **(weights or {})}
     stretch = _Stretch(robot.n_cables, data, tensions, compliance, reference_tension)
     per_sample = direct_kinematics_series(
-        robot, guess, **stretch.data(0, n_samples), weights=std, t=t, segment=segment, progress=progress,
-        **series_options,
+        robot, guess, **stretch.data(0, n_samples), weights=std, t=t, segment=segment,
+        progress=progress, **series_options,
     )  # fmt: skip
     starts = list(segment_starts(segment, n_samples))
-    stops = [*starts[1:], n_samples]
-    Z0 = _filled(per_sample.zeta_rpy, per_sample.ok, starts, stops)
-    sensors = tuple(k for k in SENSORS if k in data)
-    template = DKProblem(robot, **{k: data[k][0] for k in sensors}, weights=std,
+    bounds = list(zip(starts, [*starts[1:], n_samples]))
+    Z0 = _filled(per_sample.zeta_rpy, per_sample.ok, bounds)
+    template = DKProblem(robot, **{k: v[0] for k, v in data.items()}, weights=std,
                          roll_pitch_mode="weighted")  # fmt: skip
     fixed_q = process_std is not None
-    q = _process_q(process_std) if fixed_q else _initial_q(Z0, t, starts)
-    states = [_initial_states(Z0[a:b], t[a:b]) for a, b in zip(starts, stops)]
+    q = _process_q(process_std, head is not None) if fixed_q else _initial_q(Z0, t, bounds,
+                                                                             order, head)  # fmt: skip
+    states = [_initial_states(Z0[a:b], t[a:b], order, head) for a, b in bounds]
     rounds = 1 if fixed_q and not stretch.estimate else max(1, em_iterations)
     for rnd in range(rounds):
-        segs = [_Segment(BatchProblem(robot, template, stretch.data(a, b)), t[a:b])
-                for a, b in zip(starts, stops)]  # fmt: skip
+        segs = [_Segment(BatchProblem(robot, template, stretch.data(a, b)), t[a:b], order,
+                         None if head is None else head[a:b], heading_std)
+                for a, b in bounds]  # fmt: skip
         out = [seg.smooth(S, q, max_iterations) for seg, S in zip(segs, states)]
         states = [o[0] for o in out]
         covs = [blocktri.selected_inverse(o[1]) if o[1] is not None else None for o in out]
         changed = stretch.update(segs, states, starts)
         if not fixed_q:
-            num, den = np.zeros(6), 0
-            for seg, S, cov in zip(segs, states, covs):
-                if cov is not None and len(S) > 1:
-                    s_num, s_den = seg.process_statistics(S, *cov)
-                    num, den = num + s_num, den + s_den
-            q_new = np.maximum(num / (2.0 * den), 1e-14) if den else q
+            q_new = _em_q(segs, states, covs, q)
             changed = changed or bool(np.max(np.abs(np.log(q_new / q))) > 1e-2)
             q = q_new
         if progress is not None:
             progress(rnd + 1, rounds, "smoother (EM rounds)")
         if not changed:
             break
-    return _result(robot, template, segs, out, covs, per_sample, t, starts, q, stretch,
-                   series_options)  # fmt: skip
+    res = _result(robot, template, segs, out, covs, per_sample, t, starts, q, stretch,
+                  series_options)  # fmt: skip
+    if head is not None:
+        res.__dict__["heading_bias"] = np.concatenate([o[0][:, -1] for o in out])
+    return res
 
 
-def _times(t: Any, n_samples: int) -> NDArray[np.float64]:
+def _em_q(segs: list, states: list, covs: list, q: Any) -> Any:
+    """The EM update of the process intensities from every converged segment."""
+    num, den = np.zeros(7), 0
+    for seg, S, cov in zip(segs, states, covs):
+        if cov is not None and len(S) > 1:
+            s_num, s_den = seg.process_statistics(S, *cov)
+            num, den = num + s_num, den + s_den
+    if not den:
+        return q
+    return np.maximum(num[: len(q)] / den, 1e-14)
+
+
+def _times(t: Any, n_samples: int, name: str = "t") -> NDArray[np.float64]:
+    """A finite (N,) array (sample times [s], heading [rad])."""
     try:
         arr = np.asarray(t, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ConfigurationError(f"t: expected {n_samples} sample times [s]") from exc
+        raise ConfigurationError(f"{name}: expected {n_samples} numbers") from exc
     if arr.shape != (n_samples,) or not np.all(np.isfinite(arr)):
-        raise ConfigurationError(f"t: expected {n_samples} finite sample times [s], got "
-                                 f"shape {arr.shape}")  # fmt: skip
+        raise ConfigurationError(f"{name}: expected {n_samples} finite numbers, got shape "
+                                 f"{arr.shape}")  # fmt: skip
     return arr
 
 
-def _process_q(process_std: Any) -> NDArray[np.float64]:
-    sd = np.broadcast_to(np.asarray(process_std, dtype=float), (6,))
+def _process_q(process_std: Any, heading: bool) -> NDArray[np.float64]:
+    size = 7 if heading else 6
+    try:
+        sd = np.broadcast_to(np.asarray(process_std, dtype=float), (size,))
+    except ValueError as exc:
+        raise ConfigurationError(f"process_std: expected {size} numbers") from exc
     if not np.all(np.isfinite(sd)) or np.any(sd <= 0):
-        raise ConfigurationError("process_std: 6 numbers > 0 [m/s^1.5 x3, rad/s^1.5 x3]")
+        raise ConfigurationError(f"process_std: {size} numbers > 0 [m/s^1.5 x3, rad/s^1.5 x3"
+                                 + (", heading bias rad/s^0.5]" if heading else "]"))
     return sd**2
 
 
-def _filled(Z: Any, ok: Any, starts: list, stops: list) -> NDArray[np.float64]:
+def _filled(Z: Any, ok: Any, bounds: list) -> NDArray[np.float64]:
     """The per-sample poses with failed samples replaced by the nearest ok sample of their
     segment (and angles unwrapped along the segment)."""
     Z = np.array(Z, dtype=float)
-    for a, b in zip(starts, stops):
+    for a, b in bounds:
         good = np.flatnonzero(ok[a:b] & np.all(np.isfinite(Z[a:b]), axis=1))
         if len(good) and len(good) < b - a:
             near = good[np.abs(np.arange(b - a)[:, None] - good[None]).argmin(axis=1)]
@@ -265,11 +331,16 @@ def _filled(Z: Any, ok: Any, starts: list, stops: list) -> NDArray[np.float64]:
     return Z
 
 
-def _initial_states(Z: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
-    S = np.zeros((len(Z), 12))
+def _initial_states(Z: Any, t: Any, order: int, head: Any) -> Any:
+    """States ``[zeta, rates (finite differences), (bias: the mean heading offset)]``."""
+    S = np.zeros((len(Z), 6 * (order + 1) + (head is not None)))
     S[:, :6] = Z
-    if len(Z) > 1:
-        S[:, 6:] = np.gradient(Z, t, axis=0)
+    for j in range(order):
+        if len(Z) > 1:
+            S[:, 6 * (j + 1) : 6 * (j + 2)] = np.gradient(S[:, 6 * j : 6 * (j + 1)], t, axis=0)
+    if head is not None:
+        off = wrap_angle(head - Z[:, 5])
+        S[:, -1] = np.angle(np.mean(np.exp(1j * off)))
     return S
 
 
@@ -336,7 +407,7 @@ def _result(robot: Robot, template: DKProblem, segs: list, out: list, covs: list
                 failures[k] = "inconsistent measurements (chi-square test on the smoothed pose)"
     zeta = Z if robot.orientation.name == "rpy" else convert_pose(Z, "rpy", robot.orientation)
     return DKSmoothResult(
-        zeta=zeta, zeta_rpy=Z, velocity_rpy=S[:, 6:], std=std, ok=converged & consistent,
+        zeta=zeta, zeta_rpy=Z, velocity_rpy=S[:, 6:12], std=std, ok=converged & consistent,
         converged=converged, consistent=consistent, weighted_residual=rw,
         sensor_std=template.sensor_std, channels=template.channels, sensors=template.sensors,
         t=t, restarts=tuple(starts), iterations=tuple(o[2] for o in out),
