@@ -84,8 +84,9 @@ def selected_inverse(
 def banded_solve(
     A: NDArray[np.float64], B: NDArray[np.float64], g: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """``x = H^-1 g`` (K, d) by LAPACK's banded Cholesky (the fast path of a Gauss-Newton
-    step); :class:`SingularPoseError` if ``H`` is not positive definite."""
+    """``x = H^-1 g`` for ``g`` (K, d) or (K, d, r) by LAPACK's banded Cholesky (the fast
+    path of a Gauss-Newton step); :class:`SingularPoseError` if ``H`` is not positive
+    definite."""
     K, d = A.shape[0], A.shape[1]
     ab = np.zeros((2 * d, K * d))
     a, b = np.tril_indices(d)
@@ -95,7 +96,7 @@ def banded_solve(
         a, b = (m.ravel() for m in np.indices((d, d)))
         ab[(d + a - b)[None], base[:-1] + b[None]] = B[:, b, a]
     try:
-        x = solveh_banded(ab, g.ravel(), lower=True, check_finite=False)
+        x = solveh_banded(ab, g.reshape(K * d, -1), lower=True, check_finite=False)
     except LinAlgError as exc:
         raise SingularPoseError("smoother normal equations not positive definite") from exc
-    return x.reshape(K, d)
+    return x.reshape(g.shape)

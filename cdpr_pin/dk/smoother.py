@@ -266,7 +266,7 @@ def direct_kinematics_smooth(
         out = [seg.smooth(S, q, max_iterations) for seg, S in zip(segs, states)]
         states = [o[0] for o in out]
         covs = [blocktri.selected_inverse(o[1]) if o[1] is not None else None for o in out]
-        changed = stretch.update(segs, states, starts)
+        changed = stretch.update(segs, states, starts, q)
         if not fixed_q:
             q_new = _em_q(segs, states, covs, q)
             changed = changed or bool(np.max(np.abs(np.log(q_new / q))) > 1e-2)
@@ -349,7 +349,7 @@ class _Stretch:
 
     def __init__(self, n: int, data: dict, tensions: Any, compliance: Any, ref: Any) -> None:
         self.raw, self.estimate = data, isinstance(compliance, str)
-        self.c = self.dtau = None
+        self.c = self.dtau = self.std = None
         if compliance is None and tensions is None:
             return
         if "lengths" not in data or tensions is None or compliance is None:
@@ -371,18 +371,27 @@ class _Stretch:
             out["lengths"] = out["lengths"] + self.c * self.dtau[a:b]
         return out
 
-    def update(self, segs: list, states: list, starts: list) -> bool:
-        """Least-squares compliance from the smoothed length residuals (True if changed)."""
+    def update(self, segs: list, states: list, starts: list, q: Any) -> bool:
+        """One Gauss-Newton step of the compliance on the problem profiled over the poses
+        (smoothed at the current compliance: Schur complement of the pose block); True if it
+        changed by more than 1e-3 sd of the length channels."""
         if not self.estimate:
             return False
         n = len(self.c)
-        r = np.concatenate([seg.bp.evaluate(S[:, :6], None, jacobian=False)[0][:, :n]
-                            for seg, S in zip(segs, states)])  # fmt: skip
         sd = 1.0 / segs[0].bp.inv_std[:n]
-        d = np.concatenate([self.dtau[a : a + len(S)] for a, S in zip(starts, states)])
-        step = np.sum(r * sd * d, axis=0) / np.sum(d * d, axis=0)  # r_l = l(z) - l_meas - c d
-        self.c = self.c + step
-        return bool(np.max(np.abs(step) * np.sqrt(np.mean(d * d, axis=0)) / sd) > 1e-3)
+        H, grad = np.zeros((n, n)), np.zeros(n)
+        for seg, S, a in zip(segs, states, starts):
+            A, B, g, _ = seg.normal_equations(S, *seg.process(q))
+            M, _ = seg.bp.evaluate(S[:, :6], None)
+            D = -self.dtau[a : a + len(S)] / sd  # d r_w,l_i / d c_i, (K, n)
+            Hsc = np.zeros((len(S), seg.d, n))
+            Hsc[:, :6] = np.swapaxes(M[:, :n, :6], 1, 2) * D[:, None, :]
+            X = blocktri.banded_solve(A, B, Hsc)
+            H += np.diag(np.sum(D * D, axis=0)) - np.einsum("kdi,kdj->ij", Hsc, X)
+            grad += np.sum(D * M[:, :n, 6], axis=0) - np.einsum("kdi,kd->i", X, g)
+        step = -np.linalg.solve(H, grad)
+        self.c, self.std = self.c + step, np.sqrt(np.diag(np.linalg.inv(H)))
+        return bool(np.max(np.abs(step) * np.sqrt(np.mean(self.dtau**2, axis=0)) / sd) > 1e-3)
 
 
 def _result(robot: Robot, template: DKProblem, segs: list, out: list, covs: list,
@@ -412,6 +421,7 @@ def _result(robot: Robot, template: DKProblem, segs: list, out: list, covs: list
         sensor_std=template.sensor_std, channels=template.channels, sensors=template.sensors,
         t=t, restarts=tuple(starts), iterations=tuple(o[2] for o in out),
         segment_status=tuple(o[4] for o in out), process_std=np.sqrt(q),
-        compliance=None if stretch.c is None else stretch.c.copy(), failures=failures,
+        compliance=None if stretch.c is None else stretch.c.copy(), compliance_std=stretch.std,
+        failures=failures,
         per_sample=per_sample,
     )  # fmt: skip

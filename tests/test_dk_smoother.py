@@ -1,0 +1,169 @@
+"""The fixed-interval DK smoother (cdpr_pin.dk.smoother, issue 16): on measurements simulated
+along the real IRMA4U swing (the Vicon poses of tests/data/freemotion02_reduced.csv)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cdpr_pin
+from cdpr_pin.dk import DKError, direct_kinematics_smooth
+from cdpr_pin.dk import blocktri
+from cdpr_pin.dk.smoother import HARDWARE_STD
+from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.kinematics import cables
+from cdpr_pin.kinematics.spatial import rpy_matrix
+
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.fixture(scope="module")
+def swing():
+    """The robot and a real trajectory (400 rows, 100 Hz) with its exact measurements."""
+    data = np.loadtxt(DATA / "freemotion02_reduced.csv", delimiter=",", comments="#", skiprows=12)
+    robot = cdpr_pin.load_grab_json(DATA / "irma4u_robot.json", far_side_wrap=True)
+    return robot, data[:, 0], data[:, 12:18]
+
+
+def exact(robot, zeta):
+    """Lengths, swivel and roll/pitch (N, ...) of RPY poses zeta (N, 6)."""
+    R = np.array([rpy_matrix(z[3:]) for z in zeta])
+    p_WA = zeta[:, None, :3] + np.einsum("kij,nj->kni", R, robot.p_PA)
+    pul = robot.pulleys
+    g = cables.geometry(p_WA, pul.p_WD, pul.R_WD, pul.radius)
+    return {"lengths": g.lengths, "swivel": g.swivel, "roll_pitch": zeta[:, 3:5].copy()}
+
+
+def noisy(meas, seed, scale=1.0):
+    rng = np.random.default_rng(seed)
+    return {k: v + scale * HARDWARE_STD[k] * rng.standard_normal(v.shape) for k, v in meas.items()}
+
+
+def errors(zeta, truth):
+    e = zeta - truth
+    e[:, 3:] = (e[:, 3:] + np.pi) % (2 * np.pi) - np.pi
+    return e
+
+
+def test_smoother_beats_per_sample_and_its_std_covers_the_error(swing):
+    robot, t, truth = swing
+    meas = noisy(exact(robot, truth), seed=1)
+    res = direct_kinematics_smooth(robot, truth[0], **meas, t=t)
+    assert res.converged.all() and res.ok.mean() > 0.98, res.segment_status
+    e, e0 = errors(res.zeta_rpy, truth), errors(res.per_sample.zeta_rpy, truth)
+    pos, pos0 = np.linalg.norm(e[:, :3], axis=1), np.linalg.norm(e0[:, :3], axis=1)
+    ang, ang0 = np.linalg.norm(e[:, 3:], axis=1), np.linalg.norm(e0[:, 3:], axis=1)
+    assert np.median(pos) < 0.7 * np.median(pos0)
+    assert np.median(ang) < 0.7 * np.median(ang0)
+    coverage = np.mean(np.abs(e) <= 2.0 * res.std, axis=0)  # Gaussian: 0.95
+    assert np.all(coverage > 0.88), coverage
+    assert np.all(res.std < 2.0 * np.std(e0, axis=0))  # not vacuous: tighter than per-sample
+
+
+def test_noise_free_measurements_are_recovered(swing):
+    robot, t, truth = swing
+    tight = {"lengths": 1e-7, "swivel": 1e-7, "roll_pitch": 1e-7}
+    res = direct_kinematics_smooth(robot, truth[0] + 0.003, **exact(robot, truth), weights=tight, t=t)
+    assert res.ok.all()
+    e = errors(res.zeta_rpy, truth)
+    assert np.max(np.abs(e[:, :3])) < 1e-6 and np.max(np.abs(e[:, 3:])) < 1e-5
+
+
+def test_segments_restart_and_are_not_smoothed_across(swing):
+    """Two swings about different centres (the winches moved by 5 cm in x between them): each
+    segment is smoothed on its own; one segment across the jump smears it."""
+    robot, t, truth = swing
+    moved = truth.copy()
+    moved[200:, 0] += 0.05
+    meas = noisy(exact(robot, moved), seed=2)
+    segment = np.r_[np.zeros(200, int), np.ones(200, int)]
+    guesses = np.array([moved[0], moved[200]])
+    res = direct_kinematics_smooth(robot, guesses, **meas, t=t, segment=segment)
+    assert res.restarts == (0, 200) and res.ok.mean() > 0.98
+    err = np.linalg.norm(errors(res.zeta_rpy, moved)[:, :3], axis=1)
+    assert err[198:202].max() < 4.0 * np.median(err)
+    flat = direct_kinematics_smooth(robot, moved[0], **meas, t=t, process_std=res.process_std,
+                                    max_offset=(0.1, 1.0))  # fmt: skip
+    err_flat = np.linalg.norm(errors(flat.zeta_rpy, moved)[:, :3], axis=1)
+    assert err_flat[198:202].max() > max(2.5 * err[198:202].max(), 0.008)  # smeared: 12 mm
+
+
+def test_a_segment_that_does_not_converge_is_flagged(swing):
+    robot, t, truth = swing
+    meas = noisy(exact(robot, truth), seed=3)
+    res = direct_kinematics_smooth(robot, truth[0], **meas, t=t, process_std=[0.5] * 6,
+                                   max_iterations=1)  # fmt: skip
+    assert not res.converged.any() and not res.ok.any()
+    assert "not converged after 1 iterations" in res.segment_status[0]
+    with pytest.raises(DKError, match="not converged"):
+        res.raise_if_failed()
+
+
+def test_heading_with_drifting_bias(swing):
+    """A yaw sensor with an unknown offset and a slow drift (an inclinometer's or AHRS's yaw):
+    the bias is estimated along the log and the yaw improves."""
+    robot, t, truth = swing
+    meas = noisy(exact(robot, truth), seed=4)
+    rng = np.random.default_rng(5)
+    drift = 0.3 + np.radians(0.5) * (t - t[0]) / (t[-1] - t[0])
+    heading = truth[:, 5] + drift + np.radians(0.1) * rng.standard_normal(len(t))
+    plain = direct_kinematics_smooth(robot, truth[0], **meas, t=t)
+    res = direct_kinematics_smooth(robot, truth[0], **meas, t=t, heading=heading)
+    yaw, yaw0 = (np.abs(errors(r.zeta_rpy, truth)[:, 5]) for r in (res, plain))
+    assert np.median(yaw) < 0.7 * np.median(yaw0)
+    assert np.median(np.abs(res.heading_bias - drift)) < np.radians(0.2)
+
+
+def test_compliance_estimated_from_tensions(swing):
+    """Cable stretch ``c (tau - mean tau)`` hidden in the measured lengths: the compliance is
+    estimated from the log (no truth) and the positions improve."""
+    robot, t, truth = swing
+    meas = exact(robot, truth)
+    rng = np.random.default_rng(6)
+    tau = 50.0 + 40.0 * np.sin(2 * np.pi * 0.7 * t[:, None] + rng.uniform(0, 6, 4))
+    c = np.array([2.5e-5, 3.0e-5, 2.6e-5, 1.8e-5])
+    meas["lengths"] = meas["lengths"] - c * (tau - tau.mean(axis=0))
+    meas = noisy(meas, seed=7, scale=0.3)
+    res = direct_kinematics_smooth(robot, truth[0], **meas, t=t, tensions=tau,
+                                   compliance="estimate")  # fmt: skip
+    plain = direct_kinematics_smooth(robot, truth[0], **meas, t=t)
+    assert np.all(np.abs(res.compliance - c) < 0.1 * c), res.compliance
+    assert np.all(np.abs(res.compliance - c) < 3.0 * res.compliance_std)
+    pos = [np.median(np.linalg.norm(errors(r.zeta_rpy, truth)[:, :3], axis=1))
+           for r in (res, plain)]  # fmt: skip
+    assert pos[0] < 0.8 * pos[1]
+
+
+def test_block_tridiagonal_solve_and_selected_inverse():
+    rng = np.random.default_rng(0)
+    K, d = 6, 5
+    M = rng.standard_normal((K * d, K * d))
+    band = np.abs(np.subtract.outer(np.arange(K * d) // d, np.arange(K * d) // d)) <= 1
+    H = (M @ M.T) * band + K * d * np.eye(K * d)
+    A = np.array([H[k * d : (k + 1) * d, k * d : (k + 1) * d] for k in range(K)])
+    B = np.array([H[k * d : (k + 1) * d, (k + 1) * d : (k + 2) * d] for k in range(K - 1)])
+    g = rng.standard_normal((K, d))
+    x = np.linalg.solve(H, g.ravel()).reshape(K, d)
+    f = blocktri.factor(A, B)
+    np.testing.assert_allclose(blocktri.solve(f, g), x, atol=1e-12)
+    np.testing.assert_allclose(blocktri.banded_solve(A, B, g), x, atol=1e-12)
+    Sigma, C = blocktri.selected_inverse(f)
+    Hi = np.linalg.inv(H)
+    for k in range(K - 1):
+        np.testing.assert_allclose(Sigma[k], Hi[k * d : (k + 1) * d, k * d : (k + 1) * d],
+                                   atol=1e-12)  # fmt: skip
+        np.testing.assert_allclose(C[k], Hi[k * d : (k + 1) * d, (k + 1) * d : (k + 2) * d],
+                                   atol=1e-12)  # fmt: skip
+
+
+def test_bad_input_is_refused(swing):
+    robot, t, truth = swing
+    meas = exact(robot, truth[:10])
+    with pytest.raises(ConfigurationError, match="t:"):
+        direct_kinematics_smooth(robot, truth[0], **meas, t=t[:9])
+    with pytest.raises(ConfigurationError, match="increase"):
+        direct_kinematics_smooth(robot, truth[0], **meas, t=t[:10][::-1])
+    with pytest.raises(ConfigurationError, match="tensions"):
+        direct_kinematics_smooth(robot, truth[0], **meas, t=t[:10], compliance=2e-5)
+    with pytest.raises(ConfigurationError, match="order"):
+        direct_kinematics_smooth(robot, truth[0], **meas, t=t[:10], order=3)
