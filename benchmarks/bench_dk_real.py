@@ -90,8 +90,9 @@ def smoothed(robot, segment, meas, truth, sig):
         r = {
             "case": name, "rows": len(pos), "ok": int(res.ok.sum()),
             "not_converged": int((~res.converged).sum()),
-            "median_position_mm": float(np.median(pos)), "median_angle_deg": float(np.median(angle)),
-            "median_yaw_deg": float(np.median(yaw)), "p95_position_mm": float(np.percentile(pos, 95)),
+            "median_position_mm": float(np.median(pos)),
+            "median_angle_deg": float(np.median(angle)), "median_yaw_deg": float(np.median(yaw)),
+            "p95_position_mm": float(np.percentile(pos, 95)),
             "coverage_2sd": dict(zip(("x", "y", "z", "roll", "pitch", "yaw"), cover.tolist())),
             "process_std": res.process_std.tolist(), "segments": len(res.restarts),
             "iterations": list(res.iterations), "cpu_seconds": cpu,

@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 import cdpr_pin
-from cdpr_pin.dk import DKError, direct_kinematics_smooth
-from cdpr_pin.dk import blocktri
+from cdpr_pin.dk import DKError, blocktri, direct_kinematics_smooth
 from cdpr_pin.dk.smoother import HARDWARE_STD
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.kinematics import cables
@@ -63,7 +62,9 @@ def test_smoother_beats_per_sample_and_its_std_covers_the_error(swing):
 def test_noise_free_measurements_are_recovered(swing):
     robot, t, truth = swing
     tight = {"lengths": 1e-7, "swivel": 1e-7, "roll_pitch": 1e-7}
-    res = direct_kinematics_smooth(robot, truth[0] + 0.003, **exact(robot, truth), weights=tight, t=t)
+    res = direct_kinematics_smooth(
+        robot, truth[0] + 0.003, **exact(robot, truth), weights=tight, t=t
+    )
     assert res.ok.all()
     e = errors(res.zeta_rpy, truth)
     assert np.max(np.abs(e[:, :3])) < 1e-6 and np.max(np.abs(e[:, 3:])) < 1e-5
@@ -167,3 +168,38 @@ def test_bad_input_is_refused(swing):
         direct_kinematics_smooth(robot, truth[0], **meas, t=t[:10], compliance=2e-5)
     with pytest.raises(ConfigurationError, match="order"):
         direct_kinematics_smooth(robot, truth[0], **meas, t=t[:10], order=3)
+
+
+@pytest.mark.filterwarnings("ignore::cdpr_pin.warnings.PulleyFrameWarning")  # far-side wrap
+def test_cli_smooth_on_the_real_excerpt(tmp_path, capsys):
+    """``cdpr dk LOG --smooth --json`` on the 400 real rows (absolute swivel, lengths held
+    constant): every segment converges, the poses are closer to Vicon than per sample."""
+    from cdpr_pin.app.cli import main
+    from cdpr_pin.experiments.logs import MeasurementLog, write_log
+
+    data = np.loadtxt(DATA / "freemotion02_reduced.csv", delimiter=",", comments="#", skiprows=12)
+    n = len(data)
+    log = MeasurementLog(t=data[:, 0], segment=data[:, 1].astype(int), swivel=data[:, 2:6],
+                         length_changes=np.zeros((n, 4)), roll_pitch=data[:, 10:12])  # fmt: skip
+    path = write_log(tmp_path / "log.csv", log)
+    robot = str(DATA / "irma4u_robot.json")
+    l0 = [str(v) for v in data[0, 6:10]]
+    base = ["dk", str(path), "--robot-json", robot, "--initial-lengths", *l0,
+            "--guess", *(str(v) for v in data[0, 12:18])]  # fmt: skip
+    capsys.readouterr()
+    code = main([*base, "--smooth", "--json", "--out", str(tmp_path / "poses.csv")])
+    out = capsys.readouterr()
+    payload = __import__("json").loads(out.out)
+    assert code in (0, 3) and payload["smoothed"] and payload["n_not_converged"] == 0
+    assert all(s["status"] == "converged" for s in payload["segments"])
+    table = np.genfromtxt(tmp_path / "poses.csv", delimiter=",", names=True)
+    assert "sd_y_m" in table.dtype.names
+    xyz = np.c_[table["x_m"], table["y_m"], table["z_m"]]
+    err = np.linalg.norm(xyz - data[:, 12:15], axis=1)
+    code0 = main([*base, "--json", "--std", "0.5e-3", "0.0028", "0.007"])
+    per = __import__("json").loads(capsys.readouterr().out)
+    xyz0 = np.c_[per["poses"]["x_m"], per["poses"]["y_m"], per["poses"]["z_m"]]
+    err0 = np.linalg.norm(xyz0 - data[:, 12:15], axis=1)
+    assert code0 in (0, 3) and np.median(err) < np.median(err0)
+    assert main([*base, "--smooth"]) in (0, 3)
+    assert "smoothed" in capsys.readouterr().out

@@ -3,8 +3,9 @@
 Modules: :mod:`~cdpr_pin.dk.problem` (measurement model), :mod:`~cdpr_pin.dk.solver` (the one
 solver loop, :class:`DKSolver`), :mod:`~cdpr_pin.dk.checks` (consistency, ambiguity),
 :mod:`~cdpr_pin.dk.series` (warm-started series and logs), :mod:`~cdpr_pin.dk.batch` (the same
-steps vectorized over independent samples), :mod:`~cdpr_pin.dk.result` (results), :mod:`~cdpr_pin.dk.smoother` (fixed-interval smoothing of
-a whole log, :func:`direct_kinematics_smooth`).
+steps vectorized over independent samples), :mod:`~cdpr_pin.dk.result` (results),
+:mod:`~cdpr_pin.dk.smoother` (fixed-interval smoothing of a whole log,
+:func:`direct_kinematics_smooth`).
 """
 
 from cdpr_pin.dk.batch import direct_kinematics_batch

@@ -21,8 +21,10 @@ class DKSmoothResult:
     ``restarts`` the first sample of every segment, ``iterations`` and ``segment_status`` per
     segment; ``process_std`` (6,) ``sqrt(q)`` of the constant-velocity model [m/s^1.5,
     rad/s^1.5] (given or estimated); ``compliance`` (n,) [m/N] the stretch model used (None:
-    none), with ``compliance_std`` when estimated (white-noise model: optimistic on real data); ``heading_bias`` the smoothed bias of a heading input; ``per_sample`` the warm-started series the smoother started from; ``failures``
-    {sample: reason} for every sample that is not ok.
+    none), with ``compliance_std`` when estimated (white-noise model: optimistic on real
+    data); ``heading_bias`` the smoothed bias of a heading input; ``per_sample`` the
+    warm-started series the smoother started from; ``failures`` {sample: reason} for every
+    sample that is not ok.
     """
 
     zeta: np.ndarray  # (N, 6) robot parametrization

@@ -38,10 +38,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.dk import blocktri, checks
 from cdpr_pin.dk.batch import BatchProblem
-from cdpr_pin.dk.problem import SENSORS, DKProblem, measurement_arrays
+from cdpr_pin.dk.problem import DKProblem, measurement_arrays
 from cdpr_pin.dk.series import direct_kinematics_series, segment_starts
 from cdpr_pin.dk.smooth_result import DKSmoothResult
-from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
+from cdpr_pin.dk.smooth_segment import CableStretch, SegmentSmoother
+from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.kinematics.orientation import convert_pose
 from cdpr_pin.kinematics.spatial import wrap_angle
 
@@ -49,7 +50,8 @@ if TYPE_CHECKING:
     from cdpr_pin.model.robot import Robot
     from cdpr_pin.reporting import ProgressCallback
 
-__all__ = ["HARDWARE_STD", "HEADING_STD", "direct_kinematics_smooth", "process_matrices"]
+__all__ = ["HARDWARE_STD", "HEADING_STD", "direct_kinematics_smooth"]
+_ALL: Any = None  # BatchProblem.evaluate: every sample
 
 #: Sensor standard deviations of a real robot (IRMA4U, FreeMotion02) [m, rad]: length model
 #: error (stretch and geometry) 0.5 mm, swivel 0.16 deg, inclinometer 0.4 deg; the default of
@@ -62,124 +64,6 @@ HARDWARE_STD = {
 }
 #: White-noise sd of a heading (inclinometer/AHRS yaw) about its drifting bias [rad].
 HEADING_STD = math.radians(0.1)
-_TOL = 1e-6  # Gauss-Newton: predicted decrease of the cost per sample [chi2 / 2]
-
-
-def process_matrices(
-    dt: NDArray[np.float64], q: NDArray[np.float64], order: int = 1
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``(F, Q^-1)`` (K-1, d, d), ``d = 6 (order + 1)``, of the constant-velocity (``order``
-    1) or constant-acceleration (2) model (module doc) for steps ``dt`` (K-1,) [s] and
-    intensities ``q`` (6,) of the white velocity-rate (resp. acceleration-rate) noise."""
-    n, m = len(dt), order + 1
-    i, j = np.indices((m, m))
-    p = (j - i)[None]  # F_ij = dt^(j-i) / (j-i)!  (j >= i)
-    fact = np.vectorize(math.factorial)
-    Fu = np.where(p >= 0, dt[:, None, None] ** np.maximum(p, 0) / fact(np.maximum(p, 0)), 0.0)
-    e = (2 * order + 1 - i - j)[None]  # Q_ij = dt^e / (e (order-i)! (order-j)!)
-    Qu = dt[:, None, None] ** e / (e * fact(order - i) * fact(order - j))
-    F = np.einsum("kab,ij->kaibj", Fu, np.eye(6)).reshape(n, 6 * m, 6 * m)
-    Qi = np.einsum("kab,ij->kaibj", np.linalg.inv(Qu), np.diag(1.0 / q))
-    return F, Qi.reshape(n, 6 * m, 6 * m)
-
-
-class _Segment:
-    """One segment: its measurement rows (BatchProblem, optional heading with a drifting
-    bias) and process model; state ``[zeta, rates, (bias)]``."""
-
-    def __init__(self, bp: BatchProblem, t: Any, order: int, heading: Any = None,
-                 heading_std: float = 1.0) -> None:  # fmt: skip
-        self.bp, self.dt, self.order = bp, np.diff(t), order
-        self.heading, self.w_h = heading, 1.0 / heading_std
-        self.d = 6 * (order + 1) + (heading is not None)
-        if np.any(~(self.dt > 0)):
-            raise ConfigurationError("t: times must increase strictly within a segment")
-
-    def process(self, q: Any) -> tuple:
-        """``(F, Q^-1)`` of the state (the pose model plus a random-walk heading bias)."""
-        F, Qi = process_matrices(self.dt, q[:6], self.order)
-        if self.heading is None:
-            return F, Qi
-        n, m = len(self.dt), self.d
-        Fb, Qb = np.zeros((n, m, m)), np.zeros((n, m, m))
-        Fb[:, :-1, :-1], Qb[:, :-1, :-1] = F, Qi
-        Fb[:, -1, -1], Qb[:, -1, -1] = 1.0, 1.0 / (q[6] * self.dt)
-        return Fb, Qb
-
-    def _heading_residual(self, S: Any) -> Any:
-        return self.w_h * wrap_angle(S[:, 5] + S[:, -1] - self.heading)
-
-    def cost(self, S: NDArray[np.float64], F: Any, Qi: Any) -> float:
-        rw, c = self.bp.evaluate(S[:, :6], None, jacobian=False)
-        e = S[1:] - np.einsum("kij,kj->ki", F, S[:-1])
-        extra = 0.0 if self.heading is None else 0.5 * float(np.sum(self._heading_residual(S) ** 2))
-        return float(c.sum() + 0.5 * np.einsum("ki,kij,kj->", e, Qi, e)) + extra
-
-    def normal_equations(self, S: NDArray[np.float64], F: Any, Qi: Any) -> tuple:
-        """``(A, B, g, cost)`` of the Gauss-Newton step at states S (K, d)."""
-        M, c = self.bp.evaluate(S[:, :6], None)
-        J, r = M[..., :6], M[..., 6]
-        K = len(S)
-        A, g = np.zeros((K, self.d, self.d)), np.zeros((K, self.d))
-        A[:, :6, :6] = np.einsum("kmi,kmj->kij", J, J)
-        g[:, :6] = np.einsum("kmi,km->ki", J, r)
-        cost = float(c.sum())
-        if self.heading is not None:  # r_h = (psi + b - h) / sd: rows at yaw and bias
-            rh, idx = self._heading_residual(S), np.ix_(range(K), [5, -1], [5, -1])
-            A[idx] += self.w_h**2
-            g[:, 5] += self.w_h * rh
-            g[:, -1] += self.w_h * rh
-            cost += 0.5 * float(rh @ rh)
-        e = S[1:] - np.einsum("kij,kj->ki", F, S[:-1])
-        FtQi = np.einsum("kji,kjl->kil", F, Qi)
-        A[1:] += Qi
-        A[:-1] += FtQi @ F
-        Qe = np.einsum("kij,kj->ki", Qi, e)
-        g[1:] += Qe
-        g[:-1] -= np.einsum("kij,kj->ki", FtQi, e)
-        return A, -FtQi, g, cost + 0.5 * float(np.einsum("ki,ki->", e, Qe))
-
-    def smooth(self, S: NDArray[np.float64], q: Any, max_iterations: int) -> tuple:
-        """Gauss-Newton from S: ``(S, factor, iterations, converged, status)``."""
-        F, Qi = self.process(q)
-        lam, K = 0.0, len(S)
-        for it in range(1, max_iterations + 1):
-            A, B, g, cost = self.normal_equations(S, F, Qi)
-            if not math.isfinite(cost):
-                return S, None, it, False, "singular pose in the trajectory"
-            while True:
-                Ad = A + lam * np.einsum("kii->ki", A)[:, :, None] * np.eye(self.d) if lam else A
-                try:
-                    dS = -blocktri.banded_solve(Ad, B, g)
-                except SingularPoseError as exc:
-                    return S, None, it, False, str(exc)
-                dec = -float(np.einsum("ki,ki->", g, dS))
-                new = self.cost(S + dS, F, Qi)
-                if new <= cost or dec <= _TOL * K:
-                    break
-                lam = max(1e-6, 10.0 * lam)
-                if lam > 1e6:
-                    return S, None, it, False, "no descent step (Levenberg-Marquardt damping)"
-            S = S + dS
-            lam = 0.1 * lam if lam > 1e-6 else 0.0
-            if dec <= _TOL * K:
-                f = blocktri.factor(self.normal_equations(S, F, Qi)[0], B)
-                return S, f, it, True, "converged"
-        return S, None, max_iterations, False, f"not converged after {max_iterations} iterations"
-
-    def process_statistics(self, S: Any, Sigma: Any, C: Any) -> tuple:
-        """EM statistics of q (7,): ``E[e_j^T Q_unit^-1 e_j]`` summed over the steps, per
-        pose coordinate j (and the bias), divided by the dimension of ``e_j``; and K - 1."""
-        F, Qi = self.process(np.ones(7))
-        e = S[1:] - np.einsum("kij,kj->ki", F, S[:-1])
-        FC = F @ C
-        E = (np.einsum("ki,kj->kij", e, e) + Sigma[1:] + F @ Sigma[:-1] @ np.swapaxes(F, 1, 2)
-             - FC - np.swapaxes(FC, 1, 2))  # fmt: skip
-        per = np.einsum("kij,kji->ki", Qi, E)
-        m = 6 * (self.order + 1)
-        pose = per[:, :m].reshape(-1, self.order + 1, 6).sum(axis=(0, 1)) / (self.order + 1)
-        bias = per[:, m:].sum(axis=0)
-        return np.r_[pose, bias if len(bias) else [0.0]], len(e)
 
 
 def _initial_q(Z: Any, t: Any, bounds: list, order: int, head: Any) -> Any:
@@ -244,7 +128,7 @@ def direct_kinematics_smooth(
                                  f"got {order!r}")  # fmt: skip
     head = None if heading is None else _times(heading, n_samples, "heading")
     std = {**HARDWARE_STD, **(weights or {})}
-    stretch = _Stretch(robot.n_cables, data, tensions, compliance, reference_tension)
+    stretch = CableStretch(robot.n_cables, data, tensions, compliance, reference_tension)
     per_sample = direct_kinematics_series(
         robot, guess, **stretch.data(0, n_samples), weights=std, t=t, segment=segment,
         progress=progress, **series_options,
@@ -255,12 +139,14 @@ def direct_kinematics_smooth(
     template = DKProblem(robot, **{k: v[0] for k, v in data.items()}, weights=std,
                          roll_pitch_mode="weighted")  # fmt: skip
     fixed_q = process_std is not None
-    q = _process_q(process_std, head is not None) if fixed_q else _initial_q(Z0, t, bounds,
-                                                                             order, head)  # fmt: skip
+    if fixed_q:
+        q = _process_q(process_std, head is not None)
+    else:
+        q = _initial_q(Z0, t, bounds, order, head)
     states = [_initial_states(Z0[a:b], t[a:b], order, head) for a, b in bounds]
     rounds = 1 if fixed_q and not stretch.estimate else max(1, em_iterations)
     for rnd in range(rounds):
-        segs = [_Segment(BatchProblem(robot, template, stretch.data(a, b)), t[a:b], order,
+        segs = [SegmentSmoother(BatchProblem(robot, template, stretch.data(a, b)), t[a:b], order,
                          None if head is None else head[a:b], heading_std)
                 for a, b in bounds]  # fmt: skip
         out = [seg.smooth(S, q, max_iterations) for seg, S in zip(segs, states)]
@@ -313,8 +199,10 @@ def _process_q(process_std: Any, heading: bool) -> NDArray[np.float64]:
     except ValueError as exc:
         raise ConfigurationError(f"process_std: expected {size} numbers") from exc
     if not np.all(np.isfinite(sd)) or np.any(sd <= 0):
-        raise ConfigurationError(f"process_std: {size} numbers > 0 [m/s^1.5 x3, rad/s^1.5 x3"
-                                 + (", heading bias rad/s^0.5]" if heading else "]"))
+        raise ConfigurationError(
+            f"process_std: {size} numbers > 0 [m/s^1.5 x3, rad/s^1.5 x3"
+            + (", heading bias rad/s^0.5]" if heading else "]")
+        )
     return sd**2
 
 
@@ -344,65 +232,21 @@ def _initial_states(Z: Any, t: Any, order: int, head: Any) -> Any:
     return S
 
 
-class _Stretch:
-    """Cable stretch ``compliance (tau - tau_ref)`` added to the measured lengths."""
-
-    def __init__(self, n: int, data: dict, tensions: Any, compliance: Any, ref: Any) -> None:
-        self.raw, self.estimate = data, isinstance(compliance, str)
-        self.c = self.dtau = self.std = None
-        if compliance is None and tensions is None:
-            return
-        if "lengths" not in data or tensions is None or compliance is None:
-            raise ConfigurationError("cable stretch needs lengths, tensions and compliance")
-        if self.estimate and compliance != "estimate":
-            raise ConfigurationError(f"compliance: a number [m/N] or 'estimate', got "
-                                     f"{compliance!r}")  # fmt: skip
-        tau = np.asarray(tensions, dtype=float)
-        if tau.shape != data["lengths"].shape or not np.all(np.isfinite(tau)):
-            raise ConfigurationError(f"tensions: expected finite {data['lengths'].shape} [N]")
-        ref = tau.mean(axis=0) if ref is None else np.broadcast_to(np.asarray(ref, float), (n,))
-        self.dtau = tau - ref
-        self.c = np.zeros(n) if self.estimate else np.broadcast_to(
-            np.asarray(compliance, dtype=float), (n,)).copy()  # fmt: skip
-
-    def data(self, a: int, b: int) -> dict:
-        out = {k: v[a:b] for k, v in self.raw.items()}
-        if self.c is not None:
-            out["lengths"] = out["lengths"] + self.c * self.dtau[a:b]
-        return out
-
-    def update(self, segs: list, states: list, starts: list, q: Any) -> bool:
-        """One Gauss-Newton step of the compliance on the problem profiled over the poses
-        (smoothed at the current compliance: Schur complement of the pose block); True if it
-        changed by more than 1e-3 sd of the length channels."""
-        if not self.estimate:
-            return False
-        n = len(self.c)
-        sd = 1.0 / segs[0].bp.inv_std[:n]
-        H, grad = np.zeros((n, n)), np.zeros(n)
-        for seg, S, a in zip(segs, states, starts):
-            A, B, g, _ = seg.normal_equations(S, *seg.process(q))
-            M, _ = seg.bp.evaluate(S[:, :6], None)
-            D = -self.dtau[a : a + len(S)] / sd  # d r_w,l_i / d c_i, (K, n)
-            Hsc = np.zeros((len(S), seg.d, n))
-            Hsc[:, :6] = np.swapaxes(M[:, :n, :6], 1, 2) * D[:, None, :]
-            X = blocktri.banded_solve(A, B, Hsc)
-            H += np.diag(np.sum(D * D, axis=0)) - np.einsum("kdi,kdj->ij", Hsc, X)
-            grad += np.sum(D * M[:, :n, 6], axis=0) - np.einsum("kdi,kd->i", X, g)
-        step = -np.linalg.solve(H, grad)
-        self.c, self.std = self.c + step, np.sqrt(np.diag(np.linalg.inv(H)))
-        return bool(np.max(np.abs(step) * np.sqrt(np.mean(self.dtau**2, axis=0)) / sd) > 1e-3)
-
-
 def _result(robot: Robot, template: DKProblem, segs: list, out: list, covs: list,
-            per_sample: Any, t: Any, starts: list, q: Any, stretch: _Stretch,
+            per_sample: Any, t: Any, starts: list, q: Any, stretch: CableStretch,
             options: dict) -> DKSmoothResult:  # fmt: skip
     S = np.concatenate([o[0] for o in out])
     Z = S[:, :6].copy()
     Z[:, 3:] = (Z[:, 3:] + np.pi) % (2 * np.pi) - np.pi
-    std = np.concatenate([np.sqrt(np.einsum("kii->ki", c[0][:, :6, :6])) if c is not None
-                          else np.full((len(o[0]), 6), np.nan) for o, c in zip(out, covs)])  # fmt: skip
-    rw = np.concatenate([seg.bp.evaluate(o[0][:, :6], None, jacobian=False)[0]
+    std = np.concatenate(
+        [
+            np.full((len(o[0]), 6), np.nan)
+            if c is None
+            else np.sqrt(np.einsum("kii->ki", c[0][:, :6, :6]))
+            for o, c in zip(out, covs)
+        ]
+    )
+    rw = np.concatenate([seg.bp.evaluate(o[0][:, :6], _ALL, jacobian=False)[0]
                          for seg, o in zip(segs, out)])  # fmt: skip
     converged = np.concatenate([np.full(len(o[0]), o[3]) for o in out])
     alpha = options.get("consistency_alpha", 1e-6)
@@ -418,7 +262,7 @@ def _result(robot: Robot, template: DKProblem, segs: list, out: list, covs: list
     return DKSmoothResult(
         zeta=zeta, zeta_rpy=Z, velocity_rpy=S[:, 6:12], std=std, ok=converged & consistent,
         converged=converged, consistent=consistent, weighted_residual=rw,
-        sensor_std=template.sensor_std, channels=template.channels, sensors=template.sensors,
+        sensor_std=template.sensor_std, channels=tuple(template.channels), sensors=template.sensors,
         t=t, restarts=tuple(starts), iterations=tuple(o[2] for o in out),
         segment_status=tuple(o[4] for o in out), process_std=np.sqrt(q),
         compliance=None if stretch.c is None else stretch.c.copy(), compliance_std=stretch.std,

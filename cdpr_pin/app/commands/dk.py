@@ -6,6 +6,8 @@
 (robot, orientation, sensors, command); the file is checked before solving and replaced only
 with ``--force``.
 
+``--smooth`` runs the fixed-interval smoother instead (:mod:`cdpr_pin.app.dk_smooth`).
+
 Exit status: 0 every sample ok; 1 some sample did not converge (or is near-singular);
 3 all converged but some are flagged (inconsistent measurements or not locally unique).
 """
@@ -18,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from cdpr_pin.app import dk_smooth
 from cdpr_pin.app.commands import (
     add_output_arguments,
     add_robot_arguments,
@@ -78,7 +81,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         nargs=3,
         type=float,
         metavar=("SD_L", "SD_SIGMA", "SD_TILT"),
-        help="sensor standard deviations [m, rad, rad] (default: thesis noise models)",
+        help="sensor standard deviations [m, rad, rad] (default: thesis noise models; with "
+        "--smooth: real hardware, 0.5 mm, 0.16 deg, 0.4 deg)",
     )
     parser.add_argument(
         "--roll-pitch-mode",
@@ -101,6 +105,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="largest yaw change from a segment's first guess [rad] (default 1.5708; 0 "
         "disables the branch check)",
     )
+    dk_smooth.add_arguments(parser)
     add_output_arguments(parser, "file", help="write the poses to this .csv table (with a "
                          ".meta.json sidecar)")  # fmt: skip
 
@@ -131,6 +136,8 @@ def run(args: argparse.Namespace) -> int:
     out = _check_out(args)
     log = read_log(args.log)
     check_log_for_robot(log, robot)
+    if args.smooth:
+        return _run_smooth(args, robot, log, out)
     res = direct_kinematics_log(
         robot,
         log,
@@ -157,6 +164,35 @@ def run(args: argparse.Namespace) -> int:
     else:
         _print_human(summary)
     if not res.converged.all() or res.singular.any():
+        return EXIT_FAILED
+    return EXIT_FLAGGED if res.n_failed else 0
+
+
+def _run_smooth(args: argparse.Namespace, robot: Robot, log: MeasurementLog, out: Any) -> int:
+    from cdpr_pin.dk.series import log_measurements, segment_guesses
+    from cdpr_pin.dk.smoother import direct_kinematics_smooth
+
+    meas = log_measurements(log, args.initial_lengths, args.initial_swivel, args.sensors)
+    guesses = segment_guesses(robot, log, meas.get("lengths"), args.guess)
+    res = direct_kinematics_smooth(
+        robot, guesses, **meas, weights=_weights(args), **dk_smooth.smooth_options(args, log),
+        **_options(args),
+        progress=(lambda k, n, label: progress(k, n, label)) if log.n_samples > 100 else None,
+    )  # fmt: skip
+    if out is not None:
+        from cdpr_pin.tables import write_table
+
+        columns, units = dk_smooth.poses_table(robot, res)
+        meta = run_metadata(args, robot, log=str(args.log), sensors=list(res.sensors),
+                            angles=list(robot.coordinate_names[3:]), smoothed=True)  # fmt: skip
+        write_table(out, columns, units, meta)
+    summary = dk_smooth.summary(robot, args.log, res, None if out is None else str(out))
+    if args.json:
+        summary["poses"] = dk_smooth.poses_table(robot, res)[0]
+        print_json(summary)
+    else:
+        dk_smooth.print_human(summary)
+    if not res.converged.all():
         return EXIT_FAILED
     return EXIT_FLAGGED if res.n_failed else 0
 

@@ -1,0 +1,129 @@
+"""``cdpr dk LOG --smooth``: the fixed-interval smoother over every segment of a log
+(:func:`cdpr_pin.dk.smoother.direct_kinematics_smooth`), for offline pose estimation.
+
+Defaults: the real-hardware sensor sd's (:data:`cdpr_pin.dk.smoother.HARDWARE_STD`; ``--std``
+overrides), process noise estimated from the log, the log's ``yaw`` column (if complete) as a
+drifting heading (``--no-heading`` ignores it), no cable stretch unless ``--compliance C`` or
+``--compliance estimate`` (needs the log's ``tau_i`` columns). ``--out FILE.csv`` adds the
+smoothed standard deviations (``sd_x_m`` ... ``sd_yaw_rad``, RPY) to the poses table.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from cdpr_pin.exceptions import ConfigurationError
+
+if TYPE_CHECKING:
+    from cdpr_pin.dk.smooth_result import DKSmoothResult
+    from cdpr_pin.experiments.logs import MeasurementLog
+    from cdpr_pin.model.robot import Robot
+
+RPY = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The smoother's options of ``cdpr dk``."""
+    group = parser.add_argument_group("smoother (--smooth)")
+    group.add_argument("--smooth", action="store_true",
+                       help="fixed-interval smoother over every segment (constant-velocity "
+                       "model; offline pose estimation)")  # fmt: skip
+    group.add_argument("--no-heading", action="store_true",
+                       help="do not use the log's yaw column as a drifting heading")  # fmt: skip
+    group.add_argument("--compliance", nargs="+", metavar="C",
+                       help="cable compliance [m/N] (one, or one per cable) or 'estimate', "
+                       "with the log's tau_i tensions (stretch about their mean)")  # fmt: skip
+    group.add_argument("--process-std", nargs="+", type=float, metavar="Q",
+                       help="sqrt of the process intensities: 3 positions [m/s^1.5], 3 angles "
+                       "[rad/s^1.5] (+ heading bias [rad/s^0.5]); default: estimated")  # fmt: skip
+
+
+def smooth_options(args: argparse.Namespace, log: MeasurementLog) -> dict:
+    """Keyword arguments of the smoother from the command line and the log."""
+    out: dict[str, Any] = {"t": log.t, "segment": log.segment}
+    if log.yaw is not None and not args.no_heading and np.all(np.isfinite(log.yaw)):
+        out["heading"] = log.yaw
+    if args.compliance is not None:
+        if log.tensions is None or not np.all(np.isfinite(log.tensions)):
+            raise ConfigurationError("--compliance needs complete tau_i columns in the log")
+        out["tensions"] = log.tensions
+        out["compliance"] = "estimate" if args.compliance == ["estimate"] else _floats(
+            args.compliance)  # fmt: skip
+    if args.process_std is not None:
+        out["process_std"] = args.process_std
+    return out
+
+
+def _floats(values: list[str]) -> list[float]:
+    try:
+        return [float(v) for v in values]
+    except ValueError as exc:
+        raise ConfigurationError(
+            f"--compliance: numbers [m/N] or 'estimate', got {values}"
+        ) from exc
+
+
+def poses_table(robot: Robot, res: DKSmoothResult) -> tuple[dict, dict]:
+    """Columns and units: the poses table of ``cdpr dk`` plus the smoothed sd's (RPY)."""
+    from cdpr_pin.tables import column_name
+
+    cols, units = {}, {}
+    names = ("t", *robot.coordinate_names)
+    for k, (quantity, v) in enumerate(zip(names, (res.t, *res.zeta.T))):
+        unit = "s" if k == 0 else ("m" if k <= 3 else "rad")
+        cols[column_name(quantity, unit)], units[column_name(quantity, unit)] = v, unit
+    for k, name in enumerate(RPY):
+        unit = "m" if k < 3 else "rad"
+        cols[column_name(f"sd_{name}", unit)], units[column_name(f"sd_{name}", unit)] = (
+            res.std[:, k], unit)  # fmt: skip
+    cols.update(converged=res.converged, residual_norm=res.residual_norm, ok=res.ok)
+    units["residual_norm"] = "sd (norm of the weighted residual)"
+    return cols, units
+
+
+def summary(robot: Robot, path: Any, res: DKSmoothResult, out: Any) -> dict:
+    """The ``--json`` summary of a smoothed log."""
+    std = res.std[np.all(np.isfinite(res.std), axis=1)]
+    med = np.median(std, axis=0) if len(std) else np.full(6, np.nan)
+    return {
+        "robot": robot.name, "orientation": robot.orientation.name, "log": str(path),
+        "smoothed": True, "sensors": list(res.sensors), "heading": res.heading_bias is not None,
+        "n_samples": len(res.ok), "n_failed": res.n_failed,
+        "n_not_converged": int(np.count_nonzero(~res.converged)),
+        "n_inconsistent": int(np.count_nonzero(~res.consistent)),
+        "segments": [{"first_sample": a, "iterations": it, "status": st}
+                     for a, it, st in zip(res.restarts, res.iterations, res.segment_status)],
+        "process_std": res.process_std.tolist(),
+        "compliance": None if res.compliance is None else res.compliance.tolist(),
+        "median_std_mm": (1e3 * med[:3]).tolist(), "median_std_deg": np.degrees(med[3:]).tolist(),
+        "per_sample_failed": res.per_sample.n_failed,
+        "failures": [{"sample": k, "t": float(res.t[k]), "reason": why}
+                     for k, why in sorted(res.failures.items())],
+        "out": out,
+    }  # fmt: skip
+
+
+def print_human(s: dict) -> None:
+    """The human summary of a smoothed log."""
+    print(f"robot {s['robot']!r} ({s['orientation']}), {s['n_samples']} samples, sensors: "
+          f"{', '.join(s['sensors'])}{' + heading' if s['heading'] else ''}, smoothed")  # fmt: skip
+    for seg in s["segments"]:
+        print(f"  segment from sample {seg['first_sample']}: {seg['status']} "
+              f"({seg['iterations']} Gauss-Newton iterations)")  # fmt: skip
+    print(f"failed samples: {s['n_failed']} (not converged {s['n_not_converged']}, "
+          f"inconsistent {s['n_inconsistent']})")  # fmt: skip
+    for f in s["failures"][:5]:
+        print(f"  sample {f['sample']} (t = {f['t']:.3f} s): {f['reason']}")
+    mm, deg = s["median_std_mm"], s["median_std_deg"]
+    print("median sd: " + ", ".join(f"{n} {v:.2f} mm" for n, v in zip(RPY, mm)) + ", "
+          + ", ".join(f"{n} {v:.2f} deg" for n, v in zip(RPY[3:], deg)))  # fmt: skip
+    q = s["process_std"]
+    print(f"process sd (constant velocity): {q[0]:.3g} {q[1]:.3g} {q[2]:.3g} m/s^1.5, "
+          f"{q[3]:.3g} {q[4]:.3g} {q[5]:.3g} rad/s^1.5")  # fmt: skip
+    if s["compliance"] is not None:
+        print("compliance [mm per 100 N]: " + " ".join(f"{1e5 * c:.2f}" for c in s["compliance"]))
+    if s["out"]:
+        print(f"poses written to {s['out']}")

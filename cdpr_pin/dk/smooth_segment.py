@@ -1,0 +1,194 @@
+"""The pieces of the fixed-interval smoother (:mod:`cdpr_pin.dk.smoother`): the
+constant-velocity / constant-acceleration process model, one segment's Gauss-Newton smoother
+on the block-tridiagonal normal equations, and the cable-stretch model with its compliance
+estimated on the problem profiled over the poses.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from cdpr_pin.dk import blocktri
+from cdpr_pin.dk.batch import BatchProblem
+from cdpr_pin.exceptions import ConfigurationError, SingularPoseError
+from cdpr_pin.kinematics.spatial import wrap_angle
+
+__all__ = ["CableStretch", "SegmentSmoother", "process_matrices"]
+
+_ALL: Any = None  # BatchProblem.evaluate: every sample of the segment
+_TOL = 1e-6  # Gauss-Newton: predicted decrease of the cost per sample [chi2 / 2]
+
+
+def process_matrices(
+    dt: NDArray[np.float64], q: NDArray[np.float64], order: int = 1
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(F, Q^-1)`` (K-1, d, d), ``d = 6 (order + 1)``, of the constant-velocity (``order``
+    1) or constant-acceleration (2) model (module doc) for steps ``dt`` (K-1,) [s] and
+    intensities ``q`` (6,) of the white velocity-rate (resp. acceleration-rate) noise."""
+    n, m = len(dt), order + 1
+    i, j = np.indices((m, m))
+    p = (j - i)[None]  # F_ij = dt^(j-i) / (j-i)!  (j >= i)
+    fact = np.vectorize(math.factorial)
+    Fu = np.where(p >= 0, dt[:, None, None] ** np.maximum(p, 0) / fact(np.maximum(p, 0)), 0.0)
+    e = (2 * order + 1 - i - j)[None]  # Q_ij = dt^e / (e (order-i)! (order-j)!)
+    Qu = dt[:, None, None] ** e / (e * fact(order - i) * fact(order - j))
+    F = np.einsum("kab,ij->kaibj", Fu, np.eye(6)).reshape(n, 6 * m, 6 * m)
+    Qi = np.einsum("kab,ij->kaibj", np.linalg.inv(Qu), np.diag(1.0 / q))
+    return F, Qi.reshape(n, 6 * m, 6 * m)
+
+
+class SegmentSmoother:
+    """One segment: its measurement rows (BatchProblem, optional heading with a drifting
+    bias) and process model; state ``[zeta, rates, (bias)]``."""
+
+    def __init__(self, bp: BatchProblem, t: Any, order: int, heading: Any = None,
+                 heading_std: float = 1.0) -> None:  # fmt: skip
+        self.bp, self.dt, self.order = bp, np.diff(t), order
+        self.heading, self.w_h = heading, 1.0 / heading_std
+        self.d = 6 * (order + 1) + (heading is not None)
+        if np.any(~(self.dt > 0)):
+            raise ConfigurationError("t: times must increase strictly within a segment")
+
+    def process(self, q: Any) -> tuple:
+        """``(F, Q^-1)`` of the state (the pose model plus a random-walk heading bias)."""
+        F, Qi = process_matrices(self.dt, q[:6], self.order)
+        if self.heading is None:
+            return F, Qi
+        n, m = len(self.dt), self.d
+        Fb, Qb = np.zeros((n, m, m)), np.zeros((n, m, m))
+        Fb[:, :-1, :-1], Qb[:, :-1, :-1] = F, Qi
+        Fb[:, -1, -1], Qb[:, -1, -1] = 1.0, 1.0 / (q[6] * self.dt)
+        return Fb, Qb
+
+    def _heading_residual(self, S: Any) -> Any:
+        return self.w_h * wrap_angle(S[:, 5] + S[:, -1] - self.heading)
+
+    def cost(self, S: NDArray[np.float64], F: Any, Qi: Any) -> float:
+        c = self.bp.evaluate(S[:, :6], _ALL, jacobian=False)[1]
+        e = S[1:] - np.einsum("kij,kj->ki", F, S[:-1])
+        extra = 0.0
+        if self.heading is not None:
+            extra = 0.5 * float(np.sum(self._heading_residual(S) ** 2))
+        return float(c.sum() + 0.5 * np.einsum("ki,kij,kj->", e, Qi, e)) + extra
+
+    def normal_equations(self, S: NDArray[np.float64], F: Any, Qi: Any) -> tuple:
+        """``(A, B, g, cost)`` of the Gauss-Newton step at states S (K, d)."""
+        M, c = self.bp.evaluate(S[:, :6], _ALL)
+        J, r = M[..., :6], M[..., 6]
+        K = len(S)
+        A, g = np.zeros((K, self.d, self.d)), np.zeros((K, self.d))
+        A[:, :6, :6] = np.einsum("kmi,kmj->kij", J, J)
+        g[:, :6] = np.einsum("kmi,km->ki", J, r)
+        cost = float(c.sum())
+        if self.heading is not None:  # r_h = (psi + b - h) / sd: rows at yaw and bias
+            rh, idx = self._heading_residual(S), np.ix_(range(K), [5, -1], [5, -1])
+            A[idx] += self.w_h**2
+            g[:, 5] += self.w_h * rh
+            g[:, -1] += self.w_h * rh
+            cost += 0.5 * float(rh @ rh)
+        e = S[1:] - np.einsum("kij,kj->ki", F, S[:-1])
+        FtQi = np.einsum("kji,kjl->kil", F, Qi)
+        A[1:] += Qi
+        A[:-1] += FtQi @ F
+        Qe = np.einsum("kij,kj->ki", Qi, e)
+        g[1:] += Qe
+        g[:-1] -= np.einsum("kij,kj->ki", FtQi, e)
+        return A, -FtQi, g, cost + 0.5 * float(np.einsum("ki,ki->", e, Qe))
+
+    def smooth(self, S: NDArray[np.float64], q: Any, max_iterations: int) -> tuple:
+        """Gauss-Newton from S: ``(S, factor, iterations, converged, status)``."""
+        F, Qi = self.process(q)
+        lam, K = 0.0, len(S)
+        for it in range(1, max_iterations + 1):
+            A, B, g, cost = self.normal_equations(S, F, Qi)
+            if not math.isfinite(cost):
+                return S, None, it, False, "singular pose in the trajectory"
+            while True:
+                Ad = A + lam * np.einsum("kii->ki", A)[:, :, None] * np.eye(self.d) if lam else A
+                try:
+                    dS = -blocktri.banded_solve(Ad, B, g)
+                except SingularPoseError as exc:
+                    return S, None, it, False, str(exc)
+                dec = -float(np.einsum("ki,ki->", g, dS))
+                new = self.cost(S + dS, F, Qi)
+                if new <= cost or dec <= _TOL * K:
+                    break
+                lam = max(1e-6, 10.0 * lam)
+                if lam > 1e6:
+                    return S, None, it, False, "no descent step (Levenberg-Marquardt damping)"
+            S = S + dS
+            lam = 0.1 * lam if lam > 1e-6 else 0.0
+            if dec <= _TOL * K:
+                f = blocktri.factor(self.normal_equations(S, F, Qi)[0], B)
+                return S, f, it, True, "converged"
+        return S, None, max_iterations, False, f"not converged after {max_iterations} iterations"
+
+    def process_statistics(self, S: Any, Sigma: Any, C: Any) -> tuple:
+        """EM statistics of q (7,): ``E[e_j^T Q_unit^-1 e_j]`` summed over the steps, per
+        pose coordinate j (and the bias), divided by the dimension of ``e_j``; and K - 1."""
+        F, Qi = self.process(np.ones(7))
+        e = S[1:] - np.einsum("kij,kj->ki", F, S[:-1])
+        FC = F @ C
+        E = (np.einsum("ki,kj->kij", e, e) + Sigma[1:] + F @ Sigma[:-1] @ np.swapaxes(F, 1, 2)
+             - FC - np.swapaxes(FC, 1, 2))  # fmt: skip
+        per = np.einsum("kij,kji->ki", Qi, E)
+        m = 6 * (self.order + 1)
+        pose = per[:, :m].reshape(-1, self.order + 1, 6).sum(axis=(0, 1)) / (self.order + 1)
+        bias = per[:, m:].sum(axis=0)
+        return np.r_[pose, bias if len(bias) else [0.0]], len(e)
+
+
+class CableStretch:
+    """Cable stretch ``compliance (tau - tau_ref)`` added to the measured lengths."""
+
+    def __init__(self, n: int, data: dict, tensions: Any, compliance: Any, ref: Any) -> None:
+        self.raw, self.estimate = data, isinstance(compliance, str)
+        self.c: Any = None
+        self.dtau: Any = None
+        self.std: Any = None
+        if compliance is None and tensions is None:
+            return
+        if "lengths" not in data or tensions is None or compliance is None:
+            raise ConfigurationError("cable stretch needs lengths, tensions and compliance")
+        if self.estimate and compliance != "estimate":
+            raise ConfigurationError(f"compliance: a number [m/N] or 'estimate', got "
+                                     f"{compliance!r}")  # fmt: skip
+        tau = np.asarray(tensions, dtype=float)
+        if tau.shape != data["lengths"].shape or not np.all(np.isfinite(tau)):
+            raise ConfigurationError(f"tensions: expected finite {data['lengths'].shape} [N]")
+        ref = tau.mean(axis=0) if ref is None else np.broadcast_to(np.asarray(ref, float), (n,))
+        self.dtau = tau - ref
+        self.c = np.zeros(n) if self.estimate else np.broadcast_to(
+            np.asarray(compliance, dtype=float), (n,)).copy()  # fmt: skip
+
+    def data(self, a: int, b: int) -> dict:
+        out = {k: v[a:b] for k, v in self.raw.items()}
+        if self.c is not None:
+            out["lengths"] = out["lengths"] + self.c * self.dtau[a:b]
+        return out
+
+    def update(self, segs: list, states: list, starts: list, q: Any) -> bool:
+        """One Gauss-Newton step of the compliance on the problem profiled over the poses
+        (smoothed at the current compliance: Schur complement of the pose block); True if it
+        changed by more than 1e-3 sd of the length channels."""
+        if not self.estimate:
+            return False
+        n = len(self.c)
+        sd = 1.0 / segs[0].bp.inv_std[:n]
+        H, grad = np.zeros((n, n)), np.zeros(n)
+        for seg, S, a in zip(segs, states, starts):
+            A, B, g, _ = seg.normal_equations(S, *seg.process(q))
+            M, _ = seg.bp.evaluate(S[:, :6], _ALL)
+            D = -self.dtau[a : a + len(S)] / sd  # d r_w,l_i / d c_i, (K, n)
+            Hsc = np.zeros((len(S), seg.d, n))
+            Hsc[:, :6] = np.swapaxes(M[:, :n, :6], 1, 2) * D[:, None, :]
+            X = blocktri.banded_solve(A, B, Hsc)
+            H += np.diag(np.sum(D * D, axis=0)) - np.einsum("kdi,kdj->ij", Hsc, X)
+            grad += np.sum(D * M[:, :n, 6], axis=0) - np.einsum("kdi,kd->i", X, g)
+        step = -np.linalg.solve(H, grad)
+        self.c, self.std = self.c + step, np.sqrt(np.diag(np.linalg.inv(H)))
+        return bool(np.max(np.abs(step) * np.sqrt(np.mean(self.dtau**2, axis=0)) / sd) > 1e-3)
