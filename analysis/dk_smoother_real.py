@@ -3,8 +3,9 @@ and smoothed (docs/figures/dk_real_errors.png, shown in docs/direct_kinematics.m
 
 Per sample: :func:`cdpr_pin.dk.direct_kinematics_series` (lengths + swivel + roll/pitch,
 fixed roll/pitch, default sd). Smoothed: :func:`cdpr_pin.dk.direct_kinematics_smooth` with its
-defaults, the inclinometer's yaw as a drifting heading and the cable stretch from the load
-cells (compliance estimated from the log; the Vicon-fitted compliance is not used).
+defaults, the inclinometer's yaw as a drifting heading, the inclinometer's roll/pitch with a
+drifting bias (``tilt_bias=True``) and the cable stretch from the load cells (compliance
+estimated from the log; the Vicon-fitted compliance is not used).
 
 Data: ``$CDPR_REAL_DATA`` (default ``/work/shared/data/irma4u_freemotion02``, see its README).
 Usage: ``python analysis/dk_smoother_real.py``.
@@ -44,7 +45,7 @@ def main() -> None:
     per = direct_kinematics_series(robot, truth[0], **meas, segment=segment)
     sm = direct_kinematics_smooth(robot, truth[0], **meas, t=t, segment=segment,
                                   heading=npz["yaw_inclinometer_raw"], tensions=npz["tau"],
-                                  compliance="estimate")  # fmt: skip
+                                  compliance="estimate", tilt_bias=True)  # fmt: skip
     e0, e1 = errors(per.zeta_rpy, truth), errors(sm.zeta_rpy, truth)
     sd = sm.std * np.array([1e3] * 3 + [np.degrees(1.0)] * 3)
     fig, axes = plt.subplots(4, 1, figsize=(10, 9), sharex=True)
@@ -66,7 +67,7 @@ def main() -> None:
     axes[0].set_ylim(0, np.percentile(np.linalg.norm(e0[:, :3], axis=1), 99.5))
     axes[-1].set_xlabel("t [s]")
     fig.suptitle("IRMA4U FreeMotion02: DK against Vicon (lengths + swivel + roll/pitch; smoothed: "
-                 "+ inclinometer yaw, stretch)", fontsize=10)  # fmt: skip
+                 "+ inclinometer yaw, tilt bias, stretch)", fontsize=10)  # fmt: skip
     fig.tight_layout()
     fig.savefig(OUT, dpi=110)
     print(f"wrote {OUT}; compliance [mm/100 N] {np.round(1e5 * sm.compliance, 2)}")

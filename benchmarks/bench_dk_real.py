@@ -36,12 +36,15 @@ CASES = [
     ("lengths+rp, fixed, default sd", ("lengths",), "fixed", None),
     ("lengths+swivel+rp, fixed, hardware sd", ("lengths", "swivel"), "fixed", HARDWARE_STD),
 ]
-#: smoothed cases: (name, heading: inclinometer yaw, stretch: compliance estimated)
+#: smoothed cases: (name, heading: inclinometer yaw, stretch: compliance estimated,
+#: tilt_bias: drifting inclinometer roll/pitch)
 SMOOTHED = [
-    ("smoothed, lengths+swivel+rp", False, False),
-    ("smoothed, + inclinometer yaw (heading)", True, False),
-    ("smoothed, + stretch (compliance estimated)", False, True),
-    ("smoothed, + heading + stretch", True, True),
+    ("smoothed, lengths+swivel+rp", False, False, False),
+    ("smoothed, + inclinometer yaw (heading)", True, False, False),
+    ("smoothed, + stretch (compliance estimated)", False, True, False),
+    ("smoothed, + heading + stretch", True, True, False),
+    ("smoothed, + tilt bias", False, False, True),
+    ("smoothed, + heading + stretch + tilt bias", True, True, True),
 ]
 
 
@@ -78,8 +81,9 @@ def components(zeta_rpy, truth):
 
 def smoothed(robot, segment, meas, truth, sig):
     results, rows = [], []
-    for name, heading, stretch in SMOOTHED:
+    for name, heading, stretch, tilt_bias in SMOOTHED:
         kw = {"heading": sig["yaw"]} if heading else {}
+        kw["tilt_bias"] = tilt_bias
         if stretch:
             kw.update(tensions=sig["tau"], compliance="estimate")
         t0 = time.process_time()

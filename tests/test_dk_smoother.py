@@ -115,6 +115,28 @@ def test_heading_with_drifting_bias(swing):
     assert np.median(np.abs(res.heading_bias - drift)) < np.radians(0.2)
 
 
+def test_drifting_inclinometer_bias(swing):
+    """Roll/pitch with a slow drift (the real inclinometer's roll error wanders by +-0.5 deg
+    over the log): with ``tilt_bias`` the drift is estimated from the geometry (lengths and
+    swivel angles) and the roll improves."""
+    robot, t, truth = swing
+    meas = noisy(exact(robot, truth), seed=8)
+    rng = np.random.default_rng(9)
+    s = (t - t[0]) / (t[-1] - t[0])
+    drift = np.radians(0.6) * np.c_[np.sin(np.pi * s), s - 0.5]
+    meas["roll_pitch"] = exact(robot, truth)["roll_pitch"] + drift
+    meas["roll_pitch"] += np.radians(0.1) * rng.standard_normal(drift.shape)
+    plain = direct_kinematics_smooth(robot, truth[0], **meas, t=t)
+    res = direct_kinematics_smooth(robot, truth[0], **meas, t=t, tilt_bias=True)
+    assert res.converged.all()
+    roll, roll0 = (np.abs(errors(r.zeta_rpy, truth)[:, 3]) for r in (res, plain))
+    assert np.median(roll) < 0.6 * np.median(roll0)
+    assert np.median(np.abs(res.tilt_bias - drift)) < np.radians(0.15)
+    with pytest.raises(ConfigurationError, match="tilt_bias"):
+        direct_kinematics_smooth(robot, truth[0], meas["lengths"], meas["swivel"], t=t,
+                                 tilt_bias=True)  # fmt: skip
+
+
 def test_compliance_estimated_from_tensions(swing):
     """Cable stretch ``c (tau - mean tau)`` hidden in the measured lengths: the compliance is
     estimated from the log (no truth) and the positions improve."""

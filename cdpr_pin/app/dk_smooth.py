@@ -3,7 +3,8 @@
 
 Defaults: the real-hardware sensor sd's (:data:`cdpr_pin.dk.smoother.HARDWARE_STD`; ``--std``
 overrides), process noise estimated from the log, the log's ``yaw`` column (if complete) as a
-drifting heading (``--no-heading`` ignores it), no cable stretch unless ``--compliance C`` or
+drifting heading (``--no-heading`` ignores it), ``--tilt-bias`` for a drifting inclinometer
+(roll/pitch with a random-walk bias each), no cable stretch unless ``--compliance C`` or
 ``--compliance estimate`` (needs the log's ``tau_i`` columns). ``--out FILE.csv`` adds the
 smoothed standard deviations (``sd_x_m`` ... ``sd_yaw_rad``, RPY) to the poses table.
 """
@@ -33,6 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        "model; offline pose estimation)")  # fmt: skip
     group.add_argument("--no-heading", action="store_true",
                        help="do not use the log's yaw column as a drifting heading")  # fmt: skip
+    group.add_argument("--tilt-bias", action="store_true",
+                       help="the inclinometer's roll/pitch drift: a random-walk bias each "
+                       "(needs swivel angles or enough lengths)")  # fmt: skip
     group.add_argument("--compliance", nargs="+", metavar="C",
                        help="cable compliance [m/N] (one, or one per cable) or 'estimate', "
                        "with the log's tau_i tensions (stretch about their mean)")  # fmt: skip
@@ -43,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def smooth_options(args: argparse.Namespace, log: MeasurementLog) -> dict:
     """Keyword arguments of the smoother from the command line and the log."""
-    out: dict[str, Any] = {"t": log.t, "segment": log.segment}
+    out: dict[str, Any] = {"t": log.t, "segment": log.segment, "tilt_bias": args.tilt_bias}
     if log.yaw is not None and not args.no_heading and np.all(np.isfinite(log.yaw)):
         out["heading"] = log.yaw
     if args.compliance is not None:

@@ -48,6 +48,7 @@ class DKSmoothResult:
     per_sample: DKSeriesResult
     compliance_std: np.ndarray | None = None  # (n,) [m/N] sd of an estimated compliance
     heading_bias: np.ndarray | None = None  # (N,) [rad] the smoothed bias of a heading input
+    tilt_bias: np.ndarray | None = None  # (N, 2) [rad] the smoothed roll/pitch biases
 
     @property
     def residual(self) -> np.ndarray:

@@ -42,37 +42,40 @@ def process_matrices(
 
 
 class SegmentSmoother:
-    """One segment: its measurement rows (BatchProblem, optional heading with a drifting
-    bias) and process model; state ``[zeta, rates, (bias)]``."""
+    """One segment: its measurement rows (BatchProblem, plus direct angle sensors with a
+    drifting bias) and process model; state ``[zeta, rates, biases]``.
 
-    def __init__(self, bp: BatchProblem, t: Any, order: int, heading: Any = None,
-                 heading_std: float = 1.0) -> None:  # fmt: skip
-        self.bp, self.dt, self.order = bp, np.diff(t), order
-        self.heading, self.w_h = heading, 1.0 / heading_std
-        self.d = 6 * (order + 1) + (heading is not None)
+    ``biased``: ``[(j, meas (K,), sd)]``: the RPY angle ``j`` (3, 4, 5) measured as
+    ``zeta_j + b + noise`` with a random-walk bias ``b`` (e.g. the heading of an inclinometer
+    or AHRS, an inclinometer's drifting roll/pitch)."""
+
+    def __init__(self, bp: BatchProblem, t: Any, order: int, biased: list) -> None:
+        self.bp, self.dt, self.order, self.biased = bp, np.diff(t), order, biased
+        self.m = 6 * (order + 1)
+        self.d = self.m + len(biased)
         if np.any(~(self.dt > 0)):
             raise ConfigurationError("t: times must increase strictly within a segment")
 
     def process(self, q: Any) -> tuple:
-        """``(F, Q^-1)`` of the state (the pose model plus a random-walk heading bias)."""
+        """``(F, Q^-1)`` of the state (the pose model plus random-walk biases)."""
         F, Qi = process_matrices(self.dt, q[:6], self.order)
-        if self.heading is None:
+        if not self.biased:
             return F, Qi
-        n, m = len(self.dt), self.d
-        Fb, Qb = np.zeros((n, m, m)), np.zeros((n, m, m))
-        Fb[:, :-1, :-1], Qb[:, :-1, :-1] = F, Qi
-        Fb[:, -1, -1], Qb[:, -1, -1] = 1.0, 1.0 / (q[6] * self.dt)
+        n, m = len(self.dt), self.m
+        Fb, Qb = np.zeros((n, self.d, self.d)), np.zeros((n, self.d, self.d))
+        Fb[:, :m, :m], Qb[:, :m, :m] = F, Qi
+        for i in range(len(self.biased)):
+            Fb[:, m + i, m + i], Qb[:, m + i, m + i] = 1.0, 1.0 / (q[6 + i] * self.dt)
         return Fb, Qb
 
-    def _heading_residual(self, S: Any) -> Any:
-        return self.w_h * wrap_angle(S[:, 5] + S[:, -1] - self.heading)
+    def _biased_residuals(self, S: Any) -> list:
+        return [wrap_angle(S[:, j] + S[:, self.m + i] - y) / sd
+                for i, (j, y, sd) in enumerate(self.biased)]  # fmt: skip
 
     def cost(self, S: NDArray[np.float64], F: Any, Qi: Any) -> float:
         c = self.bp.evaluate(S[:, :6], _ALL, jacobian=False)[1]
         e = S[1:] - np.einsum("kij,kj->ki", F, S[:-1])
-        extra = 0.0
-        if self.heading is not None:
-            extra = 0.5 * float(np.sum(self._heading_residual(S) ** 2))
+        extra = 0.5 * sum(float(r @ r) for r in self._biased_residuals(S))
         return float(c.sum() + 0.5 * np.einsum("ki,kij,kj->", e, Qi, e)) + extra
 
     def normal_equations(self, S: NDArray[np.float64], F: Any, Qi: Any) -> tuple:
@@ -84,12 +87,11 @@ class SegmentSmoother:
         A[:, :6, :6] = np.einsum("kmi,kmj->kij", J, J)
         g[:, :6] = np.einsum("kmi,km->ki", J, r)
         cost = float(c.sum())
-        if self.heading is not None:  # r_h = (psi + b - h) / sd: rows at yaw and bias
-            rh, idx = self._heading_residual(S), np.ix_(range(K), [5, -1], [5, -1])
-            A[idx] += self.w_h**2
-            g[:, 5] += self.w_h * rh
-            g[:, -1] += self.w_h * rh
-            cost += 0.5 * float(rh @ rh)
+        for i, ((j, _, sd), rb) in enumerate(zip(self.biased, self._biased_residuals(S))):
+            cols = [j, self.m + i]  # r_b = (zeta_j + b - y) / sd: rows at the angle and bias
+            A[np.ix_(range(K), cols, cols)] += 1.0 / sd**2
+            g[:, cols] += (rb / sd)[:, None]
+            cost += 0.5 * float(rb @ rb)
         e = S[1:] - np.einsum("kij,kj->ki", F, S[:-1])
         FtQi = np.einsum("kji,kjl->kil", F, Qi)
         A[1:] += Qi
@@ -128,18 +130,17 @@ class SegmentSmoother:
         return S, None, max_iterations, False, f"not converged after {max_iterations} iterations"
 
     def process_statistics(self, S: Any, Sigma: Any, C: Any) -> tuple:
-        """EM statistics of q (7,): ``E[e_j^T Q_unit^-1 e_j]`` summed over the steps, per
-        pose coordinate j (and the bias), divided by the dimension of ``e_j``; and K - 1."""
-        F, Qi = self.process(np.ones(7))
+        """EM statistics of q (6 + biases,): ``E[e_j^T Q_unit^-1 e_j]`` summed over the steps,
+        per pose coordinate j (and bias), divided by the dimension of ``e_j``; and K - 1."""
+        F, Qi = self.process(np.ones(6 + len(self.biased)))
         e = S[1:] - np.einsum("kij,kj->ki", F, S[:-1])
         FC = F @ C
         E = (np.einsum("ki,kj->kij", e, e) + Sigma[1:] + F @ Sigma[:-1] @ np.swapaxes(F, 1, 2)
              - FC - np.swapaxes(FC, 1, 2))  # fmt: skip
         per = np.einsum("kij,kji->ki", Qi, E)
-        m = 6 * (self.order + 1)
+        m = self.m
         pose = per[:, :m].reshape(-1, self.order + 1, 6).sum(axis=(0, 1)) / (self.order + 1)
-        bias = per[:, m:].sum(axis=0)
-        return np.r_[pose, bias if len(bias) else [0.0]], len(e)
+        return np.r_[pose, per[:, m:].sum(axis=0)], len(e)
 
 
 class CableStretch:

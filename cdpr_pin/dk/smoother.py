@@ -66,20 +66,22 @@ HARDWARE_STD = {
 HEADING_STD = math.radians(0.1)
 
 
-def _initial_q(Z: Any, t: Any, bounds: list, order: int, head: Any) -> Any:
-    """Noise-inflated guess of q from differences of the per-sample poses (and heading)."""
-    num, den, nb, db = np.zeros(6), 0.0, 0.0, 0.0
+def _initial_q(Z: Any, t: Any, bounds: list, order: int, biased: list) -> Any:
+    """Noise-inflated guess of q from differences of the per-sample poses (and of the
+    offsets of the biased angle sensors)."""
+    num, den, nb, db = np.zeros(6), 0.0, np.zeros(len(biased)), 0.0
     c = 2.0 / 3.0 if order == 1 else 11.0 / 20.0  # var of the (order+1)-th difference / q dt^..
     for a, b in bounds:
         if b - a >= order + 2:
             dt = np.diff(t[a:b])
             num += np.sum(np.diff(Z[a:b], order + 1, axis=0) ** 2, axis=0)
             den += float(np.sum(c * dt[order:] ** (2 * order + 1)))
-            if head is not None:
-                nb += float(np.sum(np.diff(wrap_angle(head[a:b] - Z[a:b, 5])) ** 2))
-                db += float(np.sum(dt))
+            for i, (j, y, _) in enumerate(biased):
+                nb[i] += float(np.sum(np.diff(wrap_angle(y[a:b] - Z[a:b, j])) ** 2))
+            db += float(np.sum(dt))
     q = np.maximum(num / den if den else np.ones(6), 1e-12)
-    return q if head is None else np.r_[q, max(nb / db if db else 1e-6, 1e-12)]
+    floor = np.array([sd**2 for _, _, sd in biased])  # at least sd per sqrt(s): EM shrinks it
+    return np.r_[q, np.maximum(nb / db if db else floor, floor)]
 
 
 def direct_kinematics_smooth(
@@ -96,6 +98,8 @@ def direct_kinematics_smooth(
     process_std: ArrayLike | None = None,
     heading: ArrayLike | None = None,
     heading_std: float = HEADING_STD,
+    tilt_bias: bool = False,
+    tilt_std: float = HEADING_STD,
     tensions: ArrayLike | None = None,
     compliance: ArrayLike | str | None = None,
     reference_tension: ArrayLike | None = None,
@@ -113,7 +117,8 @@ def direct_kinematics_smooth(
     heading: the bias's random walk [rad/s^0.5]; default: estimated by EM, at most
     ``em_iterations`` rounds); ``heading`` (N,) [rad]: a drifting yaw measurement (the yaw
     of an inclinometer or AHRS, any zero) ``psi + b(t)`` with a random-walk bias ``b`` and
-    white noise of sd ``heading_std``; ``tensions`` (N, n) [N] with ``compliance`` ((n,) or
+    white noise of sd ``heading_std``; ``tilt_bias``: the roll/pitch also drift (a random-walk
+    bias each, white noise of sd ``tilt_std``); ``tensions`` (N, n) [N] with ``compliance`` ((n,) or
     scalar [m/N], or "estimate") and ``reference_tension`` (n,) (default: the series' mean
     tension, right when the lengths were calibrated on this series without a stretch model;
     0 for unstretched lengths); ``order`` 1 (constant velocity) or 2 (constant
@@ -126,7 +131,13 @@ def direct_kinematics_smooth(
     if order not in (1, 2):
         raise ConfigurationError(f"order: 1 (constant velocity) or 2 (constant acceleration), "
                                  f"got {order!r}")  # fmt: skip
-    head = None if heading is None else _times(heading, n_samples, "heading")
+    biased = []  # (RPY angle index, measurements, white-noise sd)
+    if tilt_bias:
+        if "roll_pitch" not in data:
+            raise ConfigurationError("tilt_bias needs roll_pitch")
+        biased += [(3, data["roll_pitch"][:, 0], tilt_std), (4, data["roll_pitch"][:, 1], tilt_std)]
+    if heading is not None:
+        biased.append((5, _times(heading, n_samples, "heading"), heading_std))
     std = {**HARDWARE_STD, **(weights or {})}
     stretch = CableStretch(robot.n_cables, data, tensions, compliance, reference_tension)
     per_sample = direct_kinematics_series(
@@ -136,18 +147,20 @@ def direct_kinematics_smooth(
     starts = list(segment_starts(segment, n_samples))
     bounds = list(zip(starts, [*starts[1:], n_samples]))
     Z0 = _filled(per_sample.zeta_rpy, per_sample.ok, bounds)
-    template = DKProblem(robot, **{k: v[0] for k, v in data.items()}, weights=std,
+    rows = [k for k in data if not (tilt_bias and k == "roll_pitch")]  # biased: own rows
+    template = DKProblem(robot, **{k: data[k][0] for k in rows}, weights=std,
                          roll_pitch_mode="weighted")  # fmt: skip
     fixed_q = process_std is not None
     if fixed_q:
-        q = _process_q(process_std, head is not None)
+        q = _process_q(process_std, len(biased))
     else:
-        q = _initial_q(Z0, t, bounds, order, head)
-    states = [_initial_states(Z0[a:b], t[a:b], order, head) for a, b in bounds]
+        q = _initial_q(Z0, t, bounds, order, biased)
+    states = [_initial_states(Z0[a:b], t[a:b], order, [y[a:b] for _, y, _ in biased],
+                              [j for j, _, _ in biased]) for a, b in bounds]  # fmt: skip
     rounds = 1 if fixed_q and not stretch.estimate else max(1, em_iterations)
     for rnd in range(rounds):
-        segs = [SegmentSmoother(BatchProblem(robot, template, stretch.data(a, b)), t[a:b], order,
-                         None if head is None else head[a:b], heading_std)
+        segs = [SegmentSmoother(BatchProblem(robot, template, _select(stretch.data(a, b), rows)),
+                                t[a:b], order, [(j, y[a:b], sd) for j, y, sd in biased])
                 for a, b in bounds]  # fmt: skip
         out = [seg.smooth(S, q, max_iterations) for seg, S in zip(segs, states)]
         states = [o[0] for o in out]
@@ -163,21 +176,28 @@ def direct_kinematics_smooth(
             break
     res = _result(robot, template, segs, out, covs, per_sample, t, starts, q, stretch,
                   series_options)  # fmt: skip
-    if head is not None:
-        res.__dict__["heading_bias"] = np.concatenate([o[0][:, -1] for o in out])
+    bias = np.concatenate([o[0][:, segs[0].m :] for o in out])
+    if heading is not None:
+        res.__dict__["heading_bias"] = bias[:, -1]
+    if tilt_bias:
+        res.__dict__["tilt_bias"] = bias[:, :2]
     return res
+
+
+def _select(data: dict, names: list) -> dict:
+    return {k: data[k] for k in names}
 
 
 def _em_q(segs: list, states: list, covs: list, q: Any) -> Any:
     """The EM update of the process intensities from every converged segment."""
-    num, den = np.zeros(7), 0
+    num, den = np.zeros(len(q)), 0
     for seg, S, cov in zip(segs, states, covs):
         if cov is not None and len(S) > 1:
             s_num, s_den = seg.process_statistics(S, *cov)
             num, den = num + s_num, den + s_den
     if not den:
         return q
-    return np.maximum(num[: len(q)] / den, 1e-14)
+    return np.maximum(num / den, 1e-14)
 
 
 def _times(t: Any, n_samples: int, name: str = "t") -> NDArray[np.float64]:
@@ -192,8 +212,8 @@ def _times(t: Any, n_samples: int, name: str = "t") -> NDArray[np.float64]:
     return arr
 
 
-def _process_q(process_std: Any, heading: bool) -> NDArray[np.float64]:
-    size = 7 if heading else 6
+def _process_q(process_std: Any, n_biased: int) -> NDArray[np.float64]:
+    size = 6 + n_biased
     try:
         sd = np.broadcast_to(np.asarray(process_std, dtype=float), (size,))
     except ValueError as exc:
@@ -201,7 +221,7 @@ def _process_q(process_std: Any, heading: bool) -> NDArray[np.float64]:
     if not np.all(np.isfinite(sd)) or np.any(sd <= 0):
         raise ConfigurationError(
             f"process_std: {size} numbers > 0 [m/s^1.5 x3, rad/s^1.5 x3"
-            + (", heading bias rad/s^0.5]" if heading else "]")
+            + (f", {n_biased} biases rad/s^0.5]" if n_biased else "]")
         )
     return sd**2
 
@@ -219,16 +239,16 @@ def _filled(Z: Any, ok: Any, bounds: list) -> NDArray[np.float64]:
     return Z
 
 
-def _initial_states(Z: Any, t: Any, order: int, head: Any) -> Any:
-    """States ``[zeta, rates (finite differences), (bias: the mean heading offset)]``."""
-    S = np.zeros((len(Z), 6 * (order + 1) + (head is not None)))
+def _initial_states(Z: Any, t: Any, order: int, offsets: list, angles: list) -> Any:
+    """States ``[zeta, rates (finite differences), biases (mean offsets of the biased
+    sensors' measurements ``offsets`` of the RPY ``angles``)]``."""
+    S = np.zeros((len(Z), 6 * (order + 1) + len(offsets)))
     S[:, :6] = Z
     for j in range(order):
         if len(Z) > 1:
             S[:, 6 * (j + 1) : 6 * (j + 2)] = np.gradient(S[:, 6 * j : 6 * (j + 1)], t, axis=0)
-    if head is not None:
-        off = wrap_angle(head - Z[:, 5])
-        S[:, -1] = np.angle(np.mean(np.exp(1j * off)))
+    for i, (y, j) in enumerate(zip(offsets, angles)):
+        S[:, 6 * (order + 1) + i] = np.angle(np.mean(np.exp(1j * wrap_angle(y - Z[:, j]))))
     return S
 
 
