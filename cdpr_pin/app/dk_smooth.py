@@ -42,7 +42,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        "with the log's tau_i tensions (stretch about their mean)")  # fmt: skip
     group.add_argument("--process-std", nargs="+", type=float, metavar="Q",
                        help="sqrt of the process intensities: 3 positions [m/s^1.5], 3 angles "
-                       "[rad/s^1.5] (+ heading bias [rad/s^0.5]); default: estimated")  # fmt: skip
+                       "[rad/s^1.5] (+ one per bias: roll, pitch with --tilt-bias, then heading, "
+                       "[rad/s^0.5]); default: estimated")  # fmt: skip
 
 
 def smooth_options(args: argparse.Namespace, log: MeasurementLog) -> dict:

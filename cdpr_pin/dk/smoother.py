@@ -22,9 +22,15 @@ roll/pitch), restarted at every segment; segments are smoothed independently. Un
 (``process_std``), ``q`` is estimated from the data by expectation-maximization (the expected
 process residuals under the smoothed posterior).
 
+Angle sensors with a drifting bias (optional): a ``heading`` (an inclinometer's or AHRS's
+yaw, any zero) and, with ``tilt_bias``, the inclinometer's roll/pitch are measured as
+``angle + b(t) + noise`` with a random-walk bias ``b`` per channel, one more state each
+(its intensity estimated by EM too).
+
 Cable stretch (optional): with load-cell ``tensions`` and a ``compliance`` [m/N] the model
 length is ``lengths + compliance (tau - tau_ref)``; ``compliance="estimate"`` estimates one
-compliance per cable from the smoothed length residuals (no external truth).
+compliance per cable by Gauss-Newton on the problem profiled over the poses (no external
+truth; :class:`~cdpr_pin.dk.smooth_segment.CableStretch`).
 """
 
 from __future__ import annotations
@@ -113,13 +119,14 @@ def direct_kinematics_smooth(
 
     ``guess`` and ``segment`` as :func:`~cdpr_pin.dk.series.direct_kinematics_series` (the
     start); ``t`` (N,) sample times [s]; ``weights`` sensor sd's (default
-    :data:`HARDWARE_STD`); ``process_std`` (6,) ``sqrt(q)`` [m/s^1.5, rad/s^1.5] (or 7 with a
-    heading: the bias's random walk [rad/s^0.5]; default: estimated by EM, at most
-    ``em_iterations`` rounds); ``heading`` (N,) [rad]: a drifting yaw measurement (the yaw
-    of an inclinometer or AHRS, any zero) ``psi + b(t)`` with a random-walk bias ``b`` and
-    white noise of sd ``heading_std``; ``tilt_bias``: the roll/pitch also drift (a random-walk
-    bias each, white noise of sd ``tilt_std``); ``tensions`` (N, n) [N] with ``compliance`` ((n,) or
-    scalar [m/N], or "estimate") and ``reference_tension`` (n,) (default: the series' mean
+    :data:`HARDWARE_STD`); ``process_std`` (6,) ``sqrt(q)`` [m/s^1.5, rad/s^1.5] (plus one
+    per biased sensor, roll, pitch then heading: the bias's random walk [rad/s^0.5];
+    default: estimated by EM, at most ``em_iterations`` rounds); ``heading`` (N,) [rad]: a
+    drifting yaw measurement (the yaw of an inclinometer or AHRS, any zero) ``psi + b(t)``
+    with a random-walk bias ``b`` and white noise of sd ``heading_std``; ``tilt_bias``: the
+    roll/pitch also drift (a random-walk bias each, white noise of sd ``tilt_std``);
+    ``tensions`` (N, n) [N] with ``compliance`` ((n,) or scalar [m/N], or "estimate") and
+    ``reference_tension`` (n,) (default: the series' mean
     tension, right when the lengths were calibrated on this series without a stretch model;
     0 for unstretched lengths); ``order`` 1 (constant velocity) or 2 (constant
     acceleration). Other keywords go to the series.
