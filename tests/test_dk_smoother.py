@@ -223,5 +223,6 @@ def test_cli_smooth_on_the_real_excerpt(tmp_path, capsys):
     xyz0 = np.c_[per["poses"]["x_m"], per["poses"]["y_m"], per["poses"]["z_m"]]
     err0 = np.linalg.norm(xyz0 - data[:, 12:15], axis=1)
     assert code0 in (0, 3) and np.median(err) < np.median(err0)
-    assert main([*base, "--smooth"]) in (0, 3)
-    assert "smoothed" in capsys.readouterr().out
+    assert main([*base, "--smooth", "--tilt-bias"]) in (0, 3)
+    human = capsys.readouterr().out
+    assert "smoothed" in human and "converged (" in human
