@@ -49,16 +49,24 @@ MIN_REDUNDANCY = 0.2
 MIN_REDUNDANCY_GROUP = {"lengths": 0.01}
 MIN_REDUNDANT_ROWS = 2.0
 MIN_REDUNDANT_ROWS_GROUP = {"lengths": 50.0}
+#: sensor groups whose channels share one variance component: the swivel encoders of a robot
+#: are one make; on the IRMA4U free swings per-encoder components (0.13-0.21 deg) absorb
+#: per-cable model error and move l0 along its weak direction by 6 mm (9.3 -> 3.6 mm)
+SHARED_GROUPS = ("swivel",)
 TOLERANCE = 0.02  # relative change of every sd that ends the rounds
 MAX_ROUNDS = 8
 
 
-def default_groups(names: Sequence[str], groups: Sequence[str]) -> np.ndarray:
-    """(m,) variance-group label of each row type: one per length and swivel channel, one
-    shared by roll and pitch, one for yaw, one each for the equilibrium forces and moments."""
+def default_groups(names: Sequence[str], groups: Sequence[str],
+                   shared: Sequence[str] = SHARED_GROUPS) -> np.ndarray:  # fmt: skip
+    """(m,) variance-group label of each row type: one per length channel, one for the
+    sensor groups in ``shared`` (the swivel encoders), one shared by roll and pitch, one for
+    yaw, one each for the equilibrium forces and moments."""
     labels, out = {}, []
     for name, group in zip(names, groups):
         key = {"inclinometer": "roll_pitch"}.get(group, name)
+        if group in shared:
+            key = group
         if group == "equilibrium":
             key = name.split("_")[0]
         out.append(labels.setdefault(key, len(labels)))
