@@ -27,6 +27,12 @@ Ceiling: a re-estimated sd never exceeds ``ceiling`` (the calibration passes
 consistency check rejects the channel anyway). A faulty channel (a stuck encoder) would
 otherwise lose its weight round after round while the fit wanders off, and the rounds would
 run to their limit (60 s instead of 10 s on a stuck winch encoder).
+
+Pooling: the channels of a sensor group in :data:`POOLED_GROUPS` (the swivel encoders, one
+make) share one component ``sum r^2 / sum R`` while every one of them is estimable and below
+its ceiling; a channel beyond it (a faulty encoder) keeps the per-channel components, so that
+the consistency check can name it. On the IRMA4U free swings per-encoder components
+(0.13-0.21 deg) absorb per-cable model error and move l0 along its weak direction by 6 mm.
 """
 
 from __future__ import annotations
@@ -49,24 +55,19 @@ MIN_REDUNDANCY = 0.2
 MIN_REDUNDANCY_GROUP = {"lengths": 0.01}
 MIN_REDUNDANT_ROWS = 2.0
 MIN_REDUNDANT_ROWS_GROUP = {"lengths": 50.0}
-#: sensor groups whose channels share one variance component: the swivel encoders of a robot
-#: are one make; on the IRMA4U free swings per-encoder components (0.13-0.21 deg) absorb
-#: per-cable model error and move l0 along its weak direction by 6 mm (9.3 -> 3.6 mm)
-SHARED_GROUPS = ("swivel",)
+#: sensor groups whose channels are pooled into one variance component when they are all
+#: plausible (module docstring): the swivel encoders of a robot are one make
+POOLED_GROUPS = ("swivel",)
 TOLERANCE = 0.02  # relative change of every sd that ends the rounds
 MAX_ROUNDS = 8
 
 
-def default_groups(names: Sequence[str], groups: Sequence[str],
-                   shared: Sequence[str] = SHARED_GROUPS) -> np.ndarray:  # fmt: skip
-    """(m,) variance-group label of each row type: one per length channel, one for the
-    sensor groups in ``shared`` (the swivel encoders), one shared by roll and pitch, one for
-    yaw, one each for the equilibrium forces and moments."""
+def default_groups(names: Sequence[str], groups: Sequence[str]) -> np.ndarray:
+    """(m,) variance-group label of each row type: one per length and swivel channel, one
+    shared by roll and pitch, one for yaw, one each for the equilibrium forces and moments."""
     labels, out = {}, []
     for name, group in zip(names, groups):
         key = {"inclinometer": "roll_pitch"}.get(group, name)
-        if group in shared:
-            key = group
         if group == "equilibrium":
             key = name.split("_")[0]
         out.append(labels.setdefault(key, len(labels)))
@@ -159,6 +160,9 @@ def reestimate(
     min_rows = np.array([MIN_REDUNDANT_ROWS_GROUP.get(k, MIN_REDUNDANT_ROWS) for k in kind])
     ok_g = (frac_g >= min_frac) & (red >= min_rows)
     ok = ok_g[groups]
+    if sensor_groups is not None:
+        new_g = _pooled(new_g, ok_g, red, ssq, groups, np.asarray(sensor_groups), estimate,
+                        ceiling)  # fmt: skip
     new = np.where(ok & estimate, np.maximum(new_g[groups], floor), sd)
     if ceiling is not None:
         new = np.minimum(new, np.maximum(ceiling, sd))
@@ -167,6 +171,23 @@ def reestimate(
     if dl_ceiling is not None and len(dl_new) == len(dl_ceiling):
         dl_new = np.minimum(dl_new, np.maximum(dl_ceiling, dl_sd))
     return Update(new, frac_g[groups], ok, dl_new, dl_frac, dl_ok)
+
+
+def _pooled(new_g: np.ndarray, ok_g: np.ndarray, red: np.ndarray, ssq: np.ndarray,
+            groups: np.ndarray, sensor_groups: np.ndarray, estimate: np.ndarray,
+            ceiling: np.ndarray | None) -> np.ndarray:  # fmt: skip
+    """Per-group sd's with the channels of each :data:`POOLED_GROUPS` sensor group pooled
+    when all of them are estimated, estimable and below their ceiling (module docstring)."""
+    out = new_g.copy()
+    for kind in POOLED_GROUPS:
+        rows = sensor_groups == kind
+        members = np.unique(groups[rows])
+        if len(members) < 2 or not (np.all(ok_g[members]) and np.all(estimate[rows])):
+            continue
+        if ceiling is not None and np.any(new_g[groups[rows]] > ceiling[rows]):
+            continue
+        out[members] = np.sqrt(ssq[members].sum() / max(red[members].sum(), 1e-12))
+    return out
 
 
 def _reestimate_prior(lin: Linearization, h_prior: np.ndarray, sd: np.ndarray | None,
