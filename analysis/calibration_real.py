@@ -18,7 +18,10 @@ Variants (all from the RAW increments, defaults only unless said):
 * ``... + episode blocks``: the jackknife over the six swing episodes
   (``CalibrationOptions(blocks=episodes)``) instead of the default 5 s time blocks;
 * ``absolute + tape``: one extra length reference (cable 1 to 0.5 mm, the Vicon value) as
-  a prior on l0 (``CalibrationOptions(length_references=...)``).
+  a prior on l0 (``CalibrationOptions(length_references=...)``);
+* ``incremental, compliance off``: the stretch term switched off (``compliance=False``);
+* ``absolute, rows 0::8`` and ``rows 4::8``: two interleaved halves of the 25 Hz rows: the
+  scatter of the weak direction between two nearly identical logs.
 
 Reference l0: the Vicon-fitted ``L_offset + dl_raw[0]`` (README: a few mm of disagreement
 is the limit of this truth). Writes analysis/results/calibration_real.{json,md}. Usage:
@@ -51,8 +54,8 @@ def _csv():
     return np.genfromtxt(lines, delimiter=",", names=True)
 
 
-def load(swivel: str, inclinometer: str, step: int = 1):
-    """(MeasurementLog, reference l0 [m], episode labels) of one variant."""
+def load(swivel: str, inclinometer: str, step: int = 1, start: int = 0):
+    """(MeasurementLog, reference l0 [m], episode labels) of one variant (rows start::step)."""
     d, c = np.load(DATA / "freemotion02_vicon.npz"), _csv()
     t = d["t"]
     rp = np.column_stack([c["roll"], c["pitch"]])
@@ -63,16 +66,16 @@ def load(swivel: str, inclinometer: str, step: int = 1):
     sw = d["dsigma_raw"] - d["dsigma_raw"][0]
     kw = {"swivel_increments": sw} if swivel == "incremental" else {
         "swivel": d["sigma_offset"] + d["dsigma_raw"]}  # fmt: skip
-    rows = np.arange(0, len(t), step)
+    rows = np.arange(start, len(t), step)
     log = MeasurementLog(t=t[rows], segment=np.zeros(len(rows), dtype=int), roll_pitch=rp[rows],
                          tensions=d["tau"][rows], source=f"freemotion02/{swivel}/{inclinometer}",
                          **{k: v[rows] for k, v in kw.items()})  # fmt: skip
     return log, d["L_offset"] + d["dl_raw"][0], np.searchsorted(EPISODE_CUTS, t[rows])
 
 
-def run(robot, name, swivel, inclinometer, step, sensors=None, options=None) -> dict:
-    log, ref, _ = load(swivel, inclinometer, step)
-    t0 = time.perf_counter()
+def run(robot, name, swivel, inclinometer, step, sensors=None, options=None, start=0) -> dict:
+    log, ref, _ = load(swivel, inclinometer, step, start)
+    t0, c0 = time.perf_counter(), time.process_time()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         res = calibrate(robot, log, sensors=sensors, options=options)
@@ -80,6 +83,7 @@ def run(robot, name, swivel, inclinometer, step, sensors=None, options=None) -> 
     weak = res.observability.weakest(1)
     out = {
         "variant": name, "rows": log.n_samples, "wall_s": time.perf_counter() - t0,
+        "cpu_s": time.process_time() - c0,
         "converged": res.converged, "ok": res.ok, "status": res.status,
         "iterations": res.iterations, "error_mm": 1e3 * err, "std_mm": 1e3 * res.std,
         "covered_2sd": bool(np.all(np.abs(err) <= 2 * res.std)),
@@ -91,7 +95,30 @@ def run(robot, name, swivel, inclinometer, step, sensors=None, options=None) -> 
         "weakest": weak, "warnings": [str(w.message)[:200] for w in caught],
     }  # fmt: skip
     print(f"{name}: max err {out['max_error_mm']:.1f} mm, sd {np.round(out['std_mm'], 1)}, "
-          f"covered {out['covered_2sd']}, {res.status[:100]}, {out['wall_s']:.0f} s")  # fmt: skip
+          f"covered {out['covered_2sd']}, {res.status[:100]}, {out['cpu_s']:.0f} s")  # fmt: skip
+    return out
+
+
+def tension_information(robot) -> dict:
+    """Can the load cells see the weak direction? The equilibrium residual
+    ``W(zeta, tau)`` at the Vicon poses (diagnosis only; nothing here enters an estimator):
+    its mean near rest (speed < 5 cm/s), its rms during the swings, and how much a common
+    1 mm x-shift of every pose (the weak direction) changes it."""
+    from scipy.signal import savgol_filter
+
+    from cdpr_pin.statics import wrench
+
+    d = np.load(DATA / "freemotion02_vicon.npz")
+    zeta, tau = d["zeta"], d["tau"]
+    speed = np.linalg.norm(savgol_filter(zeta[:, :3], 21, 3, deriv=1, delta=0.01, axis=0), axis=1)
+    W = wrench.residual_at(robot, zeta, tau)
+    shifted = zeta + np.array([1e-3, 0, 0, 0, 0, 0])
+    dW = wrench.residual_at(robot, shifted, tau) - W
+    rest = speed < 0.05
+    out = {"rest_rows": int(rest.sum()), "rest_mean_N_Nm": W[rest].mean(0),
+           "rest_sd_N_Nm": W[rest].std(0), "rms_N_Nm": np.sqrt(np.mean(W**2, axis=0)),
+           "per_mm_x_shift_N_Nm": dW.mean(0)}  # fmt: skip
+    print("tension information:", {k: np.round(v, 3) for k, v in out.items()})
     return out
 
 
@@ -117,19 +144,32 @@ def main(argv=None) -> None:
             options=CalibrationOptions(blocks=episodes)),
         run(robot, "absolute + tape (cable 1, 0.5 mm)", "absolute", "corrected", args.rows,
             options=CalibrationOptions(length_references={0: (float(ref[0]), 5e-4)})),
+        run(robot, "incremental, compliance off", "incremental", "corrected", args.rows,
+            options=CalibrationOptions(compliance=False)),
+        run(robot, "absolute, rows 0::8 (scatter)", "absolute", "corrected", 8 * args.rows),
+        run(robot, "absolute, rows 4::8 (scatter)", "absolute", "corrected", 8 * args.rows,
+            start=4 * args.rows),
     ]  # fmt: skip
     OUT.mkdir(exist_ok=True)
-    payload = {"reference_l0_m": ref, "rows_step": args.rows, "runs": runs}
+    payload = {"reference_l0_m": ref, "rows_step": args.rows, "runs": runs,
+               "tension_information": tension_information(robot)}  # fmt: skip
     (OUT / "calibration_real.json").write_text(
         json.dumps(payload, indent=2, default=lambda o: np.asarray(o).tolist()) + "\n"
     )
-    lines = ["| variant | converged | ok | l0 error [mm] | reported sd [mm] | 2 sd covers | "
-             "time [s] |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = ["| variant | converged | ok | l0 error [mm] | worst [mm] | reported sd [mm] | "
+             "2 sd covers | CPU [s] |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in runs:
         lines.append(f"| {r['variant']} | {r['converged']} | {r['ok']} | "
                      f"{', '.join(f'{e:+.1f}' for e in r['error_mm'])} | "
+                     f"{r['max_error_mm']:.1f} | "
                      f"{', '.join(f'{s:.1f}' for s in r['std_mm'])} | {r['covered_2sd']} | "
-                     f"{r['wall_s']:.0f} |")  # fmt: skip
+                     f"{r['cpu_s']:.0f} |")  # fmt: skip
+    ti = payload["tension_information"]
+    lines += ["", "Load cells against the weak direction (Vicon poses, diagnosis only): "
+              f"equilibrium residual near rest ({ti['rest_rows']} rows) "
+              f"{np.round(ti['rest_mean_N_Nm'], 1).tolist()} N, N m; rms over the log "
+              f"{np.round(ti['rms_N_Nm'], 1).tolist()}; a 1 mm x-shift of every pose changes "
+              f"it by {np.round(ti['per_mm_x_shift_N_Nm'], 3).tolist()}."]  # fmt: skip
     lines += ["", "Weakest direction and status per run:", ""]
     lines += [f"- {r['variant']}: {'; '.join(r['weakest'])}; status: {r['status'][:300]}"
               for r in runs]  # fmt: skip
