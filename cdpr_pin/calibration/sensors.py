@@ -11,9 +11,9 @@ The defaults fit real hardware rather than the thesis's simulation (:data:`DEFAU
 the thesis's 10 um tolerance is 30-90 times too tight), 0.5 deg for the swivel encoders and
 the inclinometer, 1 deg for an AHRS yaw, 1 mm for the winch length change between
 segments. They are start values: every channel that the log makes redundant is re-estimated
-(the IRMA4U free swings give 0.2 mm and 0.12-0.21 deg from them). A simulated robot with
-inextensible cables needs a tighter length model to reach its accuracy (the thesis noise
-of :func:`from_noise_model`, or ``lengths: {sd: 10 um}``).
+(the IRMA4U free swings give 0.2-0.3 mm and 0.17 deg, the four swivel encoders pooled). A
+simulated robot with inextensible cables needs a tighter length model to reach its accuracy
+(the thesis noise of :func:`from_noise_model`, or ``lengths: {sd: 10 um}``).
 
 A sensors YAML (``cdpr calibrate LOG --sensors FILE``) holds the same fields; numbers are SI
 (m, rad, s, N) or strings with a unit (``"0.5 deg"``, ``"1 mm"``, ``"10 ms"``)::
