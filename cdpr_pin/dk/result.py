@@ -169,8 +169,31 @@ def raise_if_failed(result: DKResult | DKSeriesResult, where: str = "direct kine
         raise DKError(f"{where}: {result.status}", diagnostics=result)
 
 
+class SeriesResiduals:
+    """Residual views shared by the per-sample series and the smoother results (fields
+    ``weighted_residual`` (N, m), ``sensor_std`` (m,), ``ok`` (N,))."""
+
+    weighted_residual: np.ndarray
+    sensor_std: np.ndarray
+    ok: np.ndarray
+
+    @property
+    def residual(self) -> np.ndarray:
+        """(N, m) unweighted residuals [m, rad]."""
+        return self.weighted_residual * self.sensor_std
+
+    @property
+    def residual_norm(self) -> np.ndarray:
+        """(N,) 2-norm of the weighted residual."""
+        return np.sqrt(np.einsum("nm,nm->n", self.weighted_residual, self.weighted_residual))
+
+    @property
+    def n_failed(self) -> int:
+        return int(np.count_nonzero(~self.ok))
+
+
 @dataclass(frozen=True, eq=False)
-class DKSeriesResult:
+class DKSeriesResult(SeriesResiduals):
     """Per-sample DK results, one row per sample (N); fields as :class:`DKResult`.
 
     ``failures`` maps the index of every sample that is not ok to its reason; ``restarts`` are
@@ -195,20 +218,6 @@ class DKSeriesResult:
     channels: tuple[str, ...]
     t: np.ndarray | None = None  # (N,) [s] for logs
     restarts: tuple[int, ...] = ()
-
-    @property
-    def residual(self) -> np.ndarray:
-        """(N, m) unweighted residuals [m, rad]."""
-        return self.weighted_residual * self.sensor_std
-
-    @property
-    def residual_norm(self) -> np.ndarray:
-        """(N,) 2-norm of the weighted residual."""
-        return np.sqrt(np.einsum("nm,nm->n", self.weighted_residual, self.weighted_residual))
-
-    @property
-    def n_failed(self) -> int:
-        return int(np.count_nonzero(~self.ok))
 
     @property
     def status(self) -> list[str]:

@@ -7,13 +7,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cdpr_pin.dk.result import DKError, DKSeriesResult
+from cdpr_pin.dk.result import DKError, DKSeriesResult, SeriesResiduals
 
 __all__ = ["DKSmoothResult"]
 
 
 @dataclass(frozen=True)
-class DKSmoothResult:
+class DKSmoothResult(SeriesResiduals):
     """Smoothed poses of a series, one row per sample (N).
 
     ``std`` (N, 6): RPY standard deviations from the smoothed covariance (the inverse of the
@@ -49,20 +49,6 @@ class DKSmoothResult:
     compliance_std: np.ndarray | None = None  # (n,) [m/N] sd of an estimated compliance
     heading_bias: np.ndarray | None = None  # (N,) [rad] the smoothed bias of a heading input
     tilt_bias: np.ndarray | None = None  # (N, 2) [rad] the smoothed roll/pitch biases
-
-    @property
-    def residual(self) -> np.ndarray:
-        """(N, m) unweighted residuals [m, rad]."""
-        return self.weighted_residual * self.sensor_std
-
-    @property
-    def residual_norm(self) -> np.ndarray:
-        """(N,) 2-norm of the weighted residual."""
-        return np.sqrt(np.einsum("nm,nm->n", self.weighted_residual, self.weighted_residual))
-
-    @property
-    def n_failed(self) -> int:
-        return int(np.count_nonzero(~self.ok))
 
     def raise_if_failed(self, where: str = "smoother") -> None:
         """:class:`~cdpr_pin.dk.result.DKError` naming the first failed sample, unless all ok."""
