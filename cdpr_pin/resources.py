@@ -2,6 +2,8 @@
 
 - the embedded robots (URDF + pulley YAML): the repository's top-level ``urdf/``, shipped
   inside the wheel as ``cdpr_pin/urdf``;
+- robots shipped in the Bologna cdpr_matlab JSON format (``urdf/NAME/robot.json``, e.g.
+  ``irma4u``);
 - the experiment configurations (``cdpr_pin/experiments/configs/*.yaml``);
 - the study specs (``cdpr_pin/studies/specs/*.yaml``);
 - the ``robots`` folder of the installed ``example-robot-data`` (URDF files only).
@@ -24,6 +26,15 @@ def robots_dir() -> Path:
         if candidate.is_dir():
             return candidate
     raise RobotDescriptionError("embedded robot files not found (broken installation?)")
+
+
+def bologna_robot_json(name: str) -> Path:
+    """Path of a shipped robot in the Bologna cdpr_matlab JSON format (``"irma4u"``)."""
+    path = robots_dir() / name / "robot.json"
+    if not path.is_file():
+        known = sorted(p.parent.name for p in robots_dir().glob("*/robot.json"))
+        raise RobotDescriptionError(f"no shipped robot JSON {name!r}; shipped: {known}")
+    return path
 
 
 def experiment_configs_dir() -> Path:

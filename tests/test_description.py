@@ -9,7 +9,7 @@ import pytest
 import cdpr_pin
 from cdpr_pin.exceptions import CdprError, FrameNotFound, RobotDescriptionError
 from cdpr_pin.model.loader import embedded_paths
-from cdpr_pin.resources import example_robot_data_dir, robots_dir
+from cdpr_pin.resources import bologna_robot_json, example_robot_data_dir, robots_dir
 
 THESIS_URDF, THESIS_YAML = embedded_paths("thesis")
 
@@ -175,3 +175,16 @@ def _urdf_mass(path):
     import re
 
     return sum(float(m) for m in re.findall(r'<mass value="([0-9.eE+-]+)"', path.read_text()))
+
+
+def test_shipped_bologna_json_is_located_and_loads():
+    import warnings
+
+    path = bologna_robot_json("irma4u")
+    assert path.read_bytes() == (Path(__file__).parent / "data" / "irma4u_robot.json").read_bytes()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the JSON's documented pulley-frame warning
+        robot = cdpr_pin.load_grab_json(path)
+    assert robot.n_cables == 4
+    with pytest.raises(RobotDescriptionError, match="irma4u"):
+        bologna_robot_json("no_such_robot")
