@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 import os
+import weakref
 from collections.abc import Mapping, Sequence
 from importlib.util import find_spec
 from types import ModuleType
@@ -201,6 +202,13 @@ class DKSolver:
         return result
 
 
+#: the one-shot DK's problem templates, per kernel (weakly: they go with the robot's kernel)
+#: then per sensor set and mode; owned by this module, never written onto the kernel
+_TEMPLATES: weakref.WeakKeyDictionary[FastKinematics, dict[tuple, DKProblem]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
 def _one_shot_problem(
     robot: Robot,
     lengths: ArrayLike | None,
@@ -212,18 +220,18 @@ def _one_shot_problem(
     attitude: ArrayLike | None,
 ) -> DKProblem:
     """``DKProblem(...)``; with default weights, these measurements in the problem template of
-    the sensor set kept in the kernel's ``templates`` (built and validated once per sensor set
-    and mode, as :class:`DKSolver` does; the kernel is the robot's read-only prepared state)."""
+    the sensor set (built and validated once per kernel, sensor set and mode, as
+    :class:`DKSolver` does; the kernel is the robot's read-only prepared state)."""
     kin = kinematics if kinematics is not None else kernel(robot)
     if weights is not None:
         return DKProblem(robot, lengths, swivel, roll_pitch, weights, mode, kin, attitude)
     given = (lengths is not None, swivel is not None, roll_pitch is not None)
-    key = ("dk_problem", *given, attitude is not None, mode)
-    template = kin.templates.get(key)
+    key = (*given, attitude is not None, mode)
+    templates = _TEMPLATES.setdefault(kin, {})
+    template = templates.get(key)
     if template is None or template.robot is not robot:
         template = DKProblem(robot, lengths, swivel, roll_pitch, None, mode, kin, attitude)
-        kin.templates[key] = template  # valid: DKProblem raised otherwise
-        return template.with_measurements(lengths, swivel, roll_pitch, attitude)
+        templates[key] = template  # valid: DKProblem raised otherwise
     return template.with_measurements(lengths, swivel, roll_pitch, attitude)
 
 

@@ -55,8 +55,6 @@ class FastKinematics:
     ----------
     n : number of cables.
     cables : per cable ``(a'_P (3), d (3), x_i (3), y_i (3), z_i (3), r)`` as Python floats.
-    templates : dict, free for callers to keep prepared objects of this kernel (the DK keeps
-        its problem templates by sensor set there).
 
     Per cable, with ``a' = R a'_P`` and the columns ``h_k`` of H (Eq. 2.27),
     ``d a / d eps_k = h_k x a'``; the proper rows are ``J_l = t^T [I, h_k x a']`` and
@@ -72,7 +70,6 @@ class FastKinematics:
             for a, d, R, r in zip(robot.p_PA, pul.p_WD, pul.R_WD, pul.radius)
         ]
         self._anchors = [c[:3] for c in self.cables]  # a'_P
-        self.templates: dict = {}
         self._pulleys = [c[3:] for c in self.cables]  # d, x_i, y_i, z_i, r
         self._p_WD = np.array(pul.p_WD, dtype=float)
         self._R_WD_T = np.ascontiguousarray(np.swapaxes(pul.R_WD, 1, 2))  # rows x_i, y_i, z_i
