@@ -181,14 +181,11 @@ def direct_kinematics_smooth(
             progress(rnd + 1, rounds, "smoother (EM rounds)")
         if not changed:
             break
-    res = _result(robot, template, segs, out, covs, per_sample, t, starts, q, stretch,
-                  series_options)  # fmt: skip
     bias = np.concatenate([o[0][:, segs[0].m :] for o in out])
-    if heading is not None:
-        res.__dict__["heading_bias"] = bias[:, -1]
-    if tilt_bias:
-        res.__dict__["tilt_bias"] = bias[:, :2]
-    return res
+    biases = {"heading_bias": bias[:, -1] if heading is not None else None,
+              "tilt_bias": bias[:, :2] if tilt_bias else None}  # fmt: skip
+    return _result(robot, template, segs, out, covs, per_sample, t, starts, q, stretch,
+                   series_options, biases)  # fmt: skip
 
 
 def _select(data: dict, names: list) -> dict:
@@ -261,10 +258,10 @@ def _initial_states(Z: Any, t: Any, order: int, offsets: list, angles: list) -> 
 
 def _result(robot: Robot, template: DKProblem, segs: list, out: list, covs: list,
             per_sample: Any, t: Any, starts: list, q: Any, stretch: CableStretch,
-            options: dict) -> DKSmoothResult:  # fmt: skip
+            options: dict, biases: dict) -> DKSmoothResult:  # fmt: skip
     S = np.concatenate([o[0] for o in out])
     Z = S[:, :6].copy()
-    Z[:, 3:] = (Z[:, 3:] + np.pi) % (2 * np.pi) - np.pi
+    Z[:, 3:] = wrap_angle(Z[:, 3:])
     std = np.concatenate(
         [
             np.full((len(o[0]), 6), np.nan)
@@ -293,6 +290,5 @@ def _result(robot: Robot, template: DKProblem, segs: list, out: list, covs: list
         t=t, restarts=tuple(starts), iterations=tuple(o[2] for o in out),
         segment_status=tuple(o[4] for o in out), process_std=np.sqrt(q),
         compliance=None if stretch.c is None else stretch.c.copy(), compliance_std=stretch.std,
-        failures=failures,
-        per_sample=per_sample,
+        failures=failures, per_sample=per_sample, **biases,
     )  # fmt: skip
