@@ -72,13 +72,12 @@ def _equilibrium_columns(problem: Problem, poses: np.ndarray) -> tuple[np.ndarra
 
     terms = wrench.pose_terms(problem.robot, poses)
     n = problem.data.n_cables
-    n_rows = len(poses)
+    N = len(poses)
     tensions = problem.data.tensions
-    tau = np.zeros((n_rows, n)) if tensions is None else np.nan_to_num(tensions)
+    tau = np.zeros((N, n)) if tensions is None else np.nan_to_num(tensions)
     t, a = terms.t, terms.a_rel
     rho = terms.bend_weights[:, :n]  # |rho_i|, straight part of the cable
     P = (np.eye(3)[None, None] - t[..., :, None] * t[..., None, :]) / rho[..., None, None]
-    N = len(poses)
     geo = np.zeros((N, 6, 6 * n))
     for i in range(n):
         for name, sign, k in (("pulleys", -1.0, 0), ("anchors", 1.0, 1)):
