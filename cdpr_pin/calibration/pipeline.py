@@ -257,9 +257,12 @@ def _calibrate_ml(robot: Robot, log: MeasurementLog, method: str, swivel: str | 
     t0 = time.perf_counter()
     sensors = sensors or SensorModel()
     opts = options or CalibrationOptions()
+    holds = detect_holds(log)  # once: the equilibrium default and the systematic covariance
+    if opts.statics is None:
+        opts = replace(opts, statics=holds.equilibrium)
     deadline = time.monotonic() + opts.time_budget
     state = _State(*_new_state(robot, log, swivel, use_inclinometer, sensors, opts, opts.exclude))
-    state.static_holds = detect_holds(log).static
+    state.static_holds = holds.static
     pr = state.problem
     plausible = plausibility(robot, pr.layout)
     extra = []
