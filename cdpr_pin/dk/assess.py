@@ -86,8 +86,11 @@ def _probe(
     V: NDArray[np.float64],
     lam: Any,
     opts: SolverOptions,
+    dx: list,
 ) -> float:
-    """:func:`checks.root_distance` of the solution ``x`` (one extra evaluation)."""
+    """:func:`checks.root_distance` of the solution ``x`` (one extra evaluation at ``x + eps
+    v``; ``M`` is at ``x - dx``), skipped when the curvature bound of
+    :meth:`DKProblem.curvature_bound` over that segment proves no root is predicted."""
     s, v = math.sqrt(lam[0]), V[:, 0].tolist()
     hi, lo = max(v), min(v)
     if -lo > hi or (-lo == hi and v.index(lo) < v.index(hi)):  # weakest_sign on the list
@@ -97,8 +100,14 @@ def _probe(
     delta = min(opts.max_step[0] / dp if dp > 0 else math.inf,
                 opts.max_step[1] / da if da > 0 else math.inf)  # fmt: skip
     eps = 0.1 * delta
+    x_eps = [a + eps * b for a, b in zip(x, v)]
+    limit = min(2.0 * s / delta, 2.0 * s * s / opts.root_sd)  # |curvature| of a near root
+    segment = [eps * b + c for b, c in zip(v, dx)]  # from x - dx to x_eps
+    x_prev = [a - c for a, c in zip(x, dx)]
+    if problem.curvature_bound(x_prev, v, segment) < 0.999 * limit * eps:
+        return math.inf  # |curvature| below the limit for sure: no root predicted
     try:
-        M1 = problem.weighted_stacked([a + eps * b for a, b in zip(x, v)])
+        M1 = problem.weighted_stacked(x_eps)
     except SingularPoseError:  # the probe left the regular workspace: no information
         return math.inf
     v.append(0.0)  # [v, 0]: M [v, 0] = J v
@@ -167,7 +176,7 @@ def finish(
                 std = std * math.sqrt(max(1.0, chi2 / dof))
         if opts.probe and pre is None:
             assert V is not None  # computed above when there is no compiled solve
-            distance = _probe(problem, x, M, V, lam, opts)
+            distance = _probe(problem, x, M, V, lam, opts, dx)
         elif opts.probe and not math.isnan(pre.curvature):  # nan: the probe point is singular
             distance = checks.root_distance(pre.s_min, pre.curvature, pre.delta, opts.root_sd)
         reason = checks.ambiguity_reason(std, problem.unknown_names, distance, opts)

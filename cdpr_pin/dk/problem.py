@@ -218,6 +218,7 @@ class DKProblem:
         self.angle_index = [i for i, u in enumerate(self.unknowns) if u >= 3]
         self.kinematics = kinematics if kinematics is not None else kernel(robot)
         self._use_l, self._use_s = self.lengths is not None, self.swivel is not None
+        self._use = (self._use_l, self._use_s)
         self._soft = [(b.name, _ANGLE_ROWS[b.name]) for b in self.blocks if b.name in SIZES]
         self._inv_std_col = self.inv_std[:, None]
         w = {b.name: (1.0 / b.std).tolist() for b in self.blocks}
@@ -317,6 +318,17 @@ class DKProblem:
         A[:, :6], A[:, 6] = rows, res
         A *= self._inv_std_col
         return A
+
+    def curvature_bound(self, x: list, v: list, w: list) -> float:
+        """Upper bound on ``||d/dt J_w(x + t w) v||`` for ``0 <= t <= 1`` (lists of k floats;
+        :meth:`FastKinematics.yaw_curvature_bound`); inf without a fixed tilt."""
+        if not self.fixed:
+            return math.inf
+        if self._tilted is None:
+            self._tilted = self.kinematics.tilt_with(*self._fixed_angles[:2], self._tilt_constants)
+        if self.fixed == "attitude":  # yaw imposed: no yaw component
+            x, v, w = [*x, self._fixed_angles[2]], [*v, 0.0], [*w, 0.0]
+        return self.kinematics.yaw_curvature_bound(x, self._tilted, v, w, *self._use)
 
     def weighted_residual(self, x: ArrayLike) -> np.ndarray:
         """``r_w(x)`` only (no Jacobian), e.g. for probes and finite-difference baselines."""
