@@ -95,17 +95,16 @@ def _probe(
     hi, lo = max(v), min(v)
     if -lo > hi or (-lo == hi and v.index(lo) < v.index(hi)):  # weakest_sign on the list
         v = [-a for a in v]
-    dp = math.hypot(*(v[i] for i in problem.position_index))
-    da = math.hypot(*(v[i] for i in problem.angle_index))
+    dp = math.hypot(*[v[i] for i in problem.position_index])
+    da = math.hypot(*[v[i] for i in problem.angle_index])
     delta = min(opts.max_step[0] / dp if dp > 0 else math.inf,
                 opts.max_step[1] / da if da > 0 else math.inf)  # fmt: skip
     eps = 0.1 * delta
-    x_eps = [a + eps * b for a, b in zip(x, v)]
     limit = min(2.0 * s / delta, 2.0 * s * s / opts.root_sd)  # |curvature| of a near root
-    segment = [eps * b + c for b, c in zip(v, dx)]  # from x - dx to x_eps
-    x_prev = [a - c for a, c in zip(x, dx)]
-    if problem.curvature_bound(x_prev, v, segment) < 0.999 * limit * eps:
+    segment = [eps * b + c for b, c in zip(v, dx)]  # from x - dx to x + eps v
+    if problem.curvature_bound([a - c for a, c in zip(x, dx)], v, segment) < 0.999 * limit * eps:
         return math.inf  # |curvature| below the limit for sure: no root predicted
+    x_eps = [a + eps * b for a, b in zip(x, v)]
     try:
         M1 = problem.weighted_stacked(x_eps)
     except SingularPoseError:  # the probe left the regular workspace: no information
@@ -114,6 +113,30 @@ def _probe(
     Jv = M.dot(v)
     curvature = float(Jv.dot(M1.dot(v) - Jv)) / (s * eps)
     return checks.root_distance(s, curvature, delta, opts.root_sd)
+
+
+def _consistency_reason(
+    problem: DKProblem,
+    J: NDArray[np.float64],
+    rw: NDArray[np.float64],
+    V: Any,
+    lam: Any,
+    pre: Any,
+    chi2: float,
+    opts: SolverOptions,
+) -> str | None:
+    """:func:`checks.consistency_reason` with the standardized residuals (of the compiled solve
+    ``pre``, else from the eigen-decomposition ``(lam, V)``)."""
+    if pre is not None:
+        z, worst = pre.z, pre.worst
+    elif lam[0] > 0.0:
+        z, worst = checks.standardized_one(J, rw, V, lam)
+    else:
+        z, worst = checks.standardized(J, rw, V, lam), None
+    dof = problem.n_measurements - len(problem.unknowns)
+    return checks.consistency_reason(
+        chi2, dof, z, problem.channels, opts.consistency_alpha, opts.channel_sd, worst
+    )
 
 
 def finish(
@@ -137,6 +160,7 @@ def finish(
         sv, lam_list = np.sqrt(lam[::-1]), lam.tolist()
     else:
         rw, lam_list, V, std, sv = pre.rw, pre.lam, None, pre.std, pre.sv
+        lam = None
     singular = not math.sqrt(lam_list[-1]) <= opts.near_singular * math.sqrt(lam_list[0])
     zeta = problem.pose_list(x)
     reasons = [] if converged else [status]
@@ -155,18 +179,10 @@ def finish(
     dof = problem.n_measurements - len(x)
     if converged and not singular:
         if dof > 0:
-            if pre is None:
-                assert V is not None  # computed above when there is no compiled solve
-                if lam[0] > 0.0:
-                    z, worst = checks.standardized_one(J, rw, V, lam)
-                else:
-                    z, worst = checks.standardized(J, rw, V, lam), None
-                chi2 = float(rw.dot(rw))
-            else:
-                chi2, z, worst = pre.chi2, pre.z, pre.worst
-            reason = checks.consistency_reason(
-                chi2, dof, z, problem.channels, opts.consistency_alpha, opts.channel_sd, worst
-            )
+            chi2 = float(rw.dot(rw)) if pre is None else pre.chi2
+            reason = None
+            if not checks.consistent_by_norm(chi2, dof, opts.consistency_alpha, opts.channel_sd):
+                reason = _consistency_reason(problem, J, rw, V, lam, pre, chi2, opts)
             if reason:
                 consistent = False
                 culprit = isolate_fault(problem, g, opts)

@@ -12,7 +12,10 @@ values of ``J``):
   consistency_alpha`` (1e-6) or when one channel's standardized residual ``|r_w,i| /
   sqrt(1 - h_ii)`` (``h`` the hat matrix ``J A^-1 J^T``, unit variance under the model)
   exceeds ``channel_sd`` (5 sd); the status names the most suspicious channel. The estimate's
-  ``std`` is then multiplied by ``sqrt(chi2 / dof)``.
+  ``std`` is then multiplied by ``sqrt(chi2 / dof)``. The linearized residual ``r_w = P e`` is a
+  projection (``P = I - h``, ``P r_w = r_w``), so ``|r_w,i| = |(P e_i) . r_w| <= sqrt(1 - h_ii)
+  ||r_w||``: every ``|z_i| <= sqrt(chi2)``, and data with ``chi2 <= channel_sd^2`` (and below the
+  chi-square threshold) pass without computing ``h`` (:func:`consistent_by_norm`).
 * **ambiguity**: the solution is not locally unique in practice when (a) an angle's sd exceeds
   ``max_angle_sd`` (7 deg) or a position's exceeds ``max_position_sd`` (0.05 m): about half
   the trust-region step, so that the estimate's 2-sd region fits in one step, or (b)
@@ -47,6 +50,7 @@ __all__ = [
     "ambiguity_reason",
     "chi2_threshold",
     "consistency_reason",
+    "consistent_by_norm",
     "covariance",
     "probe_step",
     "root_distance",
@@ -145,6 +149,13 @@ def standardized_one(
         if abs(zi) > top:
             worst, top = i, abs(zi)
     return np.array(z), worst
+
+
+def consistent_by_norm(chi2: float, dof: int, alpha: float, channel_sd: float) -> bool:
+    """Whether the data pass the consistency check on ``chi2`` alone: below the chi-square
+    threshold and ``sqrt(chi2) <= channel_sd``, which bounds every standardized residual
+    (module doc)."""
+    return chi2 <= channel_sd * channel_sd * (1.0 - 1e-9) and chi2 <= chi2_threshold(dof, alpha)
 
 
 def consistency_reason(

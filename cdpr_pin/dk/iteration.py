@@ -63,10 +63,11 @@ def gauss_newton(
         dx = linear_solve(M[:, :-1], rw, True)
         return dx, (2.0 * cost if cost is not None else float(rw.dot(rw)))
     g = G[:-1, -1]
-    dx = linear_solve(G[:-1, :-1], g, True)
-    if dx is None:
+    x, info = _gesv(G[:-1, :-1], g)[2:]  # A x = g, dx = -x: ||J_w dx||^2 = -dx . g = x . g
+    dec2 = float(x.dot(g))
+    if info != 0 or not math.isfinite(dec2):  # a non-finite x gives a non-finite x . g
         return None, math.inf
-    return dx, -sum(a * b for a, b in zip(dx, g.tolist()))
+    return [-v for v in x.tolist()], dec2
 
 
 def _damped(M: NDArray[np.float64], G: Any, lam: Any) -> Any:
