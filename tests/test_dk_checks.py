@@ -162,3 +162,36 @@ def test_diverging_solve_stops_fast_with_a_reason():
     assert not res.ok and not res.converged
     assert "diverging" in res.status or "far from the guess" in res.status
     assert res.iterations <= 20
+
+
+@pytest.mark.parametrize("name", ["thesis", "offset"])
+def test_curvature_bound_bounds_the_probe_secant(name):
+    """The bound that lets the probe skip its extra evaluation holds: ``||J_w(x + w) v -
+    J_w(x) v|| <= curvature_bound(x, v, w)`` for random poses, unit directions ``v`` and
+    segments ``w`` up to the probe's size; it is finite (the segment stays off the swivel axes
+    and pulley circles) at most poses, and within a small factor of the secant."""
+    robot = cdpr_pin.embedded_robot(name)
+    rng = np.random.default_rng(7)
+    poses = equilibrium_poses(robot, 40)
+    ik = robot.inverse_kinematics_batch(poses, check=False)
+    worst, tight = 0.0, 0
+    for k, zeta in enumerate(poses):
+        problem = cdpr_pin.dk.problem.DKProblem(
+            robot, ik.lengths[k], ik.swivel[k], zeta[3:5]
+        )  # fixed roll/pitch: unknowns x, y, z, yaw
+        x = problem.unknowns_of(zeta).tolist()
+        for _ in range(5):
+            v = rng.normal(size=4)
+            v /= np.linalg.norm(v)
+            w = rng.normal(size=4) * rng.uniform(0.001, 0.03)
+            bound = problem.curvature_bound(
+                x, (np.linalg.norm(v[:3]), abs(v[3])), (np.linalg.norm(w[:3]), abs(w[3]))
+            )
+            J0 = problem.weighted_stacked(x)[:, :-1]
+            J1 = problem.weighted_stacked((np.array(x) + w).tolist())[:, :-1]
+            secant = np.linalg.norm((J1 - J0) @ v)
+            assert secant <= bound, (k, secant, bound)
+            worst = max(worst, secant / bound)
+            tight += bound < 1e6
+    assert worst > 0.3  # a tight bound (0.65-0.7 here), not a vacuous one
+    assert tight > 0.9 * len(poses) * 5

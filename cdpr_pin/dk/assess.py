@@ -92,18 +92,20 @@ def _probe(
     v``; ``M`` is at ``x - dx``), skipped when the curvature bound of
     :meth:`DKProblem.curvature_bound` over that segment proves no root is predicted."""
     s, v = math.sqrt(lam[0]), V[:, 0].tolist()
-    hi, lo = max(v), min(v)
-    if -lo > hi or (-lo == hi and v.index(lo) < v.index(hi)):  # weakest_sign on the list
-        v = [-a for a in v]
-    dp = math.hypot(*[v[i] for i in problem.position_index])
-    da = math.hypot(*[v[i] for i in problem.angle_index])
+    pos, ang = problem.position_index, problem.angle_index
+    dp, da = math.hypot(*[v[i] for i in pos]), math.hypot(*[v[i] for i in ang])
     delta = min(opts.max_step[0] / dp if dp > 0 else math.inf,
                 opts.max_step[1] / da if da > 0 else math.inf)  # fmt: skip
     eps = 0.1 * delta
     limit = min(2.0 * s / delta, 2.0 * s * s / opts.root_sd)  # |curvature| of a near root
-    segment = [eps * b + c for b, c in zip(v, dx)]  # from x - dx to x + eps v
-    if problem.curvature_bound([a - c for a, c in zip(x, dx)], v, segment) < 0.999 * limit * eps:
+    segment = (eps * dp + math.hypot(*[dx[i] for i in pos]),
+               eps * da + math.hypot(*[dx[i] for i in ang]))  # from x - dx to x + eps v
+    x_prev = [a - b for a, b in zip(x, dx)]
+    if problem.curvature_bound(x_prev, (dp, da), segment) < 0.999 * limit * eps:
         return math.inf  # |curvature| below the limit for sure: no root predicted
+    hi, lo = max(v), min(v)
+    if -lo > hi or (-lo == hi and v.index(lo) < v.index(hi)):  # weakest_sign on the list
+        v = [-a for a in v]
     x_eps = [a + eps * b for a, b in zip(x, v)]
     try:
         M1 = problem.weighted_stacked(x_eps)

@@ -319,15 +319,16 @@ class DKProblem:
         A *= self._inv_std_col
         return A
 
-    def curvature_bound(self, x: list, v: list, w: list) -> float:
-        """Upper bound on ``||d/dt J_w(x + t w) v||`` for ``0 <= t <= 1`` (lists of k floats;
+    def curvature_bound(self, x: list, v: tuple[float, float], w: tuple[float, float]) -> float:
+        """Upper bound on ``||d/dt J_w(x + t w) v||`` for ``0 <= t <= 1`` (``x`` a list of the
+        unknowns; ``v``, ``w``: the norms of the position and angle parts of the directions;
         :meth:`FastKinematics.yaw_curvature_bound`); inf without a fixed tilt."""
         if not self.fixed:
             return math.inf
         if self._tilted is None:
             self._tilted = self.kinematics.tilt_with(*self._fixed_angles[:2], self._tilt_constants)
         if self.fixed == "attitude":  # yaw imposed: no yaw component
-            x, v, w = [*x, self._fixed_angles[2]], [*v, 0.0], [*w, 0.0]
+            x = [*x, self._fixed_angles[2]]
         return self.kinematics.yaw_curvature_bound(x, self._tilted, v, w, *self._use)
 
     def weighted_residual(self, x: ArrayLike) -> np.ndarray:

@@ -308,30 +308,31 @@ class FastKinematics:
     def yaw_curvature_bound(
         x: Sequence[float],
         tilted: list[tuple[Any, ...]],
-        v: Sequence[float],
-        w: Sequence[float],
+        v: tuple[float, float],
+        w: tuple[float, float],
         lengths: bool = True,
         swivel: bool = True,
     ) -> float:
-        """Upper bound on ``||d/dt J_w(x + t w) v||`` (the weighted rows of :meth:`yaw_rows`)
-        for ``0 <= t <= 1``: the second directional derivative of the residual along the
-        segment from ``x = (x, y, z, psi)`` to ``x + w``; inf where the bound does not apply
-        (the segment reaches a swivel axis or a pulley circle).
+        """Upper bound on ``||d/dt J_w(x + t w) v||`` for ``0 <= t <= 1``, ``J_w`` the weighted
+        rows of :meth:`yaw_rows` at ``x = (x, y, z, psi)``: the second directional derivative of
+        the residual along any segment from ``x`` of direction ``w``, for any ``v`` and ``w``
+        of these sizes (position part [m], yaw part [rad]): ``v = (|v_p|, |v_psi|)``, ``w =
+        (|w_p|, |w_psi|)``; inf where the bound does not apply (the segment may reach a swivel
+        axis or a pulley circle).
 
         Per cable, with ``a = p + Rz(psi) b``: ``|da/dt| <= D = |v_p| + |v_psi| R`` (``R = |b_xy|``
         is constant in yaw), ``|d^2 a| = |v_psi w_psi| R``; ``dl = t . da`` (Eq. 2.46) and
         ``dt = n (n . da) / |rho| + sin(psi) w (w . da) / (u . varrho)`` (Eqs. 2.34, 2.41) and
         ``|sin psi| <= (u . varrho + 2 r) / |rho|`` (the tangency point is within 2 r of the
         axis), so ``|d^2 l| <= |d^2 a| + D_v D_w (1 + 2 r / u . varrho) / |rho|``; ``d sigma
-        = w . da / (u .
-        varrho)`` (Eq. 2.34) and the polar angle's Hessian has norm ``1 / (u . varrho)^2``, so
-        ``|d^2 sigma| <= |d^2 a| / (u . varrho) + D_v D_w / (u . varrho)^2``, with ``|rho|``,
-        ``u . varrho`` their lower bounds over the segment (the anchor moves at most ``D_w``).
+        = w . da / (u . varrho)`` (Eq. 2.34) and the polar angle's Hessian has norm ``1 / (u .
+        varrho)^2``, so ``|d^2 sigma| <= |d^2 a| / (u . varrho) + D_v D_w / (u . varrho)^2``,
+        with ``|rho|``, ``u . varrho`` their lower bounds over the segment (the anchor moves at
+        most ``D_w``: both are distances, 1-Lipschitz in the anchor).
         """
         px, py, pz, psi = x
         cp, sp = cos(psi), sin(psi)
-        vp, v3 = hypot(v[0], v[1], v[2]), abs(v[3])
-        wp, w3 = hypot(w[0], w[1], w[2]), abs(w[3])
+        (vp, v3), (wp, w3) = v, w
         total = 0.0
         for bx, by, bzd, dx, dy, ix, iy, iz, jx, jy, jz, kx, ky, kz, r, w_l, w_s in tilted:
             wx, wy = cp * bx - sp * by, sp * bx + cp * by  # a' = Rz(psi) b
@@ -347,7 +348,7 @@ class FastKinematics:
                 dist = hypot(vu + move - r, kx * vx + ky * vy + kz * vz) - move
                 if dist <= r:
                     return math.inf
-                rho = sqrt(dist * dist - r * r)  # |sin psi| <= (u . varrho + 2 r) / |rho|
+                rho = sqrt(dist * dist - r * r)
                 bound = (d2a + dvdw * (1.0 + 2.0 * r / vu) / rho) * w_l
                 total += bound * bound
             if swivel:
