@@ -92,16 +92,19 @@ def _probe(
     v``; ``M`` is at ``x - dx``), skipped when the curvature bound of
     :meth:`DKProblem.curvature_bound` over that segment proves no root is predicted."""
     s, v = math.sqrt(lam[0]), V[:, 0].tolist()
-    pos, ang = problem.position_index, problem.angle_index
-    dp, da = math.hypot(*[v[i] for i in pos]), math.hypot(*[v[i] for i in ang])
+    if problem.fixed == "roll_pitch":  # unknowns x, y, z, yaw
+        dp, da = math.hypot(v[0], v[1], v[2]), abs(v[3])
+        sp, sa = math.hypot(dx[0], dx[1], dx[2]), abs(dx[3])
+    else:
+        pos, ang = problem.position_index, problem.angle_index
+        dp, da = math.hypot(*[v[i] for i in pos]), math.hypot(*[v[i] for i in ang])
+        sp, sa = math.hypot(*[dx[i] for i in pos]), math.hypot(*[dx[i] for i in ang])
     delta = min(opts.max_step[0] / dp if dp > 0 else math.inf,
                 opts.max_step[1] / da if da > 0 else math.inf)  # fmt: skip
     eps = 0.1 * delta
     limit = min(2.0 * s / delta, 2.0 * s * s / opts.root_sd)  # |curvature| of a near root
-    segment = (eps * dp + math.hypot(*[dx[i] for i in pos]),
-               eps * da + math.hypot(*[dx[i] for i in ang]))  # from x - dx to x + eps v
-    x_prev = [a - b for a, b in zip(x, dx)]
-    if problem.curvature_bound(x_prev, (dp, da), segment) < 0.999 * limit * eps:
+    # the probe's secant runs from x - dx (M) to x + eps v: within eps |v| + |dx| of x
+    if problem.curvature_bound(x, (dp, da), (eps * dp + sp, eps * da + sa)) < 0.999 * limit * eps:
         return math.inf  # |curvature| below the limit for sure: no root predicted
     hi, lo = max(v), min(v)
     if -lo > hi or (-lo == hi and v.index(lo) < v.index(hi)):  # weakest_sign on the list

@@ -320,9 +320,10 @@ class DKProblem:
         return A
 
     def curvature_bound(self, x: list, v: tuple[float, float], w: tuple[float, float]) -> float:
-        """Upper bound on ``||d/dt J_w(x + t w) v||`` for ``0 <= t <= 1`` (``x`` a list of the
-        unknowns; ``v``, ``w``: the norms of the position and angle parts of the directions;
-        :meth:`FastKinematics.yaw_curvature_bound`); inf without a fixed tilt."""
+        """Upper bound on ``||d/dt J_w(x' + t w) v||`` for ``0 <= t <= 1`` and segment ends
+        within ``w`` of the unknowns ``x`` (a list; ``v``, ``w``: the norms of the position
+        and angle parts of the directions; :meth:`FastKinematics.yaw_curvature_bound`); inf
+        without a fixed tilt."""
         if not self.fixed:
             return math.inf
         if self._tilted is None:

@@ -313,12 +313,12 @@ class FastKinematics:
         lengths: bool = True,
         swivel: bool = True,
     ) -> float:
-        """Upper bound on ``||d/dt J_w(x + t w) v||`` for ``0 <= t <= 1``, ``J_w`` the weighted
-        rows of :meth:`yaw_rows` at ``x = (x, y, z, psi)``: the second directional derivative of
-        the residual along any segment from ``x`` of direction ``w``, for any ``v`` and ``w``
-        of these sizes (position part [m], yaw part [rad]): ``v = (|v_p|, |v_psi|)``, ``w =
-        (|w_p|, |w_psi|)``; inf where the bound does not apply (the segment may reach a swivel
-        axis or a pulley circle).
+        """Upper bound on ``||d/dt J_w(x' + t w) v||``, ``J_w`` the weighted rows of
+        :meth:`yaw_rows`: the second directional derivative of the residual along a segment
+        ``x' + t w`` (``0 <= t <= 1``) whose ends lie within ``w`` of ``x = (x, y, z, psi)``,
+        for any ``v`` and ``w`` of these sizes (position part [m], yaw part [rad]): ``v =
+        (|v_p|, |v_psi|)``, ``w = (|w_p|, |w_psi|)``; inf where the bound does not apply (the
+        segment may reach a swivel axis or a pulley circle).
 
         Per cable, with ``a = p + Rz(psi) b``: ``|da/dt| <= D = |v_p| + |v_psi| R`` (``R = |b_xy|``
         is constant in yaw), ``|d^2 a| = |v_psi w_psi| R``; ``dl = t . da`` (Eq. 2.46) and
