@@ -9,6 +9,7 @@ from test_dk_poses import equilibrium_poses
 
 import cdpr_pin
 from cdpr_pin.dk import DKError, checks, direct_kinematics
+from cdpr_pin.dk.problem import DKProblem
 from cdpr_pin.kinematics.spatial import rotation_angle, rpy_matrix
 
 
@@ -176,9 +177,7 @@ def test_curvature_bound_bounds_the_probe_secant(name):
     ik = robot.inverse_kinematics_batch(poses, check=False)
     worst, tight = 0.0, 0
     for k, zeta in enumerate(poses):
-        problem = cdpr_pin.dk.problem.DKProblem(
-            robot, ik.lengths[k], ik.swivel[k], zeta[3:5]
-        )  # fixed roll/pitch: unknowns x, y, z, yaw
+        problem = DKProblem(robot, ik.lengths[k], ik.swivel[k], zeta[3:5])  # x, y, z, yaw
         x = problem.unknowns_of(zeta).tolist()
         for _ in range(5):
             v = rng.normal(size=4)
@@ -195,3 +194,33 @@ def test_curvature_bound_bounds_the_probe_secant(name):
             tight += bound < 1e6
     assert worst > 0.3  # a tight bound (0.65-0.7 here), not a vacuous one
     assert tight > 0.9 * len(poses) * 5
+
+
+def test_shortcuts_do_not_change_results(monkeypatch):
+    """The probe's skipped evaluation (curvature bound) and the chi-square shortcut of the
+    consistency check give the same results as the full checks, on fuzzed noisy and
+    noise-free solves (thesis and offset robots, lengths, swivel, both)."""
+    rng = np.random.default_rng(3)
+    cases = 0
+    for name in ("thesis", "offset"):
+        robot = cdpr_pin.embedded_robot(name)
+        poses = equilibrium_poses(robot, 40)
+        for sensors in (("lengths",), ("swivel",), ("lengths", "swivel")):
+            for k in range(25):
+                zeta = poses[k].copy()
+                zeta[3:5] += rng.uniform(-0.1, 0.1, 2)
+                ik = robot.inverse_kinematics(zeta)
+                noise = rng.uniform(0, 3) * 1e-3 * rng.normal(size=robot.n_cables)
+                meas = {s: getattr(ik, s) + noise for s in sensors}
+                guess = zeta + np.r_[rng.normal(0, 0.05, 3), rng.normal(0, 0.1, 3)]
+                out = []
+                for shortcut in (True, False):
+                    with monkeypatch.context() as m:
+                        if not shortcut:  # no bound proves anything: the full checks run
+                            m.setattr(DKProblem, "curvature_bound", lambda *a: np.inf)
+                            m.setattr(checks, "consistent_by_norm", lambda *a: False)
+                        res = direct_kinematics(robot, guess, roll_pitch=zeta[3:5], **meas)
+                    out.append((res.ok, res.status, res.root_distance, res.zeta.tolist()))
+                assert out[0] == out[1], (name, sensors, k, out)
+                cases += not out[0][0] or np.isfinite(out[0][2])
+    assert cases > 10  # some solves are flagged: the shortcuts are exercised both ways
