@@ -2,11 +2,14 @@
 (:func:`cdpr_pin.dk.smoother.direct_kinematics_smooth`), for offline pose estimation.
 
 Defaults: the real-hardware sensor sd's (:data:`cdpr_pin.dk.smoother.HARDWARE_STD`; ``--std``
-overrides), process noise estimated from the log, the log's ``yaw`` column (if complete) as a
-drifting heading (``--no-heading`` ignores it), ``--tilt-bias`` for a drifting inclinometer
-(roll/pitch with a random-walk bias each), no cable stretch unless ``--compliance C`` or
-``--compliance estimate`` (needs the log's ``tau_i`` columns). ``--out FILE.csv`` adds the
-smoothed standard deviations (``sd_x_m`` ... ``sd_yaw_rad``, RPY) to the poses table.
+sets the start) re-estimated from the residuals (``--noise fixed`` keeps them), process noise
+estimated from the log, the log's ``yaw`` column (if complete) as a drifting heading
+(``--no-heading`` ignores it), ``--tilt-bias auto`` (a random-walk roll/pitch bias of the
+inclinometer when swivel angles make it observable; ``on``/``off``), ``--compliance auto``
+(cable stretch estimated from the log's ``tau_i`` columns when it has lengths and varying
+tensions; ``estimate``, ``off`` or a compliance [m/N]). What was used and why is printed.
+``--out FILE.csv`` adds the smoothed standard deviations (``sd_x_m`` ... ``sd_yaw_rad``, RPY)
+to the poses table.
 """
 
 from __future__ import annotations
@@ -34,12 +37,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        "model; offline pose estimation)")  # fmt: skip
     group.add_argument("--no-heading", action="store_true",
                        help="do not use the log's yaw column as a drifting heading")  # fmt: skip
-    group.add_argument("--tilt-bias", action="store_true",
-                       help="the inclinometer's roll/pitch drift: a random-walk bias each "
-                       "(needs swivel angles or enough lengths)")  # fmt: skip
-    group.add_argument("--compliance", nargs="+", metavar="C",
-                       help="cable compliance [m/N] (one, or one per cable) or 'estimate', "
-                       "with the log's tau_i tensions (stretch about their mean)")  # fmt: skip
+    group.add_argument("--tilt-bias", nargs="?", const="on", default="auto",
+                       choices=("auto", "on", "off"),
+                       help="the inclinometer's roll/pitch drift: a random-walk bias each; "
+                       "auto (default): on with swivel angles, which make it observable "
+                       "(bare --tilt-bias: on)")  # fmt: skip
+    group.add_argument("--compliance", nargs="+", metavar="C", default=["auto"],
+                       help="cable stretch from the log's tau_i tensions (about their mean): "
+                       "auto (default: estimated when the log has lengths and varying "
+                       "tensions), estimate, off, or the compliance [m/N] (one, or one per "
+                       "cable)")  # fmt: skip
+    group.add_argument("--noise", choices=("estimate", "fixed"), default="estimate",
+                       help="sensor sd's: re-estimated from the smoothed residuals (default; "
+                       "started from --std) or fixed at --std")  # fmt: skip
     group.add_argument("--process-std", nargs="+", type=float, metavar="Q",
                        help="sqrt of the process intensities: 3 positions [m/s^1.5], 3 angles "
                        "[rad/s^1.5] (+ one per bias: roll, pitch with --tilt-bias, then heading, "
@@ -48,15 +58,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def smooth_options(args: argparse.Namespace, log: MeasurementLog) -> dict:
     """Keyword arguments of the smoother from the command line and the log."""
-    out: dict[str, Any] = {"t": log.t, "segment": log.segment, "tilt_bias": args.tilt_bias}
+    out: dict[str, Any] = {"t": log.t, "segment": log.segment, "tilt_bias": args.tilt_bias,
+                           "noise": args.noise}  # fmt: skip
     if log.yaw is not None and not args.no_heading and np.all(np.isfinite(log.yaw)):
         out["heading"] = log.yaw
-    if args.compliance is not None:
+    mode = args.compliance[0] if len(args.compliance) == 1 else None
+    if mode in ("auto", "off"):
+        out["compliance"] = mode
+        if mode == "auto" and log.tensions is not None:
+            out["tensions"] = log.tensions  # incomplete: skipped by the smoother, with reason
+    else:
         if log.tensions is None or not np.all(np.isfinite(log.tensions)):
             raise ConfigurationError("--compliance needs complete tau_i columns in the log")
         out["tensions"] = log.tensions
-        out["compliance"] = "estimate" if args.compliance == ["estimate"] else _floats(
-            args.compliance)  # fmt: skip
+        out["compliance"] = "estimate" if mode == "estimate" else _floats(args.compliance)
     if args.process_std is not None:
         out["process_std"] = args.process_std
     return out
@@ -67,7 +82,7 @@ def _floats(values: list[str]) -> list[float]:
         return [float(v) for v in values]
     except ValueError as exc:
         raise ConfigurationError(
-            f"--compliance: numbers [m/N] or 'estimate', got {values}"
+            f"--compliance: auto, estimate, off or numbers [m/N], got {values}"
         ) from exc
 
 
@@ -101,7 +116,8 @@ def summary(robot: Robot, path: Any, res: DKSmoothResult, out: Any) -> dict:
         "n_inconsistent": int(np.count_nonzero(~res.consistent)),
         "segments": [{"first_sample": a, "iterations": it, "status": st}
                      for a, it, st in zip(res.restarts, res.iterations, res.segment_status)],
-        "process_std": res.process_std.tolist(),
+        "process_std": res.process_std.tolist(), "choices": dict(res.choices),
+        "sensor_std": res.sensor_std.tolist(), "channels": list(res.channels),
         "compliance": None if res.compliance is None else res.compliance.tolist(),
         "median_std_mm": (1e3 * med[:3]).tolist(), "median_std_deg": np.degrees(med[3:]).tolist(),
         "per_sample_failed": res.per_sample.n_failed,
@@ -125,6 +141,8 @@ def print_human(s: dict) -> None:
     mm, deg = s["median_std_mm"], s["median_std_deg"]
     print("median sd: " + ", ".join(f"{n} {v:.2f} mm" for n, v in zip(RPY, mm)) + ", "
           + ", ".join(f"{n} {v:.2f} deg" for n, v in zip(RPY[3:], deg)))  # fmt: skip
+    for name, why in s["choices"].items():
+        print(f"{name.replace('_', ' ')}: {why}")
     q = s["process_std"]
     print(f"process sd (constant velocity): {q[0]:.3g} {q[1]:.3g} {q[2]:.3g} m/s^1.5, "
           f"{q[3]:.3g} {q[4]:.3g} {q[5]:.3g} rad/s^1.5")  # fmt: skip

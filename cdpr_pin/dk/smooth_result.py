@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -17,14 +17,20 @@ class DKSmoothResult(SeriesResiduals):
     """Smoothed poses of a series, one row per sample (N).
 
     ``std`` (N, 6): RPY standard deviations from the smoothed covariance (the inverse of the
-    Gauss-Newton Hessian of the whole segment); ``velocity_rpy`` (N, 6) the smoothed rates;
+    Gauss-Newton Hessian of the whole segment, with the sensor variances inflated for
+    correlated errors unless ``uncertainty="white"``); ``velocity_rpy`` (N, 6) the smoothed rates;
     ``restarts`` the first sample of every segment, ``iterations`` and ``segment_status`` per
     segment; ``process_std`` (6,) ``sqrt(q)`` of the constant-velocity model [m/s^1.5,
     rad/s^1.5] (given or estimated); ``compliance`` (n,) [m/N] the stretch model used (None:
     none), with ``compliance_std`` when estimated (white-noise model: optimistic on real
     data); ``heading_bias`` the smoothed bias of a heading input; ``per_sample`` the
     warm-started series the smoother started from; ``failures`` {sample: reason} for every
-    sample that is not ok.
+    sample that is not ok. ``sensor_std`` (m,) the sd's of the measurement rows and
+    ``bias_sensor_std`` those of the biased angle sensors (roll, pitch, heading), estimated
+    unless ``noise="fixed"``; ``choices`` what the smoother used and why (``tilt_bias``,
+    ``compliance``, ``noise``, ``uncertainty``: "on (auto: ...)", "off (auto: no tensions)",
+    ...); ``variance_inflation`` the factors of the sensor variances behind ``std`` (rows,
+    then biased sensors; ``uncertainty="correlated"``, None with "white").
     """
 
     zeta: np.ndarray  # (N, 6) robot parametrization
@@ -49,6 +55,9 @@ class DKSmoothResult(SeriesResiduals):
     compliance_std: np.ndarray | None = None  # (n,) [m/N] sd of an estimated compliance
     heading_bias: np.ndarray | None = None  # (N,) [rad] the smoothed bias of a heading input
     tilt_bias: np.ndarray | None = None  # (N, 2) [rad] the smoothed roll/pitch biases
+    choices: Mapping[str, str] = field(default_factory=dict)  # tilt_bias, compliance, noise
+    bias_sensor_std: np.ndarray | None = None  # white-noise sd of the biased angle sensors
+    variance_inflation: np.ndarray | None = None  # (m + biased,) long-run variance factors
 
     def raise_if_failed(self, where: str = "smoother") -> None:
         """:class:`~cdpr_pin.dk.result.DKError` naming the first failed sample, unless all ok."""

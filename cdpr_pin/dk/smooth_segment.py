@@ -142,6 +142,25 @@ class SegmentSmoother:
         pose = per[:, :m].reshape(-1, self.order + 1, 6).sum(axis=(0, 1)) / (self.order + 1)
         return np.r_[pose, per[:, m:].sum(axis=0)], len(e)
 
+    def residuals(self, S: Any) -> NDArray[np.float64]:
+        """Weighted residuals (K, m + biased sensors) at states S."""
+        rw = self.bp.evaluate(S[:, :6], _ALL, jacobian=False)[0]
+        return np.column_stack([rw, *self._biased_residuals(S)])
+
+    def measurement_statistics(self, S: Any, Sigma: Any) -> tuple:
+        """EM statistics of the sensor variances: ``E[r_w^2]`` under the smoothed posterior
+        (linearized: ``r_w^2 + diag(J_w Sigma J_w^T)``) summed over the samples, per
+        measurement row (m,) and per biased sensor; and K."""
+        M, _ = self.bp.evaluate(S[:, :6], _ALL)
+        J, r = M[..., :6], M[..., 6]
+        rows = r**2 + np.einsum("kmi,kij,kmj->km", J, Sigma[:, :6, :6], J)
+        extra = []
+        for i, ((j, _, sd), rb) in enumerate(zip(self.biased, self._biased_residuals(S))):
+            b = self.m + i
+            var = Sigma[:, j, j] + Sigma[:, b, b] + 2.0 * Sigma[:, j, b]
+            extra.append(float(np.sum(rb**2 + var / sd**2)))
+        return rows.sum(axis=0), np.array(extra), len(S)
+
 
 class CableStretch:
     """Cable stretch ``compliance (tau - tau_ref)`` added to the measured lengths."""

@@ -46,6 +46,14 @@ from cdpr_pin.dk import blocktri, checks
 from cdpr_pin.dk.batch import BatchProblem
 from cdpr_pin.dk.problem import DKProblem, measurement_arrays
 from cdpr_pin.dk.series import direct_kinematics_series, segment_starts
+from cdpr_pin.dk.smooth_auto import (
+    UNCERTAINTY,
+    long_run_factors,
+    resolve_compliance,
+    resolve_noise,
+    resolve_tilt_bias,
+    variance_update,
+)
 from cdpr_pin.dk.smooth_result import DKSmoothResult
 from cdpr_pin.dk.smooth_segment import CableStretch, SegmentSmoother
 from cdpr_pin.exceptions import ConfigurationError
@@ -104,11 +112,13 @@ def direct_kinematics_smooth(
     process_std: ArrayLike | None = None,
     heading: ArrayLike | None = None,
     heading_std: float = HEADING_STD,
-    tilt_bias: bool = False,
+    tilt_bias: bool | str = "auto",
     tilt_std: float = HEADING_STD,
     tensions: ArrayLike | None = None,
-    compliance: ArrayLike | str | None = None,
+    compliance: ArrayLike | str | None = "auto",
     reference_tension: ArrayLike | None = None,
+    noise: str = "fixed",
+    uncertainty: str = "correlated",
     order: int = 1,
     max_iterations: int = 30,
     em_iterations: int = 30,
@@ -138,10 +148,16 @@ def direct_kinematics_smooth(
     if order not in (1, 2):
         raise ConfigurationError(f"order: 1 (constant velocity) or 2 (constant acceleration), "
                                  f"got {order!r}")  # fmt: skip
+    starts = list(segment_starts(segment, n_samples))
+    bounds = list(zip(starts, [*starts[1:], n_samples]))
+    use_tilt, tilt_why = resolve_tilt_bias(tilt_bias, data, max(b - a for a, b in bounds))
+    compliance, tensions, stretch_why = resolve_compliance(compliance, tensions, data, n_samples)
+    estimate_noise, noise_why = resolve_noise(noise)
+    if uncertainty not in UNCERTAINTY:
+        raise ConfigurationError(f"uncertainty: one of {UNCERTAINTY}, got {uncertainty!r}")
+    choices = {"tilt_bias": tilt_why, "compliance": stretch_why, "noise": noise_why}
     biased = []  # (RPY angle index, measurements, white-noise sd)
-    if tilt_bias:
-        if "roll_pitch" not in data:
-            raise ConfigurationError("tilt_bias needs roll_pitch")
+    if use_tilt:
         biased += [(3, data["roll_pitch"][:, 0], tilt_std), (4, data["roll_pitch"][:, 1], tilt_std)]
     if heading is not None:
         biased.append((5, _times(heading, n_samples, "heading"), heading_std))
@@ -151,12 +167,10 @@ def direct_kinematics_smooth(
         robot, guess, **stretch.data(0, n_samples), weights=std, t=t, segment=segment,
         progress=progress, **series_options,
     )  # fmt: skip
-    starts = list(segment_starts(segment, n_samples))
-    bounds = list(zip(starts, [*starts[1:], n_samples]))
     Z0 = _filled(per_sample.zeta_rpy, per_sample.ok, bounds)
-    rows = [k for k in data if not (tilt_bias and k == "roll_pitch")]  # biased: own rows
-    template = DKProblem(robot, **{k: data[k][0] for k in rows}, weights=std,
-                         roll_pitch_mode="weighted")  # fmt: skip
+    rows = [k for k in data if not (use_tilt and k == "roll_pitch")]  # biased: own rows
+    given = DKProblem(robot, **{k: data[k][0] for k in rows}, weights=std,
+                      roll_pitch_mode="weighted")  # fmt: skip
     fixed_q = process_std is not None
     if fixed_q:
         q = _process_q(process_std, len(biased))
@@ -164,11 +178,12 @@ def direct_kinematics_smooth(
         q = _initial_q(Z0, t, bounds, order, biased)
     states = [_initial_states(Z0[a:b], t[a:b], order, [y[a:b] for _, y, _ in biased],
                               [j for j, _, _ in biased]) for a, b in bounds]  # fmt: skip
-    rounds = 1 if fixed_q and not stretch.estimate else max(1, em_iterations)
+    var = np.ones(given.n_measurements + len(biased))  # variance factors of the given sd's
+    iterate = not fixed_q or stretch.estimate or estimate_noise
+    rounds = max(1, em_iterations) if iterate else 1
+    build = _Builder(robot, given, data, rows, stretch, bounds, t, order, biased)
     for rnd in range(rounds):
-        segs = [SegmentSmoother(BatchProblem(robot, template, _select(stretch.data(a, b), rows)),
-                                t[a:b], order, [(j, y[a:b], sd) for j, y, sd in biased])
-                for a, b in bounds]  # fmt: skip
+        template, segs, sd_b = build(var)
         out = [seg.smooth(S, q, max_iterations) for seg, S in zip(segs, states)]
         states = [o[0] for o in out]
         covs = [blocktri.selected_inverse(o[1]) if o[1] is not None else None for o in out]
@@ -177,15 +192,86 @@ def direct_kinematics_smooth(
             q_new = _em_q(segs, states, covs, q)
             changed = changed or bool(np.max(np.abs(np.log(q_new / q))) > 1e-2)
             q = q_new
+        if estimate_noise:
+            var_new = _em_r(segs, states, covs, var)
+            changed = changed or bool(np.max(np.abs(np.log(var_new / var))) > 2e-2)
+            var = var_new
         if progress is not None:
             progress(rnd + 1, rounds, "smoother (EM rounds)")
         if not changed:
             break
     bias = np.concatenate([o[0][:, segs[0].m :] for o in out])
     biases = {"heading_bias": bias[:, -1] if heading is not None else None,
-              "tilt_bias": bias[:, :2] if tilt_bias else None}  # fmt: skip
-    return _result(robot, template, segs, out, covs, per_sample, t, starts, q, stretch,
+              "tilt_bias": bias[:, :2] if use_tilt else None, "choices": choices,
+              "bias_sensor_std": np.array([sd for _, _, sd in sd_b])}  # fmt: skip
+    if uncertainty == "correlated":
+        factors = long_run_factors([seg.residuals(S) for seg, S in zip(segs, states)])
+        covs_u = _inflated_covariances(build(var * factors)[1], states, covs, q)
+        biases["variance_inflation"] = factors
+        choices["uncertainty"] = (
+            f"correlated errors (sensor variances x {np.min(factors):.1f}"
+            f"-{np.max(factors):.1f}, long-run variance of the residuals)"
+        )
+    else:
+        covs_u = covs
+        choices["uncertainty"] = "white sensor noise"
+    return _result(robot, template, segs, out, covs, covs_u, per_sample, t, starts, q, stretch,
                    series_options, biases)  # fmt: skip
+
+
+class _Builder:
+    """The segment smoothers at variance factors ``var`` of the given sd's (rows, then the
+    biased sensors): ``(template, segments, biased sensors with their sd)``."""
+
+    def __init__(self, robot: Robot, given: DKProblem, data: dict, rows: list,
+                 stretch: CableStretch, bounds: list, t: Any, order: int,
+                 biased: list) -> None:  # fmt: skip
+        self.robot, self.given, self.data, self.rows = robot, given, data, rows
+        self.stretch, self.bounds, self.t = stretch, bounds, t
+        self.order, self.biased = order, biased
+
+    def __call__(self, var: Any) -> tuple:
+        robot, rows, t, n = self.robot, self.rows, self.t, self.given.n_measurements
+        template = _scaled(robot, self.given, var, self.data, rows)
+        sd_b = [(j, y, sd * math.sqrt(v)) for (j, y, sd), v in zip(self.biased, var[n:])]
+        segs = [SegmentSmoother(BatchProblem(robot, template,
+                                             _select(self.stretch.data(a, b), rows)),
+                                t[a:b], self.order, [(j, y[a:b], sd) for j, y, sd in sd_b])
+                for a, b in self.bounds]  # fmt: skip
+        return template, segs, sd_b
+
+
+def _inflated_covariances(segs: list, states: list, covs: list, q: Any) -> list:
+    """Smoothed covariances (selected inverse) of the Gauss-Newton Hessian at the final states
+    with the inflated sensor variances of ``segs`` (None where a segment failed)."""
+    out = []
+    for seg, S, cov in zip(segs, states, covs):
+        if cov is None:
+            out.append(None)
+            continue
+        A, B, _, _ = seg.normal_equations(S, *seg.process(q))
+        out.append(blocktri.selected_inverse(blocktri.factor(A, B)))
+    return out
+
+
+def _scaled(robot: Robot, given: DKProblem, var: Any, data: dict, rows: list) -> DKProblem:
+    """The measurement template with the given sd's scaled by ``sqrt(var)`` per row."""
+    if np.all(var[: given.n_measurements] == 1.0):
+        return given
+    weights = {b.name: b.std * np.sqrt(var[b.rows]) for b in given.blocks}
+    return DKProblem(robot, **{k: data[k][0] for k in rows}, weights=weights,
+                     roll_pitch_mode="weighted")  # fmt: skip
+
+
+def _em_r(segs: list, states: list, covs: list, var: Any) -> Any:
+    """The EM update of the variance factors (rows, then biased sensors) from every converged
+    segment."""
+    num, den = np.zeros(len(var)), 0
+    for seg, S, cov in zip(segs, states, covs):
+        if cov is not None:
+            rows, extra, k = seg.measurement_statistics(S, cov[0])
+            num, den = num + np.r_[rows, extra], den + k
+    return variance_update(num, den, var)
 
 
 def _select(data: dict, names: list) -> dict:
@@ -257,7 +343,7 @@ def _initial_states(Z: Any, t: Any, order: int, offsets: list, angles: list) -> 
 
 
 def _result(robot: Robot, template: DKProblem, segs: list, out: list, covs: list,
-            per_sample: Any, t: Any, starts: list, q: Any, stretch: CableStretch,
+            covs_u: list, per_sample: Any, t: Any, starts: list, q: Any, stretch: CableStretch,
             options: dict, biases: dict) -> DKSmoothResult:  # fmt: skip
     S = np.concatenate([o[0] for o in out])
     Z = S[:, :6].copy()
@@ -267,7 +353,7 @@ def _result(robot: Robot, template: DKProblem, segs: list, out: list, covs: list
             np.full((len(o[0]), 6), np.nan)
             if c is None
             else np.sqrt(np.einsum("kii->ki", c[0][:, :6, :6]))
-            for o, c in zip(out, covs)
+            for o, c in zip(out, covs_u)
         ]
     )
     rw = np.concatenate([seg.bp.evaluate(o[0][:, :6], _ALL, jacobian=False)[0]
