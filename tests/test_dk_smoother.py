@@ -126,7 +126,7 @@ def test_drifting_inclinometer_bias(swing):
     drift = np.radians(0.6) * np.c_[np.sin(np.pi * s), s - 0.5]
     meas["roll_pitch"] = exact(robot, truth)["roll_pitch"] + drift
     meas["roll_pitch"] += np.radians(0.1) * rng.standard_normal(drift.shape)
-    plain = direct_kinematics_smooth(robot, truth[0], **meas, t=t)
+    plain = direct_kinematics_smooth(robot, truth[0], **meas, t=t, tilt_bias="off")
     res = direct_kinematics_smooth(robot, truth[0], **meas, t=t, tilt_bias=True)
     assert res.converged.all()
     roll, roll0 = (np.abs(errors(r.zeta_rpy, truth)[:, 3]) for r in (res, plain))

@@ -47,9 +47,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        "auto (default: estimated when the log has lengths and varying "
                        "tensions), estimate, off, or the compliance [m/N] (one, or one per "
                        "cable)")  # fmt: skip
-    group.add_argument("--noise", choices=("estimate", "fixed"), default="estimate",
-                       help="sensor sd's: re-estimated from the smoothed residuals (default; "
-                       "started from --std) or fixed at --std")  # fmt: skip
+    group.add_argument("--noise", choices=("auto", "estimate", "fixed"), default="auto",
+                       help="sensor sd's: auto (default): --std, the white noise of the "
+                       "drifting angle sensors estimated; estimate: every sd re-estimated from "
+                       "the residuals; fixed: --std")  # fmt: skip
     group.add_argument("--process-std", nargs="+", type=float, metavar="Q",
                        help="sqrt of the process intensities: 3 positions [m/s^1.5], 3 angles "
                        "[rad/s^1.5] (+ one per bias: roll, pitch with --tilt-bias, then heading, "

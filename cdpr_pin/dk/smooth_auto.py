@@ -14,7 +14,10 @@ nuisance states are observable in a log, and the variance components of its sens
   Newey-West bandwidth ``L = ceil(4 (N / 100)^(2/9))``, ``gamma_k`` the lag-k autocovariance of
   the smoothed weighted residuals about zero, within segments) and the covariance is that of
   the Gauss-Newton Hessian with the inflated variances.
-- Sensor noise (``noise="estimate"``, not the default): the sd of every measurement channel
+- Sensor noise: ``noise="auto"`` (default) estimates the white-noise sd of the angle sensors
+  with a drifting bias (tilt bias, heading: a local-level model, white noise and drift are
+  separable), not below the given ``tilt_std`` / ``heading_std`` (the sensor's resolution),
+  and keeps the given sd's of the other rows; ``"estimate"``: the sd of every channel
   re-estimated from the smoothed residuals by expectation-maximization (variance components:
   ``sd_i^2 <- mean_k E[r_ik^2]`` under the smoothed posterior), started from the given sd's.
   For white sensor noise; with correlated errors (real data) the poses absorb them and the
@@ -52,7 +55,7 @@ MIN_BIAS_SAMPLES = 50
 #: cable's tension over the log [N] (a constant tension is a length offset, not a stretch).
 MIN_STRETCH_SAMPLES = 50
 MIN_TENSION_SD = 1.0
-NOISE_MODES = ("estimate", "fixed")
+NOISE_MODES = ("auto", "estimate", "fixed")
 UNCERTAINTY = ("correlated", "white")
 #: Variance components: the estimated sd stays within this factor of the given one.
 NOISE_RANGE = 1e-2
@@ -111,13 +114,18 @@ def resolve_compliance(
     return "estimate", tau, "estimated (auto: lengths and tensions)"
 
 
-def resolve_noise(noise: str) -> tuple[bool, str]:
-    """``(estimate, reason)`` for ``noise`` "estimate" or "fixed"."""
+def resolve_noise(noise: str) -> tuple[bool, bool, str]:
+    """``(estimate, rows, reason)`` for ``noise`` (:data:`NOISE_MODES`): "auto" the white-noise
+    sd of the biased angle sensors estimated, "estimate" also every measurement row, "fixed"
+    none."""
     if noise not in NOISE_MODES:
         raise ConfigurationError(f"noise: one of {NOISE_MODES}, got {noise!r}")
     if noise == "fixed":
-        return False, "fixed (the given sd's)"
-    return True, "estimated (variance components from the smoothed residuals)"
+        return False, False, "fixed (the given sd's)"
+    if noise == "auto":
+        return True, False, ("the given sd's; white noise of the drifting angle sensors "
+                             "estimated")  # fmt: skip
+    return True, True, "estimated (variance components from the smoothed residuals)"
 
 
 def variance_update(num: Any, den: int, current: Any) -> Any:

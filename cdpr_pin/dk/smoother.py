@@ -117,7 +117,7 @@ def direct_kinematics_smooth(
     tensions: ArrayLike | None = None,
     compliance: ArrayLike | str | None = "auto",
     reference_tension: ArrayLike | None = None,
-    noise: str = "fixed",
+    noise: str = "auto",
     uncertainty: str = "correlated",
     order: int = 1,
     max_iterations: int = 30,
@@ -129,17 +129,22 @@ def direct_kinematics_smooth(
 
     ``guess`` and ``segment`` as :func:`~cdpr_pin.dk.series.direct_kinematics_series` (the
     start); ``t`` (N,) sample times [s]; ``weights`` sensor sd's (default
-    :data:`HARDWARE_STD`); ``process_std`` (6,) ``sqrt(q)`` [m/s^1.5, rad/s^1.5] (plus one
-    per biased sensor, roll, pitch then heading: the bias's random walk [rad/s^0.5];
-    default: estimated by EM, at most ``em_iterations`` rounds); ``heading`` (N,) [rad]: a
-    drifting yaw measurement (the yaw of an inclinometer or AHRS, any zero) ``psi + b(t)``
-    with a random-walk bias ``b`` and white noise of sd ``heading_std``; ``tilt_bias``: the
+    :data:`HARDWARE_STD`); ``process_std`` (6,) ``sqrt(q)`` [m/s^1.5, rad/s^1.5] (the biases'
+    then estimated; or also one per biased sensor, roll, pitch then heading: the bias's random
+    walk [rad/s^0.5]; default: all estimated by EM, at most ``em_iterations`` rounds);
+    ``heading`` (N,) [rad]: a drifting yaw measurement (the yaw of an inclinometer or AHRS,
+    any zero) ``psi + b(t)`` with a random-walk bias ``b`` and white noise of sd
+    ``heading_std``; ``tilt_bias`` "auto" (on with swivel angles,
+    :func:`~cdpr_pin.dk.smooth_auto.resolve_tilt_bias`), "on"/True, "off"/False: the
     roll/pitch also drift (a random-walk bias each, white noise of sd ``tilt_std``);
-    ``tensions`` (N, n) [N] with ``compliance`` ((n,) or scalar [m/N], or "estimate") and
-    ``reference_tension`` (n,) (default: the series' mean
-    tension, right when the lengths were calibrated on this series without a stretch model;
-    0 for unstretched lengths); ``order`` 1 (constant velocity) or 2 (constant
-    acceleration). Other keywords go to the series.
+    ``tensions`` (N, n) [N] with ``compliance`` "auto" (estimated when observable,
+    :func:`~cdpr_pin.dk.smooth_auto.resolve_compliance`), "estimate", "off", or (n,) or
+    scalar [m/N], and ``reference_tension`` (n,) (default: the series' mean tension, right
+    when the lengths were calibrated on this series without a stretch model; 0 for
+    unstretched lengths); ``noise`` "auto", "estimate" or "fixed" and ``uncertainty``
+    "correlated" or "white" (:mod:`~cdpr_pin.dk.smooth_auto`); ``order`` 1 (constant
+    velocity) or 2 (constant acceleration). Other keywords go to the series. What was chosen
+    and why: ``DKSmoothResult.choices``.
     """
     n_samples, data = measurement_arrays(
         robot.n_cables, lengths=lengths, swivel=swivel, roll_pitch=roll_pitch, attitude=attitude
@@ -152,16 +157,16 @@ def direct_kinematics_smooth(
     bounds = list(zip(starts, [*starts[1:], n_samples]))
     use_tilt, tilt_why = resolve_tilt_bias(tilt_bias, data, max(b - a for a, b in bounds))
     compliance, tensions, stretch_why = resolve_compliance(compliance, tensions, data, n_samples)
-    estimate_noise, noise_why = resolve_noise(noise)
+    estimate_noise, noise_rows, noise_why = resolve_noise(noise)
     if uncertainty not in UNCERTAINTY:
         raise ConfigurationError(f"uncertainty: one of {UNCERTAINTY}, got {uncertainty!r}")
     choices = {"tilt_bias": tilt_why, "compliance": stretch_why, "noise": noise_why}
+    std = {**HARDWARE_STD, **(weights or {})}
     biased = []  # (RPY angle index, measurements, white-noise sd)
     if use_tilt:
         biased += [(3, data["roll_pitch"][:, 0], tilt_std), (4, data["roll_pitch"][:, 1], tilt_std)]
     if heading is not None:
         biased.append((5, _times(heading, n_samples, "heading"), heading_std))
-    std = {**HARDWARE_STD, **(weights or {})}
     stretch = CableStretch(robot.n_cables, data, tensions, compliance, reference_tension)
     per_sample = direct_kinematics_series(
         robot, guess, **stretch.data(0, n_samples), weights=std, t=t, segment=segment,
@@ -171,15 +176,14 @@ def direct_kinematics_smooth(
     rows = [k for k in data if not (use_tilt and k == "roll_pitch")]  # biased: own rows
     given = DKProblem(robot, **{k: data[k][0] for k in rows}, weights=std,
                       roll_pitch_mode="weighted")  # fmt: skip
-    fixed_q = process_std is not None
-    if fixed_q:
-        q = _process_q(process_std, len(biased))
-    else:
-        q = _initial_q(Z0, t, bounds, order, biased)
+    q = _initial_q(Z0, t, bounds, order, biased)
+    q, q_free = _process_q(process_std, q)
     states = [_initial_states(Z0[a:b], t[a:b], order, [y[a:b] for _, y, _ in biased],
                               [j for j, _, _ in biased]) for a, b in bounds]  # fmt: skip
     var = np.ones(given.n_measurements + len(biased))  # variance factors of the given sd's
-    iterate = not fixed_q or stretch.estimate or estimate_noise
+    r_free = np.r_[np.full(given.n_measurements, noise_rows), np.ones(len(biased), bool)]
+    r_free &= estimate_noise
+    iterate = q_free.any() or stretch.estimate or r_free.any()
     rounds = max(1, em_iterations) if iterate else 1
     build = _Builder(robot, given, data, rows, stretch, bounds, t, order, biased)
     for rnd in range(rounds):
@@ -188,12 +192,13 @@ def direct_kinematics_smooth(
         states = [o[0] for o in out]
         covs = [blocktri.selected_inverse(o[1]) if o[1] is not None else None for o in out]
         changed = stretch.update(segs, states, starts, q)
-        if not fixed_q:
-            q_new = _em_q(segs, states, covs, q)
+        if q_free.any():
+            q_new = np.where(q_free, _em_q(segs, states, covs, q), q)
             changed = changed or bool(np.max(np.abs(np.log(q_new / q))) > 1e-2)
             q = q_new
-        if estimate_noise:
-            var_new = _em_r(segs, states, covs, var)
+        if r_free.any():
+            var_new = np.where(r_free, _em_r(segs, states, covs, var), var)
+            var_new[given.n_measurements :] = np.maximum(var_new[given.n_measurements :], 1.0)
             changed = changed or bool(np.max(np.abs(np.log(var_new / var))) > 2e-2)
             var = var_new
         if progress is not None:
@@ -302,18 +307,28 @@ def _times(t: Any, n_samples: int, name: str = "t") -> NDArray[np.float64]:
     return arr
 
 
-def _process_q(process_std: Any, n_biased: int) -> NDArray[np.float64]:
-    size = 6 + n_biased
+def _process_q(process_std: Any, q0: Any) -> tuple:
+    """``(q, free)``: the process intensities (6 + biases,) from ``process_std`` (None: all
+    estimated from ``q0``; 6 numbers: the biases' estimated; all of them, or one) and which
+    are estimated by EM."""
+    size, n_biased = len(q0), len(q0) - 6
+    if process_std is None:
+        return q0, np.ones(size, bool)
     try:
-        sd = np.broadcast_to(np.asarray(process_std, dtype=float), (size,))
+        sd = np.asarray(process_std, dtype=float)
+        if sd.size == 6 and n_biased:
+            sd = np.r_[sd, np.sqrt(q0[6:])]
+        sd = np.broadcast_to(sd, (size,))
     except ValueError as exc:
-        raise ConfigurationError(f"process_std: expected {size} numbers") from exc
+        raise ConfigurationError(f"process_std: expected 6 or {size} numbers") from exc
     if not np.all(np.isfinite(sd)) or np.any(sd <= 0):
         raise ConfigurationError(
             f"process_std: {size} numbers > 0 [m/s^1.5 x3, rad/s^1.5 x3"
             + (f", {n_biased} biases rad/s^0.5]" if n_biased else "]")
         )
-    return sd**2
+    free = np.zeros(size, bool)
+    free[6:] = np.asarray(process_std, dtype=float).size == 6
+    return sd**2, free
 
 
 def _filled(Z: Any, ok: Any, bounds: list) -> NDArray[np.float64]:
