@@ -4,6 +4,11 @@ nuisance states are observable in a log, and the variance components of its sens
 - Inclinometer tilt bias (``tilt_bias="auto"``): on when roll/pitch and swivel angles are
   measured (the swivel angles with the lengths fix the platform's attitude, so a drifting
   roll/pitch offset is observable) and a segment has at least :data:`MIN_BIAS_SAMPLES`.
+  The drift must also be seen: the smoother runs with the bias, and when its rms drift about
+  the segment means is below :data:`TILT_DRIFT` times the inclinometer's white-noise sd (roll
+  and pitch) it runs again without. A bias constant over a segment is not evidence of a
+  drifting inclinometer: it cannot be told from a geometry (length offset) error, which it
+  would then carry into the attitude.
 - Cable compliance (``compliance="auto"``): estimated when lengths and load-cell tensions are
   given, the log has at least :data:`MIN_STRETCH_SAMPLES` and every tension varies (sd at
   least :data:`MIN_TENSION_SD`).
@@ -40,11 +45,13 @@ __all__ = [
     "MIN_STRETCH_SAMPLES",
     "MIN_TENSION_SD",
     "NOISE_MODES",
+    "TILT_DRIFT",
     "UNCERTAINTY",
     "long_run_factors",
     "resolve_compliance",
     "resolve_noise",
     "resolve_tilt_bias",
+    "tilt_drift",
     "variance_update",
 ]
 
@@ -55,6 +62,10 @@ MIN_BIAS_SAMPLES = 50
 #: cable's tension over the log [N] (a constant tension is a length offset, not a stretch).
 MIN_STRETCH_SAMPLES = 50
 MIN_TENSION_SD = 1.0
+#: Smallest rms drift of the smoothed tilt bias about its segment means, in units of the
+#: inclinometer's white-noise sd, for which the bias is kept (FreeMotion02: 3-5; simulated
+#: logs without drift: below 0.3).
+TILT_DRIFT = 1.0
 NOISE_MODES = ("auto", "estimate", "fixed")
 UNCERTAINTY = ("correlated", "white")
 #: Variance components: the estimated sd stays within this factor of the given one.
@@ -79,6 +90,14 @@ def resolve_tilt_bias(tilt_bias: Any, data: dict, longest_segment: int) -> tuple
         return False, (f"off (auto: segments shorter than {MIN_BIAS_SAMPLES} samples, drift "
                        "and noise not separable)")  # fmt: skip
     return True, "on (auto: swivel angles observe roll/pitch)"
+
+
+def tilt_drift(bias: Any, bounds: list, white_std: Any) -> float:
+    """The larger over roll and pitch of the rms drift of the smoothed tilt biases ``bias``
+    (N, 2) about their segment means, in units of the white-noise sd ``white_std`` (2,) of
+    the inclinometer."""
+    drift = np.concatenate([bias[a:b] - bias[a:b].mean(axis=0) for a, b in bounds])
+    return float(np.max(np.sqrt(np.mean(drift**2, axis=0)) / np.asarray(white_std)))
 
 
 def resolve_compliance(

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -47,11 +48,13 @@ from cdpr_pin.dk.batch import BatchProblem
 from cdpr_pin.dk.problem import DKProblem, measurement_arrays
 from cdpr_pin.dk.series import direct_kinematics_series, segment_starts
 from cdpr_pin.dk.smooth_auto import (
+    TILT_DRIFT,
     UNCERTAINTY,
     long_run_factors,
     resolve_compliance,
     resolve_noise,
     resolve_tilt_bias,
+    tilt_drift,
     variance_update,
 )
 from cdpr_pin.dk.smooth_result import DKSmoothResult
@@ -146,6 +149,7 @@ def direct_kinematics_smooth(
     velocity) or 2 (constant acceleration). Other keywords go to the series. What was chosen
     and why: ``DKSmoothResult.choices``.
     """
+    call = {k: v for k, v in locals().items() if k != "series_options"}
     n_samples, data = measurement_arrays(
         robot.n_cables, lengths=lengths, swivel=swivel, roll_pitch=roll_pitch, attitude=attitude
     )
@@ -206,6 +210,14 @@ def direct_kinematics_smooth(
         if not changed:
             break
     bias = np.concatenate([o[0][:, segs[0].m :] for o in out])
+    if tilt_bias == "auto" and use_tilt:
+        drift = tilt_drift(bias[:, :2], bounds, [sd for _, _, sd in sd_b[:2]])
+        if drift < TILT_DRIFT:  # no drift seen: the bias would carry geometry errors
+            res = direct_kinematics_smooth(**{**call, "tilt_bias": "off"}, **series_options)
+            why = (f"off (auto: tried, no drift: rms {drift:.2f} white-noise sd < "
+                   f"{TILT_DRIFT:g})")  # fmt: skip
+            return replace(res, choices={**res.choices, "tilt_bias": why})
+        choices["tilt_bias"] += f", drift rms {drift:.1f} white-noise sd"
     biases = {"heading_bias": bias[:, -1] if heading is not None else None,
               "tilt_bias": bias[:, :2] if use_tilt else None, "choices": choices,
               "bias_sensor_std": np.array([sd for _, _, sd in sd_b])}  # fmt: skip
@@ -249,7 +261,7 @@ class _Builder:
 def _inflated_covariances(segs: list, states: list, covs: list, q: Any) -> list:
     """Smoothed covariances (selected inverse) of the Gauss-Newton Hessian at the final states
     with the inflated sensor variances of ``segs`` (None where a segment failed)."""
-    out = []
+    out: list[Any] = []
     for seg, S, cov in zip(segs, states, covs):
         if cov is None:
             out.append(None)
