@@ -8,7 +8,9 @@ drifting bias (``tilt_bias=True``) and the cable stretch from the load cells (co
 estimated from the log; the Vicon-fitted compliance is not used).
 
 Data: ``$CDPR_REAL_DATA`` (default ``/work/shared/data/irma4u_freemotion02``, see its README).
-Usage: ``python analysis/dk_smoother_real.py``.
+Usage: ``python analysis/dk_smoother_real.py``; ``--test-data`` writes
+``tests/data/freemotion02_swing4_vicon.csv`` instead: the Vicon pose and the inclinometer's
+raw yaw at the rows of ``tests/data/freemotion02_swing4.csv`` (every 4th row).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from cdpr_pin.dk import direct_kinematics_series, direct_kinematics_smooth
 
 DATA = Path(os.environ.get("CDPR_REAL_DATA", "/work/shared/data/irma4u_freemotion02"))
 OUT = Path(__file__).resolve().parents[1] / "docs" / "figures" / "dk_real_errors.png"
+SWING4 = Path(__file__).resolve().parents[1] / "tests" / "data" / "freemotion02_swing4_vicon.csv"
 
 
 def errors(zeta, truth):
@@ -73,5 +76,24 @@ def main() -> None:
     print(f"wrote {OUT}; compliance [mm/100 N] {np.round(1e5 * sm.compliance, 2)}")
 
 
+def write_test_data() -> None:
+    """The truth of the swing4 excerpt (module doc)."""
+    npz = np.load(DATA / "freemotion02_vicon.npz")
+    rows = np.arange(0, len(npz["t"]), 4)
+    table = np.column_stack([npz["t"][rows], npz["zeta"][rows], npz["yaw_inclinometer_raw"][rows]])
+    header = ("IRMA4U FreeMotion02 (University of Bologna, public repository "
+              "fzoffoli/UACDPR_SelfCalibration): every 4th row, the rows of "
+              "freemotion02_swing4.csv\n"
+              "x..yaw_vicon: the Vicon pose (RPY, robot frame = Vicon frame) [m, rad]; "
+              "yaw_inclinometer: the inclinometer's raw yaw (any zero) [rad]\n"
+              "written by python analysis/dk_smoother_real.py --test-data\n"
+              "t,x_vicon,y_vicon,z_vicon,roll_vicon,pitch_vicon,yaw_vicon,"
+              "yaw_inclinometer")  # fmt: skip
+    np.savetxt(SWING4, table, delimiter=",", header=header, fmt="%.9f")
+    print(f"wrote {SWING4} ({len(rows)} rows)")
+
+
 if __name__ == "__main__":
-    main()
+    import sys
+
+    write_test_data() if "--test-data" in sys.argv[1:] else main()

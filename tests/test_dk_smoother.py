@@ -226,3 +226,113 @@ def test_cli_smooth_on_the_real_excerpt(tmp_path, capsys):
     assert main([*base, "--smooth", "--tilt-bias"]) in (0, 3)
     human = capsys.readouterr().out
     assert "smoothed" in human and "converged (" in human
+
+
+def test_auto_choices_follow_the_sensors(swing):
+    """Defaults: the tilt bias is tried with swivel angles (kept only when it drifts), skipped
+    without them; the compliance is estimated with tensions, skipped without (or on a short
+    log); every choice is reported with its reason."""
+    robot, t, truth = swing
+    meas = noisy(exact(robot, truth), seed=10)
+    res = direct_kinematics_smooth(robot, truth[0], **meas, t=t)  # white noise: no drift
+    assert res.tilt_bias is None and res.compliance is None
+    assert res.choices["tilt_bias"].startswith("off (auto: tried, no drift")
+    assert res.choices["compliance"] == "off (auto: no tensions)"
+    no_swivel = direct_kinematics_smooth(robot, truth[0], meas["lengths"],
+                                         roll_pitch=meas["roll_pitch"], t=t)  # fmt: skip
+    assert "no swivel angles" in no_swivel.choices["tilt_bias"]
+    rng = np.random.default_rng(11)
+    tau = 50.0 + 40.0 * np.sin(2 * np.pi * 0.7 * t[:, None] + rng.uniform(0, 6, 4))
+    with_tau = direct_kinematics_smooth(robot, truth[0], **meas, t=t, tensions=tau)
+    assert with_tau.compliance is not None and "estimated (auto" in with_tau.choices["compliance"]
+    assert np.all(np.abs(with_tau.compliance) < 3.0 * with_tau.compliance_std + 2e-6)  # none
+    short = {k: v[:30] for k, v in meas.items()}
+    few = direct_kinematics_smooth(robot, truth[0], **short, t=t[:30], tensions=tau[:30])
+    assert "fewer than" in few.choices["compliance"] and few.compliance is None
+    assert "shorter than" in few.choices["tilt_bias"] and few.tilt_bias is None
+    flat = direct_kinematics_smooth(robot, truth[0], **meas, t=t, tensions=np.full((400, 4), 50.0))
+    assert "not observable" in flat.choices["compliance"]
+    off = direct_kinematics_smooth(robot, truth[0], **meas, t=t, tensions=tau, compliance="off",
+                                   tilt_bias="off", uncertainty="white")  # fmt: skip
+    assert off.compliance is None and off.choices["tilt_bias"] == "off (requested)"
+    assert off.variance_inflation is None
+    with pytest.raises(ConfigurationError, match="tilt_bias"):
+        direct_kinematics_smooth(robot, truth[0], **meas, t=t, tilt_bias="maybe")
+    with pytest.raises(ConfigurationError, match="noise"):
+        direct_kinematics_smooth(robot, truth[0], **meas, t=t, noise="guess")
+
+
+def test_auto_tilt_bias_kept_when_the_inclinometer_drifts(swing):
+    robot, t, truth = swing
+    meas = noisy(exact(robot, truth), seed=8)
+    s = (t - t[0]) / (t[-1] - t[0])
+    drift = np.radians(0.6) * np.c_[np.sin(np.pi * s), s - 0.5]
+    meas["roll_pitch"] = exact(robot, truth)["roll_pitch"] + drift
+    res = direct_kinematics_smooth(robot, truth[0], **meas, t=t)
+    assert res.tilt_bias is not None and "drift rms" in res.choices["tilt_bias"]
+    assert np.median(np.abs(res.tilt_bias - drift)) < np.radians(0.15)
+
+
+@pytest.mark.filterwarnings("ignore::cdpr_pin.warnings.PulleyFrameWarning")  # far-side wrap
+def test_auto_choices_do_not_hurt_a_simulated_log():
+    """A simulated log of the runner (thesis robot, no drift, no stretch): the defaults give
+    the errors of the plain smoother (the tilt bias tried and dropped), 2-sd coverage about
+    0.95 in position."""
+    from dataclasses import replace
+
+    from cdpr_pin.dk.problem import DEFAULT_STD
+    from cdpr_pin.dk.series import log_measurements, segment_guesses
+    from cdpr_pin.experiments.runner import load_config, run_experiment
+    from cdpr_pin.kinematics.orientation import convert_pose
+
+    robot = cdpr_pin.thesis_robot()
+    config = load_config("B")
+    config = replace(config, samples_per_swing=np.full(config.n_segments, 80))
+    log, truth = run_experiment(robot, config, seed=3, encoders="absolute")
+    meas = log_measurements(log, truth.segment_lengths[0], truth.swivel_0, None)
+    guesses = segment_guesses(robot, log, meas["lengths"], None)
+    zeta = convert_pose(truth.zeta, truth.orientation, "rpy")
+    kw = {"t": log.t, "segment": log.segment, "weights": DEFAULT_STD}  # the simulated noise
+    auto = direct_kinematics_smooth(robot, guesses, **meas, **kw)
+    plain = direct_kinematics_smooth(robot, guesses, **meas, **kw, tilt_bias="off",
+                                     uncertainty="white")  # fmt: skip
+    assert auto.converged.all() and "no drift" in auto.choices["tilt_bias"]
+    e, e0 = errors(auto.zeta_rpy, zeta), errors(plain.zeta_rpy, zeta)
+    pos, pos0 = (np.median(np.linalg.norm(x[:, :3], axis=1)) for x in (e, e0))
+    assert pos <= 1.05 * pos0
+    cover = np.mean(np.abs(e) <= 2.0 * auto.std, axis=0)
+    assert np.all(cover[:3] > 0.85) and np.mean(cover[:3]) > 0.9, cover
+
+
+def swing4_defaults():
+    """The smoother with its defaults on tests/data/freemotion02_swing4.csv: (result, errors
+    (N, 6) against Vicon)."""
+    from cdpr_pin.experiments.logs import read_log
+
+    log = read_log(DATA / "freemotion02_swing4.csv")
+    truth = np.loadtxt(DATA / "freemotion02_swing4_vicon.csv", delimiter=",", comments="#")
+    np.testing.assert_allclose(truth[:, 0], log.t)
+    l0 = [1.898500, 1.885422, 1.735147, 1.749783]  # the sidecar's reference l0
+    robot = cdpr_pin.load_grab_json(DATA / "irma4u_robot.json", far_side_wrap=True)
+    res = direct_kinematics_smooth(robot, truth[0, 1:7], np.tile(l0, (log.n_samples, 1)),
+                                   log.swivel, log.roll_pitch, t=log.t, tensions=log.tensions,
+                                   heading=truth[:, 7])  # fmt: skip
+    return res, errors(res.zeta_rpy, truth[:, 1:7])
+
+
+@pytest.mark.filterwarnings("ignore::cdpr_pin.warnings.PulleyFrameWarning")  # far-side wrap
+def test_defaults_meet_the_target_on_real_data():
+    """Issue 16 on the real excerpt tests/data/freemotion02_swing4.csv (FreeMotion02, every 4th
+    row, 25 Hz; lengths held by the winches; load cells; the inclinometer's yaw as heading)
+    against Vicon, with defaults only: the tilt bias and the compliance are estimated, every
+    sample converges, median <= 1.5 mm / 0.6 deg (1.08 mm / 0.41 deg), the 2-sd intervals
+    cover 0.92-0.98 per coordinate."""
+    res, e = swing4_defaults()
+    assert res.converged.all() and res.ok.mean() > 0.97
+    assert res.tilt_bias is not None and res.compliance is not None, res.choices
+    assert np.median(np.linalg.norm(e[:, :3], axis=1)) <= 1.5e-3
+    assert np.median(np.linalg.norm(e[:, 3:], axis=1)) <= np.radians(0.6)
+    cover = np.mean(np.abs(e) <= 2.0 * res.std, axis=0)
+    assert np.all(cover > 0.9), cover
+    assert np.all(np.median(res.std[:, :3], axis=0) < 2e-3)  # not vacuous (1.7, 1.1, 0.7 mm)
+    assert np.all(np.median(res.std[:, 3:], axis=0) < np.radians(0.6))

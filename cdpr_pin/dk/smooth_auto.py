@@ -64,8 +64,8 @@ MIN_STRETCH_SAMPLES = 50
 MIN_TENSION_SD = 1.0
 #: Smallest rms drift of the smoothed tilt bias about its segment means, in units of the
 #: inclinometer's white-noise sd, for which the bias is kept (FreeMotion02: 3-5; simulated
-#: logs without drift: below 0.3).
-TILT_DRIFT = 1.0
+#: logs without drift: below 0.3; a 0.6 deg drift over 4 s: 1).
+TILT_DRIFT = 0.5
 NOISE_MODES = ("auto", "estimate", "fixed")
 UNCERTAINTY = ("correlated", "white")
 #: Variance components: the estimated sd stays within this factor of the given one.
