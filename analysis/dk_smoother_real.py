@@ -3,9 +3,9 @@ and smoothed (docs/figures/dk_real_errors.png, shown in docs/direct_kinematics.m
 
 Per sample: :func:`cdpr_pin.dk.direct_kinematics_series` (lengths + swivel + roll/pitch,
 fixed roll/pitch, default sd). Smoothed: :func:`cdpr_pin.dk.direct_kinematics_smooth` with its
-defaults, the inclinometer's yaw as a drifting heading, the inclinometer's roll/pitch with a
-drifting bias (``tilt_bias=True``) and the cable stretch from the load cells (compliance
-estimated from the log; the Vicon-fitted compliance is not used).
+defaults given what the robot logs (the inclinometer's yaw as a drifting heading, the load
+cells): the drifting roll/pitch bias and the compliance are then estimated automatically
+(the Vicon-fitted compliance is not used), and the 2-sd band allows for correlated errors.
 
 Data: ``$CDPR_REAL_DATA`` (default ``/work/shared/data/irma4u_freemotion02``, see its README).
 Usage: ``python analysis/dk_smoother_real.py``; ``--test-data`` writes
@@ -47,8 +47,8 @@ def main() -> None:
     t, truth, segment = npz["t"], npz["zeta"], rows[:, 1].astype(int)
     per = direct_kinematics_series(robot, truth[0], **meas, segment=segment)
     sm = direct_kinematics_smooth(robot, truth[0], **meas, t=t, segment=segment,
-                                  heading=npz["yaw_inclinometer_raw"], tensions=npz["tau"],
-                                  compliance="estimate", tilt_bias=True)  # fmt: skip
+                                  heading=npz["yaw_inclinometer_raw"],
+                                  tensions=npz["tau"])  # fmt: skip
     e0, e1 = errors(per.zeta_rpy, truth), errors(sm.zeta_rpy, truth)
     sd = sm.std * np.array([1e3] * 3 + [np.degrees(1.0)] * 3)
     fig, axes = plt.subplots(4, 1, figsize=(10, 9), sharex=True)
@@ -69,11 +69,11 @@ def main() -> None:
         ax.legend(loc="upper right", fontsize=7, ncol=3)
     axes[0].set_ylim(0, np.percentile(np.linalg.norm(e0[:, :3], axis=1), 99.5))
     axes[-1].set_xlabel("t [s]")
-    fig.suptitle("IRMA4U FreeMotion02: DK against Vicon (lengths + swivel + roll/pitch; smoothed: "
-                 "+ inclinometer yaw, tilt bias, stretch)", fontsize=10)  # fmt: skip
+    fig.suptitle("IRMA4U FreeMotion02: DK against Vicon (lengths + swivel + roll/pitch; smoothed, "
+                 "defaults: + inclinometer yaw, load cells)", fontsize=10)  # fmt: skip
     fig.tight_layout()
     fig.savefig(OUT, dpi=110)
-    print(f"wrote {OUT}; compliance [mm/100 N] {np.round(1e5 * sm.compliance, 2)}")
+    print(f"wrote {OUT}; compliance [mm/100 N] {np.round(1e5 * sm.compliance, 2)}; {sm.choices}")
 
 
 def write_test_data() -> None:

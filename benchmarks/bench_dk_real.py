@@ -1,9 +1,11 @@
 """Direct kinematics on the full IRMA4U FreeMotion02 log (4,933 rows, real data, issue 16)
 against its Vicon poses: per sample, lengths + swivel + roll/pitch (fixed and weighted
 roll/pitch, default, measured and hardware noise) and lengths + roll/pitch alone (branch
-check); smoothed over the whole log (:func:`cdpr_pin.dk.direct_kinematics_smooth`, its
-defaults), alone, with the inclinometer's yaw as a drifting heading, with cable stretch from
-the load cells (compliance estimated from the log, not the Vicon-fitted value), and both.
+check); smoothed over the whole log (:func:`cdpr_pin.dk.direct_kinematics_smooth`): as before
+its automatic defaults (plain, and with every option by hand), with its defaults (tilt bias
+and compliance chosen automatically, errors correlated in the uncertainty) with and without
+the inclinometer's yaw as a drifting heading and the load cells, and the white-noise
+uncertainty.
 
 Run: ``python benchmarks/bench_dk_real.py [DATA_DIR]`` (default ../shared/data/irma4u_freemotion02
 next to the repository; writes results/dk_real.{json,md}).
@@ -36,16 +38,18 @@ CASES = [
     ("lengths+rp, fixed, default sd", ("lengths",), "fixed", None),
     ("lengths+swivel+rp, fixed, hardware sd", ("lengths", "swivel"), "fixed", HARDWARE_STD),
 ]
-#: smoothed cases: (name, heading: inclinometer yaw, stretch: compliance estimated,
-#: tilt_bias: drifting inclinometer roll/pitch)
+#: smoothed cases: (name, heading: the inclinometer yaw, tensions: the load cells, options).
+#: "before": the options of the smoother before its defaults became automatic.
 SMOOTHED = [
-    ("smoothed, lengths+swivel+rp", False, False, False),
-    ("smoothed, + inclinometer yaw (heading)", True, False, False),
-    ("smoothed, + stretch (compliance estimated)", False, True, False),
-    ("smoothed, + heading + stretch", True, True, False),
-    ("smoothed, + tilt bias", False, False, True),
-    ("smoothed, + heading + stretch + tilt bias", True, True, True),
-]
+    ("before: smoothed, tilt off, no stretch, white sd", False, False,
+     {"tilt_bias": "off", "compliance": "off", "uncertainty": "white", "noise": "fixed"}),
+    ("before: + heading + stretch + tilt bias (options)", True, True,
+     {"tilt_bias": "on", "compliance": "estimate", "uncertainty": "white", "noise": "fixed"}),
+    ("defaults, lengths+swivel+rp+tau", False, True, {}),
+    ("defaults + heading (cdpr dk --smooth on a log with yaw, tau_i)", True, True, {}),
+    ("defaults + heading, no tau", True, False, {}),
+    ("defaults + heading, white sd (uncertainty='white')", True, True, {"uncertainty": "white"}),
+]  # fmt: skip
 
 
 def load(folder: Path):
@@ -81,25 +85,30 @@ def components(zeta_rpy, truth):
 
 def smoothed(robot, segment, meas, truth, sig):
     results, rows = [], []
-    for name, heading, stretch, tilt_bias in SMOOTHED:
-        kw = {"heading": sig["yaw"]} if heading else {}
-        kw["tilt_bias"] = tilt_bias
-        if stretch:
-            kw.update(tensions=sig["tau"], compliance="estimate")
+    for name, heading, tensions, options in SMOOTHED:
+        kw = dict(options)
+        if heading:
+            kw["heading"] = sig["yaw"]
+        if tensions:
+            kw["tensions"] = sig["tau"]
         t0 = time.process_time()
         res = direct_kinematics_smooth(robot, truth[0], **meas, t=sig["t"], segment=segment, **kw)
         cpu = time.process_time() - t0
         pos, angle, yaw = errors(res.zeta_rpy, truth)
         cover = np.mean(np.abs(components(res.zeta_rpy, truth)) <= 2 * res.std, axis=0)
         r = {
-            "case": name, "rows": len(pos), "ok": int(res.ok.sum()),
-            "not_converged": int((~res.converged).sum()),
+            "case": name, "options": options, "rows": len(pos), "ok": int(res.ok.sum()),
+            "not_converged": int((~res.converged).sum()), "choices": dict(res.choices),
             "median_position_mm": float(np.median(pos)),
             "median_angle_deg": float(np.median(angle)), "median_yaw_deg": float(np.median(yaw)),
             "p95_position_mm": float(np.percentile(pos, 95)),
             "coverage_2sd": dict(zip(("x", "y", "z", "roll", "pitch", "yaw"), cover.tolist())),
+            "coverage_2sd_position": float(np.mean(cover[:3])),
+            "coverage_2sd_angle": float(np.mean(cover[3:])),
             "process_std": res.process_std.tolist(), "segments": len(res.restarts),
             "iterations": list(res.iterations), "cpu_seconds": cpu,
+            "variance_inflation": None if res.variance_inflation is None
+            else res.variance_inflation.tolist(),
             "compliance_estimated": None if res.compliance is None else res.compliance.tolist(),
             "compliance_vicon_fitted": sig["vicon_compliance"].tolist(),
         }  # fmt: skip
@@ -107,7 +116,10 @@ def smoothed(robot, segment, meas, truth, sig):
         rows.append((name, r["ok"], r["not_converged"], f"{r['median_position_mm']:.2f}",
                      f"{r['median_angle_deg']:.2f}", f"{r['median_yaw_deg']:.2f}",
                      f"{r['p95_position_mm']:.1f}", " ".join(f"{c:.2f}" for c in cover),
+                     f"{r['coverage_2sd_position']:.2f} / {r['coverage_2sd_angle']:.2f}",
                      f"{cpu:.1f}"))  # fmt: skip
+        print(name, r["median_position_mm"], r["median_angle_deg"], cover.round(2), res.choices,
+              flush=True)  # fmt: skip
     return results, rows
 
 
@@ -152,9 +164,10 @@ def main():
               "p95 pos [mm]", "yaw+180 rows", "ok on yaw+180", "time [s]")  # fmt: skip
     targets = {"median_position_mm": 1.5, "median_angle_deg": 0.6, "reference": [1.84, 0.81]}
     sm_results, sm_rows = smoothed(robot, segment, meas, truth, robot_signals(folder))
-    sm_header = ("smoothed case (defaults)", "ok", "not converged", "median pos [mm]",
+    sm_header = ("smoothed case", "ok", "not converged", "median pos [mm]",
                  "median angle [deg]", "median yaw [deg]", "p95 pos [mm]",
-                 "2-sd coverage x y z roll pitch yaw", "CPU [s]")  # fmt: skip
+                 "2-sd coverage x y z roll pitch yaw", "coverage position / angle",
+                 "CPU [s]")  # fmt: skip
     payload = {"data": str(folder), "results": results, "smoothed": sm_results,
                "targets": targets}  # fmt: skip
     write_report("dk_real", payload, rows, header)

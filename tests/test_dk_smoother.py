@@ -259,7 +259,7 @@ def test_auto_choices_follow_the_sensors(swing):
     with pytest.raises(ConfigurationError, match="tilt_bias"):
         direct_kinematics_smooth(robot, truth[0], **meas, t=t, tilt_bias="maybe")
     with pytest.raises(ConfigurationError, match="noise"):
-        direct_kinematics_smooth(robot, truth[0], **meas, t=t, noise="guess")
+        direct_kinematics_smooth(robot, truth[0], **meas, t=t, noise="estimate")
 
 
 def test_auto_tilt_bias_kept_when_the_inclinometer_drifts(swing):

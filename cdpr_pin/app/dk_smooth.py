@@ -2,7 +2,8 @@
 (:func:`cdpr_pin.dk.smoother.direct_kinematics_smooth`), for offline pose estimation.
 
 Defaults: the real-hardware sensor sd's (:data:`cdpr_pin.dk.smoother.HARDWARE_STD`; ``--std``
-sets the start) re-estimated from the residuals (``--noise fixed`` keeps them), process noise
+overrides; the white noise of a drifting angle sensor estimated, ``--noise fixed``: not), sd's
+allowing for errors correlated in time (``--uncertainty white``: not), process noise
 estimated from the log, the log's ``yaw`` column (if complete) as a drifting heading
 (``--no-heading`` ignores it), ``--tilt-bias auto`` (a random-walk roll/pitch bias of the
 inclinometer when swivel angles make it observable; ``on``/``off``), ``--compliance auto``
@@ -34,7 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("smoother (--smooth)")
     group.add_argument("--smooth", action="store_true",
                        help="fixed-interval smoother over every segment (constant-velocity "
-                       "model; offline pose estimation)")  # fmt: skip
+                       "model): recommended for recorded logs (real FreeMotion02 log: 1.1 mm / "
+                       "0.4 deg against Vicon, per sample 1.9 mm / 0.9 deg)")  # fmt: skip
     group.add_argument("--no-heading", action="store_true",
                        help="do not use the log's yaw column as a drifting heading")  # fmt: skip
     group.add_argument("--tilt-bias", nargs="?", const="on", default="auto",
@@ -47,10 +49,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        "auto (default: estimated when the log has lengths and varying "
                        "tensions), estimate, off, or the compliance [m/N] (one, or one per "
                        "cable)")  # fmt: skip
-    group.add_argument("--noise", choices=("auto", "estimate", "fixed"), default="auto",
+    group.add_argument("--noise", choices=("auto", "fixed"), default="auto",
                        help="sensor sd's: auto (default): --std, the white noise of the "
-                       "drifting angle sensors estimated; estimate: every sd re-estimated from "
-                       "the residuals; fixed: --std")  # fmt: skip
+                       "drifting angle sensors estimated; fixed: --std")  # fmt: skip
+    group.add_argument("--uncertainty", choices=("correlated", "white"), default="correlated",
+                       help="the reported sd's allow for errors correlated in time (default; "
+                       "long-run variance of the residuals) or assume white noise")  # fmt: skip
     group.add_argument("--process-std", nargs="+", type=float, metavar="Q",
                        help="sqrt of the process intensities: 3 positions [m/s^1.5], 3 angles "
                        "[rad/s^1.5] (+ one per bias: roll, pitch with --tilt-bias, then heading, "
@@ -60,7 +64,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def smooth_options(args: argparse.Namespace, log: MeasurementLog) -> dict:
     """Keyword arguments of the smoother from the command line and the log."""
     out: dict[str, Any] = {"t": log.t, "segment": log.segment, "tilt_bias": args.tilt_bias,
-                           "noise": args.noise}  # fmt: skip
+                           "noise": args.noise, "uncertainty": args.uncertainty}  # fmt: skip
     if log.yaw is not None and not args.no_heading and np.all(np.isfinite(log.yaw)):
         out["heading"] = log.yaw
     mode = args.compliance[0] if len(args.compliance) == 1 else None

@@ -1,5 +1,6 @@
 """The automatic choices of the smoother (:mod:`cdpr_pin.dk.smoother`, issue 16): which
-nuisance states are observable in a log, and the variance components of its sensors.
+nuisance states are observable in a log, the noise of its drifting sensors and the
+correlation of its errors.
 
 - Inclinometer tilt bias (``tilt_bias="auto"``): on when roll/pitch and swivel angles are
   measured (the swivel angles with the lengths fix the platform's attitude, so a drifting
@@ -21,12 +22,11 @@ nuisance states are observable in a log, and the variance components of its sens
   the Gauss-Newton Hessian with the inflated variances.
 - Sensor noise: ``noise="auto"`` (default) estimates the white-noise sd of the angle sensors
   with a drifting bias (tilt bias, heading: a local-level model, white noise and drift are
-  separable), not below the given ``tilt_std`` / ``heading_std`` (the sensor's resolution),
-  and keeps the given sd's of the other rows; ``"estimate"``: the sd of every channel
-  re-estimated from the smoothed residuals by expectation-maximization (variance components:
-  ``sd_i^2 <- mean_k E[r_ik^2]`` under the smoothed posterior), started from the given sd's.
-  For white sensor noise; with correlated errors (real data) the poses absorb them and the
-  sd's shrink.
+  separable) by expectation-maximization (``sd^2 <- mean_k E[r_k^2]`` under the smoothed
+  posterior), not below the given ``tilt_std`` / ``heading_std`` (the sensor's resolution),
+  and keeps the given sd's of the lengths and swivel angles: re-estimated the same way their
+  correlated errors are absorbed by the poses and the sd's shrink (FreeMotion02: 0.05 mm,
+  2.7 mm median error).
 
 Each choice is returned with its reason (``DKSmoothResult.choices``).
 """
@@ -66,7 +66,7 @@ MIN_TENSION_SD = 1.0
 #: inclinometer's white-noise sd, for which the bias is kept (FreeMotion02: 3-5; simulated
 #: logs without drift: below 0.3; a 0.6 deg drift over 4 s: 1).
 TILT_DRIFT = 0.5
-NOISE_MODES = ("auto", "estimate", "fixed")
+NOISE_MODES = ("auto", "fixed")
 UNCERTAINTY = ("correlated", "white")
 #: Variance components: the estimated sd stays within this factor of the given one.
 NOISE_RANGE = 1e-2
@@ -133,18 +133,14 @@ def resolve_compliance(
     return "estimate", tau, "estimated (auto: lengths and tensions)"
 
 
-def resolve_noise(noise: str) -> tuple[bool, bool, str]:
-    """``(estimate, rows, reason)`` for ``noise`` (:data:`NOISE_MODES`): "auto" the white-noise
-    sd of the biased angle sensors estimated, "estimate" also every measurement row, "fixed"
-    none."""
+def resolve_noise(noise: str) -> tuple[bool, str]:
+    """``(estimate, reason)`` for ``noise`` (:data:`NOISE_MODES`): "auto" the white-noise sd of
+    the biased angle sensors estimated, "fixed" the given sd's."""
     if noise not in NOISE_MODES:
         raise ConfigurationError(f"noise: one of {NOISE_MODES}, got {noise!r}")
     if noise == "fixed":
-        return False, False, "fixed (the given sd's)"
-    if noise == "auto":
-        return True, False, ("the given sd's; white noise of the drifting angle sensors "
-                             "estimated")  # fmt: skip
-    return True, True, "estimated (variance components from the smoothed residuals)"
+        return False, "fixed (the given sd's)"
+    return True, "the given sd's; white noise of the drifting angle sensors estimated"
 
 
 def variance_update(num: Any, den: int, current: Any) -> Any:

@@ -144,7 +144,7 @@ def direct_kinematics_smooth(
     :func:`~cdpr_pin.dk.smooth_auto.resolve_compliance`), "estimate", "off", or (n,) or
     scalar [m/N], and ``reference_tension`` (n,) (default: the series' mean tension, right
     when the lengths were calibrated on this series without a stretch model; 0 for
-    unstretched lengths); ``noise`` "auto", "estimate" or "fixed" and ``uncertainty``
+    unstretched lengths); ``noise`` "auto" or "fixed" and ``uncertainty``
     "correlated" or "white" (:mod:`~cdpr_pin.dk.smooth_auto`); ``order`` 1 (constant
     velocity) or 2 (constant acceleration). Other keywords go to the series. What was chosen
     and why: ``DKSmoothResult.choices``.
@@ -161,7 +161,7 @@ def direct_kinematics_smooth(
     bounds = list(zip(starts, [*starts[1:], n_samples]))
     use_tilt, tilt_why = resolve_tilt_bias(tilt_bias, data, max(b - a for a, b in bounds))
     compliance, tensions, stretch_why = resolve_compliance(compliance, tensions, data, n_samples)
-    estimate_noise, noise_rows, noise_why = resolve_noise(noise)
+    estimate_noise, noise_why = resolve_noise(noise)
     if uncertainty not in UNCERTAINTY:
         raise ConfigurationError(f"uncertainty: one of {UNCERTAINTY}, got {uncertainty!r}")
     choices = {"tilt_bias": tilt_why, "compliance": stretch_why, "noise": noise_why}
@@ -185,8 +185,7 @@ def direct_kinematics_smooth(
     states = [_initial_states(Z0[a:b], t[a:b], order, [y[a:b] for _, y, _ in biased],
                               [j for j, _, _ in biased]) for a, b in bounds]  # fmt: skip
     var = np.ones(given.n_measurements + len(biased))  # variance factors of the given sd's
-    r_free = np.r_[np.full(given.n_measurements, noise_rows), np.ones(len(biased), bool)]
-    r_free &= estimate_noise
+    r_free = np.r_[np.zeros(given.n_measurements, bool), np.full(len(biased), estimate_noise)]
     iterate = q_free.any() or stretch.estimate or r_free.any()
     rounds = max(1, em_iterations) if iterate else 1
     build = _Builder(robot, given, data, rows, stretch, bounds, t, order, biased)

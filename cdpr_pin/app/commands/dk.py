@@ -6,7 +6,10 @@
 (robot, orientation, sensors, command); the file is checked before solving and replaced only
 with ``--force``.
 
-``--smooth`` runs the fixed-interval smoother instead (:mod:`cdpr_pin.app.dk_smooth`).
+``--smooth`` runs the fixed-interval smoother instead (:mod:`cdpr_pin.app.dk_smooth`): the
+better choice for a recorded log (it uses the whole log, estimates a drifting inclinometer
+bias and the cable stretch, and reports an uncertainty for correlated errors); the default
+(per sample, causal) suits streaming.
 
 Exit status: 0 every sample ok; 1 some sample did not converge (or is near-singular);
 3 all converged but some are flagged (inconsistent measurements or not locally unique).
