@@ -223,9 +223,17 @@ def test_cli_smooth_on_the_real_excerpt(tmp_path, capsys):
     xyz0 = np.c_[per["poses"]["x_m"], per["poses"]["y_m"], per["poses"]["z_m"]]
     err0 = np.linalg.norm(xyz0 - data[:, 12:15], axis=1)
     assert code0 in (0, 3) and np.median(err) < np.median(err0)
+    assert payload["choices"]["compliance"] == "off (auto: no tensions)"
+    assert payload["choices"]["tilt_bias"].startswith("on (auto")  # the real drift is seen
     assert main([*base, "--smooth", "--tilt-bias"]) in (0, 3)
     human = capsys.readouterr().out
     assert "smoothed" in human and "converged (" in human
+    assert "tilt bias: on (requested)" in human and "uncertainty: correlated" in human
+    assert main([*base, "--smooth", "--tilt-bias", "off", "--uncertainty", "white",
+                 "--compliance", "off", "--json"]) in (0, 3)  # fmt: skip
+    off = __import__("json").loads(capsys.readouterr().out)
+    assert off["choices"]["tilt_bias"] == "off (requested)"
+    assert off["choices"]["uncertainty"] == "white sensor noise"
 
 
 def test_auto_choices_follow_the_sensors(swing):
