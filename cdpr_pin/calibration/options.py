@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from cdpr_pin.calibration.data import CalibrationData
+from cdpr_pin.calibration.hold_finder import HOLD_MODES
 from cdpr_pin.calibration.layout import Block, GlobalLayout
 from cdpr_pin.calibration.sensors import SensorModel, quantity
 from cdpr_pin.exceptions import ConfigurationError
@@ -52,6 +53,10 @@ class CalibrationOptions:
     * ``blocks``: (N,) labels of independent blocks for the jackknife (None: segments when there
       are enough, else time blocks).
     * ``time_budget``: [s] the calibration stops (not converged) after it.
+    * ``holds``: static holds from the "segments" as given, "find" (cut a continuous log
+      into holds by stationarity), "auto" (the segments if they are holds, else cut when
+      the log looks like a hold experiment) or "off" (free motion);
+      :mod:`.hold_finder`.
     """
 
     compliance: bool | None = None
@@ -68,6 +73,7 @@ class CalibrationOptions:
     blocks: np.ndarray | None = None
     time_budget: float = 300.0
     max_iterations: int = 100
+    holds: str = "auto"
 
     def __post_init__(self) -> None:
         bad = sorted(set(self.geometry) - set(GEOMETRY))
@@ -75,6 +81,8 @@ class CalibrationOptions:
             raise ConfigurationError(f"geometry: unknown {bad}; use a subset of {GEOMETRY}")
         if self.segment_changes not in ("estimate", "exact"):
             raise ConfigurationError("segment_changes must be 'estimate' or 'exact'")
+        if self.holds not in HOLD_MODES:
+            raise ConfigurationError(f"holds must be one of {HOLD_MODES}, not {self.holds!r}")
         if self.noise not in ("estimate", "fixed"):
             raise ConfigurationError("noise must be 'estimate' or 'fixed'")
         if not (isinstance(self.max_iterations, (int, np.integer)) and self.max_iterations >= 1):

@@ -37,6 +37,8 @@ from cdpr_pin.calibration.options import CalibrationOptions, make_layout, start_
 from cdpr_pin.calibration.result import CalibrationResult, ChannelNoise, Estimate, Timings
 from cdpr_pin.calibration.screening import Guess, initial_guess, pose_for_lengths
 from cdpr_pin.calibration.sensors import SensorModel
+from cdpr_pin.calibration.hold_finder import resolve as resolve_holds
+from cdpr_pin.calibration.hold_finder import restore as restore_holds
 from cdpr_pin.calibration.static_holds import detect as detect_holds
 from cdpr_pin.calibration.static_holds import use_equilibrium
 from cdpr_pin.calibration.systematic import systematic_covariance, with_systematic
@@ -257,7 +259,11 @@ def _calibrate_ml(robot: Robot, log: MeasurementLog, method: str, swivel: str | 
     t0 = time.perf_counter()
     sensors = sensors or SensorModel()
     opts = options or CalibrationOptions()
-    holds = detect_holds(log)  # once: the equilibrium default and the systematic covariance
+    log, cut, static = resolve_holds(log, opts.holds)  # a continuous log cut into holds
+    if cut.applied and initial_lengths is not None:
+        initial_lengths = np.asarray(initial_lengths, dtype=float) - cut.length_shift
+    # once: the equilibrium default and the systematic covariance (the finder's holds count)
+    holds = replace(detect_holds(log), static=static)
     if opts.statics is None:
         opts = replace(opts, statics=holds.equilibrium)
     deadline = time.monotonic() + opts.time_budget
@@ -273,7 +279,7 @@ def _calibrate_ml(robot: Robot, log: MeasurementLog, method: str, swivel: str | 
     t_guess = time.perf_counter() - t0
     rows = float(np.sum(pr.data.valid))
     if 2.0 * guess.best_cost / max(guess.refine_rows * pr.m, 1) > IMPLAUSIBLE_CHI2_PER_ROW:
-        return _implausible(method, state, guess, rows, t0, t_guess)
+        return restore_holds(_implausible(method, state, guess, rows, t0, t_guess), cut)
     _fit(state, opts, deadline, plausible, progress)
     cons = _consistency(state)
     excluded, notes = list(opts.exclude), []
@@ -282,7 +288,8 @@ def _calibrate_ml(robot: Robot, log: MeasurementLog, method: str, swivel: str | 
             robot, log, swivel, use_inclinometer, sensors, opts, state, cons, deadline,
             plausible, progress)  # fmt: skip
     t_solve = time.perf_counter() - t0 - t_guess
-    return _result(method, state, cons, excluded, notes, t0, t_guess, t_solve, opts)
+    result = _result(method, state, cons, excluded, notes, t0, t_guess, t_solve, opts)
+    return restore_holds(result, cut)
 
 
 def _new_state(robot: Robot, log: MeasurementLog, swivel: str | None, use_inclinometer: bool,

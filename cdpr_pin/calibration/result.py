@@ -168,6 +168,7 @@ class CalibrationResult:
             "n_equations": self.n_equations, "n_unknowns": self.n_unknowns,
             "n_eff": self.n_eff, "blocks": self.blocks, "block_kind": self.block_kind,
             "excluded": list(self.excluded), "warnings": list(self.warnings),
+            "holds": self.extra.get("holds"),
             "elapsed_s": self.timings.elapsed_s,
             "timings": {"elapsed_s": self.timings.elapsed_s, "guess_s": self.timings.guess_s,
                         "solve_s": self.timings.solve_s,

@@ -32,6 +32,7 @@ _NOISE_UNITS = {
     "inclinometer": (180.0 / np.pi, "deg"),
     "yaw": (180.0 / np.pi, "deg"),
 }
+FIRST_ROWS = 10  # rows of the first segment whose median l_i is the default l0 guess
 HELP = "self-calibration of the initial cable lengths from a free-motion log (thesis Ch. 3)"
 
 
@@ -58,7 +59,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=finite_float,
         metavar="L",
         help="guess of the cable lengths l_0 of the first segment [m] (default: the median "
-        "l_i of the first segment if the log has l_i columns, else the lengths at the "
+        "l_i of the first 10 rows if the log has l_i columns, else the lengths at the "
         "robot's home pose)",
     )
     parser.add_argument(
@@ -80,6 +81,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="CHANNEL",
         help="channels not used (e.g. dsigma_2, l_1, roll, swivel, inclinometer)",
     )
+    parser.add_argument(
+        "--holds",
+        choices=("auto", "find", "segments", "off"),
+        default="auto",
+        help="static holds: auto (default: the segments if they are holds, else a continuous "
+        "log cut into holds when it looks like a hold experiment), find (always cut into "
+        "holds), segments (as given), off (free motion); docs/static_holds.md",
+    )
     parser.add_argument("--poses", action="store_true", help="include every pose in the JSON")
 
 
@@ -87,7 +96,7 @@ def _initial_lengths(robot: Robot, values: Any, log: MeasurementLog) -> Any:
     if values is None:
         if log.lengths is None:
             return None
-        first = log.lengths[log.segments[0]]
+        first = log.lengths[log.segments[0][:FIRST_ROWS]]  # a continuous log: its start
         guess = np.nanmedian(first, axis=0) if np.isfinite(first).any(axis=0).all() else None
         return guess
     if len(values) != robot.n_cables or min(values) <= 0:
@@ -109,7 +118,9 @@ def run(args: argparse.Namespace) -> int:
     initial = _initial_lengths(robot, args.initial_lengths, log)
     ve = None if args.velocity_equations is None else args.velocity_equations == "on"
     sensors = None if args.sensors is None else load_sensor_model(args.sensors)
-    options = CalibrationOptions(exclude=tuple(args.exclude)) if args.exclude else None
+    options = None
+    if args.exclude or args.holds != "auto":
+        options = CalibrationOptions(exclude=tuple(args.exclude), holds=args.holds)
     bar = Progress("calibration iteration")
     try:
         result = calibrate(
@@ -148,6 +159,9 @@ def _print_human(robot: Robot, result: Any, log: MeasurementLog) -> None:
     )
     if not result.well_posed:
         print("WARNING: the initial lengths are not observable from this log (rank deficient)")
+    holds = getattr(result, "extra", {}).get("holds")
+    if holds is not None:
+        print(holds["describe"])
     if not result.ok:
         print(f"NOT OK: {result.status}")
     obs = getattr(result, "observability", None)
