@@ -16,7 +16,8 @@ repeated between fresh samples), NaN where a sensor gave nothing, irregular time
    a moving window of :data:`WINDOW_S` (clipped to the piece) stays below its threshold; a
    run of still rows takes in the neighbouring rows of its piece within a threshold of its
    median (the edges the window cut off);
-3. runs of still rows are holds when they have :data:`MIN_ROWS` rows or more and their whole
+3. runs of still rows are holds when they have :data:`MIN_ROWS` rows or more, last
+   :data:`MIN_HOLD_S` (rows x the median period) and their whole
    spread stays within the limits of :mod:`.static_holds` (swivel, roll/pitch) and
    :data:`LENGTH_SPREAD` (lengths); the other rows are transit (the lengths move) or swing
    (only the swivel angles and roll/pitch move), and are dropped;
@@ -60,6 +61,8 @@ LENGTH_SPREAD = 10e-3  # [m] largest length drift within a hold
 WINDOW_S = 0.5  # [s] moving window of the stillness test
 MAX_WINDOW_ROWS = 201
 MIN_ROWS = 3  # rows of a hold (before the stale AHRS rows are dropped)
+#: [s] rows x median period of a hold: 3 samples at 10 Hz; not the turning point of a swing
+MIN_HOLD_S = 0.25
 MIN_HOLDS = 2
 _HALF_NORMAL_QUANTILE = {0.1: 0.12566, 0.25: 0.31864, 0.5: 0.67449}
 
@@ -84,7 +87,7 @@ class HoldCut:
     transit_rows: int = 0
     swing_rows: int = 0
     stale_rows: int = 0
-    short_rows: int = 0  # still rows in runs too short or spread too wide to be holds
+    short_rows: int = 0  # rows of still runs too short or spread too wide to be holds
     thresholds: dict = field(default_factory=dict)
     length_shift: np.ndarray | None = None
     swivel_shift: np.ndarray | None = None
@@ -100,8 +103,9 @@ class HoldCut:
         sizes = np.bincount(self.label) if len(self.label) else np.zeros(1, int)
         return (f"holds ({self.mode}): {self.reason}; {self.holds} holds of {sizes.min()}-"
                 f"{sizes.max()} rows, {len(self.rows)} of {self.rows_in} rows kept "
-                f"({self.transit_rows} transit, {self.swing_rows} swing, {self.short_rows} in "
-                f"short or drifting stretches, {self.stale_rows} without a fresh AHRS sample "
+                f"({self.transit_rows} transit, {self.swing_rows} swing, of which "
+                f"{self.short_rows} in short or drifting still runs; {self.stale_rows} "
+                "without a fresh AHRS sample "
                 "dropped)")  # fmt: skip
 
     def to_dict(self) -> dict:
@@ -183,6 +187,7 @@ class _Stillness:
     still: np.ndarray  # (N,) rows in a still window
     length_motion: np.ndarray  # (N,) the lengths move about the row
     thresholds: dict[str, float]
+    rejected: int  # rows of still runs that are not holds (too short, too wide)
 
 
 def _stillness(log: MeasurementLog) -> _Stillness:
@@ -204,10 +209,11 @@ def _stillness(log: MeasurementLog) -> _Stillness:
     length_motion = np.zeros(N, dtype=bool)
     if "lengths" in chans:
         length_motion = _window_spread(chans["lengths"], one, max(half, 1)) > thr["lengths"]
-    holds = []
+    holds, rejected = [], 0
     for rows in _runs(still, piece):
         rows = _extend(rows, chans, thr, piece)
-        if len(rows) < MIN_ROWS:
+        if len(rows) < MIN_ROWS or len(rows) * dt < MIN_HOLD_S:
+            rejected += len(rows)
             continue
         sw = float(np.nanmax(np.ptp(chans["swivel"][rows], axis=0)))
         ok = sw <= SWIVEL_SPREAD
@@ -220,11 +226,14 @@ def _stillness(log: MeasurementLog) -> _Stillness:
             ok &= bool(np.nan_to_num(spread).max() <= LENGTH_SPREAD)
         if ok:
             holds.append(rows)
-    return _Stillness(holds, still, length_motion, thr)
+        else:
+            rejected += len(rows)
+    return _Stillness(holds, still, length_motion, thr, rejected)
 
 
-def _extend(rows: np.ndarray, chans: dict[str, np.ndarray], thr: dict[str, float],
-            piece: np.ndarray) -> np.ndarray:
+def _extend(
+    rows: np.ndarray, chans: dict[str, np.ndarray], thr: dict[str, float], piece: np.ndarray
+) -> np.ndarray:
     """``rows`` with the neighbouring rows of its piece whose readings are all within a
     threshold of the run's median (the edges the moving window cut off)."""
     with warnings.catch_warnings():  # a cable without a reading in the run: no centre
@@ -257,10 +266,11 @@ def find_holds(log: MeasurementLog, mode: str = "find") -> HoldCut:
         in_hold[rows], label[rows] = True, k
     moving = ~in_hold
     transit = int(np.sum(moving & st.length_motion))
-    swing = int(np.sum(moving & ~st.length_motion & ~st.still))
-    short = int(np.sum(moving & st.still & ~st.length_motion))
-    thresholds = {f"{k}_{'m' if k == 'lengths' else 'deg'}":
-                  (v if k == "lengths" else math.degrees(v)) for k, v in st.thresholds.items()}  # fmt: skip
+    swing = int(np.sum(moving & ~st.length_motion))
+    short = st.rejected
+    thresholds = {(k + "_m" if k == "lengths" else k + "_deg"):
+                  (v if k == "lengths" else math.degrees(v))
+                  for k, v in st.thresholds.items()}  # fmt: skip
     base = {"mode": mode, "rows_in": N, "holds": len(st.holds), "transit_rows": transit,
             "swing_rows": swing, "short_rows": short, "thresholds": thresholds}  # fmt: skip
     if len(st.holds) < MIN_HOLDS:
@@ -294,7 +304,8 @@ def _not_holds(log: MeasurementLog, st: _Stillness, in_hold: np.ndarray, swing: 
                 "them (locked winches: a free swing): calibrated as free motion")  # fmt: skip
     if swing > int(in_hold.sum()):
         return (f"{len(st.holds)} still stretches ({int(in_hold.sum())} rows), but {swing} "
-                "rows swing with constant lengths: calibrated as free motion, all rows kept")  # fmt: skip
+                "rows swing with constant lengths: calibrated as free motion, all rows "
+                "kept")  # fmt: skip
     return ""
 
 

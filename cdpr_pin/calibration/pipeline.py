@@ -30,6 +30,8 @@ from threadpoolctl import threadpool_limits
 from cdpr_pin.calibration import noise as noise_mod
 from cdpr_pin.calibration.consistency import SD_RATIO_MAX, CalibrationWarning, Consistency, check
 from cdpr_pin.calibration.data import build_data, n_cables_check
+from cdpr_pin.calibration.hold_finder import resolve as resolve_holds
+from cdpr_pin.calibration.hold_finder import restore as restore_holds
 from cdpr_pin.calibration.layout import LOCAL, UNITS, GlobalLayout
 from cdpr_pin.calibration.model import Problem
 from cdpr_pin.calibration.observability import observability
@@ -37,8 +39,6 @@ from cdpr_pin.calibration.options import CalibrationOptions, make_layout, start_
 from cdpr_pin.calibration.result import CalibrationResult, ChannelNoise, Estimate, Timings
 from cdpr_pin.calibration.screening import Guess, initial_guess, pose_for_lengths
 from cdpr_pin.calibration.sensors import SensorModel
-from cdpr_pin.calibration.hold_finder import resolve as resolve_holds
-from cdpr_pin.calibration.hold_finder import restore as restore_holds
 from cdpr_pin.calibration.static_holds import detect as detect_holds
 from cdpr_pin.calibration.static_holds import use_equilibrium
 from cdpr_pin.calibration.systematic import systematic_covariance, with_systematic

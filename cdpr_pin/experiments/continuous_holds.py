@@ -76,7 +76,8 @@ def _stale_rows(rows: dict, every: int, rng: np.random.Generator) -> tuple[dict,
 def continuous_log(holds: MeasurementLog, seed: int = 0, transit_s: float = 3.0,
                    rate: float = 10.0, sway: float = 2.0 * DEG, stale_every: int = 2,
                    nan_fraction: float = 0.03, jitter: float = 0.2,
-                   lead_in_s: float = 0.0) -> tuple[MeasurementLog, MeasurementLog, np.ndarray]:  # fmt: skip
+                   lead_in_s: float = 0.0,
+                   ) -> tuple[MeasurementLog, MeasurementLog, np.ndarray]:  # fmt: skip
     """(continuous log, the hold log with the same NaN, rows of the continuous log that are
     the hold log's rows) (module docstring). ``jitter``: time stamps moved by up to this
     fraction of the period; ``lead_in_s``: a transit before the first hold."""
@@ -89,14 +90,14 @@ def continuous_log(holds: MeasurementLog, seed: int = 0, transit_s: float = 3.0,
     segs = holds.segments
     t_all = np.asarray(holds.t, dtype=float)
     pieces, times, original, in_hold = [], [], [], []
-    count = int(round(transit_s * rate))
+    count = round(transit_s * rate)
     if lead_in_s > 0:
         first = {k: v[segs[0][0]] for k, v in cols.items()}
         start = {k: v.copy() for k, v in first.items()}
         for k, step in (("l", 0.05), ("sw", 5 * DEG), ("dl", 0.0)):
             if k in start:
                 start[k] = start[k] + step
-        m = int(round(lead_in_s * rate))
+        m = round(lead_in_s * rate)
         lead = _ramp(start, first, m - 1, sway, rng)
         pieces.append({k: np.vstack([start[k][None], lead[k]]) for k in start})
         times.append(t_all[segs[0][0]] - (m - np.arange(m)) / rate)
@@ -128,7 +129,6 @@ def continuous_log(holds: MeasurementLog, seed: int = 0, transit_s: float = 3.0,
     t = np.concatenate(times)
     period = 1.0 / rate
     t = t + np.where(transit, rng.uniform(-jitter, jitter, len(t)) * period, 0.0)
-    t = np.maximum.accumulate(t + 1e-6 * np.arange(len(t)))
     for k in ("rp", "yaw"):  # the AHRS at half the rate in the transit
         if k in table:
             idx = np.flatnonzero(transit)[1::2]
@@ -142,7 +142,8 @@ def continuous_log(holds: MeasurementLog, seed: int = 0, transit_s: float = 3.0,
     return log, hold_log, np.flatnonzero(is_hold)
 
 
-def _as_log(like: MeasurementLog, table: dict, t: np.ndarray, segment: np.ndarray) -> MeasurementLog:
+def _as_log(like: MeasurementLog, table: dict, t: np.ndarray,
+            segment: np.ndarray) -> MeasurementLog:  # fmt: skip
     sw = table["sw"]
     yaw = None
     if "yaw" in table:

@@ -1,0 +1,161 @@
+"""Static holds in a continuous log (issue 16): the hold finder cuts one-segment logs with
+transit, stale AHRS values, NaN and irregular time stamps into holds; the calibration of
+the cut log is that of the per-hold log; free swings are not turned into holds."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cdpr_pin
+from cdpr_pin.app.cli import main
+from cdpr_pin.calibration import CalibrationOptions, calibrate
+from cdpr_pin.calibration.hold_finder import find_holds, resolve
+from cdpr_pin.exceptions import ConfigurationError
+from cdpr_pin.experiments.continuous_holds import continuous_log
+from cdpr_pin.experiments.logs import read_log, write_log
+from cdpr_pin.experiments.static_holds import simulate_static_holds
+
+DATA = Path(__file__).parent / "data"
+ROBOT_JSON = DATA / "irma4u_robot.json"
+
+
+@pytest.fixture(scope="module")
+def irma4u():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the documented pulley-frame warning of this JSON
+        return cdpr_pin.load_grab_json(ROBOT_JSON)
+
+
+@pytest.fixture(scope="module")
+def holds8(irma4u):
+    log, truth = simulate_static_holds(irma4u, 8, 6, seed=3, travel=5.0)
+    cont, ref, rows = continuous_log(log, seed=1, lead_in_s=2.0)
+    return cont, ref, rows, truth
+
+
+def _first(x):
+    x = np.asarray(x, dtype=float)
+    return x[np.argmax(np.isfinite(x), axis=0), np.arange(x.shape[1])]
+
+
+def test_continuous_log_has_what_a_lab_log_has(holds8):
+    cont, ref, rows, _ = holds8
+    assert len(cont.segments) == 1 and cont.n_samples > 5 * ref.n_samples
+    assert np.isnan(cont.lengths).any() and np.isnan(cont.tensions).any()
+    assert np.isnan(cont.yaw).any()
+    steps = np.diff(cont.t)
+    assert steps.max() / steps.min() > 1.5  # irregular time stamps
+    repeated = np.all(cont.roll_pitch[1:] == cont.roll_pitch[:-1], axis=1)
+    assert repeated.sum() > 50  # the AHRS repeats its values between fresh samples
+    np.testing.assert_array_equal(cont.t[rows], ref.t)
+
+
+def test_finder_recovers_the_hold_rows(holds8):
+    cont, ref, rows, _ = holds8
+    cut = find_holds(cont, "auto")
+    assert cut.applied and cut.holds == 8
+    np.testing.assert_array_equal(cut.rows, rows)  # transit and stale AHRS rows dropped
+    np.testing.assert_array_equal(cut.label, ref.segment)
+    assert cut.stale_rows == 24 and cut.transit_rows > 150
+    assert cut.rows_dropped == cont.n_samples - ref.n_samples
+    assert "8 holds" in cut.describe()
+    log, cut2, static = resolve(cont, "auto")
+    assert cut2.length_shift is not None and cut2.rows_dropped == cut.rows_dropped
+    assert static and log.n_samples == ref.n_samples and len(log.segments) == 8
+    np.testing.assert_array_equal(log.swivel_increments[0], 0.0)
+
+
+def test_continuous_log_calibrates_like_the_per_hold_log(holds8):
+    cont, ref, rows, truth = holds8
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res_ref = calibrate(cdpr_pin_robot(), ref)
+        res = calibrate(cdpr_pin_robot(), cont)
+    assert res.ok and res_ref.ok, (res.status, res_ref.status)
+    assert res.extra["holds"]["applied"] and res.extra["holds"]["holds"] == 8
+    # l0 refers to the first row of the continuous log (a lead-in transit before hold 1)
+    shift = _first(cont.lengths) - _first(cont.lengths[rows])
+    assert np.abs(shift).max() > 0.04
+    l0 = res.initial_lengths - shift
+    assert np.all(np.abs(l0 - res_ref.initial_lengths) <= 0.1 * res_ref.std)
+    err = np.abs(l0 - truth.initial_lengths)
+    assert np.all(err <= 2.0 * res.std) and err.max() < 5e-3
+    # sigma0 at the first row too: the lead-in started 5 deg away from hold 1
+    d_sigma = np.angle(np.exp(1j * (res.sigma0 - res_ref.sigma0)))
+    np.testing.assert_allclose(d_sigma, math.radians(5.0), atol=0.1 * res_ref.sigma0_std.max())
+    np.testing.assert_array_equal(res.extra["hold_rows"], rows)
+
+
+def cdpr_pin_robot():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return cdpr_pin.load_grab_json(ROBOT_JSON)
+
+
+def test_cli_cuts_a_continuous_log(holds8, tmp_path, capsys):
+    cont, _, rows, _ = holds8
+    path = write_log(tmp_path / "continuous.csv", cont)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        status = main(["calibrate", str(path), "--robot-json", str(ROBOT_JSON), "--json"])
+    payload = json.loads(capsys.readouterr().out)
+    assert status == 0
+    assert payload["holds"]["holds"] == 8 and payload["holds"]["rows_kept"] == len(rows)
+    with pytest.raises(SystemExit):
+        main(["calibrate", str(path), "--robot-json", str(ROBOT_JSON), "--holds", "maybe"])
+
+
+def test_hold_modes(holds8):
+    cont, ref, _, _ = holds8
+    log, cut, static = resolve(cont, "off")
+    assert log is cont and not static and not cut.applied
+    log, cut, static = resolve(cont, "segments")  # one segment that moves: not static
+    assert log is cont and not static and not cut.applied
+    log, cut, static = resolve(ref, "auto")  # per-hold segments: as given
+    assert log is ref and static and not cut.applied and cut.holds == 8
+    with pytest.raises(ConfigurationError):
+        CalibrationOptions(holds="maybe")
+    with pytest.raises(ConfigurationError):
+        resolve(cont, "sometimes")
+
+
+def test_a_real_free_swing_is_not_cut_into_holds():
+    swing = read_log(DATA / "freemotion02_swing4.csv")  # 25 Hz, no per-row lengths
+    for mode in ("auto", "find"):
+        log, cut, static = resolve(swing, mode)
+        assert log is swing and not cut.applied and not static, cut.describe()
+    head = read_log(DATA / "freemotion02_head.csv")  # rests at the start, locked winches
+    log, cut, static = resolve(head, "auto")
+    assert log is head and not cut.applied and not static
+    assert "lengths do not change" in cut.reason
+
+
+def test_mixed_log_swinging_segment_is_free_motion(holds8):
+    _, ref, _, _ = holds8
+    # a swing after the holds: hold 8's readings with swivel and roll/pitch oscillating
+    last = ref.segments[-1][-1]
+    k = np.arange(1, 121)
+    wave = np.sin(2 * np.pi * k / 15.0)[:, None]
+    swing = dict(
+        t=ref.t[last] + 5.0 + 0.1 * k, segment=np.full(len(k), 8),
+        swivel_increments=ref.swivel_increments[last] + math.radians(8.0) * wave,
+        lengths=np.tile(ref.lengths[last], (len(k), 1)),
+        tensions=np.tile(ref.tensions[last], (len(k), 1)),
+        roll_pitch=ref.roll_pitch[last] + math.radians(6.0) * wave,
+        yaw=np.full(len(k), ref.yaw[last]),
+    )  # fmt: skip
+    both = dataclasses.replace(
+        ref, **{f: np.concatenate([getattr(ref, f), v]) for f, v in swing.items()}
+    )
+    log, cut, static = resolve(both, "auto")
+    assert log is both and not static and not cut.applied
+    assert "swing" in cut.reason
+    log, cut, static = resolve(both, "find")  # asked for: the holds only
+    assert static and cut.applied and cut.holds == 8 and log.n_samples == ref.n_samples
