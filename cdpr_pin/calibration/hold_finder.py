@@ -103,9 +103,9 @@ class HoldCut:
         sizes = np.bincount(self.label) if len(self.label) else np.zeros(1, int)
         return (f"holds ({self.mode}): {self.reason}; {self.holds} holds of {sizes.min()}-"
                 f"{sizes.max()} rows, {len(self.rows)} of {self.rows_in} rows kept "
-                f"({self.transit_rows} transit, {self.swing_rows} swing, of which "
-                f"{self.short_rows} in short or drifting still runs; {self.stale_rows} "
-                "without a fresh AHRS sample "
+                f"({self.transit_rows} transit, {self.swing_rows} swing, {self.short_rows} of "
+                f"them in still runs too short or drifting; {self.stale_rows} without a "
+                "fresh AHRS sample "
                 "dropped)")  # fmt: skip
 
     def to_dict(self) -> dict:
@@ -213,7 +213,7 @@ def _stillness(log: MeasurementLog) -> _Stillness:
     for rows in _runs(still, piece):
         rows = _extend(rows, chans, thr, piece)
         if len(rows) < MIN_ROWS or len(rows) * dt < MIN_HOLD_S:
-            rejected += len(rows)
+            rejected += len(rows) if len(rows) > 1 else 0  # one row: a piece of a transit
             continue
         sw = float(np.nanmax(np.ptp(chans["swivel"][rows], axis=0)))
         ok = sw <= SWIVEL_SPREAD
@@ -267,19 +267,17 @@ def find_holds(log: MeasurementLog, mode: str = "find") -> HoldCut:
     moving = ~in_hold
     transit = int(np.sum(moving & st.length_motion))
     swing = int(np.sum(moving & ~st.length_motion))
-    short = st.rejected
     thresholds = {(k + "_m" if k == "lengths" else k + "_deg"):
                   (v if k == "lengths" else math.degrees(v))
                   for k, v in st.thresholds.items()}  # fmt: skip
-    base = {"mode": mode, "rows_in": N, "holds": len(st.holds), "transit_rows": transit,
-            "swing_rows": swing, "short_rows": short, "thresholds": thresholds}  # fmt: skip
+    base = HoldCut(mode, False, "", N, holds=len(st.holds), transit_rows=transit,
+                   swing_rows=swing, short_rows=st.rejected, thresholds=thresholds)  # fmt: skip
     if len(st.holds) < MIN_HOLDS:
-        return HoldCut(applied=False, reason=f"{len(st.holds)} still stretch(es) found: "
-                       "not a hold log", **base)  # fmt: skip
+        return replace(base, reason=f"{len(st.holds)} still stretch(es) found: not a hold log")
     if mode == "auto":
         why = _not_holds(log, st, in_hold, swing)
         if why:
-            return HoldCut(applied=False, reason=why, **base)
+            return replace(base, reason=why)
     stale = _stale(log) & in_hold
     keep = in_hold & ~stale
     # a hold without a fresh AHRS row is dropped with its stale rows
@@ -288,8 +286,8 @@ def find_holds(log: MeasurementLog, mode: str = "find") -> HoldCut:
     relabel = {int(old): new for new, old in enumerate(kept_labels)}
     new_label = np.array([relabel[int(x)] for x in label[rows]], dtype=int)
     reason = f"{len(kept_labels)} holds found in {len(log.segments)} segment(s)"
-    return HoldCut(applied=True, reason=reason, rows=rows, label=new_label,
-                   stale_rows=int(stale.sum()), **{**base, "holds": len(kept_labels)})  # fmt: skip
+    return replace(base, applied=True, reason=reason, rows=rows, label=new_label,
+                   stale_rows=int(stale.sum()), holds=len(kept_labels))  # fmt: skip
 
 
 def _not_holds(log: MeasurementLog, st: _Stillness, in_hold: np.ndarray, swing: int) -> str:
@@ -297,7 +295,9 @@ def _not_holds(log: MeasurementLog, st: _Stillness, in_hold: np.ndarray, swing: 
     if log.lengths is None:
         return (f"{len(st.holds)} still stretches, but no per-row lengths l_i (the transit "
                 "between holds is not measured): calibrated as logged")  # fmt: skip
-    centres = np.array([np.nanmedian(log.lengths[r], axis=0) for r in st.holds])
+    with warnings.catch_warnings():  # a cable without a reading in a hold: no centre
+        warnings.simplefilter("ignore", RuntimeWarning)
+        centres = np.array([np.nanmedian(log.lengths[r], axis=0) for r in st.holds])
     moved = np.nanmax(np.abs(np.diff(centres, axis=0)), axis=1) > st.thresholds["lengths"]
     if np.mean(moved) < 0.5:
         return (f"{len(st.holds)} still stretches, but the lengths do not change between "

@@ -38,9 +38,13 @@ def _cols(log: MeasurementLog) -> dict[str, np.ndarray]:
     return {k: np.asarray(v, dtype=float).reshape(log.n_samples, -1) for k, v in out.items()}
 
 
-def _ramp(a: dict, b: dict, count: int, sway: float, rng: np.random.Generator) -> dict:
-    """``count`` transit rows from readings ``a`` to ``b`` (dicts of (k,) arrays)."""
+def _ramp(a: dict, b: dict, count: int, sway: float, rng: np.random.Generator,
+          smooth: bool = False) -> dict:  # fmt: skip
+    """``count`` transit rows from readings ``a`` to ``b`` (dicts of (k,) arrays); linear,
+    or ``smooth`` (a cosine: starts and stops at rest)."""
     u = (np.arange(1, count + 1) / (count + 1))[:, None]
+    if smooth:
+        u = 0.5 * (1.0 - np.cos(np.pi * u))
     noise = {"sw": 0.16 * DEG, "l": 2e-5, "tau": 1.0, "rp": 0.4 * DEG, "yaw": 1.0 * DEG}
     out = {}
     for k in a:
@@ -76,11 +80,12 @@ def _stale_rows(rows: dict, every: int, rng: np.random.Generator) -> tuple[dict,
 def continuous_log(holds: MeasurementLog, seed: int = 0, transit_s: float = 3.0,
                    rate: float = 10.0, sway: float = 2.0 * DEG, stale_every: int = 2,
                    nan_fraction: float = 0.03, jitter: float = 0.2,
-                   lead_in_s: float = 0.0,
+                   lead_in_s: float = 0.0, smooth: bool = False,
                    ) -> tuple[MeasurementLog, MeasurementLog, np.ndarray]:  # fmt: skip
     """(continuous log, the hold log with the same NaN, rows of the continuous log that are
     the hold log's rows) (module docstring). ``jitter``: time stamps moved by up to this
-    fraction of the period; ``lead_in_s``: a transit before the first hold."""
+    fraction of the period; ``lead_in_s``: a transit before the first hold; ``smooth``:
+    transits that start and stop at rest (cosine), else at constant speed."""
     rng = np.random.default_rng(seed)
     cols = _cols(holds)
     if nan_fraction > 0:
@@ -119,7 +124,7 @@ def continuous_log(holds: MeasurementLog, seed: int = 0, transit_s: float = 3.0,
             b = {k: v[nxt] for k, v in cols.items()}
             gap = t_all[nxt] - t_all[rows[-1]]
             m = max(1, min(count, int(gap * rate) - 1))
-            pieces.append(_ramp(a, b, m, sway, rng))
+            pieces.append(_ramp(a, b, m, sway, rng, smooth))
             times.append(t_all[rows[-1]] + gap * np.arange(1, m + 1) / (m + 1))
             original.append(np.zeros(m, dtype=bool))
             in_hold.append(np.zeros(m, dtype=bool))
