@@ -159,3 +159,20 @@ def test_mixed_log_swinging_segment_is_free_motion(holds8):
     assert "swing" in cut.reason
     log, cut, static = resolve(both, "find")  # asked for: the holds only
     assert static and cut.applied and cut.holds == 8 and log.n_samples == ref.n_samples
+
+
+def test_holds_without_transit_in_one_segment(irma4u):
+    log, _ = simulate_static_holds(irma4u, 8, 10, seed=2, travel=5.0)
+    one = dataclasses.replace(log, segment=np.zeros(log.n_samples, dtype=int))
+    cut = find_holds(one, "auto")  # a drift step within a hold does not split it
+    assert cut.applied and cut.holds == 8
+    np.testing.assert_array_equal(cut.label, log.segment)
+
+
+def test_smooth_transit_at_50_hz(irma4u):
+    log, _ = simulate_static_holds(irma4u, 8, 100, seed=2, travel=8.0, rate=50.0)
+    cont, ref, rows = continuous_log(log, seed=2, rate=50.0, smooth=True, stale_every=5)
+    cut = find_holds(cont, "auto")  # transits that start and stop at rest
+    assert cut.applied and cut.holds == 8
+    assert set(rows) <= set(cut.rows)
+    assert len(cut.rows) - len(rows) < 0.05 * len(rows)  # near-rest transit rows only

@@ -19,7 +19,8 @@ repeated between fresh samples), NaN where a sensor gave nothing, irregular time
 3. runs of still rows are holds when they have :data:`MIN_ROWS` rows or more, last
    :data:`MIN_HOLD_S` (rows x the median period) and their whole
    spread stays within the limits of :mod:`.static_holds` (swivel, roll/pitch) and
-   :data:`LENGTH_SPREAD` (lengths); the other rows are transit (the lengths move) or swing
+   :data:`LENGTH_SPREAD` (lengths); neighbouring holds of one pose (a drift step split
+   them) are merged; the other rows are transit (the lengths move) or swing
    (only the swivel angles and roll/pitch move), and are dropped;
 4. within the holds, rows whose AHRS readings repeat the previous row exactly (no fresh
    sample) are dropped, as the lab does.
@@ -64,6 +65,7 @@ MIN_ROWS = 3  # rows of a hold (before the stale AHRS rows are dropped)
 #: [s] rows x median period of a hold: 3 samples at 10 Hz; not the turning point of a swing
 MIN_HOLD_S = 0.25
 MIN_HOLDS = 2
+MERGE_GAP = 2  # rows between two holds of one pose that are merged
 _HALF_NORMAL_QUANTILE = {0.1: 0.12566, 0.25: 0.31864, 0.5: 0.67449}
 
 
@@ -215,20 +217,44 @@ def _stillness(log: MeasurementLog) -> _Stillness:
         if len(rows) < MIN_ROWS or len(rows) * dt < MIN_HOLD_S:
             rejected += len(rows) if len(rows) > 1 else 0  # one row: a piece of a transit
             continue
-        sw = float(np.nanmax(np.ptp(chans["swivel"][rows], axis=0)))
-        ok = sw <= SWIVEL_SPREAD
-        if "tilt" in chans:
-            ok &= float(np.nanmax(np.ptp(chans["tilt"][rows], axis=0))) <= TILT_SPREAD
-        if "lengths" in chans:
-            spread = np.nanmax(chans["lengths"][rows], axis=0) - np.nanmin(
-                chans["lengths"][rows], axis=0
-            )
-            ok &= bool(np.nan_to_num(spread).max() <= LENGTH_SPREAD)
+        ok = _within_spread(chans, rows)
         if ok:
             holds.append(rows)
         else:
             rejected += len(rows)
-    return _Stillness(holds, still, length_motion, thr, rejected)
+    return _Stillness(_merged(holds, chans, log.segment), still, length_motion, thr, rejected)
+
+
+def _within_spread(chans: dict[str, np.ndarray], rows: np.ndarray) -> bool:
+    """The spread of ``rows`` within :data:`.static_holds.SWIVEL_SPREAD`, ``TILT_SPREAD``
+    and :data:`LENGTH_SPREAD` (NaN ignored)."""
+    limits = {"swivel": SWIVEL_SPREAD, "tilt": TILT_SPREAD, "lengths": LENGTH_SPREAD}
+    for k, x in chans.items():
+        part = x[rows]
+        finite = np.isfinite(part).any(axis=0)
+        if finite.any():
+            spread = np.nanmax(part[:, finite], axis=0) - np.nanmin(part[:, finite], axis=0)
+            if spread.max() > limits[k]:
+                return False
+    return True
+
+
+def _merged(holds: list[np.ndarray], chans: dict[str, np.ndarray],
+            segment: np.ndarray) -> list[np.ndarray]:  # fmt: skip
+    """Consecutive holds of a segment at most :data:`MERGE_GAP` rows apart merged when the
+    rows from one to the other are within the spread of one hold (a drift step split the
+    piece: no transit between them)."""
+    out: list[np.ndarray] = []
+    for rows in holds:
+        prev = out[-1] if out else None
+        if (prev is not None and rows[0] - prev[-1] <= MERGE_GAP + 1
+                and segment[prev[0]] == segment[rows[-1]]):  # fmt: skip
+            union = np.arange(prev[0], rows[-1] + 1)
+            if _within_spread(chans, union):
+                out[-1] = union
+                continue
+        out.append(rows)
+    return out
 
 
 def _extend(
