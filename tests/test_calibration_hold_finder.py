@@ -131,9 +131,18 @@ def test_a_real_free_swing_is_not_cut_into_holds():
     for mode in ("auto", "find"):
         log, cut, static = resolve(swing, mode)
         assert log is swing and not cut.applied and not static, cut.describe()
-    head = read_log(DATA / "freemotion02_head.csv")  # rests at the start, locked winches
+    head = read_log(DATA / "freemotion02_head.csv")  # a rest, then a swing; locked winches
     log, cut, static = resolve(head, "auto")
     assert log is head and not cut.applied and not static
+    # twice the same (rest + swing): two rests at the same lengths are not holds
+    twice = dataclasses.replace(
+        head, t=np.concatenate([head.t, head.t + head.t[-1] - head.t[0] + 1.0]),
+        **{f: np.concatenate([getattr(head, f)] * 2) for f in ("segment", "swivel", "lengths",
+                                                                "roll_pitch")},
+        line_numbers=None,
+    )  # fmt: skip
+    log, cut, static = resolve(twice, "auto")
+    assert cut.holds == 2 and not cut.applied and not static
     assert "lengths do not change" in cut.reason
 
 
@@ -171,7 +180,7 @@ def test_holds_without_transit_in_one_segment(irma4u):
 
 def test_smooth_transit_at_50_hz(irma4u):
     log, _ = simulate_static_holds(irma4u, 8, 100, seed=2, travel=8.0, rate=50.0)
-    cont, ref, rows = continuous_log(log, seed=2, rate=50.0, smooth=True, stale_every=5)
+    cont, _, rows = continuous_log(log, seed=2, rate=50.0, smooth=True, stale_every=5)
     cut = find_holds(cont, "auto")  # transits that start and stop at rest
     assert cut.applied and cut.holds == 8
     assert set(rows) <= set(cut.rows)
