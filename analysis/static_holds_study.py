@@ -9,6 +9,10 @@ seeds, the median, how many runs have every cable within 2 reported sd, and flag
 
     CDPR_REAL_DATA=<IRMA4U FreeMotion02 folder> python analysis/static_holds_study.py
         [--seeds 10] [--first-seed 0] [--cases 8:absolute:lc ...] [--merge earlier.json ...]
+
+A case ``HOLDS:SWIVEL:lc|nolc[:cont]``; ``:cont`` calibrates the same holds given as one
+continuous log (``cdpr_pin.experiments.continuous_holds``: transit rows, one segment id,
+stale AHRS rows, NaN, jitter), which the hold finder cuts.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ import numpy as np
 
 import cdpr_pin
 from cdpr_pin.calibration import calibrate
+from cdpr_pin.experiments.continuous_holds import continuous_log
 from cdpr_pin.experiments.static_holds import simulate_static_holds
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -41,24 +46,32 @@ def robot() -> cdpr_pin.Robot:
 
 
 def run_case(rob: cdpr_pin.Robot, case: str, seed: int) -> dict:
-    holds, swivel, lc = case.split(":")
+    holds, swivel, lc, *kind = case.split(":")
     rng = np.random.default_rng(1000 + seed)
     samples = rng.integers(5, 31, int(holds))
     log, truth = simulate_static_holds(rob, int(holds), samples, seed=seed, swivel=swivel,
                                        load_cells=lc == "lc")  # fmt: skip
+    expected = truth.initial_lengths
+    if kind == ["cont"]:  # one continuous log: transit, stale AHRS rows, NaN, jitter
+        holds_log = log
+        log, _, _ = continuous_log(holds_log, seed=seed)
+        L = np.asarray(log.lengths)  # l0 at the first reading of every cable
+        first = L[np.argmax(np.isfinite(L), axis=0), np.arange(L.shape[1])]
+        expected = expected + first - holds_log.lengths[0]
     t0 = time.process_time()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         res = calibrate(rob, log)
     cpu = time.process_time() - t0
-    err = res.initial_lengths - truth.initial_lengths
+    err = res.initial_lengths - expected
     z = np.abs(err) / res.initial_lengths_std
     return {"case": case, "seed": seed, "samples": int(log.n_samples), "ok": bool(res.ok),
             "converged": bool(res.converged), "iterations": int(res.iterations),
             "error_mm": (1e3 * err).tolist(), "sd_mm": (1e3 * res.initial_lengths_std).tolist(),
             "max_error_mm": float(1e3 * np.abs(err).max()), "max_z": float(z.max()),
             "covered": bool(np.all(z <= 2.0)), "cpu_s": cpu, "status": res.status,
-            "warnings": len(caught), "statics": "force_x" in res.extra["sensor_sd"]}  # fmt: skip
+            "warnings": len(caught), "statics": "force_x" in res.extra["sensor_sd"],
+            "holds": res.extra.get("holds", {}).get("describe", "")}  # fmt: skip
 
 
 def table(rows: list[dict]) -> str:
@@ -70,7 +83,8 @@ def table(rows: list[dict]) -> str:
     ]
     for case in dict.fromkeys(r["case"] for r in rows):
         rs = [r for r in rows if r["case"] == case]
-        h, s, lc = case.split(":")
+        h, s, lc, *kind = case.split(":")
+        h = f"{h} (one continuous log)" if kind == ["cont"] else h
         mx = [r["max_error_mm"] for r in rs]
         sd = [max(r["sd_mm"]) for r in rs]
         out.append(

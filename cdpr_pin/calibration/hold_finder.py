@@ -172,14 +172,16 @@ def _runs(mask: np.ndarray, piece: np.ndarray) -> list[np.ndarray]:
 
 
 def _stale(log: MeasurementLog) -> np.ndarray:
-    """(N,) rows whose AHRS readings all repeat the previous row's exactly."""
+    """(N,) rows whose roll and pitch repeat the previous row's exactly, the yaw too or
+    missing (no fresh AHRS sample)."""
     stale = np.zeros(log.n_samples, dtype=bool)
     if log.roll_pitch is None or log.n_samples < 2:
         return stale
-    cols = [log.roll_pitch] + ([log.yaw[:, None]] if log.yaw is not None else [])
-    ahrs = np.hstack(cols)
-    same = (ahrs[1:] == ahrs[:-1]) | (np.isnan(ahrs[1:]) & np.isnan(ahrs[:-1]))
-    stale[1:] = same.all(axis=1)
+    rp = np.asarray(log.roll_pitch)
+    stale[1:] = np.all(rp[1:] == rp[:-1], axis=1)
+    if log.yaw is not None:
+        yaw = np.asarray(log.yaw)
+        stale[1:] &= (yaw[1:] == yaw[:-1]) | np.isnan(yaw[1:])
     return stale
 
 
@@ -247,6 +249,10 @@ def _merged(holds: list[np.ndarray], chans: dict[str, np.ndarray],
     out: list[np.ndarray] = []
     for rows in holds:
         prev = out[-1] if out else None
+        if prev is not None:  # the edges taken back may overlap: a row in one hold only
+            rows = rows[rows > prev[-1]]
+            if len(rows) < MIN_ROWS:
+                continue
         if (prev is not None and rows[0] - prev[-1] <= MERGE_GAP + 1
                 and segment[prev[0]] == segment[rows[-1]]):  # fmt: skip
             union = np.arange(prev[0], rows[-1] + 1)
