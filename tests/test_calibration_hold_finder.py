@@ -185,3 +185,10 @@ def test_smooth_transit_at_50_hz(irma4u):
     assert cut.applied and cut.holds == 8
     assert set(rows) <= set(cut.rows)
     assert len(cut.rows) - len(rows) < 0.05 * len(rows)  # near-rest transit rows only
+
+
+def test_continuous_log_leaves_its_input_alone(irma4u):
+    log, _ = simulate_static_holds(irma4u, 2, 3, seed=0, travel=5.0)
+    before = log.lengths.copy()
+    continuous_log(log, seed=0, nan_fraction=0.5)
+    np.testing.assert_array_equal(log.lengths, before)

@@ -35,7 +35,7 @@ def _cols(log: MeasurementLog) -> dict[str, np.ndarray]:
         out["rp"] = np.asarray(log.roll_pitch, dtype=float)
     if log.yaw is not None:
         out["yaw"] = np.unwrap(np.nan_to_num(np.asarray(log.yaw, dtype=float)))[:, None]
-    return {k: np.asarray(v, dtype=float).reshape(log.n_samples, -1) for k, v in out.items()}
+    return {k: np.array(v, dtype=float).reshape(log.n_samples, -1) for k, v in out.items()}
 
 
 def _ramp(a: dict, b: dict, count: int, sway: float, rng: np.random.Generator,
