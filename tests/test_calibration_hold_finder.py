@@ -66,6 +66,12 @@ def test_finder_recovers_the_hold_rows(holds8):
     assert cut.stale_rows == 24 and cut.transit_rows > 150
     assert cut.rows_dropped == cont.n_samples - ref.n_samples
     assert "8 holds" in cut.describe()
+    # segment ids of the setpoints, each with the transit towards it: cut the same way
+    setpoint = np.maximum(np.searchsorted(rows, np.arange(cont.n_samples)), 0)
+    setpoint = ref.segment[np.minimum(setpoint, len(rows) - 1)]
+    by_setpoint = dataclasses.replace(cont, segment=setpoint)
+    log, cut3, static = resolve(by_setpoint, "auto")
+    assert static and cut3.applied and np.array_equal(cut3.rows, rows)
     log, cut2, static = resolve(cont, "auto")
     assert cut2.length_shift is not None and cut2.rows_dropped == cut.rows_dropped
     assert static and log.n_samples == ref.n_samples and len(log.segments) == 8
