@@ -19,7 +19,7 @@ from cdpr_pin.calibration import CalibrationOptions, calibrate
 from cdpr_pin.calibration.hold_finder import find_holds, resolve
 from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.experiments.continuous_holds import continuous_log
-from cdpr_pin.experiments.logs import read_log, write_log
+from cdpr_pin.experiments.logs import LogWarning, read_log, write_log
 from cdpr_pin.experiments.static_holds import simulate_static_holds
 
 DATA = Path(__file__).parent / "data"
@@ -198,3 +198,24 @@ def test_continuous_log_leaves_its_input_alone(irma4u):
     before = log.lengths.copy()
     continuous_log(log, seed=0, nan_fraction=0.5)
     np.testing.assert_array_equal(log.lengths, before)
+
+
+def test_empty_ahrs_cells_are_dropped_rows(holds8, tmp_path):
+    cont, ref, _, _ = holds8
+    stale = np.flatnonzero(np.all(cont.roll_pitch[1:] == cont.roll_pitch[:-1], axis=1)) + 1
+    path = write_log(tmp_path / "continuous.csv", cont)
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    cols = [header.index("roll"), header.index("pitch")]
+    for r in stale:  # the AHRS gave nothing at these rows
+        cells = lines[r + 1].split(",")
+        for c in cols:
+            cells[c] = ""
+        lines[r + 1] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.warns(LogWarning, match=f"{len(stale)} rows without a roll/pitch"):
+        log = read_log(path)
+    assert log.n_samples == cont.n_samples - len(stale)
+    cut = find_holds(log, "auto")
+    assert cut.applied and cut.holds == 8 and cut.stale_rows == 0
+    np.testing.assert_array_equal(log.t[cut.rows], ref.t)

@@ -9,9 +9,10 @@ length change of the segment relative to the first segment (constant within a se
 in the first one), ``l_1..l_n`` [m] absolute cable lengths per row (may drift within a
 segment), ``tau_1..tau_n`` [N] load-cell tensions, ``roll``, ``pitch`` [rad] inclinometer
 (RPY sense) and ``yaw`` [rad] (AHRS, with roll and pitch). ``l_i``, ``tau_i`` and ``yaw``
-may be empty or ``nan`` where the sensor gave no reading; every other value must be
-finite. Lines starting with ``#`` are comments; the first other line is the header;
-unknown columns are ignored with a :class:`LogWarning`.
+may be empty or ``nan`` where the sensor gave no reading; a row with an empty ``roll`` or
+``pitch`` is dropped with a :class:`LogWarning`; every other value must be finite. Lines
+starting with ``#`` are comments; the first other line is the header; unknown columns are
+ignored with a :class:`LogWarning`.
 
 Values are checked for plausibility in SI units (angles within +-2 pi, roll/pitch within
 +-pi/2, lengths within 1 km), so a log in degrees or millimetres fails at once;
@@ -221,7 +222,7 @@ def _locator(log: MeasurementLog) -> Any:
 
 # -- CSV ------------------------------------------------------------------------------------
 _COLUMN = re.compile(r"(sigma|dsigma|dl|l|tau)_(\d+)")
-_NAN_OK = {"l", "tau", "yaw"}  # channels that may be empty / nan
+_NAN_OK = {"l", "tau", "yaw", "roll", "pitch"}  # may be empty / nan (roll/pitch: row dropped)
 
 
 def _columns(header: list[str], where: str) -> tuple[Any, ...]:
@@ -265,6 +266,22 @@ def _parse(rows: Any, header: list[str], where: str) -> np.ndarray:
                     f"{where}:{line_no}: column {header[c]!r}: expected {allowed}, got {value!r}"
                 )
     return data
+
+
+def _without_tilt(data: Any, rows: list, scalars: dict, path: Path) -> tuple[Any, list]:
+    """The rows with a roll and pitch reading; the others (an AHRS slower than the log,
+    given as empty cells) are dropped with a :class:`LogWarning`."""
+    if "roll" not in scalars:
+        return data, rows
+    missing = ~np.isfinite(data[:, [scalars["roll"], scalars["pitch"]]]).all(axis=1)
+    if not missing.any():
+        return data, rows
+    if missing.all():
+        raise LogFormatError(f"{path}: roll/pitch have no reading (all empty/nan)")
+    first = rows[int(np.argmax(missing))][0]
+    warnings.warn(f"{path}: {int(missing.sum())} rows without a roll/pitch reading dropped "
+                  f"(first at line {first})", LogWarning, stacklevel=3)  # fmt: skip
+    return data[~missing], [r for r, m in zip(rows, missing) if not m]
 
 
 def _group(data: Any, cols: dict[int, int], name: str, where: str) -> Any:
@@ -334,6 +351,7 @@ def read_log(path: str | Path) -> MeasurementLog:
     if extra:
         warnings.warn(f"{path}: ignoring unknown columns {extra}", LogWarning, stacklevel=2)
     data = _parse(rows, header, str(path))
+    data, rows = _without_tilt(data, rows, scalars, path)
     segment = data[:, scalars["segment"]]
     bad = np.flatnonzero(segment != np.round(segment))
     if bad.size:
