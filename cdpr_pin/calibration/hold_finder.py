@@ -249,15 +249,15 @@ def _merged(holds: list[np.ndarray], chans: dict[str, np.ndarray],
     out: list[np.ndarray] = []
     for rows in holds:
         prev = out[-1] if out else None
-        if prev is not None:  # the edges taken back may overlap: a row in one hold only
-            rows = rows[rows > prev[-1]]
+        if prev is not None:
+            if (rows[0] - prev[-1] <= MERGE_GAP + 1
+                    and segment[prev[0]] == segment[rows[-1]]):  # fmt: skip
+                union = np.arange(prev[0], max(prev[-1], rows[-1]) + 1)
+                if _within_spread(chans, union):
+                    out[-1] = union
+                    continue
+            rows = rows[rows > prev[-1]]  # the edges taken back may overlap: one hold a row
             if len(rows) < MIN_ROWS:
-                continue
-        if (prev is not None and rows[0] - prev[-1] <= MERGE_GAP + 1
-                and segment[prev[0]] == segment[rows[-1]]):  # fmt: skip
-            union = np.arange(prev[0], rows[-1] + 1)
-            if _within_spread(chans, union):
-                out[-1] = union
                 continue
         out.append(rows)
     return out
