@@ -58,6 +58,11 @@ HOMOTOPY_LENGTH_SD = 1e-4
 #: chi2/dof after the first solve beyond which the noise is not re-estimated: residuals five
 #: times the sensor sd's on average, which the consistency check rejects anyway
 GROSS_CHI2_RATIO = SD_RATIO_MAX**2
+#: stopping rule of an intermediate noise round (:func:`_solve`): Newton decrement [chi2]
+#: and step [sd of each global]; the chi-square of a variance group it leaves is ~1e-4 of
+#: the group's, far below the 2 % that ends the rounds (noise.TOLERANCE)
+ROUND_DECREMENT = 0.1
+ROUND_STEP = 0.3
 LOG = logging.getLogger("cdpr_pin.calibration")
 #: ``plausible(g)``: None, or why the globals ``g`` are implausible
 Plausible = Callable[[np.ndarray], str | None]
@@ -138,12 +143,16 @@ def _setup(robot: Robot, log: MeasurementLog, swivel: str | None, use_inclinomet
 
 
 def _solve(state: _State, opts: CalibrationOptions, deadline: float | None,
-           plausible: Plausible | None, progress: Progress | None,
-           polish: bool) -> None:  # fmt: skip
+           plausible: Plausible | None, progress: Progress | None, polish: bool,
+           loose: bool = False) -> None:  # fmt: skip
+    """One solve from the state; ``loose``: an intermediate noise round, stopped at
+    :data:`ROUND_DECREMENT` / :data:`ROUND_STEP` (its residuals only feed the next
+    re-estimation; the last round solves to the full tolerance)."""
     pr = state.problem
     state.outcome = None  # its linearization is not needed any more (memory, issue 12)
+    tols = {"decrement_tol": ROUND_DECREMENT, "step_tol": ROUND_STEP} if loose else {}
     out = solve(pr, state.g, state.poses, max_iterations=opts.max_iterations, deadline=deadline,
-                plausible=plausible, callback=progress, polish=polish)  # fmt: skip
+                plausible=plausible, callback=progress, polish=polish, **tols)  # fmt: skip
     state.g, state.poses, state.outcome = out.g, out.poses, out
     state.iterations += out.iterations
     LOG.debug(
@@ -194,7 +203,7 @@ def _fit(state: _State, opts: CalibrationOptions, deadline: float | None,
             break
         last = change < noise_mod.TOLERANCE or rnd == rounds - 1
         del out  # the previous linearization (memory, issue 12)
-        _solve(state, opts, deadline, plausible, progress, polish=last)
+        _solve(state, opts, deadline, plausible, progress, polish=last, loose=not last)
         if last:
             break
 
