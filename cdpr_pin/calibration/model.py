@@ -21,6 +21,7 @@ corrections, first order: the model error is ``|d|^2 / l``, 14 um for 5 mm at 1.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
@@ -36,12 +37,66 @@ from cdpr_pin.calibration.measurement import (
     tilt_jacobian,
     up_vector,
 )
+from cdpr_pin.kinematics import compiled
 from cdpr_pin.kinematics.spatial import skew, wrap_angle
 
 if TYPE_CHECKING:
     from numpy.typing import ArrayLike
 
     from cdpr_pin.model.robot import Robot
+
+
+#: the cable rows from the compiled kernel (:func:`~cdpr_pin.kinematics.compiled.pose_rows_into`)
+#: when numba is installed, else from the numpy reference (``Robot.kinematics_batch``); a
+#: switch for the tests, which compare both
+COMPILED = compiled.AVAILABLE
+
+
+@dataclass(frozen=True)
+class CableRows:
+    """Lengths, swivel angles (N, n), rotations R_WP (N, 3, 3), the proper Jacobians of the
+    lengths and swivel angles (N, n, 6) and H (N, 3, 3) (Eq. 2.27) of N poses; with
+    ``twists`` the twist rows (N, n, 6) too. Jacobians None without ``jacobians``."""
+
+    lengths: np.ndarray
+    swivel: np.ndarray
+    R_WP: np.ndarray
+    J_lengths: np.ndarray | None = None
+    J_swivel: np.ndarray | None = None
+    H: np.ndarray | None = None
+    xi_lengths: np.ndarray | None = None
+    xi_swivel: np.ndarray | None = None
+
+
+def cable_rows(robot: Robot, poses: np.ndarray, jacobians: bool = True, twists: bool = False,
+               lengths_only: bool = False) -> CableRows:  # fmt: skip
+    """The cable rows of the residuals at ``poses`` (N, 6), no singularity check (NaN
+    there): by the compiled kernel (:data:`COMPILED`, not for ``twists``), else by
+    ``robot.kinematics_batch`` (``lengths_only``: there without the swivel rows and angles,
+    which are then None). The compiled loop replaces ~100 numpy calls per evaluation:
+    the calibration's small batches (80-2,200 poses) cost calls, not arithmetic."""
+    poses = np.ascontiguousarray(poses, dtype=float)
+    if COMPILED and not twists:
+        N, n = len(poses), robot.n_cables
+        R, H = robot.orientation.matrix_and_H(poses[:, 3:])
+        R, H = np.ascontiguousarray(R).reshape(N, 3, 3), np.ascontiguousarray(H).reshape(N, 3, 3)
+        lengths, swivel = np.empty((N, n)), np.empty((N, n))
+        shape = (N, n, 6) if jacobians else (0, n, 6)
+        J_l, J_s = np.empty(shape), np.empty(shape)
+        C = np.array(robot.fast_kinematics.cables, dtype=float)
+        compiled.pose_rows_into(poses, R, H, C, jacobians, lengths, swivel, J_l, J_s)
+        if not jacobians:
+            return CableRows(lengths, swivel, R)
+        return CableRows(lengths, swivel, R, J_l, J_s, H)
+    if not jacobians:
+        ik = robot.inverse_kinematics_batch(poses, check=False)
+        return CableRows(ik.lengths, ik.swivel, ik.R_WP)
+    if lengths_only:
+        ik, jac = robot.kinematics_batch(poses, check=False, jacobians=("lengths",), angles=False)
+        return CableRows(ik.lengths, ik.swivel, ik.R_WP, jac.lengths, None, jac.D[:, 3:, 3:])
+    ik, jac = robot.kinematics_batch(poses, check=False, jacobians=("lengths", "swivel"))
+    return CableRows(ik.lengths, ik.swivel, ik.R_WP, jac.lengths, jac.swivel, jac.D[:, 3:, 3:],
+                     jac.xi_lengths, jac.xi_swivel)  # fmt: skip
 
 
 class Problem:
@@ -135,12 +190,9 @@ class Problem:
         R, _n = self.rows, self.data.n_cables
         values = self.layout.unpack(g)
         poses = np.asarray(poses, dtype=float)
-        robot = self.robot
-        if jacobians:
-            variables = ("lengths", "swivel")
-            ik, jac = robot.kinematics_batch(poses, check=False, jacobians=variables)
-        else:
-            ik, jac = robot.inverse_kinematics_batch(poses, check=False), None
+        twists = jacobians and global_jacobian and (
+            self.layout.has("pulleys") or self.layout.has("anchors"))
+        ik = jac = cable_rows(self.robot, poses, jacobians, twists)
         N = len(poses)
         r = np.zeros((N, R.m))
         r[:, R.lengths] = ik.lengths - self.length_terms(values, sel)
@@ -168,9 +220,9 @@ class Problem:
             return r
         g_I = ctx["g_I"]
         A = np.zeros((N, R.m, 6))
-        A[:, R.lengths] = jac.lengths
-        A[:, R.swivel] = jac.swivel
-        H = jac.D[:, 3:, 3:]
+        A[:, R.lengths] = jac.J_lengths
+        A[:, R.swivel] = jac.J_swivel
+        H = jac.H
         if g_I is not None:
             Jt = tilt_jacobian(g_I)  # (N, 2, 3)
             # d g_I / d w = R_PI^T R^T [e_up]x
@@ -184,7 +236,7 @@ class Problem:
             return r, A, None
         return r, A, self._global_jacobian(N, sel, jac, Rw, ctx)
 
-    def _global_jacobian(self, N: int, sel: np.ndarray | slice, jac: Any, Rw: np.ndarray,
+    def _global_jacobian(self, N: int, sel: np.ndarray | slice, jac: CableRows, Rw: np.ndarray,
                          ctx: dict) -> np.ndarray:  # fmt: skip
         R, n, lay = self.rows, self.data.n_cables, self.layout
         B = np.zeros((N, R.m, lay.q))
@@ -228,7 +280,7 @@ class Problem:
         return B
 
     def _geometry_columns(
-        self, B: np.ndarray, sl: dict[str, slice], jac: Any, Rw: np.ndarray
+        self, B: np.ndarray, sl: dict[str, slice], jac: CableRows, Rw: np.ndarray
     ) -> None:
         """First-order pulley (world) and anchor (platform) position corrections."""
         R, n = self.rows, self.data.n_cables
@@ -298,9 +350,8 @@ def newton_lengths(robot: Robot, poses: ArrayLike, target: np.ndarray,
         if first is not None and _ == 0:
             err, J = first
         else:
-            ik, jac = robot.kinematics_batch(poses, check=False, jacobians=("lengths",),
-                                             angles=False)  # fmt: skip
-            err, J = ik.lengths - target, np.asarray(jac.lengths)
+            rows = cable_rows(robot, poses, lengths_only=True)
+            err, J = rows.lengths - target, np.asarray(rows.J_lengths)
         size = np.max(np.abs(err), axis=1)
         better = use & (size < best)
         out[better], best[better] = poses[better], size[better]

@@ -167,7 +167,9 @@ def _solve(state: _State, opts: CalibrationOptions, deadline: float | None,
 def _fit(state: _State, opts: CalibrationOptions, deadline: float | None,
          plausible: Plausible | None, progress: Progress | None) -> None:  # fmt: skip
     """Rounds of solve / noise re-estimation (module docstring, step 3); the neighbour
-    restarts of the poses (polish) run in the first and the last solve."""
+    restarts of the poses (polish) run in the first and the last solve. Every solve before
+    a re-estimation is loose (:func:`_solve`), the last one is not (an extra full solve when
+    the rounds stop after a loose one)."""
     pr = state.problem
     groups = noise_mod.default_groups(pr.data.names, pr.rows.groups())
     any_est = bool(np.any(state.estimate)) or bool(np.any(state.dl_estimate))
@@ -176,18 +178,14 @@ def _fit(state: _State, opts: CalibrationOptions, deadline: float | None,
     final = pr.sd.copy()
     if np.any(final[lengths] < HOMOTOPY_LENGTH_SD):
         pr.sd[lengths] = np.maximum(final[lengths], HOMOTOPY_LENGTH_SD)
-        _solve(state, opts, deadline, plausible, progress, polish=True)
+        _solve(state, opts, deadline, plausible, progress, polish=True, loose=True)
         pr.sd = final
-    _solve(state, opts, deadline, plausible, progress, polish=True)
+    _solve(state, opts, deadline, plausible, progress, polish=True, loose=any_est)
+    loose = any_est
     gross = _gross_misfit(state)
     for rnd in range(rounds):
         out = state.outcome
-        upd = noise_mod.reestimate(out.lin, pr.data.valid, pr.sd, state.floor, state.estimate,
-                                   groups, state.dl_sd, state.dl_floor, state.dl_estimate,
-                                   pr.data.n_cables, pr.rows.groups(),
-                                   SD_RATIO_MAX * state.nominal,
-                                   None if state.dl_nominal is None
-                                   else SD_RATIO_MAX * state.dl_nominal)  # fmt: skip
+        upd = _reestimate(state, groups)
         state.update = upd
         if out.failure or not any_est or gross:
             break
@@ -195,17 +193,36 @@ def _fit(state: _State, opts: CalibrationOptions, deadline: float | None,
                      noise_mod.relative_change(state.dl_sd if state.dl_sd is not None else [],
                                                upd.dl_sd))  # fmt: skip
         LOG.debug("noise round %d: change %.3g, sd %s", rnd, change, np.round(upd.sd, 6))
-        pr.sd = upd.sd
-        if state.dl_sd is not None and len(upd.dl_sd):
-            state.dl_sd = upd.dl_sd
-            pr.layout = _with_dl_sd(pr.layout, upd.dl_sd)
         if change == 0.0:
             break
         last = change < noise_mod.TOLERANCE or rnd == rounds - 1
+        _next_sd(state, upd)
         del out  # the previous linearization (memory, issue 12)
         _solve(state, opts, deadline, plausible, progress, polish=last, loose=not last)
+        loose = not last
         if last:
             break
+    if loose and not state.outcome.failure:  # the last solve was an intermediate one
+        _solve(state, opts, deadline, plausible, progress, polish=False)
+
+
+def _reestimate(state: _State, groups: np.ndarray) -> noise_mod.Update:
+    pr, out = state.problem, state.outcome
+    return noise_mod.reestimate(out.lin, pr.data.valid, pr.sd, state.floor, state.estimate,
+                                groups, state.dl_sd, state.dl_floor, state.dl_estimate,
+                                pr.data.n_cables, pr.rows.groups(),
+                                SD_RATIO_MAX * state.nominal,
+                                None if state.dl_nominal is None
+                                else SD_RATIO_MAX * state.dl_nominal)  # fmt: skip
+
+
+def _next_sd(state: _State, upd: noise_mod.Update) -> None:
+    """The sd's of the next round: the re-estimate ``upd``."""
+    pr = state.problem
+    pr.sd = upd.sd
+    if state.dl_sd is not None and len(upd.dl_sd):
+        state.dl_sd = upd.dl_sd
+        pr.layout = _with_dl_sd(pr.layout, upd.dl_sd)
 
 
 def _gross_misfit(state: _State) -> bool:

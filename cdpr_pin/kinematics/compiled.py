@@ -110,3 +110,70 @@ def yaw_rows_into(
             out[row, 0], out[row, 1], out[row, 2] = tx, ty, a * iz + b * jz
             out[row, 3], out[row, 4] = ty * wx - tx * wy, res * w_s
     return True
+
+
+@jit
+def pose_rows_into(
+    zetas: np.ndarray,
+    R: np.ndarray,
+    H: np.ndarray,
+    C: np.ndarray,
+    jacobians: bool,
+    lengths: np.ndarray,
+    swivel: np.ndarray,
+    J_l: np.ndarray,
+    J_s: np.ndarray,
+) -> None:
+    """Lengths and swivel angles (N, n) and, with ``jacobians``, their proper Jacobian rows
+    ``J = xi D`` (N, n, 6) of N poses (the vectorized reference:
+    :func:`cdpr_pin.kinematics.closed_forms.pose_rows`, Eqs. 2.1, 2.3-2.6, 2.10, 2.18-2.23,
+    2.34, 2.46, 2.51, 2.53): one compiled loop over poses and cables.
+
+    ``R``, ``H`` (N, 3, 3): R(eps) and H(eps) of the poses' angles (any parametrization);
+    ``C`` (n, 16): per cable ``a'_P, d, x_i, y_i, z_i, r`` (:attr:`FastKinematics.cables`).
+    A cable whose anchor is on its swivel axis or inside its pulley circle gets NaN lengths
+    and rows (the reference gives NaN/inf there with ``check=False``)."""
+    N, n = zetas.shape[0], C.shape[0]
+    nan = math.nan
+    for k in range(N):
+        px, py, pz = zetas[k, 0], zetas[k, 1], zetas[k, 2]
+        for i in range(n):
+            ax, ay, az = C[i, 0], C[i, 1], C[i, 2]
+            wx = R[k, 0, 0] * ax + R[k, 0, 1] * ay + R[k, 0, 2] * az  # a' = R a'_P
+            wy = R[k, 1, 0] * ax + R[k, 1, 1] * ay + R[k, 1, 2] * az
+            wz = R[k, 2, 0] * ax + R[k, 2, 1] * ay + R[k, 2, 2] * az
+            vx, vy, vz = wx + px - C[i, 3], wy + py - C[i, 4], wz + pz - C[i, 5]  # varrho
+            ix, iy, iz, jx, jy, jz = C[i, 6], C[i, 7], C[i, 8], C[i, 9], C[i, 10], C[i, 11]
+            kx, ky, kz, r = C[i, 12], C[i, 13], C[i, 14], C[i, 15]
+            vi, vj = ix * vx + iy * vy + iz * vz, jx * vx + jy * vy + jz * vz
+            vk = kx * vx + ky * vy + kz * vz
+            vu = math.hypot(vi, vj)
+            swivel[k, i] = math.atan2(vj, vi)  # Eq. (2.10)
+            if vu < SINGULAR_TOL or math.hypot(vu - r, vk) - r < SINGULAR_TOL:
+                lengths[k, i] = nan
+                if jacobians:
+                    J_l[k, i, :] = nan
+                    J_s[k, i, :] = nan
+                continue
+            _, length, c_p, s_p, _ = _tangent(vu, vk, r)  # Eqs. (2.18)-(2.23)
+            lengths[k, i] = length
+            if not jacobians:
+                continue
+            cs, ss = vi / vu, vj / vu
+            t0, t1, t2 = s_p * cs, s_p * ss, -c_p  # t, pulley frame (Eq. 2.6)
+            tx, ty, tz = t0 * ix + t1 * jx + t2 * kx, t0 * iy + t1 * jy + t2 * ky, (
+                t0 * iz + t1 * jz + t2 * kz)  # fmt: skip
+            s0, s1 = -ss / vu, cs / vu  # w / (u . varrho), pulley frame (Eq. 2.3)
+            sx, sy, sz = s0 * ix + s1 * jx, s0 * iy + s1 * jy, s0 * iz + s1 * jz
+            _rows_into(wx, wy, wz, tx, ty, tz, H, k, J_l[k, i])  # Eqs. (2.46), (2.51)
+            _rows_into(wx, wy, wz, sx, sy, sz, H, k, J_s[k, i])  # Eqs. (2.34), (2.53)
+
+
+@jit
+def _rows_into(wx: float, wy: float, wz: float, vx: float, vy: float, vz: float,
+               H: np.ndarray, k: int, out: np.ndarray) -> None:  # fmt: skip
+    """``out`` (6,) = ``[v, (a' x v) H_k]``: the proper row of twist row ``[v, a' x v]``."""
+    cx, cy, cz = wy * vz - wz * vy, wz * vx - wx * vz, wx * vy - wy * vx
+    out[0], out[1], out[2] = vx, vy, vz
+    for c in range(3):
+        out[3 + c] = cx * H[k, 0, c] + cy * H[k, 1, c] + cz * H[k, 2, c]
