@@ -190,8 +190,11 @@ class Problem:
         R, _n = self.rows, self.data.n_cables
         values = self.layout.unpack(g)
         poses = np.asarray(poses, dtype=float)
-        twists = jacobians and global_jacobian and (
-            self.layout.has("pulleys") or self.layout.has("anchors"))
+        twists = (
+            jacobians
+            and global_jacobian
+            and (self.layout.has("pulleys") or self.layout.has("anchors"))
+        )
         ik = jac = cable_rows(self.robot, poses, jacobians, twists)
         N = len(poses)
         r = np.zeros((N, R.m))

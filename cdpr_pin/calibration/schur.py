@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from cdpr_pin.calibration import kernels, model
 from cdpr_pin.calibration.model import Problem, sample_costs
 from cdpr_pin.kinematics.spatial import wrap_angle
 
@@ -172,11 +173,14 @@ def linearize(problem: Problem, poses: np.ndarray, g: np.ndarray,
         Aw = A[c] = finite(A_c * w[c][..., None])
         B_c = np.asarray(B_c)  # (the global Jacobian is computed)
         Bw = finite(np.multiply(B_c, w[c][..., None], out=B_c))
-        AT = np.swapaxes(Aw, 1, 2)
-        Hi = H_inv[c] = batched_inverse(AT @ Aw)
-        Xc = X[c] = Hi @ (AT @ Bw)
-        x_r[c] = (Hi @ (AT @ rw[..., None]))[..., 0]
-        Btc = Bt[c] = Bw - Aw @ Xc
+        if not (model.COMPILED and kernels.eliminate(Aw, Bw, rw, TIKHONOV, H_inv[c], X[c],
+                                                     x_r[c], Bt[c])):  # fmt: skip
+            AT = np.swapaxes(Aw, 1, 2)
+            Hi = H_inv[c] = batched_inverse(AT @ Aw)
+            Xc = X[c] = Hi @ (AT @ Bw)
+            x_r[c] = (Hi @ (AT @ rw[..., None]))[..., 0]
+            Bt[c] = Bw - Aw @ Xc
+        Btc = Bt[c]
         S += gram_sum(Btc, cols[c], G)
         grad += scatter_vector(np.einsum("kmi,km->ki", Btc, rw), cols[c], G)
         data_cost += float(np.einsum("km,km->", rw, rw))
@@ -245,25 +249,13 @@ def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
     r_all, A_all = _residuals(problem, poses, g, idx)
     cost = _costs(r_all, w_all)
     it = 0
-    eye = np.eye(6)
     for it in range(1, iterations + 1):  # noqa: B007 (the count is returned)
         todo = np.flatnonzero(~done)
         if not len(todo):
             break
         sub = idx[todo]
         w = w_all[todo]
-        Aw, rw = finite(A_all[todo] * w[..., None]), finite(r_all[todo] * w)
-        AT = np.swapaxes(Aw, 1, 2)
-        H = AT @ Aw
-        b = (AT @ rw[..., None])[..., 0]
-        D = np.diagonal(H, axis1=1, axis2=2)
-        tr = D.sum(1)[:, None]
-        damped = H + (lam[todo, None] * D + TIKHONOV * (tr + 1.0))[:, :, None] * eye
-        try:
-            step = -np.linalg.solve(damped, b[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            step = -(batched_inverse(damped) @ b[..., None])[..., 0]
-        dec = -np.einsum("ki,ki->k", b, step)
+        step, dec = _damped_steps(A_all, r_all, w_all, todo, lam)
         small = ~(dec >= tol[todo])  # NaN counts as done
         step = _clip(step)
         moved = np.flatnonzero(~small)
@@ -283,6 +275,29 @@ def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
         done[todo[small]] = True
         done[todo[lam[todo] > 1e6]] = True  # no decrease possible: stationary
     return PoseSolve(canonical(problem.robot, poses), cost, done, it)
+
+
+def _damped_steps(A_all: np.ndarray, r_all: np.ndarray, w_all: np.ndarray, todo: np.ndarray,
+                  lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Damped Gauss-Newton steps (len(todo), 6) of the samples ``todo`` and their Newton
+    decrements (compiled: :func:`~.kernels.damped_steps`)."""
+    if model.COMPILED:
+        step, dec = np.empty((len(todo), 6)), np.empty(len(todo))
+        if kernels.damped_steps(A_all, r_all, w_all, todo, lam, TIKHONOV, step, dec):
+            return step, dec
+    w = w_all[todo]
+    Aw, rw = finite(A_all[todo] * w[..., None]), finite(r_all[todo] * w)
+    AT = np.swapaxes(Aw, 1, 2)
+    H = AT @ Aw
+    b = (AT @ rw[..., None])[..., 0]
+    D = np.diagonal(H, axis1=1, axis2=2)
+    tr = D.sum(1)[:, None]
+    damped = H + (lam[todo, None] * D + TIKHONOV * (tr + 1.0))[:, :, None] * np.eye(6)
+    try:
+        step = -np.linalg.solve(damped, b[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        step = -(batched_inverse(damped) @ b[..., None])[..., 0]
+    return step, -np.einsum("ki,ki->k", b, step)
 
 
 def _residuals(problem: Problem, poses: np.ndarray, g: np.ndarray,
