@@ -228,9 +228,10 @@ class Problem:
         H = jac.H
         if g_I is not None:
             Jt = tilt_jacobian(g_I)  # (N, 2, 3)
-            # d g_I / d w = R_PI^T R^T [e_up]x
-            dg = np.einsum("ij,kjl->kil", R_PI.T, np.swapaxes(Rw, 1, 2) @ skew(self.up))
-            A[:, R.roll_pitch, 3:] = Jt @ dg @ H
+            # d tilt / d w = Jt R_PI^T R^T [e_up]x; the constant factors as (2N, 3) products
+            left = (Jt.reshape(-1, 3) @ R_PI.T).reshape(N, 2, 3) @ np.swapaxes(Rw, 1, 2)
+            left = (left.reshape(-1, 3) @ skew(self.up)).reshape(N, 2, 3)
+            A[:, R.roll_pitch, 3:] = left @ H
         if self.yaw_signal is not None:
             A[:, R.yaw, 3:] = np.einsum("kj,kji->ki", dyaw_left, H)
         if R.statics:

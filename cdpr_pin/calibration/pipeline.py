@@ -58,11 +58,6 @@ HOMOTOPY_LENGTH_SD = 1e-4
 #: chi2/dof after the first solve beyond which the noise is not re-estimated: residuals five
 #: times the sensor sd's on average, which the consistency check rejects anyway
 GROSS_CHI2_RATIO = SD_RATIO_MAX**2
-#: stopping rule of an intermediate noise round (:func:`_solve`): Newton decrement [chi2]
-#: and step [sd of each global]; the chi-square of a variance group it leaves is ~1e-4 of
-#: the group's, far below the 2 % that ends the rounds (noise.TOLERANCE)
-ROUND_DECREMENT = 0.1
-ROUND_STEP = 0.3
 LOG = logging.getLogger("cdpr_pin.calibration")
 #: ``plausible(g)``: None, or why the globals ``g`` are implausible
 Plausible = Callable[[np.ndarray], str | None]
@@ -143,16 +138,12 @@ def _setup(robot: Robot, log: MeasurementLog, swivel: str | None, use_inclinomet
 
 
 def _solve(state: _State, opts: CalibrationOptions, deadline: float | None,
-           plausible: Plausible | None, progress: Progress | None, polish: bool,
-           loose: bool = False) -> None:  # fmt: skip
-    """One solve from the state; ``loose``: an intermediate noise round, stopped at
-    :data:`ROUND_DECREMENT` / :data:`ROUND_STEP` (its residuals only feed the next
-    re-estimation; the last round solves to the full tolerance)."""
+           plausible: Plausible | None, progress: Progress | None,
+           polish: bool) -> None:  # fmt: skip
     pr = state.problem
     state.outcome = None  # its linearization is not needed any more (memory, issue 12)
-    tols = {"decrement_tol": ROUND_DECREMENT, "step_tol": ROUND_STEP} if loose else {}
     out = solve(pr, state.g, state.poses, max_iterations=opts.max_iterations, deadline=deadline,
-                plausible=plausible, callback=progress, polish=polish, **tols)  # fmt: skip
+                plausible=plausible, callback=progress, polish=polish)  # fmt: skip
     state.g, state.poses, state.outcome = out.g, out.poses, out
     state.iterations += out.iterations
     LOG.debug(
@@ -167,9 +158,7 @@ def _solve(state: _State, opts: CalibrationOptions, deadline: float | None,
 def _fit(state: _State, opts: CalibrationOptions, deadline: float | None,
          plausible: Plausible | None, progress: Progress | None) -> None:  # fmt: skip
     """Rounds of solve / noise re-estimation (module docstring, step 3); the neighbour
-    restarts of the poses (polish) run in the first and the last solve. Every solve before
-    a re-estimation is loose (:func:`_solve`), the last one is not (an extra full solve when
-    the rounds stop after a loose one)."""
+    restarts of the poses (polish) run in the first and the last solve."""
     pr = state.problem
     groups = noise_mod.default_groups(pr.data.names, pr.rows.groups())
     any_est = bool(np.any(state.estimate)) or bool(np.any(state.dl_estimate))
@@ -178,14 +167,18 @@ def _fit(state: _State, opts: CalibrationOptions, deadline: float | None,
     final = pr.sd.copy()
     if np.any(final[lengths] < HOMOTOPY_LENGTH_SD):
         pr.sd[lengths] = np.maximum(final[lengths], HOMOTOPY_LENGTH_SD)
-        _solve(state, opts, deadline, plausible, progress, polish=True, loose=True)
+        _solve(state, opts, deadline, plausible, progress, polish=True)
         pr.sd = final
-    _solve(state, opts, deadline, plausible, progress, polish=True, loose=any_est)
-    loose = any_est
+    _solve(state, opts, deadline, plausible, progress, polish=True)
     gross = _gross_misfit(state)
     for rnd in range(rounds):
         out = state.outcome
-        upd = _reestimate(state, groups)
+        upd = noise_mod.reestimate(out.lin, pr.data.valid, pr.sd, state.floor, state.estimate,
+                                   groups, state.dl_sd, state.dl_floor, state.dl_estimate,
+                                   pr.data.n_cables, pr.rows.groups(),
+                                   SD_RATIO_MAX * state.nominal,
+                                   None if state.dl_nominal is None
+                                   else SD_RATIO_MAX * state.dl_nominal)  # fmt: skip
         state.update = upd
         if out.failure or not any_est or gross:
             break
@@ -193,36 +186,17 @@ def _fit(state: _State, opts: CalibrationOptions, deadline: float | None,
                      noise_mod.relative_change(state.dl_sd if state.dl_sd is not None else [],
                                                upd.dl_sd))  # fmt: skip
         LOG.debug("noise round %d: change %.3g, sd %s", rnd, change, np.round(upd.sd, 6))
+        pr.sd = upd.sd
+        if state.dl_sd is not None and len(upd.dl_sd):
+            state.dl_sd = upd.dl_sd
+            pr.layout = _with_dl_sd(pr.layout, upd.dl_sd)
         if change == 0.0:
             break
         last = change < noise_mod.TOLERANCE or rnd == rounds - 1
-        _next_sd(state, upd)
         del out  # the previous linearization (memory, issue 12)
-        _solve(state, opts, deadline, plausible, progress, polish=last, loose=not last)
-        loose = not last
+        _solve(state, opts, deadline, plausible, progress, polish=last)
         if last:
             break
-    if loose and not state.outcome.failure:  # the last solve was an intermediate one
-        _solve(state, opts, deadline, plausible, progress, polish=False)
-
-
-def _reestimate(state: _State, groups: np.ndarray) -> noise_mod.Update:
-    pr, out = state.problem, state.outcome
-    return noise_mod.reestimate(out.lin, pr.data.valid, pr.sd, state.floor, state.estimate,
-                                groups, state.dl_sd, state.dl_floor, state.dl_estimate,
-                                pr.data.n_cables, pr.rows.groups(),
-                                SD_RATIO_MAX * state.nominal,
-                                None if state.dl_nominal is None
-                                else SD_RATIO_MAX * state.dl_nominal)  # fmt: skip
-
-
-def _next_sd(state: _State, upd: noise_mod.Update) -> None:
-    """The sd's of the next round: the re-estimate ``upd``."""
-    pr = state.problem
-    pr.sd = upd.sd
-    if state.dl_sd is not None and len(upd.dl_sd):
-        state.dl_sd = upd.dl_sd
-        pr.layout = _with_dl_sd(pr.layout, upd.dl_sd)
 
 
 def _gross_misfit(state: _State) -> bool:
