@@ -78,3 +78,21 @@ def test_evaluate_same_with_compiled_rows(monkeypatch):
         out[use] = pr.evaluate(poses, g)
     for a, b in zip(out[True], out[False]):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["thesis", "offset", "ipanema8"])
+def test_length_fit_same_with_compiled_rows(name, monkeypatch):
+    from cdpr_pin.model import length_fit
+
+    robot = cdpr_pin.embedded_robot(name)
+    rng = np.random.default_rng(2)
+    truth = np.asarray(robot.home_pose) + rng.normal(0, [0.1, 0.1, 0.1, 0.1, 0.1, 0.2], (50, 6))
+    lengths = robot.inverse_kinematics_batch(truth).lengths
+    start = np.asarray(robot.home_pose) + np.zeros((50, 6))
+    start[:, list(robot.free)] = truth[:, list(robot.free)]
+    fits = {}
+    for use in (True, False):
+        monkeypatch.setattr(length_fit, "COMPILED", use)
+        fits[use] = length_fit.fit_controlled(robot, start, lengths)
+    assert fits[True].status == fits[False].status
+    np.testing.assert_allclose(fits[True].zeta, fits[False].zeta, rtol=0, atol=1e-9)

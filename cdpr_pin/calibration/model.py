@@ -75,16 +75,10 @@ def cable_rows(robot: Robot, poses: np.ndarray, jacobians: bool = True, twists: 
     ``robot.kinematics_batch`` (``lengths_only``: there without the swivel rows and angles,
     which are then None). The compiled loop replaces ~100 numpy calls per evaluation:
     the calibration's small batches (80-2,200 poses) cost calls, not arithmetic."""
-    poses = np.ascontiguousarray(poses, dtype=float)
     if COMPILED and not twists:
-        N, n = len(poses), robot.n_cables
-        R, H = robot.orientation.matrix_and_H(poses[:, 3:])
-        R, H = np.ascontiguousarray(R).reshape(N, 3, 3), np.ascontiguousarray(H).reshape(N, 3, 3)
-        lengths, swivel = np.empty((N, n)), np.empty((N, n))
-        shape = (N, n, 6) if jacobians else (0, n, 6)
-        J_l, J_s = np.empty(shape), np.empty(shape)
-        C = np.array(robot.fast_kinematics.cables, dtype=float)
-        compiled.pose_rows_into(poses, R, H, C, jacobians, lengths, swivel, J_l, J_s)
+        lengths, swivel, R, H, J_l, J_s = compiled.batch_rows(
+            poses, robot.orientation, robot.fast_kinematics.cables, jacobians
+        )
         if not jacobians:
             return CableRows(lengths, swivel, R)
         return CableRows(lengths, swivel, R, J_l, J_s, H)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -30,7 +31,7 @@ try:  # optional dependency
 except ImportError:  # pragma: no cover (numba installed in the test environment)
     AVAILABLE = False
 
-__all__ = ["AVAILABLE", "jit", "tilt_rows", "yaw_rows_into"]
+__all__ = ["AVAILABLE", "batch_rows", "jit", "pose_rows_into", "tilt_rows", "yaw_rows_into"]
 
 _PI, _TWO_PI = math.pi, 2.0 * math.pi
 
@@ -177,3 +178,22 @@ def _rows_into(wx: float, wy: float, wz: float, vx: float, vy: float, vz: float,
     out[0], out[1], out[2] = vx, vy, vz
     for c in range(3):
         out[3 + c] = cx * H[k, 0, c] + cy * H[k, 1, c] + cz * H[k, 2, c]
+
+
+def batch_rows(zetas: np.ndarray, orientation: Any, cables: Any,
+               jacobians: bool = True) -> tuple[np.ndarray, ...]:  # fmt: skip
+    """:func:`pose_rows_into` of poses ``zetas`` (N, 6) in ``orientation`` (a
+    :class:`~cdpr_pin.kinematics.orientation.Parametrization`) for the per-cable constants
+    ``cables`` (:attr:`FastKinematics.cables`): ``(lengths, swivel (N, n), R, H (N, 3, 3),
+    J_l, J_s (N, n, 6))`` (the Jacobians (0, n, 6) without ``jacobians``)."""
+    zetas = np.ascontiguousarray(zetas, dtype=float)
+    N = len(zetas)
+    C = np.array(cables, dtype=float)
+    n = len(C)
+    R, H = orientation.matrix_and_H(zetas[:, 3:])
+    R, H = np.ascontiguousarray(R).reshape(N, 3, 3), np.ascontiguousarray(H).reshape(N, 3, 3)
+    lengths, swivel = np.empty((N, n)), np.empty((N, n))
+    shape = (N, n, 6) if jacobians else (0, n, 6)
+    J_l, J_s = np.empty(shape), np.empty(shape)
+    pose_rows_into(zetas, R, H, C, jacobians, lengths, swivel, J_l, J_s)
+    return lengths, swivel, R, H, J_l, J_s

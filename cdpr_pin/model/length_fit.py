@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SingularPoseError
+from cdpr_pin.kinematics import compiled
 from cdpr_pin.kinematics.spatial import as_pose
 from cdpr_pin.model.coordinates import condition_number
 
@@ -28,6 +29,9 @@ CONVERGED = "converged"
 MAX_ITER = "not converged: iteration limit reached"
 STALLED = "not converged: no step length decreases |l - L| (fold or no solution nearby)"
 NON_FINITE = "not converged: singular cable geometry (lengths not finite)"
+#: batches evaluated by the compiled rows (:func:`cdpr_pin.kinematics.compiled.batch_rows`)
+#: when numba is installed, else by ``Robot.kinematics_batch`` (a switch for the tests)
+COMPILED = compiled.AVAILABLE
 
 
 @dataclass(frozen=True)
@@ -64,6 +68,11 @@ def _evaluate(robot: Robot, zeta: NDArray[np.float64], cols: Any) -> tuple[Any, 
             n = robot.n_cables
             return np.full((1, n), np.nan), np.full((1, n, len(cols)), np.nan)
         return ik.lengths[None], jac.lengths[None][:, :, cols]  # type: ignore[index]
+    if COMPILED:
+        lengths, _, _, _, J_l, _ = compiled.batch_rows(
+            zeta, robot.orientation, robot.fast_kinematics.cables
+        )
+        return lengths, J_l[:, :, cols]
     ik, jac = robot.kinematics_batch(zeta, check=False, jacobians=("lengths",), angles=False)
     return ik.lengths, jac.lengths[:, :, cols]  # type: ignore[index]
 
