@@ -3,8 +3,9 @@
 over the samples with 6 x 6 solves by Gaussian elimination with partial pivoting (the numpy
 code calls ~10 stacked small-matrix products per step, whose cost is the calls: 1-2 us per
 6 x 6 block). Same formulas; tests/test_calibration_compiled.py compares both paths.
-Without numba (:data:`~cdpr_pin.kinematics.compiled.AVAILABLE` False) :mod:`.schur` uses
-its numpy code.
+Used when :data:`cdpr_pin.calibration.model.COMPILED` (numba installed, see
+:data:`cdpr_pin.kinematics.NUMBA`), else :mod:`.schur` runs its numpy code; imported on first
+use (importing numba costs ~0.2 s).
 """
 
 from __future__ import annotations

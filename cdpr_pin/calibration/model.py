@@ -37,7 +37,7 @@ from cdpr_pin.calibration.measurement import (
     tilt_jacobian,
     up_vector,
 )
-from cdpr_pin.kinematics import compiled
+from cdpr_pin.kinematics import NUMBA
 from cdpr_pin.kinematics.spatial import skew, wrap_angle
 
 if TYPE_CHECKING:
@@ -47,9 +47,10 @@ if TYPE_CHECKING:
 
 
 #: the cable rows from the compiled kernel (:func:`~cdpr_pin.kinematics.compiled.pose_rows_into`)
-#: when numba is installed, else from the numpy reference (``Robot.kinematics_batch``); a
-#: switch for the tests, which compare both
-COMPILED = compiled.AVAILABLE
+#: and the per-sample loops of :mod:`.schur` from :mod:`.kernels` when numba is installed
+#: (:data:`cdpr_pin.kinematics.NUMBA`), else the numpy code; a switch for the tests, which
+#: compare both
+COMPILED = NUMBA
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,8 @@ def cable_rows(robot: Robot, poses: np.ndarray, jacobians: bool = True, twists: 
     which are then None). The compiled loop replaces ~100 numpy calls per evaluation:
     the calibration's small batches (80-2,200 poses) cost calls, not arithmetic."""
     if COMPILED and not twists:
+        from cdpr_pin.kinematics import compiled  # first use: imports numba
+
         lengths, swivel, R, H, J_l, J_s = compiled.batch_rows(
             poses, robot.orientation, robot.fast_kinematics.cables, jacobians
         )

@@ -22,11 +22,11 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cdpr_pin.calibration import kernels, model
+from cdpr_pin.calibration import model
 from cdpr_pin.calibration.model import Problem, sample_costs
 from cdpr_pin.kinematics.spatial import wrap_angle
 
@@ -173,8 +173,8 @@ def linearize(problem: Problem, poses: np.ndarray, g: np.ndarray,
         Aw = A[c] = finite(A_c * w[c][..., None])
         B_c = np.asarray(B_c)  # (the global Jacobian is computed)
         Bw = finite(np.multiply(B_c, w[c][..., None], out=B_c))
-        if not (model.COMPILED and kernels.eliminate(Aw, Bw, rw, TIKHONOV, H_inv[c], X[c],
-                                                     x_r[c], Bt[c])):  # fmt: skip
+        if not (model.COMPILED and _kernels().eliminate(Aw, Bw, rw, TIKHONOV, H_inv[c], X[c],
+                                                        x_r[c], Bt[c])):  # fmt: skip
             AT = np.swapaxes(Aw, 1, 2)
             Hi = H_inv[c] = batched_inverse(AT @ Aw)
             Xc = X[c] = Hi @ (AT @ Bw)
@@ -277,13 +277,20 @@ def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
     return PoseSolve(canonical(problem.robot, poses), cost, done, it)
 
 
+def _kernels() -> Any:
+    """:mod:`.kernels` (imported on first use: it imports numba)."""
+    from cdpr_pin.calibration import kernels
+
+    return kernels
+
+
 def _damped_steps(A_all: np.ndarray, r_all: np.ndarray, w_all: np.ndarray, todo: np.ndarray,
                   lam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Damped Gauss-Newton steps (len(todo), 6) of the samples ``todo`` and their Newton
     decrements (compiled: :func:`~.kernels.damped_steps`)."""
     if model.COMPILED:
         step, dec = np.empty((len(todo), 6)), np.empty(len(todo))
-        if kernels.damped_steps(A_all, r_all, w_all, todo, lam, TIKHONOV, step, dec):
+        if _kernels().damped_steps(A_all, r_all, w_all, todo, lam, TIKHONOV, step, dec):
             return step, dec
     w = w_all[todo]
     Aw, rw = finite(A_all[todo] * w[..., None]), finite(r_all[todo] * w)

@@ -12,4 +12,13 @@
 - :mod:`.fast`: the one scalar single-pose kernel (``FastKinematics``, alias
   ``LeanKinematics``) behind ``robot.kinematics``, the DK rows and the locked-winch dynamics,
   tested against the reference.
+- :mod:`.compiled` (optional numba): compiled twins of the fast kernel's rows, imported on
+  first use when :data:`NUMBA` (importing numba costs ~0.2 s).
 """
+
+import os
+from importlib.util import find_spec
+
+#: whether the optional compiled kernels serve the batch hot paths (numba installed and the
+#: environment variable ``CDPR_PIN_NUMBA`` not ``0``); the numpy reference otherwise
+NUMBA = find_spec("numba") is not None and os.environ.get("CDPR_PIN_NUMBA", "1") != "0"

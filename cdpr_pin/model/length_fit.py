@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from cdpr_pin.exceptions import ConfigurationError, ConvergenceError, SingularPoseError
-from cdpr_pin.kinematics import compiled
+from cdpr_pin.kinematics import NUMBA
 from cdpr_pin.kinematics.spatial import as_pose
 from cdpr_pin.model.coordinates import condition_number
 
@@ -31,7 +31,7 @@ STALLED = "not converged: no step length decreases |l - L| (fold or no solution 
 NON_FINITE = "not converged: singular cable geometry (lengths not finite)"
 #: batches evaluated by the compiled rows (:func:`cdpr_pin.kinematics.compiled.batch_rows`)
 #: when numba is installed, else by ``Robot.kinematics_batch`` (a switch for the tests)
-COMPILED = compiled.AVAILABLE
+COMPILED = NUMBA
 
 
 @dataclass(frozen=True)
@@ -69,6 +69,8 @@ def _evaluate(robot: Robot, zeta: NDArray[np.float64], cols: Any) -> tuple[Any, 
             return np.full((1, n), np.nan), np.full((1, n, len(cols)), np.nan)
         return ik.lengths[None], jac.lengths[None][:, :, cols]  # type: ignore[index]
     if COMPILED:
+        from cdpr_pin.kinematics import compiled  # first use: imports numba
+
         lengths, _, _, _, J_l, _ = compiled.batch_rows(
             zeta, robot.orientation, robot.fast_kinematics.cables
         )
