@@ -58,7 +58,8 @@ def test_compiled_rows_nan_at_singular_pose(monkeypatch):
     assert np.all(np.isfinite(rows.lengths[1])) and np.all(np.isfinite(rows.J_swivel[1]))
 
 
-def test_evaluate_same_with_compiled_rows(monkeypatch):
+@pytest.fixture(scope="module")
+def config_c():
     robot = cdpr_pin.thesis_robot()
     config = load_config("C")
     config = replace(config, samples_per_swing=np.full(config.n_segments, 12))
@@ -72,12 +73,39 @@ def test_evaluate_same_with_compiled_rows(monkeypatch):
     values["l0"] = truth.initial_lengths
     g = layout.pack(values)
     poses = truth.zeta + np.random.default_rng(0).normal(0, 1e-3, truth.zeta.shape)
+    return pr, g, poses
+
+
+def test_evaluate_same_with_compiled_rows(config_c, monkeypatch):
+    pr, g, poses = config_c
     out = {}
     for use in (True, False):
         monkeypatch.setattr(cal_model, "COMPILED", use)
         out[use] = pr.evaluate(poses, g)
     for a, b in zip(out[True], out[False]):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+
+
+def test_schur_loops_same_with_kernels(config_c, monkeypatch):
+    """calibration.kernels (pose elimination, damped pose steps) against the numpy code."""
+    from cdpr_pin.calibration.schur import linearize, solve_poses
+
+    pr, g, poses = config_c
+    lin, ps = {}, {}
+    for use in (True, False):
+        monkeypatch.setattr(cal_model, "COMPILED", use)
+        lin[use] = linearize(pr, poses, g)
+        ps[use] = solve_poses(pr, g, poses, iterations=5)
+    a, b = lin[True], lin[False]
+    for name in ("H_inv", "X", "x_r", "B_reduced"):
+        scale = np.abs(getattr(b, name)).max()
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0,
+                                   atol=1e-9 * scale, err_msg=name)  # fmt: skip
+    np.testing.assert_allclose(a.S, b.S, rtol=1e-9, atol=1e-9 * np.abs(b.S).max())
+    np.testing.assert_allclose(a.grad, b.grad, rtol=0, atol=1e-9 * np.abs(b.grad).max())
+    assert abs(a.cost - b.cost) <= 1e-9 * b.cost
+    np.testing.assert_allclose(ps[True].poses, ps[False].poses, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(ps[True].stationary, ps[False].stationary)
 
 
 @pytest.mark.parametrize("name", ["thesis", "offset", "ipanema8"])

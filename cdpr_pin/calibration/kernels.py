@@ -106,33 +106,36 @@ def eliminate(Aw: np.ndarray, Bw: np.ndarray, rw: np.ndarray, tikhonov: float,
               Bt: np.ndarray) -> bool:  # fmt: skip
     """The pose elimination of :func:`~.schur.linearize` per sample k: ``H = Aw^T Aw`` with
     the Tikhonov term of :func:`~.schur.batched_inverse`, ``H_inv``, ``X = H^-1 Aw^T Bw``,
-    ``x_r = H^-1 Aw^T rw``, ``Bt = Bw - Aw X``. False if a block is singular."""
+    ``x_r = H^-1 Aw^T rw``, ``Bt = Bw - Aw X``. Row by row, skipping the zeros of the compact
+    B (a few nonzeros per row). False if a block is singular."""
     N, m, q = Bw.shape
     H = np.empty((6, 6))
     rhs = np.empty((6, 6 + q + 1))
     for k in range(N):
+        H[:, :] = 0.0
+        rhs[:, :] = 0.0
+        for i in range(m):
+            r_i = rw[k, i]
+            for a in range(6):
+                v = Aw[k, i, a]
+                if v == 0.0:
+                    continue
+                for c in range(a, 6):
+                    H[a, c] += v * Aw[k, i, c]
+                rhs[a, 6 + q] += v * r_i
+            for c in range(q):
+                b = Bw[k, i, c]
+                if b != 0.0:
+                    for a in range(6):
+                        rhs[a, 6 + c] += Aw[k, i, a] * b
         tr = 0.0
         for a in range(6):
-            for c in range(a, 6):
-                s = 0.0
-                for i in range(m):
-                    s += Aw[k, i, a] * Aw[k, i, c]
-                H[a, c] = s
-                H[c, a] = s
             tr += H[a, a]
+            for c in range(a + 1, 6):
+                H[c, a] = H[a, c]
         for a in range(6):
             H[a, a] += tikhonov * tr + tikhonov
-            for c in range(6):
-                rhs[a, c] = 1.0 if a == c else 0.0
-            for c in range(q):
-                s = 0.0
-                for i in range(m):
-                    s += Aw[k, i, a] * Bw[k, i, c]
-                rhs[a, 6 + c] = s
-            s = 0.0
-            for i in range(m):
-                s += Aw[k, i, a] * rw[k, i]
-            rhs[a, 6 + q] = s
+            rhs[a, a] = 1.0
         if not _solve_into(H, rhs):
             return False
         for a in range(6):
@@ -145,6 +148,6 @@ def eliminate(Aw: np.ndarray, Bw: np.ndarray, rw: np.ndarray, tikhonov: float,
             for c in range(q):
                 s = Bw[k, i, c]
                 for a in range(6):
-                    s -= Aw[k, i, a] * X[k, a, c]
+                    s -= Aw[k, i, a] * rhs[a, 6 + c]
                 Bt[k, i, c] = s
     return True
