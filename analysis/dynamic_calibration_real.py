@@ -8,15 +8,20 @@
    inclinometer roll/pitch, lengths locked for the whole log (dl = 0, ``length_changes=
    "exact"``), noise from the README (swivel 0.16 deg, inclinometer 0.4 deg sd), the JSON
    mass properties as the prior (COG 1 cm, second moments 20 %).
-3. The kinematic ``ml_inclinometer`` and ``ml_dynamic`` from (a) the data-only guess (round
-   pose below the frame), (b) the Vicon-fitted lengths + (5, -5, 5, -5) mm (``ml_dynamic``
-   from the kinematic result and from poses at the guess, ``start="guess"``: the kinematic
-   calibration is ill-posed on these stretches); errors against the Vicon-fitted lengths
+3. Starts (``--starts``): ``full-log`` (default): the package's default kinematic
+   calibration of the WHOLE log (``calibrate`` with defaults, load cells, as
+   analysis/calibration_real.py: absolute swivel 1.4 mm, incremental ~20 mm off Vicon), its
+   l0, sigma0 and poses at the free-stretch rows as the start of ``ml_dynamic`` on the free
+   stretches, with the same swivel sensor; ``stretches``: the older starts, the kinematic
+   ``ml_inclinometer`` on the free stretches alone from (a) the data-only guess (round pose
+   below the frame), (b) the Vicon-fitted lengths + (5, -5, 5, -5) mm (and ``ml_dynamic``
+   from poses at the guess, ``start="guess"``). Errors against the Vicon-fitted lengths
    ``L_offset + dl_raw`` (a few mm of limit, README). A start the method refuses
    (ConvergenceError) is recorded with its message.
 
 Writes docs/dynamic_calibration_real.json and docs/figures/dynamic_calibration_real_*.png.
 Usage: python analysis/dynamic_calibration_real.py --data <FreeMotion02 folder>
+[--starts full-log stretches] (each ml_dynamic fit: up to ~10 min on a shared core)
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ import sys
 import time
 from dataclasses import replace
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 from scipy.signal import savgol_filter
@@ -101,18 +107,48 @@ def free_stretches(force, tau, dt, max_force=5.0, min_tension=5.0, min_duration=
     return out, mag
 
 
-def build_log(csv, npz, stretches):
+def _swivel(npz, rows, swivel):
+    """Swivel columns of ``rows``: raw increments from the first row, or the absolute angles
+    (Vicon-fitted offsets + raw increments, as analysis/calibration_real.py)."""
+    if swivel == "absolute":
+        return {"swivel": npz["sigma_offset"] + npz["dsigma_raw"][rows]}
+    return {"swivel_increments": npz["dsigma_raw"][rows] - npz["dsigma_raw"][rows[0]]}
+
+
+def build_log(csv, npz, stretches, swivel="incremental"):
     rows = np.concatenate([np.arange(a, b) for a, b in stretches])
     segment = np.concatenate([np.full(b - a, k) for k, (a, b) in enumerate(stretches)])
     log = MeasurementLog(
         t=npz["t"][rows],
         segment=segment,
-        swivel_increments=npz["dsigma_raw"][rows] - npz["dsigma_raw"][rows[0]],
         length_changes=np.zeros((len(rows), 4)),
         roll_pitch=np.column_stack([csv["roll"], csv["pitch"]])[rows],
         comments=("FreeMotion02 free stretches",),
+        **_swivel(npz, rows, swivel),
     )
     return log, rows
+
+
+def full_log_start(robot, csv, npz, rows, swivel, n_stretches):
+    """The default kinematic calibration of the whole log (load cells, ``calibrate``
+    defaults) and a start of ml_dynamic on the stretch ``rows`` from it: its l0, its
+    poses there and sigma0 referred to the stretch log's first row."""
+    rows_all = np.arange(len(npz["t"]))
+    log = MeasurementLog(t=npz["t"], segment=np.zeros(len(rows_all), dtype=int),
+                         roll_pitch=np.column_stack([csv["roll"], csv["pitch"]]),
+                         tensions=npz["tau"], source=f"freemotion02/{swivel}",
+                         **_swivel(npz, rows_all, swivel))  # fmt: skip
+    t0 = time.process_time()
+    res = calibrate(robot, log)
+    sigma0 = None
+    if res.sigma0 is not None:  # sigma = sigma0 + raw(t) - raw(first stretch row)
+        sigma0 = wrap_angle(res.sigma0 + npz["dsigma_raw"][rows[0]] - npz["dsigma_raw"][0])
+    shift = npz["dl_raw"][rows[0]] - npz["dl_raw"][0]  # l0 of the stretch log's first row
+    start = SimpleNamespace(initial_lengths=res.initial_lengths + shift, sigma0=sigma0,
+                            segment_length_changes=np.zeros((n_stretches, 4)),
+                            poses=res.poses[rows], method="default calibration (full log)",
+                            elapsed=time.process_time() - t0)  # fmt: skip
+    return res, start
 
 
 NOISE = NoiseModel(swivel_amplitude=SWIVEL_SD * np.sqrt(3), inclinometer_sd=INCL_SD,
@@ -139,11 +175,45 @@ def prediction(res, log):
     sd = np.array([NOISE.swivel_sd] * 4 + [NOISE.inclinometer_sd] * 2)
     meas = np.zeros_like(res.residuals)
     for k, rows in enumerate(log.segments):
-        meas[k, : len(rows)] = np.column_stack([log.swivel_increments[rows], log.roll_pitch[rows]])
+        swivel = log.swivel if log.swivel is not None else log.swivel_increments
+        meas[k, : len(rows)] = np.column_stack([swivel[rows], log.roll_pitch[rows]])
     pred = meas + res.residuals * sd
-    pred[..., :4] = wrap_angle(pred[..., :4] + res.sigma0)
-    meas[..., :4] = wrap_angle(meas[..., :4] + res.sigma0)
+    sigma0 = 0.0 if res.sigma0 is None else res.sigma0  # absolute angles: no offset
+    pred[..., :4] = wrap_angle(pred[..., :4] + sigma0)
+    meas[..., :4] = wrap_angle(meas[..., :4] + sigma0)
     return meas, pred
+
+
+def fit_one(robot, log, initial, opt, key, l_true, out, fits):
+    """One ml_dynamic fit into ``out["runs"][key]`` (a refused start: its message)."""
+    try:
+        res = calibrate_dynamic(robot, log, initial, noise=NOISE, options=opt)
+    except ConvergenceError as exc:  # the method refuses loudly: record why
+        out["runs"][key] = {"refused": str(exc)}
+        print(key, "refused:", exc, file=sys.stderr)
+        return
+    out["runs"][key], fits[key] = dynamic_row(res, l_true), (res, opt.swivel)
+    print(key, np.round(out["runs"][key]["error_mm"], 2), res.status, file=sys.stderr)
+
+
+def stretch_starts(robot, log, l_true, out, fits):
+    """The older starts: the kinematic method on the free stretches alone (docstring 3)."""
+    guesses = {
+        "data-only guess": robot.inverse_kinematics(np.array(NOMINAL_POSE)).lengths,
+        "Vicon + (5, -5, 5, -5) mm": l_true + np.array([5e-3, -5e-3, 5e-3, -5e-3]),
+    }
+    for label, guess in guesses.items():
+        t0 = time.perf_counter()
+        kin = calibrate(robot, log, "ml_inclinometer", initial_lengths=guess, noise=NOISE)
+        out["runs"][f"{label}: ml_inclinometer"] = {
+            "error_mm": ((kin.initial_lengths - l_true) * 1e3).tolist(),
+            "converged": kin.converged, "time_s": time.perf_counter() - t0,
+        }  # fmt: skip
+        fit_one(robot, log, kin, OPTIONS, f"{label}: ml_dynamic, kinematic start", l_true,
+                out, fits)  # fmt: skip
+        if label != "data-only guess":
+            fit_one(robot, log, guess, replace(OPTIONS, start="guess"),
+                    f"{label}: ml_dynamic, DK start at the guess", l_true, out, fits)  # fmt: skip
 
 
 def main(argv=None):
@@ -155,6 +225,9 @@ def main(argv=None):
         "default: $CDPR_FREEMOTION02",
     )
     ap.add_argument("--out", default=str(ROOT / "docs" / "dynamic_calibration_real.json"))
+    ap.add_argument("--starts", nargs="+", default=["full-log"], choices=["full-log", "stretches"],
+                    help="full-log: from the default calibration of the whole log (default); "
+                    "stretches: the kinematic method on the free stretches alone")  # fmt: skip
     args = ap.parse_args(argv)
     if not args.data:
         ap.error("give --data (or set CDPR_FREEMOTION02) to the FreeMotion02 folder")
@@ -177,35 +250,29 @@ def main(argv=None):
         "runs": {},
     }
     print("free stretches [s]:", out["stretches_s"], file=sys.stderr)
-    guesses = {
-        "data-only guess": robot.inverse_kinematics(np.array(NOMINAL_POSE)).lengths,
-        "Vicon + (5, -5, 5, -5) mm": l_true + np.array([5e-3, -5e-3, 5e-3, -5e-3]),
-    }
     fits = {}
-    for label, guess in guesses.items():
-        t0 = time.perf_counter()
-        kin = calibrate(robot, log, "ml_inclinometer", initial_lengths=guess, noise=NOISE)
-        out["runs"][f"{label}: ml_inclinometer"] = {
-            "error_mm": ((kin.initial_lengths - l_true) * 1e3).tolist(),
-            "converged": kin.converged, "time_s": time.perf_counter() - t0,
-        }  # fmt: skip
-        starts = [("kinematic start", kin)]
-        if label != "data-only guess":
-            starts.append(("DK start at the guess", guess))
-        for start_label, initial in starts:
-            opt = OPTIONS if start_label == "kinematic start" else replace(OPTIONS, start="guess")
-            key = f"{label}: ml_dynamic, {start_label}"
-            try:
-                res = calibrate_dynamic(robot, log, initial, noise=NOISE, options=opt)
-            except ConvergenceError as exc:  # the method refuses loudly: record why
-                out["runs"][key] = {"refused": str(exc)}
-                print(key, "refused:", exc, file=sys.stderr)
-                continue
-            out["runs"][key], fits[key] = dynamic_row(res, l_true), res
-            print(key, np.round(out["runs"][key]["error_mm"], 2), res.status, file=sys.stderr)
+    if "full-log" in args.starts:
+        for swivel in ("absolute", "incremental"):
+            slog, _ = build_log(csv, npz, stretches, swivel)
+            full, start = full_log_start(robot, csv, npz, rows, swivel, len(stretches))
+            label = f"default calibration of the full log, {swivel} swivel"
+            out["runs"][f"{label}: calibrate (defaults)"] = {
+                "error_mm": ((start.initial_lengths - l_true) * 1e3).tolist(),
+                "std_mm": (full.std * 1e3).tolist(), "ok": full.ok,
+                "converged": full.converged, "time_s": start.elapsed,
+            }  # fmt: skip
+            opt = replace(OPTIONS, swivel=swivel)
+            fit_one(robot, slog, start, opt, f"{label}: ml_dynamic, its poses", l_true, out, fits)
             Path(args.out).write_text(json.dumps(out, indent=1))
+    if "stretches" in args.starts:
+        stretch_starts(robot, log, l_true, out, fits)
     Path(args.out).write_text(json.dumps(out, indent=1))
-    figures(t, smooth, zeta, stretches, log, list(fits.values())[-1])
+    if fits:
+        key = next(iter(fits))
+        res, swivel = fits[key]
+        out["figure_fit"] = key
+        Path(args.out).write_text(json.dumps(out, indent=1))
+        figures(t, smooth, zeta, stretches, build_log(csv, npz, stretches, swivel)[0], res)
     print(json.dumps(out, indent=1))
     return 0
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from dynamic_calibration_prior import is_prior_setup, prior_section
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -21,6 +22,12 @@ def _max_abs(values) -> float:
 
 def _median(values) -> float:
     return float(np.median(values)) if len(values) else float("nan")
+
+
+def main_setups(data) -> list[str]:
+    """The setups of the main table (the CAD-prior ones have their own section)."""
+    setups = dict.fromkeys(r["setup"] for r in data["runs"])
+    return [s for s in setups if not is_prior_setup(data["bounds"], s)]
 
 
 def target_of(setup, bounds, targets, factor) -> tuple[float, str]:
@@ -41,7 +48,7 @@ def main_table(data, targets, factor) -> list[str]:
         "| physical inertia | median CPU / wall [s] | median chi2/dof |",
         "|---" * 19 + "|",
     ]
-    for setup in dict.fromkeys(r["setup"] for r in runs):
+    for setup in main_setups(data):
         sel = [r for r in runs if r["setup"] == setup]
         dyn = np.array([_max_abs(r["dyn_error_mm"]) for r in sel])
         kin = [_max_abs(r["kin_error_mm"]) for r in sel if r["kin_error_mm"] is not None]
@@ -143,7 +150,7 @@ def figure_l0(data, targets, factor, path):
     import matplotlib.pyplot as plt
 
     runs, bounds = data["runs"], data["bounds"]
-    setups = list(dict.fromkeys(r["setup"] for r in runs))
+    setups = main_setups(data)
     fig, ax = plt.subplots(figsize=(10, 4))
     x = np.arange(len(setups))
     variants = (("dyn_error_mm", "ml_dynamic"), ("kin_error_mm", "kinematic start"))
@@ -222,7 +229,7 @@ def figure(name, alt, caption) -> list[str]:
 def verdict_lines(data, targets, factor) -> list[str]:
     """One sentence per setup: its median against its target and the bound."""
     runs, bounds, out = data["runs"], data["bounds"], []
-    for setup in dict.fromkeys(r["setup"] for r in runs):
+    for setup in main_setups(data):
         med = float(np.median([_max_abs(r["dyn_error_mm"]) for r in runs if r["setup"] == setup]))
         target, how = target_of(setup, bounds, targets, factor)
         crb = bounds[setup]["mass_estimated"]["median_max_mm"]
@@ -358,6 +365,7 @@ def write_report(data, robot, targets: dict, factor: float) -> str:
                 f"Median over {n} seeds of the largest |l0 error|: `ml_dynamic` and its "
                 "kinematic start, with the Cramer-Rao bound's expected median (black) and the "
                 "target of issue 17 (red)."),
+        *prior_section(data, targets),
     ]  # fmt: skip
     if "noise_free" in data:
         lines += ["## Noise-free logs", "",

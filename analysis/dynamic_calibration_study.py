@@ -3,7 +3,8 @@
 Logs: ``cdpr_pin.experiments.run_experiment`` (thesis robot, thesis noise: 0.5 deg uniform
 swivel, 4 mm uniform length changes, 0.2 deg Gaussian inclinometers, 100 Hz, 200 samples per
 swing) for configs C, D, A and the sensor sets of :data:`SETUPS`; truths with the nominal
-mass properties or with the COG moved by 1 mm and the inertia 1 % off (``_perturbed``).
+mass properties, with the COG moved by 1 mm and the inertia 1 % off (``_perturbed``), or
+drawn per seed from the CAD prior :data:`CAD_PRIOR` that the estimator then uses (``_cad``).
 Every run: ``calibrate_dynamic`` with COG, inertia and damping estimated, from the kinematic
 ``ml_inclinometer`` result (itself from the data-only home-pose guess); without swivel
 encoders from an l0 guess +-10 mm off. Recorded: l0 errors of both, mass-property errors,
@@ -32,7 +33,7 @@ from dynamic_calibration_report import write_report
 
 import cdpr_pin
 from cdpr_pin.calibration.dynamic import ESTIMABLE, DynamicOptions, calibrate_dynamic
-from cdpr_pin.calibration.dynamic.bounds import cramer_rao, perturbed_robot
+from cdpr_pin.calibration.dynamic.bounds import cramer_rao, perturbed_robot, prior_draw_robot
 from cdpr_pin.experiments import load_config, run_experiment
 from cdpr_pin.reporting import progress
 
@@ -40,37 +41,50 @@ ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 RESULTS = DOCS / "dynamic_calibration_results.json"
 PERTURBATION = {"dp_PG": (1e-3, -1e-3, 1e-3), "inertia_scale": (1.01, 1.01, 0.99)}
-# name: (config, log encoders, swivel residuals, inclinometer model, perturbed truth)
+# name: (config, log encoders, swivel residuals, inclinometer model, truth); truth "nominal",
+# "perturbed" (PERTURBATION) or "prior" (drawn per seed from CAD_PRIOR, which the estimator uses)
 SETUPS = {
-    "C_abs": ("C", "absolute", "absolute", "ideal", False),
-    "C_inc": ("C", "incremental", "incremental", "ideal", False),
-    "C_noswivel": ("C", "incremental", "none", "ideal", False),
-    "D_abs": ("D", "absolute", "absolute", "ideal", False),
-    "D_inc": ("D", "incremental", "incremental", "ideal", False),
-    "A_inc": ("A", "incremental", "incremental", "ideal", False),
-    "D_abs_perturbed": ("D", "absolute", "absolute", "ideal", True),
-    "D_inc_perturbed": ("D", "incremental", "incremental", "ideal", True),
-    "C_abs_perturbed": ("C", "absolute", "absolute", "ideal", True),
-    "D_abs_accelerometer": ("D", "absolute", "absolute", "accelerometer", False),
+    "C_abs": ("C", "absolute", "absolute", "ideal", "nominal"),
+    "C_inc": ("C", "incremental", "incremental", "ideal", "nominal"),
+    "C_noswivel": ("C", "incremental", "none", "ideal", "nominal"),
+    "D_abs": ("D", "absolute", "absolute", "ideal", "nominal"),
+    "D_inc": ("D", "incremental", "incremental", "ideal", "nominal"),
+    "A_inc": ("A", "incremental", "incremental", "ideal", "nominal"),
+    "D_abs_perturbed": ("D", "absolute", "absolute", "ideal", "perturbed"),
+    "D_inc_perturbed": ("D", "incremental", "incremental", "ideal", "perturbed"),
+    "C_abs_perturbed": ("C", "absolute", "absolute", "ideal", "perturbed"),
+    "D_abs_accelerometer": ("D", "absolute", "absolute", "accelerometer", "nominal"),
+    "C_inc_cad": ("C", "incremental", "incremental", "ideal", "prior"),
+    "D_inc_cad": ("D", "incremental", "incremental", "ideal", "prior"),
+    "C_abs_cad": ("C", "absolute", "absolute", "ideal", "prior"),
 }
+# A CAD model's mass properties as a prior of realistic width: COG sd 2 mm per axis, second
+# moments of the mass sd 4 % (principal inertias ~3 %); the truth of every seed is a draw.
+CAD_PRIOR = {"cog_prior_sd": 2e-3, "inertia_prior_sd": 0.04}
 TARGETS = {"C_abs": 0.8, "D_abs": 0.8, "C_inc": 1.5, "D_inc": 1.5, "A_inc": 6.0}  # [mm]
+TARGETS.update({f"{k}_cad": v for k, v in TARGETS.items() if f"{k}_cad" in SETUPS})
 BOUND_FACTOR = 1.5  # the other setups: within 1.5 x the CRB's expected median
 NO_SWIVEL_GUESS = 0.01  # [m] uniform amplitude of the l0 guess error without swivel encoders
 
 
 def make_log(robot, setup, seed):
-    config, encoders, _, incl, perturbed = SETUPS[setup]
+    config, encoders, _, incl, truth_kind = SETUPS[setup]
     cfg = load_config(config)
     if incl == "accelerometer":
         cfg = replace(cfg, sensors=replace(cfg.sensors, inclinometer_model="accelerometer"))
-    truth_robot = perturbed_robot(robot, **PERTURBATION) if perturbed else robot
+    truth_robot = robot
+    if truth_kind == "perturbed":
+        truth_robot = perturbed_robot(robot, **PERTURBATION)
+    elif truth_kind == "prior":  # its own stream, independent of the noise of the seed
+        truth_robot = prior_draw_robot(robot, **CAD_PRIOR, rng=np.random.default_rng(2000 + seed))
     log, truth = run_experiment(truth_robot, cfg, seed=seed, encoders=encoders)
     return log, truth, truth_robot
 
 
 def options_for(setup, **extra) -> DynamicOptions:
-    _, _, swivel, incl, _ = SETUPS[setup]
-    return DynamicOptions(swivel=swivel, inclinometer=incl, **extra)
+    _, _, swivel, incl, truth_kind = SETUPS[setup]
+    prior = CAD_PRIOR if truth_kind == "prior" else {}
+    return DynamicOptions(swivel=swivel, inclinometer=incl, **{**prior, **extra})
 
 
 def _mm(x):
@@ -97,6 +111,10 @@ def run(robot, setup, seed) -> dict:
         "dyn_std_mm": _mm(res.dynamic_lengths_std),
         "kin_error_mm": None if res.kinematic_lengths is None else _mm(res.kinematic_lengths - l0),
         "guess_error_mm": None if guess is None else _mm(guess - l0),
+        "truth_cog_offset_mm": _mm(pl.p_PG - robot.platform.p_PG),
+        "truth_inertia_offset_pct": (
+            100 * (np.diag(pl.I_G) / np.diag(robot.platform.I_G) - 1)
+        ).tolist(),
         "cog_error_mm": _mm(res.p_PG - pl.p_PG),
         "inertia_error_pct": (100 * (np.diag(res.I_G) / np.diag(pl.I_G) - 1)).tolist(),
         "physical": bool(_physical(res.I_G)),
@@ -122,15 +140,23 @@ def _physical(I_G) -> bool:
 
 def bound(robot, setup) -> dict:
     """CRB at the truth of seed 0: inertia known / mass properties estimated (no prior, the
-    issue's table) / with the method's default prior."""
+    issue's table) / with the method's default prior / with CAD_PRIOR (its setups)."""
     log, truth, truth_robot = make_log(robot, setup, 0)
+    no_prior = {"cog_prior_sd": None, "inertia_prior_sd": None}
+    cases = [
+        ("inertia_known", (), no_prior),
+        ("mass_estimated", ESTIMABLE, no_prior),
+        (
+            "mass_estimated_prior",
+            ESTIMABLE,
+            {**no_prior, "inertia_prior_sd": DynamicOptions().inertia_prior_sd},
+        ),
+    ]
+    if SETUPS[setup][4] == "prior":
+        cases.append(("mass_estimated_cad", ESTIMABLE, CAD_PRIOR))
     out = {}
-    for label, estimate, prior in (
-        ("inertia_known", (), None),
-        ("mass_estimated", ESTIMABLE, None),
-        ("mass_estimated_prior", ESTIMABLE, DynamicOptions().inertia_prior_sd),
-    ):
-        opt = options_for(setup, inertia_prior_sd=prior)
+    for label, estimate, prior in cases:
+        opt = options_for(setup, **prior)
         c = cramer_rao(robot, truth_robot, log, truth, estimate, opt)
         out[label] = {
             "sd_max_mm": float(c["sd"].max() * 1e3),
@@ -214,6 +240,7 @@ def main(argv=None):
     if args.seeds and "adequacy" not in data:
         data["adequacy"] = adequacy_case(robot)
     path.write_text(json.dumps(data, indent=1))
+    data["cad_prior"] = CAD_PRIOR
     print(write_report(data, robot, TARGETS, BOUND_FACTOR))
     return 0
 

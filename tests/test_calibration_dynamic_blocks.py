@@ -192,3 +192,25 @@ def test_chart_states_lie_on_the_manifold(heavy_offset, rng):
     moved, u_dot_new = chart.recentre(dyn, c, x0)  # the same state at u = 0 of the new chart
     x1, _ = chart.initial_states(dyn, moved, np.arange(1), np.zeros((1, 2)), u_dot_new, L)
     np.testing.assert_allclose(x1, x0, atol=1e-12)
+
+
+def test_prior_draw_robot_follows_the_estimators_prior(robot_rpy):
+    """Truths drawn from the CAD-type prior: physical, never the nominal values, and spread
+    as the prior rows of the estimator assume (COG sd, unit-sd log-Cholesky deviations)."""
+    from cdpr_pin.calibration.dynamic.bounds import prior_draw_robot
+
+    pl, rng = robot_rpy.platform, np.random.default_rng(5)
+    nominal = body.inertia_parameters(pl.I_G)
+    sds = body.inertia_prior_sds(nominal, 0.04)
+    cog, z = [], []
+    for _ in range(300):
+        draw = prior_draw_robot(robot_rpy, 2e-3, 0.04, rng).platform
+        cog.append(draw.p_PG - pl.p_PG)
+        z.append((body.inertia_parameters(draw.I_G) - nominal) / sds)
+        assert draw.mass == pl.mass
+    cog, z = np.array(cog), np.array(z)
+    assert np.all(np.abs(cog).max(axis=1) > 0) and np.all(np.abs(z).max(axis=1) > 0)
+    np.testing.assert_allclose(cog.std(axis=0), 2e-3, rtol=0.15)
+    np.testing.assert_allclose(z.std(axis=0), 1.0, rtol=0.15)
+    with pytest.raises(ConfigurationError, match="inertia_prior_sd"):
+        prior_draw_robot(robot_rpy, 2e-3, 0.0, rng)

@@ -94,6 +94,14 @@ def inertia_from_parameters(params: ArrayLike) -> np.ndarray:
     return trace[..., None, None] * np.eye(3) - sigma
 
 
+def inertia_prior_sds(params: ArrayLike, relative_sd: float) -> np.ndarray:
+    """sd (6,) of the Gaussian inertia prior of relative sd ``relative_sd`` on the second
+    moments about nominal log-Cholesky parameters ``params`` (6,): ``s / 2`` on every
+    ``log L_kk`` and ``s / 2 sqrt(L_ii L_jj)`` on ``L_ij`` (first order, module docstring)."""
+    d = np.exp(np.asarray(params, dtype=float)[:3])
+    return 0.5 * relative_sd * np.array([1, 1, 1, *np.sqrt(d[[1, 2, 2]] * d[[0, 0, 1]])])
+
+
 def spatial_inertia(mass: float, p_PG: ArrayLike, I_G: ArrayLike) -> np.ndarray:
     """Mass matrix ``M`` (..., 6, 6) about P in body coordinates (module docstring) from the
     COG ``p_PG`` (..., 3) [m] and the inertia about it ``I_G`` (..., 3, 3) [kg m^2]."""

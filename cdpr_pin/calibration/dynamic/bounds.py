@@ -2,6 +2,8 @@
 
 * :func:`perturbed_robot`: the robot with other mass properties (the "truth" of a study
   whose estimator starts from the nominal ones);
+* :func:`prior_draw_robot`: the robot with mass properties drawn from the estimator's
+  Gaussian prior about the nominal ones (a truth that the prior describes, not equals);
 * :func:`true_estimate`: the estimator's unknowns at the truth of a simulated experiment
   (true initial states from :func:`cdpr_pin.simulation.initial_state`, lengths, mass
   properties), in the chart of :mod:`.chart`;
@@ -16,11 +18,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from cdpr_pin.calibration.dynamic import solver
-from cdpr_pin.calibration.dynamic.body import inertia_parameters
+from cdpr_pin.calibration.dynamic.body import (
+    inertia_from_parameters,
+    inertia_parameters,
+    inertia_prior_sds,
+)
 from cdpr_pin.calibration.dynamic.chart import make_chart
 from cdpr_pin.calibration.dynamic.problem import ESTIMABLE, DynamicOptions, make_layout, swing_data
 from cdpr_pin.calibration.dynamic.residuals import DynamicModel, Estimate
 from cdpr_pin.calibration.problem import NoiseModel
+from cdpr_pin.exceptions import ConfigurationError
 from cdpr_pin.model.robot import Robot
 from cdpr_pin.simulation import initial_state
 
@@ -42,7 +49,28 @@ def perturbed_robot(
     inertia about the COG is ``diag(s) I_G`` symmetrized, ``s = inertia_scale`` (3,)."""
     pl = robot.platform
     I_G = np.diag(inertia_scale) @ pl.I_G
-    platform = pl.with_mass_properties(pl.p_PG + np.asarray(dp_PG, dtype=float), I_G)
+    return _with_mass_properties(robot, pl.p_PG + np.asarray(dp_PG, dtype=float), I_G)
+
+
+def prior_draw_robot(
+    robot: Robot, cog_prior_sd: float, inertia_prior_sd: float, rng: np.random.Generator
+) -> Robot:
+    """Copy of ``robot`` with mass properties drawn from the Gaussian prior that
+    ``DynamicOptions(cog_prior_sd=..., inertia_prior_sd=...)`` puts about its nominal ones:
+    COG + N(0, cog_prior_sd^2) per axis [m]; log-Cholesky inertia parameters + N(0, sd^2)
+    with the sd of :func:`~.body.inertia_prior_sds` (every draw is a physical inertia)."""
+    for name, value in (("cog_prior_sd", cog_prior_sd), ("inertia_prior_sd", inertia_prior_sd)):
+        if not (np.isfinite(value) and value > 0):
+            raise ConfigurationError(f"prior_draw_robot: {name} must be > 0, got {value!r}")
+    pl = robot.platform
+    params = inertia_parameters(pl.I_G, "nominal platform inertia")
+    params = params + rng.normal(0.0, inertia_prior_sds(params, inertia_prior_sd))
+    p_PG = np.asarray(pl.p_PG, dtype=float) + rng.normal(0.0, cog_prior_sd, 3)
+    return _with_mass_properties(robot, p_PG, inertia_from_parameters(params))
+
+
+def _with_mass_properties(robot: Robot, p_PG: np.ndarray, I_G: np.ndarray) -> Robot:
+    platform = robot.platform.with_mass_properties(p_PG, I_G)
     return Robot(
         platform,
         robot.pulleys,

@@ -23,7 +23,11 @@ import numpy as np
 
 from cdpr_pin.calibration.dynamic import chart as chart_mod
 from cdpr_pin.calibration.dynamic import integrate, sensors
-from cdpr_pin.calibration.dynamic.body import MassProperties, inertia_from_parameters
+from cdpr_pin.calibration.dynamic.body import (
+    MassProperties,
+    inertia_from_parameters,
+    inertia_prior_sds,
+)
 from cdpr_pin.calibration.dynamic.dynamics import FreeMotion, MotionParameters, cable_model
 from cdpr_pin.calibration.dynamic.problem import DynamicOptions, Layout, SwingData
 from cdpr_pin.kinematics import complex_step as cs
@@ -182,8 +186,9 @@ class DynamicModel:
         if "cog" in est and opt.cog_prior_sd is not None:
             out["cog"] = np.full(3, opt.cog_prior_sd)
         if "inertia" in est and opt.inertia_prior_sd is not None:
-            s, d = opt.inertia_prior_sd, np.exp(self.nominal.inertia_parameters[:3])
-            out["inertia"] = 0.5 * s * np.array([1, 1, 1, *(np.sqrt(d[[1, 2, 2]] * d[[0, 0, 1]]))])
+            out["inertia"] = inertia_prior_sds(
+                self.nominal.inertia_parameters, opt.inertia_prior_sd
+            )
         if "damping" in est and opt.damping_prior is not None:
             out["damping"] = np.array([float(opt.damping_prior[1])])
         return out
