@@ -69,6 +69,32 @@ def prior_table(data, targets) -> list[str]:
     return lines
 
 
+def sweep_lines(data, targets) -> list[str]:
+    """The CRB against the width of the mass-property prior (``prior_sweep`` of the JSON)."""
+    rows = data.get("prior_sweep")
+    if not rows:
+        return []
+    setup = rows[0]["setup"]
+    target = targets.get(setup, float("nan"))
+    b = data["bounds"].get(setup, {})
+    lines = [
+        f"How well must the mass properties be known for {setup} to reach {target:g} mm? "
+        f"The bound at the truth of seed 0 against the prior's width (no prior: "
+        f"{b.get('mass_estimated', {}).get('median_max_mm', float('nan')):.2f} mm; COG, "
+        f"inertia and damping known: "
+        f"{b.get('inertia_known', {}).get('median_max_mm', float('nan')):.2f} mm):",
+        "",
+        "| COG prior sd [mm] | second-moment prior sd [%] | CRB sd [mm] | CRB expected median "
+        f"[mm] | <= {target:g} mm |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        ok = "yes" if r["median_max_mm"] <= target else "no"
+        lines.append(f"| {r['cog_prior_sd_mm']:g} | {100 * r['inertia_prior_sd']:g} "
+                     f"| {r['sd_max_mm']:.2f} | {r['median_max_mm']:.2f} | {ok} |")  # fmt: skip
+    return [*lines, ""]
+
+
 def prior_section(data, targets) -> list[str]:
     """The markdown section (empty without ``*_cad`` runs)."""
     table = prior_table(data, targets)
@@ -118,6 +144,7 @@ def prior_section(data, targets) -> list[str]:
         "",
         *verdicts,
         "",
+        *sweep_lines(data, targets),
         "Is such a prior realistic? A CAD model whose mass has been matched to the weighed "
         "platform typically places the COG within a few mm and the principal inertias within "
         "a few % (unmodelled cables, electronics, fasteners); the values above are that "

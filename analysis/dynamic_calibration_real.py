@@ -129,10 +129,13 @@ def build_log(csv, npz, stretches, swivel="incremental"):
     return log, rows
 
 
-def full_log_start(robot, csv, npz, rows, swivel, n_stretches):
+def full_log_start(robot, csv, npz, rows, swivel, stretches):
     """The default kinematic calibration of the whole log (load cells, ``calibrate``
-    defaults) and a start of ml_dynamic on the stretch ``rows`` from it: its l0, its
-    poses there and sigma0 referred to the stretch log's first row."""
+    defaults) and two starts of ml_dynamic on the stretch ``rows`` from it: its poses there,
+    sigma0 referred to the stretch log's first row, and (a) its l0, (b) the rigid lengths at
+    each stretch's first pose (l0 = stretch 0's, length changes = the others' differences:
+    the cable stretch of the compliance model, 1.8-3.1e-5 m/N x 3-130 N, is not in the
+    locked-rigid-cable model)."""
     rows_all = np.arange(len(npz["t"]))
     log = MeasurementLog(t=npz["t"], segment=np.zeros(len(rows_all), dtype=int),
                          roll_pitch=np.column_stack([csv["roll"], csv["pitch"]]),
@@ -145,14 +148,22 @@ def full_log_start(robot, csv, npz, rows, swivel, n_stretches):
         sigma0 = wrap_angle(res.sigma0 + npz["dsigma_raw"][rows[0]] - npz["dsigma_raw"][0])
     shift = npz["dl_raw"][rows[0]] - npz["dl_raw"][0]  # l0 of the stretch log's first row
     start = SimpleNamespace(initial_lengths=res.initial_lengths + shift, sigma0=sigma0,
-                            segment_length_changes=np.zeros((n_stretches, 4)),
+                            segment_length_changes=np.zeros((len(stretches), 4)),
                             poses=res.poses[rows], method="default calibration (full log)",
                             elapsed=time.process_time() - t0)  # fmt: skip
-    return res, start
+    first = np.array([robot.inverse_kinematics(res.poses[a]).lengths for a, _ in stretches])
+    per_stretch = replace_ns(start, initial_lengths=first[0],
+                             segment_length_changes=first - first[0])  # fmt: skip
+    return res, start, per_stretch
+
+
+def replace_ns(ns, **changes):
+    return SimpleNamespace(**{**vars(ns), **changes})
 
 
 NOISE = NoiseModel(swivel_amplitude=SWIVEL_SD * np.sqrt(3), inclinometer_sd=INCL_SD,
                    length_change_amplitude=1e-5, length_model_sd=1e-5)  # fmt: skip
+STRETCH_NOISE = replace(NOISE, length_change_amplitude=2e-3)  # lengths per stretch +-2 mm
 OPTIONS = DynamicOptions(swivel="incremental", inclinometer="ideal", length_changes="exact",
                          cog_prior_sd=0.01, inertia_prior_sd=0.2,
                          windows=(0.5, 1.0, 2.0, None))  # fmt: skip
@@ -184,10 +195,10 @@ def prediction(res, log):
     return meas, pred
 
 
-def fit_one(robot, log, initial, opt, key, l_true, out, fits):
+def fit_one(robot, log, initial, opt, key, l_true, out, fits, noise=None):
     """One ml_dynamic fit into ``out["runs"][key]`` (a refused start: its message)."""
     try:
-        res = calibrate_dynamic(robot, log, initial, noise=NOISE, options=opt)
+        res = calibrate_dynamic(robot, log, initial, noise=noise or NOISE, options=opt)
     except ConvergenceError as exc:  # the method refuses loudly: record why
         out["runs"][key] = {"refused": str(exc)}
         print(key, "refused:", exc, file=sys.stderr)
@@ -254,7 +265,7 @@ def main(argv=None):
     if "full-log" in args.starts:
         for swivel in ("absolute", "incremental"):
             slog, _ = build_log(csv, npz, stretches, swivel)
-            full, start = full_log_start(robot, csv, npz, rows, swivel, len(stretches))
+            full, start, per_stretch = full_log_start(robot, csv, npz, rows, swivel, stretches)
             label = f"default calibration of the full log, {swivel} swivel"
             out["runs"][f"{label}: calibrate (defaults)"] = {
                 "error_mm": ((start.initial_lengths - l_true) * 1e3).tolist(),
@@ -262,7 +273,11 @@ def main(argv=None):
                 "converged": full.converged, "time_s": start.elapsed,
             }  # fmt: skip
             opt = replace(OPTIONS, swivel=swivel)
-            fit_one(robot, slog, start, opt, f"{label}: ml_dynamic, its poses", l_true, out, fits)
+            fit_one(robot, slog, start, opt, f"{label}: ml_dynamic, its poses and l0", l_true,
+                    out, fits)  # fmt: skip
+            opt = replace(opt, length_changes="prior")  # the stretches' lengths free (+-2 mm)
+            fit_one(robot, slog, per_stretch, opt, f"{label}: ml_dynamic, its poses, lengths "
+                    "per stretch", l_true, out, fits, STRETCH_NOISE)  # fmt: skip
             Path(args.out).write_text(json.dumps(out, indent=1))
     if "stretches" in args.starts:
         stretch_starts(robot, log, l_true, out, fits)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 from dynamic_calibration_prior import is_prior_setup, prior_section
+from dynamic_calibration_real_report import real_section
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -238,67 +239,6 @@ def verdict_lines(data, targets, factor) -> list[str]:
         out.append(f"- {setup}: {med:.2f} mm {word} the target {how} "
                    f"({med / crb:.2f} x the bound's expected median {crb:.2f} mm).")  # fmt: skip
     return out
-
-
-def real_section(real) -> list[str]:
-    """The FreeMotion02 section from docs/dynamic_calibration_real.json."""
-    st = ", ".join(f"{a:.1f}-{b:.1f}" for a, b in real["stretches_s"])
-    lines = [
-        "## Real data: IRMA4U FreeMotion02", "",
-        f"Free stretches (contact force < 5 N, all tensions > 5 N, >= 2 s): t = {st} s, "
-        f"{100 * real['free_fraction']:.0f} % of the log; the platform is pushed "
-        f"(smoothed contact force > 5 N) {100 * real['pushed_fraction']:.0f} % of the time "
-        "(force bias at rest "
-        + ", ".join(f"{v:+.1f}" for v in real["rest_bias_N"]) + " N removed). Errors "
-        "against the Vicon-fitted lengths.", "",
-        "| start | method | l0 error [mm] | converged | adequacy (F / limit, Ljung-Box p) "
-        "| reported | status |",
-        "|---|---|---|---|---|---|---|",
-    ]  # fmt: skip
-    for key, r in real["runs"].items():
-        start, method = key.split(": ", 1)
-        if "refused" in r:
-            why = r["refused"].replace("|", "\\|")
-            lines.append(f"| {start} | {method} | - | - | - | none | raises ConvergenceError: "
-                         f"{why} |")  # fmt: skip
-            continue
-        err = ", ".join(f"{v:+.1f}" for v in r["error_mm"])
-        a = r.get("adequacy")
-        adeq = "-" if a is None else (f"{a['F']:.3g} / {a['F_limit']:.3g}, "
-                                      f"{a['ljung_box_median_p']:.2g}")  # fmt: skip
-        if "fallback" in r:
-            reported = "kinematic (fallback)" if r["fallback"] else (
-                "dynamic" if r["ok"] else "none (ok = False)")  # fmt: skip
-            status = r["status"].split(";")[0].split(":")[0]
-        else:
-            reported, status = "kinematic", "-"
-        lines.append(f"| {start} | {method} | {err} | {r['converged']} | {adeq} "
-                     f"| {reported} | {status} |")  # fmt: skip
-    dyn = [r for r in real["runs"].values() if "adequacy" in r]
-    n_bad = sum(not r["adequacy"]["adequate"] for r in dyn)
-    n_conv = sum(r["converged"] for r in dyn)
-    n_ok = sum(r["ok"] for r in dyn)
-    n_refused = sum("refused" in r for r in real["runs"].values())
-    lines += [
-        "",
-        f"Of {len(dyn)} dynamic fits, {n_conv} converged and {len(dyn) - n_bad} passed the "
-        f"adequacy check; {n_refused} start(s) were refused with an exception; {n_ok} "
-        "result(s) reported `ok = True` (a fallback needs a converged kinematic result). "
-        "Dynamics are therefore not shown to help on this log, and `ml_dynamic` says so "
-        "instead of returning lengths (reasons: [dynamic_calibration](dynamic_calibration.md), "
-        "real data).",
-        "",
-        *figure("dynamic_calibration_real_contact", "FreeMotion02 contact force",
-                "FreeMotion02: contact force from the Vicon poses and the load cells "
-                "(Newton-Euler with the JSON mass properties, bias at rest removed; top) and "
-                "the Vicon angles (bottom); green: the free stretches the calibration uses."),
-        *figure("dynamic_calibration_real_fit", "FreeMotion02 dynamic fit",
-                "FreeMotion02, the last dynamic fit of the table: measured inclinometer "
-                "roll/pitch and swivel angles "
-                "(dots) against the prediction of the fitted free motion (lines) per free "
-                "stretch. The residuals are far above the sensor noise and coloured."),
-    ]  # fmt: skip
-    return lines
 
 
 def bench_section(bench) -> list[str]:

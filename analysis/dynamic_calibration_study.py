@@ -165,6 +165,25 @@ def bound(robot, setup) -> dict:
     return out
 
 
+PRIOR_SWEEP = tuple((c * 1e-3, 0.04) for c in (2.0, 1.0, 0.5, 0.2, 0.1, 0.05, 0.02)) + tuple(
+    (2e-3, i) for i in (0.02, 0.01, 0.005)
+)  # (COG sd [m], second-moment sd) of the CRB sweep
+
+
+def prior_sweep(robot, setup="C_inc") -> list:
+    """CRB expected median of ``setup`` (truth of seed 0) against the width of the mass-
+    property prior: how well must they be known for the target?"""
+    log, truth, truth_robot = make_log(robot, setup, 0)
+    rows = []
+    for cog_sd, inertia_sd in PRIOR_SWEEP:
+        opt = options_for(setup, cog_prior_sd=cog_sd, inertia_prior_sd=inertia_sd)
+        c = cramer_rao(robot, truth_robot, log, truth, ESTIMABLE, opt)
+        rows.append({"setup": setup, "cog_prior_sd_mm": 1e3 * cog_sd,
+                     "inertia_prior_sd": inertia_sd, "sd_max_mm": float(c["sd"].max() * 1e3),
+                     "median_max_mm": 1e3 * c["median_max"]})  # fmt: skip
+    return rows
+
+
 def noise_free(robot) -> list:
     """The noise-free recovery cases of tests/test_calibration_dynamic.py, with their errors."""
     truth_robot = perturbed_robot(robot, [1e-3, -1e-3, 1e-3], [1.01, 0.99, 1.02])
@@ -237,6 +256,12 @@ def main(argv=None):
         progress(i + 1, len(todo), "dynamic calibration study")
     if args.seeds and "noise_free" not in data:
         data["noise_free"] = noise_free(robot)
+    if (
+        args.seeds
+        and "prior_sweep" not in data
+        and any(SETUPS[s][4] == "prior" for s in args.setups)
+    ):
+        data["prior_sweep"] = prior_sweep(robot)
     if args.seeds and "adequacy" not in data:
         data["adequacy"] = adequacy_case(robot)
     path.write_text(json.dumps(data, indent=1))
