@@ -150,7 +150,8 @@ def full_log_start(robot, csv, npz, rows, swivel, stretches):
     start = SimpleNamespace(initial_lengths=res.initial_lengths + shift, sigma0=sigma0,
                             segment_length_changes=np.zeros((len(stretches), 4)),
                             poses=res.poses[rows], method="default calibration (full log)",
-                            elapsed=time.process_time() - t0)  # fmt: skip
+                            elapsed=time.process_time() - t0,
+                            converged=res.converged)  # fmt: skip
     first = np.array([robot.inverse_kinematics(res.poses[a]).lengths for a, _ in stretches])
     per_stretch = replace_ns(start, initial_lengths=first[0],
                              segment_length_changes=first - first[0])  # fmt: skip
@@ -239,6 +240,14 @@ def main(argv=None):
     ap.add_argument("--starts", nargs="+", default=["full-log"], choices=["full-log", "stretches"],
                     help="full-log: from the default calibration of the whole log (default); "
                     "stretches: the kinematic method on the free stretches alone")  # fmt: skip
+    ap.add_argument(
+        "--swivels",
+        nargs="+",
+        default=["absolute", "incremental"],
+        choices=["absolute", "incremental"],
+        help="full-log starts to run",
+    )
+    ap.add_argument("--no-figures", action="store_true", help="JSON only")
     args = ap.parse_args(argv)
     if not args.data:
         ap.error("give --data (or set CDPR_FREEMOTION02) to the FreeMotion02 folder")
@@ -263,7 +272,7 @@ def main(argv=None):
     print("free stretches [s]:", out["stretches_s"], file=sys.stderr)
     fits = {}
     if "full-log" in args.starts:
-        for swivel in ("absolute", "incremental"):
+        for swivel in args.swivels:
             slog, _ = build_log(csv, npz, stretches, swivel)
             full, start, per_stretch = full_log_start(robot, csv, npz, rows, swivel, stretches)
             label = f"default calibration of the full log, {swivel} swivel"
@@ -282,7 +291,7 @@ def main(argv=None):
     if "stretches" in args.starts:
         stretch_starts(robot, log, l_true, out, fits)
     Path(args.out).write_text(json.dumps(out, indent=1))
-    if fits:
+    if fits and not args.no_figures:
         key = next(iter(fits))
         res, swivel = fits[key]
         out["figure_fit"] = key

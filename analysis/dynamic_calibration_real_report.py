@@ -113,9 +113,10 @@ def real_section(real) -> list[str]:
                  "FreeMotion02: contact force from the Vicon poses and the load cells "
                  "(Newton-Euler with the JSON mass properties, bias at rest removed; top) and "
                  "the Vicon angles (bottom); green: the free stretches the calibration uses."),
-        *_figure("dynamic_calibration_real_fit", "FreeMotion02 dynamic fit",
-                 f"FreeMotion02, the fit '{fit}': measured inclinometer roll/pitch and swivel "
-                 "angles (dots) against the prediction of the fitted free motion (lines) per "
-                 "free stretch."),
     ]  # fmt: skip
+    if "figure_fit" in real:
+        lines += _figure("dynamic_calibration_real_fit", "FreeMotion02 dynamic fit",
+                         f"FreeMotion02, the fit '{fit}': measured inclinometer roll/pitch and "
+                         "swivel angles (dots) against the prediction of the fitted free motion "
+                         "(lines) per free stretch.")  # fmt: skip
     return lines
