@@ -92,6 +92,24 @@ def sweep_lines(data, targets) -> list[str]:
         ok = "yes" if r["median_max_mm"] <= target else "no"
         lines.append(f"| {r['cog_prior_sd_mm']:g} | {100 * r['inertia_prior_sd']:g} "
                      f"| {r['sd_max_mm']:.2f} | {r['median_max_mm']:.2f} | {ok} |")  # fmt: skip
+    wide = rows[0]["inertia_prior_sd"]
+    cog_ok = [r["cog_prior_sd_mm"] for r in rows
+              if r["median_max_mm"] <= target and r["inertia_prior_sd"] == wide]  # fmt: skip
+    inertia = [
+        r["median_max_mm"] for r in rows if r["cog_prior_sd_mm"] == rows[0]["cog_prior_sd_mm"]
+    ]
+    runs = [r for r in data["runs"] if r["setup"] == setup]
+    cog_err = float(np.median([np.abs(r["cog_error_mm"]).max() for r in runs])) if runs else 0.0
+    lines += [
+        "",
+        (f"The bound reaches {target:g} mm only with the COG known to {max(cog_ok):g} mm or "
+         "better" if cog_ok else f"No prior width of the sweep brings the bound to {target:g} mm")
+        + f" (the data alone give it to a median {cog_err:.2f} mm, so a CAD COG of a few mm adds "
+        f"nothing); the inertia prior moves the bound only from {max(inertia):.2f} to "
+        f"{min(inertia):.2f} mm. The limit of C_inc is the COG-l0 correlation with incremental "
+        "swivel encoders, not the inertia; a 1.5 mm median needs a measured COG (e.g. a "
+        "suspension or load-cell test), not a CAD model.",
+    ]  # fmt: skip
     return [*lines, ""]
 
 
