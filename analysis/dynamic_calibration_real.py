@@ -151,7 +151,8 @@ def full_log_start(robot, csv, npz, rows, swivel, stretches):
                             segment_length_changes=np.zeros((len(stretches), 4)),
                             poses=res.poses[rows], method="default calibration (full log)",
                             elapsed=time.process_time() - t0,
-                            converged=res.converged)  # fmt: skip
+                            converged=res.converged,
+                            initial_lengths_std=res.initial_lengths_std)  # fmt: skip
     first = np.array([robot.inverse_kinematics(res.poses[a]).lengths for a, _ in stretches])
     per_stretch = replace_ns(start, initial_lengths=first[0],
                              segment_length_changes=first - first[0])  # fmt: skip

@@ -260,8 +260,12 @@ REPRODUCE = """## Reproduce
 
 ```text
 python analysis/dynamic_calibration_study.py --seeds 10     # Monte Carlo, bounds, tables, figures
+python analysis/dynamic_calibration_study.py --seeds 10 --setups C_inc_cad D_inc_cad C_abs_cad
+                                                            # CAD-prior rows and the prior sweep
 python analysis/dynamic_calibration_study.py --seeds 0      # this page again from the JSON
 python analysis/dynamic_calibration_real.py --data <FreeMotion02 folder>  # real-data section
+  # (or in parallel: --swivels absolute, and --swivels incremental --no-figures --out <b.json>,
+  #  runs merged into docs/dynamic_calibration_real.json; each fit ~10-15 min on a shared core)
 python benchmarks/bench_calibration_dynamic.py --repeats 2  # speed section
 python analysis/dynamic_calibration_study.py --seeds 0      # the page with both sections
 ```
