@@ -67,8 +67,9 @@ def real_section(real) -> list[str]:
         "(force bias at rest "
         + ", ".join(f"{v:+.1f}" for v in real["rest_bias_N"]) + " N removed). Starts: the "
         "package's default kinematic calibration of the *whole* log (load cells, as "
-        "[calibration_real](calibration_real.md)), its l0, swivel offsets and poses at the "
-        "free-stretch rows; `ml_dynamic` then fits the free stretches alone with the same "
+        "[calibration_real](calibration_real.md)), its poses at the free-stretch rows and swivel "
+        "offsets, with its l0 or with the rigid lengths at each stretch's first pose (then "
+        "the stretches' lengths are free within +-2 mm); `ml_dynamic` then fits the free stretches alone with the same "
         "swivel sensor and the JSON mass properties as a wide prior (COG 1 cm, second "
         "moments 20 %). Errors against the Vicon-fitted lengths (a few mm of limit).", "",
         "| start | method | l0 error [mm] | largest reported sd [mm] | converged "
@@ -102,8 +103,9 @@ def real_section(real) -> list[str]:
     else:
         verdict = (
             "Dynamics therefore do **not** help on this log: no dynamic fit is reported, "
-            "adequate and better than its kinematic start, and `ml_dynamic` says so (`ok`, "
-            "status, fallback) instead of returning lengths." + why
+            "adequate and better than its kinematic start; `ml_dynamic` says so: it raises on "
+            "a start it cannot put on the locked-cable manifold, or reports the kinematic l0 "
+            "(fallback, status)." + why
         )
     fit = real.get("figure_fit", "the first dynamic fit")
     lines += [
