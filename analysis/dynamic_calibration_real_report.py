@@ -71,7 +71,8 @@ def real_section(real) -> list[str]:
         "offsets, with its l0 or with the rigid lengths at each stretch's first pose (then "
         "the stretches' lengths are free within +-2 mm); `ml_dynamic` then fits the free "
         "stretches alone with the same swivel sensor and the JSON mass properties as a "
-        "wide prior (COG 1 cm, second moments 20 %). Errors against the Vicon-fitted lengths (a few mm of limit).", "",
+        "wide prior (COG 1 cm, second moments 20 %). Errors against the Vicon-fitted "
+        "lengths (a few mm of limit).", "",
         "| start | method | l0 error [mm] | largest reported sd [mm] | converged "
         "| adequacy (rms [sd] / F / limit, Ljung-Box p) | reported | status |",
         "|---|---|---|---|---|---|---|---|",
