@@ -201,17 +201,13 @@ class Problem:
             swivel = swivel - values["sigma0"]
         r[:, R.swivel] = wrap_angle(swivel)
         Rw = ik.R_WP
-        a, R_PI = self._mount(values)
-        lag = self._lag(values)
-        ctx = {"a": a, "g_I": None}
+        ctx = self._context(Rw, values)
+        R_PI = ctx["R_PI"]
         if self.incl is not None:
-            g_P = np.einsum("kji,j->ki", Rw, self.up)  # R^T e_up
-            ctx["g_I"] = g_P @ R_PI  # rows (R_PI^T g_P)^T
-            meas, ctx["slope"] = self.incl.at(lag)
-            r[:, R.roll_pitch] = wrap_angle(tilt_angles(ctx["g_I"]) - meas[sel])
+            r[:, R.roll_pitch] = wrap_angle(tilt_angles(ctx["g_I"]) - ctx["meas"][sel])
         if self.yaw_signal is not None:
-            ymeas, ctx["yslope"] = self.yaw_signal.at(lag)
             yaw, dyaw_left, ctx["dyaw_right"] = heading(Rw @ R_PI)
+            ymeas = ctx["ymeas"]
             r[:, R.yaw] = wrap_angle(yaw - ymeas[sel, 0] - values.get("yaw_offset", [0.0])[0])
         if R.statics:
             r[:, R.equilibrium], statics_terms = self._equilibrium(poses, values, sel)
@@ -237,8 +233,37 @@ class Problem:
             return r, A, None
         return r, A, self._global_jacobian(N, sel, jac, Rw, ctx)
 
-    def _global_jacobian(self, N: int, sel: np.ndarray | slice, jac: CableRows, Rw: np.ndarray,
-                         ctx: dict) -> np.ndarray:  # fmt: skip
+    def _context(self, Rw: np.ndarray, values: dict) -> dict:
+        """The inclinometer and yaw terms shared by the residuals and both Jacobians:
+        ``a``, ``R_PI``, ``g_I`` (N, 3) (None without inclinometer), readings at the lag
+        (``meas``, ``ymeas``) and their slopes."""
+        a, R_PI = self._mount(values)
+        lag = self._lag(values)
+        ctx: dict = {"a": a, "R_PI": R_PI, "g_I": None}
+        if self.incl is not None:
+            g_P = np.einsum("kji,j->ki", Rw, self.up)  # R^T e_up
+            ctx["g_I"] = g_P @ R_PI  # rows (R_PI^T g_P)^T
+            ctx["meas"], ctx["slope"] = self.incl.at(lag)
+        if self.yaw_signal is not None:
+            ctx["ymeas"], ctx["yslope"] = self.yaw_signal.at(lag)
+        return ctx
+
+    def global_jacobian(self, poses: ArrayLike, g: np.ndarray,
+                        rows: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+        """The compact B (N, m, q) of :meth:`evaluate` alone: from the rotations of the poses
+        (no cable kinematics) unless pulley or anchor corrections are estimated."""
+        if self.layout.has("pulleys") or self.layout.has("anchors"):
+            return self.evaluate(poses, g, rows=rows)[2]  # type: ignore[return-value]
+        sel = slice(None) if rows is None else rows
+        poses = np.asarray(poses, dtype=float)
+        Rw = self.robot.orientation.matrix(poses[:, 3:])
+        ctx = self._context(Rw, self.layout.unpack(g))
+        if self.yaw_signal is not None:
+            ctx["dyaw_right"] = heading(Rw @ ctx["R_PI"])[2]
+        return self._global_jacobian(len(poses), sel, None, Rw, ctx)
+
+    def _global_jacobian(self, N: int, sel: np.ndarray | slice, jac: CableRows | None,
+                         Rw: np.ndarray, ctx: dict) -> np.ndarray:  # fmt: skip
         R, n, lay = self.rows, self.data.n_cables, self.layout
         B = np.zeros((N, R.m, lay.q))
         sl = lay.slices()
@@ -256,7 +281,7 @@ class Problem:
             local = lay.common_size + idx
             on = self.data.segment[sel] > 0
             B[:, lr + idx, local] = np.where(on[:, None], -1.0, 0.0)
-        if "pulleys" in sl or "anchors" in sl:
+        if jac is not None and ("pulleys" in sl or "anchors" in sl):
             self._geometry_columns(B, sl, jac, Rw)
         g_I, Jr = ctx["g_I"], right_jacobian(ctx["a"])
         k = sl["mount"].stop - sl["mount"].start if "mount" in sl else 0

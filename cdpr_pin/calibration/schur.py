@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cdpr_pin.calibration import model
+from cdpr_pin.calibration import model, spd
 from cdpr_pin.calibration.model import Problem, sample_costs
 from cdpr_pin.kinematics.spatial import wrap_angle
 
@@ -123,11 +123,28 @@ def scatter_vector(vectors: np.ndarray, columns: np.ndarray, size: int) -> np.nd
     return flat[:size]
 
 
+#: fewest blocks for which the component-wise Cholesky of :mod:`.spd` beats ``np.linalg``
+SPD_MIN_BLOCKS = 256
+
+
 def batched_inverse(H: np.ndarray) -> np.ndarray:
     """Inverses of (N, k, k) symmetric matrices with a tiny Tikhonov term (masked samples)."""
     k = H.shape[-1]
     tr = np.trace(H, axis1=1, axis2=2)[:, None, None]
-    return np.linalg.inv(H + (TIKHONOV * tr + TIKHONOV) * np.eye(k))
+    M = H + (TIKHONOV * tr + TIKHONOV) * np.eye(k)
+    L = spd.cholesky(M) if len(M) >= SPD_MIN_BLOCKS else None
+    return np.linalg.inv(M) if L is None else spd.cho_inverse(L)
+
+
+def batched_solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x (N, k) with ``M_k x_k = b_k`` for (N, k, k) symmetric positive definite M."""
+    L = spd.cholesky(M) if len(M) >= SPD_MIN_BLOCKS else None
+    if L is not None:
+        return spd.cho_solve(L, b)
+    try:
+        return np.linalg.solve(M, b[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        return (batched_inverse(M) @ b[..., None])[..., 0]
 
 
 def finite(x: np.ndarray) -> np.ndarray:
@@ -147,11 +164,14 @@ def chunks(N: int) -> list[slice]:
 
 
 def linearize(problem: Problem, poses: np.ndarray, g: np.ndarray,
-              reuse: Linearization | None = None) -> Linearization:  # fmt: skip
+              reuse: Linearization | None = None,
+              known: PoseSolve | None = None) -> Linearization:  # fmt: skip
     """The reduced system at (poses, g) (module docstring), assembled over chunks of
     :data:`CHUNK` samples (memory O(N) for the stored per-sample blocks only). ``reuse``: a
     linearization of the same problem that is discarded: its per-sample arrays are
-    overwritten (no fresh memory pages to fault in)."""
+    overwritten (no fresh memory pages to fault in). ``known``: the pose solve that gave
+    ``poses`` (all samples, at ``g``): its residuals and pose Jacobians are used, only the
+    global Jacobian is evaluated (:meth:`Problem.global_jacobian`)."""
     poses = np.array(poses, dtype=float)
     N, m, G = len(poses), problem.m, problem.layout.size
     cols = problem.columns
@@ -167,19 +187,23 @@ def linearize(problem: Problem, poses: np.ndarray, g: np.ndarray,
     data_cost = 0.0
     for c in chunks(N):
         rows = np.arange(c.start, c.stop)
-        r_c, A_c, B_c = problem.evaluate(poses[c], g, rows=rows)
+        if known is not None and known.r is not None and known.A is not None:
+            r_c, A_c = known.r[c], known.A[c]
+            B_c = problem.global_jacobian(poses[c], g, rows=rows)
+        else:
+            r_c, A_c, B_any = problem.evaluate(poses[c], g, rows=rows)
+            B_c = np.asarray(B_any)  # (the global Jacobian is computed)
         r[c] = r_c
         rw = finite(r_c * w[c])
         Aw = A[c] = finite(A_c * w[c][..., None])
-        B_c = np.asarray(B_c)  # (the global Jacobian is computed)
         Bw = finite(np.multiply(B_c, w[c][..., None], out=B_c))
         if not (model.COMPILED and _kernels().eliminate(Aw, Bw, rw, TIKHONOV, H_inv[c], X[c],
                                                         x_r[c], Bt[c])):  # fmt: skip
             AT = np.swapaxes(Aw, 1, 2)
             Hi = H_inv[c] = batched_inverse(AT @ Aw)
-            Xc = X[c] = Hi @ (AT @ Bw)
+            Xc = np.matmul(Hi, AT @ Bw, out=X[c])  # into the stored arrays: no temporaries
             x_r[c] = (Hi @ (AT @ rw[..., None]))[..., 0]
-            Bt[c] = Bw - Aw @ Xc
+            np.subtract(Bw, np.matmul(Aw, Xc, out=Bt[c]), out=Bt[c])
         Btc = Bt[c]
         S += gram_sum(Btc, cols[c], G)
         grad += scatter_vector(np.einsum("kmi,km->ki", Btc, rw), cols[c], G)
@@ -221,6 +245,8 @@ class PoseSolve:
     costs: np.ndarray  # (N,) 0.5 chi-square of each sample
     stationary: np.ndarray  # (N,) bool: decrement below tol or no decreasing step
     iterations: int
+    r: np.ndarray | None = None  # (N, m) unweighted residuals at ``poses`` (None: unknown)
+    A: np.ndarray | None = None  # (N, m, 6) pose Jacobians there (unweighted)
 
 
 def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
@@ -274,7 +300,11 @@ def solve_poses(problem: Problem, g: np.ndarray, poses: ArrayLike,
         lam[bad] = np.maximum(lam[bad], 1e-4) * 10.0
         done[todo[small]] = True
         done[todo[lam[todo] > 1e6]] = True  # no decrease possible: stationary
-    return PoseSolve(canonical(problem.robot, poses), cost, done, it)
+    out = canonical(problem.robot, poses)
+    moved = np.flatnonzero(np.any(np.abs(out - poses) > 1e-12, axis=1))  # another branch
+    if len(moved):
+        r_all[moved], A_all[moved] = _residuals(problem, out[moved], g, idx[moved])
+    return PoseSolve(out, cost, done, it, r_all, A_all)
 
 
 def _kernels() -> Any:
@@ -300,10 +330,7 @@ def _damped_steps(A_all: np.ndarray, r_all: np.ndarray, w_all: np.ndarray, todo:
     D = np.diagonal(H, axis1=1, axis2=2)
     tr = D.sum(1)[:, None]
     damped = H + (lam[todo, None] * D + TIKHONOV * (tr + 1.0))[:, :, None] * np.eye(6)
-    try:
-        step = -np.linalg.solve(damped, b[..., None])[..., 0]
-    except np.linalg.LinAlgError:
-        step = -(batched_inverse(damped) @ b[..., None])[..., 0]
+    step = -batched_solve(damped, b)
     return step, -np.einsum("ki,ki->k", b, step)
 
 

@@ -94,8 +94,9 @@ class PoseBatch:
         parts = []
         for j in range(len(requests)):
             sl = slice(j * N, (j + 1) * N)
+            known = (None, None) if out.r is None or out.A is None else (out.r[sl], out.A[sl])
             parts.append(PoseSolve(out.poses[sl], out.costs[sl], out.stationary[sl],
-                                   out.iterations))  # fmt: skip
+                                   out.iterations, *known))  # fmt: skip
         return parts
 
     def _fold(self, st: _Stack, requests: Sequence[Request]) -> None:

@@ -240,7 +240,7 @@ def _settle(s: _Start, ps: PoseSolve | None, step_tol: float, decrement_tol: flo
         sd = global_sd(s.lin.S)
         s.step_ok = bool(np.all(np.abs(dg) <= step_tol * sd + 1e-15))
         s.g, s.poses = g_t, ps.poses
-        s.lin = linearize(problem, s.poses, s.g, reuse=s.lin)  # the old one's arrays
+        s.lin = linearize(problem, s.poses, s.g, reuse=s.lin, known=ps)  # the old one's arrays
         s.history.append(s.lin.cost)
         s.mu = max(s.mu / 3.0, 1e-9)
         if callback is not None:

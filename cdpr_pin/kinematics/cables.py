@@ -101,8 +101,10 @@ def components(points: ArrayLike) -> np.ndarray:
 
 
 def points(comps: NDArray[np.float64]) -> np.ndarray:
-    """The (..., n, 3) view of component-major vectors (3, ..., n) (no copy)."""
-    return np.moveaxis(comps, 0, -1)
+    """The (..., n, 3) view of component-major vectors (3, ..., n) (no copy; a transpose:
+    ``np.moveaxis`` costs ~15 us of argument checks per call, the batches call it thousands
+    of times)."""
+    return comps.transpose(*range(1, comps.ndim), 0)
 
 
 def geometry(
