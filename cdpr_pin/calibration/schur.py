@@ -322,14 +322,16 @@ def _damped_steps(A_all: np.ndarray, r_all: np.ndarray, w_all: np.ndarray, todo:
         step, dec = np.empty((len(todo), 6)), np.empty(len(todo))
         if _kernels().damped_steps(A_all, r_all, w_all, todo, lam, TIKHONOV, step, dec):
             return step, dec
-    w = w_all[todo]
-    Aw, rw = finite(A_all[todo] * w[..., None]), finite(r_all[todo] * w)
+    every = len(todo) == len(A_all)  # (todo is sorted and unique)
+    A, r, w = (A_all, r_all, w_all) if every else (A_all[todo], r_all[todo], w_all[todo])
+    Aw, rw = finite(A * w[..., None]), finite(r * w)
     AT = np.swapaxes(Aw, 1, 2)
-    H = AT @ Aw
+    damped = np.ascontiguousarray(AT @ Aw)  # H, damped in place below
     b = (AT @ rw[..., None])[..., 0]
-    D = np.diagonal(H, axis1=1, axis2=2)
+    diag = damped.reshape(len(todo), 36)[:, ::7]  # a view of the diagonals
+    D = diag.copy()
     tr = D.sum(1)[:, None]
-    damped = H + (lam[todo, None] * D + TIKHONOV * (tr + 1.0))[:, :, None] * np.eye(6)
+    diag += lam[todo, None] * D + TIKHONOV * (tr + 1.0)
     step = -batched_solve(damped, b)
     return step, -np.einsum("ki,ki->k", b, step)
 
@@ -364,10 +366,10 @@ def _trial(problem: Problem, g: np.ndarray, trial: np.ndarray, rows: np.ndarray,
     if retract.any():
         on = np.flatnonzero(retract)
         L = problem.rows.lengths
-        proj = problem.retract(trial[on], g, rows[on], first=(r[on][:, L], A[on][:, L]))
+        proj = problem.retract(trial[on], g, rows[on], first=(r[on, L], A[on, L]))
         r_p, A_p = _residuals(problem, proj, g, rows[on])
         c_p = _costs(r_p, w[on])
-        size_t = np.max(np.abs(r[on][:, L]), axis=1)
+        size_t = np.max(np.abs(r[on, L]), axis=1)
         size_p = np.max(np.abs(r_p[:, L]), axis=1)  # the retraction's own test (Newton)
         better = (size_p < np.where(np.isfinite(size_t), size_t, np.inf)) & (c_p < c[on])
         b = on[better]
