@@ -10,7 +10,8 @@ seeds, the median, how many runs have every cable within 2 reported sd, and flag
     CDPR_REAL_DATA=<IRMA4U FreeMotion02 folder> python analysis/static_holds_study.py
         [--seeds 10] [--first-seed 0] [--cases 8:absolute:lc ...] [--merge earlier.json ...]
 
-A case ``HOLDS:SWIVEL:lc|nolc[:cont]``; ``:cont`` calibrates the same holds given as one
+A case ``HOLDS:SWIVEL:lc|lcreal|nolc[:cont]``; ``lcreal``: load cells with the per-cable
+offsets of the real IRMA4U (``REAL_LOAD_CELL_OFFSET``, analysis/load_cells_real.py); ``:cont`` calibrates the same holds given as one
 continuous log (``cdpr_pin.experiments.continuous_holds``: transit rows, one segment id,
 stale AHRS rows, NaN, jitter), which the hold finder cuts.
 """
@@ -29,7 +30,11 @@ import numpy as np
 import cdpr_pin
 from cdpr_pin.calibration import calibrate
 from cdpr_pin.experiments.continuous_holds import continuous_log
-from cdpr_pin.experiments.static_holds import simulate_static_holds
+from cdpr_pin.experiments.static_holds import (
+    REAL_LOAD_CELL_OFFSET,
+    HoldNoise,
+    simulate_static_holds,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "analysis" / "results"
@@ -49,8 +54,9 @@ def run_case(rob: cdpr_pin.Robot, case: str, seed: int) -> dict:
     holds, swivel, lc, *kind = case.split(":")
     rng = np.random.default_rng(1000 + seed)
     samples = rng.integers(5, 31, int(holds))
+    noise = HoldNoise(load_cell_offset=REAL_LOAD_CELL_OFFSET if lc == "lcreal" else None)
     log, truth = simulate_static_holds(rob, int(holds), samples, seed=seed, swivel=swivel,
-                                       load_cells=lc == "lc")  # fmt: skip
+                                       load_cells=lc != "nolc", noise=noise)  # fmt: skip
     expected = truth.initial_lengths
     if kind == ["cont"]:  # one continuous log: transit, stale AHRS rows, NaN, jitter
         holds_log = log
@@ -74,6 +80,9 @@ def run_case(rob: cdpr_pin.Robot, case: str, seed: int) -> dict:
             "holds": res.extra.get("holds", {}).get("describe", "")}  # fmt: skip
 
 
+LOAD_CELLS = {"lc": "yes", "lcreal": "real offsets", "nolc": "no"}
+
+
 def table(rows: list[dict]) -> str:
     out = [
         "| holds | swivel | load cells | runs | ok | worst l0 error [mm] | median max "
@@ -88,7 +97,7 @@ def table(rows: list[dict]) -> str:
         mx = [r["max_error_mm"] for r in rs]
         sd = [max(r["sd_mm"]) for r in rs]
         out.append(
-            f"| {h} | {s} | {'yes' if lc == 'lc' else 'no'} | {len(rs)} | "
+            f"| {h} | {s} | {LOAD_CELLS[lc]} | {len(rs)} | "
             f"{sum(r['ok'] for r in rs)} | {max(mx):.2f} | {np.median(mx):.2f} | "
             f"{np.median(sd):.2f} | {sum(r['covered'] for r in rs)} of {len(rs)} | "
             f"{max(r['max_z'] for r in rs):.2f} | {np.median([r['cpu_s'] for r in rs]):.1f} |"

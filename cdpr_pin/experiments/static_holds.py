@@ -46,6 +46,9 @@ RETRIES = 4  # drift draws per hold (halved each time), target shrinks, before g
 SHRINK = 0.8  # a hold target the robot as built cannot reach moves towards the home pose
 YAW_STEPS = tuple(np.radians([0.0, 5.0, -5.0, 15.0, -15.0]))
 MAX_TILT = 0.5  # [rad] a hold equilibrium tilted more than this is another branch
+# per-cable load-cell offsets [N] of the real IRMA4U (FreeMotion02 against Vicon at its
+# quasi-static rows, analysis/load_cells_real.py): what HoldNoise(load_cell_offset=...) adds
+REAL_LOAD_CELL_OFFSET = (-11.0, 8.9, -22.4, -3.6)
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,7 @@ class HoldNoise:
     load_cell_sd: float = 1.0  # [N] per sample
     load_cell_bias_sd: float = 1.0  # [N] per cable
     load_cell_scale_sd: float = 0.005  # relative, per cable
+    load_cell_offset: tuple[float, ...] | None = None  # fixed per-cable offsets [N] (added)
     compliance: float = 2.5e-5  # cable stretch [m/N] (2.5 mm per 100 N)
     compliance_spread: float = 0.1  # relative, per cable
     pulley_sd: float = 1e-3  # pulley point errors of the true robot [m] per coordinate
@@ -74,8 +78,9 @@ class HoldNoise:
 
     def exact(self) -> HoldNoise:
         """No noise, no drift, no model error (stretch kept at 0 too)."""
-        zero = {f.name: 0.0 for f in dataclasses.fields(self) if f.name != "yaw_offset"}
-        return dataclasses.replace(self, yaw_offset=0.0, **zero)
+        keep = ("yaw_offset", "load_cell_offset")
+        zero = {f.name: 0.0 for f in dataclasses.fields(self) if f.name not in keep}
+        return dataclasses.replace(self, yaw_offset=0.0, load_cell_offset=None, **zero)
 
 
 @dataclass(frozen=True)
@@ -310,6 +315,10 @@ def _readings(robot: Robot, truth_robot: Robot, poses: np.ndarray, tau: np.ndarr
     yaw = np.angle(np.exp(1j * (poses[:, 5] - offset + rng.normal(0.0, noise.yaw_sd, N))))
     scale = 1.0 + rng.normal(0.0, noise.load_cell_scale_sd, n)
     bias = rng.normal(0.0, noise.load_cell_bias_sd, n)
+    if noise.load_cell_offset is not None:
+        if len(noise.load_cell_offset) != n:
+            raise ConfigurationError(f"load_cell_offset needs {n} values, got {noise.load_cell_offset!r}")
+        bias = bias + np.asarray(noise.load_cell_offset, dtype=float)
     tau_meas = scale * tau + bias + rng.normal(0.0, noise.load_cell_sd, (N, n))
     if swivel == "absolute":
         kw = {"swivel": sw}
