@@ -11,7 +11,9 @@ seeds, the median, how many runs have every cable within 2 reported sd, and flag
         [--seeds 10] [--first-seed 0] [--cases 8:absolute:lc ...] [--merge earlier.json ...]
 
 A case ``HOLDS:SWIVEL:lc|lcreal|nolc[:cont]``; ``lcreal``: load cells with the per-cable
-offsets of the real IRMA4U (``REAL_LOAD_CELL_OFFSET``, analysis/load_cells_real.py); ``:cont`` calibrates the same holds given as one
+offsets of the real IRMA4U (``REAL_LOAD_CELL_OFFSET``, analysis/load_cells_real.py);
+``:nooffsets`` calibrates without estimating the load-cell offsets
+(``CalibrationOptions(tension_offsets=False)``, the behaviour before them); ``:cont`` calibrates the same holds given as one
 continuous log (``cdpr_pin.experiments.continuous_holds``: transit rows, one segment id,
 stale AHRS rows, NaN, jitter), which the hold finder cuts.
 """
@@ -28,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 import cdpr_pin
-from cdpr_pin.calibration import calibrate
+from cdpr_pin.calibration import CalibrationOptions, calibrate
 from cdpr_pin.experiments.continuous_holds import continuous_log
 from cdpr_pin.experiments.static_holds import (
     REAL_LOAD_CELL_OFFSET,
@@ -58,7 +60,7 @@ def run_case(rob: cdpr_pin.Robot, case: str, seed: int) -> dict:
     log, truth = simulate_static_holds(rob, int(holds), samples, seed=seed, swivel=swivel,
                                        load_cells=lc != "nolc", noise=noise)  # fmt: skip
     expected = truth.initial_lengths
-    if kind == ["cont"]:  # one continuous log: transit, stale AHRS rows, NaN, jitter
+    if "cont" in kind:  # one continuous log: transit, stale AHRS rows, NaN, jitter
         holds_log = log
         log, _, _ = continuous_log(holds_log, seed=seed)
         L = np.asarray(log.lengths)  # l0 at the first reading of every cable
@@ -67,7 +69,8 @@ def run_case(rob: cdpr_pin.Robot, case: str, seed: int) -> dict:
     t0 = time.process_time()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = calibrate(rob, log)
+        opts = CalibrationOptions(tension_offsets=False if "nooffsets" in kind else None)
+        res = calibrate(rob, log, options=opts)
     cpu = time.process_time() - t0
     err = res.initial_lengths - expected
     z = np.abs(err) / res.initial_lengths_std
@@ -93,11 +96,12 @@ def table(rows: list[dict]) -> str:
     for case in dict.fromkeys(r["case"] for r in rows):
         rs = [r for r in rows if r["case"] == case]
         h, s, lc, *kind = case.split(":")
-        h = f"{h} (one continuous log)" if kind == ["cont"] else h
+        h = f"{h} (one continuous log)" if "cont" in kind else h
+        lc_text = LOAD_CELLS[lc] + (", offsets not estimated" if "nooffsets" in kind else "")
         mx = [r["max_error_mm"] for r in rs]
         sd = [max(r["sd_mm"]) for r in rs]
         out.append(
-            f"| {h} | {s} | {LOAD_CELLS[lc]} | {len(rs)} | "
+            f"| {h} | {s} | {lc_text} | {len(rs)} | "
             f"{sum(r['ok'] for r in rs)} | {max(mx):.2f} | {np.median(mx):.2f} | "
             f"{np.median(sd):.2f} | {sum(r['covered'] for r in rs)} of {len(rs)} | "
             f"{max(r['max_z'] for r in rs):.2f} | {np.median([r['cpu_s'] for r in rs]):.1f} |"

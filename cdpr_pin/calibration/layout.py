@@ -14,6 +14,7 @@ block               size       unit    meaning (residual rows it enters)
 ``pulleys``         3n         m       pulley positions D_i, world axes (length, swivel rows)
 ``anchors``         3n         m       anchor positions A_i, platform axes (length, swivel rows)
 ``cog``             3          m       COG offset from the description (equilibrium rows)
+``tension_offsets`` n          N       load-cell offsets ``tau_i = tau_true + b_i`` (equilibrium rows)
 ``segment_changes`` (S-1) n    m       true length change of segments 1..S-1 (length rows of
                                        their samples: *local* columns), prior = measured dl
 ==================  =========  ======  ==========================================================
@@ -40,9 +41,10 @@ import numpy as np
 UNITS = {"l0": (1e3, "mm"), "sigma0": (np.degrees(1.0), "deg"), "mount": (np.degrees(1.0), "deg"),
          "lag": (1e3, "ms"), "yaw_offset": (np.degrees(1.0), "deg"),
          "compliance": (1e6, "um/N"), "length_scale": (1e6, "ppm"), "pulleys": (1e3, "mm"),
-         "anchors": (1e3, "mm"), "cog": (1e3, "mm"), "segment_changes": (1e3, "mm")}  # fmt: skip
+         "anchors": (1e3, "mm"), "cog": (1e3, "mm"), "tension_offsets": (1.0, "N"),
+         "segment_changes": (1e3, "mm")}  # fmt: skip
 ORDER = ("l0", "sigma0", "mount", "lag", "yaw_offset", "compliance", "length_scale", "pulleys",
-         "anchors", "cog")  # fmt: skip
+         "anchors", "cog", "tension_offsets")  # fmt: skip
 LOCAL = "segment_changes"
 
 

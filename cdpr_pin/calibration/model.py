@@ -215,6 +215,7 @@ class Problem:
             r[:, R.yaw] = wrap_angle(yaw - ymeas[sel, 0] - values.get("yaw_offset", [0.0])[0])
         if R.statics:
             r[:, R.equilibrium], statics_terms = self._equilibrium(poses, values, sel)
+            ctx["statics"] = statics_terms
         r[~self.data.valid[sel]] = 0.0  # missing readings: NaN there
         if not jacobians:
             return r
@@ -232,7 +233,7 @@ class Problem:
         if self.yaw_signal is not None:
             A[:, R.yaw, 3:] = np.einsum("kj,kji->ki", dyaw_left, H)
         if R.statics:
-            A[:, R.equilibrium] = self._equilibrium_jacobian(statics_terms, sel)
+            A[:, R.equilibrium] = self._equilibrium_jacobian(statics_terms, values, sel)
         if not global_jacobian:
             return r, A, None
         return r, A, self._global_jacobian(N, sel, jac, Rw, ctx)
@@ -278,6 +279,8 @@ class Problem:
             weight = self.robot.platform.mass * np.asarray(self.robot.platform.gravity, float)
             mom = slice(R.equilibrium.start + 3, R.equilibrium.stop)
             B[:, mom, sl["cog"]] = -skew(weight)[None] @ Rw
+        if "tension_offsets" in sl and R.statics:  # dW/db_i = xi_i (tau - b in W)
+            B[:, R.equilibrium, sl["tension_offsets"]] = np.swapaxes(ctx["statics"].xi, 1, 2)
         return B
 
     def _geometry_columns(
@@ -317,18 +320,21 @@ class Problem:
         from cdpr_pin.statics import wrench
 
         terms = wrench.pose_terms(self.robot, poses)
-        tau = np.nan_to_num(self.data.tensions[sel])
-        W = wrench.residual(terms, tau)
+        W = wrench.residual(terms, self._tensions(values, sel))
         if "cog" in values:
             weight = self.robot.platform.mass * np.asarray(self.robot.platform.gravity, float)
             W[:, 3:] += np.cross(terms.R @ values["cog"], weight)
         return W, terms
 
-    def _equilibrium_jacobian(self, terms: Any, sel: np.ndarray | slice) -> np.ndarray:
+    def _tensions(self, values: dict, sel: np.ndarray | slice) -> np.ndarray:
+        """The load-cell tensions of the samples ``sel``, their offsets removed if estimated."""
+        tau = np.nan_to_num(self.data.tensions[sel])
+        return tau - values["tension_offsets"] if "tension_offsets" in values else tau
+
+    def _equilibrium_jacobian(self, terms: Any, values: dict, sel: np.ndarray | slice) -> np.ndarray:
         from cdpr_pin.statics import wrench
 
-        tau = np.nan_to_num(self.data.tensions[sel])
-        return wrench.residual_jacobian(self.robot, terms, tau)
+        return wrench.residual_jacobian(self.robot, terms, self._tensions(values, sel))
 
 
 def newton_lengths(robot: Robot, poses: ArrayLike, target: np.ndarray,

@@ -30,6 +30,7 @@ GEOMETRY_PRIOR_SD = 5e-3  # [m] a pulley or anchor is within millimetres of its 
 COMPLIANCE_PRIOR_SD = 1e-4  # [m/N] (real cables: 10-100 um/N): only where data say nothing
 SCALE_PRIOR_SD = 0.05  # transmission-ratio error (5 %)
 COG_PRIOR_SD = 0.05  # [m]
+TENSION_OFFSET_PRIOR_SD = 50.0  # [N] load-cell offsets (the real IRMA4U: 4-22 N)
 SWIVEL_BIAS_PRIOR_SD = math.radians(5.0)  # absolute encoders: offset within degrees
 YAW_OFFSET_PRIOR_SD = math.pi  # heading reference: anything
 
@@ -44,6 +45,8 @@ class CalibrationOptions:
     * ``geometry``: corrections of ("pulleys", "anchors") positions, prior ``geometry_sd``.
     * ``statics``: equilibrium rows with the COG offset (auto: on for static holds with load
       cells, :mod:`.static_holds`).
+    * ``tension_offsets``: per-cable load-cell offsets with the equilibrium rows (auto: on
+      with them; the real IRMA4U load cells are off by 4-22 N, docs/static_holds.md).
     * ``segment_changes``: "estimate" (unknowns with the measured dl_i as prior) or "exact".
     * ``noise``: "estimate" (variance components from the residuals) or "fixed".
     * ``length_references``: {cable index (0-based): (length [m], sd [m])}: tape measures of the
@@ -65,6 +68,7 @@ class CalibrationOptions:
     geometry: tuple[str, ...] = ()
     geometry_sd: float = GEOMETRY_PRIOR_SD
     statics: bool | None = None
+    tension_offsets: bool | None = None
     segment_changes: str = "estimate"
     noise: str = "estimate"
     length_references: dict = field(default_factory=dict)
@@ -164,6 +168,9 @@ def make_layout(robot: Robot, data: CalibrationData, sensors: SensorModel,
             blocks.append(Block(name, 3 * n, _prior(0.0, opts.geometry_sd, 3 * n), labels))
     if opts.statics:
         blocks.append(Block("cog", 3, _prior(0.0, COG_PRIOR_SD, 3), ("x", "y", "z")))
+        if opts.tension_offsets is not False:
+            blocks.append(Block("tension_offsets", n, _prior(0.0, TENSION_OFFSET_PRIOR_SD, n),
+                                cables))  # fmt: skip
     local = (data.length_source == "dl" and data.n_segments > 1
              and opts.segment_changes == "estimate")  # fmt: skip
     local_prior = None

@@ -20,7 +20,8 @@ Columns: pulley points (world) and anchors (platform axes) in the length and swi
 (first order, :meth:`~.model.Problem.evaluate` with the geometry blocks) and, with the
 equilibrium rows, through the cable directions ``dt = (I - t t^T) dA / |rho|`` and the
 moment arms of ``W = weight - sum tau_i [t_i; a'_i x t_i]`` (statics.wrench); load-cell
-biases and scale errors ``dW/db_i = xi_i``, ``dW/ds_i = tau_i xi_i``; without load cells the
+biases (unless estimated: ``tension_offsets``) and scale errors ``dW/db_i = xi_i``,
+``dW/ds_i = tau_i xi_i``; without load cells the
 cable stretch the model leaves out, ``-(tau_i - mean tau_i)`` per unit compliance in the
 length rows with the tensions of the statics at the estimated poses.
 """
@@ -126,7 +127,8 @@ def consider_columns(problem: Problem, poses: np.ndarray,
         full = np.zeros((*C.shape[:2], 2 * n))
         full[:, rows.equilibrium] = cells
         C = np.concatenate([C, full], axis=2)
-        sd += [np.full(n, LOAD_CELL_BIAS_SD), np.full(n, LOAD_CELL_SCALE_SD)]
+        bias = 0.0 if problem.layout.has("tension_offsets") else LOAD_CELL_BIAS_SD  # estimated
+        sd += [np.full(n, bias), np.full(n, LOAD_CELL_SCALE_SD)]
     return C, np.concatenate(sd)
 
 
