@@ -40,7 +40,7 @@ from cdpr_pin.calibration.result import CalibrationResult, ChannelNoise, Estimat
 from cdpr_pin.calibration.screening import Guess, initial_guess, pose_for_lengths
 from cdpr_pin.calibration.sensors import SensorModel
 from cdpr_pin.calibration.static_holds import detect as detect_holds
-from cdpr_pin.calibration.static_holds import use_equilibrium
+from cdpr_pin.calibration.static_holds import check_tension_offsets, use_equilibrium
 from cdpr_pin.calibration.systematic import systematic_covariance, with_systematic
 from cdpr_pin.calibration.uncertainty import covariances, effective_sample_size
 from cdpr_pin.calibration.varpro import SolveOutcome, solve
@@ -396,6 +396,9 @@ def _result(method: str, state: _State, cons: Consistency, excluded: Sequence[st
         scale, unit = UNITS[b.name]
         nuis[b.name] = Estimate(b.name, values[b.name], std[sl[b.name]], unit, scale, b.labels)
     seg = values[LOCAL] if lay.local else _measured_changes(pr)
+    offsets = sl.get("tension_offsets")
+    if offsets is not None:
+        cons = check_tension_offsets(cons, values["tension_offsets"], std[offsets])
     status, warn = _status(out, cons, notes)
     is_ok = out.converged and cons.consistent and ok is not False
     for text in warn:

@@ -16,18 +16,21 @@ thesis moves by tens of degrees), and the readings within a segment not smooth i
 ``CalibrationOptions(statics=None)`` (the default) switches the equilibrium block on
 exactly when the log is a static-hold log with load cells; the jackknife then resamples
 whole holds (the segments), so errors that are constant within a hold (AHRS drift,
-geometry errors at that pose) count once per hold.
+geometry errors at that pose) count once per hold. The load-cell offsets are estimated
+with the equilibrium rows (``tension_offsets``); :func:`check_tension_offsets` says when
+one is too large to be a bias.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 if TYPE_CHECKING:
+    from cdpr_pin.calibration.consistency import Consistency
     from cdpr_pin.experiments.logs import MeasurementLog
 
 SWIVEL_SPREAD = math.radians(3.0)  # [rad] peak-to-peak within a hold
@@ -36,6 +39,7 @@ MIN_HOLDS = 2
 MIN_ROWS = 6  # rows of a segment that enter the smoothness test
 MIN_PAIRS = 20  # pooled sample pairs the smoothness test needs
 MAX_SMOOTHNESS = 0.5  # pooled lag-1 autocorrelation above it: motion, not noise
+TENSION_OFFSET_MAX = 40.0  # [N] an estimated load-cell offset beyond it: a faulty cell
 
 
 @dataclass(frozen=True)
@@ -112,3 +116,24 @@ def use_equilibrium(log: MeasurementLog, requested: bool | None) -> bool:
     """Whether the calibration adds the equilibrium rows: ``requested`` if given, else
     static holds with load cells (:func:`detect`)."""
     return bool(requested) if requested is not None else detect(log).equilibrium
+
+
+def check_tension_offsets(cons: Consistency, offsets: np.ndarray | None,
+                          std: np.ndarray | None = None) -> Consistency:  # fmt: skip
+    """``cons`` made inconsistent, with a reason per cable, when an estimated load-cell
+    offset (``tension_offsets`` [N]) exceeds :data:`TENSION_OFFSET_MAX`: the real IRMA4U
+    cells are off by 4-22 N (docs/static_holds.md); far more is a faulty cell (a wrong
+    scale shows up as an offset of scale x mean tension, a wrong unit or wiring), not a
+    bias the calibration should absorb silently."""
+    if offsets is None:
+        return cons
+    big = np.flatnonzero(np.abs(offsets) > TENSION_OFFSET_MAX)
+    if not len(big):
+        return cons
+    sd = np.full(len(offsets), np.nan) if std is None else std
+    reasons = tuple(
+        f"tau_{i + 1} offset {offsets[i]:+.1f} N (sd {sd[i]:.1f} N) estimated, beyond "
+        f"{TENSION_OFFSET_MAX:g} N: a faulty load cell (scale, units or wiring)?"
+        for i in big
+    )
+    return replace(cons, consistent=False, reasons=reasons + tuple(cons.reasons))
