@@ -52,14 +52,21 @@ def motion(robot, t: np.ndarray, zeta: np.ndarray, R: np.ndarray) -> dict:
     a_G = _smooth_derivative(t, _smooth_derivative(t, zeta[:, :3] + p_G))
     dR = _smooth_derivative(t, R.reshape(-1, 9)).reshape(-1, 3, 3)
     W = dR @ np.swapaxes(R, 1, 2)
-    w = 0.5 * np.stack([W[:, 2, 1] - W[:, 1, 2], W[:, 0, 2] - W[:, 2, 0], W[:, 1, 0] - W[:, 0, 1]], 1)
+    w = 0.5 * np.stack(
+        [W[:, 2, 1] - W[:, 1, 2], W[:, 0, 2] - W[:, 2, 0], W[:, 1, 0] - W[:, 0, 1]], 1
+    )
     alpha = _smooth_derivative(t, w)
     I_W = R @ I_G @ np.swapaxes(R, 1, 2)
     Iw = np.einsum("Nij,Nj->Ni", I_W, w)
     moment = np.cross(p_G, m * a_G) + np.einsum("Nij,Nj->Ni", I_W, alpha) + np.cross(w, Iw)
     v = _smooth_derivative(t, zeta[:, :3])
-    return {"v": v, "a": a_G, "w": w, "alpha": alpha,
-            "inertial": np.concatenate([m * a_G, moment], axis=1)}  # fmt: skip
+    return {
+        "v": v,
+        "a": a_G,
+        "w": w,
+        "alpha": alpha,
+        "inertial": np.concatenate([m * a_G, moment], axis=1),
+    }
 
 
 def near_rest(mo: dict) -> np.ndarray:
@@ -108,8 +115,15 @@ def _scaled(W: np.ndarray) -> np.ndarray:
     return out
 
 
-def fit(robot, terms, tau: np.ndarray, inertial: np.ndarray, model: str, rows: np.ndarray,
-        test: np.ndarray) -> dict:  # fmt: skip
+def fit(
+    robot,
+    terms,
+    tau: np.ndarray,
+    inertial: np.ndarray,
+    model: str,
+    rows: np.ndarray,
+    test: np.ndarray,
+) -> dict:
     """Least squares of the residuals (inertial wrench removed) over the model on ``rows``;
     rms on ``test``."""
     r = _scaled(wrench.residual(terms, tau, -inertial))
@@ -121,12 +135,21 @@ def fit(robot, terms, tau: np.ndarray, inertial: np.ndarray, model: str, rows: n
     p = np.linalg.lstsq(A, y, rcond=None)[0] if A.shape[1] else np.zeros(0)
     after = r + np.einsum("Nik,k->Ni", Js, p)
     sv = np.linalg.svd(A / np.maximum(np.linalg.norm(A, axis=0), 1e-30), compute_uv=False)
+
     def rms(W: np.ndarray, sel: np.ndarray) -> list[float]:
-        return [float(np.sqrt(np.mean(W[sel, :3] ** 2))), float(ARM * np.sqrt(np.mean(W[sel, 3:] ** 2)))]
-    return {"model": model, "parameters": dict(zip(names, p.tolist())),
-            "rms_force_moment_fit": rms(after, rows), "rms_force_moment_test": rms(after, test),
-            "mean_force_after": after[rows, :3].mean(axis=0).tolist(),
-            "condition": float(sv[0] / sv[-1]) if len(sv) else 1.0}  # fmt: skip
+        return [
+            float(np.sqrt(np.mean(W[sel, :3] ** 2))),
+            float(ARM * np.sqrt(np.mean(W[sel, 3:] ** 2))),
+        ]
+
+    return {
+        "model": model,
+        "parameters": dict(zip(names, p.tolist())),
+        "rms_force_moment_fit": rms(after, rows),
+        "rms_force_moment_test": rms(after, test),
+        "mean_force_after": after[rows, :3].mean(axis=0).tolist(),
+        "condition": float(sv[0] / sv[-1]) if len(sv) else 1.0,
+    }
 
 
 def per_cable(terms, tau: np.ndarray, inertial: np.ndarray, rows: np.ndarray) -> list[dict]:
@@ -137,10 +160,18 @@ def per_cable(terms, tau: np.ndarray, inertial: np.ndarray, rows: np.ndarray) ->
         A = np.column_stack([np.ones(rows.sum()), pred[rows, i]])
         (a, b), *_ = np.linalg.lstsq(A, tau[rows, i], rcond=None)
         d = tau[rows, i] - pred[rows, i]
-        out.append({"cable": i + 1, "mean_pred": float(pred[rows, i].mean()),
-                    "mean_meas": float(tau[rows, i].mean()), "mean_diff": float(d.mean()),
-                    "sd_diff": float(d.std()), "offset_a": float(a), "slope_b": float(b),
-                    "pred_range": [float(pred[rows, i].min()), float(pred[rows, i].max())]})  # fmt: skip
+        out.append(
+            {
+                "cable": i + 1,
+                "mean_pred": float(pred[rows, i].mean()),
+                "mean_meas": float(tau[rows, i].mean()),
+                "mean_diff": float(d.mean()),
+                "sd_diff": float(d.std()),
+                "offset_a": float(a),
+                "slope_b": float(b),
+                "pred_range": [float(pred[rows, i].min()), float(pred[rows, i].max())],
+            }
+        )
     return out
 
 
@@ -159,13 +190,21 @@ def main() -> None:
     half = t < np.median(t[rest])
     first, second = rest & half, rest & ~half
     inertial = mo["inertial"]
-    results = {"rows_at_rest": int(rest.sum()), "rows": len(t), "mass": robot.platform.mass,
-               "p_PG": robot.platform.p_PG.tolist(), "models": [], "holdout": [],
-               "inertial_rms_force_moment": [float(np.sqrt(np.mean(inertial[rest, :3] ** 2))),
-                                             float(np.sqrt(np.mean(inertial[rest, 3:] ** 2)))],
-               "per_cable": per_cable(terms, tau, inertial, rest),
-               "net_force_at_rest": wrench.residual(terms, tau, -inertial)[rest, :3].mean(axis=0).tolist(),
-               "net_force_at_rest_static": wrench.residual(terms, tau)[rest, :3].mean(axis=0).tolist()}  # fmt: skip
+    results = {
+        "rows_at_rest": int(rest.sum()),
+        "rows": len(t),
+        "mass": robot.platform.mass,
+        "p_PG": robot.platform.p_PG.tolist(),
+        "models": [],
+        "holdout": [],
+        "inertial_rms_force_moment": [
+            float(np.sqrt(np.mean(inertial[rest, :3] ** 2))),
+            float(np.sqrt(np.mean(inertial[rest, 3:] ** 2))),
+        ],
+        "per_cable": per_cable(terms, tau, inertial, rest),
+        "net_force_at_rest": wrench.residual(terms, tau, -inertial)[rest, :3].mean(axis=0).tolist(),
+        "net_force_at_rest_static": wrench.residual(terms, tau)[rest, :3].mean(axis=0).tolist(),
+    }
     results["static_models"] = [fit(robot, terms, tau, 0 * inertial, m, rest, rest) for m in MODELS]
     for m in MODELS:
         results["models"].append(fit(robot, terms, tau, inertial, m, rest, rest))
@@ -176,27 +215,46 @@ def main() -> None:
     print(report(results))
 
 
+def _round(x: list[float], k: int = 2) -> list[float]:
+    return np.round(x, k).tolist()
+
+
 def report(r: dict) -> str:
-    lines = [f"FreeMotion02 near-rest rows: {r['rows_at_rest']} of {r['rows']}; JSON mass "
-             f"{r['mass']:.3f} kg; inertial wrench rms {np.round(r['inertial_rms_force_moment'], 3).tolist()}; "
-             f"mean residual force {np.round(r['net_force_at_rest'], 2).tolist()} N "
-             f"(without the inertial wrench {np.round(r['net_force_at_rest_static'], 2).tolist()} N)", "",
-             "| model | rms force / moment [N, N m] (all rest rows) | hold-out rms (fit 1st half, test 2nd) | parameters |",
-             "|---|---|---|---|"]  # fmt: skip
+    lines = [
+        f"FreeMotion02 near-rest rows: {r['rows_at_rest']} of {r['rows']}; JSON mass "
+        f"{r['mass']:.3f} kg; inertial wrench rms {_round(r['inertial_rms_force_moment'], 3)}; "
+        f"mean residual force {_round(r['net_force_at_rest'])} N (without the inertial "
+        f"wrench {_round(r['net_force_at_rest_static'])} N)",
+        "",
+        "| model | rms force / moment [N, N m] | hold-out rms (fit 1st half, test 2nd) | "
+        "condition | parameters (all rest rows) | parameters (1st half) |",
+        "|---|---|---|---|---|---|",
+    ]
     for m, h in zip(r["models"], r["holdout"]):
         par = ", ".join(f"{k} {v:.4g}" for k, v in m["parameters"].items())
+        par1 = ", ".join(f"{v:.4g}" for v in h["parameters"].values())
         f, mo = m["rms_force_moment_fit"]
         hf, hm = h["rms_force_moment_test"]
-        lines.append(f"| {m['model']} | {f:.2f} / {mo:.3f} | {hf:.2f} / {hm:.3f} | {par} |")
+        lines.append(
+            f"| {m['model']} | {f:.2f} / {mo:.3f} | {hf:.2f} / {hm:.3f} | "
+            f"{m['condition']:.3g} | {par} | {par1} |"
+        )
     lines += ["", "Without the inertial wrench (static model only):", ""]
     for m in r["static_models"]:
         f, mo = m["rms_force_moment_fit"]
         lines.append(f"- {m['model']}: rms {f:.2f} N / {mo:.3f} N m")
-    lines += ["", "| cable | mean predicted [N] | mean measured [N] | mean diff [N] | sd diff [N] | a [N] | b |",
-              "|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines += [
+        "",
+        "| cable | mean predicted [N] | mean measured [N] | mean diff [N] | sd diff [N] | "
+        "a [N] | b |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for c in r["per_cable"]:
-        lines.append(f"| {c['cable']} | {c['mean_pred']:.1f} | {c['mean_meas']:.1f} | {c['mean_diff']:.1f} | "
-                     f"{c['sd_diff']:.1f} | {c['offset_a']:.1f} | {c['slope_b']:.3f} |")  # fmt: skip
+        lines.append(
+            f"| {c['cable']} | {c['mean_pred']:.1f} | {c['mean_meas']:.1f} | "
+            f"{c['mean_diff']:.1f} | {c['sd_diff']:.1f} | {c['offset_a']:.1f} | "
+            f"{c['slope_b']:.3f} |"
+        )
     return "\n".join(lines) + "\n"
 
 

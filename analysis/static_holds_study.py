@@ -12,10 +12,12 @@ seeds, the median, how many runs have every cable within 2 reported sd, and flag
 
 A case ``HOLDS:SWIVEL:lc|lcreal|nolc[:cont]``; ``lcreal``: load cells with the per-cable
 offsets of the real IRMA4U (``REAL_LOAD_CELL_OFFSET``, analysis/load_cells_real.py);
+``lcscale``: the same misfit as per-cable scale errors (``REAL_LOAD_CELL_SCALE``);
 ``:nooffsets`` calibrates without estimating the load-cell offsets
-(``CalibrationOptions(tension_offsets=False)``, the behaviour before them); ``:cont`` calibrates the same holds given as one
-continuous log (``cdpr_pin.experiments.continuous_holds``: transit rows, one segment id,
-stale AHRS rows, NaN, jitter), which the hold finder cuts.
+(``CalibrationOptions(tension_offsets=False)``, the behaviour before them); ``:cont``
+calibrates the same holds given as one continuous log
+(``cdpr_pin.experiments.continuous_holds``: transit rows, one segment id, stale AHRS rows,
+NaN, jitter), which the hold finder cuts.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from cdpr_pin.calibration import CalibrationOptions, calibrate
 from cdpr_pin.experiments.continuous_holds import continuous_log
 from cdpr_pin.experiments.static_holds import (
     REAL_LOAD_CELL_OFFSET,
+    REAL_LOAD_CELL_SCALE,
     HoldNoise,
     simulate_static_holds,
 )
@@ -56,7 +59,10 @@ def run_case(rob: cdpr_pin.Robot, case: str, seed: int) -> dict:
     holds, swivel, lc, *kind = case.split(":")
     rng = np.random.default_rng(1000 + seed)
     samples = rng.integers(5, 31, int(holds))
-    noise = HoldNoise(load_cell_offset=REAL_LOAD_CELL_OFFSET if lc == "lcreal" else None)
+    noise = HoldNoise(
+        load_cell_offset=REAL_LOAD_CELL_OFFSET if lc == "lcreal" else None,
+        load_cell_scale=REAL_LOAD_CELL_SCALE if lc == "lcscale" else None,
+    )
     log, truth = simulate_static_holds(rob, int(holds), samples, seed=seed, swivel=swivel,
                                        load_cells=lc != "nolc", noise=noise)  # fmt: skip
     expected = truth.initial_lengths
@@ -83,7 +89,12 @@ def run_case(rob: cdpr_pin.Robot, case: str, seed: int) -> dict:
             "holds": res.extra.get("holds", {}).get("describe", "")}  # fmt: skip
 
 
-LOAD_CELLS = {"lc": "yes", "lcreal": "real offsets", "nolc": "no"}
+LOAD_CELLS = {
+    "lc": "yes",
+    "lcreal": "real offsets",
+    "lcscale": "real as scale errors",
+    "nolc": "no",
+}
 
 
 def table(rows: list[dict]) -> str:

@@ -11,12 +11,16 @@ import numpy as np
 import pytest
 
 import cdpr_pin
-from cdpr_pin.calibration import CalibrationWarning, calibrate
+from cdpr_pin.calibration import CalibrationOptions, CalibrationWarning, calibrate
 from cdpr_pin.calibration.static_holds import detect
 from cdpr_pin.calibration.synthetic import make_log
 from cdpr_pin.exceptions import CdprError, LogFormatError
 from cdpr_pin.experiments.logs import read_log, write_log
-from cdpr_pin.experiments.static_holds import HoldNoise, simulate_static_holds
+from cdpr_pin.experiments.static_holds import (
+    REAL_LOAD_CELL_OFFSET,
+    HoldNoise,
+    simulate_static_holds,
+)
 
 ROBOT_JSON = Path(__file__).parent / "data" / "irma4u_robot.json"
 
@@ -90,6 +94,28 @@ def test_faulty_load_cell_is_flagged(irma4u):
         res = calibrate(irma4u, bad)
     assert not res.ok
     assert "inconsistent" in res.status
+    assert "tau_3 offset" in res.status  # the scale error shows up as a huge offset
+
+
+def test_real_load_cell_offsets_are_estimated(irma4u):
+    """Load cells off by the offsets measured on the real IRMA4U (4-22 N): l0 within 5 mm
+    and 2 sd, ok, the offsets estimated to within 3 sd (and 3 N) of the truth."""
+    noise = HoldNoise(load_cell_offset=REAL_LOAD_CELL_OFFSET)
+    log, truth = simulate_static_holds(irma4u, 8, 8, seed=2, noise=noise)
+    res = calibrate(irma4u, log)
+    err = res.initial_lengths - truth.initial_lengths
+    assert res.ok, res.status
+    assert np.abs(err).max() < 5e-3
+    assert np.all(np.abs(err) <= 2 * res.initial_lengths_std)
+    est = res.nuisances["tension_offsets"]
+    assert truth.tension_offsets is not None
+    miss = np.abs(est.value - truth.tension_offsets)
+    assert np.all(miss <= np.maximum(3 * est.std, 1e-9)) and miss.max() < 3.0
+    assert "tension_offsets" in " ".join(res.global_names)
+    # switched off: no offsets estimated, the equilibrium rows down-weighted instead
+    off = calibrate(irma4u, log, options=CalibrationOptions(tension_offsets=False))
+    assert "tension_offsets" not in off.nuisances
+    assert off.extra["sensor_sd"]["force_x"] > 3 * res.extra["sensor_sd"]["force_x"]
 
 
 def _write(path: Path, header: str, rows: list[str]) -> Path:

@@ -14,7 +14,7 @@ block               size       unit    meaning (residual rows it enters)
 ``pulleys``         3n         m       pulley positions D_i, world axes (length, swivel rows)
 ``anchors``         3n         m       anchor positions A_i, platform axes (length, swivel rows)
 ``cog``             3          m       COG offset from the description (equilibrium rows)
-``tension_offsets`` n          N       load-cell offsets ``tau_i = tau_true + b_i`` (equilibrium rows)
+``tension_offsets`` n          N       load-cell offsets ``tau = tau_true + b`` (equilibrium rows)
 ``segment_changes`` (S-1) n    m       true length change of segments 1..S-1 (length rows of
                                        their samples: *local* columns), prior = measured dl
 ==================  =========  ======  ==========================================================

@@ -331,7 +331,9 @@ class Problem:
         tau = np.nan_to_num(self.data.tensions[sel])
         return tau - values["tension_offsets"] if "tension_offsets" in values else tau
 
-    def _equilibrium_jacobian(self, terms: Any, values: dict, sel: np.ndarray | slice) -> np.ndarray:
+    def _equilibrium_jacobian(
+        self, terms: Any, values: dict, sel: np.ndarray | slice
+    ) -> np.ndarray:
         from cdpr_pin.statics import wrench
 
         return wrench.residual_jacobian(self.robot, terms, self._tensions(values, sel))

@@ -39,8 +39,8 @@ from cdpr_pin.calibration.options import CalibrationOptions, make_layout, start_
 from cdpr_pin.calibration.result import CalibrationResult, ChannelNoise, Estimate, Timings
 from cdpr_pin.calibration.screening import Guess, initial_guess, pose_for_lengths
 from cdpr_pin.calibration.sensors import SensorModel
-from cdpr_pin.calibration.static_holds import detect as detect_holds
 from cdpr_pin.calibration.static_holds import check_tension_offsets, use_equilibrium
+from cdpr_pin.calibration.static_holds import detect as detect_holds
 from cdpr_pin.calibration.systematic import systematic_covariance, with_systematic
 from cdpr_pin.calibration.uncertainty import covariances, effective_sample_size
 from cdpr_pin.calibration.varpro import SolveOutcome, solve

@@ -49,6 +49,8 @@ MAX_TILT = 0.5  # [rad] a hold equilibrium tilted more than this is another bran
 # per-cable load-cell offsets [N] of the real IRMA4U (FreeMotion02 against Vicon at its
 # quasi-static rows, analysis/load_cells_real.py): what HoldNoise(load_cell_offset=...) adds
 REAL_LOAD_CELL_OFFSET = (-11.0, 8.9, -22.4, -3.6)
+# the same residuals explained by scale errors instead (FreeMotion02 cannot tell them apart)
+REAL_LOAD_CELL_SCALE = (0.085, -0.113, -0.183, -0.340)
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,7 @@ class HoldNoise:
     load_cell_bias_sd: float = 1.0  # [N] per cable
     load_cell_scale_sd: float = 0.005  # relative, per cable
     load_cell_offset: tuple[float, ...] | None = None  # fixed per-cable offsets [N] (added)
+    load_cell_scale: tuple[float, ...] | None = None  # fixed per-cable scale errors (added)
     compliance: float = 2.5e-5  # cable stretch [m/N] (2.5 mm per 100 N)
     compliance_spread: float = 0.1  # relative, per cable
     pulley_sd: float = 1e-3  # pulley point errors of the true robot [m] per coordinate
@@ -78,9 +81,11 @@ class HoldNoise:
 
     def exact(self) -> HoldNoise:
         """No noise, no drift, no model error (stretch kept at 0 too)."""
-        keep = ("yaw_offset", "load_cell_offset")
+        keep = ("yaw_offset", "load_cell_offset", "load_cell_scale")
         zero = {f.name: 0.0 for f in dataclasses.fields(self) if f.name not in keep}
-        return dataclasses.replace(self, yaw_offset=0.0, load_cell_offset=None, **zero)
+        return dataclasses.replace(
+            self, yaw_offset=0.0, load_cell_offset=None, load_cell_scale=None, **zero
+        )
 
 
 @dataclass(frozen=True)
@@ -95,6 +100,7 @@ class HoldTruth:
     compliance: np.ndarray  # (n,) [m/N]
     yaw_offset: float  # [rad] heading of the AHRS reference: yaw reading = yaw - offset
     true_robot: Robot = field(repr=False)
+    tension_offsets: np.ndarray | None = None  # (n,) load-cell offsets [N] (with load cells)
 
 
 def hold_grid(robot: Robot, holds: int, half_width: float = 0.3,
@@ -258,11 +264,12 @@ def simulate_static_holds(robot: Robot, holds: int = 8, samples: int | ArrayLike
     poses, tau, L_u = _holds(truth_robot, centres, L_cmd, c, counts, noise, rng)
     seg = np.repeat(np.arange(holds), counts)
     t = np.concatenate([k * travel + np.arange(m) / rate for k, m in enumerate(counts)])
-    log, yaw_offset = _readings(robot, truth_robot, poses, tau, L_u, seg, t, swivel,
-                                load_cells, noise, rng)  # fmt: skip
+    log, yaw_offset, bias = _readings(robot, truth_robot, poses, tau, L_u, seg, t, swivel,
+                                      load_cells, noise, rng)  # fmt: skip
     geometric = truth_robot.inverse_kinematics_batch(poses).lengths
     l0 = L_u[0] + c * tau.mean(axis=0)
-    truth = HoldTruth(poses, tau, L_u, geometric, l0, c, yaw_offset, truth_robot)
+    truth = HoldTruth(poses, tau, L_u, geometric, l0, c, yaw_offset, truth_robot,
+                      bias if load_cells else None)  # fmt: skip
     return log, truth
 
 
@@ -301,7 +308,7 @@ def _holds(robot: Robot, centres: np.ndarray, L_cmd: np.ndarray, c: np.ndarray,
 def _readings(robot: Robot, truth_robot: Robot, poses: np.ndarray, tau: np.ndarray,
               L_u: np.ndarray, seg: np.ndarray, t: np.ndarray, swivel: str, load_cells: bool,
               noise: HoldNoise,
-              rng: np.random.Generator) -> tuple[MeasurementLog, float]:  # fmt: skip
+              rng: np.random.Generator) -> tuple[MeasurementLog, float, np.ndarray]:  # fmt: skip
     N, n = L_u.shape
     swivel_true = truth_robot.inverse_kinematics_batch(poses).swivel
     assert swivel_true is not None
@@ -315,10 +322,16 @@ def _readings(robot: Robot, truth_robot: Robot, poses: np.ndarray, tau: np.ndarr
     yaw = np.angle(np.exp(1j * (poses[:, 5] - offset + rng.normal(0.0, noise.yaw_sd, N))))
     scale = 1.0 + rng.normal(0.0, noise.load_cell_scale_sd, n)
     bias = rng.normal(0.0, noise.load_cell_bias_sd, n)
-    if noise.load_cell_offset is not None:
-        if len(noise.load_cell_offset) != n:
-            raise ConfigurationError(f"load_cell_offset needs {n} values, got {noise.load_cell_offset!r}")
-        bias = bias + np.asarray(noise.load_cell_offset, dtype=float)
+    for name, extra in (("load_cell_offset", "bias"), ("load_cell_scale", "scale")):
+        value = getattr(noise, name)
+        if value is None:
+            continue
+        if len(value) != n:
+            raise ConfigurationError(f"{name} needs {n} values, got {value!r}")
+        if extra == "bias":
+            bias = bias + np.asarray(value, dtype=float)
+        else:
+            scale = scale + np.asarray(value, dtype=float)
     tau_meas = scale * tau + bias + rng.normal(0.0, noise.load_cell_sd, (N, n))
     if swivel == "absolute":
         kw = {"swivel": sw}
@@ -332,4 +345,4 @@ def _readings(robot: Robot, truth_robot: Robot, poses: np.ndarray, tau: np.ndarr
                   f"{N} samples, {swivel} swivel, load cells {'on' if load_cells else 'off'}",),
         **kw,
     )  # fmt: skip
-    return log, offset
+    return log, offset, bias
