@@ -13,6 +13,7 @@ seeds, the median, how many runs have every cable within 2 reported sd, and flag
 A case ``HOLDS:SWIVEL:lc|lcreal|nolc[:cont]``; ``lcreal``: load cells with the per-cable
 offsets of the real IRMA4U (``REAL_LOAD_CELL_OFFSET``, analysis/load_cells_real.py);
 ``lcscale``: the same misfit as per-cable scale errors (``REAL_LOAD_CELL_SCALE``);
+``:scales`` estimates the load-cell scales too (``CalibrationOptions(tension_scales=True)``);
 ``:nooffsets`` calibrates without estimating the load-cell offsets
 (``CalibrationOptions(tension_offsets=False)``, the behaviour before them); ``:cont``
 calibrates the same holds given as one continuous log
@@ -75,7 +76,10 @@ def run_case(rob: cdpr_pin.Robot, case: str, seed: int) -> dict:
     t0 = time.process_time()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        opts = CalibrationOptions(tension_offsets=False if "nooffsets" in kind else None)
+        opts = CalibrationOptions(
+            tension_offsets=False if "nooffsets" in kind else None,
+            tension_scales="scales" in kind,
+        )
         res = calibrate(rob, log, options=opts)
     cpu = time.process_time() - t0
     err = res.initial_lengths - expected
@@ -109,6 +113,7 @@ def table(rows: list[dict]) -> str:
         h, s, lc, *kind = case.split(":")
         h = f"{h} (one continuous log)" if "cont" in kind else h
         lc_text = LOAD_CELLS[lc] + (", offsets not estimated" if "nooffsets" in kind else "")
+        lc_text += ", scales estimated" if "scales" in kind else ""
         mx = [r["max_error_mm"] for r in rs]
         sd = [max(r["sd_mm"]) for r in rs]
         out.append(

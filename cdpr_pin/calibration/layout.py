@@ -15,6 +15,7 @@ block               size       unit    meaning (residual rows it enters)
 ``anchors``         3n         m       anchor positions A_i, platform axes (length, swivel rows)
 ``cog``             3          m       COG offset from the description (equilibrium rows)
 ``tension_offsets`` n          N       load-cell offsets ``tau = tau_true + b`` (equilibrium rows)
+``tension_scales``  n          -       load-cell scale errors ``tau_true = tau - b - s tau`` (idem)
 ``segment_changes`` (S-1) n    m       true length change of segments 1..S-1 (length rows of
                                        their samples: *local* columns), prior = measured dl
 ==================  =========  ======  ==========================================================
@@ -42,9 +43,10 @@ UNITS = {"l0": (1e3, "mm"), "sigma0": (np.degrees(1.0), "deg"), "mount": (np.deg
          "lag": (1e3, "ms"), "yaw_offset": (np.degrees(1.0), "deg"),
          "compliance": (1e6, "um/N"), "length_scale": (1e6, "ppm"), "pulleys": (1e3, "mm"),
          "anchors": (1e3, "mm"), "cog": (1e3, "mm"), "tension_offsets": (1.0, "N"),
+         "tension_scales": (100.0, "%"),
          "segment_changes": (1e3, "mm")}  # fmt: skip
 ORDER = ("l0", "sigma0", "mount", "lag", "yaw_offset", "compliance", "length_scale", "pulleys",
-         "anchors", "cog", "tension_offsets")  # fmt: skip
+         "anchors", "cog", "tension_offsets", "tension_scales")  # fmt: skip
 LOCAL = "segment_changes"
 
 

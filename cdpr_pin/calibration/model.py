@@ -281,6 +281,10 @@ class Problem:
             B[:, mom, sl["cog"]] = -skew(weight)[None] @ Rw
         if "tension_offsets" in sl and R.statics:  # dW/db_i = xi_i (tau - b in W)
             B[:, R.equilibrium, sl["tension_offsets"]] = np.swapaxes(ctx["statics"].xi, 1, 2)
+        if "tension_scales" in sl and R.statics:  # dW/ds_i = tau_i xi_i (tau - s tau in W)
+            tau = np.nan_to_num(self.data.tensions[sel])
+            xi = ctx["statics"].xi * tau[..., None]
+            B[:, R.equilibrium, sl["tension_scales"]] = np.swapaxes(xi, 1, 2)
         return B
 
     def _geometry_columns(
@@ -327,9 +331,11 @@ class Problem:
         return W, terms
 
     def _tensions(self, values: dict, sel: np.ndarray | slice) -> np.ndarray:
-        """The load-cell tensions of the samples ``sel``, their offsets removed if estimated."""
+        """The load-cell tensions of the samples ``sel``, their offsets ``b`` and scale errors
+        ``s`` removed if estimated: ``tau - b - s tau``."""
         tau = np.nan_to_num(self.data.tensions[sel])
-        return tau - values["tension_offsets"] if "tension_offsets" in values else tau
+        out = tau - values["tension_offsets"] if "tension_offsets" in values else tau
+        return out - values["tension_scales"] * tau if "tension_scales" in values else out
 
     def _equilibrium_jacobian(
         self, terms: Any, values: dict, sel: np.ndarray | slice

@@ -31,6 +31,7 @@ COMPLIANCE_PRIOR_SD = 1e-4  # [m/N] (real cables: 10-100 um/N): only where data 
 SCALE_PRIOR_SD = 0.05  # transmission-ratio error (5 %)
 COG_PRIOR_SD = 0.05  # [m]
 TENSION_OFFSET_PRIOR_SD = 50.0  # [N] load-cell offsets (the real IRMA4U: 4-22 N)
+TENSION_SCALE_PRIOR_SD = 0.2  # relative load-cell scale errors
 SWIVEL_BIAS_PRIOR_SD = math.radians(5.0)  # absolute encoders: offset within degrees
 YAW_OFFSET_PRIOR_SD = math.pi  # heading reference: anything
 
@@ -47,6 +48,8 @@ class CalibrationOptions:
       cells, :mod:`.static_holds`).
     * ``tension_offsets``: per-cable load-cell offsets with the equilibrium rows (auto: on
       with them; the real IRMA4U load cells are off by 4-22 N, docs/static_holds.md).
+    * ``tension_scales``: per-cable load-cell scale errors with the equilibrium rows (off:
+      they need tensions spread over the holds; a common scale is the platform's mass).
     * ``segment_changes``: "estimate" (unknowns with the measured dl_i as prior) or "exact".
     * ``noise``: "estimate" (variance components from the residuals) or "fixed".
     * ``length_references``: {cable index (0-based): (length [m], sd [m])}: tape measures of the
@@ -69,6 +72,7 @@ class CalibrationOptions:
     geometry_sd: float = GEOMETRY_PRIOR_SD
     statics: bool | None = None
     tension_offsets: bool | None = None
+    tension_scales: bool = False
     segment_changes: str = "estimate"
     noise: str = "estimate"
     length_references: dict = field(default_factory=dict)
@@ -170,6 +174,9 @@ def make_layout(robot: Robot, data: CalibrationData, sensors: SensorModel,
         blocks.append(Block("cog", 3, _prior(0.0, COG_PRIOR_SD, 3), ("x", "y", "z")))
         if opts.tension_offsets is not False:
             blocks.append(Block("tension_offsets", n, _prior(0.0, TENSION_OFFSET_PRIOR_SD, n),
+                                cables))  # fmt: skip
+        if opts.tension_scales:
+            blocks.append(Block("tension_scales", n, _prior(0.0, TENSION_SCALE_PRIOR_SD, n),
                                 cables))  # fmt: skip
     local = (data.length_source == "dl" and data.n_segments > 1
              and opts.segment_changes == "estimate")  # fmt: skip

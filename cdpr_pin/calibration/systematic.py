@@ -20,8 +20,8 @@ Columns: pulley points (world) and anchors (platform axes) in the length and swi
 (first order, :meth:`~.model.Problem.evaluate` with the geometry blocks) and, with the
 equilibrium rows, through the cable directions ``dt = (I - t t^T) dA / |rho|`` and the
 moment arms of ``W = weight - sum tau_i [t_i; a'_i x t_i]`` (statics.wrench); load-cell
-biases (unless estimated: ``tension_offsets``) and scale errors ``dW/db_i = xi_i``,
-``dW/ds_i = tau_i xi_i``; without load cells the
+biases and scale errors ``dW/db_i = xi_i``, ``dW/ds_i = tau_i xi_i`` (unless estimated:
+``tension_offsets``, ``tension_scales``); without load cells the
 cable stretch the model leaves out, ``-(tau_i - mean tau_i)`` per unit compliance in the
 length rows with the tensions of the statics at the estimated poses.
 """
@@ -128,7 +128,8 @@ def consider_columns(problem: Problem, poses: np.ndarray,
         full[:, rows.equilibrium] = cells
         C = np.concatenate([C, full], axis=2)
         bias = 0.0 if problem.layout.has("tension_offsets") else LOAD_CELL_BIAS_SD  # estimated
-        sd += [np.full(n, bias), np.full(n, LOAD_CELL_SCALE_SD)]
+        scale = 0.0 if problem.layout.has("tension_scales") else LOAD_CELL_SCALE_SD
+        sd += [np.full(n, bias), np.full(n, scale)]
     return C, np.concatenate(sd)
 
 

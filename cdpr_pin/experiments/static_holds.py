@@ -321,7 +321,7 @@ def _readings(robot: Robot, truth_robot: Robot, poses: np.ndarray, tau: np.ndarr
     offset = rng.uniform(-np.pi, np.pi) if noise.yaw_offset is None else float(noise.yaw_offset)
     yaw = np.angle(np.exp(1j * (poses[:, 5] - offset + rng.normal(0.0, noise.yaw_sd, N))))
     scale = 1.0 + rng.normal(0.0, noise.load_cell_scale_sd, n)
-    bias = rng.normal(0.0, noise.load_cell_bias_sd, n)
+    bias = np.asarray(rng.normal(0.0, noise.load_cell_bias_sd, n), dtype=float)
     for name, extra in (("load_cell_offset", "bias"), ("load_cell_scale", "scale")):
         value = getattr(noise, name)
         if value is None:
