@@ -18,6 +18,7 @@ from cdpr_pin.exceptions import CdprError, LogFormatError
 from cdpr_pin.experiments.logs import read_log, write_log
 from cdpr_pin.experiments.static_holds import (
     REAL_LOAD_CELL_OFFSET,
+    REAL_LOAD_CELL_SCALE,
     HoldNoise,
     simulate_static_holds,
 )
@@ -116,6 +117,22 @@ def test_real_load_cell_offsets_are_estimated(irma4u):
     off = calibrate(irma4u, log, options=CalibrationOptions(tension_offsets=False))
     assert "tension_offsets" not in off.nuisances
     assert off.extra["sensor_sd"]["force_x"] > 3 * res.extra["sensor_sd"]["force_x"]
+
+
+def test_load_cell_scale_errors_can_be_estimated(irma4u):
+    """The real misfit read as scale errors (up to -34 %): with ``tension_scales`` the
+    scales come out (``s = 1 - 1 / (1 + true scale error)``) and l0 is within 5 mm, 2 sd."""
+    noise = HoldNoise(load_cell_scale=REAL_LOAD_CELL_SCALE)
+    log, truth = simulate_static_holds(irma4u, 8, 8, seed=1, noise=noise)
+    res = calibrate(irma4u, log, options=CalibrationOptions(tension_scales=True))
+    err = res.initial_lengths - truth.initial_lengths
+    assert res.ok, res.status
+    assert np.abs(err).max() < 5e-3
+    assert np.all(np.abs(err) <= 2 * res.initial_lengths_std)
+    est = res.nuisances["tension_scales"]
+    assert truth.tension_scales is not None
+    expected = 1.0 - 1.0 / (1.0 + truth.tension_scales)
+    assert np.all(np.abs(est.value - expected) <= 3 * est.std), (est.value, expected, est.std)
 
 
 def _write(path: Path, header: str, rows: list[str]) -> Path:

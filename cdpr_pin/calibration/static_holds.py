@@ -133,7 +133,8 @@ def check_tension_offsets(cons: Consistency, offsets: np.ndarray | None,
     sd = np.full(len(offsets), np.nan) if std is None else std
     reasons = tuple(
         f"tau_{i + 1} offset {offsets[i]:+.1f} N (sd {sd[i]:.1f} N) estimated, beyond "
-        f"{TENSION_OFFSET_MAX:g} N: a faulty load cell (scale, units or wiring)?"
+        f"{TENSION_OFFSET_MAX:g} N: a faulty load cell (units, wiring) or a scale error "
+        f"(CalibrationOptions(tension_scales=True) estimates one per cell)?"
         for i in big
     )
     return replace(cons, consistent=False, reasons=reasons + tuple(cons.reasons))

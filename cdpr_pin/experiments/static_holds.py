@@ -101,6 +101,9 @@ class HoldTruth:
     yaw_offset: float  # [rad] heading of the AHRS reference: yaw reading = yaw - offset
     true_robot: Robot = field(repr=False)
     tension_offsets: np.ndarray | None = None  # (n,) load-cell offsets [N] (with load cells)
+    tension_scales: np.ndarray | None = (
+        None  # (n,) relative scale errors: tau = (1 + s) tau_true + b
+    )
 
 
 def hold_grid(robot: Robot, holds: int, half_width: float = 0.3,
@@ -264,12 +267,13 @@ def simulate_static_holds(robot: Robot, holds: int = 8, samples: int | ArrayLike
     poses, tau, L_u = _holds(truth_robot, centres, L_cmd, c, counts, noise, rng)
     seg = np.repeat(np.arange(holds), counts)
     t = np.concatenate([k * travel + np.arange(m) / rate for k, m in enumerate(counts)])
-    log, yaw_offset, bias = _readings(robot, truth_robot, poses, tau, L_u, seg, t, swivel,
+    log, yaw_offset, bias, scale = _readings(robot, truth_robot, poses, tau, L_u, seg, t, swivel,
                                       load_cells, noise, rng)  # fmt: skip
     geometric = truth_robot.inverse_kinematics_batch(poses).lengths
     l0 = L_u[0] + c * tau.mean(axis=0)
     truth = HoldTruth(poses, tau, L_u, geometric, l0, c, yaw_offset, truth_robot,
-                      bias if load_cells else None)  # fmt: skip
+                      bias if load_cells else None,
+                      scale - 1.0 if load_cells else None)  # fmt: skip
     return log, truth
 
 
@@ -308,7 +312,8 @@ def _holds(robot: Robot, centres: np.ndarray, L_cmd: np.ndarray, c: np.ndarray,
 def _readings(robot: Robot, truth_robot: Robot, poses: np.ndarray, tau: np.ndarray,
               L_u: np.ndarray, seg: np.ndarray, t: np.ndarray, swivel: str, load_cells: bool,
               noise: HoldNoise,
-              rng: np.random.Generator) -> tuple[MeasurementLog, float, np.ndarray]:  # fmt: skip
+              rng: np.random.Generator,
+              ) -> tuple[MeasurementLog, float, np.ndarray, np.ndarray]:  # fmt: skip
     N, n = L_u.shape
     swivel_true = truth_robot.inverse_kinematics_batch(poses).swivel
     assert swivel_true is not None
@@ -345,4 +350,4 @@ def _readings(robot: Robot, truth_robot: Robot, poses: np.ndarray, tau: np.ndarr
                   f"{N} samples, {swivel} swivel, load cells {'on' if load_cells else 'off'}",),
         **kw,
     )  # fmt: skip
-    return log, offset, bias
+    return log, offset, bias, scale
