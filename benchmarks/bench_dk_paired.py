@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import os
 import re
 import shutil
@@ -28,7 +27,7 @@ from functools import partial
 from pathlib import Path
 
 from bench_dk_speed import CASES, measurements
-from common import RESULTS, machine, trajectory
+from common import machine, trajectory, write_text_report
 
 CLOCK = time.process_time
 
@@ -130,11 +129,7 @@ def main() -> None:
     payload = {"benchmark": "dk_paired", "machine": machine(), "baseline": str(args.baseline),
                "passes": args.passes, "numba_env": os.environ.get("CDPR_PIN_NUMBA"),
                "cases": cases}  # fmt: skip
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / f"{args.name}.json").write_text(json.dumps(payload, indent=2) + "\n")
-    text = report(payload)
-    (RESULTS / f"{args.name}.md").write_text(text)
-    print(text)
+    write_text_report(args.name, payload, report(payload))
 
 
 if __name__ == "__main__":

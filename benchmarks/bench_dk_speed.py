@@ -342,7 +342,7 @@ def main():
     if args.worker:
         print(json.dumps(worker()))
         return
-    from common import RESULTS, machine
+    from common import machine, write_text_report
 
     load = os.getloadavg()[0]
     old_runs, new_runs = [], []
@@ -360,11 +360,7 @@ def main():
                      new_runs[0]["compiled"]],
         "targets": {"batch_per_s": 200_000, "batch_vs_floor": 3.0, "single_us": 25.0},
     }  # fmt: skip
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / f"{args.name}.json").write_text(json.dumps(payload, indent=2) + "\n")
-    text = report(payload)
-    (RESULTS / f"{args.name}.md").write_text(text)
-    print(text)
+    write_text_report(args.name, payload, report(payload))
 
 
 if __name__ == "__main__":

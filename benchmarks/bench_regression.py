@@ -117,7 +117,7 @@ def main() -> None:
     if args.worker:
         print(json.dumps(worker()))
         return
-    from common import RESULTS, machine
+    from common import machine, write_text_report
 
     runs: dict[str, list[dict]] = {"old": [], "new": []}
     for k in range(args.rounds):
@@ -129,11 +129,7 @@ def main() -> None:
     for tree, rs in runs.items():
         payload[tree] = {k: float(np.median([r[k] for r in rs])) for k in rs[0] if k != "package"}
         payload[tree]["package"] = rs[0]["package"]
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "regression.json").write_text(json.dumps(payload, indent=2) + "\n")
-    text = report(payload)
-    (RESULTS / "regression.md").write_text(text)
-    print(text)
+    write_text_report("regression", payload, report(payload))
 
 
 if __name__ == "__main__":

@@ -47,6 +47,14 @@ def machine() -> dict:
     }
 
 
+def write_text_report(name: str, payload: dict, text: str) -> None:
+    """Write results/<name>.json (``payload``) and results/<name>.md (``text``); print it."""
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / f"{name}.json").write_text(json.dumps(payload, indent=2) + "\n")
+    (RESULTS / f"{name}.md").write_text(text)
+    print(text)
+
+
 def write_report(name: str, payload: dict, rows: list[tuple], header: tuple) -> None:
     """Write results/<name>.json and results/<name>.md (a table of ``rows``)."""
     RESULTS.mkdir(exist_ok=True)
