@@ -325,7 +325,7 @@ def _readings(robot: Robot, truth_robot: Robot, poses: np.ndarray, tau: np.ndarr
     rp = poses[:, 3:5] + per_hold[seg] + rng.normal(0.0, noise.ahrs_sd, (N, 2))
     offset = rng.uniform(-np.pi, np.pi) if noise.yaw_offset is None else float(noise.yaw_offset)
     yaw = np.angle(np.exp(1j * (poses[:, 5] - offset + rng.normal(0.0, noise.yaw_sd, N))))
-    scale = 1.0 + rng.normal(0.0, noise.load_cell_scale_sd, n)
+    scale = 1.0 + np.asarray(rng.normal(0.0, noise.load_cell_scale_sd, n), dtype=float)
     bias = np.asarray(rng.normal(0.0, noise.load_cell_bias_sd, n), dtype=float)
     for name, extra in (("load_cell_offset", "bias"), ("load_cell_scale", "scale")):
         value = getattr(noise, name)
