@@ -91,3 +91,31 @@ def test_global_jacobian_matches_central_differences(problem):
             ana[k] += B[k, :, j]
         np.testing.assert_allclose(ana[valid], num[valid], atol=2e-6,
                                    err_msg=label)  # fmt: skip
+
+
+def test_global_jacobian_alone_equals_evaluate(problem):
+    """:meth:`Problem.global_jacobian` (used by ``linearize`` after a pose solve, from the
+    rotations only) gives the B of :meth:`Problem.evaluate`."""
+    pr, g, poses = problem
+    rows = np.arange(1, len(poses), 2)
+    _, _, B = pr.evaluate(poses[rows], g, rows=rows)
+    np.testing.assert_allclose(pr.global_jacobian(poses[rows], g, rows=rows), B,
+                               rtol=1e-12, atol=1e-12)  # fmt: skip
+
+
+def test_componentwise_cholesky_matches_numpy():
+    """The batched 6 x 6 solves of :mod:`cdpr_pin.calibration.spd` against ``np.linalg``;
+    a block that is not positive definite gives None (the callers fall back)."""
+    from cdpr_pin.calibration import spd
+
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(300, 11, 6))
+    H = np.swapaxes(A, 1, 2) @ A
+    b = rng.normal(size=(300, 6))
+    L = spd.cholesky(H)
+    assert L is not None
+    np.testing.assert_allclose(spd.cho_solve(L, b), np.linalg.solve(H, b[..., None])[..., 0],
+                               rtol=1e-9, atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(spd.cho_inverse(L), np.linalg.inv(H), rtol=1e-9, atol=1e-12)
+    H[7] = -np.eye(6)
+    assert spd.cholesky(H) is None

@@ -261,6 +261,8 @@ class Problem:
         ctx = self._context(Rw, self.layout.unpack(g))
         if self.yaw_signal is not None:
             ctx["dyaw_right"] = heading(Rw @ ctx["R_PI"])[2]
+        if self.rows.statics:
+            ctx["statics"] = self._equilibrium(poses, self.layout.unpack(g), sel)[1]
         return self._global_jacobian(len(poses), sel, None, Rw, ctx)
 
     def _global_jacobian(self, N: int, sel: np.ndarray | slice, jac: CableRows | None,
