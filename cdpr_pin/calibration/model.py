@@ -201,20 +201,17 @@ class Problem:
             swivel = swivel - values["sigma0"]
         r[:, R.swivel] = wrap_angle(swivel)
         Rw = ik.R_WP
-        a, R_PI = self._mount(values)
-        lag = self._lag(values)
-        ctx = {"a": a, "g_I": None}
+        ctx = self._context(Rw, values)
+        R_PI = ctx["R_PI"]
         if self.incl is not None:
-            g_P = np.einsum("kji,j->ki", Rw, self.up)  # R^T e_up
-            ctx["g_I"] = g_P @ R_PI  # rows (R_PI^T g_P)^T
-            meas, ctx["slope"] = self.incl.at(lag)
-            r[:, R.roll_pitch] = wrap_angle(tilt_angles(ctx["g_I"]) - meas[sel])
+            r[:, R.roll_pitch] = wrap_angle(tilt_angles(ctx["g_I"]) - ctx["meas"][sel])
         if self.yaw_signal is not None:
-            ymeas, ctx["yslope"] = self.yaw_signal.at(lag)
             yaw, dyaw_left, ctx["dyaw_right"] = heading(Rw @ R_PI)
+            ymeas = ctx["ymeas"]
             r[:, R.yaw] = wrap_angle(yaw - ymeas[sel, 0] - values.get("yaw_offset", [0.0])[0])
         if R.statics:
             r[:, R.equilibrium], statics_terms = self._equilibrium(poses, values, sel)
+            ctx["statics"] = statics_terms
         r[~self.data.valid[sel]] = 0.0  # missing readings: NaN there
         if not jacobians:
             return r
@@ -232,13 +229,44 @@ class Problem:
         if self.yaw_signal is not None:
             A[:, R.yaw, 3:] = np.einsum("kj,kji->ki", dyaw_left, H)
         if R.statics:
-            A[:, R.equilibrium] = self._equilibrium_jacobian(statics_terms, sel)
+            A[:, R.equilibrium] = self._equilibrium_jacobian(statics_terms, values, sel)
         if not global_jacobian:
             return r, A, None
         return r, A, self._global_jacobian(N, sel, jac, Rw, ctx)
 
-    def _global_jacobian(self, N: int, sel: np.ndarray | slice, jac: CableRows, Rw: np.ndarray,
-                         ctx: dict) -> np.ndarray:  # fmt: skip
+    def _context(self, Rw: np.ndarray, values: dict) -> dict:
+        """The inclinometer and yaw terms shared by the residuals and both Jacobians:
+        ``a``, ``R_PI``, ``g_I`` (N, 3) (None without inclinometer), readings at the lag
+        (``meas``, ``ymeas``) and their slopes."""
+        a, R_PI = self._mount(values)
+        lag = self._lag(values)
+        ctx: dict = {"a": a, "R_PI": R_PI, "g_I": None}
+        if self.incl is not None:
+            g_P = np.einsum("kji,j->ki", Rw, self.up)  # R^T e_up
+            ctx["g_I"] = g_P @ R_PI  # rows (R_PI^T g_P)^T
+            ctx["meas"], ctx["slope"] = self.incl.at(lag)
+        if self.yaw_signal is not None:
+            ctx["ymeas"], ctx["yslope"] = self.yaw_signal.at(lag)
+        return ctx
+
+    def global_jacobian(self, poses: ArrayLike, g: np.ndarray,
+                        rows: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+        """The compact B (N, m, q) of :meth:`evaluate` alone: from the rotations of the poses
+        (no cable kinematics) unless pulley or anchor corrections are estimated."""
+        if self.layout.has("pulleys") or self.layout.has("anchors"):
+            return self.evaluate(poses, g, rows=rows)[2]  # type: ignore[return-value]
+        sel = slice(None) if rows is None else rows
+        poses = np.asarray(poses, dtype=float)
+        Rw = self.robot.orientation.matrix(poses[:, 3:])
+        ctx = self._context(Rw, self.layout.unpack(g))
+        if self.yaw_signal is not None:
+            ctx["dyaw_right"] = heading(Rw @ ctx["R_PI"])[2]
+        if self.rows.statics:
+            ctx["statics"] = self._equilibrium(poses, self.layout.unpack(g), sel)[1]
+        return self._global_jacobian(len(poses), sel, None, Rw, ctx)
+
+    def _global_jacobian(self, N: int, sel: np.ndarray | slice, jac: CableRows | None,
+                         Rw: np.ndarray, ctx: dict) -> np.ndarray:  # fmt: skip
         R, n, lay = self.rows, self.data.n_cables, self.layout
         B = np.zeros((N, R.m, lay.q))
         sl = lay.slices()
@@ -256,7 +284,7 @@ class Problem:
             local = lay.common_size + idx
             on = self.data.segment[sel] > 0
             B[:, lr + idx, local] = np.where(on[:, None], -1.0, 0.0)
-        if "pulleys" in sl or "anchors" in sl:
+        if jac is not None and ("pulleys" in sl or "anchors" in sl):
             self._geometry_columns(B, sl, jac, Rw)
         g_I, Jr = ctx["g_I"], right_jacobian(ctx["a"])
         k = sl["mount"].stop - sl["mount"].start if "mount" in sl else 0
@@ -278,6 +306,12 @@ class Problem:
             weight = self.robot.platform.mass * np.asarray(self.robot.platform.gravity, float)
             mom = slice(R.equilibrium.start + 3, R.equilibrium.stop)
             B[:, mom, sl["cog"]] = -skew(weight)[None] @ Rw
+        if "tension_offsets" in sl and R.statics:  # dW/db_i = xi_i (tau - b in W)
+            B[:, R.equilibrium, sl["tension_offsets"]] = np.swapaxes(ctx["statics"].xi, 1, 2)
+        if "tension_scales" in sl and R.statics:  # dW/ds_i = tau_i xi_i (tau - s tau in W)
+            tau = np.nan_to_num(self.data.tensions[sel])
+            xi = ctx["statics"].xi * tau[..., None]
+            B[:, R.equilibrium, sl["tension_scales"]] = np.swapaxes(xi, 1, 2)
         return B
 
     def _geometry_columns(
@@ -317,18 +351,25 @@ class Problem:
         from cdpr_pin.statics import wrench
 
         terms = wrench.pose_terms(self.robot, poses)
-        tau = np.nan_to_num(self.data.tensions[sel])
-        W = wrench.residual(terms, tau)
+        W = wrench.residual(terms, self._tensions(values, sel))
         if "cog" in values:
             weight = self.robot.platform.mass * np.asarray(self.robot.platform.gravity, float)
             W[:, 3:] += np.cross(terms.R @ values["cog"], weight)
         return W, terms
 
-    def _equilibrium_jacobian(self, terms: Any, sel: np.ndarray | slice) -> np.ndarray:
+    def _tensions(self, values: dict, sel: np.ndarray | slice) -> np.ndarray:
+        """The load-cell tensions of the samples ``sel``, their offsets ``b`` and scale errors
+        ``s`` removed if estimated: ``tau - b - s tau``."""
+        tau = np.nan_to_num(self.data.tensions[sel])
+        out = tau - values["tension_offsets"] if "tension_offsets" in values else tau
+        return out - values["tension_scales"] * tau if "tension_scales" in values else out
+
+    def _equilibrium_jacobian(
+        self, terms: Any, values: dict, sel: np.ndarray | slice
+    ) -> np.ndarray:
         from cdpr_pin.statics import wrench
 
-        tau = np.nan_to_num(self.data.tensions[sel])
-        return wrench.residual_jacobian(self.robot, terms, tau)
+        return wrench.residual_jacobian(self.robot, terms, self._tensions(values, sel))
 
 
 def newton_lengths(robot: Robot, poses: ArrayLike, target: np.ndarray,
