@@ -103,19 +103,23 @@ def test_global_jacobian_alone_equals_evaluate(problem):
                                rtol=1e-12, atol=1e-12)  # fmt: skip
 
 
-def test_componentwise_cholesky_matches_numpy():
-    """The batched 6 x 6 solves of :mod:`cdpr_pin.calibration.spd` against ``np.linalg``;
-    a block that is not positive definite gives None (the callers fall back)."""
-    from cdpr_pin.calibration import spd
+def test_batched_pose_solves_match_numpy():
+    """The batched 6 x 6 solves of the Schur steps (component-wise, :mod:`cdpr_pin.dk.small`,
+    at >= ``SPD_MIN_BLOCKS`` blocks) against ``np.linalg``; a singular block falls back."""
+    from cdpr_pin.calibration import schur
 
     rng = np.random.default_rng(3)
     A = rng.normal(size=(300, 11, 6))
     H = np.swapaxes(A, 1, 2) @ A
     b = rng.normal(size=(300, 6))
-    L = spd.cholesky(H)
-    assert L is not None
-    np.testing.assert_allclose(spd.cho_solve(L, b), np.linalg.solve(H, b[..., None])[..., 0],
+    assert len(H) >= schur.SPD_MIN_BLOCKS
+    np.testing.assert_allclose(schur.batched_solve(H, b),
+                               np.linalg.solve(H, b[..., None])[..., 0],
                                rtol=1e-9, atol=1e-12)  # fmt: skip
-    np.testing.assert_allclose(spd.cho_inverse(L), np.linalg.inv(H), rtol=1e-9, atol=1e-12)
-    H[7] = -np.eye(6)
-    assert spd.cholesky(H) is None
+    M = H + (
+        schur.TIKHONOV * np.trace(H, axis1=1, axis2=2)[:, None, None] + schur.TIKHONOV
+    ) * np.eye(6)
+    np.testing.assert_allclose(schur.batched_inverse(H), np.linalg.inv(M), rtol=1e-9, atol=1e-12)
+    H[7] = 0.0  # singular: the component-wise solve gives NaN, np.linalg's fallback serves
+    x = schur.batched_solve(H, b)
+    assert np.isfinite(x[np.arange(300) != 7]).all()

@@ -26,8 +26,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cdpr_pin.calibration import model, spd
+from cdpr_pin.calibration import model
 from cdpr_pin.calibration.model import Problem, sample_costs
+from cdpr_pin.dk import small
 from cdpr_pin.kinematics.spatial import wrap_angle
 
 if TYPE_CHECKING:
@@ -123,7 +124,8 @@ def scatter_vector(vectors: np.ndarray, columns: np.ndarray, size: int) -> np.nd
     return flat[:size]
 
 
-#: fewest blocks for which the component-wise Cholesky of :mod:`.spd` beats ``np.linalg``
+#: fewest blocks for which the component-wise solves of :mod:`cdpr_pin.dk.small` beat
+#: ``np.linalg`` (below, LAPACK per block is faster)
 SPD_MIN_BLOCKS = 256
 
 
@@ -132,15 +134,19 @@ def batched_inverse(H: np.ndarray) -> np.ndarray:
     k = H.shape[-1]
     tr = np.trace(H, axis1=1, axis2=2)[:, None, None]
     M = H + (TIKHONOV * tr + TIKHONOV) * np.eye(k)
-    L = spd.cholesky(M) if len(M) >= SPD_MIN_BLOCKS else None
-    return np.linalg.inv(M) if L is None else spd.cho_inverse(L)
+    if len(M) >= SPD_MIN_BLOCKS:
+        inv = small.inverse(M)
+        if np.isfinite(inv).all():
+            return inv
+    return np.linalg.inv(M)
 
 
 def batched_solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
     """x (N, k) with ``M_k x_k = b_k`` for (N, k, k) symmetric positive definite M."""
-    L = spd.cholesky(M) if len(M) >= SPD_MIN_BLOCKS else None
-    if L is not None:
-        return spd.cho_solve(L, b)
+    if len(M) >= SPD_MIN_BLOCKS:
+        x = small.solve(M, b)
+        if np.isfinite(x).all():
+            return x
     try:
         return np.linalg.solve(M, b[..., None])[..., 0]
     except np.linalg.LinAlgError:
